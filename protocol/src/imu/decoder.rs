@@ -1,0 +1,282 @@
+//! The sans-IO streaming decoder: bytes in any chunking, frames and decode events out.
+
+use super::error::FrameError;
+use super::frame::{Frame, check_header};
+use super::kind::Kind;
+use super::repr::Repr;
+use super::{HEADER_LEN, MAX_FRAME_LEN, SYNC};
+
+/// What the decoder found in the stream. Offsets count bytes from the start of the stream.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Event<'a> {
+    /// A valid frame.
+    Frame {
+        /// Offset of its first sync byte.
+        offset: u64,
+        /// The frame.
+        repr: Repr<'a>,
+    },
+    /// Bytes that began with the sync word but are not a valid frame. The decoder moves on by
+    /// one byte, so a frame that starts inside the bad candidate is still found.
+    Corrupt {
+        /// Offset of the candidate's first sync byte.
+        offset: u64,
+        /// Why it was refused.
+        error: FrameError,
+    },
+    /// A run of bytes that belongs to no frame, reported when the next sync word is found (or
+    /// at [`Decoder::finish`]), so the runs reported do not depend on how the input was cut.
+    Skipped {
+        /// Offset of the first skipped byte.
+        offset: u64,
+        /// Number of bytes skipped.
+        len: u64,
+    },
+}
+
+/// Running totals of a decoder. Every byte fed is eventually counted exactly once, in a
+/// frame or in `skipped_bytes`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct DecodeStats {
+    /// Valid frames per kind, indexed by [`Kind::index`].
+    pub frames: [u64; Kind::ALL.len()],
+    /// Bytes inside valid frames.
+    pub frame_bytes: u64,
+    /// Rejected candidates.
+    pub corrupt: u64,
+    /// Bytes that belong to no valid frame.
+    pub skipped_bytes: u64,
+}
+
+impl DecodeStats {
+    /// Valid frames of `kind`.
+    pub fn frames_of(&self, kind: Kind) -> u64 {
+        self.frames[kind.index()]
+    }
+
+    /// Valid frames of all kinds.
+    pub fn total_frames(&self) -> u64 {
+        self.frames.iter().sum()
+    }
+}
+
+/// A streaming decoder with a fixed buffer, allocated once.
+///
+/// Feed bytes with [`Decoder::push`] (copying) or [`Decoder::spare_capacity_mut`] and
+/// [`Decoder::commit`] (read straight into the buffer), then call [`Decoder::next_event`]
+/// until it returns `None`. At end of stream call [`Decoder::finish`] and drain again.
+///
+/// Guarantees: no input makes it panic; memory stays at the capacity chosen at construction;
+/// and it always makes progress: when `push` accepts nothing, `next_event` returns an event.
+#[derive(Debug)]
+pub struct Decoder {
+    buf: Box<[u8]>,
+    /// End of the bytes held.
+    end: usize,
+    cursor: Cursor,
+    /// Set by `finish`: no more bytes will come, so incomplete candidates are refused.
+    finished: bool,
+    stats: DecodeStats,
+}
+
+/// Where decoding stands inside the buffer. Kept apart from the buffer so that a frame can
+/// borrow the buffer while the cursor moves past it.
+#[derive(Debug, Default)]
+struct Cursor {
+    /// Start of the bytes not yet decided on.
+    start: usize,
+    /// Stream offset of `buf[start]`.
+    offset: u64,
+    /// The current run of skipped bytes not yet reported: (offset, length).
+    pending_skip: Option<(u64, u64)>,
+}
+
+impl Cursor {
+    /// Drops `n` bytes from the front into the current skipped run.
+    fn skip(&mut self, n: usize, stats: &mut DecodeStats) {
+        let n64 = n as u64;
+        match &mut self.pending_skip {
+            Some((_, len)) => *len += n64,
+            None => self.pending_skip = Some((self.offset, n64)),
+        }
+        stats.skipped_bytes += n64;
+        self.start += n;
+        self.offset += n64;
+    }
+
+    /// Moves past a valid frame of `n` bytes.
+    fn accept(&mut self, n: usize) {
+        self.start += n;
+        self.offset += n as u64;
+    }
+
+    fn take_skip(&mut self) -> Option<Event<'static>> {
+        self.pending_skip
+            .take()
+            .map(|(offset, len)| Event::Skipped { offset, len })
+    }
+}
+
+impl Default for Decoder {
+    fn default() -> Decoder {
+        Decoder::new()
+    }
+}
+
+impl Decoder {
+    /// The default buffer: room for a read of 4 KiB plus an incomplete frame.
+    pub const DEFAULT_CAPACITY: usize = 4096 + MAX_FRAME_LEN;
+
+    /// A decoder with the default capacity.
+    pub fn new() -> Decoder {
+        Decoder::with_capacity(Decoder::DEFAULT_CAPACITY)
+    }
+
+    /// A decoder holding up to `capacity` bytes; raised to twice the largest frame if lower,
+    /// which is what guarantees progress.
+    pub fn with_capacity(capacity: usize) -> Decoder {
+        Decoder {
+            buf: vec![0; capacity.max(2 * MAX_FRAME_LEN)].into_boxed_slice(),
+            end: 0,
+            cursor: Cursor::default(),
+            finished: false,
+            stats: DecodeStats::default(),
+        }
+    }
+
+    /// Running totals.
+    pub fn stats(&self) -> &DecodeStats {
+        &self.stats
+    }
+
+    /// Bytes held and not yet decided on.
+    pub fn buffered(&self) -> usize {
+        self.end - self.cursor.start
+    }
+
+    /// Free space to read into, after moving undecided bytes to the front of the buffer.
+    /// Write into it, then [`Decoder::commit`] the number of bytes written.
+    pub fn spare_capacity_mut(&mut self) -> &mut [u8] {
+        if self.cursor.start > 0 {
+            self.buf.copy_within(self.cursor.start..self.end, 0);
+            self.end -= self.cursor.start;
+            self.cursor.start = 0;
+        }
+        &mut self.buf[self.end..]
+    }
+
+    /// Marks `n` bytes written into [`Decoder::spare_capacity_mut`] as received.
+    /// A count beyond the spare capacity is clamped to it.
+    pub fn commit(&mut self, n: usize) {
+        self.end = (self.end + n).min(self.buf.len());
+    }
+
+    /// Copies as much of `bytes` as fits and returns how many were taken. Returns 0 only when
+    /// the buffer is full, in which case [`Decoder::next_event`] has an event to give.
+    pub fn push(&mut self, bytes: &[u8]) -> usize {
+        let spare = self.spare_capacity_mut();
+        let n = spare.len().min(bytes.len());
+        spare[..n].copy_from_slice(&bytes[..n]);
+        self.commit(n);
+        n
+    }
+
+    /// Declares the end of the stream: from now on a candidate that lacks bytes is refused as
+    /// truncated (its bytes are rescanned, so complete frames behind it are still found), and
+    /// the final run of skipped bytes is reported.
+    pub fn finish(&mut self) {
+        self.finished = true;
+    }
+
+    /// The next event from the bytes held, or `None` when more bytes are needed.
+    pub fn next_event(&mut self) -> Option<Event<'_>> {
+        loop {
+            let held = &self.buf[self.cursor.start..self.end];
+            let at = find_sync(held, self.finished);
+            if at > 0 {
+                self.cursor.skip(at, &mut self.stats);
+                continue;
+            }
+            if held.is_empty() || (held.len() < SYNC.len() && !self.finished) {
+                return if self.finished {
+                    self.cursor.take_skip()
+                } else {
+                    None
+                };
+            }
+            // A candidate starts here; report the skipped run before it, so runs end exactly
+            // at sync words whatever the chunking.
+            if self.cursor.pending_skip.is_some() {
+                return self.cursor.take_skip();
+            }
+            let offset = self.cursor.offset;
+            let error = match judge(held, self.finished) {
+                Candidate::NeedMore => return None,
+                Candidate::Bad(error) => error,
+                Candidate::Good(len) => {
+                    let bytes: &[u8] = &self.buf[self.cursor.start..self.cursor.start + len];
+                    match Repr::parse(&Frame::new_unchecked(bytes)) {
+                        Ok(repr) => {
+                            self.cursor.accept(len);
+                            self.stats.frames[repr.kind().index()] += 1;
+                            self.stats.frame_bytes += len as u64;
+                            return Some(Event::Frame { offset, repr });
+                        }
+                        Err(error) => error,
+                    }
+                }
+            };
+            self.stats.corrupt += 1;
+            self.cursor.skip(1, &mut self.stats);
+            return Some(Event::Corrupt { offset, error });
+        }
+    }
+}
+
+/// Judges the candidate at the start of `held` on its header and length alone.
+fn judge(held: &[u8], finished: bool) -> Candidate {
+    let truncated = |expected| {
+        if finished {
+            Candidate::Bad(FrameError::Truncated {
+                expected,
+                got: held.len(),
+            })
+        } else {
+            Candidate::NeedMore
+        }
+    };
+    if held.len() < HEADER_LEN {
+        return truncated(HEADER_LEN);
+    }
+    match check_header(held) {
+        Err(error) => Candidate::Bad(error),
+        Ok(len) if held.len() < len => truncated(len),
+        Ok(len) => Candidate::Good(len),
+    }
+}
+
+enum Candidate {
+    NeedMore,
+    Bad(FrameError),
+    Good(usize),
+}
+
+/// Index of the first possible sync word in `held`: a full match, or the first sync byte as the
+/// very last byte (it may be completed by the next read, unless the stream has ended).
+/// Returns `held.len()` if there is none.
+#[inline]
+fn find_sync(held: &[u8], finished: bool) -> usize {
+    if held.first() == Some(&SYNC[0]) && (held.get(1) == Some(&SYNC[1]) || held.len() == 1) {
+        return if held.len() == 1 && finished { 1 } else { 0 };
+    }
+    let mut from = 0;
+    while let Some(i) = memchr::memchr(SYNC[0], &held[from..]) {
+        let at = from + i;
+        match held.get(at + 1) {
+            Some(&b) if b == SYNC[1] => return at,
+            Some(_) => from = at + 1,
+            None => return if finished { held.len() } else { at },
+        }
+    }
+    held.len()
+}

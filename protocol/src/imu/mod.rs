@@ -1,0 +1,53 @@
+//! The Opal-style IMU access-point protocol (version 1).
+//!
+//! The APDM Opal's own USB and radio formats are not public, so this crate defines the format
+//! spoken between the host and a sensor access point; `docs/imu-protocol.md` is its normative
+//! specification, complete enough to write an encoder from. In short:
+//!
+//! ```text
+//! offset  size  field
+//! 0       2     sync 0xA7 0x4F
+//! 2       1     protocol version (1)
+//! 3       1     frame kind
+//! 4       2     payload length N (u16 LE, bounded per kind, never above 256)
+//! 6       N     payload (little-endian fields)
+//! 6+N     4     CRC-32C (Castagnoli) of bytes 2 .. 6+N, u32 LE
+//! ```
+//!
+//! - [`Frame`] is the checked zero-copy view over one frame's bytes.
+//! - [`Repr`] is the parsed frame; [`Repr::parse`] and [`Repr::emit`] convert.
+//! - [`Decoder`] turns an arbitrary chunked byte stream into [`Event`]s, resynchronising one
+//!   byte after every bad candidate so a frame hidden inside damage is still found.
+
+mod decoder;
+mod error;
+mod field;
+mod frame;
+mod kind;
+mod list;
+mod repr;
+
+pub use decoder::{DecodeStats, Decoder, Event};
+pub use error::{FieldProblem, FrameError};
+pub use frame::{CRC, Frame, check_header, crc32c};
+pub use kind::{Kind, LengthRule};
+pub use list::{List, WireEntry};
+pub use repr::{
+    ApState, ConfigureRepr, DeviceListRepr, IdentityRepr, OutputRate, ReplyCode, ReplyRepr, Repr,
+    SampleRepr, SampleStatus, SensorFlags, SensorInfo, StatusRepr,
+};
+
+/// The two bytes that open every frame.
+pub const SYNC: [u8; 2] = [0xA7, 0x4F];
+/// The protocol version this crate speaks; frames of any other version are rejected.
+pub const VERSION: u8 = 1;
+/// Bytes before the payload: sync (2), version (1), kind (1), length (2).
+pub const HEADER_LEN: usize = 6;
+/// Bytes after the payload: the CRC-32C.
+pub const CRC_LEN: usize = 4;
+/// The largest payload length any frame kind may declare.
+pub const MAX_PAYLOAD_LEN: usize = 256;
+/// The largest possible frame, header and CRC included.
+pub const MAX_FRAME_LEN: usize = HEADER_LEN + MAX_PAYLOAD_LEN + CRC_LEN;
+/// The most sensors one access point serves, so the longest device list or sensor selection.
+pub const MAX_SENSORS: usize = 32;

@@ -1,0 +1,1 @@
+//! The contingency study program: pipeline, session and command-line tools.
