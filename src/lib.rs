@@ -1,1 +1,6 @@
 //! The contingency study program: pipeline, session and command-line tools.
+//!
+//! The binary `contingency` is a thin command-line shell over this library, so every tool can
+//! be tested as a function.
+
+pub mod decode;

@@ -1,1 +1,102 @@
-fn main() {}
+//! The `hw-sim` command line: fake devices for tests, demos and replay.
+
+use clap::{Parser, Subcommand};
+use contingency_protocol::imu::OutputRate;
+use hw_sim::access_point::AccessPoint;
+use hw_sim::faults::ByteCorruptor;
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Simulated hardware of the contingency study, speaking the same bytes as the real devices.
+#[derive(Debug, Parser)]
+#[command(version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Write the byte stream a simulated IMU access point sends during a session.
+    ///
+    /// The stream holds the answers to the host's handshake, then sample frames of every
+    /// sensor at the output rate (sensors lying still: gravity in a random orientation and
+    /// sensor noise) and a status frame every second. Sensor ids are 1201, 1202, ...
+    Capture {
+        /// Where to write the capture (raw bytes, as read from the access point's port).
+        #[arg(long)]
+        out: PathBuf,
+        /// Number of sensors, 1 to 32.
+        #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u16).range(1..=32))]
+        sensors: u16,
+        /// Output rate in Hz: 20, 32, 40, 64, 80, 128, 256, 512, 640 or 1280.
+        #[arg(long, default_value_t = 128, value_parser = parse_rate)]
+        rate: u16,
+        /// Seconds of sync time to stream (whole record ticks: seconds × rate of them).
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        /// Seed of every random choice (orientations, noise, damage).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Probability that a byte is flipped, 0 to 1 (0 = a clean stream).
+        #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
+        corrupt: f64,
+    },
+}
+
+fn parse_rate(text: &str) -> Result<u16, String> {
+    text.parse::<u16>()
+        .ok()
+        .and_then(OutputRate::from_hz)
+        .map(OutputRate::hz)
+        .ok_or_else(|| format!("`{text}` is not an output rate: {}", OutputRate::ALLOWED))
+}
+
+fn parse_probability(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(p) if (0.0..=1.0).contains(&p) => Ok(p),
+        _ => Err(format!("`{text}` is not a probability from 0 to 1")),
+    }
+}
+
+/// Sync time at the start of a simulated capture: 2026-01-01T00:00:00Z in µs.
+const START_US: u64 = 1_767_225_600_000_000;
+
+fn main() -> ExitCode {
+    let Command::Capture {
+        out,
+        sensors,
+        rate,
+        seconds,
+        seed,
+        corrupt,
+    } = Cli::parse().command;
+    let rate = OutputRate::from_hz(rate).expect("checked by the argument parser");
+    let ids: Vec<u16> = (0..sensors).map(|i| 1201 + i).collect();
+    let mut ap = AccessPoint::new(&ids, rate, START_US, seed);
+    let mut bytes = Vec::new();
+    ap.handshake(&mut bytes);
+    let ticks = (seconds.max(0.0) * f64::from(rate.hz())).floor() as u64;
+    for _ in 0..ticks {
+        ap.next_tick(&mut bytes);
+    }
+    let mut corruptor = ByteCorruptor::new(corrupt, seed ^ 0xFA17);
+    corruptor.apply(&mut bytes);
+    let written = std::fs::File::create(&out).and_then(|mut f| f.write_all(&bytes));
+    match written {
+        Ok(()) => {
+            eprintln!(
+                "wrote {} bytes to {} ({} damaged)",
+                bytes.len(),
+                out.display(),
+                corruptor.hits()
+            );
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: cannot write {}: {e}", out.display());
+            ExitCode::from(2)
+        }
+    }
+}

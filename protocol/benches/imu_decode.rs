@@ -1,1 +1,73 @@
-fn main() {}
+//! Decode throughput of the IMU stream decoder over a stream of sample frames, against the
+//! `crc` crate alone over the same bytes. Figures are recorded in `BENCHMARKS.md`.
+//!
+//! `cargo bench -p contingency-protocol --bench imu_decode`
+
+use contingency_protocol::imu::{CRC, Decoder, Event, Repr, SampleRepr, SampleStatus};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use std::hint::black_box;
+
+/// 170 000 sample frames of 62 bytes: 10.5 MB, four sensors interleaved at 128 Hz.
+const FRAMES: u32 = 170_000;
+
+fn stream() -> Vec<u8> {
+    let mut out = Vec::with_capacity(FRAMES as usize * 62);
+    let mut buf = [0u8; 62];
+    for i in 0..FRAMES {
+        let wobble = (i % 97) as f32 * 0.01;
+        let repr = Repr::Sample(SampleRepr {
+            sensor_id: 1201 + (i % 4) as u16,
+            status: SampleStatus::empty(),
+            counter: i / 4,
+            timestamp_us: 1_700_000_000_000_000 + u64::from(i / 4) * 1_000_000 / 128,
+            accel: [0.1 + wobble, -9.81 + wobble, 0.3],
+            gyro: [wobble, 0.02, -0.01],
+            mag: [21.0, -4.0, 40.0 + wobble],
+        });
+        let n = repr.emit(&mut buf).expect("emit a sample");
+        out.extend_from_slice(&buf[..n]);
+    }
+    out
+}
+
+fn decode(stream: &[u8], decoder: &mut Decoder) -> u64 {
+    let mut frames = 0u64;
+    for chunk in stream.chunks(4096) {
+        decoder.feed(chunk, |event| {
+            if let Event::Frame { repr, .. } = event {
+                black_box(&repr);
+                frames += 1;
+            }
+        });
+    }
+    frames
+}
+
+fn bench(c: &mut Criterion) {
+    let stream = stream();
+    let mut group = c.benchmark_group("imu_stream_10MB");
+    group.throughput(Throughput::Bytes(stream.len() as u64));
+    group.sample_size(30);
+    group.bench_function("decoder", |b| {
+        b.iter(|| {
+            let mut decoder = Decoder::new();
+            assert_eq!(decode(black_box(&stream), &mut decoder), u64::from(FRAMES));
+        })
+    });
+    group.bench_function("crc_whole_stream", |b| {
+        b.iter(|| CRC.checksum(black_box(&stream)))
+    });
+    group.bench_function("crc_per_frame", |b| {
+        b.iter(|| {
+            let mut acc = 0u32;
+            for frame in black_box(&stream).chunks_exact(62) {
+                acc ^= CRC.checksum(&frame[2..58]);
+            }
+            acc
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

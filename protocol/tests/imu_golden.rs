@@ -9,7 +9,9 @@ use contingency_protocol::imu::{
 use std::path::PathBuf;
 
 fn fixture(name: &str) -> Vec<u8> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../fixtures/imu").join(name);
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../fixtures/imu")
+        .join(name);
     std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
@@ -137,28 +139,19 @@ fn decode_chunked(stream: &[u8], chunk: usize) -> (Vec<(u64, Vec<u8>)>, Vec<Stri
     let mut decoder = Decoder::new();
     let mut frames = Vec::new();
     let mut others = Vec::new();
-    let mut drain = |decoder: &mut Decoder| {
-        while let Some(event) = decoder.next_event() {
-            match event {
-                Event::Frame { offset, repr } => {
-                    let mut out = vec![0u8; repr.buffer_len()];
-                    repr.emit(&mut out).expect("emit a parsed frame");
-                    frames.push((offset, out));
-                }
-                other => others.push(format!("{other:?}")),
-            }
+    let mut on_event = |event: Event<'_>| match event {
+        Event::Frame { offset, repr } => {
+            let mut out = vec![0u8; repr.buffer_len()];
+            repr.emit(&mut out).expect("emit a parsed frame");
+            frames.push((offset, out));
         }
+        other => others.push(format!("{other:?}")),
     };
     for piece in stream.chunks(chunk) {
-        let mut rest = piece;
-        while !rest.is_empty() {
-            let n = decoder.push(rest);
-            rest = &rest[n..];
-            drain(&mut decoder);
-        }
+        decoder.feed(piece, &mut on_event);
     }
     decoder.finish();
-    drain(&mut decoder);
+    decoder.drain(&mut on_event);
     (frames, others)
 }
 
@@ -171,7 +164,11 @@ fn every_chunk_size_from_one_to_the_stream_length_gives_the_same_frames() {
     let rebuilt: Vec<u8> = whole.iter().flat_map(|(_, b)| b.clone()).collect();
     assert_eq!(rebuilt, stream);
     for chunk in 1..=stream.len() {
-        assert_eq!(decode_chunked(&stream, chunk), (whole.clone(), vec![]), "chunk {chunk}");
+        assert_eq!(
+            decode_chunked(&stream, chunk),
+            (whole.clone(), vec![]),
+            "chunk {chunk}"
+        );
     }
 }
 
@@ -190,7 +187,10 @@ fn a_frame_inside_a_refused_candidate_is_found() {
         assert_eq!(offsets, vec![26, 38, 100], "chunk {chunk}");
         assert_eq!(frames[0].1, identify);
         assert_eq!(events.len(), 2, "chunk {chunk}: {events:?}");
-        assert!(events[0].starts_with("Corrupt { offset: 0, error: BadCrc"), "{events:?}");
+        assert!(
+            events[0].starts_with("Corrupt { offset: 0, error: BadCrc"),
+            "{events:?}"
+        );
         assert_eq!(events[1], "Skipped { offset: 0, len: 26 }");
     }
 }
@@ -225,7 +225,10 @@ fn a_truncated_stream_reports_the_truncation_at_the_end() {
             }
         })
     );
-    assert_eq!(decoder.next_event(), Some(Event::Skipped { offset: 0, len: 40 }));
+    assert_eq!(
+        decoder.next_event(),
+        Some(Event::Skipped { offset: 0, len: 40 })
+    );
     assert_eq!(decoder.next_event(), None);
     assert_eq!(decoder.stats().skipped_bytes, 40);
 }

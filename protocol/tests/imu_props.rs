@@ -57,7 +57,13 @@ fn rate() -> impl Strategy<Value = OutputRate> {
 }
 
 fn command_kind() -> impl Strategy<Value = Kind> {
-    prop::sample::select(Kind::ALL.iter().copied().filter(|k| k.is_command()).collect::<Vec<_>>())
+    prop::sample::select(
+        Kind::ALL
+            .iter()
+            .copied()
+            .filter(|k| k.is_command())
+            .collect::<Vec<_>>(),
+    )
 }
 
 fn sensor_info() -> impl Strategy<Value = SensorInfo> {
@@ -81,7 +87,15 @@ fn plain(repr: Repr<'static>) -> Owned {
 
 /// Any valid frame of any kind.
 fn frame() -> impl Strategy<Value = Owned> {
-    let sample = (any::<u16>(), any::<u16>(), any::<u32>(), any::<u64>(), vec3(), vec3(), vec3())
+    let sample = (
+        any::<u16>(),
+        any::<u16>(),
+        any::<u32>(),
+        any::<u64>(),
+        vec3(),
+        vec3(),
+        vec3(),
+    )
         .prop_map(|(sensor_id, s, counter, timestamp_us, accel, gyro, mag)| {
             plain(Repr::Sample(SampleRepr {
                 sensor_id,
@@ -93,49 +107,67 @@ fn frame() -> impl Strategy<Value = Owned> {
                 mag,
             }))
         });
-    let status = (any::<u64>(), any::<bool>(), any::<u8>(), prop::option::of(rate()), any::<u32>())
+    let status = (
+        any::<u64>(),
+        any::<bool>(),
+        any::<u8>(),
+        prop::option::of(rate()),
+        any::<u32>(),
+    )
         .prop_map(|(ap_time_us, streaming, online, rate, dropped)| {
             plain(Repr::Status(StatusRepr {
                 ap_time_us,
-                state: if streaming { ApState::Streaming } else { ApState::Idle },
+                state: if streaming {
+                    ApState::Streaming
+                } else {
+                    ApState::Idle
+                },
                 sensors_online: online,
                 rate,
                 dropped_records: dropped,
             }))
         });
-    let codes = vec![
-        ReplyCode::Ack,
-        ReplyCode::BadState,
-        ReplyCode::UnknownSensor,
-        ReplyCode::UnsupportedRate,
-        ReplyCode::Busy,
-    ];
-    let reply = (any::<u16>(), command_kind(), prop::sample::select(codes)).prop_map(
-        |(seq, command, code)| plain(Repr::Reply(ReplyRepr { seq, command, code })),
-    );
-    let identity = (any::<u16>(), any::<u8>(), any::<[u8; 3]>(), any::<u32>(), 1u8..=32).prop_map(
-        |(seq, protocol_version, firmware, serial_number, max_sensors)| {
-            plain(Repr::Identity(IdentityRepr {
-                seq,
-                protocol_version,
-                firmware,
-                serial_number,
-                max_sensors,
-            }))
-        },
-    );
-    let device_list = (any::<u16>(), prop::collection::vec(sensor_info(), 0..=32)).prop_map(
-        |(seq, infos)| Owned {
-            repr: Repr::DeviceList(DeviceListRepr {
-                seq,
-                sensors: List::Items(&[]),
-            }),
-            infos,
-            ids: vec![],
-        },
-    );
-    let configure = (any::<u16>(), rate(), prop::collection::vec(any::<u16>(), 1..=32)).prop_map(
-        |(seq, rate, ids)| Owned {
+    let reply = (
+        any::<u16>(),
+        command_kind(),
+        prop::sample::select(ReplyCode::ALL.to_vec()),
+    )
+        .prop_map(|(seq, command, code)| plain(Repr::Reply(ReplyRepr { seq, command, code })));
+    let identity = (
+        any::<u16>(),
+        any::<u8>(),
+        any::<[u8; 3]>(),
+        any::<u32>(),
+        1u8..=32,
+    )
+        .prop_map(
+            |(seq, protocol_version, firmware, serial_number, max_sensors)| {
+                plain(Repr::Identity(IdentityRepr {
+                    seq,
+                    protocol_version,
+                    firmware,
+                    serial_number,
+                    max_sensors,
+                }))
+            },
+        );
+    let device_list =
+        (any::<u16>(), prop::collection::vec(sensor_info(), 0..=32)).prop_map(|(seq, infos)| {
+            Owned {
+                repr: Repr::DeviceList(DeviceListRepr {
+                    seq,
+                    sensors: List::Items(&[]),
+                }),
+                infos,
+                ids: vec![],
+            }
+        });
+    let configure = (
+        any::<u16>(),
+        rate(),
+        prop::collection::vec(any::<u16>(), 1..=32),
+    )
+        .prop_map(|(seq, rate, ids)| Owned {
             repr: Repr::Configure(ConfigureRepr {
                 seq,
                 rate,
@@ -143,8 +175,7 @@ fn frame() -> impl Strategy<Value = Owned> {
             }),
             infos: vec![],
             ids,
-        },
-    );
+        });
     let seq_only = (any::<u16>(), 0..4u8).prop_map(|(seq, which)| {
         plain(match which {
             0 => Repr::Identify { seq },
@@ -153,8 +184,8 @@ fn frame() -> impl Strategy<Value = Owned> {
             _ => Repr::Stop { seq },
         })
     });
-    let time_sync =
-        (any::<u16>(), any::<u64>()).prop_map(|(seq, time_us)| plain(Repr::TimeSync { seq, time_us }));
+    let time_sync = (any::<u16>(), any::<u64>())
+        .prop_map(|(seq, time_us)| plain(Repr::TimeSync { seq, time_us }));
     prop_oneof![
         6 => sample,
         1 => status,
@@ -254,13 +285,11 @@ proptest! {
 
         let mut decoder = Decoder::with_capacity(0);
         let mut decoded: Vec<Vec<u8>> = Vec::new();
-        let mut drain = |decoder: &mut Decoder| {
-            while let Some(event) = decoder.next_event() {
-                if let Event::Frame { repr, .. } = event {
-                    let mut out = vec![0u8; repr.buffer_len()];
-                    repr.emit(&mut out).expect("emit a parsed frame");
-                    decoded.push(out);
-                }
+        let mut on_event = |event: Event<'_>| {
+            if let Event::Frame { repr, .. } = event {
+                let mut out = vec![0u8; repr.buffer_len()];
+                repr.emit(&mut out).expect("emit a parsed frame");
+                decoded.push(out);
             }
         };
         let mut rest = &stream[..];
@@ -268,31 +297,24 @@ proptest! {
         while !rest.is_empty() {
             let size = chunks[turn % chunks.len()].min(rest.len());
             turn += 1;
-            let mut piece = &rest[..size];
+            decoder.feed(&rest[..size], &mut on_event);
             rest = &rest[size..];
-            while !piece.is_empty() {
-                let n = decoder.push(piece);
-                piece = &piece[n..];
-                drain(&mut decoder);
-            }
         }
         decoder.finish();
-        drain(&mut decoder);
+        decoder.drain(&mut on_event);
 
         // Match decoded frames in order against the sent ones.
+        let mut matched = vec![false; sent.len()];
         let mut next = 0;
         for frame in &decoded {
             let found = sent[next..].iter().position(|s| s == frame);
             prop_assert!(found.is_some(), "a frame that was not sent (or out of order) was accepted");
             let j = next + found.unwrap_or_default();
-            for k in next..j {
-                prop_assert!(touched[k], "untouched frame {} was lost", k);
-            }
+            matched[j] = true;
             next = j + 1;
         }
-        for k in next..sent.len() {
-            prop_assert!(touched[k], "untouched frame {} was lost", k);
-        }
+        let lost: Vec<usize> = (0..sent.len()).filter(|&k| !touched[k] && !matched[k]).collect();
+        prop_assert!(lost.is_empty(), "untouched frames lost: {:?}", lost);
         let stats = decoder.stats();
         prop_assert_eq!(stats.frame_bytes + stats.skipped_bytes, stream.len() as u64);
         prop_assert_eq!(stats.total_frames(), decoded.len() as u64);

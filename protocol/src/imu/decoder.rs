@@ -181,6 +181,22 @@ impl Decoder {
         n
     }
 
+    /// Feeds all of `bytes`, handing every event to `on_event` as it comes.
+    pub fn feed(&mut self, mut bytes: &[u8], mut on_event: impl FnMut(Event<'_>)) {
+        while !bytes.is_empty() {
+            let n = self.push(bytes);
+            bytes = &bytes[n..];
+            self.drain(&mut on_event);
+        }
+    }
+
+    /// Hands every event the bytes held can give to `on_event`.
+    pub fn drain(&mut self, mut on_event: impl FnMut(Event<'_>)) {
+        while let Some(event) = self.next_event() {
+            on_event(event);
+        }
+    }
+
     /// Declares the end of the stream: from now on a candidate that lacks bytes is refused as
     /// truncated (its bytes are rescanned, so complete frames behind it are still found), and
     /// the final run of skipped bytes is reported.

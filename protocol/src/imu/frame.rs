@@ -10,7 +10,8 @@ use super::{HEADER_LEN, SYNC, VERSION};
 /// 0xE3069283 over the ASCII bytes `123456789`. Chosen over the IEEE CRC-32 because it keeps
 /// Hamming distance 6 up to 5243 data bits, beyond our longest frame. The slice-by-16 table
 /// is the fastest software form the `crc` crate offers.
-pub const CRC: crc::Crc<u32, crc::Table<16>> = crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISCSI);
+pub const CRC: crc::Crc<u32, crc::Table<16>> =
+    crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISCSI);
 
 /// The CRC-32C of `bytes`.
 pub fn crc32c(bytes: &[u8]) -> u32 {
@@ -108,7 +109,10 @@ impl<T: AsRef<[u8]>> Frame<T> {
 
     /// The declared payload length.
     pub fn payload_len(&self) -> usize {
-        usize::from(u16::from_le_bytes(read(self.buffer.as_ref(), field::LENGTH)))
+        usize::from(u16::from_le_bytes(read(
+            self.buffer.as_ref(),
+            field::LENGTH,
+        )))
     }
 
     /// Header, payload and CRC: the bytes this frame occupies.
@@ -185,7 +189,10 @@ mod tests {
     fn header_errors_name_what_was_expected_and_what_came() {
         assert_eq!(
             check_header(&[0xA7, 0x4F, 1]),
-            Err(FrameError::Truncated { expected: 6, got: 3 })
+            Err(FrameError::Truncated {
+                expected: 6,
+                got: 3
+            })
         );
         assert_eq!(
             check_header(&[0xA7, 0x00, 1, 1, 52, 0]),
@@ -196,7 +203,10 @@ mod tests {
         );
         assert_eq!(
             check_header(&[0xA7, 0x4F, 2, 1, 52, 0]),
-            Err(FrameError::UnsupportedVersion { expected: 1, got: 2 })
+            Err(FrameError::UnsupportedVersion {
+                expected: 1,
+                got: 2
+            })
         );
         assert_eq!(
             check_header(&[0xA7, 0x4F, 1, 0x7F, 52, 0]),

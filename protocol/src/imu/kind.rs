@@ -142,7 +142,7 @@ impl Kind {
 
 impl fmt::Display for Kind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+        f.pad(self.name())
     }
 }
 
@@ -176,9 +176,7 @@ impl LengthRule {
                 min,
                 max,
             } => {
-                len >= base + entry * min
-                    && len <= base + entry * max
-                    && (len - base) % entry == 0
+                len >= base + entry * min && len <= base + entry * max && (len - base) % entry == 0
             }
         }
     }
@@ -208,7 +206,9 @@ mod tests {
             assert_eq!(Kind::from_code(kind.code()), Some(*kind));
             assert_eq!(kind.index(), i);
         }
-        let known = (0..=255u8).filter(|c| Kind::from_code(*c).is_some()).count();
+        let known = (0..=255u8)
+            .filter(|c| Kind::from_code(*c).is_some())
+            .count();
         assert_eq!(known, Kind::ALL.len());
     }
 

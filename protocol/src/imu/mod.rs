@@ -34,7 +34,7 @@ pub use kind::{Kind, LengthRule};
 pub use list::{List, WireEntry};
 pub use repr::{
     ApState, ConfigureRepr, DeviceListRepr, IdentityRepr, OutputRate, ReplyCode, ReplyRepr, Repr,
-    SampleRepr, SampleStatus, SensorFlags, SensorInfo, StatusRepr,
+    SampleRepr, SampleStatus, SensorFlags, SensorInfo, StatusRepr, flag_names,
 };
 
 /// The two bytes that open every frame.

@@ -59,9 +59,9 @@ impl<'a> Repr<'a> {
     /// Parses a checked frame, verifying its CRC first.
     pub fn parse(frame: &Frame<&'a [u8]>) -> Result<Repr<'a>, FrameError> {
         frame.check_crc()?;
-        let kind = frame
-            .kind()
-            .ok_or(FrameError::UnknownKind { got: frame.kind_code() })?;
+        let kind = frame.kind().ok_or(FrameError::UnknownKind {
+            got: frame.kind_code(),
+        })?;
         Repr::parse_payload(kind, frame.payload_slice())
     }
 
@@ -192,17 +192,11 @@ fn invalid(kind: Kind, field: &'static str, problem: FieldProblem) -> FrameError
     }
 }
 
-fn vec3(p: &[u8], at: Field, kind: Kind, name: &'static str) -> Result<[f32; 3], FrameError> {
-    let mut out = [0f32; 3];
-    for (i, v) in out.iter_mut().enumerate() {
-        let start = at.start + 4 * i;
-        *v = f32::from_le_bytes(read(p, start..start + 4));
-    }
-    if out.iter().all(|v| v.is_finite()) {
-        Ok(out)
-    } else {
-        Err(invalid(kind, name, FieldProblem::NotFinite))
-    }
+/// Reads three little-endian `f32` starting at `at.start`.
+#[inline(always)]
+fn vec3(p: &[u8], at: Field) -> [f32; 3] {
+    let s = at.start;
+    [0, 4, 8].map(|i| f32::from_le_bytes(read(p, s + i..s + i + 4)))
 }
 
 fn write_vec3(p: &mut [u8], at: Field, v: [f32; 3]) {
@@ -244,18 +238,34 @@ bitflags::bitflags! {
     }
 }
 
+/// The names of the flags set in `flags`, in the lower-case spelling of the specification.
+/// Reserved bits have no name and are left out.
+pub fn flag_names<F: bitflags::Flags>(flags: &F) -> impl Iterator<Item = String> + '_ {
+    flags
+        .iter_names()
+        .map(|(name, _)| name.to_ascii_lowercase())
+}
+
 #[cfg(feature = "serde")]
-mod flag_names {
-    //! Flags serialise as lists of lower-case names, the spelling the specification uses.
-    use super::{SampleStatus, SensorFlags};
+mod serde_names {
+    //! Flags serialise as lists of names, enumerations as their names.
+    use super::{ApState, ReplyCode, SampleStatus, SensorFlags, flag_names};
     use serde::{Serialize, Serializer};
 
     fn names<F: bitflags::Flags, S: Serializer>(flags: &F, s: S) -> Result<S::Ok, S::Error> {
-        s.collect_seq(
-            flags
-                .iter_names()
-                .map(|(name, _)| name.to_ascii_lowercase()),
-        )
+        s.collect_seq(flag_names(flags))
+    }
+
+    impl Serialize for ApState {
+        fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            s.serialize_str(self.name())
+        }
+    }
+
+    impl Serialize for ReplyCode {
+        fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+            s.serialize_str(self.name())
+        }
     }
 
     impl Serialize for SampleStatus {
@@ -292,16 +302,27 @@ pub struct SampleRepr {
 }
 
 impl SampleRepr {
+    #[inline]
     fn parse(p: &[u8]) -> Result<SampleRepr, FrameError> {
         use field::sample as f;
+        let (accel, gyro, mag) = (vec3(p, f::ACCEL), vec3(p, f::GYRO), vec3(p, f::MAG));
+        // One branch for the nine floats on the way of every sample; names only on failure.
+        if !accel.iter().chain(&gyro).chain(&mag).all(|x| x.is_finite()) {
+            let named = [("accel", accel), ("gyro", gyro), ("mag", mag)];
+            let field = named
+                .iter()
+                .find(|(_, v)| !v.iter().all(|x| x.is_finite()))
+                .map_or("accel", |(name, _)| *name);
+            return Err(invalid(Kind::Sample, field, FieldProblem::NotFinite));
+        }
         Ok(SampleRepr {
             sensor_id: u16::from_le_bytes(read(p, f::SENSOR_ID)),
             status: SampleStatus::from_bits_retain(u16::from_le_bytes(read(p, f::STATUS))),
             counter: u32::from_le_bytes(read(p, f::COUNTER)),
             timestamp_us: u64::from_le_bytes(read(p, f::TIMESTAMP)),
-            accel: vec3(p, f::ACCEL, Kind::Sample, "accel")?,
-            gyro: vec3(p, f::GYRO, Kind::Sample, "gyro")?,
-            mag: vec3(p, f::MAG, Kind::Sample, "mag")?,
+            accel,
+            gyro,
+            mag,
         })
     }
 
@@ -392,13 +413,21 @@ impl serde::Serialize for OutputRate {
 
 /// What the access point is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum ApState {
     /// Not streaming.
     Idle = 0,
     /// Streaming sample frames.
     Streaming = 1,
+}
+
+impl ApState {
+    /// The name the specification and the JSON output use.
+    pub const fn name(self) -> &'static str {
+        match self {
+            ApState::Idle => "idle",
+            ApState::Streaming => "streaming",
+        }
+    }
 }
 
 /// The access point's heartbeat, sent once a second in every state.
@@ -461,8 +490,6 @@ impl StatusRepr {
 
 /// The outcome of a command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum ReplyCode {
     /// Done.
     Ack = 0,
@@ -477,7 +504,19 @@ pub enum ReplyCode {
 }
 
 impl ReplyCode {
-    const ALL: [ReplyCode; 5] = [
+    /// The name the specification and the JSON output use.
+    pub const fn name(self) -> &'static str {
+        match self {
+            ReplyCode::Ack => "ack",
+            ReplyCode::BadState => "bad_state",
+            ReplyCode::UnknownSensor => "unknown_sensor",
+            ReplyCode::UnsupportedRate => "unsupported_rate",
+            ReplyCode::Busy => "busy",
+        }
+    }
+
+    /// Every code, in wire order.
+    pub const ALL: [ReplyCode; 5] = [
         ReplyCode::Ack,
         ReplyCode::BadState,
         ReplyCode::UnknownSensor,
@@ -662,7 +701,10 @@ impl<'a> DeviceListRepr<'a> {
                 },
             ));
         }
-        Ok(DeviceListRepr { seq: seq(p), sensors })
+        Ok(DeviceListRepr {
+            seq: seq(p),
+            sensors,
+        })
     }
 
     fn emit(&self, p: &mut [u8]) {

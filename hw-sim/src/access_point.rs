@@ -1,0 +1,160 @@
+//! The byte stream of a simulated IMU access point (docs/imu-protocol.md).
+
+use contingency_protocol::imu::{
+    ApState, DeviceListRepr, IdentityRepr, Kind, List, MAX_FRAME_LEN, OutputRate, ReplyCode,
+    ReplyRepr, Repr, SampleRepr, SampleStatus, SensorFlags, SensorInfo, StatusRepr,
+};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal, UnitSphere};
+
+/// Standard gravity, m/s².
+pub const GRAVITY: f32 = 9.806_65;
+
+/// A sensor lying still: gravity in a fixed orientation plus white sensor noise.
+#[derive(Debug, Clone)]
+struct StillSensor {
+    id: u16,
+    gravity: [f32; 3],
+    field: [f32; 3],
+}
+
+/// A simulated access point streaming still sensors: sample frames of every sensor per record
+/// tick at the output rate, a status frame every second of sync time.
+#[derive(Debug)]
+pub struct AccessPoint {
+    sensors: Vec<StillSensor>,
+    rate: OutputRate,
+    t0_us: u64,
+    tick: u64,
+    next_status_us: u64,
+    rng: ChaCha8Rng,
+    accel_noise: Normal<f32>,
+    gyro_noise: Normal<f32>,
+}
+
+/// Noise of a resting sensor: accelerometer 0.05 m/s², gyroscope 0.01 rad/s, per axis (sd).
+const ACCEL_NOISE_SD: f32 = 0.05;
+const GYRO_NOISE_SD: f32 = 0.01;
+
+impl AccessPoint {
+    /// An access point with sensors `ids` at `rate`, whose sync clock reads `t0_us` at start;
+    /// orientations and noise come from `seed`.
+    pub fn new(ids: &[u16], rate: OutputRate, t0_us: u64, seed: u64) -> AccessPoint {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let sensors = ids
+            .iter()
+            .map(|&id| {
+                let g: [f32; 3] = UnitSphere.sample(&mut rng);
+                StillSensor {
+                    id,
+                    gravity: g.map(|x| x * GRAVITY),
+                    field: [21.0, -4.5, 40.0],
+                }
+            })
+            .collect();
+        AccessPoint {
+            sensors,
+            rate,
+            t0_us,
+            tick: 0,
+            next_status_us: t0_us,
+            rng,
+            accel_noise: Normal::new(0.0, ACCEL_NOISE_SD).expect("valid sd"),
+            gyro_noise: Normal::new(0.0, GYRO_NOISE_SD).expect("valid sd"),
+        }
+    }
+
+    /// The answers to a host's handshake (identify, list sensors, configure, time sync,
+    /// start, with sequence numbers 1 to 5), as the access point would send them.
+    pub fn handshake(&self, out: &mut Vec<u8>) {
+        let infos: Vec<SensorInfo> = self
+            .sensors
+            .iter()
+            .map(|s| SensorInfo {
+                sensor_id: s.id,
+                flags: SensorFlags::ONLINE | SensorFlags::STREAMING,
+                battery_pct: 90,
+                rssi_dbm: -50,
+            })
+            .collect();
+        let max_sensors = u8::try_from(self.sensors.len().max(6)).unwrap_or(u8::MAX);
+        emit(
+            out,
+            &Repr::Identity(IdentityRepr {
+                seq: 1,
+                protocol_version: 1,
+                firmware: [1, 0, 0],
+                serial_number: 0x5100_0001,
+                max_sensors,
+            }),
+        );
+        emit(
+            out,
+            &Repr::DeviceList(DeviceListRepr {
+                seq: 2,
+                sensors: List::Items(&infos),
+            }),
+        );
+        for (seq, command) in [(3, Kind::Configure), (4, Kind::TimeSync), (5, Kind::Start)] {
+            emit(
+                out,
+                &Repr::Reply(ReplyRepr {
+                    seq,
+                    command,
+                    code: ReplyCode::Ack,
+                }),
+            );
+        }
+    }
+
+    /// Appends the frames of the next record tick (a status frame first when a second of
+    /// sync time has passed) and returns the tick's sync time.
+    pub fn next_tick(&mut self, out: &mut Vec<u8>) -> u64 {
+        let t = self.t0_us + self.tick * 1_000_000 / u64::from(self.rate.hz());
+        if t >= self.next_status_us {
+            emit(
+                out,
+                &Repr::Status(StatusRepr {
+                    ap_time_us: t,
+                    state: ApState::Streaming,
+                    sensors_online: u8::try_from(self.sensors.len()).unwrap_or(u8::MAX),
+                    rate: Some(self.rate),
+                    dropped_records: 0,
+                }),
+            );
+            self.next_status_us += 1_000_000;
+        }
+        let counter = u32::try_from(self.tick % (1 << 32)).unwrap_or_default();
+        for i in 0..self.sensors.len() {
+            let s = &self.sensors[i];
+            let (id, gravity, field) = (s.id, s.gravity, s.field);
+            let accel = gravity.map(|g| g + self.accel_noise.sample(&mut self.rng));
+            let gyro = [0.0f32; 3].map(|_| self.gyro_noise.sample(&mut self.rng));
+            let mag = field.map(|m| m + self.rng.random_range(-0.5..0.5f32));
+            emit(
+                out,
+                &Repr::Sample(SampleRepr {
+                    sensor_id: id,
+                    status: SampleStatus::empty(),
+                    counter,
+                    timestamp_us: t,
+                    accel,
+                    gyro,
+                    mag,
+                }),
+            );
+        }
+        self.tick += 1;
+        t
+    }
+}
+
+/// Appends one frame; the access point only builds frames its own kinds allow.
+fn emit(out: &mut Vec<u8>, repr: &Repr<'_>) {
+    let mut buf = [0u8; MAX_FRAME_LEN];
+    match repr.emit(&mut buf) {
+        Ok(n) => out.extend_from_slice(&buf[..n]),
+        Err(e) => unreachable!("the simulator built an invalid {} frame: {e}", repr.kind()),
+    }
+}

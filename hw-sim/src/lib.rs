@@ -1,0 +1,9 @@
+//! Fake devices of the contingency study that speak the real bytes.
+//!
+//! - [`access_point`]: the byte stream a simulated IMU access point sends.
+//! - [`faults`]: seeded damage to a byte stream, so a test can replay the same faults.
+//!
+//! All randomness comes from seeded ChaCha8 streams, so the same seed gives the same bytes.
+
+pub mod access_point;
+pub mod faults;
