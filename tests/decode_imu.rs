@@ -62,7 +62,7 @@ fn a_damaged_capture_is_decoded_to_its_end_with_the_damage_counted() {
     );
     assert_eq!(summary["frames"]["reply"], 2);
     assert_eq!(summary["corrupt"], 1);
-    assert_eq!(summary["skipped_bytes"], 5 + 62);
+    assert_eq!(summary["skipped_bytes"], 5 + 68);
     let stderr = String::from_utf8(out.stderr).unwrap();
     assert!(
         stderr.contains("offset 138: corrupt candidate: CRC mismatch"),

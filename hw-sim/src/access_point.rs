@@ -36,6 +36,10 @@ pub struct AccessPoint {
 /// Noise of a resting sensor: accelerometer 0.05 m/s², gyroscope 0.01 rad/s, per axis (sd).
 const ACCEL_NOISE_SD: f32 = 0.05;
 const GYRO_NOISE_SD: f32 = 0.01;
+/// A sensor strapped to a leg sits near skin temperature.
+const SKIN_TEMPERATURE_CDEG: i16 = 3300;
+/// Radio and buffering delay of a record, as an unbuffered Opal stream reports (about 30 ms).
+const RADIO_LATENCY_US: u32 = 30_000;
 
 impl AccessPoint {
     /// An access point with sensors `ids` at `rate`, whose sync clock reads `t0_us` at start;
@@ -142,6 +146,8 @@ impl AccessPoint {
                     accel,
                     gyro,
                     mag,
+                    temperature_cdeg: SKIN_TEMPERATURE_CDEG,
+                    latency_us: RADIO_LATENCY_US,
                 }),
             );
         }

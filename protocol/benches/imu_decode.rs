@@ -7,12 +7,12 @@ use contingency_protocol::imu::{CRC, Decoder, Event, Repr, SampleRepr, SampleSta
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 
-/// 170 000 sample frames of 62 bytes: 10.5 MB, four sensors interleaved at 128 Hz.
+/// 170 000 sample frames of 68 bytes: 11.6 MB, four sensors interleaved at 128 Hz.
 const FRAMES: u32 = 170_000;
 
 fn stream() -> Vec<u8> {
-    let mut out = Vec::with_capacity(FRAMES as usize * 62);
-    let mut buf = [0u8; 62];
+    let mut out = Vec::with_capacity(FRAMES as usize * 68);
+    let mut buf = [0u8; 68];
     for i in 0..FRAMES {
         let wobble = (i % 97) as f32 * 0.01;
         let repr = Repr::Sample(SampleRepr {
@@ -23,6 +23,8 @@ fn stream() -> Vec<u8> {
             accel: [0.1 + wobble, -9.81 + wobble, 0.3],
             gyro: [wobble, 0.02, -0.01],
             mag: [21.0, -4.0, 40.0 + wobble],
+            temperature_cdeg: 3300,
+            latency_us: 2500,
         });
         let n = repr.emit(&mut buf).expect("emit a sample");
         out.extend_from_slice(&buf[..n]);
@@ -60,8 +62,8 @@ fn bench(c: &mut Criterion) {
     group.bench_function("crc_per_frame", |b| {
         b.iter(|| {
             let mut acc = 0u32;
-            for frame in black_box(&stream).chunks_exact(62) {
-                acc ^= CRC.checksum(&frame[2..58]);
+            for frame in black_box(&stream).chunks_exact(68) {
+                acc ^= CRC.checksum(&frame[..64]);
             }
             acc
         })

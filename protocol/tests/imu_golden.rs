@@ -87,6 +87,8 @@ fn examples() -> Vec<(&'static str, Repr<'static>)> {
                 accel: [0.25, -9.8125, 1.5],
                 gyro: [0.125, -0.0625, 2.0],
                 mag: [21.5, -4.25, 40.0],
+                temperature_cdeg: 3312,
+                latency_us: 2750,
             }),
         ),
         (
@@ -184,7 +186,7 @@ fn a_frame_inside_a_refused_candidate_is_found() {
     for chunk in 1..=stream.len() {
         let (frames, events) = decode_chunked(&stream, chunk);
         let offsets: Vec<u64> = frames.iter().map(|(o, _)| *o).collect();
-        assert_eq!(offsets, vec![26, 38, 100], "chunk {chunk}");
+        assert_eq!(offsets, vec![26, 38, 106], "chunk {chunk}");
         assert_eq!(frames[0].1, identify);
         assert_eq!(events.len(), 2, "chunk {chunk}: {events:?}");
         assert!(
@@ -220,7 +222,7 @@ fn a_truncated_stream_reports_the_truncation_at_the_end() {
         Some(Event::Corrupt {
             offset: 0,
             error: FrameError::Truncated {
-                expected: 62,
+                expected: 68,
                 got: 40
             }
         })
@@ -231,4 +233,31 @@ fn a_truncated_stream_reports_the_truncation_at_the_end() {
     );
     assert_eq!(decoder.next_event(), None);
     assert_eq!(decoder.stats().skipped_bytes, 40);
+}
+
+#[test]
+fn the_specifications_worked_examples_are_the_golden_frames() {
+    let spec_path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../docs/imu-protocol.md");
+    let spec = std::fs::read_to_string(spec_path).expect("read the specification");
+    let start = spec.find("## 6. Worked examples").expect("section 6");
+    let end = spec
+        .find("### A refused candidate")
+        .expect("end of the examples");
+    let blocks: Vec<Vec<u8>> = spec[start..end]
+        .split("```")
+        .skip(1)
+        .step_by(2)
+        .map(|block| {
+            block
+                .split(|c: char| c.is_whitespace() || c == '|')
+                .filter(|t| !t.is_empty())
+                .map(|t| u8::from_str_radix(t, 16).unwrap_or_else(|_| panic!("hex byte {t:?}")))
+                .collect()
+        })
+        .collect();
+    let names: Vec<&str> = examples().iter().map(|(name, _)| *name).collect();
+    assert_eq!(blocks.len(), names.len());
+    for (block, name) in blocks.iter().zip(names) {
+        assert_eq!(*block, fixture(&format!("{name}.bin")), "{name}");
+    }
 }

@@ -88,25 +88,25 @@ fn plain(repr: Repr<'static>) -> Owned {
 /// Any valid frame of any kind.
 fn frame() -> impl Strategy<Value = Owned> {
     let sample = (
-        any::<u16>(),
-        any::<u16>(),
-        any::<u32>(),
-        any::<u64>(),
-        vec3(),
-        vec3(),
-        vec3(),
+        (any::<u16>(), any::<u16>(), any::<u32>(), any::<u64>()),
+        (vec3(), vec3(), vec3()),
+        (any::<i16>(), any::<u32>()),
     )
-        .prop_map(|(sensor_id, s, counter, timestamp_us, accel, gyro, mag)| {
-            plain(Repr::Sample(SampleRepr {
-                sensor_id,
-                status: SampleStatus::from_bits_retain(s),
-                counter,
-                timestamp_us,
-                accel,
-                gyro,
-                mag,
-            }))
-        });
+        .prop_map(
+            |((sensor_id, s, counter, timestamp_us), (accel, gyro, mag), (t, l))| {
+                plain(Repr::Sample(SampleRepr {
+                    sensor_id,
+                    status: SampleStatus::from_bits_retain(s),
+                    counter,
+                    timestamp_us,
+                    accel,
+                    gyro,
+                    mag,
+                    temperature_cdeg: t,
+                    latency_us: l,
+                }))
+            },
+        );
     let status = (
         any::<u64>(),
         any::<bool>(),

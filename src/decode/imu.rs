@@ -160,13 +160,15 @@ fn details(repr: &Repr<'_>) -> String {
     let v3 = |v: [f32; 3]| format!("[{:9.4} {:9.4} {:9.4}]", v[0], v[1], v[2]);
     match repr {
         Repr::Sample(s) => format!(
-            "sensor {} #{} t={}us accel={} gyro={} mag={} status={}",
+            "sensor {} #{} t={}us accel={} gyro={} mag={} temp={:.2}C latency={}us status={}",
             s.sensor_id,
             s.counter,
             s.timestamp_us,
             v3(s.accel),
             v3(s.gyro),
             v3(s.mag),
+            f32::from(s.temperature_cdeg) / 100.0,
+            s.latency_us,
             names(&s.status)
         ),
         Repr::Status(s) => format!(

@@ -205,6 +205,7 @@ impl Decoder {
     }
 
     /// The next event from the bytes held, or `None` when more bytes are needed.
+    #[inline]
     pub fn next_event(&mut self) -> Option<Event<'_>> {
         loop {
             let held = &self.buf[self.cursor.start..self.end];

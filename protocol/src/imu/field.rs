@@ -13,9 +13,9 @@ pub const SYNC: Field = 0..2;
 pub const VERSION: usize = 2;
 pub const KIND: usize = 3;
 pub const LENGTH: Field = 4..6;
-/// The bytes the CRC covers, for a payload of `len` bytes: version through payload end.
+/// The bytes the CRC covers, for a payload of `len` bytes: every byte before the CRC.
 pub const fn crc_covered(len: usize) -> Field {
-    VERSION..super::HEADER_LEN + len
+    0..super::HEADER_LEN + len
 }
 /// The payload, for a payload of `len` bytes.
 pub const fn payload(len: usize) -> Field {
@@ -38,7 +38,11 @@ pub mod sample {
     pub const ACCEL: Field = 16..28;
     pub const GYRO: Field = 28..40;
     pub const MAG: Field = 40..52;
-    pub const LEN: usize = 52;
+    pub const TEMPERATURE: Field = 52..54;
+    pub const LATENCY: Field = 54..58;
+    /// 58 bytes, so that header and payload make 64 bytes: whole 16-byte blocks of the
+    /// slice-by-16 CRC, which checks them in half the time of 56 (see BENCHMARKS.md).
+    pub const LEN: usize = 58;
 }
 
 pub mod status {

@@ -10,7 +10,7 @@ use super::{HEADER_LEN, SYNC, VERSION};
 /// 0xE3069283 over the ASCII bytes `123456789`. Chosen over the IEEE CRC-32 because it keeps
 /// Hamming distance 6 up to 5243 data bits, beyond our longest frame. The slice-by-16 table
 /// is the fastest software form the `crc` crate offers.
-pub const CRC: crc::Crc<u32, crc::Table<16>> =
+pub static CRC: crc::Crc<u32, crc::Table<16>> =
     crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISCSI);
 
 /// The CRC-32C of `bytes`.
@@ -22,6 +22,7 @@ pub fn crc32c(bytes: &[u8]) -> u32 {
 ///
 /// Only the header is needed: the length rule of the kind is applied here, so a corrupt length
 /// is refused at once instead of making a reader wait for bytes that cannot form a frame.
+#[inline]
 pub fn check_header(bytes: &[u8]) -> Result<usize, FrameError> {
     if bytes.len() < HEADER_LEN {
         return Err(FrameError::Truncated {
@@ -195,21 +196,21 @@ mod tests {
             })
         );
         assert_eq!(
-            check_header(&[0xA7, 0x00, 1, 1, 52, 0]),
+            check_header(&[0xA7, 0x00, 1, 1, 58, 0]),
             Err(FrameError::BadSync {
                 expected: SYNC,
                 got: [0xA7, 0x00]
             })
         );
         assert_eq!(
-            check_header(&[0xA7, 0x4F, 2, 1, 52, 0]),
+            check_header(&[0xA7, 0x4F, 2, 1, 58, 0]),
             Err(FrameError::UnsupportedVersion {
                 expected: 1,
                 got: 2
             })
         );
         assert_eq!(
-            check_header(&[0xA7, 0x4F, 1, 0x7F, 52, 0]),
+            check_header(&[0xA7, 0x4F, 1, 0x7F, 58, 0]),
             Err(FrameError::UnknownKind { got: 0x7F })
         );
         assert_eq!(
@@ -220,18 +221,18 @@ mod tests {
                 got: 0xFFFF
             })
         );
-        assert_eq!(check_header(&[0xA7, 0x4F, 1, 1, 52, 0]), Ok(62));
+        assert_eq!(check_header(&[0xA7, 0x4F, 1, 1, 58, 0]), Ok(68));
     }
 
     #[test]
     fn a_view_of_a_short_buffer_is_refused() {
-        let mut bytes = [0u8; 61];
-        bytes[..6].copy_from_slice(&[0xA7, 0x4F, 1, 1, 52, 0]);
+        let mut bytes = [0u8; 67];
+        bytes[..6].copy_from_slice(&[0xA7, 0x4F, 1, 1, 58, 0]);
         assert_eq!(
             Frame::new_checked(&bytes[..]),
             Err(FrameError::Truncated {
-                expected: 62,
-                got: 61
+                expected: 68,
+                got: 67
             })
         );
     }

@@ -11,7 +11,7 @@
 //! 3       1     frame kind
 //! 4       2     payload length N (u16 LE, bounded per kind, never above 256)
 //! 6       N     payload (little-endian fields)
-//! 6+N     4     CRC-32C (Castagnoli) of bytes 2 .. 6+N, u32 LE
+//! 6+N     4     CRC-32C (Castagnoli) of bytes 0 .. 6+N, u32 LE
 //! ```
 //!
 //! - [`Frame`] is the checked zero-copy view over one frame's bytes.

@@ -57,6 +57,8 @@ pub enum Repr<'a> {
 
 impl<'a> Repr<'a> {
     /// Parses a checked frame, verifying its CRC first.
+    // Inlined so the decoder builds the frame in its return slot instead of copying it.
+    #[inline(always)]
     pub fn parse(frame: &Frame<&'a [u8]>) -> Result<Repr<'a>, FrameError> {
         frame.check_crc()?;
         let kind = frame.kind().ok_or(FrameError::UnknownKind {
@@ -72,6 +74,7 @@ impl<'a> Repr<'a> {
     }
 
     /// Parses a payload whose length already satisfies `kind`'s length rule.
+    #[inline(always)]
     fn parse_payload(kind: Kind, p: &'a [u8]) -> Result<Repr<'a>, FrameError> {
         Ok(match kind {
             Kind::Sample => Repr::Sample(SampleRepr::parse(p)?),
@@ -299,10 +302,14 @@ pub struct SampleRepr {
     pub gyro: [f32; 3],
     /// Magnetic field, µT.
     pub mag: [f32; 3],
+    /// Sensor temperature, hundredths of a degree Celsius.
+    pub temperature_cdeg: i16,
+    /// Time the access point held the record before sending it, µs (radio and buffering).
+    pub latency_us: u32,
 }
 
 impl SampleRepr {
-    #[inline]
+    #[inline(always)]
     fn parse(p: &[u8]) -> Result<SampleRepr, FrameError> {
         use field::sample as f;
         let (accel, gyro, mag) = (vec3(p, f::ACCEL), vec3(p, f::GYRO), vec3(p, f::MAG));
@@ -323,6 +330,8 @@ impl SampleRepr {
             accel,
             gyro,
             mag,
+            temperature_cdeg: i16::from_le_bytes(read(p, f::TEMPERATURE)),
+            latency_us: u32::from_le_bytes(read(p, f::LATENCY)),
         })
     }
 
@@ -335,6 +344,8 @@ impl SampleRepr {
         write_vec3(p, f::ACCEL, self.accel);
         write_vec3(p, f::GYRO, self.gyro);
         write_vec3(p, f::MAG, self.mag);
+        p[f::TEMPERATURE].copy_from_slice(&self.temperature_cdeg.to_le_bytes());
+        p[f::LATENCY].copy_from_slice(&self.latency_us.to_le_bytes());
     }
 }
 
