@@ -1,7 +1,7 @@
 //! The sans-IO streaming decoder: bytes in any chunking, frames and decode events out.
 
 use super::error::FrameError;
-use super::frame::{Frame, check_header};
+use super::frame::{Header, check_header};
 use super::kind::Kind;
 use super::repr::Repr;
 use super::{HEADER_LEN, MAX_FRAME_LEN, SYNC};
@@ -230,9 +230,10 @@ impl Decoder {
             let error = match judge(held, self.finished) {
                 Candidate::NeedMore => return None,
                 Candidate::Bad(error) => error,
-                Candidate::Good(len) => {
+                Candidate::Good(header) => {
+                    let len = header.frame_len();
                     let bytes: &[u8] = &self.buf[self.cursor.start..self.cursor.start + len];
-                    match Repr::parse(&Frame::new_unchecked(bytes)) {
+                    match Repr::parse_frame(header, bytes) {
                         Ok(repr) => {
                             self.cursor.accept(len);
                             self.stats.frames[repr.kind().index()] += 1;
@@ -267,15 +268,15 @@ fn judge(held: &[u8], finished: bool) -> Candidate {
     }
     match check_header(held) {
         Err(error) => Candidate::Bad(error),
-        Ok(len) if held.len() < len => truncated(len),
-        Ok(len) => Candidate::Good(len),
+        Ok(header) if held.len() < header.frame_len() => truncated(header.frame_len()),
+        Ok(header) => Candidate::Good(header),
     }
 }
 
 enum Candidate {
     NeedMore,
     Bad(FrameError),
-    Good(usize),
+    Good(Header),
 }
 
 /// Index of the first possible sync word in `held`: a full match, or the first sync byte as the

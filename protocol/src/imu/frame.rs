@@ -18,12 +18,28 @@ pub fn crc32c(bytes: &[u8]) -> u32 {
     CRC.checksum(bytes)
 }
 
-/// Checks the six header bytes at the start of `bytes` and returns the whole frame's length.
+/// What a valid header says.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Header {
+    /// The frame kind.
+    pub kind: Kind,
+    /// The payload length, within the kind's length rule.
+    pub payload_len: usize,
+}
+
+impl Header {
+    /// Header, payload and CRC: the bytes the whole frame occupies.
+    pub const fn frame_len(self) -> usize {
+        field::crc(self.payload_len).end
+    }
+}
+
+/// Checks the six header bytes at the start of `bytes`.
 ///
 /// Only the header is needed: the length rule of the kind is applied here, so a corrupt length
 /// is refused at once instead of making a reader wait for bytes that cannot form a frame.
 #[inline]
-pub fn check_header(bytes: &[u8]) -> Result<usize, FrameError> {
+pub fn check_header(bytes: &[u8]) -> Result<Header, FrameError> {
     if bytes.len() < HEADER_LEN {
         return Err(FrameError::Truncated {
             expected: HEADER_LEN,
@@ -55,7 +71,35 @@ pub fn check_header(bytes: &[u8]) -> Result<usize, FrameError> {
             got: len,
         });
     }
-    Ok(field::crc(len).end)
+    Ok(Header {
+        kind,
+        payload_len: len,
+    })
+}
+
+/// Checks the CRC of a frame with a valid `header` at the start of `bytes`. Under
+/// `cfg(fuzzing)` every CRC matches, so a fuzzer reaches the payload parsers instead of
+/// stopping at the check.
+#[inline]
+pub(crate) fn check_crc(header: Header, bytes: &[u8]) -> Result<(), FrameError> {
+    let covered = field::crc_covered(header.payload_len);
+    let (Some(data), Some(carried)) = (bytes.get(covered), bytes.get(field::crc(header.payload_len)))
+    else {
+        return Err(FrameError::Truncated {
+            expected: header.frame_len(),
+            got: bytes.len(),
+        });
+    };
+    let got = u32::from_le_bytes(read(carried, 0..4));
+    if cfg!(fuzzing) {
+        return Ok(());
+    }
+    let expected = crc32c(data);
+    if expected == got {
+        Ok(())
+    } else {
+        Err(FrameError::BadCrc { expected, got })
+    }
 }
 
 /// A read/write view over the bytes of one frame.
@@ -78,7 +122,7 @@ impl<T: AsRef<[u8]>> Frame<T> {
     /// Bytes beyond the frame are allowed and ignored.
     pub fn new_checked(buffer: T) -> Result<Frame<T>, FrameError> {
         let bytes = buffer.as_ref();
-        let frame_len = check_header(bytes)?;
+        let frame_len = check_header(bytes)?.frame_len();
         if bytes.len() < frame_len {
             return Err(FrameError::Truncated {
                 expected: frame_len,
@@ -136,19 +180,11 @@ impl<T: AsRef<[u8]>> Frame<T> {
         crc32c(&self.buffer.as_ref()[field::crc_covered(self.payload_len())])
     }
 
-    /// Whether the carried CRC matches the bytes. Under `cfg(fuzzing)` every CRC matches, so a
-    /// fuzzer reaches the payload parsers instead of stopping at the check.
+    /// Whether the header is valid and the carried CRC matches the bytes (always, under
+    /// `cfg(fuzzing)`).
     pub fn check_crc(&self) -> Result<(), FrameError> {
-        let got = self.crc();
-        if cfg!(fuzzing) {
-            return Ok(());
-        }
-        let expected = self.compute_crc();
-        if expected == got {
-            Ok(())
-        } else {
-            Err(FrameError::BadCrc { expected, got })
-        }
+        let bytes = self.buffer.as_ref();
+        check_crc(check_header(bytes)?, bytes)
     }
 }
 
@@ -221,7 +257,10 @@ mod tests {
                 got: 0xFFFF
             })
         );
-        assert_eq!(check_header(&[0xA7, 0x4F, 1, 1, 58, 0]), Ok(68));
+        assert_eq!(
+            check_header(&[0xA7, 0x4F, 1, 1, 58, 0]).map(Header::frame_len),
+            Ok(68)
+        );
     }
 
     #[test]

@@ -29,7 +29,7 @@ mod repr;
 
 pub use decoder::{DecodeStats, Decoder, Event};
 pub use error::{FieldProblem, FrameError};
-pub use frame::{CRC, Frame, check_header, crc32c};
+pub use frame::{CRC, Frame, Header, check_header, crc32c};
 pub use kind::{Kind, LengthRule};
 pub use list::{List, WireEntry};
 pub use repr::{

@@ -2,10 +2,10 @@
 
 use super::error::{FieldProblem, FrameError};
 use super::field::{self, Field, read};
-use super::frame::Frame;
+use super::frame::{Frame, Header, check_crc, check_header};
 use super::kind::Kind;
 use super::list::{List, WireEntry};
-use super::{HEADER_LEN, MAX_SENSORS};
+use super::MAX_SENSORS;
 
 /// One parsed frame of any kind.
 ///
@@ -56,15 +56,20 @@ pub enum Repr<'a> {
 }
 
 impl<'a> Repr<'a> {
-    /// Parses a checked frame, verifying its CRC first.
-    // Inlined so the decoder builds the frame in its return slot instead of copying it.
-    #[inline(always)]
+    /// Parses a frame, verifying its header and CRC first.
     pub fn parse(frame: &Frame<&'a [u8]>) -> Result<Repr<'a>, FrameError> {
-        frame.check_crc()?;
-        let kind = frame.kind().ok_or(FrameError::UnknownKind {
-            got: frame.kind_code(),
-        })?;
-        Repr::parse_payload(kind, frame.payload_slice())
+        let bytes: &'a [u8] = frame.into_inner();
+        Repr::parse_frame(check_header(bytes)?, bytes)
+    }
+
+    /// Parses the frame that `header` (already checked) opens at the start of `bytes`,
+    /// verifying its CRC first. The decoder's entry point, so the header is read once; inlined
+    /// so the decoder builds the frame in its return slot instead of copying it.
+    #[inline(always)]
+    pub(crate) fn parse_frame(header: Header, bytes: &'a [u8]) -> Result<Repr<'a>, FrameError> {
+        check_crc(header, bytes)?;
+        let payload = &bytes[field::payload(header.payload_len)];
+        Repr::parse_payload(header.kind, payload)
     }
 
     /// Parses the frame at the start of `bytes`, returning it and the bytes it occupied.
@@ -174,15 +179,6 @@ impl<'a> Repr<'a> {
     }
 }
 
-impl<'a> Frame<&'a [u8]> {
-    /// The payload, borrowed for as long as the underlying bytes.
-    pub fn payload_slice(&self) -> &'a [u8] {
-        let bytes: &'a [u8] = self.into_inner();
-        let len = usize::from(u16::from_le_bytes(read(bytes, field::LENGTH)));
-        &bytes[HEADER_LEN..HEADER_LEN + len]
-    }
-}
-
 fn seq(p: &[u8]) -> u16 {
     u16::from_le_bytes(read(p, field::SEQ))
 }
@@ -199,7 +195,23 @@ fn invalid(kind: Kind, field: &'static str, problem: FieldProblem) -> FrameError
 #[inline(always)]
 fn vec3(p: &[u8], at: Field) -> [f32; 3] {
     let s = at.start;
-    [0, 4, 8].map(|i| f32::from_le_bytes(read(p, s + i..s + i + 4)))
+    [
+        f32::from_le_bytes(read(p, s..s + 4)),
+        f32::from_le_bytes(read(p, s + 4..s + 8)),
+        f32::from_le_bytes(read(p, s + 8..s + 12)),
+    ]
+}
+
+/// Whether all of `v` are finite, as one test of their exponent bits: a float is NaN or
+/// infinite exactly when its exponent bits are all ones.
+#[inline(always)]
+fn all_finite<const N: usize>(v: [&[f32; 3]; N]) -> bool {
+    const EXPONENT: u32 = 0x7F80_0000;
+    let mut any_special = false;
+    for x in v.iter().flat_map(|v| v.iter()) {
+        any_special |= x.to_bits() & EXPONENT == EXPONENT;
+    }
+    !any_special
 }
 
 fn write_vec3(p: &mut [u8], at: Field, v: [f32; 3]) {
@@ -312,13 +324,20 @@ impl SampleRepr {
     #[inline(always)]
     fn parse(p: &[u8]) -> Result<SampleRepr, FrameError> {
         use field::sample as f;
+        // A fixed-size view: the length rule guarantees it, and every field read below then
+        // compiles without a bounds check.
+        let p: &[u8; f::LEN] = p.try_into().map_err(|_| FrameError::BadLength {
+            kind: Kind::Sample,
+            expected: Kind::Sample.length_rule(),
+            got: p.len(),
+        })?;
         let (accel, gyro, mag) = (vec3(p, f::ACCEL), vec3(p, f::GYRO), vec3(p, f::MAG));
         // One branch for the nine floats on the way of every sample; names only on failure.
-        if !accel.iter().chain(&gyro).chain(&mag).all(|x| x.is_finite()) {
+        if !all_finite([&accel, &gyro, &mag]) {
             let named = [("accel", accel), ("gyro", gyro), ("mag", mag)];
             let field = named
                 .iter()
-                .find(|(_, v)| !v.iter().all(|x| x.is_finite()))
+                .find(|(_, v)| !all_finite([v]))
                 .map_or("accel", |(name, _)| *name);
             return Err(invalid(Kind::Sample, field, FieldProblem::NotFinite));
         }
