@@ -271,15 +271,24 @@ proptest! {
         }
         // A frame is touched if any of its bytes is damaged, if an insertion lands inside it
         // (an insertion before its first byte leaves it whole), or if the cut removes any of it.
+        // Deleting a byte of a run of equal bytes deletes, in effect, any byte of that run, so a
+        // deletion touches every frame the run reaches.
+        let mut hit = vec![false; clean.len()];
+        for (i, d) in at.iter().enumerate() {
+            match d {
+                Some(Damage::Delete) => {
+                    let run = clean[i..].iter().take_while(|b| **b == clean[i]).count();
+                    hit[i..i + run].iter_mut().for_each(|h| *h = true);
+                }
+                Some(Damage::Flip(_)) => hit[i] = true,
+                Some(Damage::Insert(_)) | None => {}
+            }
+        }
         let touched: Vec<bool> = bounds
             .iter()
             .map(|r| {
                 r.end > cut
-                    || r.clone().any(|i| match at[i] {
-                        Some(Damage::Insert(_)) => i > r.start,
-                        Some(_) => true,
-                        None => false,
-                    })
+                    || r.clone().any(|i| hit[i] || (i > r.start && matches!(at[i], Some(Damage::Insert(_)))))
             })
             .collect();
 

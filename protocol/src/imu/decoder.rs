@@ -81,7 +81,7 @@ pub struct Decoder {
 
 /// Where decoding stands inside the buffer. Kept apart from the buffer so that a frame can
 /// borrow the buffer while the cursor moves past it.
-#[derive(Debug, Default)]
+#[derive(Debug, Default, Clone, Copy)]
 struct Cursor {
     /// Start of the bytes not yet decided on.
     start: usize,
@@ -182,12 +182,45 @@ impl Decoder {
     }
 
     /// Feeds all of `bytes`, handing every event to `on_event` as it comes.
+    ///
+    /// Frames are decoded straight from `bytes`; only a frame cut by the end of `bytes` is
+    /// copied into the buffer, and the next call tops it up with just the bytes it lacks. The
+    /// events are exactly those of [`Decoder::push`] and [`Decoder::next_event`].
     pub fn feed(&mut self, mut bytes: &[u8], mut on_event: impl FnMut(Event<'_>)) {
         while !bytes.is_empty() {
-            let n = self.push(bytes);
-            bytes = &bytes[n..];
-            self.drain(&mut on_event);
+            if self.buffered() > 0 || self.finished {
+                let n = self.push(&bytes[..self.lacking().min(bytes.len())]);
+                bytes = &bytes[n..];
+                self.drain(&mut on_event);
+                continue;
+            }
+            let mut cursor = Cursor {
+                start: 0,
+                ..self.cursor
+            };
+            while let Some(event) = next_in(bytes, &mut cursor, &mut self.stats, false) {
+                on_event(event);
+            }
+            self.cursor = Cursor {
+                start: self.end,
+                ..cursor
+            };
+            // What is left cannot be decided yet: less than one frame, so it fits.
+            let n = self.push(&bytes[cursor.start..]);
+            bytes = &bytes[cursor.start + n..];
         }
+    }
+
+    /// How many more bytes the undecided bytes held need before the decoder can decide on
+    /// them: the rest of the header, or of the frame the header announces; at least 1.
+    fn lacking(&self) -> usize {
+        let held = &self.buf[self.cursor.start..self.end];
+        let needed = if held.len() < HEADER_LEN {
+            HEADER_LEN
+        } else {
+            check_header(held).map_or(HEADER_LEN, Header::frame_len)
+        };
+        needed.saturating_sub(held.len()).max(1)
     }
 
     /// Hands every event the bytes held can give to `on_event`.
@@ -205,49 +238,58 @@ impl Decoder {
     }
 
     /// The next event from the bytes held, or `None` when more bytes are needed.
-    #[inline]
     pub fn next_event(&mut self) -> Option<Event<'_>> {
-        loop {
-            let held = &self.buf[self.cursor.start..self.end];
-            let at = find_sync(held, self.finished);
-            if at > 0 {
-                self.cursor.skip(at, &mut self.stats);
-                continue;
-            }
-            if held.is_empty() || (held.len() < SYNC.len() && !self.finished) {
-                return if self.finished {
-                    self.cursor.take_skip()
-                } else {
-                    None
-                };
-            }
-            // A candidate starts here; report the skipped run before it, so runs end exactly
-            // at sync words whatever the chunking.
-            if self.cursor.pending_skip.is_some() {
-                return self.cursor.take_skip();
-            }
-            let offset = self.cursor.offset;
-            let error = match judge(held, self.finished) {
-                Candidate::NeedMore => return None,
-                Candidate::Bad(error) => error,
-                Candidate::Good(header) => {
-                    let len = header.frame_len();
-                    let bytes: &[u8] = &self.buf[self.cursor.start..self.cursor.start + len];
-                    match Repr::parse_frame(header, bytes) {
-                        Ok(repr) => {
-                            self.cursor.accept(len);
-                            self.stats.frames[repr.kind().index()] += 1;
-                            self.stats.frame_bytes += len as u64;
-                            return Some(Event::Frame { offset, repr });
-                        }
-                        Err(error) => error,
-                    }
-                }
-            };
-            self.stats.corrupt += 1;
-            self.cursor.skip(1, &mut self.stats);
-            return Some(Event::Corrupt { offset, error });
+        next_in(
+            &self.buf[..self.end],
+            &mut self.cursor,
+            &mut self.stats,
+            self.finished,
+        )
+    }
+}
+
+/// The next event from `held[cursor.start..]`, moving the cursor past what it decided on.
+/// The one decoding step behind both the buffered path and the straight-from-the-input path.
+#[inline]
+fn next_in<'a>(
+    held: &'a [u8],
+    cursor: &mut Cursor,
+    stats: &mut DecodeStats,
+    finished: bool,
+) -> Option<Event<'a>> {
+    loop {
+        let rest = &held[cursor.start..];
+        let at = find_sync(rest, finished);
+        if at > 0 {
+            cursor.skip(at, stats);
+            continue;
         }
+        if rest.is_empty() || (rest.len() < SYNC.len() && !finished) {
+            return if finished { cursor.take_skip() } else { None };
+        }
+        // A candidate starts here; report the skipped run before it, so runs end exactly at
+        // sync words whatever the chunking.
+        if cursor.pending_skip.is_some() {
+            return cursor.take_skip();
+        }
+        let offset = cursor.offset;
+        let error = match judge(rest, finished) {
+            Candidate::NeedMore => return None,
+            Candidate::Bad(error) => error,
+            Candidate::Good(header) => match Repr::parse_frame(header, rest) {
+                Ok(repr) => {
+                    let len = header.frame_len();
+                    cursor.accept(len);
+                    stats.frames[repr.kind().index()] += 1;
+                    stats.frame_bytes += len as u64;
+                    return Some(Event::Frame { offset, repr });
+                }
+                Err(error) => error,
+            },
+        };
+        stats.corrupt += 1;
+        cursor.skip(1, stats);
+        return Some(Event::Corrupt { offset, error });
     }
 }
 

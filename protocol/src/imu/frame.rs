@@ -83,8 +83,10 @@ pub fn check_header(bytes: &[u8]) -> Result<Header, FrameError> {
 #[inline]
 pub(crate) fn check_crc(header: Header, bytes: &[u8]) -> Result<(), FrameError> {
     let covered = field::crc_covered(header.payload_len);
-    let (Some(data), Some(carried)) = (bytes.get(covered), bytes.get(field::crc(header.payload_len)))
-    else {
+    let (Some(data), Some(carried)) = (
+        bytes.get(covered),
+        bytes.get(field::crc(header.payload_len)),
+    ) else {
         return Err(FrameError::Truncated {
             expected: header.frame_len(),
             got: bytes.len(),

@@ -1,11 +1,11 @@
 //! Parsed frames: one `Repr` per frame kind, with `parse` and `emit`.
 
+use super::MAX_SENSORS;
 use super::error::{FieldProblem, FrameError};
 use super::field::{self, Field, read};
 use super::frame::{Frame, Header, check_crc, check_header};
 use super::kind::Kind;
 use super::list::{List, WireEntry};
-use super::MAX_SENSORS;
 
 /// One parsed frame of any kind.
 ///
@@ -202,16 +202,14 @@ fn vec3(p: &[u8], at: Field) -> [f32; 3] {
     ]
 }
 
-/// Whether all of `v` are finite, as one test of their exponent bits: a float is NaN or
-/// infinite exactly when its exponent bits are all ones.
+/// Whether all of `v` are finite, tested without a branch per value.
 #[inline(always)]
-fn all_finite<const N: usize>(v: [&[f32; 3]; N]) -> bool {
-    const EXPONENT: u32 = 0x7F80_0000;
-    let mut any_special = false;
-    for x in v.iter().flat_map(|v| v.iter()) {
-        any_special |= x.to_bits() & EXPONENT == EXPONENT;
+fn all_finite<const N: usize>(v: &[f32; N]) -> bool {
+    let mut ok = true;
+    for x in v {
+        ok &= x.abs() < f32::INFINITY;
     }
-    !any_special
+    ok
 }
 
 fn write_vec3(p: &mut [u8], at: Field, v: [f32; 3]) {
@@ -333,12 +331,13 @@ impl SampleRepr {
         })?;
         let (accel, gyro, mag) = (vec3(p, f::ACCEL), vec3(p, f::GYRO), vec3(p, f::MAG));
         // One branch for the nine floats on the way of every sample; names only on failure.
-        if !all_finite([&accel, &gyro, &mag]) {
-            let named = [("accel", accel), ("gyro", gyro), ("mag", mag)];
-            let field = named
-                .iter()
-                .find(|(_, v)| !all_finite([v]))
-                .map_or("accel", |(name, _)| *name);
+        let all = [accel, gyro, mag];
+        if !all_finite(all.as_flattened().try_into().unwrap_or(&[f32::NAN; 9])) {
+            let field = ["accel", "gyro", "mag"]
+                .into_iter()
+                .zip(all)
+                .find(|(_, v)| !all_finite(v))
+                .map_or("accel", |(name, _)| name);
             return Err(invalid(Kind::Sample, field, FieldProblem::NotFinite));
         }
         Ok(SampleRepr {
