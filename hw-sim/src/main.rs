@@ -4,8 +4,9 @@ use clap::{Parser, Subcommand};
 use contingency_protocol::imu::OutputRate;
 use hw_sim::access_point::AccessPoint;
 use hw_sim::faults::ByteCorruptor;
-use std::io::Write;
-use std::path::PathBuf;
+use std::fs::File;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 /// Simulated hardware of the contingency study, speaking the same bytes as the real devices.
@@ -33,8 +34,8 @@ enum Command {
         /// Output rate in Hz: 20, 32, 40, 64, 80, 128, 256, 512, 640 or 1280.
         #[arg(long, default_value_t = 128, value_parser = parse_rate)]
         rate: u16,
-        /// Seconds of sync time to stream (whole record ticks: seconds × rate of them).
-        #[arg(long, default_value_t = 10.0)]
+        /// Seconds of sync time to stream, up to a day (whole record ticks: seconds × rate).
+        #[arg(long, default_value_t = 10.0, value_parser = parse_seconds)]
         seconds: f64,
         /// Seed of every random choice (orientations, noise, damage).
         #[arg(long, default_value_t = 1)]
@@ -51,6 +52,15 @@ fn parse_rate(text: &str) -> Result<u16, String> {
         .and_then(OutputRate::from_hz)
         .map(OutputRate::hz)
         .ok_or_else(|| format!("`{text}` is not an output rate: {}", OutputRate::ALLOWED))
+}
+
+fn parse_seconds(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(s) if (0.0..=86_400.0).contains(&s) => Ok(s),
+        _ => Err(format!(
+            "`{text}` is not a duration from 0 to 86400 seconds"
+        )),
+    }
 }
 
 fn parse_probability(text: &str) -> Result<f64, String> {
@@ -74,23 +84,12 @@ fn main() -> ExitCode {
     } = Cli::parse().command;
     let rate = OutputRate::from_hz(rate).expect("checked by the argument parser");
     let ids: Vec<u16> = (0..sensors).map(|i| 1201 + i).collect();
-    let mut ap = AccessPoint::new(&ids, rate, START_US, seed);
-    let mut bytes = Vec::new();
-    ap.handshake(&mut bytes);
-    let ticks = (seconds.max(0.0) * f64::from(rate.hz())).floor() as u64;
-    for _ in 0..ticks {
-        ap.next_tick(&mut bytes);
-    }
-    let mut corruptor = ByteCorruptor::new(corrupt, seed ^ 0xFA17);
-    corruptor.apply(&mut bytes);
-    let written = std::fs::File::create(&out).and_then(|mut f| f.write_all(&bytes));
-    match written {
-        Ok(()) => {
+    let ticks = (seconds * f64::from(rate.hz())).floor() as u64;
+    match write_capture(&out, &ids, rate, ticks, seed, corrupt) {
+        Ok((bytes, damaged)) => {
             eprintln!(
-                "wrote {} bytes to {} ({} damaged)",
-                bytes.len(),
-                out.display(),
-                corruptor.hits()
+                "wrote {bytes} bytes to {} ({damaged} damaged)",
+                out.display()
             );
             ExitCode::SUCCESS
         }
@@ -99,4 +98,33 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// Streams the capture to `out` a tick at a time, damaging it on the way; returns the bytes
+/// written and how many of them were damaged.
+fn write_capture(
+    out: &Path,
+    ids: &[u16],
+    rate: OutputRate,
+    ticks: u64,
+    seed: u64,
+    corrupt: f64,
+) -> io::Result<(u64, u64)> {
+    let mut file = io::BufWriter::new(File::create(out)?);
+    let mut ap = AccessPoint::new(ids, rate, START_US, seed);
+    let mut corruptor = ByteCorruptor::new(corrupt, seed ^ 0xFA17);
+    let mut bytes = Vec::new();
+    let mut written = 0u64;
+    ap.handshake(&mut bytes);
+    for tick in 0..=ticks {
+        corruptor.apply(&mut bytes);
+        file.write_all(&bytes)?;
+        written += bytes.len() as u64;
+        bytes.clear();
+        if tick < ticks {
+            ap.next_tick(&mut bytes);
+        }
+    }
+    file.flush()?;
+    Ok((written, corruptor.hits()))
 }

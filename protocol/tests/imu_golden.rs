@@ -135,26 +135,51 @@ fn the_fixtures_cover_every_frame_kind() {
     assert_eq!(kinds, Kind::ALL.to_vec());
 }
 
-/// Decodes `stream` fed in chunks of `chunk` bytes; returns frames (offset, re-emitted bytes)
-/// and the other events in the order they came.
-fn decode_chunked(stream: &[u8], chunk: usize) -> (Vec<(u64, Vec<u8>)>, Vec<String>) {
-    let mut decoder = Decoder::new();
-    let mut frames = Vec::new();
-    let mut others = Vec::new();
-    let mut on_event = |event: Event<'_>| match event {
+/// Frames (offset, re-emitted bytes) and the other events, in the order they came.
+type Seen = (Vec<(u64, Vec<u8>)>, Vec<String>);
+
+fn record(seen: &mut Seen, event: Event<'_>) {
+    match event {
         Event::Frame { offset, repr } => {
             let mut out = vec![0u8; repr.buffer_len()];
             repr.emit(&mut out).expect("emit a parsed frame");
-            frames.push((offset, out));
+            seen.0.push((offset, out));
         }
-        other => others.push(format!("{other:?}")),
-    };
+        other => seen.1.push(format!("{other:?}")),
+    }
+}
+
+/// Decodes `stream` fed in chunks of `chunk` bytes through `feed`.
+fn decode_chunked(stream: &[u8], chunk: usize) -> Seen {
+    let mut decoder = Decoder::new();
+    let mut seen = Seen::default();
     for piece in stream.chunks(chunk) {
-        decoder.feed(piece, &mut on_event);
+        decoder.feed(piece, |e| record(&mut seen, e));
     }
     decoder.finish();
-    decoder.drain(&mut on_event);
-    (frames, others)
+    decoder.drain(|e| record(&mut seen, e));
+    seen
+}
+
+/// The same through `push` and `next_event`, with the smallest buffer allowed.
+fn decode_pushed(stream: &[u8], chunk: usize) -> Seen {
+    let mut decoder = Decoder::with_capacity(0);
+    let mut seen = Seen::default();
+    for piece in stream.chunks(chunk) {
+        let mut rest = piece;
+        while !rest.is_empty() {
+            let n = decoder.push(rest);
+            rest = &rest[n..];
+            while let Some(e) = decoder.next_event() {
+                record(&mut seen, e);
+            }
+        }
+    }
+    decoder.finish();
+    while let Some(e) = decoder.next_event() {
+        record(&mut seen, e);
+    }
+    seen
 }
 
 #[test]
@@ -184,6 +209,10 @@ fn a_frame_inside_a_refused_candidate_is_found() {
     stream.extend_from_slice(&sample);
     stream.extend_from_slice(&sample);
     for chunk in 1..=stream.len() {
+        assert_eq!(
+            decode_pushed(&stream, chunk),
+            decode_chunked(&stream, chunk)
+        );
         let (frames, events) = decode_chunked(&stream, chunk);
         let offsets: Vec<u64> = frames.iter().map(|(o, _)| *o).collect();
         assert_eq!(offsets, vec![26, 38, 106], "chunk {chunk}");
