@@ -68,6 +68,17 @@ fn bench(c: &mut Criterion) {
             acc
         })
     });
+    // Why the sample payload is 58 bytes: with 56 covered bytes (a 52-byte payload) the CRC's
+    // last 8 bytes run bytewise and the check takes about twice as long.
+    group.bench_function("crc_per_frame_if_56_bytes", |b| {
+        b.iter(|| {
+            let mut acc = 0u32;
+            for frame in black_box(&stream).chunks_exact(68) {
+                acc ^= CRC.checksum(&frame[..56]);
+            }
+            acc
+        })
+    });
     group.finish();
 }
 
