@@ -4,3 +4,4 @@
 //! be tested as a function.
 
 pub mod decode;
+pub mod pipeline;

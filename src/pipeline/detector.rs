@@ -1,0 +1,171 @@
+//! The movement detector of one sensor: a movement starts when the signal rises above the
+//! detection floor and ends when it has stayed below the floor minus a hysteresis for a
+//! minimum pause.
+
+/// Detector settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectorConfig {
+    /// A movement starts when the signal rises above this, m/s² (3.0 in the earlier study).
+    pub floor_mps2: f32,
+    /// It may end once the signal is below `floor − hysteresis`, m/s².
+    pub hysteresis_mps2: f32,
+    /// ... and has stayed there this long, µs; a rise above the floor sooner continues the
+    /// same movement.
+    pub min_pause_us: u64,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> DetectorConfig {
+        DetectorConfig {
+            floor_mps2: 3.0,
+            hysteresis_mps2: 0.5,
+            min_pause_us: 80_000,
+        }
+    }
+}
+
+/// One detected movement.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Movement {
+    /// The sensor.
+    pub sensor_id: u16,
+    /// Time of the first sample above the floor, µs.
+    pub start_us: u64,
+    /// Time of the sample with the largest signal, µs.
+    pub peak_us: u64,
+    /// Time of the first sample of the pause that ended it (or of the last sample, when a gap
+    /// in the samples closed it), µs.
+    pub end_us: u64,
+    /// The largest signal, m/s².
+    pub peak_mps2: f32,
+    /// Closed by a gap in the samples rather than by a pause.
+    pub cut_by_gap: bool,
+}
+
+/// What one sample did to the detector.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Step {
+    /// Nothing began or ended.
+    Quiet,
+    /// A movement began at this sample.
+    Started,
+    /// A movement ended; it is given whole.
+    Ended(Movement),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum State {
+    Idle,
+    Moving {
+        start_us: u64,
+        peak_us: u64,
+        peak: f32,
+        /// When the signal fell below the release level, if it has not risen since.
+        below_since: Option<u64>,
+    },
+}
+
+/// The detector of one sensor.
+#[derive(Debug, Clone)]
+pub struct MovementDetector {
+    sensor_id: u16,
+    config: DetectorConfig,
+    state: State,
+    last_t_us: u64,
+}
+
+impl MovementDetector {
+    /// A detector for `sensor_id`.
+    pub fn new(sensor_id: u16, config: DetectorConfig) -> MovementDetector {
+        MovementDetector {
+            sensor_id,
+            config,
+            state: State::Idle,
+            last_t_us: 0,
+        }
+    }
+
+    /// Time of the last sample fed, µs.
+    pub fn last_t_us(&self) -> u64 {
+        self.last_t_us
+    }
+
+    /// Whether a movement is open, and if so its peak so far (time, value).
+    pub fn open_peak(&self) -> Option<(u64, f32)> {
+        match self.state {
+            State::Idle => None,
+            State::Moving { peak_us, peak, .. } => Some((peak_us, peak)),
+        }
+    }
+
+    /// Feeds the signal of the sample at `t_us`.
+    #[inline]
+    pub fn step(&mut self, t_us: u64, signal: f32) -> Step {
+        self.last_t_us = t_us;
+        let c = &self.config;
+        match &mut self.state {
+            State::Idle => {
+                if signal > c.floor_mps2 {
+                    self.state = State::Moving {
+                        start_us: t_us,
+                        peak_us: t_us,
+                        peak: signal,
+                        below_since: None,
+                    };
+                    return Step::Started;
+                }
+                Step::Quiet
+            }
+            State::Moving {
+                start_us,
+                peak_us,
+                peak,
+                below_since,
+            } => {
+                if signal > *peak {
+                    *peak = signal;
+                    *peak_us = t_us;
+                }
+                if signal > c.floor_mps2 {
+                    *below_since = None;
+                } else if signal < c.floor_mps2 - c.hysteresis_mps2 {
+                    let since = *below_since.get_or_insert(t_us);
+                    if t_us - since >= c.min_pause_us {
+                        let movement = Movement {
+                            sensor_id: self.sensor_id,
+                            start_us: *start_us,
+                            peak_us: *peak_us,
+                            end_us: since,
+                            peak_mps2: *peak,
+                            cut_by_gap: false,
+                        };
+                        self.state = State::Idle;
+                        return Step::Ended(movement);
+                    }
+                }
+                Step::Quiet
+            }
+        }
+    }
+
+    /// Closes an open movement at the last sample seen, as when the samples stop (a gap, or
+    /// the end of the stream).
+    pub fn cut(&mut self) -> Option<Movement> {
+        match std::mem::replace(&mut self.state, State::Idle) {
+            State::Idle => None,
+            State::Moving {
+                start_us,
+                peak_us,
+                peak,
+                ..
+            } => Some(Movement {
+                sensor_id: self.sensor_id,
+                start_us,
+                peak_us,
+                end_us: self.last_t_us,
+                peak_mps2: peak,
+                cut_by_gap: true,
+            }),
+        }
+    }
+}

@@ -1,0 +1,272 @@
+//! The pipeline of one access point: per-sensor signal and detector, the target sensor's gate,
+//! and the segment clock of the contingency phase.
+
+use super::detector::{DetectorConfig, Movement, MovementDetector, Step};
+use super::gate::{ContingencyGate, GateConfig, Outcome, RewardCommand};
+use super::sample::ImuSample;
+use super::segment::{SegmentRecord, SegmentTally};
+use super::signal::{SignalConfig, SignalFilter};
+
+/// Pipeline settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PipelineConfig {
+    /// The output rate of the sensors, Hz (for the low-pass filter).
+    pub rate_hz: f32,
+    /// The sensor whose movements are rewarded (the right leg).
+    pub target_sensor: u16,
+    /// How samples become the movement signal.
+    pub signal: SignalConfig,
+    /// How the signal becomes movements.
+    pub detector: DetectorConfig,
+    /// How movements become rewards.
+    pub gate: GateConfig,
+    /// Length of a segment of the contingency phase, µs (40 s in the study).
+    pub segment_us: u64,
+}
+
+impl Default for PipelineConfig {
+    fn default() -> PipelineConfig {
+        PipelineConfig {
+            rate_hz: 128.0,
+            target_sensor: 0,
+            signal: SignalConfig::default(),
+            detector: DetectorConfig::default(),
+            gate: GateConfig::default(),
+            segment_us: 40_000_000,
+        }
+    }
+}
+
+/// Where the pipeline's results go. Called on the processing thread, in sensor-time order.
+pub trait PipelineSink {
+    /// A movement ended. `outcome` is `None` for sensors other than the target; `segment` is
+    /// the contingency segment holding its peak, if any; `threshold` is θ at its end.
+    fn movement(&mut self, movement: &Movement, outcome: Option<Outcome>, segment: Option<u32>);
+    /// A reward is due: send it to the robot now.
+    fn reward(&mut self, command: &RewardCommand);
+    /// A contingency segment closed.
+    fn segment(&mut self, record: &SegmentRecord);
+    /// `lost` records of `sensor_id` are missing after the record at `after_us`.
+    fn gap(&mut self, sensor_id: u16, after_us: u64, lost: u32);
+}
+
+/// Chooses θ for the next segment from the record of the one that closed (the adaptation
+/// agent, or a fixed threshold).
+pub trait ThresholdPolicy {
+    /// θ for segment `closed.index + 1`, m/s².
+    fn next_threshold(&mut self, closed: &SegmentRecord) -> f32;
+}
+
+/// A threshold that never changes.
+impl ThresholdPolicy for f32 {
+    fn next_threshold(&mut self, _closed: &SegmentRecord) -> f32 {
+        *self
+    }
+}
+
+#[derive(Debug, Clone)]
+struct SensorState {
+    id: u16,
+    last_counter: Option<u32>,
+    filter: SignalFilter,
+    detector: MovementDetector,
+}
+
+/// The segment clock of a running contingency phase.
+#[derive(Debug, Clone, Copy)]
+struct Contingency {
+    start_us: u64,
+    index: u32,
+    segments: u32,
+    tally: SegmentTally,
+}
+
+impl Contingency {
+    fn segment_start(&self, segment_us: u64) -> u64 {
+        self.start_us + u64::from(self.index) * segment_us
+    }
+}
+
+/// The whole per-sample path. Allocates only in [`Pipeline::new`].
+#[derive(Debug, Clone)]
+pub struct Pipeline {
+    config: PipelineConfig,
+    sensors: Vec<SensorState>,
+    target: usize,
+    gate: ContingencyGate,
+    contingency: Option<Contingency>,
+    unknown_samples: u64,
+}
+
+impl Pipeline {
+    /// A pipeline for the sensors `sensor_ids`; the target sensor is added if missing.
+    pub fn new(config: PipelineConfig, sensor_ids: &[u16]) -> Pipeline {
+        let mut ids: Vec<u16> = sensor_ids.to_vec();
+        if !ids.contains(&config.target_sensor) {
+            ids.push(config.target_sensor);
+        }
+        let sensors: Vec<SensorState> = ids
+            .iter()
+            .map(|&id| SensorState {
+                id,
+                last_counter: None,
+                filter: SignalFilter::new(&config.signal, config.rate_hz),
+                detector: MovementDetector::new(id, config.detector),
+            })
+            .collect();
+        let target = sensors
+            .iter()
+            .position(|s| s.id == config.target_sensor)
+            .unwrap_or_default();
+        Pipeline {
+            gate: ContingencyGate::new(config.gate, f32::INFINITY),
+            config,
+            sensors,
+            target,
+            contingency: None,
+            unknown_samples: 0,
+        }
+    }
+
+    /// The threshold in force, m/s².
+    pub fn threshold(&self) -> f32 {
+        self.gate.threshold()
+    }
+
+    /// The segment being counted, if the contingency phase runs.
+    pub fn segment(&self) -> Option<u32> {
+        self.contingency.map(|c| c.index)
+    }
+
+    /// Samples of sensors the pipeline was not made for (ignored).
+    pub fn unknown_samples(&self) -> u64 {
+        self.unknown_samples
+    }
+
+    /// Starts the contingency phase at sensor time `t_us` with `segments` segments, the first
+    /// with threshold `threshold`.
+    pub fn start_contingency(&mut self, t_us: u64, segments: u32, threshold: f32) {
+        self.gate.set_threshold(threshold);
+        self.gate.set_active(segments > 0);
+        self.contingency = (segments > 0).then_some(Contingency {
+            start_us: t_us,
+            index: 0,
+            segments,
+            tally: SegmentTally::new(threshold),
+        });
+    }
+
+    /// Ends the contingency phase early at `t_us`, closing the open segment there.
+    pub fn stop_contingency(&mut self, t_us: u64, sink: &mut impl PipelineSink) {
+        if let Some(c) = self.contingency.take() {
+            let start = c.segment_start(self.config.segment_us);
+            sink.segment(&c.tally.close(c.index, start, t_us.max(start)));
+        }
+        self.gate.set_active(false);
+    }
+
+    /// The robot reports its kick ended at sensor time `t_us`.
+    pub fn robot_done(&mut self, t_us: u64) {
+        self.gate.robot_done(t_us);
+    }
+
+    /// The robot was sent a kick from outside the gate (a demonstration).
+    pub fn robot_busy(&mut self) {
+        self.gate.robot_busy();
+    }
+
+    /// Processes one sample.
+    #[inline]
+    pub fn on_sample(
+        &mut self,
+        sample: &ImuSample,
+        policy: &mut impl ThresholdPolicy,
+        sink: &mut impl PipelineSink,
+    ) {
+        let Some(i) = self.sensors.iter().position(|s| s.id == sample.sensor_id) else {
+            self.unknown_samples += 1;
+            return;
+        };
+        let is_target = i == self.target;
+        if let Some(last) = self.sensors[i].last_counter {
+            let lost = sample.counter.wrapping_sub(last).wrapping_sub(1);
+            if lost != 0 {
+                sink.gap(sample.sensor_id, self.sensors[i].detector.last_t_us(), lost);
+                if let Some(m) = self.sensors[i].detector.cut() {
+                    self.finish_movement(&m, is_target, sink);
+                }
+                self.sensors[i].filter.reset();
+            }
+        }
+        self.sensors[i].last_counter = Some(sample.counter);
+        if is_target {
+            self.advance_segments(sample.t_us, policy, sink);
+        }
+        let state = &mut self.sensors[i];
+        let signal = state.filter.accel_signal(sample.accel);
+        let step = state.detector.step(sample.t_us, signal);
+        if !is_target {
+            if let Step::Ended(m) = step {
+                sink.movement(&m, None, None);
+            }
+            return;
+        }
+        match step {
+            Step::Started => self.gate.movement_started(),
+            Step::Ended(m) => return self.finish_movement(&m, true, sink),
+            Step::Quiet => {}
+        }
+        if self.sensors[i].detector.open_peak().is_some()
+            && let Some(command) = self.gate.sample(sample.sensor_id, sample.t_us, signal)
+        {
+            sink.reward(&command);
+        }
+    }
+
+    /// Closes every segment that ended before `t_us`, unless a movement open across its end
+    /// still has its peak inside it (its membership is not known yet).
+    fn advance_segments(
+        &mut self,
+        t_us: u64,
+        policy: &mut impl ThresholdPolicy,
+        sink: &mut impl PipelineSink,
+    ) {
+        let segment_us = self.config.segment_us;
+        let open_peak = self.sensors[self.target].detector.open_peak();
+        while let Some(c) = &mut self.contingency {
+            let start = c.segment_start(segment_us);
+            let end = start + segment_us;
+            if t_us < end || open_peak.is_some_and(|(peak_us, _)| peak_us < end) {
+                return;
+            }
+            let record = c.tally.close(c.index, start, end);
+            sink.segment(&record);
+            c.index += 1;
+            if c.index == c.segments {
+                self.contingency = None;
+                self.gate.set_active(false);
+                return;
+            }
+            let next = policy.next_threshold(&record);
+            c.tally = SegmentTally::new(next);
+            self.gate.set_threshold(next);
+        }
+    }
+
+    fn finish_movement(&mut self, m: &Movement, is_target: bool, sink: &mut impl PipelineSink) {
+        if !is_target {
+            sink.movement(m, None, None);
+            return;
+        }
+        let segment_us = self.config.segment_us;
+        let segment = self.contingency.as_mut().and_then(|c| {
+            let start = c.segment_start(segment_us);
+            (m.peak_us >= start && m.peak_us < start + segment_us).then(|| {
+                c.tally.add(m.peak_mps2);
+                c.index
+            })
+        });
+        let outcome = self.gate.movement_outcome(segment.is_some());
+        sink.movement(m, Some(outcome), segment);
+    }
+}

@@ -1,0 +1,28 @@
+//! The movement pipeline: IMU samples in, movements, reward commands and segment statistics
+//! out, on sensor time only.
+//!
+//! ```text
+//! reader thread ──► ring (SPSC, wait-free) ──► signal ──► detector ──► gate ──► reward command
+//!                                                              └──► segment statistics ──► policy
+//! ```
+//!
+//! Nothing here reads a clock or does I/O, and nothing on the per-sample path allocates or
+//! locks, so the same sample stream always gives the same movements, outcomes and segments,
+//! however it was chunked and however fast it came.
+
+pub mod detector;
+pub mod engine;
+pub mod gate;
+pub mod ring;
+pub mod sample;
+pub mod segment;
+pub mod signal;
+pub mod synth;
+
+pub use detector::{DetectorConfig, Movement, MovementDetector};
+pub use engine::{Pipeline, PipelineConfig, PipelineSink, ThresholdPolicy};
+pub use gate::{ContingencyGate, GateConfig, Outcome, RewardCommand};
+pub use ring::{SampleConsumer, SampleProducer, sample_ring};
+pub use sample::ImuSample;
+pub use segment::{SegmentRecord, SegmentTally};
+pub use signal::{SignalConfig, SignalFilter};
