@@ -1,2 +1,96 @@
-//! placeholder until the bench is written
-fn main() {}
+//! Samples per second through ring + signal + detector + gate + segments on one core.
+//! Figures are recorded in `BENCHMARKS.md`.
+//!
+//! `cargo bench --bench pipeline`
+
+use contingency::pipeline::synth::{Kick, SyntheticLeg};
+use contingency::pipeline::{
+    ImuSample, Movement, Outcome, Pipeline, PipelineConfig, PipelineSink, RewardCommand,
+    SegmentRecord, sample_ring,
+};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use std::hint::black_box;
+
+/// Counts the results and plays a robot that ends its kick 1.2 s after each reward.
+#[derive(Default)]
+struct Robot {
+    movements: u64,
+    rewards: u64,
+    done_at: Option<u64>,
+}
+
+impl PipelineSink for Robot {
+    fn movement(&mut self, m: &Movement, _: Option<Outcome>, _: Option<u32>) {
+        black_box(m);
+        self.movements += 1;
+    }
+    fn reward(&mut self, command: &RewardCommand) {
+        self.rewards += 1;
+        self.done_at = Some(command.trigger_us + 1_200_000);
+    }
+    fn segment(&mut self, record: &SegmentRecord) {
+        black_box(record);
+    }
+    fn gap(&mut self, _: u16, _: u64, _: u32) {}
+}
+
+/// 10 minutes of four sensors at 128 Hz with a kick every 1.5 s on each: 307 200 samples.
+fn samples() -> Vec<ImuSample> {
+    let mut legs: Vec<SyntheticLeg> = (0..4u16)
+        .map(|id| SyntheticLeg::new(id, 128, [0.2, 0.3, 0.9], 0.05, u64::from(id)))
+        .collect();
+    for (n, leg) in legs.iter_mut().enumerate() {
+        for i in 0..400u64 {
+            leg.kick(Kick {
+                start_us: 500_000 + i * 1_500_000 + n as u64 * 200_000,
+                duration_us: 280_000,
+                peak_mps2: 4.0 + (i % 9) as f32 * 3.0,
+            });
+        }
+    }
+    (0..600 * 128)
+        .flat_map(|c| {
+            legs.iter_mut()
+                .map(move |l| l.sample(c))
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let samples = samples();
+    let mut group = c.benchmark_group("pipeline");
+    group.throughput(Throughput::Elements(samples.len() as u64));
+    group.sample_size(30);
+    group.bench_function("ring_detector_gate_4_sensors", |b| {
+        b.iter(|| {
+            let config = PipelineConfig {
+                target_sensor: 0,
+                ..PipelineConfig::default()
+            };
+            let mut pipeline = Pipeline::new(config, &[0, 1, 2, 3]);
+            pipeline.start_contingency(0, 12, 7.0);
+            let (mut tx, mut rx) = sample_ring(4096);
+            let mut robot = Robot::default();
+            let mut policy = 7.0f32;
+            for chunk in samples.chunks(1024) {
+                for s in chunk {
+                    tx.push(*s);
+                }
+                while let Some(s) = rx.pop() {
+                    if robot.done_at.is_some_and(|t| s.t_us >= t) {
+                        pipeline.robot_done(s.t_us);
+                        robot.done_at = None;
+                    }
+                    pipeline.on_sample(&s, &mut policy, &mut robot);
+                }
+            }
+            assert!(robot.rewards > 100);
+            robot.movements
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

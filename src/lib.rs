@@ -4,4 +4,5 @@
 //! be tested as a function.
 
 pub mod decode;
+pub mod detect;
 pub mod pipeline;

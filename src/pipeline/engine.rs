@@ -40,7 +40,7 @@ impl Default for PipelineConfig {
 /// Where the pipeline's results go. Called on the processing thread, in sensor-time order.
 pub trait PipelineSink {
     /// A movement ended. `outcome` is `None` for sensors other than the target; `segment` is
-    /// the contingency segment holding its peak, if any; `threshold` is θ at its end.
+    /// the contingency segment holding its peak, if any.
     fn movement(&mut self, movement: &Movement, outcome: Option<Outcome>, segment: Option<u32>);
     /// A reward is due: send it to the robot now.
     fn reward(&mut self, command: &RewardCommand);
