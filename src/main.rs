@@ -49,6 +49,9 @@ enum Command {
         /// Low-pass the accelerometer axes (2nd-order Butterworth) at this cut-off, Hz.
         #[arg(long)]
         lowpass_hz: Option<f32>,
+        /// Start a movement only while the angular-velocity magnitude exceeds this, rad/s.
+        #[arg(long)]
+        onset_gyro: Option<f32>,
     },
 }
 
@@ -90,12 +93,14 @@ fn main() -> ExitCode {
             hysteresis,
             min_pause_ms,
             lowpass_hz,
+            onset_gyro,
         } => {
             let options = DetectOptions {
                 detector: DetectorConfig {
                     floor_mps2: floor,
                     hysteresis_mps2: hysteresis,
                     min_pause_us: min_pause_ms.saturating_mul(1000),
+                    onset_gyro_rad_s: onset_gyro,
                 },
                 lowpass_hz,
                 json,

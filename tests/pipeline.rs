@@ -383,3 +383,28 @@ proptest! {
         prop_assert_eq!(r, one_by_one);
     }
 }
+
+#[test]
+fn with_a_gyro_onset_a_knock_without_rotation_is_no_movement() {
+    let mut cfg = config();
+    cfg.detector.onset_gyro_rad_s = Some(0.05);
+    let mut leg = SyntheticLeg::new(LEG, RATE, [0.0, 0.0, 1.0], 0.0, 9);
+    leg.kick(kick(1.0, 0.3, 10.0));
+    let mut pipeline = Pipeline::new(cfg, &[LEG]);
+    let mut record = Record::default();
+    for c in 0..3 * RATE {
+        pipeline.on_sample(&leg.sample(c), &mut 5.0f32, &mut record);
+    }
+    assert_eq!(record.movements.len(), 1, "the kick turns the shank");
+
+    let mut pipeline = Pipeline::new(cfg, &[LEG]);
+    let mut record = Record::default();
+    for c in 0..3 * RATE {
+        let s = ImuSample {
+            gyro: [0.0; 3],
+            ..leg.sample(c)
+        };
+        pipeline.on_sample(&s, &mut 5.0f32, &mut record);
+    }
+    assert!(record.movements.is_empty(), "{:?}", record.movements);
+}

@@ -12,6 +12,9 @@ pub struct DetectorConfig {
     /// ... and has stayed there this long, µs; a rise above the floor sooner continues the
     /// same movement.
     pub min_pause_us: u64,
+    /// If set, a movement starts only while the angular-velocity magnitude exceeds this, rad/s
+    /// (a limb that moves also turns; a knock on a still sensor does not).
+    pub onset_gyro_rad_s: Option<f32>,
 }
 
 impl Default for DetectorConfig {
@@ -20,6 +23,7 @@ impl Default for DetectorConfig {
             floor_mps2: 3.0,
             hysteresis_mps2: 0.5,
             min_pause_us: 80_000,
+            onset_gyro_rad_s: None,
         }
     }
 }
@@ -98,14 +102,15 @@ impl MovementDetector {
         }
     }
 
-    /// Feeds the signal of the sample at `t_us`.
+    /// Feeds the signal and the angular-velocity magnitude of the sample at `t_us`.
     #[inline]
-    pub fn step(&mut self, t_us: u64, signal: f32) -> Step {
+    pub fn step(&mut self, t_us: u64, signal: f32, gyro_rad_s: f32) -> Step {
         self.last_t_us = t_us;
         let c = &self.config;
         match &mut self.state {
             State::Idle => {
-                if signal > c.floor_mps2 {
+                let turning = c.onset_gyro_rad_s.is_none_or(|w| gyro_rad_s > w);
+                if signal > c.floor_mps2 && turning {
                     self.state = State::Moving {
                         start_us: t_us,
                         peak_us: t_us,

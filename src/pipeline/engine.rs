@@ -5,7 +5,7 @@ use super::detector::{DetectorConfig, Movement, MovementDetector, Step};
 use super::gate::{ContingencyGate, GateConfig, Outcome, RewardCommand};
 use super::sample::ImuSample;
 use super::segment::{SegmentRecord, SegmentTally};
-use super::signal::{SignalConfig, SignalFilter};
+use super::signal::{SignalConfig, SignalFilter, gyro_magnitude};
 
 /// Pipeline settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -204,7 +204,9 @@ impl Pipeline {
         }
         let state = &mut self.sensors[i];
         let signal = state.filter.accel_signal(sample.accel);
-        let step = state.detector.step(sample.t_us, signal);
+        let step = state
+            .detector
+            .step(sample.t_us, signal, gyro_magnitude(sample.gyro));
         if !is_target {
             if let Step::Ended(m) = step {
                 sink.movement(&m, None, None);
