@@ -408,3 +408,15 @@ fn with_a_gyro_onset_a_knock_without_rotation_is_no_movement() {
     }
     assert!(record.movements.is_empty(), "{:?}", record.movements);
 }
+
+#[test]
+fn a_restarted_or_repeated_counter_is_a_gap_of_unknown_size_not_a_panic() {
+    let mut pipeline = Pipeline::new(config(), &[LEG]);
+    let mut record = Record::default();
+    let mut leg = SyntheticLeg::new(LEG, RATE, [0.0, 0.0, 1.0], 0.0, 10);
+    for c in [0u32, 1, 2, 2, 0, 1, u32::MAX, 0] {
+        pipeline.on_sample(&leg.sample(c), &mut 5.0f32, &mut record);
+    }
+    let lost: Vec<u32> = record.gaps.iter().map(|g| g.2).collect();
+    assert_eq!(lost, vec![0, 0, u32::MAX - 2]);
+}

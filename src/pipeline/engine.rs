@@ -188,15 +188,20 @@ impl Pipeline {
             return;
         };
         let is_target = i == self.target;
-        if let Some(last) = self.sensors[i].last_counter {
-            let lost = sample.counter.wrapping_sub(last).wrapping_sub(1);
-            if lost != 0 {
-                sink.gap(sample.sensor_id, self.sensors[i].detector.last_t_us(), lost);
-                if let Some(m) = self.sensors[i].detector.cut() {
-                    self.finish_movement(&m, is_target, sink);
-                }
-                self.sensors[i].filter.reset();
+        if let Some(last) = self.sensors[i].last_counter
+            && sample.counter != last.wrapping_add(1)
+        {
+            // A counter that went back (or repeated) means the sensor restarted: how much was
+            // lost is unknown, and reported as 0.
+            let lost = sample
+                .counter
+                .checked_sub(last)
+                .map_or(0, |d| d.saturating_sub(1));
+            sink.gap(sample.sensor_id, self.sensors[i].detector.last_t_us(), lost);
+            if let Some(m) = self.sensors[i].detector.cut() {
+                self.finish_movement(&m, is_target, sink);
             }
+            self.sensors[i].filter.reset();
         }
         self.sensors[i].last_counter = Some(sample.counter);
         if is_target {
