@@ -3,10 +3,10 @@
 //!
 //! `cargo bench --bench pipeline`
 
-use contingency::pipeline::synth::{Kick, SyntheticLeg};
+use contingency::pipeline::synth::kicking_session;
 use contingency::pipeline::{
-    ImuSample, Movement, Outcome, Pipeline, PipelineConfig, PipelineSink, RewardCommand,
-    SegmentRecord, sample_ring,
+    Movement, Outcome, Pipeline, PipelineConfig, PipelineSink, RewardCommand, SegmentRecord,
+    sample_ring,
 };
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -34,31 +34,9 @@ impl PipelineSink for Robot {
     fn gap(&mut self, _: u16, _: u64, _: u32) {}
 }
 
-/// 10 minutes of four sensors at 128 Hz with a kick every 1.5 s on each: 307 200 samples.
-fn samples() -> Vec<ImuSample> {
-    let mut legs: Vec<SyntheticLeg> = (0..4u16)
-        .map(|id| SyntheticLeg::new(id, 128, [0.2, 0.3, 0.9], 0.05, u64::from(id)))
-        .collect();
-    for (n, leg) in legs.iter_mut().enumerate() {
-        for i in 0..400u64 {
-            leg.kick(Kick {
-                start_us: 500_000 + i * 1_500_000 + n as u64 * 200_000,
-                duration_us: 280_000,
-                peak_mps2: 4.0 + (i % 9) as f32 * 3.0,
-            });
-        }
-    }
-    (0..600 * 128)
-        .flat_map(|c| {
-            legs.iter_mut()
-                .map(move |l| l.sample(c))
-                .collect::<Vec<_>>()
-        })
-        .collect()
-}
-
 fn bench(c: &mut Criterion) {
-    let samples = samples();
+    // 10 minutes of four sensors at 128 Hz with a kick every 1.5 s on each: 307 200 samples.
+    let samples = kicking_session(4, 600);
     let mut group = c.benchmark_group("pipeline");
     group.throughput(Throughput::Elements(samples.len() as u64));
     group.sample_size(30);

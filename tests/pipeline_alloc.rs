@@ -4,10 +4,10 @@
 // The only unsafe code of the project: a global allocator must implement an unsafe trait.
 #![allow(unsafe_code)]
 
-use contingency::pipeline::synth::{Kick, SyntheticLeg};
+use contingency::pipeline::synth::kicking_session;
 use contingency::pipeline::{
-    ImuSample, Movement, Outcome, Pipeline, PipelineConfig, PipelineSink, RewardCommand,
-    SegmentRecord, SignalConfig, sample_ring,
+    Movement, Outcome, Pipeline, PipelineConfig, PipelineSink, RewardCommand, SegmentRecord,
+    SignalConfig, sample_ring,
 };
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -60,26 +60,7 @@ impl PipelineSink for Tally {
 
 #[test]
 fn the_steady_state_path_allocates_nothing_per_sample() {
-    let rate = 128;
-    let mut legs: Vec<SyntheticLeg> = (0..4u16)
-        .map(|id| SyntheticLeg::new(id, rate, [0.1, 0.2, 0.9], 0.05, u64::from(id)))
-        .collect();
-    for (n, leg) in legs.iter_mut().enumerate() {
-        for i in 0..400u64 {
-            leg.kick(Kick {
-                start_us: 500_000 + i * 1_500_000 + n as u64 * 100_000,
-                duration_us: 280_000,
-                peak_mps2: 4.0 + (i % 9) as f32 * 3.0,
-            });
-        }
-    }
-    let samples: Vec<ImuSample> = (0..600 * rate)
-        .flat_map(|c| {
-            legs.iter_mut()
-                .map(move |l| l.sample(c))
-                .collect::<Vec<_>>()
-        })
-        .collect();
+    let samples = kicking_session(4, 600);
     let config = PipelineConfig {
         target_sensor: 0,
         signal: SignalConfig {

@@ -130,3 +130,28 @@ impl SyntheticLeg {
         }
     }
 }
+
+/// `sensors` legs (ids 0, 1, ...) at 128 Hz for `seconds`, each kicking every 1.5 s with peaks
+/// cycling from 4 to 28 m/s², their samples interleaved as an access point sends them: the
+/// standard load of the pipeline's benchmark and allocation test.
+pub fn kicking_session(sensors: u16, seconds: u32) -> Vec<ImuSample> {
+    const RATE: u32 = 128;
+    let mut legs: Vec<SyntheticLeg> = (0..sensors)
+        .map(|id| SyntheticLeg::new(id, RATE, [0.2, 0.3, 0.9], 0.05, u64::from(id)))
+        .collect();
+    let kicks = u64::from(seconds) * 2 / 3;
+    for (n, leg) in legs.iter_mut().enumerate() {
+        for i in 0..kicks {
+            leg.kick(Kick {
+                start_us: 500_000 + i * 1_500_000 + n as u64 * 100_000,
+                duration_us: 280_000,
+                peak_mps2: 4.0 + (i % 9) as f32 * 3.0,
+            });
+        }
+    }
+    let mut samples = Vec::with_capacity((seconds * RATE) as usize * legs.len());
+    for counter in 0..seconds * RATE {
+        samples.extend(legs.iter_mut().map(|leg| leg.sample(counter)));
+    }
+    samples
+}
