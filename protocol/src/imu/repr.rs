@@ -204,7 +204,7 @@ fn vec3(p: &[u8], at: Field) -> [f32; 3] {
 
 /// Whether all of `v` are finite, tested without a branch per value.
 #[inline(always)]
-fn all_finite<const N: usize>(v: &[f32; N]) -> bool {
+fn all_finite(v: &[f32]) -> bool {
     let mut ok = true;
     for x in v {
         ok &= x.abs() < f32::INFINITY;
@@ -332,7 +332,7 @@ impl SampleRepr {
         let (accel, gyro, mag) = (vec3(p, f::ACCEL), vec3(p, f::GYRO), vec3(p, f::MAG));
         // One branch for the nine floats on the way of every sample; names only on failure.
         let all = [accel, gyro, mag];
-        if !all_finite(all.as_flattened().try_into().unwrap_or(&[f32::NAN; 9])) {
+        if !all_finite(all.as_flattened()) {
             let field = ["accel", "gyro", "mag"]
                 .into_iter()
                 .zip(all)
