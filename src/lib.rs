@@ -3,6 +3,7 @@
 //! The binary `contingency` is a thin command-line shell over this library, so every tool can
 //! be tested as a function.
 
+pub mod adaptation;
 pub mod decode;
 pub mod detect;
 pub mod pipeline;

@@ -1,0 +1,8 @@
+//! Per-infant adaptation of the activation threshold (paper: difficulty levels from
+//! one-dimensional k-means over an infant's past peaks).
+//!
+//! - [`kmeans`]: the exact, minimum-SSE one-dimensional k-means that gives the thresholds Γ.
+//! - [`agent`]: the decision problem (10 states, 3 actions) and its ε-greedy Q-learning agent.
+
+pub mod agent;
+pub mod kmeans;
