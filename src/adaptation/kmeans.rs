@@ -117,8 +117,8 @@ pub fn kmeans_1d(values: &[f64], k: usize) -> Result<Clustering, KMeansError> {
     // cost[m][i]: least SSE of x[0..=i] in m+1 clusters; split[m][i]: start of the last one.
     let mut cost = vec![vec![f64::INFINITY; n]; k];
     let mut split = vec![vec![0usize; n]; k];
-    for i in 0..n {
-        cost[0][i] = prefix.sse(0, i);
+    for (i, c) in cost[0].iter_mut().enumerate() {
+        *c = prefix.sse(0, i);
     }
     for m in 1..k {
         let (done, rest) = cost.split_at_mut(m);
