@@ -420,3 +420,22 @@ fn a_restarted_or_repeated_counter_is_a_gap_of_unknown_size_not_a_panic() {
     let lost: Vec<u32> = record.gaps.iter().map(|g| g.2).collect();
     assert_eq!(lost, vec![0, 0, u32::MAX - 2]);
 }
+
+#[test]
+fn a_demonstration_kick_keeps_the_gate_shut_until_the_robot_is_done() {
+    let mut leg = SyntheticLeg::new(LEG, RATE, [0.0, 0.0, 1.0], 0.0, 12);
+    leg.kick(kick(1.0, 0.25, 10.0)).kick(kick(3.0, 0.25, 10.0));
+    let mut pipeline = Pipeline::new(config(), &[LEG]);
+    pipeline.start_contingency(0, 1, 5.0);
+    pipeline.robot_busy(); // a demonstration kick is playing
+    let record = run(&mut leg, 5, &mut pipeline, &mut 5.0f32, |p, s, _| {
+        if s.t_us == leg_time_after(2_000_000, 0) {
+            p.robot_done(s.t_us);
+        }
+    });
+    let outcomes: Vec<_> = record.movements.iter().map(|m| m.1).collect();
+    assert_eq!(
+        outcomes,
+        vec![Some(Outcome::RobotBusy), Some(Outcome::Rewarded)]
+    );
+}
