@@ -89,7 +89,8 @@ impl Frustration {
 impl Engagement for Frustration {
     fn rate_factor(&mut self, last: &SegmentRecord) -> f64 {
         let share = success_share(last);
-        self.level = (self.level + self.build * (1.0 - share) - self.relief * share).clamp(0.0, 1.0);
+        self.level =
+            (self.level + self.build * (1.0 - share) - self.relief * share).clamp(0.0, 1.0);
         (1.0 - self.level).max(self.floor)
     }
     fn reset(&mut self) {

@@ -4,7 +4,9 @@
 //! - [`kmeans`]: the exact, minimum-SSE one-dimensional k-means that gives the thresholds Γ.
 //! - [`agent`]: the decision problem (10 states, 3 actions) and its ε-greedy Q-learning agent.
 //! - [`infant`]: simulated infants (Poisson movements, fitted peaks, engagement models).
+//! - [`train`]: episodes of segments against a simulated infant, with pluggable rewards.
 
 pub mod agent;
 pub mod infant;
 pub mod kmeans;
+pub mod train;
