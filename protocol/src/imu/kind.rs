@@ -176,7 +176,9 @@ impl LengthRule {
                 min,
                 max,
             } => {
-                len >= base + entry * min && len <= base + entry * max && (len - base) % entry == 0
+                len >= base + entry * min
+                    && len <= base + entry * max
+                    && (len - base).is_multiple_of(entry)
             }
         }
     }
