@@ -2,15 +2,18 @@
 //! hand (the paper's Table 1 gives N, mean, sd, min, quartiles and max only).
 //!
 //! Peaks below the detection floor are never seen, so every family is shifted to start at the
-//! floor: peak = floor + Y. Each family is fitted to the quartiles, which a right-skewed,
-//! heavy-tailed sample pins down far better than its mean and sd; how well the fit then
-//! reproduces the mean, sd and max is what tells the families apart.
+//! floor: peak = floor + Y. A fit has two stages:
 //!
-//! - log-normal: σ from the inter-quartile ratio, μ from the median (closed form);
-//! - Weibull: shape k from the quartiles, scale from the median (closed form);
-//! - gamma: shape from the quartile ratio (bisection: the ratio falls as the shape grows),
-//!   rate from the median.
+//! 1. a closed-form start from the quartiles: log-normal σ from the inter-quartile ratio and μ
+//!    from the median; Weibull shape from the quartiles and scale from the median; gamma shape
+//!    from the quartile ratio (bisection: the ratio falls as the shape grows), rate from the
+//!    median;
+//! 2. least squares from there (Nelder–Mead on the log-parameters, `argmin`) over the relative
+//!    errors of mean, sd, the three quartiles and the typical maximum of N peaks, so the fit
+//!    matches every statistic of the summary as well as the family can.
 
+use argmin::core::{CostFunction, Executor, State};
+use argmin::solver::neldermead::NelderMead;
 use rand::Rng;
 use rand_distr::Distribution;
 use statrs::distribution::{ContinuousCDF, Gamma, LogNormal, Weibull};
@@ -110,8 +113,41 @@ impl Shape {
 const Z75: f64 = 0.674_489_750_196_081_7;
 
 impl PeakDistribution {
-    /// Fits `family` to the quartiles of `summary`, starting at `floor`.
+    /// Fits `family` to `summary`, starting at `floor`: the quartile fit, refined by least
+    /// squares over all the summary's statistics.
     pub fn fit(
+        summary: &Summary,
+        family: Family,
+        floor: f64,
+    ) -> Result<PeakDistribution, FitError> {
+        let start = PeakDistribution::fit_quartiles(summary, family, floor)?;
+        Ok(start.refined(summary))
+    }
+
+    /// Least squares from this fit over the relative errors of [`PeakDistribution::errors`].
+    /// Keeps this fit if the search does not improve on it.
+    fn refined(self, summary: &Summary) -> PeakDistribution {
+        let problem = LeastSquares {
+            start: self,
+            summary: *summary,
+        };
+        let simplex = vec![vec![0.0, 0.0], vec![0.1, 0.0], vec![0.0, 0.1]];
+        let Ok(solver) = NelderMead::new(simplex).with_sd_tolerance(1e-12) else {
+            return self;
+        };
+        let best = Executor::new(problem, solver)
+            .configure(|state| state.max_iters(2000))
+            .run()
+            .ok()
+            .and_then(|result| result.state().get_best_param().cloned());
+        match best.map(|step| moved(&self, &step)) {
+            Some(c) if squared_error(&c, summary) < squared_error(&self, summary) => c,
+            _ => self,
+        }
+    }
+
+    /// Fits `family` to the quartiles of `summary` alone (closed form, or bisection for gamma).
+    pub fn fit_quartiles(
         summary: &Summary,
         family: Family,
         floor: f64,
@@ -217,6 +253,47 @@ impl PeakDistribution {
     }
 }
 
+/// The fit's objective: the summed squared relative errors; infinite where the parameters make
+/// no distribution or its moments do not exist.
+fn squared_error(d: &PeakDistribution, summary: &Summary) -> f64 {
+    let scale_ok = d.params[1].is_finite() && d.params[1] > 0.0;
+    let first_ok = d.params[0].is_finite() && (d.family == Family::LogNormal || d.params[0] > 0.0);
+    if !(scale_ok && first_ok) {
+        return f64::INFINITY;
+    }
+    let e: f64 = d.errors(summary).iter().map(|x| x * x).sum();
+    if e.is_finite() { e } else { f64::INFINITY }
+}
+
+/// The distribution `step` away from `start`: each parameter scaled by e^step, but the
+/// log-normal μ shifted by step, since it may be of any sign.
+fn moved(start: &PeakDistribution, step: &[f64]) -> PeakDistribution {
+    let mut params = start.params;
+    for (i, (p, s)) in params.iter_mut().zip(step).enumerate() {
+        if start.family == Family::LogNormal && i == 0 {
+            *p += s;
+        } else {
+            *p *= s.exp();
+        }
+    }
+    PeakDistribution { params, ..*start }
+}
+
+/// The least-squares problem for `argmin`, over steps from the quartile fit.
+struct LeastSquares {
+    start: PeakDistribution,
+    summary: Summary,
+}
+
+impl CostFunction for LeastSquares {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, step: &Vec<f64>) -> Result<f64, argmin::core::Error> {
+        Ok(squared_error(&moved(&self.start, step), &self.summary))
+    }
+}
+
 impl Distribution<f64> for PeakDistribution {
     fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
         // Inverse-transform sampling keeps one code path for every family.
@@ -281,7 +358,7 @@ mod tests {
     }
 
     #[test]
-    fn a_table_1_row_is_fitted_at_its_median_and_quartile_ratio_in_every_family() {
+    fn the_quartile_start_meets_the_median_and_quartile_ratio_in_every_family() {
         // U05 of the paper's Table 1.
         let u05 = Summary {
             n: 311,
@@ -294,13 +371,71 @@ mod tests {
         };
         let ratio = (u05.q3 - 3.0) / (u05.q1 - 3.0);
         for family in Family::ALL {
-            let d = PeakDistribution::fit(&u05, family, 3.0).unwrap();
+            let d = PeakDistribution::fit_quartiles(&u05, family, 3.0).unwrap();
             assert!((d.quantile(0.5) - u05.median).abs() < 1e-9, "{family:?}");
             let fitted = (d.quantile(0.75) - 3.0) / (d.quantile(0.25) - 3.0);
             assert!(
                 (fitted - ratio).abs() / ratio < 1e-6,
                 "{family:?}: {fitted} vs {ratio}"
             );
+        }
+    }
+
+    #[test]
+    fn least_squares_improves_on_the_quartile_start() {
+        let u07 = Summary {
+            n: 273,
+            mean: 18.56,
+            sd: 22.72,
+            q1: 4.12,
+            median: 6.53,
+            q3: 24.46,
+            max: 94.92,
+        };
+        for family in Family::ALL {
+            let start = PeakDistribution::fit_quartiles(&u07, family, 3.0).unwrap();
+            let fitted = PeakDistribution::fit(&u07, family, 3.0).unwrap();
+            let sq = |d: &PeakDistribution| d.errors(&u07).iter().map(|e| e * e).sum::<f64>();
+            assert!(
+                sq(&fitted) < 0.5 * sq(&start),
+                "{family:?}: {} vs {}",
+                sq(&fitted),
+                sq(&start)
+            );
+        }
+    }
+
+    #[test]
+    fn u01s_published_thresholds_are_recovered_from_its_table_1_row() {
+        // The paper: U01's Γ comes back within a few percent from a distribution fitted to
+        // its summary. k-means over 655 evenly spaced quantiles (U01's N) of the fit.
+        let u01 = Summary {
+            n: 655,
+            mean: 11.20,
+            sd: 9.65,
+            q1: 4.98,
+            median: 8.53,
+            q3: 13.77,
+            max: 87.39,
+        };
+        // Measured for the three families (centres of the quartile fit, then of least
+        // squares): gamma [5.16 10.96 18.55 29.25 47.17] / [5.06 11.93 21.26 34.64 57.20],
+        // Weibull [5.24 11.28 19.27 30.67 50.06] / [5.21 12.19 21.97 36.52 62.06], log-normal
+        // far off in both. The gamma quartile fit comes closest: every centre within 11 %,
+        // shares within 2 points.
+        let d = PeakDistribution::fit_quartiles(&u01, Family::Gamma, 3.0).unwrap();
+        let n = 655;
+        let grid: Vec<f64> = (0..n)
+            .map(|i| d.quantile((i as f64 + 0.5) / n as f64))
+            .collect();
+        let clusters = crate::adaptation::kmeans::kmeans_1d(&grid, 5).unwrap();
+        let published = [4.97, 10.81, 17.32, 28.89, 52.56];
+        let shares = [0.47, 0.29, 0.15, 0.06, 0.02];
+        for (got, want) in clusters.centers.iter().zip(published) {
+            assert!((got - want).abs() / want < 0.11, "{:?}", clusters.centers);
+        }
+        for (got, want) in clusters.shares().iter().zip(shares) {
+            assert!((got - want).abs() < 0.02, "{:?}", clusters.shares());
         }
     }
 
@@ -336,5 +471,60 @@ mod tests {
             PeakDistribution::fit(&bad, Family::Gamma, 3.0),
             Err(FitError::BadQuartiles { .. })
         ));
+    }
+}
+
+#[cfg(test)]
+mod table1 {
+    use super::*;
+
+    #[test]
+    #[ignore = "prints the fit errors of Table 1 for the documentation"]
+    fn print_fit_errors() {
+        let rows = [
+            ("U01", 655, 11.20, 9.65, 4.98, 8.53, 13.77, 87.39),
+            ("U02", 417, 9.77, 8.06, 4.30, 6.31, 12.51, 45.66),
+            ("U03", 166, 6.63, 7.01, 3.47, 4.57, 7.056, 55.74),
+            ("U04", 326, 9.51, 8.61, 4.21, 5.87, 11.15, 63.49),
+            ("U05", 311, 5.95, 4.20, 3.60, 4.38, 6.44, 38.11),
+            ("U06", 499, 8.98, 8.69, 4.20, 5.78, 9.38, 72.41),
+            ("U07", 273, 18.56, 22.72, 4.12, 6.53, 24.46, 94.92),
+            ("U08", 359, 7.11, 6.16, 3.85, 4.98, 7.88, 48.26),
+        ];
+        for family in Family::ALL {
+            let mut sum = [0.0f64; 6];
+            for (id, n, mean, sd, q1, median, q3, max) in rows {
+                let s = Summary {
+                    n,
+                    mean,
+                    sd,
+                    q1,
+                    median,
+                    q3,
+                    max,
+                };
+                let d = PeakDistribution::fit(&s, family, 3.0).unwrap();
+                let e = d.errors(&s);
+                println!(
+                    "{} {id} params {:.4?} mean {:+.1}% sd {:+.1}% q1 {:+.1}% med {:+.1}% q3 {:+.1}% max {:+.1}%",
+                    family.name(),
+                    d.params,
+                    e[0] * 100.0,
+                    e[1] * 100.0,
+                    e[2] * 100.0,
+                    e[3] * 100.0,
+                    e[4] * 100.0,
+                    e[5] * 100.0
+                );
+                for (a, x) in sum.iter_mut().zip(e) {
+                    *a += x.abs() / 8.0;
+                }
+            }
+            println!(
+                "{} mean |error| {:.1?}",
+                family.name(),
+                sum.map(|x| x * 100.0)
+            );
+        }
     }
 }
