@@ -6,4 +6,5 @@
 pub mod adaptation;
 pub mod decode;
 pub mod detect;
+pub mod fit_tool;
 pub mod pipeline;

@@ -1,8 +1,10 @@
 //! The `contingency` command line.
 
 use clap::{Parser, Subcommand};
+use contingency::adaptation::fit::Family;
 use contingency::decode::{self, DecodeError, Format};
 use contingency::detect::{self, DetectError, DetectOptions};
+use contingency::fit_tool::{self, FitRequest, FitToolError, Source};
 use contingency::pipeline::DetectorConfig;
 use std::io::{self, ErrorKind};
 use std::path::PathBuf;
@@ -22,6 +24,45 @@ enum Command {
     /// Decode a byte capture of a wire protocol into readable frames or JSON lines.
     #[command(subcommand)]
     Decode(DecodeCommand),
+    /// Make an infant's profile: thresholds by exact k-means and a fitted peak distribution.
+    ///
+    /// From past peaks (`--peaks`): Γ is the exact minimum-SSE 1-D k-means of the peaks. From
+    /// summary statistics only (`--summary`): a floor-shifted distribution is fitted to them
+    /// and Γ is the k-means of N evenly spaced quantiles of it. `--thresholds` carries
+    /// published thresholds instead. Nothing is written when anything fails.
+    Fit {
+        /// A CSV with a `peak_mps2` column, or a session directory (its `movements.csv`).
+        #[arg(long, conflicts_with = "summary", required_unless_present = "summary")]
+        peaks: Option<PathBuf>,
+        /// `N,mean,sd,min,Q1,median,Q3,max` as in the paper's Table 1.
+        #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+        summary: Option<Vec<f64>>,
+        /// Pseudonymous infant id (never a name).
+        #[arg(long)]
+        infant: String,
+        /// Write the profile (TOML) here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print `{"infant":..,"n":..,"thresholds":[..],"shares":[..],"sse":..}`.
+        #[arg(long)]
+        json: bool,
+        /// Family of the peak distribution: lognormal, gamma or weibull (the best fit of the
+        /// paper's eight infants, docs/adaptation.md).
+        #[arg(long, default_value = "weibull", value_parser = parse_family)]
+        family: Family,
+        /// Detection floor where the distribution starts, m/s².
+        #[arg(long, default_value_t = 3.0)]
+        floor: f64,
+        /// Published thresholds `θ1,...,θ5` to carry instead of k-means ones.
+        #[arg(long, value_delimiter = ',')]
+        thresholds: Option<Vec<f64>>,
+        /// Mean movements per 40 s segment (default: N / 18, the earlier study's sessions).
+        #[arg(long)]
+        movements_per_segment: Option<f64>,
+        /// Where the data came from, recorded in the profile.
+        #[arg(long)]
+        source: Option<String>,
+    },
     /// Detect leg movements in a CSV of raw samples of one sensor.
     ///
     /// The CSV needs the header `t_us,ax,ay,az,gx,gy,gz`: sensor time in µs (increasing),
@@ -74,8 +115,61 @@ enum DecodeCommand {
     },
 }
 
+fn parse_family(text: &str) -> Result<Family, String> {
+    Family::ALL
+        .into_iter()
+        .find(|f| f.name() == text)
+        .ok_or_else(|| format!("`{text}` is not a family: lognormal, gamma or weibull"))
+}
+
 fn main() -> ExitCode {
     match Cli::parse().command {
+        Command::Fit {
+            peaks,
+            summary,
+            infant,
+            out,
+            json,
+            family,
+            floor,
+            thresholds,
+            movements_per_segment,
+            source: source_note,
+        } => {
+            let source = match (peaks, summary) {
+                (Some(p), _) => Source::Peaks(p),
+                (None, Some(v)) => match <[f64; 8]>::try_from(v.as_slice()) {
+                    Ok(v) => Source::Summary(v),
+                    Err(_) => {
+                        return exit::<(), _>(Err(FitToolError::SummaryLength(v.len())), |_| None);
+                    }
+                },
+                (None, None) => unreachable!("clap requires one of --peaks and --summary"),
+            };
+            let request = FitRequest {
+                infant,
+                source,
+                family,
+                floor,
+                published: match thresholds
+                    .map(|t| <[f64; 5]>::try_from(t.as_slice()).map_err(|_| t.len()))
+                {
+                    None => None,
+                    Some(Ok(t)) => Some(t),
+                    Some(Err(n)) => {
+                        return exit::<(), _>(Err(FitToolError::ThresholdCount(n)), |_| None);
+                    }
+                },
+                movements_per_segment,
+                source_note,
+            };
+            let mut stdout = io::BufWriter::new(io::stdout().lock());
+            let result = fit_tool::run(&request, out.as_deref(), json, &mut stdout);
+            exit(result, |e| match e {
+                FitToolError::Output(e) => Some(e),
+                _ => None,
+            })
+        }
         Command::Decode(DecodeCommand::Imu { file, json }) => {
             let format = if json { Format::Json } else { Format::Table };
             let mut out = io::BufWriter::new(io::stdout().lock());

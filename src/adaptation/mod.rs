@@ -6,10 +6,12 @@
 //!   summary statistics.
 //! - [`agent`]: the decision problem (10 states, 3 actions) and its ε-greedy Q-learning agent.
 //! - [`infant`]: simulated infants (Poisson movements, fitted peaks, engagement models).
+//! - [`profile`]: an infant's profile (peak distribution, thresholds, rate) as TOML.
 //! - [`train`]: episodes of segments against a simulated infant, with pluggable rewards.
 
 pub mod agent;
 pub mod fit;
 pub mod infant;
 pub mod kmeans;
+pub mod profile;
 pub mod train;

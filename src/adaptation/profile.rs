@@ -1,0 +1,305 @@
+//! An infant's profile: what the adaptation needs to know of one (pseudonymous) infant.
+//!
+//! Stored as TOML (`fixtures/infants/U05.toml`, or what `contingency fit --out` writes):
+//!
+//! ```toml
+//! infant = "U05"
+//! source = "..."                      # where the numbers came from
+//! movements_per_segment = 17.3        # mean movements per 40 s segment
+//!
+//! [summary]                           # the peaks' summary statistics, m/s²
+//! n = 311
+//! mean = 5.95
+//! sd = 4.2
+//! q1 = 3.6
+//! median = 4.38
+//! q3 = 6.44
+//! max = 38.11
+//!
+//! [distribution]                      # the fitted peak distribution, floor-shifted
+//! family = "weibull"                  # lognormal | gamma | weibull
+//! floor = 3.0
+//! params = [0.66, 2.17]
+//!
+//! [thresholds]                        # Γ, low to high, and each level's share of peaks
+//! values = [3.41, 4.97, 7.88, 12.21, 20.87]
+//! shares = [0.40, 0.27, 0.17, 0.10, 0.06]
+//! origin = "published"                # published | kmeans
+//! ```
+
+use super::agent::LEVELS;
+use super::fit::{Family, PeakDistribution, Summary};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Why a profile could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum ProfileError {
+    /// The file could not be read.
+    #[error("cannot read profile {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// The file is not a valid profile; the message names the key.
+    #[error("profile {path} is not valid: {message}")]
+    Invalid {
+        /// The file.
+        path: String,
+        /// What the TOML reader or the checks said.
+        message: String,
+    },
+}
+
+/// Where the thresholds came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Origin {
+    /// Published for this infant (paper).
+    Published,
+    /// Exact k-means over the infant's peaks or fitted distribution.
+    Kmeans,
+}
+
+/// The peak distribution as stored.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DistributionSpec {
+    /// `lognormal`, `gamma` or `weibull`.
+    pub family: FamilyName,
+    /// Where it starts, m/s².
+    pub floor: f64,
+    /// The family's parameters: (μ, σ), (shape, rate) or (shape, scale).
+    pub params: [f64; 2],
+}
+
+/// A family by its stored name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FamilyName {
+    /// Log-normal.
+    Lognormal,
+    /// Gamma.
+    Gamma,
+    /// Weibull.
+    Weibull,
+}
+
+impl FamilyName {
+    /// The stored spelling.
+    pub const fn name(self) -> &'static str {
+        match self {
+            FamilyName::Lognormal => "lognormal",
+            FamilyName::Gamma => "gamma",
+            FamilyName::Weibull => "weibull",
+        }
+    }
+}
+
+impl From<Family> for FamilyName {
+    fn from(f: Family) -> FamilyName {
+        match f {
+            Family::LogNormal => FamilyName::Lognormal,
+            Family::Gamma => FamilyName::Gamma,
+            Family::Weibull => FamilyName::Weibull,
+        }
+    }
+}
+
+impl From<FamilyName> for Family {
+    fn from(f: FamilyName) -> Family {
+        match f {
+            FamilyName::Lognormal => Family::LogNormal,
+            FamilyName::Gamma => Family::Gamma,
+            FamilyName::Weibull => Family::Weibull,
+        }
+    }
+}
+
+/// The thresholds Γ as stored.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Thresholds {
+    /// θ_1 < … < θ_5, m/s².
+    pub values: [f64; LEVELS],
+    /// Share of peaks per level.
+    pub shares: [f64; LEVELS],
+    /// Where they came from.
+    pub origin: Origin,
+}
+
+/// Summary statistics as stored.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SummarySpec {
+    /// Number of peaks.
+    pub n: u32,
+    /// Mean, m/s².
+    pub mean: f64,
+    /// Standard deviation, m/s².
+    pub sd: f64,
+    /// First quartile.
+    pub q1: f64,
+    /// Median.
+    pub median: f64,
+    /// Third quartile.
+    pub q3: f64,
+    /// Largest peak.
+    pub max: f64,
+}
+
+impl From<SummarySpec> for Summary {
+    fn from(s: SummarySpec) -> Summary {
+        Summary {
+            n: s.n,
+            mean: s.mean,
+            sd: s.sd,
+            q1: s.q1,
+            median: s.median,
+            q3: s.q3,
+            max: s.max,
+        }
+    }
+}
+
+impl From<Summary> for SummarySpec {
+    fn from(s: Summary) -> SummarySpec {
+        SummarySpec {
+            n: s.n,
+            mean: s.mean,
+            sd: s.sd,
+            q1: s.q1,
+            median: s.median,
+            q3: s.q3,
+            max: s.max,
+        }
+    }
+}
+
+/// One infant's profile.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Profile {
+    /// Pseudonymous id (never a name).
+    pub infant: String,
+    /// Where the numbers came from.
+    pub source: String,
+    /// Mean movements per 40 s segment.
+    pub movements_per_segment: f64,
+    /// Summary statistics of the peaks, if known.
+    pub summary: Option<SummarySpec>,
+    /// The fitted peak distribution.
+    pub distribution: DistributionSpec,
+    /// The difficulty levels.
+    pub thresholds: Thresholds,
+}
+
+impl Profile {
+    /// Reads and checks the profile at `path`.
+    pub fn load(path: &Path) -> Result<Profile, ProfileError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ProfileError::Read {
+            path: name.clone(),
+            source,
+        })?;
+        let profile: Profile = toml::from_str(&text).map_err(|e| ProfileError::Invalid {
+            path: name.clone(),
+            message: e.to_string(),
+        })?;
+        profile.check().map_err(|message| ProfileError::Invalid {
+            path: name,
+            message,
+        })?;
+        Ok(profile)
+    }
+
+    /// The profile as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+
+    /// The peak distribution.
+    pub fn peaks(&self) -> PeakDistribution {
+        PeakDistribution {
+            family: self.distribution.family.into(),
+            floor: self.distribution.floor,
+            params: self.distribution.params,
+        }
+    }
+
+    /// Γ as the `f32` thresholds the gate uses.
+    pub fn gamma(&self) -> [f32; LEVELS] {
+        self.thresholds.values.map(|v| v as f32)
+    }
+
+    /// The rules a loaded profile must meet, each named.
+    fn check(&self) -> Result<(), String> {
+        let t = &self.thresholds.values;
+        if !t.windows(2).all(|w| w[0] < w[1]) || !t.iter().all(|v| v.is_finite() && *v > 0.0) {
+            return Err(format!(
+                "thresholds.values must increase and be positive: {t:?}"
+            ));
+        }
+        if !(self.movements_per_segment.is_finite() && self.movements_per_segment >= 0.0) {
+            return Err(format!(
+                "movements_per_segment must be a number ≥ 0: {}",
+                self.movements_per_segment
+            ));
+        }
+        let p = self.distribution.params;
+        if !(p[1].is_finite() && p[1] > 0.0 && p[0].is_finite()) {
+            return Err(format!("distribution.params are not valid: {p:?}"));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn profile() -> Profile {
+        Profile {
+            infant: "U99".into(),
+            source: "test".into(),
+            movements_per_segment: 12.0,
+            summary: None,
+            distribution: DistributionSpec {
+                family: FamilyName::Weibull,
+                floor: 3.0,
+                params: [0.7, 3.0],
+            },
+            thresholds: Thresholds {
+                values: [3.5, 5.0, 8.0, 12.0, 20.0],
+                shares: [0.4, 0.3, 0.15, 0.1, 0.05],
+                origin: Origin::Kmeans,
+            },
+        }
+    }
+
+    #[test]
+    fn a_profile_round_trips_through_toml() {
+        let p = profile();
+        let back: Profile = toml::from_str(&p.to_toml()).unwrap();
+        assert_eq!(back, p);
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_thresholds_are_refused_by_name() {
+        let dir = std::env::temp_dir().join(format!("profile-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("p.toml");
+        let text = profile().to_toml().replace("infant = ", "infnat = ");
+        std::fs::write(&path, text).unwrap();
+        let err = Profile::load(&path).unwrap_err().to_string();
+        assert!(err.contains("infnat"), "{err}");
+        let mut bad = profile();
+        bad.thresholds.values = [3.5, 3.0, 8.0, 12.0, 20.0];
+        std::fs::write(&path, bad.to_toml()).unwrap();
+        let err = Profile::load(&path).unwrap_err().to_string();
+        assert!(err.contains("thresholds.values must increase"), "{err}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
