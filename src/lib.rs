@@ -8,3 +8,4 @@ pub mod decode;
 pub mod detect;
 pub mod fit_tool;
 pub mod pipeline;
+pub mod train_tool;

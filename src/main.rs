@@ -1,11 +1,13 @@
 //! The `contingency` command line.
 
 use clap::{Parser, Subcommand};
+use contingency::adaptation::agent::QLearningConfig;
 use contingency::adaptation::fit::Family;
 use contingency::decode::{self, DecodeError, Format};
 use contingency::detect::{self, DetectError, DetectOptions};
 use contingency::fit_tool::{self, FitRequest, FitToolError, Source};
 use contingency::pipeline::DetectorConfig;
+use contingency::train_tool::{self, EngagementModel, RewardModel, TrainError, TrainRequest};
 use std::io::{self, ErrorKind};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -62,6 +64,58 @@ enum Command {
         /// Where the data came from, recorded in the profile.
         #[arg(long)]
         source: Option<String>,
+    },
+    /// Train an infant's threshold policy in simulation, from its profile.
+    ///
+    /// Tabular ε-greedy Q-learning over the paper's decision problem (10 states: engaged or
+    /// disengaged at 5 levels; actions up, stay, down; no move off either end), against a
+    /// simulated infant whose movements per 40 s segment are Poisson at the profile's rate and
+    /// whose peaks follow its fitted distribution. Prints the Q-table in the paper's layout,
+    /// the greedy policy and its path from each start; writes `qtable.csv` into `--out`.
+    /// The same seed gives the same table, byte for byte.
+    Train {
+        /// The infant's profile (TOML, as `contingency fit --out` writes).
+        #[arg(long)]
+        profile: PathBuf,
+        /// Episodes (simulated sessions).
+        #[arg(long, default_value_t = 50)]
+        episodes: u32,
+        /// Segments per episode.
+        #[arg(long, default_value_t = 20)]
+        steps: u32,
+        /// Seed of every random choice.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Directory for `qtable.csv`.
+        #[arg(long, default_value = ".")]
+        out: PathBuf,
+        /// Print `{"states":[...],"policy":[...]}` (S0..S9) instead of the table.
+        #[arg(long)]
+        json: bool,
+        /// Learning rate α.
+        #[arg(long, default_value_t = 0.1)]
+        alpha: f64,
+        /// Discount γ.
+        #[arg(long, default_value_t = 0.9)]
+        gamma: f64,
+        /// Exploration rate ε at the start.
+        #[arg(long, default_value_t = 0.3)]
+        epsilon: f64,
+        /// Factor on ε after each episode.
+        #[arg(long, default_value_t = 0.97)]
+        epsilon_decay: f64,
+        /// Lowest ε.
+        #[arg(long, default_value_t = 0.05)]
+        epsilon_min: f64,
+        /// Level each episode starts at: 0 (low) to 4 (high).
+        #[arg(long, default_value_t = 0)]
+        start_level: usize,
+        /// Engagement model of the simulated infant: none, rarely-rewarded, frustration.
+        #[arg(long, default_value = "rarely-rewarded", value_parser = parse_engagement)]
+        engagement: EngagementModel,
+        /// What the agent is paid: eq3 (the paper's) or harder-kicks.
+        #[arg(long, default_value = "eq3", value_parser = parse_reward)]
+        reward: RewardModel,
     },
     /// Detect leg movements in a CSV of raw samples of one sensor.
     ///
@@ -122,8 +176,65 @@ fn parse_family(text: &str) -> Result<Family, String> {
         .ok_or_else(|| format!("`{text}` is not a family: lognormal, gamma or weibull"))
 }
 
+fn parse_engagement(text: &str) -> Result<EngagementModel, String> {
+    match text {
+        "none" => Ok(EngagementModel::None),
+        "rarely-rewarded" => Ok(EngagementModel::RarelyRewarded),
+        "frustration" => Ok(EngagementModel::Frustration),
+        _ => Err(format!(
+            "`{text}` is not an engagement model: none, rarely-rewarded, frustration"
+        )),
+    }
+}
+
+fn parse_reward(text: &str) -> Result<RewardModel, String> {
+    match text {
+        "eq3" => Ok(RewardModel::Eq3),
+        "harder-kicks" => Ok(RewardModel::HarderKicks),
+        _ => Err(format!("`{text}` is not a reward: eq3, harder-kicks")),
+    }
+}
+
 fn main() -> ExitCode {
     match Cli::parse().command {
+        Command::Train {
+            profile,
+            episodes,
+            steps,
+            seed,
+            out,
+            json,
+            alpha,
+            gamma,
+            epsilon,
+            epsilon_decay,
+            epsilon_min,
+            start_level,
+            engagement,
+            reward,
+        } => {
+            let request = TrainRequest {
+                episodes,
+                steps,
+                seed,
+                learning: QLearningConfig {
+                    alpha,
+                    gamma,
+                    epsilon,
+                    epsilon_decay,
+                    epsilon_min,
+                },
+                start_level,
+                engagement,
+                reward,
+            };
+            let mut stdout = io::BufWriter::new(io::stdout().lock());
+            let result = train_tool::run(&profile, &request, &out, json, &mut stdout);
+            exit(result, |e| match e {
+                TrainError::Output(e) => Some(e),
+                _ => None,
+            })
+        }
         Command::Fit {
             peaks,
             summary,

@@ -28,6 +28,18 @@ pub trait Engagement {
     fn reset(&mut self);
 }
 
+impl<E: Engagement + ?Sized> Engagement for Box<E> {
+    fn rate_factor(&mut self, last: &SegmentRecord) -> f64 {
+        (**self).rate_factor(last)
+    }
+    fn peak_factor(&self) -> f64 {
+        (**self).peak_factor()
+    }
+    fn reset(&mut self) {
+        (**self).reset()
+    }
+}
+
 /// Engagement that never changes.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Steady;

@@ -60,7 +60,7 @@ pub fn train<P: Distribution<f64>, E: Engagement>(
     agent: &mut Agent,
     infant: &mut SimulatedInfant<P, E>,
     thresholds: &[f32; LEVELS],
-    reward: &impl RewardFn,
+    reward: &(impl RewardFn + ?Sized),
     config: &TrainConfig,
     mut progress: impl FnMut(u32),
 ) {

@@ -1,0 +1,98 @@
+//! `contingency train` as a user runs it.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn train(out: &PathBuf, extra: &[&str]) -> Output {
+    let profile = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants/U05.toml");
+    std::fs::create_dir_all(out).unwrap();
+    Command::new(env!("CARGO_BIN_EXE_contingency"))
+        .args([
+            "train",
+            "--profile",
+            profile.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(extra)
+        .output()
+        .expect("run contingency")
+}
+
+#[test]
+fn the_same_seed_writes_the_same_table_byte_for_byte() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+    let (a, b, c) = (
+        dir.join("train-a"),
+        dir.join("train-b"),
+        dir.join("train-c"),
+    );
+    for (d, seed) in [(&a, "4"), (&b, "4"), (&c, "5")] {
+        let out = train(d, &["--seed", seed, "--episodes", "80"]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let read = |d: &PathBuf| std::fs::read(d.join("qtable.csv")).unwrap();
+    assert_eq!(read(&a), read(&b));
+    assert_ne!(read(&a), read(&c));
+    let text = String::from_utf8(read(&a)).unwrap();
+    assert!(
+        text.starts_with("state,disengaged,level,threshold,up,stay,down,visits\nS0,false,0,3.41,")
+    );
+    assert_eq!(text.lines().count(), 11);
+}
+
+#[test]
+fn json_lists_the_states_in_order_with_zero_for_impossible_moves() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("train-json");
+    let out = train(&dir, &["--json", "--seed", "2"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let states = v["states"].as_array().unwrap();
+    assert_eq!(states.len(), 10);
+    for (i, s) in states.iter().enumerate() {
+        assert_eq!(s["name"], format!("S{i}"));
+        assert_eq!(s["disengaged"], i >= 5);
+        assert_eq!(s["level"], i % 5);
+    }
+    for low in [0, 5] {
+        assert_eq!(states[low]["down"], 0.0);
+    }
+    for high in [4, 9] {
+        assert_eq!(states[high]["up"], 0.0);
+    }
+    let policy = v["policy"].as_array().unwrap();
+    assert_eq!(policy.len(), 10);
+    assert_ne!(policy[0], "down");
+    assert_ne!(policy[4], "up");
+    assert!(states[0]["visits"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn a_missing_profile_or_bad_option_fails_clearly() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("train-bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
+        .args([
+            "train",
+            "--profile",
+            "/nonexistent.toml",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read profile /nonexistent.toml"));
+    let out = train(&dir, &["--start-level", "7"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("start level 7 is not a level"));
+    let out = train(&dir, &["--engagement", "bored"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("not an engagement model"));
+}
