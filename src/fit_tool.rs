@@ -1,6 +1,6 @@
 //! `contingency fit`: an infant's profile from its past peaks or from their summary.
 
-use crate::adaptation::agent::LEVELS;
+use crate::adaptation::agent::{LEVEL_NAMES, LEVELS};
 use crate::adaptation::fit::{Family, FitError, PeakDistribution, Summary};
 use crate::adaptation::kmeans::{KMeansError, kmeans_1d};
 use crate::adaptation::profile::{DistributionSpec, Origin, Profile, Thresholds};
@@ -284,19 +284,17 @@ pub fn run(
     } else {
         writeln!(
             out,
-            "infant {} ({} peaks, {:?} thresholds)",
-            report.infant, report.n, profile.thresholds.origin
+            "infant {} ({} peaks, {} thresholds)",
+            report.infant,
+            report.n,
+            match profile.thresholds.origin {
+                Origin::Published => "published",
+                Origin::Kmeans => "k-means",
+            }
         )?;
         writeln!(out, "{:>10}  {:>10}  {:>7}", "level", "θ m/s²", "share")?;
-        let names = ["low", "mid-low", "mid", "mid-high", "high"];
-        for i in 0..LEVELS {
-            writeln!(
-                out,
-                "{:>10}  {:>10.2}  {:>6.1}%",
-                names[i],
-                report.thresholds[i],
-                report.shares[i] * 100.0
-            )?;
+        for ((name, theta), share) in LEVEL_NAMES.iter().zip(report.thresholds).zip(report.shares) {
+            writeln!(out, "{name:>10}  {theta:>10.2}  {:>6.1}%", share * 100.0)?;
         }
         let d = profile.peaks();
         writeln!(

@@ -1,15 +1,14 @@
 //! `contingency train`: an infant's policy, learned in simulation from its profile.
 
-use crate::adaptation::agent::{Action, Agent, LEVELS, QLearningConfig, QTable, STATES, State};
+use crate::adaptation::agent::{
+    Action, Agent, LEVEL_NAMES, LEVELS, QLearningConfig, QTable, STATES, State,
+};
 use crate::adaptation::infant::{Engagement, Frustration, RarelyRewarded, SimulatedInfant, Steady};
 use crate::adaptation::profile::{Profile, ProfileError};
 use crate::adaptation::train::{Eq3, HarderKicks, RewardFn, TrainConfig, greedy_path, train};
 use serde::Serialize;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
-
-/// Level names, low to high.
-pub const LEVEL_NAMES: [&str; LEVELS] = ["low", "mid-low", "mid", "mid-high", "high"];
 
 /// How the simulated infant's engagement responds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -250,7 +249,7 @@ fn print_table(
         )?;
     }
     writeln!(out, "greedy paths from each engaged start:")?;
-    for level in 0..LEVELS {
+    for (level, name) in LEVEL_NAMES.iter().enumerate() {
         let path = greedy_path(
             agent,
             State {
@@ -260,12 +259,7 @@ fn print_table(
             2 * LEVELS,
         );
         let names: Vec<&str> = path.iter().map(|l| LEVEL_NAMES[*l]).collect();
-        writeln!(
-            out,
-            "  from {:<9} {}",
-            LEVEL_NAMES[level],
-            names.join(" -> ")
-        )?;
+        writeln!(out, "  from {:<9} {}", name, names.join(" -> "))?;
     }
     Ok(())
 }
