@@ -3,7 +3,7 @@
 use crate::adaptation::agent::{LEVEL_NAMES, LEVELS};
 use crate::adaptation::fit::{Family, FitError, PeakDistribution, Summary};
 use crate::adaptation::kmeans::{KMeansError, kmeans_1d};
-use crate::adaptation::profile::{DistributionSpec, Origin, Profile, Thresholds};
+use crate::adaptation::profile::{Origin, Profile, Thresholds};
 use serde::Serialize;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
@@ -242,12 +242,8 @@ pub fn fit(request: &FitRequest) -> Result<(Profile, FitReport), FitToolError> {
         movements_per_segment: request
             .movements_per_segment
             .unwrap_or(f64::from(summary.n) / STUDY_SEGMENTS),
-        summary: Some(summary.into()),
-        distribution: DistributionSpec {
-            family: distribution.family.into(),
-            floor: distribution.floor,
-            params: distribution.params,
-        },
+        summary: Some(summary),
+        distribution,
         thresholds: Thresholds {
             values,
             shares,

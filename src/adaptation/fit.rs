@@ -20,7 +20,8 @@ use statrs::distribution::{ContinuousCDF, Gamma, LogNormal, Weibull};
 use statrs::statistics::Distribution as Moments;
 
 /// The summary statistics of a sample of peaks, as in Table 1.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Summary {
     /// Number of peaks.
     pub n: u32,
@@ -39,13 +40,16 @@ pub struct Summary {
 }
 
 /// A family of right-skewed distributions.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Family {
     /// Log-normal.
+    #[serde(rename = "lognormal")]
     LogNormal,
     /// Gamma.
+    #[serde(rename = "gamma")]
     Gamma,
     /// Weibull.
+    #[serde(rename = "weibull")]
     Weibull,
 }
 
@@ -81,7 +85,8 @@ pub enum FitError {
 }
 
 /// A fitted, floor-shifted distribution of peaks.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PeakDistribution {
     /// The family.
     pub family: Family,

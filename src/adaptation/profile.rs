@@ -28,7 +28,7 @@
 //! ```
 
 use super::agent::LEVELS;
-use super::fit::{Family, PeakDistribution, Summary};
+use super::fit::{PeakDistribution, Summary};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -63,61 +63,6 @@ pub enum Origin {
     Kmeans,
 }
 
-/// The peak distribution as stored.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DistributionSpec {
-    /// `lognormal`, `gamma` or `weibull`.
-    pub family: FamilyName,
-    /// Where it starts, m/s².
-    pub floor: f64,
-    /// The family's parameters: (μ, σ), (shape, rate) or (shape, scale).
-    pub params: [f64; 2],
-}
-
-/// A family by its stored name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum FamilyName {
-    /// Log-normal.
-    Lognormal,
-    /// Gamma.
-    Gamma,
-    /// Weibull.
-    Weibull,
-}
-
-impl FamilyName {
-    /// The stored spelling.
-    pub const fn name(self) -> &'static str {
-        match self {
-            FamilyName::Lognormal => "lognormal",
-            FamilyName::Gamma => "gamma",
-            FamilyName::Weibull => "weibull",
-        }
-    }
-}
-
-impl From<Family> for FamilyName {
-    fn from(f: Family) -> FamilyName {
-        match f {
-            Family::LogNormal => FamilyName::Lognormal,
-            Family::Gamma => FamilyName::Gamma,
-            Family::Weibull => FamilyName::Weibull,
-        }
-    }
-}
-
-impl From<FamilyName> for Family {
-    fn from(f: FamilyName) -> Family {
-        match f {
-            FamilyName::Lognormal => Family::LogNormal,
-            FamilyName::Gamma => Family::Gamma,
-            FamilyName::Weibull => Family::Weibull,
-        }
-    }
-}
-
 /// The thresholds Γ as stored.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -128,54 +73,6 @@ pub struct Thresholds {
     pub shares: [f64; LEVELS],
     /// Where they came from.
     pub origin: Origin,
-}
-
-/// Summary statistics as stored.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SummarySpec {
-    /// Number of peaks.
-    pub n: u32,
-    /// Mean, m/s².
-    pub mean: f64,
-    /// Standard deviation, m/s².
-    pub sd: f64,
-    /// First quartile.
-    pub q1: f64,
-    /// Median.
-    pub median: f64,
-    /// Third quartile.
-    pub q3: f64,
-    /// Largest peak.
-    pub max: f64,
-}
-
-impl From<SummarySpec> for Summary {
-    fn from(s: SummarySpec) -> Summary {
-        Summary {
-            n: s.n,
-            mean: s.mean,
-            sd: s.sd,
-            q1: s.q1,
-            median: s.median,
-            q3: s.q3,
-            max: s.max,
-        }
-    }
-}
-
-impl From<Summary> for SummarySpec {
-    fn from(s: Summary) -> SummarySpec {
-        SummarySpec {
-            n: s.n,
-            mean: s.mean,
-            sd: s.sd,
-            q1: s.q1,
-            median: s.median,
-            q3: s.q3,
-            max: s.max,
-        }
-    }
 }
 
 /// One infant's profile.
@@ -189,9 +86,9 @@ pub struct Profile {
     /// Mean movements per 40 s segment.
     pub movements_per_segment: f64,
     /// Summary statistics of the peaks, if known.
-    pub summary: Option<SummarySpec>,
+    pub summary: Option<Summary>,
     /// The fitted peak distribution.
-    pub distribution: DistributionSpec,
+    pub distribution: PeakDistribution,
     /// The difficulty levels.
     pub thresholds: Thresholds,
 }
@@ -222,11 +119,7 @@ impl Profile {
 
     /// The peak distribution.
     pub fn peaks(&self) -> PeakDistribution {
-        PeakDistribution {
-            family: self.distribution.family.into(),
-            floor: self.distribution.floor,
-            params: self.distribution.params,
-        }
+        self.distribution
     }
 
     /// Γ as the `f32` thresholds the gate uses.
@@ -259,6 +152,7 @@ impl Profile {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::adaptation::fit::Family;
 
     fn profile() -> Profile {
         Profile {
@@ -266,8 +160,8 @@ mod tests {
             source: "test".into(),
             movements_per_segment: 12.0,
             summary: None,
-            distribution: DistributionSpec {
-                family: FamilyName::Weibull,
+            distribution: PeakDistribution {
+                family: Family::Weibull,
                 floor: 3.0,
                 params: [0.7, 3.0],
             },
