@@ -300,10 +300,23 @@ impl CostFunction for LeastSquares {
 }
 
 impl Distribution<f64> for PeakDistribution {
+    /// Draws with `rand_distr`'s samplers (statrs parameterises alike: log-normal (μ, σ),
+    /// gamma (shape, rate), Weibull (shape, scale)); a parameter set no sampler accepts draws
+    /// the floor.
     fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
-        // Inverse-transform sampling keeps one code path for every family.
-        let u: f64 = rand::RngExt::random_range(rng, f64::EPSILON..1.0);
-        self.quantile(u)
+        let [p, q] = self.params;
+        let y = match self.family {
+            Family::LogNormal => rand_distr::LogNormal::new(p, q)
+                .map(|d| d.sample(rng))
+                .map_err(|_| ()),
+            Family::Gamma => rand_distr::Gamma::new(p, 1.0 / q)
+                .map(|d| d.sample(rng))
+                .map_err(|_| ()),
+            Family::Weibull => rand_distr::Weibull::new(q, p)
+                .map(|d| d.sample(rng))
+                .map_err(|_| ()),
+        };
+        self.floor + y.unwrap_or(0.0)
     }
 }
 

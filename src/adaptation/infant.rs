@@ -126,6 +126,8 @@ pub struct SimulatedInfant<P, E> {
     peaks: P,
     engagement: E,
     rate_factor: f64,
+    /// The movement-count distribution for the current rate, rebuilt only when it changes.
+    count: Option<(f64, Poisson<f64>)>,
     rng: ChaCha8Rng,
     segment_us: u64,
     index: u32,
@@ -140,6 +142,7 @@ impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
             peaks,
             engagement,
             rate_factor: 1.0,
+            count: None,
             rng: ChaCha8Rng::seed_from_u64(seed),
             segment_us: 40_000_000,
             index: 0,
@@ -157,11 +160,12 @@ impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
     /// Lives one segment at threshold `threshold` and returns its record.
     pub fn segment(&mut self, threshold: f32) -> SegmentRecord {
         let mean = self.movements_per_segment * self.rate_factor;
-        let count = if mean > 0.0 {
-            Poisson::new(mean).map_or(0.0, |p| p.sample(&mut self.rng)) as u64
-        } else {
-            0
-        };
+        if self.count.is_none_or(|(m, _)| m != mean) {
+            self.count = Poisson::new(mean).ok().map(|p| (mean, p));
+        }
+        let count = self
+            .count
+            .map_or(0, |(_, p)| p.sample(&mut self.rng) as u64);
         let scale = self.engagement.peak_factor();
         let mut tally = SegmentTally::new(threshold);
         for _ in 0..count {

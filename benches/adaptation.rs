@@ -1,0 +1,64 @@
+//! Training 50 episodes × 20 segments for all eight profiled infants, and simulated segments
+//! per second on one core. Figures are recorded in `BENCHMARKS.md`.
+//!
+//! `cargo bench --bench adaptation`
+
+use contingency::adaptation::agent::QLearningConfig;
+use contingency::adaptation::infant::{SimulatedInfant, Steady};
+use contingency::adaptation::profile::Profile;
+use contingency::train_tool::{EngagementModel, RewardModel, TrainRequest, train_profile};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use std::hint::black_box;
+use std::path::PathBuf;
+
+fn profiles() -> Vec<Profile> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants");
+    (1..=8)
+        .map(|i| Profile::load(&dir.join(format!("U0{i}.toml"))).expect("shipped profile"))
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let profiles = profiles();
+    let request = TrainRequest {
+        episodes: 50,
+        steps: 20,
+        seed: 1,
+        learning: QLearningConfig {
+            alpha: 0.1,
+            gamma: 0.9,
+            epsilon: 0.3,
+            epsilon_decay: 0.97,
+            epsilon_min: 0.05,
+        },
+        start_level: 0,
+        engagement: EngagementModel::RarelyRewarded,
+        reward: RewardModel::Eq3,
+    };
+    c.bench_function("train_50x20_all_8_infants", |b| {
+        b.iter(|| {
+            for p in &profiles {
+                black_box(train_profile(p, &request, |_| {}).table().q);
+            }
+        })
+    });
+    let mut group = c.benchmark_group("simulated_segments");
+    const SEGMENTS: u64 = 100_000;
+    group.throughput(Throughput::Elements(SEGMENTS));
+    let u05 = &profiles[4];
+    group.bench_function("u05_at_mid_low", |b| {
+        b.iter(|| {
+            let mut infant =
+                SimulatedInfant::new(u05.movements_per_segment, u05.peaks(), Steady, 7);
+            let mut hits = 0u64;
+            for _ in 0..SEGMENTS {
+                hits += u64::from(infant.segment(4.97).count_hits);
+            }
+            hits
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
