@@ -244,6 +244,18 @@ impl PeakDistribution {
         self.quantile(f64::from(n) / (f64::from(n) + 1.0))
     }
 
+    /// The Eq. 3 reward a segment at threshold θ earns on average, in the limit of many
+    /// movements per segment: E[peak · 1(peak > θ)] (avgSuccAcc · countSuccHits / countHits
+    /// tends to it). Integrated over 20 000 evenly spaced quantiles.
+    pub fn expected_eq3_reward(&self, theta: f64) -> f64 {
+        const N: usize = 20_000;
+        (0..N)
+            .map(|i| self.quantile((i as f64 + 0.5) / N as f64))
+            .filter(|x| *x > theta)
+            .sum::<f64>()
+            / N as f64
+    }
+
     /// Relative errors of the fit against `summary`: mean, sd, q1, median, q3, max.
     pub fn errors(&self, summary: &Summary) -> [f64; 6] {
         let rel = |fit: f64, want: f64| (fit - want) / want;
@@ -542,6 +554,19 @@ mod table1 {
                 "{} mean |error| {:.1?}",
                 family.name(),
                 sum.map(|x| x * 100.0)
+            );
+        }
+        let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants");
+        for i in 1..=8 {
+            let p = crate::adaptation::profile::Profile::load(&dir.join(format!("U0{i}.toml")))
+                .unwrap();
+            let r = p
+                .thresholds
+                .values
+                .map(|t| p.peaks().expected_eq3_reward(t));
+            println!(
+                "expected Eq.3 reward U0{i} at {:?}: {:.2?}",
+                p.thresholds.values, r
             );
         }
     }
