@@ -69,7 +69,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     // Why the sample payload is 58 bytes: with 56 covered bytes (a 52-byte payload) the CRC's
-    // last 8 bytes run bytewise and the check takes about twice as long.
+    // last 8 bytes run bytewise, so the check is slower although it covers fewer bytes.
     group.bench_function("crc_per_frame_if_56_bytes", |b| {
         b.iter(|| {
             let mut acc = 0u32;

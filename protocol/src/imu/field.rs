@@ -41,7 +41,7 @@ pub mod sample {
     pub const TEMPERATURE: Field = 52..54;
     pub const LATENCY: Field = 54..58;
     /// 58 bytes, so that header and payload make 64 bytes: whole 16-byte blocks of the
-    /// slice-by-16 CRC, which checks them in half the time of 56 (see BENCHMARKS.md).
+    /// slice-by-16 CRC, which checks them faster than 56 (see BENCHMARKS.md).
     pub const LEN: usize = 58;
 }
 
