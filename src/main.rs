@@ -110,11 +110,11 @@ enum Command {
         /// Level each episode starts at: 0 (low) to 4 (high).
         #[arg(long, default_value_t = 0)]
         start_level: usize,
-        /// Engagement model of the simulated infant: none, rarely-rewarded, frustration.
-        #[arg(long, default_value = "rarely-rewarded", value_parser = parse_engagement)]
+        /// Engagement model of the simulated infant.
+        #[arg(long, value_enum, default_value_t = EngagementModel::RarelyRewarded)]
         engagement: EngagementModel,
-        /// What the agent is paid: eq3 (the paper's) or harder-kicks.
-        #[arg(long, default_value = "eq3", value_parser = parse_reward)]
+        /// What the agent is paid.
+        #[arg(long, value_enum, default_value_t = RewardModel::Eq3)]
         reward: RewardModel,
     },
     /// Detect leg movements in a CSV of raw samples of one sensor.
@@ -174,25 +174,6 @@ fn parse_family(text: &str) -> Result<Family, String> {
         .into_iter()
         .find(|f| f.name() == text)
         .ok_or_else(|| format!("`{text}` is not a family: lognormal, gamma or weibull"))
-}
-
-fn parse_engagement(text: &str) -> Result<EngagementModel, String> {
-    match text {
-        "none" => Ok(EngagementModel::None),
-        "rarely-rewarded" => Ok(EngagementModel::RarelyRewarded),
-        "frustration" => Ok(EngagementModel::Frustration),
-        _ => Err(format!(
-            "`{text}` is not an engagement model: none, rarely-rewarded, frustration"
-        )),
-    }
-}
-
-fn parse_reward(text: &str) -> Result<RewardModel, String> {
-    match text {
-        "eq3" => Ok(RewardModel::Eq3),
-        "harder-kicks" => Ok(RewardModel::HarderKicks),
-        _ => Err(format!("`{text}` is not a reward: eq3, harder-kicks")),
-    }
 }
 
 fn main() -> ExitCode {

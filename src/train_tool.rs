@@ -11,7 +11,7 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 /// How the simulated infant's engagement responds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum EngagementModel {
     /// Never changes.
     None,
@@ -22,7 +22,7 @@ pub enum EngagementModel {
 }
 
 /// What the agent is paid.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum RewardModel {
     /// Eq. 3 of the paper.
     Eq3,
