@@ -3,10 +3,9 @@
 //!
 //! `cargo bench --bench adaptation`
 
-use contingency::adaptation::agent::QLearningConfig;
 use contingency::adaptation::infant::{SimulatedInfant, Steady};
 use contingency::adaptation::profile::Profile;
-use contingency::train_tool::{EngagementModel, RewardModel, TrainRequest, train_profile};
+use contingency::train_tool::{EngagementModel, TrainRequest, train_profile};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -20,21 +19,8 @@ fn profiles() -> Vec<Profile> {
 
 fn bench(c: &mut Criterion) {
     let profiles = profiles();
-    let request = TrainRequest {
-        episodes: 50,
-        steps: 20,
-        seed: 1,
-        learning: QLearningConfig {
-            alpha: 0.1,
-            gamma: 0.9,
-            epsilon: 0.3,
-            epsilon_decay: 0.97,
-            epsilon_min: 0.05,
-        },
-        start_level: 0,
-        engagement: EngagementModel::RarelyRewarded,
-        reward: RewardModel::Eq3,
-    };
+    // The calibrated defaults of `contingency train` and `sim`.
+    let request = TrainRequest::default();
     c.bench_function("train_50x20_all_8_infants", |b| {
         b.iter(|| {
             for p in &profiles {
@@ -46,15 +32,23 @@ fn bench(c: &mut Criterion) {
     const SEGMENTS: u64 = 100_000;
     group.throughput(Throughput::Elements(SEGMENTS));
     let u05 = &profiles[4];
-    group.bench_function("u05_at_mid_low", |b| {
+    group.bench_function("u05_at_mid_low_steady", |b| {
         b.iter(|| {
             let mut infant =
-                SimulatedInfant::new(u05.movements_per_segment, u05.peaks(), Steady, 7);
-            let mut hits = 0u64;
-            for _ in 0..SEGMENTS {
-                hits += u64::from(infant.segment(4.97).count_hits);
-            }
-            hits
+                SimulatedInfant::new(u05.movements_per_segment, u05.peaks(), 3.0, Steady, 7);
+            (0..SEGMENTS)
+                .map(|_| u64::from(infant.segment(4.97).count_hits))
+                .sum::<u64>()
+        })
+    });
+    group.bench_function("u05_at_mid_low_learning", |b| {
+        b.iter(|| {
+            let engagement = EngagementModel::Learning.build();
+            let mut infant =
+                SimulatedInfant::new(u05.movements_per_segment, u05.peaks(), 3.0, engagement, 7);
+            (0..SEGMENTS)
+                .map(|_| u64::from(infant.segment(4.97).count_hits))
+                .sum::<u64>()
         })
     });
     group.finish();

@@ -2,6 +2,7 @@
 
 use crate::adaptation::agent::{LEVEL_NAMES, LEVELS};
 use crate::adaptation::fit::{Family, FitError, PeakDistribution, Summary};
+use crate::adaptation::groups::Peaks;
 use crate::adaptation::kmeans::{KMeansError, kmeans_1d};
 use crate::adaptation::profile::{Origin, Profile, Thresholds};
 use serde::Serialize;
@@ -32,6 +33,8 @@ pub struct FitRequest {
     pub family: Family,
     /// Detection floor, m/s².
     pub floor: f64,
+    /// Fit a second group of hard kicks besides the main one.
+    pub two_groups: bool,
     /// Published thresholds to carry instead of k-means ones.
     pub published: Option<[f64; LEVELS]>,
     /// Mean movements per 40 s segment; by default N / 18 (the earlier study's sessions).
@@ -189,13 +192,20 @@ fn around(peaks: &[f64], thresholds: &[f64; LEVELS]) -> ([f64; LEVELS], f64) {
 
 /// Fits the profile asked for.
 pub fn fit(request: &FitRequest) -> Result<(Profile, FitReport), FitToolError> {
+    let fit_summary = |summary: &Summary| {
+        if request.two_groups {
+            Peaks::fit_two_groups(summary, request.family, request.floor)
+        } else {
+            PeakDistribution::fit(summary, request.family, request.floor).map(Peaks::single)
+        }
+    };
     let (peaks, summary, distribution, source) = match &request.source {
         Source::Peaks(path) => {
             let peaks = read_peaks(path)?;
             // Checked first so that too few peaks is reported as such, with the counts.
             kmeans_1d(&peaks, LEVELS)?;
             let summary = summarise(&peaks);
-            let distribution = PeakDistribution::fit(&summary, request.family, request.floor)?;
+            let distribution = fit_summary(&summary)?;
             (
                 peaks,
                 summary,
@@ -214,7 +224,7 @@ pub fn fit(request: &FitRequest) -> Result<(Profile, FitReport), FitToolError> {
                 q3: v[6],
                 max: v[7],
             };
-            let distribution = PeakDistribution::fit(&summary, request.family, request.floor)?;
+            let distribution = fit_summary(&summary)?;
             // The fitted distribution stands in for the peaks: N evenly spaced quantiles.
             let n = summary.n.max(LEVELS as u32);
             let peaks = (0..n)
@@ -243,7 +253,8 @@ pub fn fit(request: &FitRequest) -> Result<(Profile, FitReport), FitToolError> {
             .movements_per_segment
             .unwrap_or(f64::from(summary.n) / STUDY_SEGMENTS),
         summary: Some(summary),
-        distribution,
+        distribution: distribution.main,
+        hard_group: distribution.hard,
         thresholds: Thresholds {
             values,
             shares,
@@ -292,15 +303,24 @@ pub fn run(
         for ((name, theta), share) in LEVEL_NAMES.iter().zip(report.thresholds).zip(report.shares) {
             writeln!(out, "{name:>10}  {theta:>10.2}  {:>6.1}%", share * 100.0)?;
         }
-        let d = profile.peaks();
+        let d = profile.distribution;
         writeln!(
             out,
             "peaks: {} from {:.2} m/s², parameters {:.4?}; sse {:.1}",
-            profile.distribution.family.name(),
+            d.family.name(),
             d.floor,
             d.params,
             report.sse
         )?;
+        if let Some(hard) = profile.hard_group {
+            writeln!(
+                out,
+                "hard kicks: {:.1}% of peaks, {} parameters {:.4?}",
+                hard.share * 100.0,
+                hard.distribution.family.name(),
+                hard.distribution.params
+            )?;
+        }
     }
     out.flush()?;
     Ok(())

@@ -1,13 +1,12 @@
 //! The `contingency` command line.
 
 use clap::{Parser, Subcommand};
-use contingency::adaptation::agent::QLearningConfig;
 use contingency::adaptation::fit::Family;
 use contingency::decode::{self, DecodeError, Format};
 use contingency::detect::{self, DetectError, DetectOptions};
 use contingency::fit_tool::{self, FitRequest, FitToolError, Source};
 use contingency::pipeline::DetectorConfig;
-use contingency::train_tool::{self, EngagementModel, RewardModel, TrainError, TrainRequest};
+use contingency::train_tool::{self, TrainError, TrainRequest};
 use std::io::{self, ErrorKind};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -55,6 +54,10 @@ enum Command {
         /// Detection floor where the distribution starts, m/s².
         #[arg(long, default_value_t = 3.0)]
         floor: f64,
+        /// Fit a second group of hard kicks besides the main one (for peaks that are not one
+        /// mode, like U07's: median far below the mean).
+        #[arg(long)]
+        two_groups: bool,
         /// Published thresholds `θ1,...,θ5` to carry instead of k-means ones.
         #[arg(long, value_delimiter = ',')]
         thresholds: Option<Vec<f64>>,
@@ -69,53 +72,23 @@ enum Command {
     ///
     /// Tabular ε-greedy Q-learning over the paper's decision problem (10 states: engaged or
     /// disengaged at 5 levels; actions up, stay, down; no move off either end), against a
-    /// simulated infant whose movements per 40 s segment are Poisson at the profile's rate and
-    /// whose peaks follow its fitted distribution. Prints the Q-table in the paper's layout,
-    /// the greedy policy and its path from each start; writes `qtable.csv` into `--out`.
-    /// The same seed gives the same table, byte for byte.
+    /// simulated infant that moves at the profile's rate, with peaks from its fitted
+    /// distribution, and reacts to every reward (engagement model). Prints the Q-table in the
+    /// paper's layout, the greedy policy and its path from each start; writes `qtable.csv`
+    /// into `--out`. The same seed gives the same table, byte for byte. The defaults are the
+    /// calibration of docs/adaptation.md.
     Train {
         /// The infant's profile (TOML, as `contingency fit --out` writes).
         #[arg(long)]
         profile: PathBuf,
-        /// Episodes (simulated sessions).
-        #[arg(long, default_value_t = 50)]
-        episodes: u32,
-        /// Segments per episode.
-        #[arg(long, default_value_t = 20)]
-        steps: u32,
-        /// Seed of every random choice.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
         /// Directory for `qtable.csv`.
         #[arg(long, default_value = ".")]
         out: PathBuf,
         /// Print `{"states":[...],"policy":[...]}` (S0..S9) instead of the table.
         #[arg(long)]
         json: bool,
-        /// Learning rate α.
-        #[arg(long, default_value_t = 0.1)]
-        alpha: f64,
-        /// Discount γ.
-        #[arg(long, default_value_t = 0.9)]
-        gamma: f64,
-        /// Exploration rate ε at the start.
-        #[arg(long, default_value_t = 0.3)]
-        epsilon: f64,
-        /// Factor on ε after each episode.
-        #[arg(long, default_value_t = 0.97)]
-        epsilon_decay: f64,
-        /// Lowest ε.
-        #[arg(long, default_value_t = 0.05)]
-        epsilon_min: f64,
-        /// Level each episode starts at: 0 (low) to 4 (high).
-        #[arg(long, default_value_t = 0)]
-        start_level: usize,
-        /// Engagement model of the simulated infant.
-        #[arg(long, value_enum, default_value_t = EngagementModel::RarelyRewarded)]
-        engagement: EngagementModel,
-        /// What the agent is paid.
-        #[arg(long, value_enum, default_value_t = RewardModel::Eq3)]
-        reward: RewardModel,
+        #[command(flatten)]
+        request: TrainRequest,
     },
     /// Detect leg movements in a CSV of raw samples of one sensor.
     ///
@@ -180,35 +153,10 @@ fn main() -> ExitCode {
     match Cli::parse().command {
         Command::Train {
             profile,
-            episodes,
-            steps,
-            seed,
             out,
             json,
-            alpha,
-            gamma,
-            epsilon,
-            epsilon_decay,
-            epsilon_min,
-            start_level,
-            engagement,
-            reward,
+            request,
         } => {
-            let request = TrainRequest {
-                episodes,
-                steps,
-                seed,
-                learning: QLearningConfig {
-                    alpha,
-                    gamma,
-                    epsilon,
-                    epsilon_decay,
-                    epsilon_min,
-                },
-                start_level,
-                engagement,
-                reward,
-            };
             let mut stdout = io::BufWriter::new(io::stdout().lock());
             let result = train_tool::run(&profile, &request, &out, json, &mut stdout);
             exit(result, |e| match e {
@@ -224,6 +172,7 @@ fn main() -> ExitCode {
             json,
             family,
             floor,
+            two_groups,
             thresholds,
             movements_per_segment,
             source: source_note,
@@ -243,6 +192,7 @@ fn main() -> ExitCode {
                 source,
                 family,
                 floor,
+                two_groups,
                 published: match thresholds
                     .map(|t| <[f64; 5]>::try_from(t.as_slice()).map_err(|_| t.len()))
                 {

@@ -3,7 +3,9 @@
 use crate::adaptation::agent::{
     Action, Agent, LEVEL_NAMES, LEVELS, QLearningConfig, QTable, STATES, State,
 };
-use crate::adaptation::infant::{Engagement, Frustration, RarelyRewarded, SimulatedInfant, Steady};
+use crate::adaptation::infant::{
+    Engagement, Frustration, Learning, RarelyRewarded, SimulatedInfant, Steady,
+};
 use crate::adaptation::profile::{Profile, ProfileError};
 use crate::adaptation::train::{Eq3, HarderKicks, RewardFn, TrainConfig, greedy_path, train};
 use serde::Serialize;
@@ -15,10 +17,27 @@ use std::path::{Path, PathBuf};
 pub enum EngagementModel {
     /// Never changes.
     None,
-    /// The rate falls to a tenth after a segment in which under 10 % of movements beat θ.
+    /// Gives up (a fiftieth of the rate) after 30 unrewarded movements in a row, until a
+    /// reward or a minute's rest.
     RarelyRewarded,
-    /// Frustration builds over failing segments and eases with successes.
+    /// Frustration builds with unrewarded movements and eases with rewarded ones.
     Frustration,
+    /// Kicks harder when reward is selective (up to 1.6 × the excess over the floor when half
+    /// the movements are rewarded), and gives up like `rarely-rewarded`.
+    Learning,
+}
+
+impl EngagementModel {
+    /// The model with the calibrated parameters (docs/adaptation.md).
+    pub fn build(self) -> Box<dyn Engagement> {
+        let gives_up = || RarelyRewarded::new(30, 0.02, 60.0);
+        match self {
+            EngagementModel::None => Box::new(Steady),
+            EngagementModel::RarelyRewarded => Box::new(gives_up()),
+            EngagementModel::Frustration => Box::new(Frustration::new(0.08, 0.5, 0.05)),
+            EngagementModel::Learning => Box::new((Learning::new(0.6, 0.1), gives_up())),
+        }
+    }
 }
 
 /// What the agent is paid.
@@ -30,23 +49,86 @@ pub enum RewardModel {
     HarderKicks,
 }
 
-/// A training request.
-#[derive(Debug, Clone, PartialEq)]
+impl RewardModel {
+    /// The reward function.
+    pub fn build(self) -> Box<dyn RewardFn> {
+        match self {
+            RewardModel::Eq3 => Box::new(Eq3),
+            RewardModel::HarderKicks => Box::new(HarderKicks { exponent: 2.0 }),
+        }
+    }
+}
+
+/// How to train: the shape of the run, the learning parameters and the simulated infant. The
+/// defaults are the calibrated ones (docs/adaptation.md); `train` and `sim` share them.
+#[derive(Debug, Clone, PartialEq, clap::Args)]
 pub struct TrainRequest {
-    /// Episodes.
+    /// Episodes (simulated sessions).
+    #[arg(long, default_value_t = 50)]
     pub episodes: u32,
     /// Segments per episode.
+    #[arg(long, default_value_t = 20)]
     pub steps: u32,
-    /// Seed of the agent's and the infant's random streams.
+    /// Seed of every random choice (the agent's and the infant's named streams).
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Learning parameters.
-    pub learning: QLearningConfig,
-    /// Level each episode starts at (engaged).
+    /// Learning rate α (the floor of the rate once a move's first 1/α targets are averaged).
+    #[arg(long, default_value_t = 0.03)]
+    pub alpha: f64,
+    /// Learn at α from the first update instead of averaging a move's first 1/α targets.
+    #[arg(long)]
+    pub constant_alpha: bool,
+    /// Discount γ.
+    #[arg(long, default_value_t = 0.93)]
+    pub gamma: f64,
+    /// Exploration rate ε at the start.
+    #[arg(long, default_value_t = 0.3)]
+    pub epsilon: f64,
+    /// Factor on ε after each episode.
+    #[arg(long, default_value_t = 0.97)]
+    pub epsilon_decay: f64,
+    /// Lowest ε.
+    #[arg(long, default_value_t = 0.05)]
+    pub epsilon_min: f64,
+    /// Initial Q of every move, as a multiple of the profile's expected value of staying at
+    /// the low threshold (E[r | θ_low] / (1 − γ)); 0 starts from an all-zero table.
+    #[arg(long, default_value_t = 1.2)]
+    pub optimism: f64,
+    /// Level each episode starts at: 0 (low) to 4 (high).
+    #[arg(long, default_value_t = 0)]
     pub start_level: usize,
-    /// Engagement model.
+    /// Engagement model of the simulated infant.
+    #[arg(long, value_enum, default_value_t = EngagementModel::Learning)]
     pub engagement: EngagementModel,
-    /// Reward function.
+    /// What the agent is paid.
+    #[arg(long, value_enum, default_value_t = RewardModel::Eq3)]
     pub reward: RewardModel,
+}
+
+impl Default for TrainRequest {
+    fn default() -> TrainRequest {
+        use clap::{Args, FromArgMatches};
+        let command = TrainRequest::augment_args(clap::Command::new("defaults"));
+        let matches = command.get_matches_from(["defaults"]);
+        TrainRequest::from_arg_matches(&matches).expect("every option has a default")
+    }
+}
+
+impl TrainRequest {
+    /// The learning parameters for `profile` (whose expected rewards set the initial Q).
+    pub fn learning(&self, profile: &Profile) -> QLearningConfig {
+        let low = profile.thresholds.values[0];
+        let stay_low = profile.peaks().expected_eq3_reward(low) / (1.0 - self.gamma);
+        QLearningConfig {
+            alpha: self.alpha,
+            average_first: !self.constant_alpha,
+            gamma: self.gamma,
+            epsilon: self.epsilon,
+            epsilon_decay: self.epsilon_decay,
+            epsilon_min: self.epsilon_min,
+            initial_q: self.optimism * stay_low,
+        }
+    }
 }
 
 /// Why `train` stopped.
@@ -107,7 +189,7 @@ pub fn train_profile(
     request: &TrainRequest,
     progress: impl FnMut(u32),
 ) -> Agent {
-    let mut agent = Agent::new(request.learning, request.seed);
+    let mut agent = Agent::new(request.learning(profile), request.seed);
     let config = TrainConfig {
         episodes: request.episodes,
         steps: request.steps,
@@ -116,25 +198,18 @@ pub fn train_profile(
             level: request.start_level,
         },
     };
-    let engagement: Box<dyn Engagement> = match request.engagement {
-        EngagementModel::None => Box::new(Steady),
-        EngagementModel::RarelyRewarded => Box::new(RarelyRewarded {
-            min_success: 0.1,
-            low_factor: 0.1,
-        }),
-        EngagementModel::Frustration => Box::new(Frustration::new(0.25, 0.5, 0.05)),
-    };
-    let reward: Box<dyn RewardFn> = match request.reward {
-        RewardModel::Eq3 => Box::new(Eq3),
-        RewardModel::HarderKicks => Box::new(HarderKicks { exponent: 2.0 }),
-    };
-    let rate = profile.movements_per_segment;
-    let mut infant = SimulatedInfant::new(rate, profile.peaks(), engagement, request.seed ^ 0x1A7F);
+    let mut infant = SimulatedInfant::new(
+        profile.movements_per_segment,
+        profile.peaks(),
+        profile.distribution.floor,
+        request.engagement.build(),
+        request.seed ^ 0x1A7F,
+    );
     train(
         &mut agent,
         &mut infant,
         &profile.gamma(),
-        reward.as_ref(),
+        request.reward.build().as_ref(),
         &config,
         progress,
     );

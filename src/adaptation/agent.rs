@@ -95,6 +95,12 @@ impl State {
 pub struct QLearningConfig {
     /// Learning rate α.
     pub alpha: f64,
+    /// While a state–action has had fewer than 1/α updates, learn at 1/updates instead: its
+    /// first targets are averaged rather than weighted by a constant α, so early noisy
+    /// rewards do not dominate a table trained for only 50 × 20 steps.
+    pub average_first: bool,
+    /// Q of every available move before any learning (the prior; 0 for none).
+    pub initial_q: f64,
     /// Discount γ.
     pub gamma: f64,
     /// Exploration rate ε at the start.
@@ -124,6 +130,17 @@ impl Default for QTable {
 }
 
 impl QTable {
+    /// A table whose available moves all start at `q` (impossible ones stay 0).
+    pub fn starting_at(q: f64) -> QTable {
+        let mut table = QTable::default();
+        for (i, row) in table.q.iter_mut().enumerate() {
+            for a in State::from_index(i).actions() {
+                row[a.index()] = q;
+            }
+        }
+        table
+    }
+
     /// The available action with the largest Q in `state` (the first in table order on ties).
     pub fn greedy(&self, state: State) -> Action {
         let row = &self.q[state.index()];
@@ -149,6 +166,7 @@ pub struct Agent {
     config: QLearningConfig,
     epsilon: f64,
     table: QTable,
+    updates: [[u64; 3]; STATES],
     rng: ChaCha8Rng,
 }
 
@@ -158,7 +176,8 @@ impl Agent {
         Agent {
             epsilon: config.epsilon,
             config,
-            table: QTable::default(),
+            table: QTable::starting_at(config.initial_q),
+            updates: [[0; 3]; STATES],
             rng: ChaCha8Rng::seed_from_u64(seed),
         }
     }
@@ -188,8 +207,15 @@ impl Agent {
     /// Learns from one step: `action` in `state` earned `reward` and led to `next`.
     pub fn learn(&mut self, state: State, action: Action, reward: f64, next: State) {
         let target = reward + self.config.gamma * self.table.best_value(next);
+        let n = &mut self.updates[state.index()][action.index()];
+        *n += 1;
+        let alpha = if self.config.average_first {
+            self.config.alpha.max(1.0 / (*n + 1) as f64)
+        } else {
+            self.config.alpha
+        };
         let q = &mut self.table.q[state.index()][action.index()];
-        *q += self.config.alpha * (target - *q);
+        *q += alpha * (target - *q);
         self.table.visits[state.index()] += 1;
     }
 
@@ -206,6 +232,8 @@ mod tests {
     fn config() -> QLearningConfig {
         QLearningConfig {
             alpha: 0.2,
+            average_first: false,
+            initial_q: 0.0,
             gamma: 0.5,
             epsilon: 0.5,
             epsilon_decay: 0.95,

@@ -12,11 +12,12 @@
 //!    errors of mean, sd, the three quartiles and the typical maximum of N peaks, so the fit
 //!    matches every statistic of the summary as well as the family can.
 
+use super::groups::Peaks;
 use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::neldermead::NelderMead;
 use rand::Rng;
 use rand_distr::Distribution;
-use statrs::distribution::{ContinuousCDF, Gamma, LogNormal, Weibull};
+use statrs::distribution::{Continuous, ContinuousCDF, Gamma, LogNormal, Weibull};
 use statrs::statistics::Distribution as Moments;
 
 /// The summary statistics of a sample of peaks, as in Table 1.
@@ -239,34 +240,30 @@ impl PeakDistribution {
         s.unwrap_or(f64::NAN)
     }
 
-    /// The typical largest of `n` peaks: the quantile at n / (n + 1).
-    pub fn typical_max(&self, n: u32) -> f64 {
-        self.quantile(f64::from(n) / (f64::from(n) + 1.0))
+    /// Share of peaks at or below `x`.
+    pub fn cdf(&self, x: f64) -> f64 {
+        let y = x - self.floor;
+        if y <= 0.0 {
+            return 0.0;
+        }
+        match self.shape() {
+            Shape::LogNormal(d) => d.cdf(y),
+            Shape::Gamma(d) => d.cdf(y),
+            Shape::Weibull(d) => d.cdf(y),
+        }
     }
 
-    /// The Eq. 3 reward a segment at threshold θ earns on average, in the limit of many
-    /// movements per segment: E[peak · 1(peak > θ)] (avgSuccAcc · countSuccHits / countHits
-    /// tends to it). Integrated over 20 000 evenly spaced quantiles.
-    pub fn expected_eq3_reward(&self, theta: f64) -> f64 {
-        const N: usize = 20_000;
-        (0..N)
-            .map(|i| self.quantile((i as f64 + 0.5) / N as f64))
-            .filter(|x| *x > theta)
-            .sum::<f64>()
-            / N as f64
-    }
-
-    /// Relative errors of the fit against `summary`: mean, sd, q1, median, q3, max.
-    pub fn errors(&self, summary: &Summary) -> [f64; 6] {
-        let rel = |fit: f64, want: f64| (fit - want) / want;
-        [
-            rel(self.mean(), summary.mean),
-            rel(self.sd(), summary.sd),
-            rel(self.quantile(0.25), summary.q1),
-            rel(self.quantile(0.5), summary.median),
-            rel(self.quantile(0.75), summary.q3),
-            rel(self.typical_max(summary.n), summary.max),
-        ]
+    /// Probability density at `x`, per m/s².
+    pub fn density(&self, x: f64) -> f64 {
+        let y = x - self.floor;
+        if y <= 0.0 {
+            return 0.0;
+        }
+        match self.shape() {
+            Shape::LogNormal(d) => d.pdf(y),
+            Shape::Gamma(d) => d.pdf(y),
+            Shape::Weibull(d) => d.pdf(y),
+        }
     }
 }
 
@@ -278,13 +275,17 @@ fn squared_error(d: &PeakDistribution, summary: &Summary) -> f64 {
     if !(scale_ok && first_ok) {
         return f64::INFINITY;
     }
-    let e: f64 = d.errors(summary).iter().map(|x| x * x).sum();
+    let e: f64 = Peaks::single(*d)
+        .errors(summary)
+        .iter()
+        .map(|x| x * x)
+        .sum();
     if e.is_finite() { e } else { f64::INFINITY }
 }
 
 /// The distribution `step` away from `start`: each parameter scaled by e^step, but the
 /// log-normal μ shifted by step, since it may be of any sign.
-fn moved(start: &PeakDistribution, step: &[f64]) -> PeakDistribution {
+pub(super) fn moved(start: &PeakDistribution, step: &[f64]) -> PeakDistribution {
     let mut params = start.params;
     for (i, (p, s)) in params.iter_mut().zip(step).enumerate() {
         if start.family == Family::LogNormal && i == 0 {
@@ -345,7 +346,7 @@ mod tests {
             q1: d.quantile(0.25),
             median: d.quantile(0.5),
             q3: d.quantile(0.75),
-            max: d.typical_max(300),
+            max: Peaks::single(*d).typical_max(300),
         }
     }
 
@@ -379,7 +380,7 @@ mod tests {
                 );
             }
             assert!(
-                fitted
+                Peaks::single(fitted)
                     .errors(&exact_summary(&truth))
                     .iter()
                     .all(|e| e.abs() < 1e-6)
@@ -425,7 +426,13 @@ mod tests {
         for family in Family::ALL {
             let start = PeakDistribution::fit_quartiles(&u07, family, 3.0).unwrap();
             let fitted = PeakDistribution::fit(&u07, family, 3.0).unwrap();
-            let sq = |d: &PeakDistribution| d.errors(&u07).iter().map(|e| e * e).sum::<f64>();
+            let sq = |d: &PeakDistribution| {
+                Peaks::single(*d)
+                    .errors(&u07)
+                    .iter()
+                    .map(|e| e * e)
+                    .sum::<f64>()
+            };
             assert!(
                 sq(&fitted) < 0.5 * sq(&start),
                 "{family:?}: {} vs {}",
@@ -534,7 +541,7 @@ mod table1 {
                     max,
                 };
                 let d = PeakDistribution::fit(&s, family, 3.0).unwrap();
-                let e = d.errors(&s);
+                let e = Peaks::single(d).errors(&s);
                 println!(
                     "{} {id} params {:.4?} mean {:+.1}% sd {:+.1}% q1 {:+.1}% med {:+.1}% q3 {:+.1}% max {:+.1}%",
                     family.name(),

@@ -11,7 +11,9 @@
 
 pub mod agent;
 pub mod fit;
+pub mod groups;
 pub mod infant;
 pub mod kmeans;
 pub mod profile;
+pub mod sweep;
 pub mod train;

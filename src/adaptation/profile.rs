@@ -21,6 +21,10 @@
 //! floor = 3.0
 //! params = [0.66, 2.17]
 //!
+//! [hard_group]                        # optional: a second group of hard kicks
+//! share = 0.3                         # its share of all peaks
+//! [hard_group.distribution]           # same keys as [distribution]
+//!
 //! [thresholds]                        # Γ, low to high, and each level's share of peaks
 //! values = [3.41, 4.97, 7.88, 12.21, 20.87]
 //! shares = [0.40, 0.27, 0.17, 0.10, 0.06]
@@ -29,6 +33,7 @@
 
 use super::agent::LEVELS;
 use super::fit::{PeakDistribution, Summary};
+use super::groups::{HardGroup, Peaks};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -87,8 +92,11 @@ pub struct Profile {
     pub movements_per_segment: f64,
     /// Summary statistics of the peaks, if known.
     pub summary: Option<Summary>,
-    /// The fitted peak distribution.
+    /// The fitted peak distribution (of the main group, when there is a hard group).
     pub distribution: PeakDistribution,
+    /// A second group of hard kicks, for infants whose peaks are not one mode.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub hard_group: Option<HardGroup>,
     /// The difficulty levels.
     pub thresholds: Thresholds,
 }
@@ -117,9 +125,12 @@ impl Profile {
         toml::to_string(self).unwrap_or_default()
     }
 
-    /// The peak distribution.
-    pub fn peaks(&self) -> PeakDistribution {
-        self.distribution
+    /// The peak distribution, with its hard group if any.
+    pub fn peaks(&self) -> Peaks {
+        Peaks {
+            main: self.distribution,
+            hard: self.hard_group,
+        }
     }
 
     /// Γ as the `f32` thresholds the gate uses.
@@ -141,9 +152,24 @@ impl Profile {
                 self.movements_per_segment
             ));
         }
+        let valid = |p: [f64; 2]| p[1].is_finite() && p[1] > 0.0 && p[0].is_finite();
         let p = self.distribution.params;
-        if !(p[1].is_finite() && p[1] > 0.0 && p[0].is_finite()) {
+        if !valid(p) {
             return Err(format!("distribution.params are not valid: {p:?}"));
+        }
+        if let Some(hard) = &self.hard_group {
+            if !(hard.share > 0.0 && hard.share < 1.0) {
+                return Err(format!(
+                    "hard_group.share must lie between 0 and 1: {}",
+                    hard.share
+                ));
+            }
+            let p = hard.distribution.params;
+            if !valid(p) {
+                return Err(format!(
+                    "hard_group.distribution.params are not valid: {p:?}"
+                ));
+            }
         }
         Ok(())
     }
@@ -160,6 +186,7 @@ mod tests {
             source: "test".into(),
             movements_per_segment: 12.0,
             summary: None,
+            hard_group: None,
             distribution: PeakDistribution {
                 family: Family::Weibull,
                 floor: 3.0,

@@ -112,6 +112,8 @@ mod tests {
     fn run(seed: u64) -> Agent {
         let config = QLearningConfig {
             alpha: 0.1,
+            average_first: false,
+            initial_q: 0.0,
             gamma: 0.5,
             epsilon: 0.3,
             epsilon_decay: 0.98,
@@ -119,7 +121,7 @@ mod tests {
         };
         let mut agent = Agent::new(config, seed);
         let peaks = Uniform::new(3.0, 13.0).expect("valid range");
-        let mut infant = SimulatedInfant::new(10.0, peaks, Steady, seed ^ 0x1f);
+        let mut infant = SimulatedInfant::new(10.0, peaks, 3.0, Steady, seed ^ 0x1f);
         let shape = TrainConfig {
             episodes: 200,
             steps: 20,

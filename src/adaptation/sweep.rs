@@ -1,0 +1,130 @@
+//! The seed sweep of the simulation evaluation: what each seed's trained policy does, and how
+//! often the paper's findings hold over the seeds.
+//!
+//! The findings, as `contingency sim` checks them (paper, "Simulation evaluation"):
+//! - U05 settles at the low threshold: the greedy policy keeps the engaged low state;
+//! - U07 climbs: from engaged low the greedy path rises to mid-low or mid and stays there
+//!   (at mid-low, at mid, or moving between the two: "earns most between mid-low and mid");
+//! - disengaged states are visited only at high thresholds: no training update ever happens
+//!   in a disengaged state below mid-high;
+//! - the best-action Q values of the engaged low-to-mid states S0–S2 lie near the paper's
+//!   (within [`Q_TOLERANCE`] of its range).
+
+use super::agent::{Agent, LEVELS, State};
+use super::train::greedy_path;
+
+/// How far outside the paper's range a Q value may lie and still be "near" it (relative).
+pub const Q_TOLERANCE: f64 = 0.1;
+
+/// The first level counted as a high threshold (mid-high).
+pub const FIRST_HIGH_LEVEL: usize = 3;
+
+/// What one trained agent shows.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SeedOutcome {
+    /// The seed it was trained with.
+    pub seed: u64,
+    /// Greedy path of levels from engaged low.
+    pub path_from_low: Vec<usize>,
+    /// Whether the path ends in a state whose greedy action is to stay.
+    pub settles: bool,
+    /// Levels whose disengaged state was updated at least once.
+    pub disengaged_levels: Vec<usize>,
+    /// Best-action Q of the engaged states S0, S1, S2.
+    pub best_q_low_to_mid: [f64; 3],
+}
+
+impl SeedOutcome {
+    /// Reads the outcome off a trained agent.
+    pub fn of(agent: &Agent, seed: u64) -> SeedOutcome {
+        let table = agent.table();
+        let engaged = |level| State {
+            disengaged: false,
+            level,
+        };
+        let path = greedy_path(agent, engaged(0), 2 * LEVELS);
+        let last = *path.last().unwrap_or(&0);
+        let settles = table.greedy(engaged(last)) == super::agent::Action::Stay;
+        let disengaged_levels = (0..LEVELS)
+            .filter(|&level| {
+                table.visits[State {
+                    disengaged: true,
+                    level,
+                }
+                .index()]
+                    > 0
+            })
+            .collect();
+        SeedOutcome {
+            seed,
+            path_from_low: path,
+            settles,
+            disengaged_levels,
+            best_q_low_to_mid: [0, 1, 2].map(|l| table.best_value(engaged(l))),
+        }
+    }
+
+    /// The greedy policy from engaged low stays at low.
+    pub fn settles_low(&self) -> bool {
+        self.path_from_low == [0]
+    }
+
+    /// The greedy path from engaged low rises to mid-low or mid and never leaves them again.
+    pub fn climbs_to_mid_low_or_mid(&self) -> bool {
+        let path = &self.path_from_low;
+        path.len() > 1 && path[1..].iter().all(|l| matches!(l, 1 | 2))
+    }
+
+    /// No disengaged state below mid-high was ever updated.
+    pub fn disengaged_only_high(&self) -> bool {
+        self.disengaged_levels
+            .iter()
+            .all(|&l| l >= FIRST_HIGH_LEVEL)
+    }
+
+    /// Every best-action Q of S0–S2 lies within the tolerance of `range`.
+    pub fn q_near(&self, range: (f64, f64)) -> bool {
+        let (lo, hi) = (range.0 * (1.0 - Q_TOLERANCE), range.1 * (1.0 + Q_TOLERANCE));
+        self.best_q_low_to_mid.iter().all(|q| (lo..=hi).contains(q))
+    }
+}
+
+/// How often each finding held over a sweep.
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct Frequencies {
+    /// Seeds swept.
+    pub seeds: u32,
+    /// Seeds where the greedy policy settles at low.
+    pub settles_low: u32,
+    /// Seeds where it climbs to mid-low or mid and stays.
+    pub climbs_to_mid_low_or_mid: u32,
+    /// Seeds where disengaged states were visited only at mid-high and high.
+    pub disengaged_only_high: u32,
+    /// Seeds whose S0–S2 best Q lie near the paper's range (when one is given).
+    pub q_near_paper: u32,
+    /// Mean over the seeds of the best Q of S0, S1, S2.
+    pub mean_best_q: [f64; 3],
+}
+
+impl Frequencies {
+    /// Tallies `outcomes` against the paper's Q range, if it gives one.
+    pub fn of(outcomes: &[SeedOutcome], q_range: Option<(f64, f64)>) -> Frequencies {
+        let count =
+            |f: &dyn Fn(&SeedOutcome) -> bool| outcomes.iter().filter(|o| f(o)).count() as u32;
+        let n = outcomes.len().max(1) as f64;
+        let mut mean_best_q = [0.0; 3];
+        for o in outcomes {
+            for (m, q) in mean_best_q.iter_mut().zip(o.best_q_low_to_mid) {
+                *m += q / n;
+            }
+        }
+        Frequencies {
+            seeds: outcomes.len() as u32,
+            settles_low: count(&SeedOutcome::settles_low),
+            climbs_to_mid_low_or_mid: count(&SeedOutcome::climbs_to_mid_low_or_mid),
+            disengaged_only_high: count(&SeedOutcome::disengaged_only_high),
+            q_near_paper: q_range.map_or(0, |r| count(&|o| o.q_near(r))),
+            mean_best_q,
+        }
+    }
+}
