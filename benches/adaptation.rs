@@ -3,6 +3,7 @@
 //!
 //! `cargo bench --bench adaptation`
 
+use contingency::adaptation::groups::PeakSampler;
 use contingency::adaptation::infant::{SimulatedInfant, Steady};
 use contingency::adaptation::profile::Profile;
 use contingency::train_tool::{EngagementModel, TrainRequest, train_profile};
@@ -32,10 +33,11 @@ fn bench(c: &mut Criterion) {
     const SEGMENTS: u64 = 100_000;
     group.throughput(Throughput::Elements(SEGMENTS));
     let u05 = &profiles[4];
+    let sampler = PeakSampler::new(u05.peaks());
     group.bench_function("u05_at_mid_low_steady", |b| {
         b.iter(|| {
             let mut infant =
-                SimulatedInfant::new(u05.movements_per_segment, u05.peaks(), 3.0, Steady, 7);
+                SimulatedInfant::new(u05.movements_per_segment, sampler.clone(), 3.0, Steady, 7);
             (0..SEGMENTS)
                 .map(|_| u64::from(infant.segment(4.97).count_hits))
                 .sum::<u64>()
@@ -44,8 +46,13 @@ fn bench(c: &mut Criterion) {
     group.bench_function("u05_at_mid_low_learning", |b| {
         b.iter(|| {
             let engagement = EngagementModel::Learning.build();
-            let mut infant =
-                SimulatedInfant::new(u05.movements_per_segment, u05.peaks(), 3.0, engagement, 7);
+            let mut infant = SimulatedInfant::new(
+                u05.movements_per_segment,
+                sampler.clone(),
+                3.0,
+                engagement,
+                7,
+            );
             (0..SEGMENTS)
                 .map(|_| u64::from(infant.segment(4.97).count_hits))
                 .sum::<u64>()

@@ -3,6 +3,7 @@
 use crate::adaptation::agent::{
     Action, Agent, LEVEL_NAMES, LEVELS, QLearningConfig, QTable, STATES, State,
 };
+use crate::adaptation::groups::PeakSampler;
 use crate::adaptation::infant::{
     Engagement, Frustration, Learning, RarelyRewarded, SimulatedInfant, Steady,
 };
@@ -29,14 +30,71 @@ pub enum EngagementModel {
 
 impl EngagementModel {
     /// The model with the calibrated parameters (docs/adaptation.md).
-    pub fn build(self) -> Box<dyn Engagement> {
+    pub fn build(self) -> ModelEngagement {
         let gives_up = || RarelyRewarded::new(30, 0.02, 60.0);
         match self {
-            EngagementModel::None => Box::new(Steady),
-            EngagementModel::RarelyRewarded => Box::new(gives_up()),
-            EngagementModel::Frustration => Box::new(Frustration::new(0.08, 0.5, 0.05)),
-            EngagementModel::Learning => Box::new((Learning::new(0.6, 0.1), gives_up())),
+            EngagementModel::None => ModelEngagement::None(Steady),
+            EngagementModel::RarelyRewarded => ModelEngagement::RarelyRewarded(gives_up()),
+            EngagementModel::Frustration => {
+                ModelEngagement::Frustration(Frustration::new(0.08, 0.5, 0.05))
+            }
+            EngagementModel::Learning => {
+                ModelEngagement::Learning((Learning::new(0.6, 0.1), gives_up()))
+            }
         }
+    }
+}
+
+/// One of the engagement models `train` and `sim` offer, dispatched by a `match` rather than
+/// a virtual call, since the simulated infant asks it several questions per movement.
+#[derive(Debug, Clone, Copy)]
+pub enum ModelEngagement {
+    /// [`EngagementModel::None`].
+    None(Steady),
+    /// [`EngagementModel::RarelyRewarded`].
+    RarelyRewarded(RarelyRewarded),
+    /// [`EngagementModel::Frustration`].
+    Frustration(Frustration),
+    /// [`EngagementModel::Learning`].
+    Learning((Learning, RarelyRewarded)),
+}
+
+/// Runs `$body` with `$e` bound to whichever model `$self` holds.
+macro_rules! each_model {
+    ($self:expr, $e:ident => $body:expr) => {
+        match $self {
+            ModelEngagement::None($e) => $body,
+            ModelEngagement::RarelyRewarded($e) => $body,
+            ModelEngagement::Frustration($e) => $body,
+            ModelEngagement::Learning($e) => $body,
+        }
+    };
+}
+
+impl Engagement for ModelEngagement {
+    #[inline]
+    fn rate_factor(&self) -> f64 {
+        each_model!(self, e => e.rate_factor())
+    }
+    #[inline]
+    fn vigor(&self) -> f64 {
+        each_model!(self, e => e.vigor())
+    }
+    #[inline]
+    fn movement(&mut self, rewarded: bool) {
+        each_model!(self, e => e.movement(rewarded))
+    }
+    #[inline]
+    fn steady_for_s(&self) -> f64 {
+        each_model!(self, e => e.steady_for_s())
+    }
+    #[inline]
+    fn elapsed(&mut self, seconds: f64) {
+        each_model!(self, e => e.elapsed(seconds))
+    }
+    #[inline]
+    fn reset(&mut self) {
+        each_model!(self, e => e.reset())
     }
 }
 
@@ -82,7 +140,7 @@ pub struct TrainRequest {
     #[arg(long, default_value_t = 0.93)]
     pub gamma: f64,
     /// Exploration rate ε at the start.
-    #[arg(long, default_value_t = 0.3)]
+    #[arg(long, default_value_t = 0.4)]
     pub epsilon: f64,
     /// Factor on ε after each episode.
     #[arg(long, default_value_t = 0.97)]
@@ -183,6 +241,21 @@ pub struct TrainReport {
     pub policy: Vec<&'static str>,
 }
 
+/// The simulated infant of `profile` for `request`: its rate, peaks and floor, the requested
+/// engagement model, and its own random stream from the seed.
+pub fn simulated_infant(
+    profile: &Profile,
+    request: &TrainRequest,
+) -> SimulatedInfant<PeakSampler, ModelEngagement> {
+    SimulatedInfant::new(
+        profile.movements_per_segment,
+        PeakSampler::new(profile.peaks()),
+        profile.distribution.floor,
+        request.engagement.build(),
+        request.seed ^ 0x1A7F,
+    )
+}
+
 /// Trains the profile's agent.
 pub fn train_profile(
     profile: &Profile,
@@ -198,22 +271,34 @@ pub fn train_profile(
             level: request.start_level,
         },
     };
-    let mut infant = SimulatedInfant::new(
-        profile.movements_per_segment,
-        profile.peaks(),
-        profile.distribution.floor,
-        request.engagement.build(),
-        request.seed ^ 0x1A7F,
-    );
     train(
         &mut agent,
-        &mut infant,
+        &mut simulated_infant(profile, request),
         &profile.gamma(),
         request.reward.build().as_ref(),
         &config,
         progress,
     );
     agent
+}
+
+/// The mean reward of a segment at each level when the threshold stays there, after the
+/// infant has settled: `segments` segments per level, each level from a new session, the first
+/// five segments not counted. Divided by 1 − γ this is the value of staying at the level,
+/// what a converged Q of "stay" would be.
+pub fn stay_rewards(profile: &Profile, request: &TrainRequest, segments: u32) -> [f64; LEVELS] {
+    let reward = request.reward.build();
+    let mut infant = simulated_infant(profile, request);
+    profile.gamma().map(|theta| {
+        infant.reset();
+        for _ in 0..5 {
+            infant.segment(theta);
+        }
+        let total: f64 = (0..segments)
+            .map(|_| reward.reward(&infant.segment(theta)))
+            .sum();
+        total / f64::from(segments.max(1))
+    })
 }
 
 /// The report of a table, in S0..S9 order.
@@ -284,6 +369,15 @@ pub fn run(
     Ok(())
 }
 
+/// A Q value for a table printed `width` wide, or `-` when the move is impossible at `level`.
+pub(crate) fn q_cell(level: usize, action: Action, q: f64, width: usize) -> String {
+    if action.apply(level).is_some() {
+        format!("{q:>width$.2}")
+    } else {
+        format!("{:>width$}", "-")
+    }
+}
+
 fn print_table(
     out: &mut dyn Write,
     profile: &Profile,
@@ -298,13 +392,7 @@ fn print_table(
     )?;
     for (r, action) in report.states.iter().zip(&report.policy) {
         let s = State::from_index(r.level + if r.disengaged { LEVELS } else { 0 });
-        let cell = |a: Action, q: f64| {
-            if a.apply(s.level).is_some() {
-                format!("{q:>9.2}")
-            } else {
-                format!("{:>9}", "-")
-            }
-        };
+        let cell = |a: Action, q: f64| q_cell(s.level, a, q, 9);
         writeln!(
             out,
             "{:<4} {:<11} {:<9} {:>8.2}  {} {} {}  {:>7}  {}",

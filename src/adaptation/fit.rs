@@ -240,6 +240,35 @@ impl PeakDistribution {
         s.unwrap_or(f64::NAN)
     }
 
+    /// E[peak · 1(peak > θ)], in closed form: floor · P(Y > t) + E[Y · 1(Y > t)] with
+    /// t = θ − floor, where the partial mean is λ Γ(1 + 1/k) Q(1 + 1/k, (t/λ)^k) for Weibull,
+    /// (shape / rate) Q(shape + 1, rate · t) for gamma (Q the regularised upper incomplete
+    /// gamma function) and e^(μ + σ²/2) Φ((μ + σ² − ln t) / σ) for log-normal.
+    pub fn mean_above(&self, theta: f64) -> f64 {
+        use statrs::function::erf::erfc;
+        use statrs::function::gamma::{checked_gamma_ur, gamma};
+        let t = theta - self.floor;
+        if t <= 0.0 {
+            return self.mean();
+        }
+        let upper = |a: f64, x: f64| checked_gamma_ur(a, x).unwrap_or(0.0);
+        let [p, q] = self.params;
+        let (share, partial) = match self.family {
+            Family::Weibull => {
+                let z = (t / q).powf(p);
+                let a = 1.0 + 1.0 / p;
+                ((-z).exp(), q * gamma(a) * upper(a, z))
+            }
+            Family::Gamma => (upper(p, q * t), p / q * upper(p + 1.0, q * t)),
+            Family::LogNormal => {
+                let z = (t.ln() - p) / q;
+                let tail = |x: f64| 0.5 * erfc(x / std::f64::consts::SQRT_2);
+                (tail(z), (p + q * q / 2.0).exp() * tail(z - q))
+            }
+        };
+        self.floor * share + partial
+    }
+
     /// Share of peaks at or below `x`.
     pub fn cdf(&self, x: f64) -> f64 {
         let y = x - self.floor;
@@ -314,8 +343,10 @@ impl CostFunction for LeastSquares {
 
 impl Distribution<f64> for PeakDistribution {
     /// Draws with `rand_distr`'s samplers (statrs parameterises alike: log-normal (μ, σ),
-    /// gamma (shape, rate), Weibull (shape, scale)); a parameter set no sampler accepts draws
-    /// the floor.
+    /// gamma (shape, rate)); a parameter set no sampler accepts draws the floor. Weibull is
+    /// drawn as λ · E^(1/k) with E standard exponential (ziggurat), computed as
+    /// λ · exp(ln E / k): the same distribution as `rand_distr::Weibull`'s
+    /// λ · (−ln U)^(1/k), without its `powf`, which dominated the simulated infant's time.
     fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
         let [p, q] = self.params;
         let y = match self.family {
@@ -325,9 +356,11 @@ impl Distribution<f64> for PeakDistribution {
             Family::Gamma => rand_distr::Gamma::new(p, 1.0 / q)
                 .map(|d| d.sample(rng))
                 .map_err(|_| ()),
-            Family::Weibull => rand_distr::Weibull::new(q, p)
-                .map(|d| d.sample(rng))
-                .map_err(|_| ()),
+            Family::Weibull if p > 0.0 && q > 0.0 => {
+                let e: f64 = rand_distr::Exp1.sample(rng);
+                Ok(q * (e.ln() / p).exp())
+            }
+            Family::Weibull => Err(()),
         };
         self.floor + y.unwrap_or(0.0)
     }
@@ -490,6 +523,35 @@ mod tests {
         let q = |p: f64| xs[(p * xs.len() as f64) as usize];
         for p in [0.25, 0.5, 0.75] {
             assert!((q(p) - d.quantile(p)).abs() / d.quantile(p) < 0.03, "{p}");
+        }
+    }
+
+    #[test]
+    fn the_closed_form_reward_matches_integration_over_quantiles() {
+        let families = [
+            (Family::LogNormal, [1.0, 0.9]),
+            (Family::Gamma, [0.8, 0.2]),
+            (Family::Weibull, [0.66, 2.17]),
+        ];
+        for (family, params) in families {
+            let d = PeakDistribution {
+                family,
+                floor: 3.0,
+                params,
+            };
+            const N: usize = 200_000;
+            for theta in [2.0, 3.41, 4.97, 7.88, 12.21, 20.87] {
+                let numeric = (0..N)
+                    .map(|i| d.quantile((i as f64 + 0.5) / N as f64))
+                    .filter(|x| *x > theta)
+                    .sum::<f64>()
+                    / N as f64;
+                let closed = d.mean_above(theta);
+                assert!(
+                    (closed - numeric).abs() / numeric < 2e-3,
+                    "{family:?} θ {theta}: {closed} vs {numeric}"
+                );
+            }
         }
     }
 

@@ -102,18 +102,9 @@ impl Peaks {
 
     /// The Eq. 3 reward a segment at threshold θ earns on average, in the limit of many
     /// movements per segment: E[peak · 1(peak > θ)] (avgSuccAcc · countSuccHits / countHits
-    /// tends to it). Integrated over 20 000 evenly spaced quantiles of each group.
+    /// tends to it), from the groups' closed forms.
     pub fn expected_eq3_reward(&self, theta: f64) -> f64 {
-        const N: usize = 20_000;
-        self.groups()
-            .map(|(w, d)| {
-                w * (0..N)
-                    .map(|i| d.quantile((i as f64 + 0.5) / N as f64))
-                    .filter(|x| *x > theta)
-                    .sum::<f64>()
-                    / N as f64
-            })
-            .sum()
+        self.groups().map(|(w, d)| w * d.mean_above(theta)).sum()
     }
 
     /// Relative errors against `summary`: mean, sd, q1, median, q3, max.
@@ -245,6 +236,64 @@ fn refine_two(start: Peaks, summary: &Summary) -> Peaks {
         .map_or(start, |step| moved_two(&start, &step))
 }
 
+/// Cells of a [`PeakSampler`]'s quantile table per group.
+const SAMPLER_CELLS: usize = 1024;
+
+/// Draws from a [`Peaks`] fast: each group's quantile function is tabulated at
+/// [`SAMPLER_CELLS`] equal steps of probability and read linearly between them, except in the
+/// top cell, where the exact quantile keeps the tail (the hardest kicks) exact. One uniform
+/// draw and a table read per peak, instead of a logarithm and an exponential: the simulated
+/// infant spends most of its time drawing peaks.
+#[derive(Debug, Clone)]
+pub struct PeakSampler {
+    peaks: Peaks,
+    main: Vec<f64>,
+    hard: Vec<f64>,
+}
+
+impl PeakSampler {
+    /// Tabulates `peaks`.
+    pub fn new(peaks: Peaks) -> PeakSampler {
+        let table = |d: &PeakDistribution| {
+            (0..=SAMPLER_CELLS)
+                .map(|i| d.quantile(i as f64 / SAMPLER_CELLS as f64))
+                .collect()
+        };
+        PeakSampler {
+            main: table(&peaks.main),
+            hard: peaks.hard.map_or_else(Vec::new, |h| table(&h.distribution)),
+            peaks,
+        }
+    }
+
+    /// The distribution sampled.
+    pub fn peaks(&self) -> &Peaks {
+        &self.peaks
+    }
+}
+
+/// A draw at probability `u` from `table`, the tabulated quantiles of `d`.
+fn tabulated(table: &[f64], d: &PeakDistribution, u: f64) -> f64 {
+    let x = u * SAMPLER_CELLS as f64;
+    let i = x as usize;
+    match (table.get(i), table.get(i + 1)) {
+        (Some(lo), Some(hi)) if i + 1 < SAMPLER_CELLS => lo + (x - i as f64) * (hi - lo),
+        _ => d.quantile(u),
+    }
+}
+
+impl Distribution<f64> for PeakSampler {
+    fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+        let u: f64 = rng.random();
+        match self.peaks.hard {
+            Some(h) if rng.random_bool(h.share.clamp(0.0, 1.0)) => {
+                tabulated(&self.hard, &h.distribution, u)
+            }
+            _ => tabulated(&self.main, &self.peaks.main, u),
+        }
+    }
+}
+
 impl Distribution<f64> for Peaks {
     fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
         match self.hard {
@@ -283,6 +332,33 @@ mod tests {
         let two = Peaks::fit_two_groups(&U07, Family::Weibull, 3.0).unwrap();
         for p in [0.01, 0.25, 0.5, 0.75, 0.99] {
             assert!((two.cdf(two.quantile(p)) - p).abs() < 1e-9, "{p}");
+        }
+    }
+
+    #[test]
+    fn the_fast_sampler_keeps_every_levels_expected_reward() {
+        let two = Peaks::fit_two_groups(&U07, Family::Weibull, 3.0).unwrap();
+        let one = Peaks::single(PeakDistribution {
+            family: Family::Weibull,
+            floor: 3.0,
+            params: [0.66, 2.17],
+        });
+        for (peaks, gamma) in [
+            (two, [3.82, 7.58, 16.55, 31.77, 56.99]),
+            (one, [3.41, 4.97, 7.88, 12.21, 20.87]),
+        ] {
+            let sampler = PeakSampler::new(peaks);
+            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(5);
+            let xs: Vec<f64> = (0..1_000_000).map(|_| sampler.sample(&mut rng)).collect();
+            assert!(xs.iter().all(|x| *x >= 3.0));
+            for theta in gamma {
+                let drawn = xs.iter().filter(|x| **x > theta).sum::<f64>() / xs.len() as f64;
+                let exact = peaks.expected_eq3_reward(theta);
+                assert!(
+                    (drawn - exact).abs() / exact < 0.01,
+                    "θ {theta}: {drawn} vs {exact}"
+                );
+            }
         }
     }
 

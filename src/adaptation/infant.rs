@@ -15,10 +15,9 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Exp1};
 
-/// The longest time a simulated infant's rate is held constant, s: a gap between movements
-/// longer than this is drawn in steps (the process is memoryless), so models that change with
-/// time ([`Engagement::elapsed`]) are followed closely even while the infant is still.
-pub const RATE_STEP_S: f64 = 2.0;
+/// The shortest stretch of time a simulated infant is advanced by, s: a model that says it
+/// will change sooner is followed to within this.
+pub const MIN_STEP_S: f64 = 1e-3;
 
 /// How an infant's engagement responds to the outcomes of its movements.
 ///
@@ -35,25 +34,39 @@ pub trait Engagement {
     }
     /// A movement happened; `rewarded` when its peak beat θ and the robot answered.
     fn movement(&mut self, rewarded: bool);
-    /// `seconds` passed without a movement (called at least every [`RATE_STEP_S`]).
+    /// How long the model stays as it is if no movement happens, s (infinite for models that
+    /// change only at movements). The infant's rate is constant until then.
+    fn steady_for_s(&self) -> f64 {
+        f64::INFINITY
+    }
+    /// `seconds` passed without a movement (never more than [`Engagement::steady_for_s`]).
     fn elapsed(&mut self, _seconds: f64) {}
     /// Forgets everything: a new session.
     fn reset(&mut self);
 }
 
 impl<E: Engagement + ?Sized> Engagement for Box<E> {
+    #[inline]
     fn rate_factor(&self) -> f64 {
         (**self).rate_factor()
     }
+    #[inline]
     fn vigor(&self) -> f64 {
         (**self).vigor()
     }
+    #[inline]
     fn movement(&mut self, rewarded: bool) {
         (**self).movement(rewarded)
     }
+    #[inline]
+    fn steady_for_s(&self) -> f64 {
+        (**self).steady_for_s()
+    }
+    #[inline]
     fn elapsed(&mut self, seconds: f64) {
         (**self).elapsed(seconds)
     }
+    #[inline]
     fn reset(&mut self) {
         (**self).reset()
     }
@@ -61,20 +74,29 @@ impl<E: Engagement + ?Sized> Engagement for Box<E> {
 
 /// Two models at once: rates and vigours multiply, both hear every movement.
 impl<A: Engagement, B: Engagement> Engagement for (A, B) {
+    #[inline]
     fn rate_factor(&self) -> f64 {
         self.0.rate_factor() * self.1.rate_factor()
     }
+    #[inline]
     fn vigor(&self) -> f64 {
         self.0.vigor() * self.1.vigor()
     }
+    #[inline]
     fn movement(&mut self, rewarded: bool) {
         self.0.movement(rewarded);
         self.1.movement(rewarded);
     }
+    #[inline]
+    fn steady_for_s(&self) -> f64 {
+        self.0.steady_for_s().min(self.1.steady_for_s())
+    }
+    #[inline]
     fn elapsed(&mut self, seconds: f64) {
         self.0.elapsed(seconds);
         self.1.elapsed(seconds);
     }
+    #[inline]
     fn reset(&mut self) {
         self.0.reset();
         self.1.reset();
@@ -86,10 +108,13 @@ impl<A: Engagement, B: Engagement> Engagement for (A, B) {
 pub struct Steady;
 
 impl Engagement for Steady {
+    #[inline]
     fn rate_factor(&self) -> f64 {
         1.0
     }
+    #[inline]
     fn movement(&mut self, _: bool) {}
+    #[inline]
     fn reset(&mut self) {}
 }
 
@@ -131,6 +156,7 @@ impl RarelyRewarded {
 }
 
 impl Engagement for RarelyRewarded {
+    #[inline]
     fn rate_factor(&self) -> f64 {
         if self.given_up() {
             self.low_factor
@@ -138,10 +164,20 @@ impl Engagement for RarelyRewarded {
             1.0
         }
     }
+    #[inline]
     fn movement(&mut self, rewarded: bool) {
         self.failures = if rewarded { 0 } else { self.failures + 1 };
         self.rested_s = 0.0;
     }
+    #[inline]
+    fn steady_for_s(&self) -> f64 {
+        if self.given_up() {
+            (self.rest_s - self.rested_s).max(0.0)
+        } else {
+            f64::INFINITY
+        }
+    }
+    #[inline]
     fn elapsed(&mut self, seconds: f64) {
         if self.given_up() {
             self.rested_s += seconds;
@@ -151,6 +187,7 @@ impl Engagement for RarelyRewarded {
             }
         }
     }
+    #[inline]
     fn reset(&mut self) {
         self.failures = 0;
         self.rested_s = 0.0;
@@ -183,13 +220,16 @@ impl Frustration {
 }
 
 impl Engagement for Frustration {
+    #[inline]
     fn rate_factor(&self) -> f64 {
         (1.0 - self.level).max(self.floor)
     }
+    #[inline]
     fn movement(&mut self, rewarded: bool) {
         let step = if rewarded { -self.relief } else { self.build };
         self.level = (self.level + step).clamp(0.0, 1.0);
     }
+    #[inline]
     fn reset(&mut self) {
         self.level = 0.0;
     }
@@ -226,18 +266,22 @@ impl Learning {
 }
 
 impl Engagement for Learning {
+    #[inline]
     fn rate_factor(&self) -> f64 {
         1.0
     }
+    #[inline]
     fn vigor(&self) -> f64 {
         self.vigor
     }
+    #[inline]
     fn movement(&mut self, rewarded: bool) {
         let outcome = if rewarded { 1.0 } else { 0.0 };
         self.success += self.rate * (outcome - self.success);
         let target = 1.0 + self.gain * 4.0 * self.success * (1.0 - self.success);
         self.vigor += self.rate * (target - self.vigor);
     }
+    #[inline]
     fn reset(&mut self) {
         *self = Learning::new(self.gain, self.rate);
     }
@@ -292,16 +336,17 @@ impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
         let mut t = 0.0;
         while t < end {
             let rate = self.rate_per_s * self.engagement.rate_factor();
-            let step = RATE_STEP_S.min(end - t);
+            // The rate holds until the model changes or the segment ends; a movement drawn
+            // past that is not made, and the draw starts afresh from there (memoryless).
+            let horizon = (end - t).min(self.engagement.steady_for_s().max(MIN_STEP_S));
             let gap = if rate > 0.0 {
                 <Exp1 as Distribution<f64>>::sample(&Exp1, &mut self.rng) / rate
             } else {
                 f64::INFINITY
             };
-            if gap >= step {
-                // No movement in this step; draw afresh from its end.
-                self.engagement.elapsed(step);
-                t += step;
+            if gap >= horizon {
+                self.engagement.elapsed(horizon);
+                t += horizon;
                 continue;
             }
             self.engagement.elapsed(gap);
