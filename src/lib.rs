@@ -8,4 +8,6 @@ pub mod decode;
 pub mod detect;
 pub mod fit_tool;
 pub mod pipeline;
+pub mod plots;
+pub mod sim_tool;
 pub mod train_tool;

@@ -6,6 +6,7 @@ use contingency::decode::{self, DecodeError, Format};
 use contingency::detect::{self, DetectError, DetectOptions};
 use contingency::fit_tool::{self, FitRequest, FitToolError, Source};
 use contingency::pipeline::DetectorConfig;
+use contingency::sim_tool::{self, SimError, SimRequest};
 use contingency::train_tool::{self, TrainError, TrainRequest};
 use std::io::{self, ErrorKind};
 use std::path::PathBuf;
@@ -90,6 +91,38 @@ enum Command {
         #[command(flatten)]
         request: TrainRequest,
     },
+    /// The paper's simulation evaluation: train U05 and U07, sweep the seeds, draw figures.
+    ///
+    /// Trains each infant's policy with the calibrated defaults (or the options given), prints
+    /// the Q-tables side by side with the greedy policies and paths, trains once per seed of
+    /// the sweep and counts how often each of the paper's findings holds: U05 settles at the
+    /// low threshold, U07 climbs to mid-low or mid and stays there, disengaged states are
+    /// visited only at high thresholds, the best Q of S0–S2 lies near the paper's. Writes
+    /// `qtable-ID.csv`, `sweep.csv`, `summary.json` and, per infant, `peaks-ID` (histogram
+    /// of simulated peaks, fitted density, k-means clusters, Γ) and `qtable-ID` (heatmap) as
+    /// PNG and SVG into `--out`, created owner-only.
+    Sim {
+        /// Directory holding the profiles `U05.toml`, `U07.toml`, ...
+        #[arg(long, default_value = "fixtures/infants")]
+        profiles: PathBuf,
+        /// Evaluate every profile in the directory, not just U05 and U07.
+        #[arg(long)]
+        all: bool,
+        /// Seeds in the sweep, starting at `--seed`.
+        #[arg(long, default_value_t = 20)]
+        seeds: u32,
+        /// Directory for the tables, the sweep and the figures.
+        #[arg(long, default_value = "sim")]
+        out: PathBuf,
+        /// Do not draw the figures (they need a TrueType font: CONTINGENCY_FONT or DejaVu Sans).
+        #[arg(long)]
+        no_plots: bool,
+        /// Print the whole report as one JSON object instead of tables.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        train: TrainRequest,
+    },
     /// Detect leg movements in a CSV of raw samples of one sensor.
     ///
     /// The CSV needs the header `t_us,ax,ay,az,gx,gy,gz`: sensor time in µs (increasing),
@@ -161,6 +194,30 @@ fn main() -> ExitCode {
             let result = train_tool::run(&profile, &request, &out, json, &mut stdout);
             exit(result, |e| match e {
                 TrainError::Output(e) => Some(e),
+                _ => None,
+            })
+        }
+        Command::Sim {
+            profiles,
+            all,
+            seeds,
+            out,
+            no_plots,
+            json,
+            train,
+        } => {
+            let request = SimRequest {
+                profiles,
+                all,
+                seeds,
+                out,
+                no_plots,
+                train,
+            };
+            let mut stdout = io::BufWriter::new(io::stdout().lock());
+            let result = sim_tool::run(&request, json, &mut stdout);
+            exit(result, |e| match e {
+                SimError::Output(e) => Some(e),
                 _ => None,
             })
         }

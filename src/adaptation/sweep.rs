@@ -13,6 +13,17 @@
 use super::agent::{Agent, LEVELS, State};
 use super::train::greedy_path;
 
+/// The best-action Q values the paper reports for the engaged low-to-mid states.
+pub const PAPER_Q: [(&str, (f64, f64)); 2] = [("U05", (86.0, 89.0)), ("U07", (335.0, 350.0))];
+
+/// The paper's Q range for `infant`, if it reports one.
+pub fn paper_q(infant: &str) -> Option<(f64, f64)> {
+    PAPER_Q
+        .iter()
+        .find(|(id, _)| *id == infant)
+        .map(|(_, r)| *r)
+}
+
 /// How far outside the paper's range a Q value may lie and still be "near" it (relative).
 pub const Q_TOLERANCE: f64 = 0.1;
 
@@ -100,8 +111,9 @@ pub struct Frequencies {
     pub climbs_to_mid_low_or_mid: u32,
     /// Seeds where disengaged states were visited only at mid-high and high.
     pub disengaged_only_high: u32,
-    /// Seeds whose S0–S2 best Q lie near the paper's range (when one is given).
-    pub q_near_paper: u32,
+    /// Seeds whose S0–S2 best Q lie near the paper's range (none when the paper gives no
+    /// range for the infant).
+    pub q_near_paper: Option<u32>,
     /// Mean over the seeds of the best Q of S0, S1, S2.
     pub mean_best_q: [f64; 3],
 }
@@ -123,8 +135,56 @@ impl Frequencies {
             settles_low: count(&SeedOutcome::settles_low),
             climbs_to_mid_low_or_mid: count(&SeedOutcome::climbs_to_mid_low_or_mid),
             disengaged_only_high: count(&SeedOutcome::disengaged_only_high),
-            q_near_paper: q_range.map_or(0, |r| count(&|o| o.q_near(r))),
+            q_near_paper: q_range.map(|r| count(&|o| o.q_near(r))),
             mean_best_q,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn outcome(path: &[usize], disengaged: &[usize], q: [f64; 3]) -> SeedOutcome {
+        SeedOutcome {
+            seed: 0,
+            path_from_low: path.to_vec(),
+            settles: true,
+            disengaged_levels: disengaged.to_vec(),
+            best_q_low_to_mid: q,
+        }
+    }
+
+    #[test]
+    fn the_findings_read_the_greedy_path_and_the_visits_as_documented() {
+        let stays_low = outcome(&[0], &[4], [87.0, 86.0, 85.0]);
+        assert!(stays_low.settles_low() && !stays_low.climbs_to_mid_low_or_mid());
+        assert!(stays_low.disengaged_only_high());
+        // Climbing to mid-low, or moving between mid-low and mid, counts; returning to low
+        // or going past mid does not.
+        assert!(outcome(&[0, 1], &[], [0.0; 3]).climbs_to_mid_low_or_mid());
+        assert!(outcome(&[0, 1, 2, 1, 2], &[], [0.0; 3]).climbs_to_mid_low_or_mid());
+        assert!(!outcome(&[0, 1, 0, 1], &[], [0.0; 3]).climbs_to_mid_low_or_mid());
+        assert!(!outcome(&[0, 1, 2, 3], &[], [0.0; 3]).climbs_to_mid_low_or_mid());
+        assert!(!outcome(&[0], &[2, 3], [0.0; 3]).disengaged_only_high());
+        // Near the paper: within 10 % outside its range.
+        assert!(stays_low.q_near((86.0, 89.0)));
+        assert!(!outcome(&[0], &[], [87.0, 86.0, 70.0]).q_near((86.0, 89.0)));
+    }
+
+    #[test]
+    fn frequencies_count_seeds_and_average_the_values() {
+        let outcomes = [
+            outcome(&[0], &[4], [80.0, 80.0, 80.0]),
+            outcome(&[0, 1], &[1], [100.0, 90.0, 80.0]),
+        ];
+        let f = Frequencies::of(&outcomes, Some((86.0, 89.0)));
+        assert_eq!(
+            (f.seeds, f.settles_low, f.climbs_to_mid_low_or_mid),
+            (2, 1, 1)
+        );
+        assert_eq!((f.disengaged_only_high, f.q_near_paper), (1, Some(1)));
+        assert_eq!(f.mean_best_q, [90.0, 85.0, 80.0]);
+        assert_eq!(Frequencies::of(&outcomes, None).q_near_paper, None);
     }
 }

@@ -1,0 +1,441 @@
+//! `contingency sim`: the paper's simulation evaluation in one command.
+//!
+//! Trains U05 and U07 (or every profile) with the calibrated defaults, prints their Q-tables
+//! side by side with the greedy policies, sweeps the seeds and counts how often each of the
+//! paper's findings holds ([`crate::adaptation::sweep`]), and writes the tables, the sweep and
+//! the figures into one directory.
+
+use crate::adaptation::agent::{Action, LEVEL_NAMES, LEVELS, STATES, State};
+use crate::adaptation::kmeans::{KMeansError, kmeans_1d};
+use crate::adaptation::profile::{Profile, ProfileError};
+use crate::adaptation::sweep::{Frequencies, SeedOutcome, paper_q};
+use crate::plots::{PeakFigure, PlotError, QFigure, peak_histogram, qtable_heatmap};
+use crate::train_tool::{
+    TrainReport, TrainRequest, q_cell, report, stay_rewards, train_profile, write_qtable,
+};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::Distribution;
+use serde::Serialize;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+
+/// The infants of the paper's simulation evaluation.
+pub const PAPER_INFANTS: [&str; 2] = ["U05", "U07"];
+
+/// Segments per level behind the stay values.
+const STAY_SEGMENTS: u32 = 4000;
+
+/// What `sim` is asked.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimRequest {
+    /// Directory of the profiles (`U05.toml`, ...).
+    pub profiles: PathBuf,
+    /// Every profile in the directory instead of U05 and U07.
+    pub all: bool,
+    /// Seeds in the sweep, from the training seed on.
+    pub seeds: u32,
+    /// Directory for tables, sweep and figures.
+    pub out: PathBuf,
+    /// Skip the figures.
+    pub no_plots: bool,
+    /// Training options (the seed is the first of the sweep and that of the shown tables).
+    pub train: TrainRequest,
+}
+
+/// Why `sim` stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// A profile could not be loaded.
+    #[error(transparent)]
+    Profile(#[from] ProfileError),
+    /// No profile in the directory.
+    #[error("no profiles (*.toml) in {0}")]
+    NoProfiles(PathBuf),
+    /// The directory of profiles could not be listed.
+    #[error("cannot list {path}: {source}")]
+    List {
+        /// The directory.
+        path: PathBuf,
+        /// What the system said.
+        source: io::Error,
+    },
+    /// A zero-seed sweep.
+    #[error("--seeds must be at least 1")]
+    NoSeeds,
+    /// A file could not be written.
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The file or directory.
+        path: PathBuf,
+        /// What the system said.
+        source: io::Error,
+    },
+    /// A figure could not be drawn (`--no-plots` skips them).
+    #[error("{0} (or pass --no-plots)")]
+    Plot(#[from] PlotError),
+    /// The sample for the cluster figure could not be clustered.
+    #[error("{0}")]
+    Clustering(#[from] KMeansError),
+    /// Standard output failed.
+    #[error("cannot write output: {0}")]
+    Output(#[from] io::Error),
+}
+
+/// One infant's results.
+#[derive(Debug, Serialize)]
+pub struct InfantResult {
+    /// Infant id.
+    pub infant: String,
+    /// Γ.
+    pub thresholds: [f64; LEVELS],
+    /// The table trained with the first seed.
+    #[serde(flatten)]
+    pub table: TrainReport,
+    /// Mean reward of a segment when θ stays at each level (the infant settled).
+    pub stay_rewards: [f64; LEVELS],
+    /// Each seed's outcome.
+    pub sweep: Vec<SeedOutcome>,
+    /// How often each finding held.
+    pub frequencies: Frequencies,
+    /// The paper's best-Q range for S0–S2, when it gives one.
+    pub paper_q: Option<(f64, f64)>,
+}
+
+/// The `--json` output.
+#[derive(Debug, Serialize)]
+pub struct SimReport {
+    /// Episodes per training.
+    pub episodes: u32,
+    /// Segments per episode.
+    pub steps: u32,
+    /// Discount, for reading stay values as Q.
+    pub gamma: f64,
+    /// First and last seed of the sweep.
+    pub seeds: (u64, u64),
+    /// Per infant.
+    pub infants: Vec<InfantResult>,
+    /// Files written into the output directory (names within it).
+    pub files: Vec<PathBuf>,
+}
+
+/// The profiles asked for, in id order.
+fn profiles(request: &SimRequest) -> Result<Vec<Profile>, SimError> {
+    let paths: Vec<PathBuf> = if request.all {
+        let list = |source| SimError::List {
+            path: request.profiles.clone(),
+            source,
+        };
+        let mut paths = Vec::new();
+        for entry in std::fs::read_dir(&request.profiles).map_err(list)? {
+            let path = entry.map_err(list)?.path();
+            if path.extension().is_some_and(|e| e == "toml") {
+                paths.push(path);
+            }
+        }
+        paths.sort();
+        paths
+    } else {
+        PAPER_INFANTS
+            .iter()
+            .map(|id| request.profiles.join(format!("{id}.toml")))
+            .collect()
+    };
+    if paths.is_empty() {
+        return Err(SimError::NoProfiles(request.profiles.clone()));
+    }
+    paths
+        .iter()
+        .map(|p| Profile::load(p).map_err(SimError::from))
+        .collect()
+}
+
+/// Creates `dir` (and its parents) readable by the owner only: the results describe infants.
+fn create_private_dir(dir: &Path) -> io::Result<()> {
+    let mut builder = std::fs::DirBuilder::new();
+    builder.recursive(true);
+    #[cfg(unix)]
+    std::os::unix::fs::DirBuilderExt::mode(&mut builder, 0o700);
+    builder.create(dir)
+}
+
+/// Trains, sweeps and measures one infant.
+fn evaluate(profile: &Profile, request: &SimRequest) -> InfantResult {
+    let first = request.train.seed;
+    let table = train_profile(profile, &request.train, |_| {});
+    let paper = paper_q(&profile.infant);
+    let sweep: Vec<SeedOutcome> = (0..u64::from(request.seeds))
+        .map(|i| {
+            let seed = first.wrapping_add(i);
+            let one = TrainRequest {
+                seed,
+                ..request.train.clone()
+            };
+            SeedOutcome::of(&train_profile(profile, &one, |_| {}), seed)
+        })
+        .collect();
+    InfantResult {
+        infant: profile.infant.clone(),
+        thresholds: profile.thresholds.values,
+        table: report(table.table(), &profile.thresholds.values),
+        stay_rewards: stay_rewards(profile, &request.train, STAY_SEGMENTS),
+        frequencies: Frequencies::of(&sweep, paper),
+        sweep,
+        paper_q: paper,
+    }
+}
+
+/// Writes the sweep of every infant as CSV.
+fn write_sweep(path: &Path, results: &[InfantResult]) -> io::Result<()> {
+    let mut csv = String::from(
+        "infant,seed,path_from_low,settles_low,climbs_to_mid_low_or_mid,disengaged_levels,q_s0,q_s1,q_s2\n",
+    );
+    let join = |v: &[usize], sep: &str| {
+        v.iter()
+            .map(|l| LEVEL_NAMES[*l])
+            .collect::<Vec<_>>()
+            .join(sep)
+    };
+    for r in results {
+        for o in &r.sweep {
+            let [q0, q1, q2] = o.best_q_low_to_mid;
+            csv.push_str(&format!(
+                "{},{},{},{},{},{},{q0},{q1},{q2}\n",
+                r.infant,
+                o.seed,
+                join(&o.path_from_low, ">"),
+                o.settles_low(),
+                o.climbs_to_mid_low_or_mid(),
+                join(&o.disengaged_levels, "|"),
+            ));
+        }
+    }
+    std::fs::write(path, csv)
+}
+
+/// Draws the infant's figures; returns the files.
+fn draw(
+    profile: &Profile,
+    result: &InfantResult,
+    request: &SimRequest,
+) -> Result<Vec<PathBuf>, SimError> {
+    let peaks = profile.peaks();
+    let n = profile.summary.map_or(1000, |s| s.n.max(LEVELS as u32));
+    // A named stream of its own, so the figure does not change what is trained.
+    let mut rng = ChaCha8Rng::seed_from_u64(request.train.seed ^ 0x9EA5_F16E);
+    let sample: Vec<f64> = (0..n).map(|_| peaks.sample(&mut rng)).collect();
+    let clusters = kmeans_1d(&sample, LEVELS)?;
+    let id = &profile.infant;
+    let mut files = Vec::new();
+    files.extend(peak_histogram(
+        &request.out.join(format!("peaks-{id}")),
+        &PeakFigure {
+            infant: id,
+            sample: &sample,
+            peaks: &peaks,
+            clusters: &clusters,
+            thresholds: &profile.thresholds.values,
+        },
+    )?);
+    let agent = train_profile(profile, &request.train, |_| {});
+    files.extend(qtable_heatmap(
+        &request.out.join(format!("qtable-{id}")),
+        &QFigure {
+            infant: id,
+            table: agent.table(),
+            thresholds: &result.thresholds,
+        },
+    )?);
+    Ok(files)
+}
+
+/// `contingency sim`.
+pub fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimError> {
+    if request.seeds == 0 {
+        return Err(SimError::NoSeeds);
+    }
+    let profiles = profiles(request)?;
+    let results: Vec<InfantResult> = profiles.iter().map(|p| evaluate(p, request)).collect();
+    let write_error = |path: &Path| {
+        let path = path.to_owned();
+        move |source| SimError::Write { path, source }
+    };
+    create_private_dir(&request.out).map_err(write_error(&request.out))?;
+    let mut files = Vec::new();
+    for r in &results {
+        let path = request.out.join(format!("qtable-{}.csv", r.infant));
+        write_qtable(&path, &r.table).map_err(write_error(&path))?;
+        files.push(path);
+    }
+    let sweep_path = request.out.join("sweep.csv");
+    write_sweep(&sweep_path, &results).map_err(write_error(&sweep_path))?;
+    files.push(sweep_path);
+    if !request.no_plots {
+        for (profile, result) in profiles.iter().zip(&results) {
+            files.extend(draw(profile, result, request)?);
+        }
+    }
+    // Names within the directory, so that the summary does not depend on where it lies.
+    let names: Vec<PathBuf> = files
+        .iter()
+        .map(|f| f.strip_prefix(&request.out).unwrap_or(f).to_owned())
+        .collect();
+    let first = request.train.seed;
+    let sim = SimReport {
+        episodes: request.train.episodes,
+        steps: request.train.steps,
+        gamma: request.train.gamma,
+        seeds: (first, first.wrapping_add(u64::from(request.seeds) - 1)),
+        infants: results,
+        files: names,
+    };
+    let summary_path = request.out.join("summary.json");
+    let summary = serde_json::to_string_pretty(&sim).map_err(io::Error::from)?;
+    std::fs::write(&summary_path, summary + "\n").map_err(write_error(&summary_path))?;
+    if json {
+        serde_json::to_writer(&mut *out, &sim).map_err(io::Error::from)?;
+        writeln!(out)?;
+    } else {
+        print_report(out, &sim)?;
+        writeln!(
+            out,
+            "wrote {} files and {}",
+            sim.files.len(),
+            summary_path.display()
+        )?;
+    }
+    out.flush()?;
+    Ok(())
+}
+
+/// A greedy path as text, up to the first level it comes back to ("… again": it cycles).
+fn path_text(path: &[usize]) -> String {
+    let mut seen = Vec::new();
+    for &level in path {
+        if seen.contains(&level) {
+            let names: Vec<&str> = seen.iter().map(|l: &usize| LEVEL_NAMES[*l]).collect();
+            return format!("{} > {} again …", names.join(" > "), LEVEL_NAMES[level]);
+        }
+        seen.push(level);
+    }
+    let names: Vec<&str> = seen.iter().map(|l| LEVEL_NAMES[*l]).collect();
+    names.join(" > ")
+}
+
+/// The tables side by side (two infants per block), then the sweep.
+fn print_report(out: &mut dyn Write, sim: &SimReport) -> io::Result<()> {
+    writeln!(
+        out,
+        "Simulation evaluation: {} episodes × {} segments per training, seeds {}..={}",
+        sim.episodes, sim.steps, sim.seeds.0, sim.seeds.1
+    )?;
+    for pair in sim.infants.chunks(2) {
+        writeln!(out)?;
+        write!(out, "{:<25}", format!("Q-tables, seed {}", sim.seeds.0))?;
+        for r in pair {
+            write!(out, " | {:<50}", r.infant)?;
+        }
+        writeln!(out)?;
+        write!(out, "{:<25}", "")?;
+        for _ in pair {
+            write!(
+                out,
+                " | {:>6} {:>8} {:>8} {:>8} {:>6}  {:<8}",
+                "θ", "UP", "STAY", "DOWN", "visits", "policy"
+            )?;
+        }
+        writeln!(out)?;
+        for i in 0..STATES {
+            let s = State::from_index(i);
+            let engagement = if s.disengaged {
+                "disengaged"
+            } else {
+                "engaged"
+            };
+            let label = format!("S{i} {engagement} {}", LEVEL_NAMES[s.level]);
+            write!(out, "{label:<25}")?;
+            for r in pair {
+                let row = &r.table.states[i];
+                let cell = |a: Action, q: f64| q_cell(s.level, a, q, 8);
+                write!(
+                    out,
+                    " | {:>6.2} {} {} {} {:>6}  {:<8}",
+                    row.threshold,
+                    cell(Action::Up, row.up),
+                    cell(Action::Stay, row.stay),
+                    cell(Action::Down, row.down),
+                    row.visits,
+                    r.table.policy[i]
+                )?;
+            }
+            writeln!(out)?;
+        }
+        write!(out, "{:<25}", "greedy path from low")?;
+        for r in pair {
+            let path = r
+                .sweep
+                .first()
+                .map(|o| path_text(&o.path_from_low))
+                .unwrap_or_default();
+            write!(out, " | {path:<50}")?;
+        }
+        writeln!(out)?;
+    }
+    writeln!(out)?;
+    let n = sim.seeds.1.wrapping_sub(sim.seeds.0) + 1;
+    writeln!(out, "Seed sweep ({n} seeds): how often each finding holds")?;
+    write!(out, "{:<46}", "finding")?;
+    for r in &sim.infants {
+        write!(out, " {:>8}", r.infant)?;
+    }
+    writeln!(out)?;
+    let row = |out: &mut dyn Write, name: &str, f: &dyn Fn(&Frequencies) -> Option<u32>| {
+        write!(out, "{name:<46}")?;
+        for r in &sim.infants {
+            let cell = f(&r.frequencies)
+                .map_or("-".to_owned(), |k| format!("{k}/{}", r.frequencies.seeds));
+            write!(out, " {cell:>8}")?;
+        }
+        writeln!(out)
+    };
+    row(out, "greedy policy settles at low", &|f| {
+        Some(f.settles_low)
+    })?;
+    row(out, "climbs to mid-low or mid and stays there", &|f| {
+        Some(f.climbs_to_mid_low_or_mid)
+    })?;
+    row(out, "disengaged only at mid-high or high", &|f| {
+        Some(f.disengaged_only_high)
+    })?;
+    row(out, "best Q of S0–S2 near the paper's (±10 %)", &|f| {
+        f.q_near_paper
+    })?;
+    writeln!(out)?;
+    writeln!(
+        out,
+        "{:<8} {:>26} {:>16}  stay value r/(1−γ) low … high",
+        "infant", "mean best Q S0 S1 S2", "paper"
+    )?;
+    for r in &sim.infants {
+        let q = r.frequencies.mean_best_q;
+        let paper = r
+            .paper_q
+            .map_or("-".to_owned(), |(lo, hi)| format!("{lo:.0}–{hi:.0}"));
+        let stay: Vec<String> = r
+            .stay_rewards
+            .iter()
+            .map(|x| format!("{:.1}", x / (1.0 - sim.gamma)))
+            .collect();
+        writeln!(
+            out,
+            "{:<8} {:>8.1} {:>8.1} {:>8.1} {:>16}  {}",
+            r.infant,
+            q[0],
+            q[1],
+            q[2],
+            paper,
+            stay.join(" ")
+        )?;
+    }
+    Ok(())
+}

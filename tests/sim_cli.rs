@@ -1,0 +1,137 @@
+//! `contingency sim` as a user runs it: the paper's simulation evaluation, its files and
+//! figures, and the calibration that docs/adaptation.md reports.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn sim(out: &Path, extra: &[&str]) -> Output {
+    let profiles = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants");
+    let _ = std::fs::remove_dir_all(out);
+    Command::new(env!("CARGO_BIN_EXE_contingency"))
+        .args(["sim", "--profiles", profiles.to_str().unwrap()])
+        .args(["--out", out.to_str().unwrap()])
+        .args(extra)
+        .output()
+        .expect("run contingency")
+}
+
+fn ok(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout.clone()).unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name)
+}
+
+#[test]
+fn the_default_calibration_reproduces_the_documented_seed_sweep() {
+    // The frequencies of docs/adaptation.md ("Seed sweep"), seeds 1..=20 with every default.
+    // A change that moves them must update the documentation.
+    let json = ok(&sim(&tmp("sim-calibration"), &["--no-plots", "--json"]));
+    let report: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(report["seeds"], serde_json::json!([1, 20]));
+    let f = |i: usize, key: &str| report["infants"][i]["frequencies"][key].clone();
+    assert_eq!(report["infants"][0]["infant"], "U05");
+    assert_eq!(report["infants"][1]["infant"], "U07");
+    assert_eq!(f(0, "settles_low"), 20, "U05 settles at low");
+    assert_eq!(f(1, "climbs_to_mid_low_or_mid"), 8, "U07 climbs");
+    assert_eq!(f(0, "disengaged_only_high"), 15);
+    assert_eq!(f(1, "disengaged_only_high"), 20);
+    assert_eq!(f(0, "q_near_paper"), 20);
+    assert_eq!(f(1, "q_near_paper"), 20);
+    let mean_q = |i: usize| f(i, "mean_best_q")[0].as_f64().unwrap();
+    assert!((86.0..=92.0).contains(&mean_q(0)), "{}", mean_q(0));
+    assert!((320.0..=350.0).contains(&mean_q(1)), "{}", mean_q(1));
+}
+
+#[test]
+fn tables_sweep_and_summary_are_written_owner_only_and_reproducibly() {
+    let (a, b) = (tmp("sim-a"), tmp("sim-b"));
+    for d in [&a, &b] {
+        let text = ok(&sim(d, &["--seeds", "3", "--seed", "7", "--no-plots"]));
+        assert!(text.contains("Seed sweep (3 seeds)"), "{text}");
+        assert!(text.contains("S9 disengaged high"), "{text}");
+    }
+    for file in [
+        "qtable-U05.csv",
+        "qtable-U07.csv",
+        "sweep.csv",
+        "summary.json",
+    ] {
+        let read = |d: &PathBuf| std::fs::read(d.join(file)).unwrap();
+        assert!(read(&a) == read(&b), "{file} differs between equal runs");
+    }
+    let sweep = std::fs::read_to_string(a.join("sweep.csv")).unwrap();
+    let mut lines = sweep.lines();
+    assert_eq!(
+        lines.next(),
+        Some(
+            "infant,seed,path_from_low,settles_low,climbs_to_mid_low_or_mid,disengaged_levels,q_s0,q_s1,q_s2"
+        )
+    );
+    assert_eq!(lines.count(), 6, "3 seeds × 2 infants");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(&a).unwrap().permissions().mode();
+        assert_eq!(mode & 0o077, 0, "results directory is {mode:o}");
+    }
+}
+
+#[test]
+fn figures_are_written_as_png_and_svg_for_each_infant() {
+    let font_known = std::env::var_os("CONTINGENCY_FONT").is_some()
+        || Path::new("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf").exists();
+    assert!(
+        font_known,
+        "the figures need a TrueType font: install fonts-dejavu-core (as .ci/run does) or set CONTINGENCY_FONT"
+    );
+    let dir = tmp("sim-figures");
+    let text = ok(&sim(&dir, &["--seeds", "1"]));
+    assert!(text.contains("wrote 11 files"), "{text}");
+    for id in ["U05", "U07"] {
+        for figure in ["peaks", "qtable"] {
+            let png = std::fs::read(dir.join(format!("{figure}-{id}.png"))).unwrap();
+            assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{figure}-{id}.png");
+            let svg = std::fs::read_to_string(dir.join(format!("{figure}-{id}.svg"))).unwrap();
+            assert!(svg.starts_with("<svg"), "{figure}-{id}.svg");
+            assert!(svg.contains(id), "{figure}-{id}.svg names the infant");
+        }
+    }
+}
+
+#[test]
+fn a_missing_font_names_the_remedy() {
+    let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
+        .args(["sim", "--seeds", "1", "--out"])
+        .arg(tmp("sim-nofont"))
+        .arg("--profiles")
+        .arg(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants"))
+        .env("CONTINGENCY_FONT", "/nonexistent/font.ttf")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("CONTINGENCY_FONT"), "{err}");
+    assert!(err.contains("--no-plots"), "{err}");
+}
+
+#[test]
+fn bad_options_fail_clearly() {
+    let out = sim(&tmp("sim-bad"), &["--seeds", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--seeds"));
+    let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
+        .args(["sim", "--profiles", "/nonexistent/profiles", "--out"])
+        .arg(tmp("sim-missing"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/nonexistent/profiles/U05.toml"), "{err}");
+}
