@@ -337,6 +337,115 @@ pub fn write_qtable(path: &Path, report: &TrainReport) -> io::Result<()> {
     std::fs::write(path, csv)
 }
 
+/// Why a `qtable.csv` could not be read back.
+#[derive(Debug, thiserror::Error)]
+pub enum QTableFileError {
+    /// The file could not be read or is not CSV.
+    #[error("cannot read {path}: {source}")]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// What the CSV reader said.
+        source: csv::Error,
+    },
+    /// A row that is not what `train` writes.
+    #[error("{path}:{line}: {problem}")]
+    Row {
+        /// The file.
+        path: PathBuf,
+        /// Line, from 1 (the header is line 1).
+        line: u64,
+        /// What is wrong, naming the field.
+        problem: String,
+    },
+    /// Fewer or more than the 10 states.
+    #[error("{path}: {rows} state rows, expected S0..S9")]
+    Rows {
+        /// The file.
+        path: PathBuf,
+        /// Rows found.
+        rows: usize,
+    },
+}
+
+/// One row of `qtable.csv`, as read.
+#[derive(Debug, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct QTableRow {
+    state: String,
+    disengaged: bool,
+    level: usize,
+    #[allow(dead_code, reason = "informational: Γ comes from the profile")]
+    threshold: f64,
+    up: f64,
+    stay: f64,
+    down: f64,
+    visits: u64,
+}
+
+/// Reads a `qtable.csv` written by [`write_qtable`] (a trained policy for a live session):
+/// rows S0..S9 in order, each consistent with its name, finite values, 0 for impossible moves.
+pub fn read_qtable(path: &Path) -> Result<QTable, QTableFileError> {
+    let read = |source| QTableFileError::Read {
+        path: path.to_owned(),
+        source,
+    };
+    let mut reader = csv::Reader::from_path(path).map_err(read)?;
+    let mut table = QTable::default();
+    let mut rows = 0;
+    for (i, record) in reader.deserialize::<QTableRow>().enumerate() {
+        let line = i as u64 + 2;
+        let bad = |problem: String| QTableFileError::Row {
+            path: path.to_owned(),
+            line,
+            problem,
+        };
+        let row = record.map_err(|e| bad(e.to_string()))?;
+        if i >= STATES {
+            return Err(QTableFileError::Rows {
+                path: path.to_owned(),
+                rows: i + 1,
+            });
+        }
+        let state = State::from_index(i);
+        if row.state != format!("S{i}") {
+            return Err(bad(format!("state is {:?}, expected S{i}", row.state)));
+        }
+        if row.disengaged != state.disengaged || row.level != state.level {
+            return Err(bad(format!(
+                "disengaged {} level {} do not match {}",
+                row.disengaged, row.level, row.state
+            )));
+        }
+        for (action, q) in [
+            (Action::Up, row.up),
+            (Action::Stay, row.stay),
+            (Action::Down, row.down),
+        ] {
+            if !q.is_finite() {
+                return Err(bad(format!("{} is {q}", action.name())));
+            }
+            if action.apply(state.level).is_none() && q != 0.0 {
+                return Err(bad(format!(
+                    "{} is impossible in {} but its Q is {q}",
+                    action.name(),
+                    row.state
+                )));
+            }
+            table.q[i][action.index()] = q;
+        }
+        table.visits[i] = row.visits;
+        rows = i + 1;
+    }
+    if rows != STATES {
+        return Err(QTableFileError::Rows {
+            path: path.to_owned(),
+            rows,
+        });
+    }
+    Ok(table)
+}
+
 /// `contingency train`.
 pub fn run(
     profile_path: &Path,
@@ -425,4 +534,64 @@ fn print_table(
         writeln!(out, "  from {:<9} {}", name, names.join(" -> "))?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("qtable-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn a_written_table_reads_back_exactly() {
+        let profile = Profile::load(
+            &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants/U07.toml"),
+        )
+        .unwrap();
+        let agent = train_profile(&profile, &TrainRequest::default(), |_| {});
+        let path = dir("roundtrip").join("qtable.csv");
+        write_qtable(&path, &report(agent.table(), &profile.thresholds.values)).unwrap();
+        assert_eq!(&read_qtable(&path).unwrap(), agent.table());
+    }
+
+    #[test]
+    fn a_damaged_table_is_refused_by_line_and_field() {
+        let d = dir("damaged");
+        let good = "state,disengaged,level,threshold,up,stay,down,visits\n".to_owned()
+            + &(0..STATES)
+                .map(|i| {
+                    let s = State::from_index(i);
+                    let up = if s.level == LEVELS - 1 { 0.0 } else { 1.0 };
+                    let down = if s.level == 0 { 0.0 } else { 1.0 };
+                    format!("S{i},{},{},3.0,{up},2.0,{down},4\n", s.disengaged, s.level)
+                })
+                .collect::<String>();
+        let path = d.join("q.csv");
+        std::fs::write(&path, &good).unwrap();
+        assert!(read_qtable(&path).is_ok());
+        let cases = [
+            (good.replace("S3,", "S4,"), ":5: state is \"S4\""),
+            (
+                good.replace("S0,false,0,3.0,1,2.0,0,4", "S0,false,0,3.0,1,2.0,7,4"),
+                "down is impossible",
+            ),
+            (
+                good.replace("S2,false,2,3.0,1,2.0,1,4", "S2,false,2,3.0,x,2.0,1,4"),
+                ":4:",
+            ),
+            (
+                good.lines().take(5).map(|l| format!("{l}\n")).collect(),
+                "4 state rows",
+            ),
+        ];
+        for (text, expected) in cases {
+            std::fs::write(&path, text).unwrap();
+            let err = read_qtable(&path).unwrap_err().to_string();
+            assert!(err.contains(expected), "{err} lacks {expected}");
+        }
+    }
 }

@@ -182,6 +182,17 @@ impl Agent {
         }
     }
 
+    /// An agent that goes on from `table` (a trained policy), counting its visits as updates
+    /// already made, so that averaged first updates do not overwrite it.
+    pub fn from_table(config: QLearningConfig, table: QTable, seed: u64) -> Agent {
+        let mut agent = Agent::new(config, seed);
+        for (updates, visits) in agent.updates.iter_mut().zip(table.visits) {
+            *updates = [visits; 3];
+        }
+        agent.table = table;
+        agent
+    }
+
     /// The table learned so far.
     pub fn table(&self) -> &QTable {
         &self.table

@@ -590,20 +590,23 @@ mod table1 {
             ("U07", 273, 18.56, 22.72, 4.12, 6.53, 24.46, 94.92),
             ("U08", 359, 7.11, 6.16, 3.85, 4.98, 7.88, 48.26),
         ];
+        let summaries = rows.map(|(id, n, mean, sd, q1, median, q3, max)| {
+            let s = Summary {
+                n,
+                mean,
+                sd,
+                q1,
+                median,
+                q3,
+                max,
+            };
+            (id, s)
+        });
         for family in Family::ALL {
             let mut sum = [0.0f64; 6];
-            for (id, n, mean, sd, q1, median, q3, max) in rows {
-                let s = Summary {
-                    n,
-                    mean,
-                    sd,
-                    q1,
-                    median,
-                    q3,
-                    max,
-                };
-                let d = PeakDistribution::fit(&s, family, 3.0).unwrap();
-                let e = Peaks::single(d).errors(&s);
+            for (id, s) in &summaries {
+                let d = PeakDistribution::fit(s, family, 3.0).unwrap();
+                let e = Peaks::single(d).errors(s);
                 println!(
                     "{} {id} params {:.4?} mean {:+.1}% sd {:+.1}% q1 {:+.1}% med {:+.1}% q3 {:+.1}% max {:+.1}%",
                     family.name(),
@@ -623,6 +626,20 @@ mod table1 {
                 "{} mean |error| {:.1?}",
                 family.name(),
                 sum.map(|x| x * 100.0)
+            );
+        }
+        for (id, s) in &summaries {
+            let two = Peaks::fit_two_groups(s, Family::Weibull, 3.0).unwrap();
+            let e = two.errors(s).map(|x| x * 100.0);
+            println!(
+                "two groups {id}: hard share {:?} errors mean {:+.1}% sd {:+.1}% q1 {:+.1}% med {:+.1}% q3 {:+.1}% max {:+.1}%",
+                two.hard.map(|h| (h.share, h.distribution.params)),
+                e[0],
+                e[1],
+                e[2],
+                e[3],
+                e[4],
+                e[5]
             );
         }
         let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants");

@@ -14,6 +14,7 @@ pub mod fit;
 pub mod groups;
 pub mod infant;
 pub mod kmeans;
+pub mod live;
 pub mod profile;
 pub mod sweep;
 pub mod train;
