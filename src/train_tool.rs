@@ -140,7 +140,7 @@ pub struct TrainRequest {
     #[arg(long, default_value_t = 0.93)]
     pub gamma: f64,
     /// Exploration rate ε at the start.
-    #[arg(long, default_value_t = 0.4)]
+    #[arg(long, default_value_t = 0.3)]
     pub epsilon: f64,
     /// Factor on ε after each episode.
     #[arg(long, default_value_t = 0.97)]

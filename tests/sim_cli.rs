@@ -39,9 +39,9 @@ fn the_default_calibration_reproduces_the_documented_seed_sweep() {
     assert_eq!(report["infants"][0]["infant"], "U05");
     assert_eq!(report["infants"][1]["infant"], "U07");
     assert_eq!(f(0, "settles_low"), 20, "U05 settles at low");
-    assert_eq!(f(1, "climbs_to_mid_low_or_mid"), 8, "U07 climbs");
-    assert_eq!(f(0, "disengaged_only_high"), 15);
-    assert_eq!(f(1, "disengaged_only_high"), 20);
+    assert_eq!(f(1, "climbs_to_mid_low_or_mid"), 15, "U07 climbs");
+    assert_eq!(f(0, "disengaged_only_high"), 17);
+    assert_eq!(f(1, "disengaged_only_high"), 19);
     assert_eq!(f(0, "q_near_paper"), 20);
     assert_eq!(f(1, "q_near_paper"), 20);
     let mean_q = |i: usize| f(i, "mean_best_q")[0].as_f64().unwrap();
