@@ -6,6 +6,7 @@
 //! all of them.
 //!
 //! - [`imu`]: the Opal-style IMU access-point protocol, specified in `docs/imu-protocol.md`.
+//! - [`qi`]: the qi messaging protocol of NAOqi (the NAO robot), on TCP 9559.
 //!
 //! # The contract of every wire module
 //! Modelled on smoltcp's `wire`: a private field table of byte ranges, a zero-copy view
@@ -15,3 +16,4 @@
 //! decoders never panic on any input, use bounded memory, and always make progress.
 
 pub mod imu;
+pub mod qi;
