@@ -173,6 +173,22 @@ enum DecodeCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Decode a capture of qi messaging, the protocol a NAO speaks on TCP 9559.
+    ///
+    /// FILE holds the bytes of one direction of a connection. Garbage does not stop the
+    /// decode: candidates that begin with the magic but have a bad header are reported with
+    /// their byte offset, bytes in no message are counted, and decoding resumes one byte on.
+    Qi {
+        /// The capture file.
+        file: PathBuf,
+        /// Print one JSON object per message per line (`offset`, `id`, `type` as its
+        /// lower-case name, `flags`, `service`, `object`, `action`, `size`, and for Error
+        /// messages `error` with the message text), then a last line `{"summary":
+        /// {"messages": N, "corrupt": N, "skipped_bytes": N}}`. Corrupt candidates then go to
+        /// standard error.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 fn parse_family(text: &str) -> Result<Family, String> {
@@ -269,11 +285,19 @@ fn main() -> ExitCode {
                 _ => None,
             })
         }
-        Command::Decode(DecodeCommand::Imu { file, json }) => {
-            let format = if json { Format::Json } else { Format::Table };
+        Command::Decode(command) => {
             let mut out = io::BufWriter::new(io::stdout().lock());
             let mut err = io::stderr().lock();
-            let result = decode::imu::decode_file(&file, format, &mut out, &mut err);
+            let result = match command {
+                DecodeCommand::Imu { file, json } => {
+                    decode::imu::decode_file(&file, Format::from_json(json), &mut out, &mut err)
+                        .map(drop)
+                }
+                DecodeCommand::Qi { file, json } => {
+                    decode::qi::decode_file(&file, Format::from_json(json), &mut out, &mut err)
+                        .map(drop)
+                }
+            };
             exit(result, |e| match e {
                 DecodeError::Write(e) => Some(e),
                 DecodeError::Read { .. } => None,

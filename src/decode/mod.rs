@@ -1,6 +1,7 @@
 //! `contingency decode`: turn a byte capture into frames a person or a script can read.
 
 pub mod imu;
+pub mod qi;
 
 use std::io;
 use std::path::PathBuf;
@@ -29,4 +30,11 @@ pub enum Format {
     Table,
     /// One JSON object per frame per line, then a summary line.
     Json,
+}
+
+impl Format {
+    /// `Json` if `--json` was given, else `Table`.
+    pub fn from_json(json: bool) -> Format {
+        if json { Format::Json } else { Format::Table }
+    }
 }

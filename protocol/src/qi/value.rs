@@ -309,11 +309,7 @@ impl<'a> Reader<'a> {
         let offset = self.at;
         let count = u32::from_le_bytes(self.array::<4>(what)?);
         let remaining = self.bytes.len() - self.at;
-        let by_bytes = if min_size == 0 {
-            usize::MAX
-        } else {
-            remaining / min_size
-        };
+        let by_bytes = remaining.checked_div(min_size).unwrap_or(usize::MAX);
         let max = by_bytes.min(self.elements_left);
         let n = count as usize;
         if n > max {
