@@ -2,8 +2,10 @@
 //!
 //! - [`access_point`]: the byte stream a simulated IMU access point sends.
 //! - [`faults`]: seeded damage to a byte stream, so a test can replay the same faults.
+//! - [`nao`]: a fake NAO speaking qi messaging (ServiceDirectory and ALMotion).
 //!
 //! All randomness comes from seeded ChaCha8 streams, so the same seed gives the same bytes.
 
 pub mod access_point;
 pub mod faults;
+pub mod nao;

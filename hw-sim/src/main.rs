@@ -44,6 +44,23 @@ enum Command {
         #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
         corrupt: f64,
     },
+    /// Run a fake NAO that speaks qi messaging, as a real robot does on TCP 9559.
+    ///
+    /// It serves the ServiceDirectory a libqi client asks for on connect and an ALMotion with
+    /// NAOqi's names and signatures (wakeUp, rest, robotIsWakeUp, setStiffnesses,
+    /// stiffnessInterpolation, angleInterpolation, angleInterpolationWithSpeed, setAngles,
+    /// getAngles, getLimits) over NAO V5's leg joints: blocking calls reply when the motion
+    /// would end, out-of-limit or malformed commands get an Error reply, and every command is
+    /// printed with its time. It listens only where `--listen` says; runs until stopped.
+    Robot {
+        /// Where to listen: `tcp://127.0.0.1:PORT` (port 0 picks a free one; the address is
+        /// printed on the first line).
+        #[arg(long)]
+        listen: String,
+        /// Motion runs this many times faster than a real robot's.
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+    },
 }
 
 fn parse_rate(text: &str) -> Result<u16, String> {
@@ -74,18 +91,71 @@ fn parse_probability(text: &str) -> Result<f64, String> {
 const START_US: u64 = 1_767_225_600_000_000;
 
 fn main() -> ExitCode {
-    let Command::Capture {
-        out,
-        sensors,
-        rate,
-        seconds,
-        seed,
-        corrupt,
-    } = Cli::parse().command;
+    match Cli::parse().command {
+        Command::Capture {
+            out,
+            sensors,
+            rate,
+            seconds,
+            seed,
+            corrupt,
+        } => capture(&out, sensors, rate, seconds, seed, corrupt),
+        Command::Robot { listen, speed } => robot(&listen, speed),
+    }
+}
+
+/// `hw-sim robot`: serves a fake NAO until stopped, printing its commands.
+fn robot(listen: &str, speed: f64) -> ExitCode {
+    let Some(address) = listen.strip_prefix("tcp://") else {
+        eprintln!("error: --listen must be tcp://HOST:PORT, got {listen:?}");
+        return ExitCode::from(2);
+    };
+    let listener = match std::net::TcpListener::bind(address) {
+        Ok(l) => l,
+        Err(e) => {
+            eprintln!("error: cannot listen on {listen}: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let endpoint = match listener.local_addr() {
+        Ok(a) => format!("tcp://{a}"),
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    println!("fake NAO listening on {endpoint}");
+    let robot = std::sync::Arc::new(std::sync::Mutex::new(hw_sim::nao::Robot::new(
+        &endpoint, speed,
+    )));
+    let printer = std::sync::Arc::clone(&robot);
+    std::thread::spawn(move || {
+        let mut shown = 0;
+        loop {
+            std::thread::sleep(std::time::Duration::from_millis(50));
+            let robot = printer
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            for c in &robot.log()[shown..] {
+                let verdict = c
+                    .error
+                    .as_deref()
+                    .map_or("ok".to_owned(), |e| format!("refused: {e}"));
+                println!("{:>10.3} s  {}  -> {verdict}", c.at_s, c.call);
+            }
+            shown = robot.log().len();
+            let _ = io::stdout().flush();
+        }
+    });
+    hw_sim::nao::serve(listener, robot);
+    ExitCode::SUCCESS
+}
+
+fn capture(out: &Path, sensors: u16, rate: u16, seconds: f64, seed: u64, corrupt: f64) -> ExitCode {
     let rate = OutputRate::from_hz(rate).expect("checked by the argument parser");
     let ids: Vec<u16> = (0..sensors).map(|i| 1201 + i).collect();
     let ticks = (seconds * f64::from(rate.hz())).floor() as u64;
-    match write_capture(&out, &ids, rate, ticks, seed, corrupt) {
+    match write_capture(out, &ids, rate, ticks, seed, corrupt) {
         Ok((bytes, damaged)) => {
             eprintln!(
                 "wrote {bytes} bytes to {} ({damaged} damaged)",

@@ -265,6 +265,60 @@ impl Value {
     }
 }
 
+impl std::fmt::Display for Value {
+    /// A compact, readable form: numbers, `"text"` (bytes that are not UTF-8 as `<N bytes>`),
+    /// `[..]` lists, `{k: v}` maps, `(..)` tuples; dynamic values show their content.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        fn join<T>(
+            f: &mut std::fmt::Formatter<'_>,
+            items: impl Iterator<Item = T>,
+            mut one: impl FnMut(&mut std::fmt::Formatter<'_>, T) -> std::fmt::Result,
+        ) -> std::fmt::Result {
+            for (i, item) in items.enumerate() {
+                if i > 0 {
+                    f.write_str(", ")?;
+                }
+                one(f, item)?;
+            }
+            Ok(())
+        }
+        match self {
+            Value::Void => f.write_str("()"),
+            Value::Bool(b) => write!(f, "{b}"),
+            Value::Int8(v) => write!(f, "{v}"),
+            Value::UInt8(v) => write!(f, "{v}"),
+            Value::Int16(v) => write!(f, "{v}"),
+            Value::UInt16(v) => write!(f, "{v}"),
+            Value::Int32(v) => write!(f, "{v}"),
+            Value::UInt32(v) => write!(f, "{v}"),
+            Value::Int64(v) => write!(f, "{v}"),
+            Value::UInt64(v) => write!(f, "{v}"),
+            Value::Float(v) => write!(f, "{v}"),
+            Value::Double(v) => write!(f, "{v}"),
+            Value::String(bytes) => match std::str::from_utf8(bytes) {
+                Ok(s) => write!(f, "{s:?}"),
+                Err(_) => write!(f, "<{} bytes>", bytes.len()),
+            },
+            Value::List(_, items) => {
+                f.write_str("[")?;
+                join(f, items.iter(), |f, v| write!(f, "{v}"))?;
+                f.write_str("]")
+            }
+            Value::Map(_, _, pairs) => {
+                f.write_str("{")?;
+                join(f, pairs.iter(), |f, (k, v)| write!(f, "{k}: {v}"))?;
+                f.write_str("}")
+            }
+            Value::Tuple(fields) => {
+                f.write_str("(")?;
+                join(f, fields.iter(), |f, v| write!(f, "{v}"))?;
+                f.write_str(")")
+            }
+            Value::Dynamic(inner) => write!(f, "{inner}"),
+        }
+    }
+}
+
 fn encode_count(n: usize, out: &mut Vec<u8>) {
     out.extend_from_slice(&u32::try_from(n).unwrap_or(u32::MAX).to_le_bytes());
 }
@@ -479,6 +533,23 @@ mod tests {
         bad_dynamic.push(b'x');
         let err = Value::decode(&sig("m"), &bad_dynamic, &Limits::default()).unwrap_err();
         assert!(err.to_string().contains("dynamic value"), "{err}");
+    }
+
+    #[test]
+    fn values_print_compactly() {
+        let v = Value::Tuple(vec![
+            Value::dynamic(Value::List(
+                Type::Dynamic,
+                vec![Value::dynamic(Value::string("RKneePitch"))],
+            )),
+            Value::List(Type::Float, vec![Value::Float(1.5), Value::Float(0.0)]),
+            Value::Bool(true),
+            Value::String(vec![0xff]),
+        ]);
+        assert_eq!(
+            v.to_string(),
+            "([\"RKneePitch\"], [1.5, 0], true, <1 bytes>)"
+        );
     }
 
     #[test]

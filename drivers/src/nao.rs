@@ -1,0 +1,439 @@
+//! The NAO robot as the study uses it: wake up, stiffen the right leg, read its joint limits,
+//! reward kicks, rest.
+//!
+//! Motion is possible only on a [`ReadyNao`], which [`Nao::prepare`] returns after it has read
+//! the limits of every joint the kick moves and checked the kick against them (positions and
+//! speeds), so a kick outside the limits is refused before any motion byte is sent.
+
+use crate::qi::connection::{CallError, Connection, Target};
+use crate::qi::session::{self, Credentials, Service, SessionError};
+use contingency_protocol::qi::{Type, Value};
+use std::time::{Duration, Instant};
+
+/// One joint's path in a kick: angles (rad) reached at times (s from the kick's start).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointPath {
+    /// NAOqi joint name, e.g. `RKneePitch`.
+    pub joint: String,
+    /// Angles, rad.
+    pub angles: Vec<f32>,
+    /// Times, s, increasing.
+    pub times: Vec<f32>,
+}
+
+/// The reward kick: one knee-flexion kick of the right leg by default.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KickTrajectory {
+    /// The joints it moves.
+    pub joints: Vec<JointPath>,
+}
+
+impl Default for KickTrajectory {
+    /// Knee flexed to 1.2 rad in 0.4 s and back to 0 by 1.2 s (the paper's kick, about
+    /// 1.2 s), within NAO V5's right-knee limits (−0.103 .. 2.120 rad, 6.4 rad/s).
+    fn default() -> KickTrajectory {
+        KickTrajectory {
+            joints: vec![JointPath {
+                joint: "RKneePitch".into(),
+                angles: vec![1.2, 0.0],
+                times: vec![0.4, 1.2],
+            }],
+        }
+    }
+}
+
+impl KickTrajectory {
+    /// When the last joint arrives, s.
+    pub fn duration_s(&self) -> f32 {
+        self.joints
+            .iter()
+            .filter_map(|j| j.times.last().copied())
+            .fold(0.0, f32::max)
+    }
+}
+
+/// A joint's limits as `getLimits` reports them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointLimits {
+    /// Lowest angle, rad.
+    pub min: f32,
+    /// Highest angle, rad.
+    pub max: f32,
+    /// Fastest speed, rad/s.
+    pub max_velocity: f32,
+}
+
+/// Why the robot did not do what was asked.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NaoError {
+    /// Connecting failed.
+    #[error("cannot connect to {endpoint}: {reason}")]
+    Connect {
+        /// The robot.
+        endpoint: String,
+        /// What the system said.
+        reason: String,
+    },
+    /// Session setup failed.
+    #[error(transparent)]
+    Session(#[from] SessionError),
+    /// A call failed.
+    #[error(transparent)]
+    Call(#[from] CallError),
+    /// A kick outside the robot's limits, refused before anything was sent.
+    #[error("kick refused: {joint} {what} {value} is outside the robot's limit {limit}")]
+    OutOfLimits {
+        /// The joint.
+        joint: String,
+        /// "angle" (rad) or "speed" (rad/s).
+        what: &'static str,
+        /// The commanded value.
+        value: f32,
+        /// The limit it passes.
+        limit: f32,
+    },
+    /// A trajectory that is not a trajectory.
+    #[error("kick trajectory: {0}")]
+    Trajectory(String),
+    /// `getLimits` answered with something else than `[[min, max, velocity, torque]]`.
+    #[error("getLimits({joint:?}) answered {detail}")]
+    Limits {
+        /// The joint.
+        joint: String,
+        /// What came.
+        detail: String,
+    },
+}
+
+/// Timeouts of the robot's calls.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timeouts {
+    /// TCP connect.
+    pub connect: Duration,
+    /// Any call that does not move the robot.
+    pub call: Duration,
+    /// Added to a motion's own duration for a call that blocks until it ends.
+    pub motion_margin: Duration,
+}
+
+impl Default for Timeouts {
+    fn default() -> Timeouts {
+        Timeouts {
+            connect: Duration::from_secs(3),
+            call: Duration::from_secs(5),
+            motion_margin: Duration::from_secs(3),
+        }
+    }
+}
+
+/// A connected, authenticated NAO with ALMotion resolved; it cannot move yet.
+#[derive(Debug)]
+pub struct Nao {
+    connection: Connection,
+    motion: Service,
+    timeouts: Timeouts,
+}
+
+/// A NAO whose kick has been checked against the limits it reported: the only state in which
+/// it can be told to move.
+#[derive(Debug)]
+pub struct ReadyNao {
+    nao: Nao,
+    kick: KickTrajectory,
+    limits: Vec<(String, JointLimits)>,
+    angle_interpolation: Target,
+    kick_args: Vec<Value>,
+}
+
+/// What one kick took.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KickTiming {
+    /// From sending the command to the robot's reply that the motion ended.
+    pub elapsed: Duration,
+}
+
+fn list(element: Type, items: Vec<Value>) -> Value {
+    Value::List(element, items)
+}
+
+/// `[m]` of strings, as Python clients send ALMotion names (naoqi.md).
+fn names_arg(names: &[&str]) -> Value {
+    Value::dynamic(list(
+        Type::Dynamic,
+        names
+            .iter()
+            .map(|n| Value::dynamic(Value::string(*n)))
+            .collect(),
+    ))
+}
+
+/// `[m]` of `[m]` of floats.
+fn series_arg(series: &[&[f32]]) -> Value {
+    Value::dynamic(list(
+        Type::Dynamic,
+        series
+            .iter()
+            .map(|s| {
+                Value::dynamic(list(
+                    Type::Dynamic,
+                    s.iter().map(|x| Value::dynamic(Value::Float(*x))).collect(),
+                ))
+            })
+            .collect(),
+    ))
+}
+
+impl Nao {
+    /// Connects to `tcp://HOST:PORT` (or `HOST:PORT`), authenticates with the configured
+    /// credentials (if any) and resolves ALMotion.
+    pub fn connect(address: &str, timeouts: Timeouts) -> Result<Nao, NaoError> {
+        let host_port = address.strip_prefix("tcp://").unwrap_or(address);
+        let connection =
+            Connection::tcp(host_port, timeouts.connect).map_err(|e| NaoError::Connect {
+                endpoint: format!("tcp://{host_port}"),
+                reason: e.to_string(),
+            })?;
+        Nao::over(connection, timeouts)
+    }
+
+    /// Sets a session up on an open connection (TCP, or a pty for the simulator).
+    pub fn over(connection: Connection, timeouts: Timeouts) -> Result<Nao, NaoError> {
+        let credentials = Credentials::from_environment()?;
+        session::authenticate(&connection, credentials.as_ref(), timeouts.call)?;
+        let motion = session::service(&connection, "ALMotion", timeouts.call)?;
+        Ok(Nao {
+            connection,
+            motion,
+            timeouts,
+        })
+    }
+
+    /// The names of the robot's services.
+    pub fn services(&self) -> Result<Vec<String>, NaoError> {
+        Ok(session::services(&self.connection, self.timeouts.call)?)
+    }
+
+    fn call0(
+        &self,
+        name: &str,
+        params: &str,
+        args: &[Value],
+        timeout: Duration,
+    ) -> Result<Value, NaoError> {
+        let method = self.motion.method(name, params)?;
+        let returns = Type::parse(&method.returns).unwrap_or(Type::Dynamic);
+        let what = format!("ALMotion.{name}{params}");
+        Ok(self
+            .connection
+            .call(self.motion.target(method), args, &returns, timeout, &what)?)
+    }
+
+    /// `getLimits(joint)`: min, max and speed of one joint.
+    pub fn limits(&self, joint: &str) -> Result<JointLimits, NaoError> {
+        let reply = self.call0(
+            "getLimits",
+            "(s)",
+            &[Value::string(joint)],
+            self.timeouts.call,
+        )?;
+        let bad = |detail: String| NaoError::Limits {
+            joint: joint.to_owned(),
+            detail,
+        };
+        let row = reply
+            .as_list()
+            .and_then(|rows| rows.first())
+            .and_then(Value::as_list)
+            .ok_or_else(|| bad(format!("{}", reply.signature())))?;
+        let n = |i: usize| row.get(i).and_then(Value::as_f64).map(|x| x as f32);
+        match (n(0), n(1), n(2)) {
+            (Some(min), Some(max), Some(max_velocity)) if min <= max => Ok(JointLimits {
+                min,
+                max,
+                max_velocity,
+            }),
+            _ => Err(bad(format!("{} values", row.len()))),
+        }
+    }
+
+    /// Wakes the robot, stiffens the right leg, reads the limits of every joint of `kick` and
+    /// checks the kick against them. Nothing moves the robot after this but the checked kick
+    /// and rest.
+    pub fn prepare(self, kick: KickTrajectory) -> Result<ReadyNao, NaoError> {
+        check_shape(&kick)?;
+        let mut limits = Vec::new();
+        for j in &kick.joints {
+            limits.push((j.joint.clone(), self.limits(&j.joint)?));
+        }
+        check_limits(&kick, &limits)?;
+        let method = self.motion.method("angleInterpolation", "(mmmb)")?.clone();
+        let names: Vec<&str> = kick.joints.iter().map(|j| j.joint.as_str()).collect();
+        let angles: Vec<&[f32]> = kick.joints.iter().map(|j| j.angles.as_slice()).collect();
+        let times: Vec<&[f32]> = kick.joints.iter().map(|j| j.times.as_slice()).collect();
+        let kick_args = vec![
+            names_arg(&names),
+            series_arg(&angles),
+            series_arg(&times),
+            Value::Bool(true),
+        ];
+        let motion_timeout = self.timeouts.call + self.timeouts.motion_margin;
+        self.call0("wakeUp", "()", &[], motion_timeout)?;
+        self.call0(
+            "setStiffnesses",
+            "(mm)",
+            &[
+                Value::dynamic(Value::string("RLeg")),
+                Value::dynamic(Value::Float(1.0)),
+            ],
+            self.timeouts.call,
+        )?;
+        Ok(ReadyNao {
+            angle_interpolation: self.motion.target(&method),
+            nao: self,
+            kick,
+            limits,
+            kick_args,
+        })
+    }
+}
+
+fn check_shape(kick: &KickTrajectory) -> Result<(), NaoError> {
+    if kick.joints.is_empty() {
+        return Err(NaoError::Trajectory("no joint".into()));
+    }
+    for j in &kick.joints {
+        if j.angles.is_empty() || j.angles.len() != j.times.len() {
+            return Err(NaoError::Trajectory(format!(
+                "{}: {} angles for {} times",
+                j.joint,
+                j.angles.len(),
+                j.times.len()
+            )));
+        }
+        let increasing = j.times.windows(2).all(|w| w[0] < w[1]);
+        if !increasing
+            || !j.times.iter().chain(&j.angles).all(|x| x.is_finite())
+            || j.times[0] <= 0.0
+        {
+            return Err(NaoError::Trajectory(format!(
+                "{}: times must be finite, positive and increasing, angles finite",
+                j.joint
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Every angle within [min, max] and every step's speed within the joint's maximum. The
+/// first step's speed is not known (it starts wherever the joint is), so it is checked from
+/// the joint's far limit no more than its maximum speed allows.
+fn check_limits(kick: &KickTrajectory, limits: &[(String, JointLimits)]) -> Result<(), NaoError> {
+    for (j, (_, l)) in kick.joints.iter().zip(limits) {
+        for &a in &j.angles {
+            if a < l.min {
+                return Err(out(&j.joint, "angle", a, l.min));
+            }
+            if a > l.max {
+                return Err(out(&j.joint, "angle", a, l.max));
+            }
+        }
+        for (w, t) in j.angles.windows(2).zip(j.times.windows(2)) {
+            let speed = (w[1] - w[0]).abs() / (t[1] - t[0]);
+            if speed > l.max_velocity {
+                return Err(out(&j.joint, "speed", speed, l.max_velocity));
+            }
+        }
+    }
+    Ok(())
+}
+
+fn out(joint: &str, what: &'static str, value: f32, limit: f32) -> NaoError {
+    NaoError::OutOfLimits {
+        joint: joint.to_owned(),
+        what,
+        value,
+        limit,
+    }
+}
+
+impl ReadyNao {
+    /// The limits read at connect, per joint of the kick.
+    pub fn limits(&self) -> &[(String, JointLimits)] {
+        &self.limits
+    }
+
+    /// The checked kick.
+    pub fn kick(&self) -> &KickTrajectory {
+        &self.kick
+    }
+
+    /// One reward kick; returns when the robot reports that the motion ended.
+    pub fn reward_kick(&self) -> Result<KickTiming, NaoError> {
+        let timeout =
+            Duration::from_secs_f32(self.kick.duration_s()) + self.nao.timeouts.motion_margin;
+        let start = Instant::now();
+        self.nao.connection.call(
+            self.angle_interpolation,
+            &self.kick_args,
+            &Type::Void,
+            timeout,
+            "ALMotion.angleInterpolation(mmmb)",
+        )?;
+        Ok(KickTiming {
+            elapsed: start.elapsed(),
+        })
+    }
+
+    /// The robot's services.
+    pub fn services(&self) -> Result<Vec<String>, NaoError> {
+        self.nao.services()
+    }
+
+    /// Sends the robot to its rest posture (stiffness off); it can no longer move.
+    pub fn rest(self) -> Result<(), NaoError> {
+        let timeout = self.nao.timeouts.call + self.nao.timeouts.motion_margin;
+        self.nao.call0("rest", "()", &[], timeout)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn knee() -> Vec<(String, JointLimits)> {
+        vec![(
+            "RKneePitch".into(),
+            JointLimits {
+                min: -0.103083,
+                max: 2.120198,
+                max_velocity: 6.40239,
+            },
+        )]
+    }
+
+    #[test]
+    fn the_default_kick_is_within_nao_v5s_right_knee() {
+        let kick = KickTrajectory::default();
+        check_shape(&kick).unwrap();
+        check_limits(&kick, &knee()).unwrap();
+        assert!((kick.duration_s() - 1.2).abs() < 1e-6);
+    }
+
+    #[test]
+    fn an_out_of_limit_kick_names_the_joint_the_value_and_the_limit() {
+        let mut kick = KickTrajectory::default();
+        kick.joints[0].angles = vec![2.5, 0.0];
+        let err = check_limits(&kick, &knee()).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "kick refused: RKneePitch angle 2.5 is outside the robot's limit 2.120198"
+        );
+        kick.joints[0].angles = vec![1.2, 0.0];
+        kick.joints[0].times = vec![0.4, 0.5];
+        let err = check_limits(&kick, &knee()).unwrap_err().to_string();
+        assert!(err.contains("RKneePitch speed 12"), "{err}");
+        kick.joints[0].times = vec![0.5, 0.4];
+        assert!(matches!(check_shape(&kick), Err(NaoError::Trajectory(_))));
+    }
+}

@@ -1,0 +1,330 @@
+//! One qi connection over any byte stream: calls out, replies matched back by id.
+//!
+//! A reader thread feeds the protocol crate's [`MessageDecoder`] and hands each Reply, Error
+//! or Canceled to the call waiting for its id. When the stream ends or fails, every pending
+//! call fails with [`CallError::Disconnected`] at once, and so does every later call, so a
+//! caller never waits out a timeout on a dead link.
+
+use contingency_protocol::qi::{
+    DEFAULT_MAX_PAYLOAD, Event, Flags, HEADER_LEN, HeaderRepr, Limits, MessageDecoder, MessageType,
+    Type, Value,
+};
+use std::collections::HashMap;
+use std::io::{Read, Write};
+use std::net::{Shutdown, TcpStream, ToSocketAddrs};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::mpsc::{self, RecvTimeoutError, SyncSender};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+/// What a call's target is: service, object, action.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Target {
+    /// Service id.
+    pub service: u32,
+    /// Object id.
+    pub object: u32,
+    /// Action id.
+    pub action: u32,
+}
+
+impl std::fmt::Display for Target {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}.{}.{}", self.service, self.object, self.action)
+    }
+}
+
+/// Why a call did not return a value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CallError {
+    /// The peer answered with an Error message.
+    #[error("{what} failed on the robot: {message}")]
+    Remote {
+        /// The method, as `name(signature)` or its target.
+        what: String,
+        /// The peer's message.
+        message: String,
+    },
+    /// The peer cancelled the call.
+    #[error("{what} was cancelled by the robot")]
+    Canceled {
+        /// The method.
+        what: String,
+    },
+    /// No answer in time.
+    #[error("{what}: no answer within {timeout:?}")]
+    Timeout {
+        /// The method.
+        what: String,
+        /// The call's timeout.
+        timeout: Duration,
+    },
+    /// The connection is gone (before or during the call).
+    #[error("{what}: connection to {endpoint} lost: {reason}")]
+    Disconnected {
+        /// The method.
+        what: String,
+        /// The peer.
+        endpoint: String,
+        /// What ended it.
+        reason: String,
+    },
+    /// The answer's payload is not what the method returns.
+    #[error("{what}: reply does not decode as {signature}: {error}")]
+    BadReply {
+        /// The method.
+        what: String,
+        /// The expected return signature.
+        signature: String,
+        /// Why.
+        error: String,
+    },
+}
+
+/// The answer to a call, as the reader thread hands it over.
+enum Answer {
+    Reply(Vec<u8>),
+    Error(Vec<u8>),
+    Canceled,
+    Gone(String),
+}
+
+/// State shared by callers and the reader thread.
+struct Shared {
+    pending: HashMap<u32, SyncSender<Answer>>,
+    /// Why the connection ended, once it has.
+    closed: Option<String>,
+}
+
+fn lock(m: &Mutex<Shared>) -> MutexGuard<'_, Shared> {
+    // A panic elsewhere must not stop the robot from being told to rest.
+    m.lock().unwrap_or_else(PoisonError::into_inner)
+}
+
+/// A live qi connection.
+pub struct Connection {
+    endpoint: String,
+    writer: Mutex<Box<dyn Write + Send>>,
+    shared: Arc<Mutex<Shared>>,
+    next_id: AtomicU32,
+    close: Box<dyn Fn() + Send + Sync>,
+    reader: Option<JoinHandle<()>>,
+}
+
+impl std::fmt::Debug for Connection {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Connection")
+            .field("endpoint", &self.endpoint)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Connection {
+    /// Connects to `host:port` over TCP with TCP_NODELAY and keepalive, within `timeout`.
+    pub fn tcp(address: &str, timeout: Duration) -> std::io::Result<Connection> {
+        let addr = address
+            .to_socket_addrs()?
+            .next()
+            .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::NotFound, "no address"))?;
+        let stream = TcpStream::connect_timeout(&addr, timeout)?;
+        stream.set_nodelay(true)?;
+        socket2::SockRef::from(&stream).set_keepalive(true)?;
+        let reader = stream.try_clone()?;
+        let closer = stream.try_clone()?;
+        Ok(Connection::over(
+            format!("tcp://{address}"),
+            Box::new(reader),
+            Box::new(stream),
+            Box::new(move || {
+                let _ = closer.shutdown(Shutdown::Both);
+            }),
+        ))
+    }
+
+    /// A connection over any byte stream (a pty, a pipe): `reader` and `writer` are its two
+    /// halves and `close` makes the reader return (end of stream).
+    pub fn over(
+        endpoint: String,
+        reader: Box<dyn Read + Send>,
+        writer: Box<dyn Write + Send>,
+        close: Box<dyn Fn() + Send + Sync>,
+    ) -> Connection {
+        let shared = Arc::new(Mutex::new(Shared {
+            pending: HashMap::new(),
+            closed: None,
+        }));
+        let thread_shared = Arc::clone(&shared);
+        let reader = std::thread::Builder::new()
+            .name("qi-reader".into())
+            .spawn(move || read_loop(reader, &thread_shared))
+            .ok();
+        if reader.is_none() {
+            lock(&shared).closed = Some("could not start the reader thread".into());
+        }
+        Connection {
+            endpoint,
+            writer: Mutex::new(writer),
+            shared,
+            next_id: AtomicU32::new(1),
+            close,
+            reader,
+        }
+    }
+
+    /// The peer, as given.
+    pub fn endpoint(&self) -> &str {
+        &self.endpoint
+    }
+
+    /// Why the connection ended, if it has.
+    pub fn closed(&self) -> Option<String> {
+        lock(&self.shared).closed.clone()
+    }
+
+    /// Sends a Call to `target` with `payload` and waits up to `timeout` for its answer;
+    /// returns the Reply's payload. `what` names the method in errors.
+    pub fn call_raw(
+        &self,
+        target: Target,
+        payload: &[u8],
+        timeout: Duration,
+        what: &str,
+    ) -> Result<Vec<u8>, CallError> {
+        let id = self.next_id.fetch_add(1, Ordering::Relaxed);
+        let (tx, rx) = mpsc::sync_channel(1);
+        {
+            let mut shared = lock(&self.shared);
+            if let Some(reason) = &shared.closed {
+                return Err(self.gone(what, reason.clone()));
+            }
+            shared.pending.insert(id, tx);
+        }
+        let header = HeaderRepr {
+            id,
+            size: u32::try_from(payload.len()).unwrap_or(u32::MAX),
+            kind: MessageType::Call,
+            flags: Flags::empty(),
+            service: target.service,
+            object: target.object,
+            action: target.action,
+        };
+        let mut message = Vec::with_capacity(HEADER_LEN + payload.len());
+        message.extend_from_slice(&header.to_bytes());
+        message.extend_from_slice(payload);
+        let written = {
+            let mut w = self.writer.lock().unwrap_or_else(PoisonError::into_inner);
+            w.write_all(&message).and_then(|()| w.flush())
+        };
+        if let Err(e) = written {
+            lock(&self.shared).pending.remove(&id);
+            (self.close)();
+            return Err(self.gone(what, format!("write failed: {e}")));
+        }
+        let answer = rx.recv_timeout(timeout);
+        lock(&self.shared).pending.remove(&id);
+        match answer {
+            Ok(Answer::Reply(payload)) => Ok(payload),
+            Ok(Answer::Error(payload)) => Err(CallError::Remote {
+                what: what.to_owned(),
+                message: error_text(&payload),
+            }),
+            Ok(Answer::Canceled) => Err(CallError::Canceled {
+                what: what.to_owned(),
+            }),
+            Ok(Answer::Gone(reason)) => Err(self.gone(what, reason)),
+            Err(RecvTimeoutError::Timeout) => Err(CallError::Timeout {
+                what: what.to_owned(),
+                timeout,
+            }),
+            Err(RecvTimeoutError::Disconnected) => {
+                Err(self.gone(what, self.closed().unwrap_or_default()))
+            }
+        }
+    }
+
+    /// Calls with `args` encoded back to back and decodes the Reply as `returns`.
+    pub fn call(
+        &self,
+        target: Target,
+        args: &[Value],
+        returns: &Type,
+        timeout: Duration,
+        what: &str,
+    ) -> Result<Value, CallError> {
+        let mut payload = Vec::new();
+        for a in args {
+            a.encode(&mut payload);
+        }
+        let reply = self.call_raw(target, &payload, timeout, what)?;
+        Value::decode(returns, &reply, &Limits::default()).map_err(|e| CallError::BadReply {
+            what: what.to_owned(),
+            signature: returns.to_string(),
+            error: e.to_string(),
+        })
+    }
+
+    fn gone(&self, what: &str, reason: String) -> CallError {
+        CallError::Disconnected {
+            what: what.to_owned(),
+            endpoint: self.endpoint.clone(),
+            reason,
+        }
+    }
+}
+
+impl Drop for Connection {
+    fn drop(&mut self) {
+        (self.close)();
+        if let Some(reader) = self.reader.take() {
+            let _ = reader.join();
+        }
+    }
+}
+
+/// The text of an Error payload: a dynamic value holding a string.
+pub fn error_text(payload: &[u8]) -> String {
+    match Value::decode(&Type::Dynamic, payload, &Limits::default()) {
+        Ok(v) => v
+            .as_str()
+            .map(str::to_owned)
+            .unwrap_or_else(|| format!("(error of type {})", v.signature())),
+        Err(e) => format!("(undecodable error: {e})"),
+    }
+}
+
+fn read_loop(mut reader: Box<dyn Read + Send>, shared: &Mutex<Shared>) {
+    let mut decoder = MessageDecoder::new(DEFAULT_MAX_PAYLOAD);
+    let mut buf = vec![0u8; 64 * 1024];
+    let reason = loop {
+        let n = match reader.read(&mut buf) {
+            Ok(0) => break "the robot closed the connection".to_owned(),
+            Ok(n) => n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+            Err(e) => break format!("read failed: {e}"),
+        };
+        decoder.push(&buf[..n]);
+        while let Some(event) = decoder.next_event() {
+            let Event::Message {
+                header, payload, ..
+            } = event
+            else {
+                continue;
+            };
+            let answer = match header.kind {
+                MessageType::Reply => Answer::Reply(payload.to_vec()),
+                MessageType::Error => Answer::Error(payload.to_vec()),
+                MessageType::Canceled => Answer::Canceled,
+                _ => continue,
+            };
+            if let Some(tx) = lock(shared).pending.remove(&header.id) {
+                let _ = tx.try_send(answer);
+            }
+        }
+    };
+    let mut s = lock(shared);
+    for (_, tx) in s.pending.drain() {
+        let _ = tx.try_send(Answer::Gone(reason.clone()));
+    }
+    s.closed = Some(reason);
+}

@@ -1,0 +1,155 @@
+//! The robot kept connected through a session: when the link drops, the call in flight fails
+//! with a clear error, and the link is set up again — connect, authenticate, resolve ALMotion,
+//! read the limits, check the kick — with back-off, without restarting the program.
+
+use crate::nao::{KickTiming, KickTrajectory, Nao, NaoError, ReadyNao, Timeouts};
+use crate::qi::connection::CallError;
+use std::time::{Duration, Instant};
+
+/// First wait after a failed attempt.
+pub const FIRST_BACKOFF: Duration = Duration::from_millis(100);
+/// Longest wait between attempts: a robot that comes back is reached within this.
+pub const MAX_BACKOFF: Duration = Duration::from_millis(800);
+
+/// Connection state changes, for the session's event log.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LinkEvent {
+    /// Connected and prepared.
+    Connected {
+        /// The robot.
+        endpoint: String,
+        /// Attempts it took since the link was lost.
+        attempts: u32,
+    },
+    /// The link was lost.
+    Lost {
+        /// The robot.
+        endpoint: String,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// A robot link that reconnects by itself.
+#[derive(Debug)]
+pub struct RobotLink {
+    address: String,
+    kick: KickTrajectory,
+    timeouts: Timeouts,
+    ready: Option<ReadyNao>,
+    backoff: Duration,
+    next_attempt: Instant,
+    attempts: u32,
+    last_error: Option<NaoError>,
+    events: Vec<LinkEvent>,
+}
+
+impl RobotLink {
+    /// A link to `address` (`tcp://HOST:PORT`) for `kick`; nothing is connected until the
+    /// first [`RobotLink::ensure`] or [`RobotLink::wait_ready`].
+    pub fn new(address: &str, kick: KickTrajectory, timeouts: Timeouts) -> RobotLink {
+        RobotLink {
+            address: address.to_owned(),
+            kick,
+            timeouts,
+            ready: None,
+            backoff: FIRST_BACKOFF,
+            next_attempt: Instant::now(),
+            attempts: 0,
+            last_error: None,
+            events: Vec::new(),
+        }
+    }
+
+    /// The prepared robot, connecting first if the link is down and an attempt is due.
+    pub fn ensure(&mut self) -> Result<&ReadyNao, NaoError> {
+        if self.ready.is_none() {
+            if Instant::now() < self.next_attempt {
+                return Err(self.last_error.clone().unwrap_or_else(|| self.not_yet()));
+            }
+            self.attempts += 1;
+            match Nao::connect(&self.address, self.timeouts)
+                .and_then(|n| n.prepare(self.kick.clone()))
+            {
+                Ok(ready) => {
+                    self.events.push(LinkEvent::Connected {
+                        endpoint: self.address.clone(),
+                        attempts: self.attempts,
+                    });
+                    self.ready = Some(ready);
+                    self.backoff = FIRST_BACKOFF;
+                    self.attempts = 0;
+                    self.last_error = None;
+                }
+                Err(e) => {
+                    // A kick outside the robot's limits will not fix itself: no retrying.
+                    if matches!(e, NaoError::OutOfLimits { .. } | NaoError::Trajectory(_)) {
+                        return Err(e);
+                    }
+                    self.next_attempt = Instant::now() + self.backoff;
+                    self.backoff = (self.backoff * 2).min(MAX_BACKOFF);
+                    self.last_error = Some(e.clone());
+                    return Err(e);
+                }
+            }
+        }
+        self.ready.as_ref().ok_or_else(|| self.not_yet())
+    }
+
+    fn not_yet(&self) -> NaoError {
+        NaoError::Connect {
+            endpoint: self.address.clone(),
+            reason: "not connected yet".into(),
+        }
+    }
+
+    /// Tries until the robot is prepared or `timeout` passes.
+    pub fn wait_ready(&mut self, timeout: Duration) -> Result<&ReadyNao, NaoError> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            match self.ensure() {
+                Ok(_) => break,
+                Err(e @ (NaoError::OutOfLimits { .. } | NaoError::Trajectory(_))) => return Err(e),
+                Err(e) if Instant::now() >= deadline => return Err(e),
+                Err(_) => {
+                    let wake = self.next_attempt.min(deadline);
+                    std::thread::sleep(wake.saturating_duration_since(Instant::now()));
+                }
+            }
+        }
+        self.ensure()
+    }
+
+    /// Whether the robot is connected and prepared now.
+    pub fn is_ready(&self) -> bool {
+        self.ready.is_some()
+    }
+
+    /// One reward kick. A lost link fails this kick (the error names the call and the robot)
+    /// and is set up again by the next call to `ensure`, `wait_ready` or `reward_kick`.
+    pub fn reward_kick(&mut self) -> Result<KickTiming, NaoError> {
+        let result = self.ensure()?.reward_kick();
+        if let Err(NaoError::Call(CallError::Disconnected { reason, .. })) = &result {
+            self.events.push(LinkEvent::Lost {
+                endpoint: self.address.clone(),
+                reason: reason.clone(),
+            });
+            self.ready = None;
+            self.next_attempt = Instant::now();
+        }
+        result
+    }
+
+    /// Rests the robot if it is connected; the link stays down afterwards.
+    pub fn rest(&mut self) -> Result<(), NaoError> {
+        match self.ready.take() {
+            Some(ready) => ready.rest(),
+            None => Ok(()),
+        }
+    }
+
+    /// Connection events since the last call (connected, lost).
+    pub fn take_events(&mut self) -> Vec<LinkEvent> {
+        std::mem::take(&mut self.events)
+    }
+}
