@@ -1,0 +1,56 @@
+"""A libqi (PyPI `qi` 3.1.5) server hosting a fake ALMotion with NAOqi's signatures.
+
+Usage: python3 almotion_server.py PORT
+Prints `READY` once it listens on tcp://127.0.0.1:PORT, then `CALL ` and a JSON list per call
+it receives, with the arguments as libqi decoded them (libqi's own log lines may come
+between). Exits when standard input closes.
+"""
+
+import json
+import sys
+
+import qi
+
+LIMITS = {"RKneePitch": [-0.103083, 2.120198, 6.40239, 1.0]}
+
+
+def report(*call):
+    print("CALL " + json.dumps(list(call)), flush=True)
+
+
+class FakeMotion:
+    @qi.bind(qi.Void, ())
+    def wakeUp(self):
+        report("wakeUp")
+
+    @qi.bind(qi.Void, ())
+    def rest(self):
+        report("rest")
+
+    @qi.bind(qi.Void, (qi.Dynamic, qi.Dynamic))
+    def setStiffnesses(self, names, stiffnesses):
+        report("setStiffnesses", names, stiffnesses)
+
+    @qi.bind(qi.Dynamic, (qi.String,))
+    def getLimits(self, name):
+        report("getLimits", name)
+        return [LIMITS[name]]
+
+    @qi.bind(qi.Void, (qi.Dynamic, qi.Dynamic, qi.Dynamic, qi.Bool))
+    def angleInterpolation(self, names, angles, times, absolute):
+        report("angleInterpolation", names, angles, times, absolute)
+
+
+def main():
+    port = int(sys.argv[1])
+    app = qi.Application(["almotion-server"])
+    session = qi.Session()
+    session.listenStandalone("tcp://127.0.0.1:%d" % port)
+    session.registerService("ALMotion", FakeMotion())
+    print("READY", flush=True)
+    sys.stdin.read()
+    session.close()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,264 @@
+//! Interoperability with Aldebaran's own libqi (PyPI `qi` 3.1.5), in both directions:
+//! - our robot driver against a libqi server hosting a fake ALMotion: the server must receive
+//!   exactly the names, angles and times we sent;
+//! - a libqi client against our fake NAO: `services()`, `getLimits`, a kick that blocks for
+//!   its motion time, and an out-of-limit kick that libqi raises as an error.
+//!
+//! The tests install `qi` themselves with pip into `target/tmp/libqi` (once; later runs reuse
+//! it), or use the interpreter named by `CONTINGENCY_LIBQI_PYTHON` if that can `import qi`.
+//! If neither works they fail with the reason. `CONTINGENCY_SKIP_LIBQI=1` skips them
+//! (documented in README.md) for machines without PyPI access; CI runs them.
+
+use contingency_drivers::nao::{KickTrajectory, Nao, Timeouts};
+use hw_sim::nao::{Robot, serve};
+use std::io::{BufRead, BufReader, Write};
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex, OnceLock};
+
+const QI: &str = "qi==3.1.5";
+
+/// How to run Python with `qi` importable: the interpreter and a PYTHONPATH entry.
+#[derive(Debug, Clone)]
+struct Libqi {
+    python: PathBuf,
+    path: Option<PathBuf>,
+}
+
+impl Libqi {
+    fn command(&self, script: &str) -> Command {
+        let mut c = Command::new(&self.python);
+        c.arg(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("tests/libqi")
+                .join(script),
+        );
+        if let Some(p) = &self.path {
+            c.env("PYTHONPATH", p);
+        }
+        c.env("PYTHONUNBUFFERED", "1");
+        c
+    }
+
+    fn imports_qi(&self) -> bool {
+        let mut c = Command::new(&self.python);
+        c.args([
+            "-c",
+            "import qi; assert qi.__version__ == '3.1.5', qi.__version__",
+        ]);
+        if let Some(p) = &self.path {
+            c.env("PYTHONPATH", p);
+        }
+        c.stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success())
+    }
+}
+
+/// `qi` ready to run, installed on first use; `None` when skipping is asked for.
+fn libqi() -> Option<Libqi> {
+    static SETUP: OnceLock<Result<Option<Libqi>, String>> = OnceLock::new();
+    SETUP
+        .get_or_init(|| {
+            if std::env::var_os("CONTINGENCY_SKIP_LIBQI").is_some_and(|v| v == "1") {
+                eprintln!("CONTINGENCY_SKIP_LIBQI=1: libqi interoperability tests skipped");
+                return Ok(None);
+            }
+            if let Some(python) = std::env::var_os("CONTINGENCY_LIBQI_PYTHON") {
+                let l = Libqi {
+                    python: python.into(),
+                    path: None,
+                };
+                return if l.imports_qi() {
+                    Ok(Some(l))
+                } else {
+                    Err(format!(
+                        "CONTINGENCY_LIBQI_PYTHON={} cannot import {QI}",
+                        l.python.display()
+                    ))
+                };
+            }
+            let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("libqi");
+            let l = Libqi {
+                python: "python3".into(),
+                path: Some(dir.clone()),
+            };
+            if l.imports_qi() {
+                return Ok(Some(l));
+            }
+            let out = Command::new("python3")
+                .args([
+                    "-m",
+                    "pip",
+                    "install",
+                    "--quiet",
+                    "--disable-pip-version-check",
+                ])
+                .arg("--target")
+                .arg(&dir)
+                .arg(QI)
+                .output()
+                .map_err(|e| format!("cannot run python3 -m pip: {e}"))?;
+            if !out.status.success() || !l.imports_qi() {
+                return Err(format!(
+                    "pip install --target {} {QI} failed: {}",
+                    dir.display(),
+                    String::from_utf8_lossy(&out.stderr)
+                ));
+            }
+            Ok(Some(l))
+        })
+        .clone()
+        .unwrap_or_else(|e| {
+            panic!(
+                "libqi is needed for these tests: {e}\n(set CONTINGENCY_SKIP_LIBQI=1 to skip them)"
+            )
+        })
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+/// The libqi server, killed when dropped.
+struct Server(Child);
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+#[test]
+fn our_driver_commands_a_libqi_almotion_exactly() {
+    let Some(libqi) = libqi() else { return };
+    let port = free_port();
+    let mut child = libqi
+        .command("almotion_server.py")
+        .arg(port.to_string())
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("start the libqi server");
+    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
+    let mut server = Server(child);
+    assert!(
+        lines.by_ref().map_while(Result::ok).any(|l| l == "READY"),
+        "the libqi server did not start"
+    );
+
+    let nao = Nao::connect(&format!("tcp://127.0.0.1:{port}"), Timeouts::default()).unwrap();
+    let kick = KickTrajectory::default();
+    let ready = nao.prepare(kick.clone()).unwrap();
+    let limits = ready.limits()[0].1;
+    assert_eq!(
+        (limits.min, limits.max, limits.max_velocity),
+        (-0.103083, 2.120198, 6.40239)
+    );
+    ready.reward_kick().unwrap();
+    ready.rest().unwrap();
+    drop(server.0.stdin.take());
+
+    let received: Vec<serde_json::Value> = lines
+        .map_while(Result::ok)
+        .filter_map(|l| {
+            l.strip_prefix("CALL ")
+                .map(|j| serde_json::from_str(j).unwrap())
+        })
+        .collect();
+    let names: Vec<&str> = received.iter().map(|c| c[0].as_str().unwrap()).collect();
+    assert_eq!(
+        names,
+        [
+            "getLimits",
+            "wakeUp",
+            "setStiffnesses",
+            "angleInterpolation",
+            "rest"
+        ]
+    );
+    let sent = &received[3];
+    assert_eq!(sent[1], serde_json::json!(["RKneePitch"]));
+    // Floats go out as f32: compare what arrived, as f32, with what we sent.
+    let as_f32 = |v: &serde_json::Value| -> Vec<Vec<f32>> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|row| {
+                row.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap() as f32)
+                    .collect()
+            })
+            .collect()
+    };
+    assert_eq!(as_f32(&sent[2]), vec![kick.joints[0].angles.clone()]);
+    assert_eq!(as_f32(&sent[3]), vec![kick.joints[0].times.clone()]);
+    assert_eq!(sent[4], true);
+    assert_eq!(received[2][1], "RLeg");
+}
+
+#[test]
+fn a_libqi_client_drives_our_fake_nao() {
+    let Some(libqi) = libqi() else { return };
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let endpoint = format!("tcp://{}", listener.local_addr().unwrap());
+    let robot = Arc::new(Mutex::new(Robot::new(&endpoint, 1.0)));
+    let served = Arc::clone(&robot);
+    std::thread::spawn(move || serve(listener, served));
+
+    let out = libqi
+        .command("nao_client.py")
+        .arg(&endpoint)
+        .stderr(Stdio::piped())
+        .output()
+        .expect("run the libqi client");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "libqi client failed: {stderr}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let result: serde_json::Value = stdout
+        .lines()
+        .find_map(|l| l.strip_prefix("RESULT "))
+        .map(|j| serde_json::from_str(j).unwrap())
+        .unwrap_or_else(|| panic!("no result from the libqi client: {stdout}"));
+    assert_eq!(
+        result["services"],
+        serde_json::json!(["ALMotion", "ServiceDirectory"])
+    );
+    let limits: Vec<f32> = result["limits"][0]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap() as f32)
+        .collect();
+    assert_eq!(limits, [-0.103083, 2.120198, 6.40239, 1.0]);
+    let kick_s = result["kick_s"].as_f64().unwrap();
+    assert!(
+        (0.78..1.5).contains(&kick_s),
+        "the 0.8 s kick returned after {kick_s} s"
+    );
+    let error = result["out_of_limit_error"]
+        .as_str()
+        .expect("libqi raised an error");
+    assert!(
+        error.contains("RKneePitch angle 2.5 outside [-0.103083, 2.120198]"),
+        "{error}"
+    );
+    assert_eq!(result["knee"], serde_json::json!([0.0]));
+    let log = robot.lock().unwrap().log().to_vec();
+    assert!(
+        log.iter()
+            .any(|c| !c.accepted && c.call.contains("[[2.5]]")),
+        "{log:?}"
+    );
+    std::io::stderr().flush().ok();
+}
