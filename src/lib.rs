@@ -9,5 +9,6 @@ pub mod detect;
 pub mod fit_tool;
 pub mod pipeline;
 pub mod plots;
+pub mod robot_tool;
 pub mod sim_tool;
 pub mod train_tool;

@@ -6,6 +6,7 @@ use contingency::decode::{self, DecodeError, Format};
 use contingency::detect::{self, DetectError, DetectOptions};
 use contingency::fit_tool::{self, FitRequest, FitToolError, Source};
 use contingency::pipeline::DetectorConfig;
+use contingency::robot_tool::{self, RobotCheckError};
 use contingency::sim_tool::{self, SimError, SimRequest};
 use contingency::train_tool::{self, TrainError, TrainRequest};
 use std::io::{self, ErrorKind};
@@ -91,6 +92,9 @@ enum Command {
         #[command(flatten)]
         request: TrainRequest,
     },
+    /// Talk to a NAO robot.
+    #[command(subcommand)]
+    Robot(RobotCommand),
     /// The paper's simulation evaluation: train U05 and U07, sweep the seeds, draw figures.
     ///
     /// Trains each infant's policy with the calibrated defaults (or the options given), prints
@@ -157,6 +161,26 @@ enum Command {
 }
 
 #[derive(Debug, Subcommand)]
+enum RobotCommand {
+    /// Check that a robot is ready for a session: connect, authenticate, list its services,
+    /// read the right leg's joint limits, check the reward kick against them, perform one
+    /// kick and rest. Exit status 0 only if every step succeeded.
+    ///
+    /// Credentials, for robots that ask for them, come from the environment
+    /// (CONTINGENCY_NAO_USER and CONTINGENCY_NAO_TOKEN) or from the file named by
+    /// CONTINGENCY_NAO_CREDENTIALS (user on the first line, token on the second), never from
+    /// the command line.
+    Check {
+        /// The robot: tcp://HOST:PORT (a NAO listens on port 9559; `hw-sim robot` anywhere).
+        #[arg(long)]
+        robot: String,
+        /// Do everything but move the robot: no wake-up, no kick, no rest.
+        #[arg(long)]
+        dry_run: bool,
+    },
+}
+
+#[derive(Debug, Subcommand)]
 enum DecodeCommand {
     /// Decode an IMU access-point capture (the Opal-style protocol, docs/imu-protocol.md).
     ///
@@ -211,6 +235,14 @@ fn main() -> ExitCode {
             exit(result, |e| match e {
                 TrainError::Output(e) => Some(e),
                 _ => None,
+            })
+        }
+        Command::Robot(RobotCommand::Check { robot, dry_run }) => {
+            let mut stdout = io::stdout().lock();
+            let result = robot_tool::check(&robot, dry_run, &mut stdout);
+            exit(result, |e| match e {
+                RobotCheckError::Output(e) => Some(e),
+                RobotCheckError::Robot(_) => None,
             })
         }
         Command::Sim {

@@ -256,6 +256,16 @@ impl Nao {
         }
     }
 
+    /// The right leg's joints, hip to ankle.
+    pub const RIGHT_LEG: [&'static str; 6] = [
+        "RHipYawPitch",
+        "RHipRoll",
+        "RHipPitch",
+        "RKneePitch",
+        "RAnklePitch",
+        "RAnkleRoll",
+    ];
+
     /// Wakes the robot, stiffens the right leg, reads the limits of every joint of `kick` and
     /// checks the kick against them. Nothing moves the robot after this but the checked kick
     /// and rest.
@@ -297,7 +307,9 @@ impl Nao {
     }
 }
 
-fn check_shape(kick: &KickTrajectory) -> Result<(), NaoError> {
+/// The kick's own consistency: joints, as many angles as times, times positive and
+/// increasing, values finite.
+pub fn check_shape(kick: &KickTrajectory) -> Result<(), NaoError> {
     if kick.joints.is_empty() {
         return Err(NaoError::Trajectory("no joint".into()));
     }
@@ -324,10 +336,13 @@ fn check_shape(kick: &KickTrajectory) -> Result<(), NaoError> {
     Ok(())
 }
 
-/// Every angle within [min, max] and every step's speed within the joint's maximum. The
+/// `limits` holds one entry per joint of `kick`, in its order. Every angle within [min, max] and every step's speed within the joint's maximum. The
 /// first step's speed is not known (it starts wherever the joint is), so it is checked from
 /// the joint's far limit no more than its maximum speed allows.
-fn check_limits(kick: &KickTrajectory, limits: &[(String, JointLimits)]) -> Result<(), NaoError> {
+pub fn check_limits(
+    kick: &KickTrajectory,
+    limits: &[(String, JointLimits)],
+) -> Result<(), NaoError> {
     for (j, (_, l)) in kick.joints.iter().zip(limits) {
         for &a in &j.angles {
             if a < l.min {

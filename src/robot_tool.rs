@@ -1,0 +1,90 @@
+//! `contingency robot check`: is this robot ready for a session?
+//!
+//! Connects, authenticates, lists the services, reads the right leg's limits, checks the
+//! configured kick against them, performs one kick (not with `--dry-run`) and rests. Every
+//! step is printed as it completes, so a failure shows how far it got.
+
+use contingency_drivers::nao::{
+    KickTrajectory, Nao, NaoError, Timeouts, check_limits, check_shape,
+};
+use std::io::{self, Write};
+use std::time::Instant;
+
+/// Why the check failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RobotCheckError {
+    /// The robot failed a step.
+    #[error(transparent)]
+    Robot(#[from] NaoError),
+    /// Standard output failed.
+    #[error("cannot write output: {0}")]
+    Output(#[from] io::Error),
+}
+
+/// Runs the check against `address` with the default kick.
+pub fn check(address: &str, dry_run: bool, out: &mut dyn Write) -> Result<(), RobotCheckError> {
+    let kick = KickTrajectory::default();
+    check_shape(&kick)?;
+    writeln!(out, "robot {address}")?;
+    let started = Instant::now();
+    let nao = Nao::connect(address, Timeouts::default())?;
+    writeln!(
+        out,
+        "  connected and authenticated in {} ms, ALMotion resolved",
+        started.elapsed().as_millis()
+    )?;
+    let services = nao.services()?;
+    writeln!(
+        out,
+        "  services ({}): {}",
+        services.len(),
+        services.join(", ")
+    )?;
+    writeln!(out, "  right leg limits (min, max rad; max rad/s):")?;
+    for joint in Nao::RIGHT_LEG {
+        let l = nao.limits(joint)?;
+        writeln!(
+            out,
+            "    {joint:<13} {:>9.6} {:>9.6} {:>8.5}",
+            l.min, l.max, l.max_velocity
+        )?;
+    }
+    for j in &kick.joints {
+        let path: Vec<String> = j
+            .angles
+            .iter()
+            .zip(&j.times)
+            .map(|(a, t)| format!("{a:.2} rad at {t:.2} s"))
+            .collect();
+        writeln!(out, "  kick: {} to {}", j.joint, path.join(", then "))?;
+    }
+    if dry_run {
+        let limits = kick
+            .joints
+            .iter()
+            .map(|j| Ok((j.joint.clone(), nao.limits(&j.joint)?)))
+            .collect::<Result<Vec<_>, NaoError>>()?;
+        check_limits(&kick, &limits)?;
+        writeln!(
+            out,
+            "  kick within the robot's limits; not performed (--dry-run)"
+        )?;
+        writeln!(out, "ok (dry run: the robot was not moved)")?;
+        return Ok(());
+    }
+    let ready = nao.prepare(kick)?;
+    writeln!(
+        out,
+        "  kick within the robot's limits; robot awake, right leg stiff"
+    )?;
+    let timing = ready.reward_kick()?;
+    writeln!(
+        out,
+        "  kick performed: the robot reported the motion's end after {:.2} s",
+        timing.elapsed.as_secs_f64()
+    )?;
+    ready.rest()?;
+    writeln!(out, "  rest: done")?;
+    writeln!(out, "ok")?;
+    Ok(())
+}
