@@ -184,15 +184,35 @@ fn series_arg(series: &[&[f32]]) -> Value {
 }
 
 impl Nao {
-    /// Connects to `tcp://HOST:PORT` (or `HOST:PORT`), authenticates with the configured
+    /// Connects to `tcp://HOST:PORT` (a robot; NAOqi listens on 9559) or `serial:PATH[:BAUD]`
+    /// (the simulator's pty; 115200 baud unless given), authenticates with the configured
     /// credentials (if any) and resolves ALMotion.
     pub fn connect(address: &str, timeouts: Timeouts) -> Result<Nao, NaoError> {
-        let host_port = address.strip_prefix("tcp://").unwrap_or(address);
-        let connection =
-            Connection::tcp(host_port, timeouts.connect).map_err(|e| NaoError::Connect {
-                endpoint: format!("tcp://{host_port}"),
-                reason: e.to_string(),
-            })?;
+        let failed = |reason: String| NaoError::Connect {
+            endpoint: address.to_owned(),
+            reason,
+        };
+        let connection = if let Some(host_port) = address.strip_prefix("tcp://") {
+            Connection::tcp(host_port, timeouts.connect).map_err(|e| failed(e.to_string()))?
+        } else if let Some(rest) = address.strip_prefix("serial:") {
+            let (path, baud) = match rest.rsplit_once(':') {
+                Some((path, baud))
+                    if !baud.is_empty() && baud.bytes().all(|b| b.is_ascii_digit()) =>
+                {
+                    (
+                        path,
+                        baud.parse()
+                            .map_err(|_| failed(format!("baud {baud:?} is not a number")))?,
+                    )
+                }
+                _ => (rest, 115_200),
+            };
+            Connection::serial(path, baud).map_err(|e| failed(e.to_string()))?
+        } else {
+            return Err(failed(
+                "the address must be tcp://HOST:PORT or serial:PATH[:BAUD]".into(),
+            ));
+        };
         Nao::over(connection, timeouts)
     }
 

@@ -204,3 +204,26 @@ fn an_unplugged_robot_fails_the_pending_kick_clearly_and_is_reconnected_when_it_
     }
     link.rest().unwrap();
 }
+
+#[test]
+fn the_same_driver_works_over_a_pty_as_over_tcp() {
+    use serialport::{SerialPort, TTYPort};
+    let (master, slave) = TTYPort::pair().expect("a pty pair");
+    let path = slave.name().expect("the pty's path");
+    drop(slave);
+    let robot = Arc::new(Mutex::new(Robot::new(&format!("serial:{path}"), 4.0)));
+    let served = Arc::clone(&robot);
+    let reader = master.try_clone_native().unwrap();
+    std::thread::spawn(move || {
+        hw_sim::nao::serve_stream(Box::new(reader), Box::new(master), &served)
+    });
+    let nao = Nao::connect(&format!("serial:{path}"), Timeouts::default()).unwrap();
+    let ready = nao.prepare(KickTrajectory::default()).unwrap();
+    ready.reward_kick().unwrap();
+    ready.rest().unwrap();
+    assert!(
+        calls(&robot)
+            .iter()
+            .any(|c| c.starts_with("ALMotion.angleInterpolation"))
+    );
+}

@@ -3,16 +3,16 @@
 //! simulates motion time (a blocking call replies when the motion would end), rejects
 //! out-of-limit or malformed commands with an Error reply, and logs every command.
 //!
-//! [`Robot`] answers calls (no I/O); [`serve`] runs it on a TCP listener, one thread per
-//! connection and one per call, so a blocking motion does not hold other calls up.
+//! [`Robot`] answers calls (no I/O); [`serve`] runs it on a TCP listener and [`serve_stream`]
+//! on any byte stream (a pty), one thread per connection and one per call, so a blocking
+//! motion does not hold other calls up.
 
-use contingency_protocol::qi::{
-    DEFAULT_MAX_PAYLOAD, Event, Flags, HeaderRepr, Limits, MessageDecoder, MessageType, Type, Value,
-};
+use contingency_drivers::qi::connection::read_messages;
+use contingency_protocol::qi::{Flags, HeaderRepr, Limits, MessageType, Type, Value};
 use std::collections::BTreeMap;
 use std::io::{Read, Write};
 use std::net::{TcpListener, TcpStream};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
@@ -589,66 +589,62 @@ pub fn serve(listener: TcpListener, robot: SharedRobot) {
     }
 }
 
-fn send(writer: &Mutex<TcpStream>, header: HeaderRepr, payload: &[u8]) {
+fn send(writer: &Mutex<Box<dyn Write + Send>>, header: HeaderRepr, payload: &[u8]) {
     let mut message = header.to_bytes().to_vec();
     message.extend_from_slice(payload);
     let mut w = writer.lock().unwrap_or_else(PoisonError::into_inner);
-    let _ = w.write_all(&message);
+    let _ = w.write_all(&message).and_then(|()| w.flush());
 }
 
-fn connection(mut stream: TcpStream, robot: &SharedRobot) {
+fn connection(stream: TcpStream, robot: &SharedRobot) {
     let _ = stream.set_nodelay(true);
     let Ok(writer) = stream.try_clone() else {
         return;
     };
+    serve_stream(Box::new(stream), Box::new(writer), robot);
+}
+
+/// Serves `robot` on one byte stream (a TCP connection, the master side of a pty) until it
+/// ends. Reads that time out (a serial port's) are waited through.
+pub fn serve_stream(
+    mut reader: Box<dyn Read + Send>,
+    writer: Box<dyn Write + Send>,
+    robot: &SharedRobot,
+) {
     let writer = Arc::new(Mutex::new(writer));
-    let mut decoder = MessageDecoder::new(DEFAULT_MAX_PAYLOAD);
-    let mut buf = vec![0u8; 64 * 1024];
-    loop {
-        let n = match stream.read(&mut buf) {
-            Ok(0) | Err(_) => return,
-            Ok(n) => n,
-        };
-        decoder.push(&buf[..n]);
-        while let Some(event) = decoder.next_event() {
-            let Event::Message {
-                header, payload, ..
-            } = event
-            else {
-                continue;
-            };
-            if header.kind != MessageType::Call {
-                continue;
-            }
-            let answer = robot.lock().unwrap_or_else(PoisonError::into_inner).call(
-                header.service,
-                header.object,
-                header.action,
-                payload,
-            );
-            let writer = Arc::clone(&writer);
-            let _ = std::thread::Builder::new()
-                .name("fake-nao-call".into())
-                .spawn(move || {
-                    let (kind, body, delay) = match answer {
-                        Answer::Reply(body, delay) => (MessageType::Reply, body, delay),
-                        Answer::Error(text) => (
-                            MessageType::Error,
-                            Value::dynamic(Value::string(text)).to_bytes(),
-                            Duration::ZERO,
-                        ),
-                    };
-                    std::thread::sleep(delay);
-                    let reply = HeaderRepr {
-                        kind,
-                        flags: Flags::empty(),
-                        size: body.len() as u32,
-                        ..header
-                    };
-                    send(&writer, reply, &body);
-                });
+    let never = AtomicBool::new(false);
+    read_messages(&mut reader, &never, |header, payload| {
+        if header.kind != MessageType::Call {
+            return;
         }
-    }
+        let answer = robot.lock().unwrap_or_else(PoisonError::into_inner).call(
+            header.service,
+            header.object,
+            header.action,
+            payload,
+        );
+        let writer = Arc::clone(&writer);
+        let _ = std::thread::Builder::new()
+            .name("fake-nao-call".into())
+            .spawn(move || {
+                let (kind, body, delay) = match answer {
+                    Answer::Reply(body, delay) => (MessageType::Reply, body, delay),
+                    Answer::Error(text) => (
+                        MessageType::Error,
+                        Value::dynamic(Value::string(text)).to_bytes(),
+                        Duration::ZERO,
+                    ),
+                };
+                std::thread::sleep(delay);
+                let reply = HeaderRepr {
+                    kind,
+                    flags: Flags::empty(),
+                    size: body.len() as u32,
+                    ..header
+                };
+                send(&writer, reply, &body);
+            });
+    });
 }
 
 #[cfg(test)]

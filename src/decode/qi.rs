@@ -6,8 +6,7 @@
 
 use super::{DecodeError, Format};
 use contingency_protocol::qi::{
-    DEFAULT_MAX_PAYLOAD, DecodeStats, Event, HeaderRepr, Limits, MessageDecoder, MessageType, Type,
-    Value,
+    DEFAULT_MAX_PAYLOAD, DecodeStats, Event, HeaderRepr, MessageDecoder, MessageType, error_message,
 };
 use serde::Serialize;
 use std::fs::File;
@@ -28,17 +27,6 @@ struct MessageLine<'a> {
     size: u32,
     #[serde(skip_serializing_if = "Option::is_none")]
     error: Option<&'a str>,
-}
-
-/// The text of an Error message's payload, or why it could not be read.
-fn error_text(payload: &[u8]) -> String {
-    match Value::decode(&Type::Dynamic, payload, &Limits::default()) {
-        Ok(v) => v
-            .as_str()
-            .map(str::to_owned)
-            .unwrap_or_else(|| format!("(not a string: {})", v.signature())),
-        Err(e) => format!("(undecodable error payload: {e})"),
-    }
 }
 
 /// Decodes the capture at `path`, writing messages to `out` and, with `--json`, corrupt
@@ -120,7 +108,7 @@ fn print_event(
                 payload,
             },
         ) => {
-            let error = (header.kind == MessageType::Error).then(|| error_text(payload));
+            let error = (header.kind == MessageType::Error).then(|| error_message(payload));
             let line = message_line(offset, &header, error.as_deref());
             serde_json::to_writer(&mut *out, &line)?;
             writeln!(out)
@@ -134,7 +122,7 @@ fn print_event(
             },
         ) => {
             let details = if header.kind == MessageType::Error {
-                error_text(payload).replace('\n', " ")
+                error_message(payload).replace('\n', " ")
             } else {
                 String::new()
             };

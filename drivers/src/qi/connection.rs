@@ -7,12 +7,12 @@
 
 use contingency_protocol::qi::{
     DEFAULT_MAX_PAYLOAD, Event, Flags, HEADER_LEN, HeaderRepr, Limits, MessageDecoder, MessageType,
-    Type, Value,
+    Type, Value, error_message,
 };
 use std::collections::HashMap;
 use std::io::{Read, Write};
 use std::net::{Shutdown, TcpStream, ToSocketAddrs};
-use std::sync::atomic::{AtomicU32, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError, SyncSender};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 use std::thread::JoinHandle;
@@ -109,6 +109,8 @@ pub struct Connection {
     shared: Arc<Mutex<Shared>>,
     next_id: AtomicU32,
     close: Box<dyn Fn() + Send + Sync>,
+    /// Set when closing, for readers that wake up by timeout (serial ports).
+    stop: Arc<AtomicBool>,
     reader: Option<JoinHandle<()>>,
 }
 
@@ -142,8 +144,25 @@ impl Connection {
         ))
     }
 
+    /// Opens a serial device (a pty of the simulator, or a real serial line) as raw 8N1 at
+    /// `baud`, exclusively.
+    pub fn serial(path: &str, baud: u32) -> Result<Connection, serialport::Error> {
+        let port = serialport::new(path, baud)
+            .timeout(Duration::from_millis(100))
+            .open_native()?;
+        let reader = port.try_clone_native()?;
+        Ok(Connection::over(
+            format!("serial:{path}"),
+            Box::new(reader),
+            Box::new(port),
+            Box::new(|| {}),
+        ))
+    }
+
     /// A connection over any byte stream (a pty, a pipe): `reader` and `writer` are its two
-    /// halves and `close` makes the reader return (end of stream).
+    /// halves and `close` makes the reader return (end of stream). A reader that times out
+    /// instead of blocking (a serial port) is fine: the reader thread checks for closing at
+    /// each timeout.
     pub fn over(
         endpoint: String,
         reader: Box<dyn Read + Send>,
@@ -155,9 +174,11 @@ impl Connection {
             closed: None,
         }));
         let thread_shared = Arc::clone(&shared);
+        let stop = Arc::new(AtomicBool::new(false));
+        let thread_stop = Arc::clone(&stop);
         let reader = std::thread::Builder::new()
             .name("qi-reader".into())
-            .spawn(move || read_loop(reader, &thread_shared))
+            .spawn(move || read_loop(reader, &thread_shared, &thread_stop))
             .ok();
         if reader.is_none() {
             lock(&shared).closed = Some("could not start the reader thread".into());
@@ -168,6 +189,7 @@ impl Connection {
             shared,
             next_id: AtomicU32::new(1),
             close,
+            stop,
             reader,
         }
     }
@@ -227,7 +249,7 @@ impl Connection {
             Ok(Answer::Reply(payload)) => Ok(payload),
             Ok(Answer::Error(payload)) => Err(CallError::Remote {
                 what: what.to_owned(),
-                message: error_text(&payload),
+                message: error_message(&payload),
             }),
             Ok(Answer::Canceled) => Err(CallError::Canceled {
                 what: what.to_owned(),
@@ -275,6 +297,7 @@ impl Connection {
 
 impl Drop for Connection {
     fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
         (self.close)();
         if let Some(reader) = self.reader.take() {
             let _ = reader.join();
@@ -282,46 +305,53 @@ impl Drop for Connection {
     }
 }
 
-/// The text of an Error payload: a dynamic value holding a string.
-pub fn error_text(payload: &[u8]) -> String {
-    match Value::decode(&Type::Dynamic, payload, &Limits::default()) {
-        Ok(v) => v
-            .as_str()
-            .map(str::to_owned)
-            .unwrap_or_else(|| format!("(error of type {})", v.signature())),
-        Err(e) => format!("(undecodable error: {e})"),
-    }
-}
-
-fn read_loop(mut reader: Box<dyn Read + Send>, shared: &Mutex<Shared>) {
+/// Reads qi messages from `reader` until it ends, fails, or `stop` is set (checked when a
+/// read times out, as a serial port's do), handing each to `on_message`. Returns why it
+/// ended. The one read loop of the robot client and of the simulator's fake NAO.
+pub fn read_messages(
+    reader: &mut dyn Read,
+    stop: &AtomicBool,
+    mut on_message: impl FnMut(HeaderRepr, &[u8]),
+) -> String {
     let mut decoder = MessageDecoder::new(DEFAULT_MAX_PAYLOAD);
     let mut buf = vec![0u8; 64 * 1024];
-    let reason = loop {
+    loop {
         let n = match reader.read(&mut buf) {
-            Ok(0) => break "the robot closed the connection".to_owned(),
+            Ok(0) => return "the peer closed the connection".to_owned(),
             Ok(n) => n,
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
-            Err(e) => break format!("read failed: {e}"),
+            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {
+                if stop.load(Ordering::SeqCst) {
+                    return "closed".to_owned();
+                }
+                continue;
+            }
+            Err(e) => return format!("read failed: {e}"),
         };
         decoder.push(&buf[..n]);
         while let Some(event) = decoder.next_event() {
-            let Event::Message {
+            if let Event::Message {
                 header, payload, ..
             } = event
-            else {
-                continue;
-            };
-            let answer = match header.kind {
-                MessageType::Reply => Answer::Reply(payload.to_vec()),
-                MessageType::Error => Answer::Error(payload.to_vec()),
-                MessageType::Canceled => Answer::Canceled,
-                _ => continue,
-            };
-            if let Some(tx) = lock(shared).pending.remove(&header.id) {
-                let _ = tx.try_send(answer);
+            {
+                on_message(header, payload);
             }
         }
-    };
+    }
+}
+
+fn read_loop(mut reader: Box<dyn Read + Send>, shared: &Mutex<Shared>, stop: &AtomicBool) {
+    let reason = read_messages(&mut reader, stop, |header, payload| {
+        let answer = match header.kind {
+            MessageType::Reply => Answer::Reply(payload.to_vec()),
+            MessageType::Error => Answer::Error(payload.to_vec()),
+            MessageType::Canceled => Answer::Canceled,
+            _ => return,
+        };
+        if let Some(tx) = lock(shared).pending.remove(&header.id) {
+            let _ = tx.try_send(answer);
+        }
+    });
     let mut s = lock(shared);
     for (_, tx) in s.pending.drain() {
         let _ = tx.try_send(Answer::Gone(reason.clone()));

@@ -20,6 +20,18 @@ pub use header::{Flags, Header, HeaderRepr, MessageType};
 pub use signature::Type;
 pub use value::{Limits, Value};
 
+/// The text an Error message carries: its payload is a dynamic value holding a string. A
+/// payload that is not one is described instead, so an error is never lost for its form.
+pub fn error_message(payload: &[u8]) -> String {
+    match Value::decode(&Type::Dynamic, payload, &Limits::default()) {
+        Ok(v) => v
+            .as_str()
+            .map(str::to_owned)
+            .unwrap_or_else(|| format!("(error value of type {}: {v})", v.signature())),
+        Err(e) => format!("(undecodable error payload: {e})"),
+    }
+}
+
 /// The first four bytes of every message.
 pub const MAGIC: [u8; 4] = [0x42, 0xde, 0xad, 0x42];
 
