@@ -7,6 +7,7 @@ pub mod adaptation;
 pub mod decode;
 pub mod detect;
 pub mod fit_tool;
+pub mod monitor_tool;
 pub mod pipeline;
 pub mod plots;
 pub mod robot_tool;

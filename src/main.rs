@@ -5,6 +5,7 @@ use contingency::adaptation::fit::Family;
 use contingency::decode::{self, DecodeError, Format};
 use contingency::detect::{self, DetectError, DetectOptions};
 use contingency::fit_tool::{self, FitRequest, FitToolError, Source};
+use contingency::monitor_tool::{self, MonitorError};
 use contingency::pipeline::DetectorConfig;
 use contingency::robot_tool::{self, RobotCheckError};
 use contingency::sim_tool::{self, SimError, SimRequest};
@@ -91,6 +92,26 @@ enum Command {
         json: bool,
         #[command(flatten)]
         request: TrainRequest,
+    },
+    /// Stream from an IMU access point and show what arrives.
+    ///
+    /// Handshakes (identify, list sensors, configure 128 Hz with every paired sensor, start),
+    /// then prints every second, per sensor, the sample rate measured on the sensors' own
+    /// timestamps, frames, gaps (records missing by the counter), the last counter and
+    /// acceleration, and the corrupt-candidate, skipped-byte and reconnect counts. A device
+    /// that vanishes is reopened with back-off until it returns.
+    Monitor {
+        /// The access point: serial:PATH[:BAUD] (`hw-sim devices` makes DIR/imu0), tcp://…,
+        /// or file:CAPTURE.
+        #[arg(long)]
+        imu: String,
+        /// How long to stream, seconds of wall time.
+        #[arg(long, default_value_t = 10.0)]
+        seconds: f64,
+        /// Print only a final summary `{"sensors":[{"id":..,"rate_hz":..,"frames":..,
+        /// "gaps":..}],"corrupt":..,"reconnects":..}`.
+        #[arg(long)]
+        json: bool,
     },
     /// Talk to a NAO robot.
     #[command(subcommand)]
@@ -235,6 +256,22 @@ fn main() -> ExitCode {
             exit(result, |e| match e {
                 TrainError::Output(e) => Some(e),
                 _ => None,
+            })
+        }
+        Command::Monitor { imu, seconds, json } => {
+            let address = match imu.parse() {
+                Ok(a) => a,
+                Err(e) => {
+                    return exit::<(), contingency_drivers::transport::AddressError>(Err(e), |_| {
+                        None
+                    });
+                }
+            };
+            let mut stdout = io::stdout().lock();
+            let result = monitor_tool::run(address, seconds, json, &mut stdout).map(drop);
+            exit(result, |e| match e {
+                MonitorError::Output(e) => Some(e),
+                MonitorError::Start(_) => None,
             })
         }
         Command::Robot(RobotCommand::Check { robot, dry_run }) => {

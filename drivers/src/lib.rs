@@ -11,8 +11,13 @@
 //!   against the joint limits the robot reported.
 //! - [`supervisor`]: the robot kept connected: reconnects with back-off and prepares again.
 //!
-//! The IMU access-point driver and the serial transports arrive with the devices work.
+//! - [`transport`]: `serial:PATH[:BAUD]`, `tcp://HOST:PORT` and `file:PATH` addresses, one code
+//!   path for hardware and simulation.
+//! - [`imu_ap`]: the IMU access-point driver: handshake, a reader thread, per-sensor counts,
+//!   reopening a vanished device.
 
+pub mod imu_ap;
 pub mod nao;
 pub mod qi;
 pub mod supervisor;
+pub mod transport;

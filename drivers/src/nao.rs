@@ -7,11 +7,13 @@
 
 use crate::qi::connection::{CallError, Connection, Target};
 use crate::qi::session::{self, Credentials, Service, SessionError};
+use crate::transport::{Address, AddressError};
 use contingency_protocol::qi::{Type, Value};
 use std::time::{Duration, Instant};
 
 /// One joint's path in a kick: angles (rad) reached at times (s from the kick's start).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct JointPath {
     /// NAOqi joint name, e.g. `RKneePitch`.
     pub joint: String,
@@ -21,8 +23,10 @@ pub struct JointPath {
     pub times: Vec<f32>,
 }
 
-/// The reward kick: one knee-flexion kick of the right leg by default.
-#[derive(Debug, Clone, PartialEq)]
+/// The reward kick: one knee-flexion kick of the right leg by default. In a configuration
+/// file (TOML): `[[kick.joints]]` tables with `joint`, `angles` and `times`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct KickTrajectory {
     /// The joints it moves.
     pub joints: Vec<JointPath>,
@@ -192,28 +196,22 @@ impl Nao {
             endpoint: address.to_owned(),
             reason,
         };
-        let connection = if let Some(host_port) = address.strip_prefix("tcp://") {
-            Connection::tcp(host_port, timeouts.connect).map_err(|e| failed(e.to_string()))?
-        } else if let Some(rest) = address.strip_prefix("serial:") {
-            let (path, baud) = match rest.rsplit_once(':') {
-                Some((path, baud))
-                    if !baud.is_empty() && baud.bytes().all(|b| b.is_ascii_digit()) =>
-                {
-                    (
-                        path,
-                        baud.parse()
-                            .map_err(|_| failed(format!("baud {baud:?} is not a number")))?,
-                    )
-                }
-                _ => (rest, 115_200),
-            };
-            Connection::serial(path, baud).map_err(|e| failed(e.to_string()))?
-        } else {
-            return Err(failed(
-                "the address must be tcp://HOST:PORT or serial:PATH[:BAUD]".into(),
-            ));
-        };
-        Nao::over(connection, timeouts)
+        let parsed: Address = address
+            .parse()
+            .map_err(|e: AddressError| failed(e.to_string()))?;
+        if matches!(parsed, Address::File(_)) {
+            return Err(failed("a robot cannot be a file".into()));
+        }
+        let link = parsed
+            .open(timeouts.connect)
+            .map_err(|e| failed(e.to_string()))?;
+        let writer = link
+            .writer
+            .ok_or_else(|| failed("the link cannot be written".into()))?;
+        Nao::over(
+            Connection::over(address.to_owned(), link.reader, writer, link.close),
+            timeouts,
+        )
     }
 
     /// Sets a session up on an open connection (TCP, or a pty for the simulator).

@@ -45,6 +45,18 @@ impl AccessPoint {
     /// An access point with sensors `ids` at `rate`, whose sync clock reads `t0_us` at start;
     /// orientations and noise come from `seed`.
     pub fn new(ids: &[u16], rate: OutputRate, t0_us: u64, seed: u64) -> AccessPoint {
+        AccessPoint::resumed(ids, rate, t0_us, seed, 0)
+    }
+
+    /// The same access point `first_tick` record ticks after its start: clock and record
+    /// counters go on from there (a device that stayed powered while its link was away).
+    pub fn resumed(
+        ids: &[u16],
+        rate: OutputRate,
+        t0_us: u64,
+        seed: u64,
+        first_tick: u64,
+    ) -> AccessPoint {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let sensors = ids
             .iter()
@@ -61,8 +73,8 @@ impl AccessPoint {
             sensors,
             rate,
             t0_us,
-            tick: 0,
-            next_status_us: t0_us,
+            tick: first_tick,
+            next_status_us: t0_us + first_tick * 1_000_000 / u64::from(rate.hz()),
             rng,
             accel_noise: Normal::new(0.0, ACCEL_NOISE_SD).expect("valid sd"),
             gyro_noise: Normal::new(0.0, GYRO_NOISE_SD).expect("valid sd"),
@@ -112,10 +124,15 @@ impl AccessPoint {
         }
     }
 
+    /// The sync time of the next record tick, µs.
+    pub fn next_time_us(&self) -> u64 {
+        self.t0_us + self.tick * 1_000_000 / u64::from(self.rate.hz())
+    }
+
     /// Appends the frames of the next record tick (a status frame first when a second of
     /// sync time has passed) and returns the tick's sync time.
     pub fn next_tick(&mut self, out: &mut Vec<u8>) -> u64 {
-        let t = self.t0_us + self.tick * 1_000_000 / u64::from(self.rate.hz());
+        let t = self.next_time_us();
         if t >= self.next_status_us {
             emit(
                 out,

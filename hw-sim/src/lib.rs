@@ -7,5 +7,7 @@
 //! All randomness comes from seeded ChaCha8 streams, so the same seed gives the same bytes.
 
 pub mod access_point;
+pub mod ap_device;
+pub mod devices;
 pub mod faults;
 pub mod nao;

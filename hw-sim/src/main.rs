@@ -44,6 +44,32 @@ enum Command {
         #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
         corrupt: f64,
     },
+    /// Run the simulator's devices on pseudo-terminals: DIR/imu0, a fake IMU access point,
+    /// and DIR/nao0, the fake NAO, opened by the program like real serial devices.
+    ///
+    /// The access point answers the host's handshake (identify, list sensors, configure,
+    /// time sync, start, stop) and streams sample frames of the configured sensors at the
+    /// configured rate, paced in real time × `--speed`, with a status frame every second.
+    /// Sensors lie still (gravity in a seeded orientation and noise). Prints the two paths,
+    /// then runs until stopped.
+    Devices {
+        /// Directory for the `imu0` and `nao0` links (created owner-only if missing).
+        #[arg(long)]
+        dir: PathBuf,
+        /// Paired sensors, 1 to 32 (ids 1201, 1202, ...).
+        #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u16).range(1..=32))]
+        sensors: u16,
+        /// Simulated time runs this many times faster than real time (sensor pacing and the
+        /// robot's motion time).
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Seed of orientations, noise and faults.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Probability that a byte the access point sends is flipped, 0 to 1.
+        #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
+        corrupt: f64,
+    },
     /// Run a fake NAO that speaks qi messaging, as a real robot does on TCP 9559.
     ///
     /// It serves the ServiceDirectory a libqi client asks for on connect and an ALMotion with
@@ -101,6 +127,52 @@ fn main() -> ExitCode {
             corrupt,
         } => capture(&out, sensors, rate, seconds, seed, corrupt),
         Command::Robot { listen, speed } => robot(&listen, speed),
+        Command::Devices {
+            dir,
+            sensors,
+            speed,
+            seed,
+            corrupt,
+        } => devices(&dir, sensors, speed, seed, corrupt),
+    }
+}
+
+/// `hw-sim devices`: the fake access point and the fake NAO on ptys until stopped.
+fn devices(dir: &Path, sensors: u16, speed: f64, seed: u64, corrupt: f64) -> ExitCode {
+    let mut builder = std::fs::DirBuilder::new();
+    builder.recursive(true);
+    std::os::unix::fs::DirBuilderExt::mode(&mut builder, 0o700);
+    if let Err(e) = builder.create(dir) {
+        eprintln!("error: cannot create {}: {e}", dir.display());
+        return ExitCode::from(2);
+    }
+    if !(speed.is_finite() && speed > 0.0) {
+        eprintln!("error: --speed must be a positive number, got {speed}");
+        return ExitCode::from(2);
+    }
+    let setup = hw_sim::devices::ImuSetup {
+        sensors: (0..sensors).map(|i| 1201 + i).collect(),
+        speed,
+        seed,
+        corrupt,
+    };
+    let imu_path = dir.join("imu0");
+    let nao_path = dir.join("nao0");
+    let _imu = match hw_sim::devices::ImuDevice::start(&imu_path, setup) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("error: cannot create the access point's pty: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if let Err(e) = hw_sim::devices::nao_on_pty(&nao_path, speed) {
+        eprintln!("error: cannot create the robot's pty: {e}");
+        return ExitCode::from(2);
+    }
+    hw_sim::devices::report(&format!("imu0 {}", imu_path.display()));
+    hw_sim::devices::report(&format!("nao0 {}", nao_path.display()));
+    loop {
+        std::thread::park();
     }
 }
 

@@ -11,7 +11,6 @@ use contingency_protocol::qi::{
 };
 use std::collections::HashMap;
 use std::io::{Read, Write};
-use std::net::{Shutdown, TcpStream, ToSocketAddrs};
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::mpsc::{self, RecvTimeoutError, SyncSender};
 use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
@@ -123,42 +122,6 @@ impl std::fmt::Debug for Connection {
 }
 
 impl Connection {
-    /// Connects to `host:port` over TCP with TCP_NODELAY and keepalive, within `timeout`.
-    pub fn tcp(address: &str, timeout: Duration) -> std::io::Result<Connection> {
-        let addr = address
-            .to_socket_addrs()?
-            .next()
-            .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::NotFound, "no address"))?;
-        let stream = TcpStream::connect_timeout(&addr, timeout)?;
-        stream.set_nodelay(true)?;
-        socket2::SockRef::from(&stream).set_keepalive(true)?;
-        let reader = stream.try_clone()?;
-        let closer = stream.try_clone()?;
-        Ok(Connection::over(
-            format!("tcp://{address}"),
-            Box::new(reader),
-            Box::new(stream),
-            Box::new(move || {
-                let _ = closer.shutdown(Shutdown::Both);
-            }),
-        ))
-    }
-
-    /// Opens a serial device (a pty of the simulator, or a real serial line) as raw 8N1 at
-    /// `baud`, exclusively.
-    pub fn serial(path: &str, baud: u32) -> Result<Connection, serialport::Error> {
-        let port = serialport::new(path, baud)
-            .timeout(Duration::from_millis(100))
-            .open_native()?;
-        let reader = port.try_clone_native()?;
-        Ok(Connection::over(
-            format!("serial:{path}"),
-            Box::new(reader),
-            Box::new(port),
-            Box::new(|| {}),
-        ))
-    }
-
     /// A connection over any byte stream (a pty, a pipe): `reader` and `writer` are its two
     /// halves and `close` makes the reader return (end of stream). A reader that times out
     /// instead of blocking (a serial port) is fine: the reader thread checks for closing at

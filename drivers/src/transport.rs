@@ -1,0 +1,187 @@
+//! Transports named by address strings, one code path for hardware and simulation:
+//! `serial:PATH[:BAUD]` (a USB serial port or the simulator's pty: raw 8N1, exclusive),
+//! `tcp://HOST:PORT`, and `file:PATH` (a recorded capture, read only).
+
+use std::io::{self, Read, Write};
+use std::net::{Shutdown, TcpStream, ToSocketAddrs};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// The baud rate of a serial address that names none.
+pub const DEFAULT_BAUD: u32 = 115_200;
+
+/// How long a serial read waits before it returns `TimedOut` (so readers can check for
+/// closing and for silence).
+pub const SERIAL_READ_TIMEOUT: Duration = Duration::from_millis(50);
+
+/// A parsed address.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Address {
+    /// A serial device.
+    Serial {
+        /// Its path.
+        path: String,
+        /// Baud rate.
+        baud: u32,
+    },
+    /// A TCP endpoint, `HOST:PORT`.
+    Tcp(String),
+    /// A capture file.
+    File(PathBuf),
+}
+
+impl std::fmt::Display for Address {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Address::Serial { path, baud } => write!(f, "serial:{path}:{baud}"),
+            Address::Tcp(hp) => write!(f, "tcp://{hp}"),
+            Address::File(p) => write!(f, "file:{}", p.display()),
+        }
+    }
+}
+
+/// An address that is not one.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "{address:?} is not an address: use serial:PATH[:BAUD], tcp://HOST:PORT or file:PATH ({why})"
+)]
+pub struct AddressError {
+    /// What was given.
+    pub address: String,
+    /// What is wrong with it.
+    pub why: &'static str,
+}
+
+impl std::str::FromStr for Address {
+    type Err = AddressError;
+
+    fn from_str(text: &str) -> Result<Address, AddressError> {
+        let bad = |why| AddressError {
+            address: text.to_owned(),
+            why,
+        };
+        if let Some(rest) = text.strip_prefix("serial:") {
+            let (path, baud) = match rest.rsplit_once(':') {
+                Some((path, baud))
+                    if !baud.is_empty() && baud.bytes().all(|b| b.is_ascii_digit()) =>
+                {
+                    (path, baud.parse().map_err(|_| bad("baud out of range"))?)
+                }
+                _ => (rest, DEFAULT_BAUD),
+            };
+            if path.is_empty() {
+                return Err(bad("no path"));
+            }
+            return Ok(Address::Serial {
+                path: path.to_owned(),
+                baud,
+            });
+        }
+        if let Some(hp) = text.strip_prefix("tcp://") {
+            if !hp.contains(':') {
+                return Err(bad("no port"));
+            }
+            return Ok(Address::Tcp(hp.to_owned()));
+        }
+        if let Some(path) = text.strip_prefix("file:") {
+            if path.is_empty() {
+                return Err(bad("no path"));
+            }
+            return Ok(Address::File(PathBuf::from(path)));
+        }
+        Err(bad("unknown scheme"))
+    }
+}
+
+/// An open link: its two halves and a way to make a blocked read return.
+pub struct Link {
+    /// Reading half.
+    pub reader: Box<dyn Read + Send>,
+    /// Writing half (none for a capture file).
+    pub writer: Option<Box<dyn Write + Send>>,
+    /// Ends the link: a blocked TCP read returns; serial reads return at their next timeout.
+    pub close: Box<dyn Fn() + Send + Sync>,
+}
+
+impl std::fmt::Debug for Link {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Link").finish_non_exhaustive()
+    }
+}
+
+impl Address {
+    /// Opens the link; TCP with TCP_NODELAY and keepalive within `connect_timeout`.
+    pub fn open(&self, connect_timeout: Duration) -> io::Result<Link> {
+        match self {
+            Address::Serial { path, baud } => {
+                let port = serialport::new(path, *baud)
+                    .timeout(SERIAL_READ_TIMEOUT)
+                    .open_native()
+                    .map_err(io::Error::from)?;
+                let reader = port.try_clone_native().map_err(io::Error::from)?;
+                Ok(Link {
+                    reader: Box::new(reader),
+                    writer: Some(Box::new(port)),
+                    close: Box::new(|| {}),
+                })
+            }
+            Address::Tcp(hp) => {
+                let addr = hp
+                    .to_socket_addrs()?
+                    .next()
+                    .ok_or_else(|| io::Error::new(io::ErrorKind::NotFound, "no address"))?;
+                let stream = TcpStream::connect_timeout(&addr, connect_timeout)?;
+                stream.set_nodelay(true)?;
+                socket2::SockRef::from(&stream).set_keepalive(true)?;
+                let reader = stream.try_clone()?;
+                let closer = stream.try_clone()?;
+                Ok(Link {
+                    reader: Box::new(reader),
+                    writer: Some(Box::new(stream)),
+                    close: Box::new(move || {
+                        let _ = closer.shutdown(Shutdown::Both);
+                    }),
+                })
+            }
+            Address::File(path) => Ok(Link {
+                reader: Box::new(io::BufReader::new(std::fs::File::open(path)?)),
+                writer: None,
+                close: Box::new(|| {}),
+            }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn addresses_parse_and_bad_ones_say_why() {
+        assert_eq!(
+            "serial:/dev/ttyUSB0:921600".parse(),
+            Ok(Address::Serial {
+                path: "/dev/ttyUSB0".into(),
+                baud: 921_600
+            })
+        );
+        assert_eq!(
+            "serial:/tmp/sim/imu0".parse(),
+            Ok(Address::Serial {
+                path: "/tmp/sim/imu0".into(),
+                baud: DEFAULT_BAUD
+            })
+        );
+        assert_eq!(
+            "tcp://10.0.0.5:9559".parse(),
+            Ok(Address::Tcp("10.0.0.5:9559".into()))
+        );
+        assert_eq!("file:cap.bin".parse(), Ok(Address::File("cap.bin".into())));
+        let err = "COM3".parse::<Address>().unwrap_err().to_string();
+        assert!(
+            err.contains("unknown scheme") && err.contains("serial:PATH[:BAUD]"),
+            "{err}"
+        );
+        assert!("tcp://robot".parse::<Address>().is_err());
+    }
+}

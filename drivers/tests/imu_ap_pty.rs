@@ -1,0 +1,126 @@
+//! The access-point driver against the simulator's fake access point on a real pty, opened
+//! through the same serial code as hardware.
+
+use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent};
+use contingency_drivers::transport::Address;
+use hw_sim::devices::{ImuDevice, ImuSetup};
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+fn device(name: &str, sensors: u16) -> ImuDevice {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    ImuDevice::start(
+        &dir.join("imu0"),
+        ImuSetup {
+            sensors: (0..sensors).map(|i| 1201 + i).collect(),
+            speed: 1.0,
+            seed: 3,
+            corrupt: 0.0,
+        },
+    )
+    .unwrap()
+}
+
+fn address(d: &ImuDevice) -> Address {
+    format!("serial:{}", d.path().display()).parse().unwrap()
+}
+
+#[test]
+fn every_sensor_streams_within_1_percent_of_128_hz_over_5_s() {
+    let dev = device("imu-rate", 4);
+    let (tx, rx) = mpsc::channel();
+    let driver = AccessPointDriver::start(
+        address(&dev),
+        ApConfig::default(),
+        move |s| {
+            let _ = tx.send((s.sensor_id, s.timestamp_us));
+        },
+        |_| {},
+    )
+    .unwrap();
+    std::thread::sleep(Duration::from_secs(6));
+    drop(driver);
+    let mut per: std::collections::BTreeMap<u16, Vec<u64>> = Default::default();
+    for (id, t) in rx.try_iter() {
+        per.entry(id).or_default().push(t);
+    }
+    assert_eq!(per.len(), 4);
+    for (id, ts) in per {
+        // The last 5 s of sensor time: records per second of sensor time, and of wall time
+        // (the device paces in real time).
+        let end = *ts.last().unwrap();
+        let window: Vec<&u64> = ts.iter().filter(|t| **t + 5_000_000 > end).collect();
+        let rate = (window.len() - 1) as f64 / ((end - *window[0]) as f64 / 1e6);
+        assert!(
+            (rate - 128.0).abs() / 128.0 < 0.01,
+            "sensor {id}: {rate} Hz"
+        );
+        assert!(
+            ts.len() as f64 > 128.0 * 5.5,
+            "sensor {id}: {} records in 6 s",
+            ts.len()
+        );
+    }
+}
+
+#[test]
+fn three_unplug_replug_cycles_reconnect_within_a_second_and_report_the_gaps() {
+    let mut dev = device("imu-unplug", 2);
+    let (tx, rx) = mpsc::channel();
+    let driver = AccessPointDriver::start(
+        address(&dev),
+        ApConfig::default(),
+        |_| {},
+        move |e| {
+            let _ = tx.send((Instant::now(), e));
+        },
+    )
+    .unwrap();
+    let streaming = |rx: &mpsc::Receiver<(Instant, ApEvent)>, within: Duration| -> Instant {
+        let deadline = Instant::now() + within;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match rx.recv_timeout(left) {
+                Ok((at, ApEvent::Streaming { .. })) => return at,
+                Ok(_) => continue,
+                Err(_) => panic!("not streaming within {within:?}"),
+            }
+        }
+    };
+    streaming(&rx, Duration::from_secs(3));
+    std::thread::sleep(Duration::from_millis(500));
+    let mut reconnect_ms = Vec::new();
+    for cycle in 0..3 {
+        let before = driver.totals();
+        dev.unplug();
+        std::thread::sleep(Duration::from_millis(700));
+        dev.plug().unwrap();
+        let back = Instant::now();
+        let at = streaming(&rx, Duration::from_secs(3));
+        let took = at.saturating_duration_since(back);
+        assert!(
+            took < Duration::from_secs(1),
+            "cycle {cycle}: reconnected after {took:?}"
+        );
+        reconnect_ms.push(took.as_millis());
+        std::thread::sleep(Duration::from_millis(300));
+        let after = driver.totals();
+        assert_eq!(after.reconnects, before.reconnects + 1, "cycle {cycle}");
+        for (b, a) in before.sensors.iter().zip(&after.sensors) {
+            // About 0.7 s + the time to reconnect at 128 Hz went missing, and is counted.
+            let lost = a.gaps - b.gaps;
+            assert!(
+                (80..=300).contains(&lost),
+                "cycle {cycle}, sensor {}: {lost} records",
+                a.id
+            );
+            assert!(a.frames > b.frames, "streaming again");
+        }
+    }
+    eprintln!(
+        "reconnect after replug: {reconnect_ms:?} ms; totals {:?}",
+        driver.totals()
+    );
+}
