@@ -10,6 +10,7 @@ pub mod fit_tool;
 pub mod monitor_tool;
 pub mod pipeline;
 pub mod plots;
+pub mod ports_tool;
 pub mod robot_tool;
 pub mod sim_tool;
 pub mod train_tool;

@@ -7,6 +7,7 @@ use contingency::detect::{self, DetectError, DetectOptions};
 use contingency::fit_tool::{self, FitRequest, FitToolError, Source};
 use contingency::monitor_tool::{self, MonitorError};
 use contingency::pipeline::DetectorConfig;
+use contingency::ports_tool;
 use contingency::robot_tool::{self, RobotCheckError};
 use contingency::sim_tool::{self, SimError, SimRequest};
 use contingency::train_tool::{self, TrainError, TrainRequest};
@@ -92,6 +93,12 @@ enum Command {
         json: bool,
         #[command(flatten)]
         request: TrainRequest,
+    },
+    /// List the serial ports, with USB vendor and product ids where the system gives them.
+    Ports {
+        /// Print one JSON array of `{"path","kind","vid","pid","description"}`.
+        #[arg(long)]
+        json: bool,
     },
     /// Stream from an IMU access point and show what arrives.
     ///
@@ -258,13 +265,19 @@ fn main() -> ExitCode {
                 _ => None,
             })
         }
+        Command::Ports { json } => {
+            let mut stdout = io::stdout().lock();
+            let result = ports_tool::run(json, &mut stdout);
+            exit(result, |e| Some(e))
+        }
         Command::Monitor { imu, seconds, json } => {
             let address = match imu.parse() {
                 Ok(a) => a,
                 Err(e) => {
-                    return exit::<(), contingency_drivers::transport::AddressError>(Err(e), |_| {
-                        None
-                    });
+                    return exit::<(), contingency_drivers::transport::AddressError>(
+                        Err(e),
+                        |_| None,
+                    );
                 }
             };
             let mut stdout = io::stdout().lock();

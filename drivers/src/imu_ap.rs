@@ -7,6 +7,7 @@
 //!
 //! The reader's counters are atomics, so the sample path takes no lock.
 
+use crate::capture::CaptureWriter;
 use crate::transport::{Address, Link};
 use contingency_protocol::imu::{
     ConfigureRepr, Decoder, Event, IdentityRepr, Kind, List, MAX_FRAME_LEN, OutputRate, ReplyCode,
@@ -38,6 +39,8 @@ pub struct ApConfig {
     pub answer_timeout: Duration,
     /// How often a command is sent before the handshake gives up.
     pub attempts: u32,
+    /// Record every byte read, with its arrival time, into this pcapng capture.
+    pub capture: Option<std::path::PathBuf>,
 }
 
 impl Default for ApConfig {
@@ -48,6 +51,7 @@ impl Default for ApConfig {
             silence: Duration::from_secs(1),
             answer_timeout: Duration::from_millis(300),
             attempts: 3,
+            capture: None,
         }
     }
 }
@@ -296,8 +300,20 @@ fn run(
 ) {
     let mut backoff = FIRST_BACKOFF;
     let mut reopened = false;
+    let mut capture = match &config.capture {
+        Some(path) => match CaptureWriter::create(path, &address.to_string()) {
+            Ok(w) => Some(w),
+            Err(e) => {
+                on_event(ApEvent::Lost {
+                    reason: format!("cannot create capture {}: {e}", path.display()),
+                });
+                return;
+            }
+        },
+        None => None,
+    };
     while !stop.load(Ordering::SeqCst) {
-        match handshake(address, config) {
+        match handshake(address, config, &mut capture) {
             Ok((link, identity, sensors)) => {
                 if reopened {
                     counters.reconnects.fetch_add(1, Ordering::Relaxed);
@@ -308,7 +324,7 @@ fn run(
                     reopened,
                 });
                 backoff = FIRST_BACKOFF;
-                let reason = stream(link, config, counters, stop, on_sample);
+                let reason = stream(link, config, counters, stop, on_sample, &mut capture);
                 if stop.load(Ordering::SeqCst) {
                     return;
                 }
@@ -337,7 +353,24 @@ fn stream(
     counters: &Counters,
     stop: &AtomicBool,
     on_sample: &mut dyn FnMut(&SampleRepr),
+    capture: &mut Option<CaptureWriter>,
 ) -> String {
+    let reason = stream_until_lost(&mut link, config, counters, stop, on_sample, capture);
+    if let Some(c) = capture.as_mut() {
+        let _ = c.flush();
+    }
+    reason
+}
+
+fn stream_until_lost(
+    link: &mut Link,
+    config: &ApConfig,
+    counters: &Counters,
+    stop: &AtomicBool,
+    on_sample: &mut dyn FnMut(&SampleRepr),
+    capture: &mut Option<CaptureWriter>,
+) -> String {
+    let mut last_flush = Instant::now();
     let mut decoder = Decoder::new();
     let mut buf = [0u8; 4096];
     let mut last_sample = Instant::now();
@@ -370,6 +403,15 @@ fn stream(
             }
             Err(e) => return format!("read failed: {e}"),
         };
+        if let Some(c) = capture.as_mut() {
+            // A capture that cannot be written must not stop the session: it is dropped.
+            if c.write(std::time::SystemTime::now(), &buf[..n]).is_err() {
+                *capture = None;
+            } else if last_flush.elapsed() > Duration::from_secs(1) {
+                let _ = c.flush();
+                last_flush = Instant::now();
+            }
+        }
         let mut got_sample = false;
         decoder.feed(&buf[..n], |event| {
             if let Event::Frame {
@@ -406,6 +448,7 @@ fn frame(repr: &Repr<'_>) -> Vec<u8> {
 fn handshake(
     address: &Address,
     config: &ApConfig,
+    capture: &mut Option<CaptureWriter>,
 ) -> Result<(Link, IdentityRepr, Vec<u16>), HandshakeError> {
     let name = address.to_string();
     let mut link = address
@@ -457,6 +500,9 @@ fn handshake(
                             });
                         }
                     };
+                    if let Some(c) = capture.as_mut() {
+                        let _ = c.write(std::time::SystemTime::now(), &buf[..n]);
+                    }
                     let mut answer = None;
                     decoder.feed(&buf[..n], |event| {
                         if let Event::Frame { repr, .. } = event {

@@ -16,6 +16,7 @@
 //! - [`imu_ap`]: the IMU access-point driver: handshake, a reader thread, per-sensor counts,
 //!   reopening a vanished device.
 
+pub mod capture;
 pub mod imu_ap;
 pub mod nao;
 pub mod qi;

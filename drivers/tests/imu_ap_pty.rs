@@ -124,3 +124,45 @@ fn three_unplug_replug_cycles_reconnect_within_a_second_and_report_the_gaps() {
         driver.totals()
     );
 }
+
+#[test]
+fn a_recorded_capture_replayed_into_a_pty_yields_the_live_runs_samples() {
+    use hw_sim::devices::ReplayDevice;
+    let dev = device("imu-live", 2);
+    let capture = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("imu-live.pcapng");
+    let run = |address: Address, capture: Option<PathBuf>, seconds: f64| {
+        let (tx, rx) = mpsc::channel();
+        let config = ApConfig {
+            capture,
+            ..ApConfig::default()
+        };
+        let driver = AccessPointDriver::start(
+            address,
+            config,
+            move |s| {
+                let _ = tx.send(*s);
+            },
+            |_| {},
+        )
+        .unwrap();
+        std::thread::sleep(Duration::from_secs_f64(seconds));
+        drop(driver);
+        rx.try_iter().collect::<Vec<_>>()
+    };
+    let live = run(address(&dev), Some(capture.clone()), 1.5);
+    drop(dev);
+    assert!(live.len() > 300, "{} samples", live.len());
+    // The capture decodes to the same samples.
+    let chunks = contingency_drivers::capture::read_capture(&capture).unwrap();
+    assert!(chunks.iter().all(|c| c.arrival.is_some()));
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("imu-replay");
+    std::fs::create_dir_all(&dir).unwrap();
+    let replay = ReplayDevice::start(&dir.join("imu0"), &capture, 4.0).unwrap();
+    let address: Address = format!("serial:{}", replay.path().display())
+        .parse()
+        .unwrap();
+    let replayed = run(address, None, 1.5);
+    assert!(replay.finished());
+    assert_eq!(replayed.len(), live.len());
+    assert!(replayed == live, "the replay differs from the live run");
+}

@@ -10,9 +10,11 @@
 //! [`ImuDevice::unplug`] and [`ImuDevice::plug`] close the pty and bring a new one back at
 //! the same path.
 
-use crate::ap_device::ApDevice;
+use crate::ap_device::{ApDevice, ApMode};
 use crate::faults::ByteCorruptor;
 use crate::nao::{Robot, SharedRobot, serve_stream};
+use contingency_drivers::capture::{Chunk, read_capture};
+use contingency_protocol::imu::{Decoder, Event, Repr};
 use serialport::{SerialPort, TTYPort};
 use std::io::{self, Read, Write};
 use std::path::{Path, PathBuf};
@@ -213,4 +215,149 @@ pub fn report(line: &str) {
     let mut out = io::stdout().lock();
     let _ = writeln!(out, "{line}");
     let _ = out.flush();
+}
+
+/// A recorded capture played into a pty as a fake access point: the host's handshake is
+/// answered (for the capture's sensors), and once the host starts streaming the capture's
+/// bytes from its first sample frame on are written with their recorded pacing divided by
+/// `speed` (a raw capture, which has no times, as fast as the pty takes it).
+#[derive(Debug)]
+pub struct ReplayDevice {
+    path: PathBuf,
+    done: Arc<AtomicBool>,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+/// The capture's chunks from its first sample frame on, and the sensors in it.
+fn replay_part(chunks: &[Chunk]) -> (Vec<Chunk>, Vec<u16>) {
+    let mut decoder = Decoder::new();
+    let mut sensors = Vec::new();
+    let mut first_sample: Option<u64> = None;
+    for chunk in chunks {
+        decoder.feed(&chunk.bytes, |event| {
+            if let Event::Frame {
+                offset,
+                repr: Repr::Sample(s),
+            } = event
+            {
+                first_sample.get_or_insert(offset);
+                if !sensors.contains(&s.sensor_id) {
+                    sensors.push(s.sensor_id);
+                }
+            }
+        });
+    }
+    let Some(start) = first_sample else {
+        return (Vec::new(), sensors);
+    };
+    let mut at = 0u64;
+    let mut out = Vec::new();
+    for chunk in chunks {
+        let end = at + chunk.bytes.len() as u64;
+        if end > start {
+            let from = start.saturating_sub(at) as usize;
+            out.push(Chunk {
+                arrival: chunk.arrival,
+                bytes: chunk.bytes[from..].to_vec(),
+            });
+        }
+        at = end;
+    }
+    (out, sensors)
+}
+
+impl ReplayDevice {
+    /// Links `path` to a new pty and serves the capture at `capture` on it.
+    pub fn start(path: &Path, capture: &Path, speed: f64) -> io::Result<ReplayDevice> {
+        let chunks = read_capture(capture)?;
+        let (play, sensors) = replay_part(&chunks);
+        if sensors.is_empty() {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidData,
+                format!("{} holds no sample frame", capture.display()),
+            ));
+        }
+        let (master, slave_path) = pty()?;
+        symlink(&slave_path, path)?;
+        let done = Arc::new(AtomicBool::new(false));
+        let stop = Arc::new(AtomicBool::new(false));
+        let (d, s) = (Arc::clone(&done), Arc::clone(&stop));
+        let speed = if speed > 0.0 { speed } else { 1.0 };
+        let thread = std::thread::Builder::new()
+            .name("replay-imu-ap".into())
+            .spawn(move || replay(master, &sensors, &play, speed, &d, &s))?;
+        Ok(ReplayDevice {
+            path: path.to_owned(),
+            done,
+            stop,
+            thread: Some(thread),
+        })
+    }
+
+    /// Whether the whole capture has been played.
+    pub fn finished(&self) -> bool {
+        self.done.load(Ordering::SeqCst)
+    }
+
+    /// The link's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for ReplayDevice {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+fn replay(
+    mut master: TTYPort,
+    sensors: &[u16],
+    play: &[Chunk],
+    speed: f64,
+    done: &AtomicBool,
+    stop: &AtomicBool,
+) {
+    let _ = master.set_timeout(Duration::from_millis(2));
+    let mut ap = ApDevice::new(sensors, POWER_ON_US, 0);
+    let mut buf = [0u8; 4096];
+    let mut started: Option<Instant> = None;
+    let mut next = 0;
+    let first = play.first().and_then(|c| c.arrival);
+    while !stop.load(Ordering::SeqCst) {
+        match master.read(&mut buf) {
+            Ok(n) if n > 0 => ap.receive(&buf[..n]),
+            _ => {}
+        }
+        let answers = ap.take_output();
+        if !answers.is_empty() && master.write_all(&answers).is_err() {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        if ap.mode() == ApMode::Streaming && started.is_none() {
+            started = Some(Instant::now());
+        }
+        let Some(t0) = started else { continue };
+        while let Some(chunk) = play.get(next) {
+            let due = match (chunk.arrival, first) {
+                (Some(a), Some(f)) => a.saturating_sub(f).div_f64(speed),
+                _ => Duration::ZERO,
+            };
+            if t0.elapsed() < due {
+                break;
+            }
+            if master.write_all(&chunk.bytes).is_err() {
+                break;
+            }
+            next += 1;
+        }
+        if next == play.len() {
+            done.store(true, Ordering::SeqCst);
+        }
+    }
 }

@@ -70,6 +70,22 @@ enum Command {
         #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
         corrupt: f64,
     },
+    /// Play a recorded IMU capture into DIR/imu0 as a fake access point.
+    ///
+    /// The host's handshake is answered for the capture's sensors; once the host starts
+    /// streaming, the capture's bytes from its first sample frame on are written with their
+    /// recorded pacing (a pcapng capture, as the driver records) divided by `--speed`, or as
+    /// fast as the pty takes them (a raw capture, which has no times). Exits when played.
+    Replay {
+        /// The capture (pcapng or raw bytes).
+        capture: PathBuf,
+        /// Directory for the `imu0` link.
+        #[arg(long)]
+        dir: PathBuf,
+        /// Play this many times faster than recorded.
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+    },
     /// Run a fake NAO that speaks qi messaging, as a real robot does on TCP 9559.
     ///
     /// It serves the ServiceDirectory a libqi client asks for on connect and an ALMotion with
@@ -134,7 +150,36 @@ fn main() -> ExitCode {
             seed,
             corrupt,
         } => devices(&dir, sensors, speed, seed, corrupt),
+        Command::Replay {
+            capture,
+            dir,
+            speed,
+        } => replay(&capture, &dir, speed),
     }
+}
+
+/// `hw-sim replay`: plays a capture into DIR/imu0 until all of it has been played.
+fn replay(capture: &Path, dir: &Path, speed: f64) -> ExitCode {
+    if let Err(e) = std::fs::create_dir_all(dir) {
+        eprintln!("error: cannot create {}: {e}", dir.display());
+        return ExitCode::from(2);
+    }
+    let path = dir.join("imu0");
+    let device = match hw_sim::devices::ReplayDevice::start(&path, capture, speed) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("error: cannot replay {}: {e}", capture.display());
+            return ExitCode::from(2);
+        }
+    };
+    hw_sim::devices::report(&format!("imu0 {}", path.display()));
+    while !device.finished() {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    // Let the host read the last bytes.
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    hw_sim::devices::report("played");
+    ExitCode::SUCCESS
 }
 
 /// `hw-sim devices`: the fake access point and the fake NAO on ptys until stopped.

@@ -1,13 +1,14 @@
 //! `contingency decode imu`: decode an IMU access-point byte capture.
 //!
-//! The capture is read straight into the protocol crate's streaming decoder, the same one the
-//! live reader uses, so what this tool shows is what a session would have seen.
+//! The capture — raw bytes, or the pcapng the access-point driver records — is fed to the
+//! protocol crate's streaming decoder, the same one the live reader uses, so what this tool
+//! shows is what a session would have seen.
 
 use super::{DecodeError, Format};
+use contingency_drivers::capture::read_capture;
 use contingency_protocol::imu::{DecodeStats, Decoder, Event, Kind, Repr, flag_names};
 use serde::Serialize;
-use std::fs::File;
-use std::io::{self, Read, Write};
+use std::io::{self, Write};
 use std::path::Path;
 
 /// Decodes the capture at `path`, writing frames to `out` and one line per corrupt candidate
@@ -22,7 +23,8 @@ pub fn decode_file(
         path: path.to_owned(),
         source,
     };
-    let mut file = File::open(path).map_err(read_error)?;
+    // A pcapng capture (what the driver records) or the raw bytes.
+    let chunks = read_capture(path).map_err(read_error)?;
     let mut decoder = Decoder::new();
     let mut printer = Printer {
         format,
@@ -33,15 +35,8 @@ pub fn decode_file(
     if format == Format::Table {
         printer.header();
     }
-    loop {
-        let n = match file.read(decoder.spare_capacity_mut()) {
-            Ok(0) => break,
-            Ok(n) => n,
-            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
-            Err(e) => return Err(read_error(e)),
-        };
-        decoder.commit(n);
-        decoder.drain(|event| printer.event(event));
+    for chunk in &chunks {
+        decoder.feed(&chunk.bytes, |event| printer.event(event));
         printer.check()?;
     }
     decoder.finish();
