@@ -16,6 +16,7 @@ fn monitor_reports_128_hz_per_sensor() {
             speed: 1.0,
             seed: 1,
             corrupt: 0.0,
+            log_samples: false,
         },
     )
     .unwrap();

@@ -18,6 +18,7 @@ fn device(name: &str, sensors: u16) -> ImuDevice {
             speed: 1.0,
             seed: 3,
             corrupt: 0.0,
+            log_samples: false,
         },
     )
     .unwrap()
@@ -165,4 +166,76 @@ fn a_recorded_capture_replayed_into_a_pty_yields_the_live_runs_samples() {
     assert!(replay.finished());
     assert_eq!(replayed.len(), live.len());
     assert!(replayed == live, "the replay differs from the live run");
+}
+
+#[test]
+fn one_percent_byte_corruption_loses_no_undamaged_frame_and_accepts_no_damaged_one() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("imu-corrupt");
+    std::fs::create_dir_all(&dir).unwrap();
+    let dev = ImuDevice::start(
+        &dir.join("imu0"),
+        ImuSetup {
+            sensors: vec![1201, 1202],
+            speed: 1.0,
+            seed: 11,
+            corrupt: 0.01,
+            log_samples: true,
+        },
+    )
+    .unwrap();
+    let (tx, rx) = mpsc::channel();
+    let driver = AccessPointDriver::start(
+        address(&dev),
+        ApConfig::default(),
+        move |s| {
+            let _ = tx.send(*s);
+        },
+        |_| {},
+    )
+    .unwrap();
+    std::thread::sleep(Duration::from_secs(4));
+    drop(driver);
+    let totals_corrupt_seen = dev.damaged();
+    let sent = dev.sent();
+    drop(dev);
+    let received: Vec<_> = rx.try_iter().collect();
+    assert!(received.len() > 500, "{} samples", received.len());
+    let key = |s: &contingency_protocol::imu::SampleRepr| (s.sensor_id, s.counter);
+    let truth: std::collections::HashMap<_, _> =
+        sent.iter().map(|s| (key(&s.sample), *s)).collect();
+    // Every accepted sample is a sample the device sent, undamaged, exactly.
+    for r in &received {
+        let sent = truth.get(&key(r)).expect("a sample the device never sent");
+        assert!(!sent.damaged, "a damaged frame was accepted: {r:?}");
+        assert_eq!(&sent.sample, r);
+    }
+    // Every undamaged frame sent while the driver read is received (the first and last
+    // counters received bound that window).
+    let got: std::collections::HashSet<_> = received.iter().map(key).collect();
+    for id in [1201u16, 1202] {
+        let counters: Vec<u32> = received
+            .iter()
+            .filter(|s| s.sensor_id == id)
+            .map(|s| s.counter)
+            .collect();
+        let (lo, hi) = (
+            *counters.iter().min().unwrap(),
+            *counters.iter().max().unwrap(),
+        );
+        let window: Vec<&hw_sim::devices::SentSample> = sent
+            .iter()
+            .filter(|s| s.sample.sensor_id == id && (lo..=hi).contains(&s.sample.counter))
+            .collect();
+        let damaged = window.iter().filter(|s| s.damaged).count();
+        let lost_clean = window
+            .iter()
+            .filter(|s| !s.damaged && !got.contains(&key(&s.sample)))
+            .count();
+        assert_eq!(lost_clean, 0, "sensor {id}: undamaged frames lost");
+        assert!(
+            damaged > 10,
+            "sensor {id}: only {damaged} damaged frames in the window"
+        );
+    }
+    assert!(totals_corrupt_seen > 100);
 }

@@ -37,6 +37,19 @@ pub struct ImuSetup {
     pub seed: u64,
     /// Per-byte probability of a flipped byte in what the device sends.
     pub corrupt: f64,
+    /// Keep a log of every sample frame sent, clean, with whether the link damaged it (see
+    /// [`ImuDevice::sent`]); for tests that check what a host accepted against the truth.
+    pub log_samples: bool,
+}
+
+/// A sample frame the device sent: the clean sample, and whether the fault injection damaged
+/// any of the frame's bytes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SentSample {
+    /// The sample as built.
+    pub sample: contingency_protocol::imu::SampleRepr,
+    /// Whether any byte of its frame was flipped on the way.
+    pub damaged: bool,
 }
 
 /// A new pty pair: its master side and the path of its slave side.
@@ -65,6 +78,7 @@ pub struct ImuDevice {
     powered: Instant,
     running: Option<(Arc<AtomicBool>, JoinHandle<()>)>,
     corruptor: Arc<Mutex<ByteCorruptor>>,
+    sent: Arc<Mutex<Vec<SentSample>>>,
 }
 
 impl ImuDevice {
@@ -80,6 +94,7 @@ impl ImuDevice {
             powered: Instant::now(),
             running: None,
             corruptor,
+            sent: Arc::default(),
         };
         device.plug()?;
         Ok(device)
@@ -93,6 +108,11 @@ impl ImuDevice {
     /// Bytes damaged so far.
     pub fn damaged(&self) -> u64 {
         self.corruptor.lock().map_or(0, |c| c.hits())
+    }
+
+    /// Every sample frame sent so far (when `log_samples` is set).
+    pub fn sent(&self) -> Vec<SentSample> {
+        self.sent.lock().map(|s| s.clone()).unwrap_or_default()
     }
 
     /// Closes the pty and removes the link: the host's reads fail, its reopening fails.
@@ -110,15 +130,16 @@ impl ImuDevice {
         let (master, slave_path) = pty()?;
         symlink(&slave_path, &self.path)?;
         let stop = Arc::new(AtomicBool::new(false));
-        let (s, setup, powered, corruptor) = (
+        let (s, setup, powered, corruptor, sent) = (
             Arc::clone(&stop),
             self.setup.clone(),
             self.powered,
             Arc::clone(&self.corruptor),
+            Arc::clone(&self.sent),
         );
         let thread = std::thread::Builder::new()
             .name("fake-imu-ap".into())
-            .spawn(move || pace(master, &setup, powered, &s, &corruptor))?;
+            .spawn(move || pace(master, &setup, powered, &s, &corruptor, &sent))?;
         self.running = Some((stop, thread));
         Ok(())
     }
@@ -137,6 +158,7 @@ fn pace(
     powered: Instant,
     stop: &AtomicBool,
     corruptor: &Mutex<ByteCorruptor>,
+    sent: &Mutex<Vec<SentSample>>,
 ) {
     let _ = master.set_timeout(Duration::from_millis(2));
     let mut ap = ApDevice::new(&setup.sensors, POWER_ON_US, setup.seed);
@@ -166,13 +188,35 @@ fn pace(
         }
         let mut out = ap.take_output();
         if !out.is_empty() {
+            let clean = setup.log_samples.then(|| out.clone());
             if let Ok(mut c) = corruptor.lock() {
                 c.apply(&mut out);
+            }
+            if let (Some(clean), Ok(mut log)) = (clean, sent.lock()) {
+                log_samples(&clean, &out, &mut log);
             }
             if master.write_all(&out).is_err() {
                 std::thread::sleep(Duration::from_millis(2));
             }
         }
+    }
+}
+
+/// Appends the sample frames of `clean` (whole frames, as the device built them) to `log`,
+/// each marked damaged if any of its bytes differs in `sent`.
+fn log_samples(clean: &[u8], sent: &[u8], log: &mut Vec<SentSample>) {
+    let mut at = 0;
+    while at < clean.len() {
+        let Ok((repr, len)) = Repr::parse_bytes(&clean[at..]) else {
+            return;
+        };
+        if let Repr::Sample(sample) = repr {
+            log.push(SentSample {
+                sample,
+                damaged: clean[at..at + len] != sent[at..at + len],
+            });
+        }
+        at += len;
     }
 }
 

@@ -200,6 +200,7 @@ fn devices(dir: &Path, sensors: u16, speed: f64, seed: u64, corrupt: f64) -> Exi
         speed,
         seed,
         corrupt,
+        log_samples: false,
     };
     let imu_path = dir.join("imu0");
     let nao_path = dir.join("nao0");
