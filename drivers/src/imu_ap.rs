@@ -346,7 +346,17 @@ fn run(
     }
 }
 
-/// Reads until the device vanishes or the driver stops; returns why it ended.
+/// What the reader streams with.
+struct Streaming<'a> {
+    config: &'a ApConfig,
+    counters: &'a Counters,
+    stop: &'a AtomicBool,
+    on_sample: &'a mut dyn FnMut(&SampleRepr),
+    capture: &'a mut Option<CaptureWriter>,
+}
+
+/// Reads until the device vanishes or the driver stops; returns why it ended. The capture is
+/// flushed at the end, whatever ended it.
 fn stream(
     mut link: Link,
     config: &ApConfig,
@@ -355,86 +365,112 @@ fn stream(
     on_sample: &mut dyn FnMut(&SampleRepr),
     capture: &mut Option<CaptureWriter>,
 ) -> String {
-    let reason = stream_until_lost(&mut link, config, counters, stop, on_sample, capture);
-    if let Some(c) = capture.as_mut() {
+    let mut s = Streaming {
+        config,
+        counters,
+        stop,
+        on_sample,
+        capture,
+    };
+    let reason = s.until_lost(&mut link);
+    if let Some(c) = s.capture.as_mut() {
         let _ = c.flush();
     }
     reason
 }
 
-fn stream_until_lost(
-    link: &mut Link,
-    config: &ApConfig,
-    counters: &Counters,
-    stop: &AtomicBool,
-    on_sample: &mut dyn FnMut(&SampleRepr),
-    capture: &mut Option<CaptureWriter>,
-) -> String {
-    let mut last_flush = Instant::now();
-    let mut decoder = Decoder::new();
-    let mut buf = [0u8; 4096];
-    let mut last_sample = Instant::now();
-    let mut seen = (0u64, 0u64);
-    loop {
-        if stop.load(Ordering::SeqCst) {
-            // Leave the device idle for the next host; best effort.
-            if let Some(w) = link.writer.as_mut() {
-                let _ = w
-                    .write_all(&frame(&Repr::Stop { seq: 6 }))
-                    .and_then(|()| w.flush());
+impl Streaming<'_> {
+    fn until_lost(&mut self, link: &mut Link) -> String {
+        let (config, counters, stop) = (self.config, self.counters, self.stop);
+        let on_sample = &mut *self.on_sample;
+        let capture = &mut *self.capture;
+        let mut last_flush = Instant::now();
+        let mut decoder = Decoder::new();
+        let mut buf = [0u8; 4096];
+        let mut last_sample = Instant::now();
+        let mut seen = (0u64, 0u64);
+        loop {
+            if stop.load(Ordering::SeqCst) {
+                // Leave the device idle for the next host; best effort.
+                if let Some(w) = link.writer.as_mut() {
+                    let _ = w
+                        .write_all(&frame(&Repr::Stop { seq: 6 }))
+                        .and_then(|()| w.flush());
+                }
+                (link.close)();
+                return "stopped".into();
             }
-            (link.close)();
-            return "stopped".into();
-        }
-        if last_sample.elapsed() > config.silence {
-            (link.close)();
-            return format!("no sample for {:?}", config.silence);
-        }
-        let n = match link.reader.read(&mut buf) {
-            Ok(0) => return "end of stream".into(),
-            Ok(n) => n,
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::TimedOut | io::ErrorKind::Interrupted
-                ) =>
-            {
-                continue;
+            if last_sample.elapsed() > config.silence {
+                (link.close)();
+                return format!("no sample for {:?}", config.silence);
             }
-            Err(e) => return format!("read failed: {e}"),
-        };
-        if let Some(c) = capture.as_mut() {
-            // A capture that cannot be written must not stop the session: it is dropped.
-            if c.write(std::time::SystemTime::now(), &buf[..n]).is_err() {
-                *capture = None;
-            } else if last_flush.elapsed() > Duration::from_secs(1) {
-                let _ = c.flush();
+            let n = match read_recorded(link, &mut buf, capture) {
+                Ok(Some(n)) => n,
+                Ok(None) => continue,
+                Err(reason) => return reason,
+            };
+            if last_flush.elapsed() > Duration::from_secs(1) {
+                if let Some(c) = capture.as_mut() {
+                    let _ = c.flush();
+                }
                 last_flush = Instant::now();
             }
-        }
-        let mut got_sample = false;
-        decoder.feed(&buf[..n], |event| {
-            if let Event::Frame {
-                repr: Repr::Sample(s),
-                ..
-            } = event
-            {
-                counters.sample(&s);
-                on_sample(&s);
-                got_sample = true;
+            let mut got_sample = false;
+            decoder.feed(&buf[..n], |event| {
+                if let Event::Frame {
+                    repr: Repr::Sample(s),
+                    ..
+                } = event
+                {
+                    counters.sample(&s);
+                    on_sample(&s);
+                    got_sample = true;
+                }
+            });
+            if got_sample {
+                last_sample = Instant::now();
             }
-        });
-        if got_sample {
-            last_sample = Instant::now();
+            let stats = decoder.stats();
+            counters
+                .corrupt
+                .fetch_add(stats.corrupt - seen.0, Ordering::Relaxed);
+            counters
+                .skipped_bytes
+                .fetch_add(stats.skipped_bytes - seen.1, Ordering::Relaxed);
+            seen = (stats.corrupt, stats.skipped_bytes);
         }
-        let stats = decoder.stats();
-        counters
-            .corrupt
-            .fetch_add(stats.corrupt - seen.0, Ordering::Relaxed);
-        counters
-            .skipped_bytes
-            .fetch_add(stats.skipped_bytes - seen.1, Ordering::Relaxed);
-        seen = (stats.corrupt, stats.skipped_bytes);
+    }
+}
+
+/// One read from the device, recorded into the capture if there is one: `Ok(Some(n))` for
+/// bytes, `Ok(None)` for a read that timed out or was interrupted (try again), `Err` with
+/// the reason when the device is gone.
+fn read_recorded(
+    link: &mut Link,
+    buf: &mut [u8],
+    capture: &mut Option<CaptureWriter>,
+) -> Result<Option<usize>, String> {
+    match link.reader.read(buf) {
+        Ok(0) => Err("end of stream".into()),
+        Ok(n) => {
+            // A capture that cannot be written must not stop the session: it is dropped.
+            if capture
+                .as_mut()
+                .is_some_and(|c| c.write(std::time::SystemTime::now(), &buf[..n]).is_err())
+            {
+                *capture = None;
+            }
+            Ok(Some(n))
+        }
+        Err(e)
+            if matches!(
+                e.kind(),
+                io::ErrorKind::TimedOut | io::ErrorKind::Interrupted
+            ) =>
+        {
+            Ok(None)
+        }
+        Err(e) => Err(format!("read failed: {e}")),
     }
 }
 
@@ -477,32 +513,16 @@ fn handshake(
                 let deadline = Instant::now() + config.answer_timeout;
                 let mut buf = [0u8; 1024];
                 while Instant::now() < deadline {
-                    let n = match link.reader.read(&mut buf) {
-                        Ok(0) => {
+                    let n = match read_recorded(link, &mut buf, capture) {
+                        Ok(Some(n)) => n,
+                        Ok(None) => continue,
+                        Err(reason) => {
                             return Err(HandshakeError::Io {
                                 address: name.clone(),
-                                reason: "end of stream".into(),
-                            });
-                        }
-                        Ok(n) => n,
-                        Err(e)
-                            if matches!(
-                                e.kind(),
-                                io::ErrorKind::TimedOut | io::ErrorKind::Interrupted
-                            ) =>
-                        {
-                            continue;
-                        }
-                        Err(e) => {
-                            return Err(HandshakeError::Io {
-                                address: name.clone(),
-                                reason: format!("read failed: {e}"),
+                                reason,
                             });
                         }
                     };
-                    if let Some(c) = capture.as_mut() {
-                        let _ = c.write(std::time::SystemTime::now(), &buf[..n]);
-                    }
                     let mut answer = None;
                     decoder.feed(&buf[..n], |event| {
                         if let Event::Frame { repr, .. } = event {

@@ -195,11 +195,9 @@ fn an_unplugged_robot_fails_the_pending_kick_clearly_and_is_reconnected_when_it_
         plug.plug_in();
         let back = Instant::now();
         link.wait_ready(Duration::from_secs(5)).unwrap();
-        assert!(
-            back.elapsed() < Duration::from_secs(2),
-            "reconnected in {:?}",
-            back.elapsed()
-        );
+        let took = back.elapsed();
+        assert!(took < Duration::from_secs(2), "reconnected in {took:?}");
+        eprintln!("cycle {cycle}: the robot was ready again {took:?} after its port reopened");
         link.reward_kick().unwrap();
     }
     link.rest().unwrap();
