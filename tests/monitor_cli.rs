@@ -16,6 +16,8 @@ fn monitor_reports_128_hz_per_sensor() {
             speed: 1.0,
             seed: 1,
             corrupt: 0.0,
+            drop: 0.0,
+            insert: 0.0,
             log_samples: false,
         },
     )

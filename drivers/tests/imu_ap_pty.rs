@@ -18,6 +18,8 @@ fn device(name: &str, sensors: u16) -> ImuDevice {
             speed: 1.0,
             seed: 3,
             corrupt: 0.0,
+            drop: 0.0,
+            insert: 0.0,
             log_samples: false,
         },
     )
@@ -168,9 +170,11 @@ fn a_recorded_capture_replayed_into_a_pty_yields_the_live_runs_samples() {
     assert!(replayed == live, "the replay differs from the live run");
 }
 
-#[test]
-fn one_percent_byte_corruption_loses_no_undamaged_frame_and_accepts_no_damaged_one() {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("imu-corrupt");
+/// Streams 4 s through a link with these per-byte fault rates and checks every accepted
+/// sample against the device's log: accepted ones were sent undamaged, byte for byte, and
+/// no undamaged frame sent while the driver read was lost.
+fn through_a_faulty_link(name: &str, flip: f64, lose: f64, insert: f64) {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     std::fs::create_dir_all(&dir).unwrap();
     let dev = ImuDevice::start(
         &dir.join("imu0"),
@@ -178,7 +182,9 @@ fn one_percent_byte_corruption_loses_no_undamaged_frame_and_accepts_no_damaged_o
             sensors: vec![1201, 1202],
             speed: 1.0,
             seed: 11,
-            corrupt: 0.01,
+            corrupt: flip,
+            drop: lose,
+            insert,
             log_samples: true,
         },
     )
@@ -195,11 +201,12 @@ fn one_percent_byte_corruption_loses_no_undamaged_frame_and_accepts_no_damaged_o
     .unwrap();
     std::thread::sleep(Duration::from_secs(4));
     drop(driver);
-    let totals_corrupt_seen = dev.damaged();
+    let faults = dev.faults();
     let sent = dev.sent();
     drop(dev);
     let received: Vec<_> = rx.try_iter().collect();
-    assert!(received.len() > 500, "{} samples", received.len());
+    // Half of the 68-byte frames survive 1 % of damaged bytes (0.99^68).
+    assert!(received.len() > 300, "{} samples", received.len());
     let key = |s: &contingency_protocol::imu::SampleRepr| (s.sensor_id, s.counter);
     let truth: std::collections::HashMap<_, _> =
         sent.iter().map(|s| (key(&s.sample), *s)).collect();
@@ -237,5 +244,18 @@ fn one_percent_byte_corruption_loses_no_undamaged_frame_and_accepts_no_damaged_o
             "sensor {id}: only {damaged} damaged frames in the window"
         );
     }
-    assert!(totals_corrupt_seen > 100);
+    assert!(
+        faults.flipped + faults.dropped + faults.inserted > 100,
+        "{faults:?}"
+    );
+}
+
+#[test]
+fn one_percent_byte_corruption_loses_no_undamaged_frame_and_accepts_no_damaged_one() {
+    through_a_faulty_link("imu-flips", 0.01, 0.0, 0.0);
+}
+
+#[test]
+fn dropped_and_inserted_bytes_lose_no_undamaged_frame_and_pass_no_damaged_one() {
+    through_a_faulty_link("imu-drops", 0.0, 0.005, 0.005);
 }

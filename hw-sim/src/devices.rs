@@ -11,7 +11,7 @@
 //! the same path.
 
 use crate::ap_device::{ApDevice, ApMode};
-use crate::faults::ByteCorruptor;
+use crate::faults::{ALTERED, FaultCounts, INSERTED_BEFORE, LinkFaults};
 use crate::nao::{Robot, SharedRobot, serve_stream};
 use contingency_drivers::capture::{Chunk, read_capture};
 use contingency_protocol::imu::{Decoder, Event, Repr};
@@ -37,6 +37,10 @@ pub struct ImuSetup {
     pub seed: u64,
     /// Per-byte probability of a flipped byte in what the device sends.
     pub corrupt: f64,
+    /// Per-byte probability that a byte the device sends is lost.
+    pub drop: f64,
+    /// Per-byte probability that a random byte is inserted before one the device sends.
+    pub insert: f64,
     /// Keep a log of every sample frame sent, clean, with whether the link damaged it (see
     /// [`ImuDevice::sent`]); for tests that check what a host accepted against the truth.
     pub log_samples: bool,
@@ -48,7 +52,8 @@ pub struct ImuSetup {
 pub struct SentSample {
     /// The sample as built.
     pub sample: contingency_protocol::imu::SampleRepr,
-    /// Whether any byte of its frame was flipped on the way.
+    /// Whether any byte of its frame was flipped or dropped, or had a byte inserted before
+    /// it, on the way.
     pub damaged: bool,
 }
 
@@ -77,15 +82,17 @@ pub struct ImuDevice {
     /// Real instant of power-on.
     powered: Instant,
     running: Option<(Arc<AtomicBool>, JoinHandle<()>)>,
-    corruptor: Arc<Mutex<ByteCorruptor>>,
+    faults: Arc<Mutex<LinkFaults>>,
     sent: Arc<Mutex<Vec<SentSample>>>,
 }
 
 impl ImuDevice {
     /// Powers the access point on and links `path` to its pty.
     pub fn start(path: &Path, setup: ImuSetup) -> io::Result<ImuDevice> {
-        let corruptor = Arc::new(Mutex::new(ByteCorruptor::new(
+        let faults = Arc::new(Mutex::new(LinkFaults::new(
             setup.corrupt,
+            setup.drop,
+            setup.insert,
             setup.seed ^ 0xFA17,
         )));
         let mut device = ImuDevice {
@@ -93,7 +100,7 @@ impl ImuDevice {
             setup,
             powered: Instant::now(),
             running: None,
-            corruptor,
+            faults,
             sent: Arc::default(),
         };
         device.plug()?;
@@ -105,9 +112,9 @@ impl ImuDevice {
         &self.path
     }
 
-    /// Bytes damaged so far.
-    pub fn damaged(&self) -> u64 {
-        self.corruptor.lock().map_or(0, |c| c.hits())
+    /// What the fault injection has done so far.
+    pub fn faults(&self) -> FaultCounts {
+        self.faults.lock().map(|f| f.counts()).unwrap_or_default()
     }
 
     /// Every sample frame sent so far (when `log_samples` is set).
@@ -130,16 +137,16 @@ impl ImuDevice {
         let (master, slave_path) = pty()?;
         symlink(&slave_path, &self.path)?;
         let stop = Arc::new(AtomicBool::new(false));
-        let (s, setup, powered, corruptor, sent) = (
+        let (s, setup, powered, faults, sent) = (
             Arc::clone(&stop),
             self.setup.clone(),
             self.powered,
-            Arc::clone(&self.corruptor),
+            Arc::clone(&self.faults),
             Arc::clone(&self.sent),
         );
         let thread = std::thread::Builder::new()
             .name("fake-imu-ap".into())
-            .spawn(move || pace(master, &setup, powered, &s, &corruptor, &sent))?;
+            .spawn(move || pace(master, &setup, powered, &s, &faults, &sent))?;
         self.running = Some((stop, thread));
         Ok(())
     }
@@ -157,9 +164,10 @@ fn pace(
     setup: &ImuSetup,
     powered: Instant,
     stop: &AtomicBool,
-    corruptor: &Mutex<ByteCorruptor>,
+    faults: &Mutex<LinkFaults>,
     sent: &Mutex<Vec<SentSample>>,
 ) {
+    let (mut damaged, mut touched) = (Vec::new(), Vec::new());
     let _ = master.set_timeout(Duration::from_millis(2));
     let mut ap = ApDevice::new(&setup.sensors, POWER_ON_US, setup.seed);
     let mut buf = [0u8; 4096];
@@ -188,12 +196,23 @@ fn pace(
         }
         let mut out = ap.take_output();
         if !out.is_empty() {
-            let clean = setup.log_samples.then(|| out.clone());
-            if let Ok(mut c) = corruptor.lock() {
-                c.apply(&mut out);
-            }
-            if let (Some(clean), Ok(mut log)) = (clean, sent.lock()) {
-                log_samples(&clean, &out, &mut log);
+            if let Ok(mut f) = faults.lock()
+                && f.active()
+            {
+                damaged.clear();
+                f.apply(&out, &mut damaged, &mut touched);
+                if setup.log_samples
+                    && let Ok(mut log) = sent.lock()
+                {
+                    log_samples(&out, &touched, &mut log);
+                }
+                std::mem::swap(&mut out, &mut damaged);
+            } else if setup.log_samples
+                && let Ok(mut log) = sent.lock()
+            {
+                touched.clear();
+                touched.resize(out.len(), 0);
+                log_samples(&out, &touched, &mut log);
             }
             if master.write_all(&out).is_err() {
                 std::thread::sleep(Duration::from_millis(2));
@@ -203,8 +222,10 @@ fn pace(
 }
 
 /// Appends the sample frames of `clean` (whole frames, as the device built them) to `log`,
-/// each marked damaged if any of its bytes differs in `sent`.
-fn log_samples(clean: &[u8], sent: &[u8], log: &mut Vec<SentSample>) {
+/// each marked damaged if the link altered any of its bytes or inserted a byte inside it
+/// (`touched`, the fault marks per byte of `clean`; an insertion before its first byte
+/// leaves the frame whole).
+fn log_samples(clean: &[u8], touched: &[u8], log: &mut Vec<SentSample>) {
     let mut at = 0;
     while at < clean.len() {
         let Ok((repr, len)) = Repr::parse_bytes(&clean[at..]) else {
@@ -213,7 +234,10 @@ fn log_samples(clean: &[u8], sent: &[u8], log: &mut Vec<SentSample>) {
         if let Repr::Sample(sample) = repr {
             log.push(SentSample {
                 sample,
-                damaged: clean[at..at + len] != sent[at..at + len],
+                damaged: touched[at..at + len].iter().any(|t| t & ALTERED != 0)
+                    || touched[at + 1..at + len]
+                        .iter()
+                        .any(|t| t & INSERTED_BEFORE != 0),
             });
         }
         at += len;

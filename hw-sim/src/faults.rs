@@ -48,9 +48,116 @@ impl ByteCorruptor {
     }
 }
 
+/// Link faults beyond flipped bytes: bytes dropped from the stream and random bytes inserted
+/// into it, each at its own per-byte rate, from one seeded stream, together with flips.
+///
+/// Draws are made only for the faults whose rate is above 0, so a flips-only configuration
+/// damages exactly the bytes a [`ByteCorruptor`] with the same seed does.
+#[derive(Debug, Clone)]
+pub struct LinkFaults {
+    rng: ChaCha8Rng,
+    flip: f64,
+    drop: f64,
+    insert: f64,
+    counts: FaultCounts,
+}
+
+/// A [`LinkFaults::apply`] mark: the byte was flipped or dropped.
+pub const ALTERED: u8 = 1;
+/// A [`LinkFaults::apply`] mark: a byte was inserted before this one.
+pub const INSERTED_BEFORE: u8 = 2;
+
+/// What a [`LinkFaults`] has done so far.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FaultCounts {
+    /// Bytes flipped.
+    pub flipped: u64,
+    /// Bytes dropped.
+    pub dropped: u64,
+    /// Bytes inserted.
+    pub inserted: u64,
+}
+
+fn rate(r: f64) -> f64 {
+    if r.is_nan() { 0.0 } else { r.clamp(0.0, 1.0) }
+}
+
+impl LinkFaults {
+    /// Faults at per-byte rates `flip`, `drop` and `insert` (each clamped to 0..=1).
+    pub fn new(flip: f64, drop: f64, insert: f64, seed: u64) -> LinkFaults {
+        LinkFaults {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            flip: rate(flip),
+            drop: rate(drop),
+            insert: rate(insert),
+            counts: FaultCounts::default(),
+        }
+    }
+
+    /// Whether any fault is configured.
+    pub fn active(&self) -> bool {
+        self.flip > 0.0 || self.drop > 0.0 || self.insert > 0.0
+    }
+
+    /// Sends `input` through the faulty link into `out`; `touched[i]` tells what happened to
+    /// input byte `i`: [`ALTERED`] (flipped or dropped) and/or [`INSERTED_BEFORE`].
+    pub fn apply(&mut self, input: &[u8], out: &mut Vec<u8>, touched: &mut Vec<u8>) {
+        touched.clear();
+        for &byte in input {
+            let mut what = 0;
+            if self.insert > 0.0 && self.rng.random_bool(self.insert) {
+                out.push(self.rng.random::<u8>());
+                self.counts.inserted += 1;
+                what |= INSERTED_BEFORE;
+            }
+            let mut b = byte;
+            if self.flip > 0.0 && self.rng.random_bool(self.flip) {
+                b ^= self.rng.random_range(1..=255u8);
+                self.counts.flipped += 1;
+                what |= ALTERED;
+            }
+            if self.drop > 0.0 && self.rng.random_bool(self.drop) {
+                self.counts.dropped += 1;
+                what |= ALTERED;
+            } else {
+                out.push(b);
+            }
+            touched.push(what);
+        }
+    }
+
+    /// What has been done so far.
+    pub fn counts(&self) -> FaultCounts {
+        self.counts
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn drops_and_insertions_change_the_length_and_are_marked() {
+        let input = vec![7u8; 20_000];
+        let mut faults = LinkFaults::new(0.0, 0.01, 0.01, 3);
+        let (mut out, mut touched) = (Vec::new(), Vec::new());
+        faults.apply(&input, &mut out, &mut touched);
+        let c = faults.counts();
+        assert_eq!(out.len() as u64, 20_000 - c.dropped + c.inserted);
+        assert!(
+            (120..=280).contains(&c.dropped) && (120..=280).contains(&c.inserted),
+            "{c:?}"
+        );
+        let marked = |flag: u8| touched.iter().filter(|t| **t & flag != 0).count() as u64;
+        assert_eq!(marked(INSERTED_BEFORE), c.inserted);
+        assert_eq!(marked(ALTERED), c.dropped);
+        // Flips alone are a ByteCorruptor's, byte for byte.
+        let mut a = input.clone();
+        ByteCorruptor::new(0.01, 9).apply(&mut a);
+        let mut b = Vec::new();
+        LinkFaults::new(0.01, 0.0, 0.0, 9).apply(&input, &mut b, &mut touched);
+        assert_eq!(a, b);
+    }
 
     #[test]
     fn the_same_seed_damages_the_same_bytes_however_the_stream_is_cut() {

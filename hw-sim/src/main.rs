@@ -69,6 +69,18 @@ enum Command {
         /// Probability that a byte the access point sends is flipped, 0 to 1.
         #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
         corrupt: f64,
+        /// Probability that a byte the access point sends is lost, 0 to 1.
+        #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
+        drop: f64,
+        /// Probability that a random byte is inserted before one the access point sends.
+        #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
+        insert: f64,
+        /// Unplug the access point (its pty vanishes) every this many seconds of wall time...
+        #[arg(long, requires = "unplug_for")]
+        unplug_every: Option<f64>,
+        /// ... for this many seconds, then bring it back at the same path.
+        #[arg(long, requires = "unplug_every")]
+        unplug_for: Option<f64>,
     },
     /// Play a recorded IMU capture into DIR/imu0 as a fake access point.
     ///
@@ -149,7 +161,22 @@ fn main() -> ExitCode {
             speed,
             seed,
             corrupt,
-        } => devices(&dir, sensors, speed, seed, corrupt),
+            drop,
+            insert,
+            unplug_every,
+            unplug_for,
+        } => {
+            let setup = hw_sim::devices::ImuSetup {
+                sensors: (0..sensors).map(|i| 1201 + i).collect(),
+                speed,
+                seed,
+                corrupt,
+                drop,
+                insert,
+                log_samples: false,
+            };
+            devices(&dir, setup, unplug_every.zip(unplug_for))
+        }
         Command::Replay {
             capture,
             dir,
@@ -182,8 +209,10 @@ fn replay(capture: &Path, dir: &Path, speed: f64) -> ExitCode {
     ExitCode::SUCCESS
 }
 
-/// `hw-sim devices`: the fake access point and the fake NAO on ptys until stopped.
-fn devices(dir: &Path, sensors: u16, speed: f64, seed: u64, corrupt: f64) -> ExitCode {
+/// `hw-sim devices`: the fake access point and the fake NAO on ptys until stopped; with
+/// `unplug` = (every, for) the access point vanishes on that schedule.
+fn devices(dir: &Path, setup: hw_sim::devices::ImuSetup, unplug: Option<(f64, f64)>) -> ExitCode {
+    let speed = setup.speed;
     let mut builder = std::fs::DirBuilder::new();
     builder.recursive(true);
     std::os::unix::fs::DirBuilderExt::mode(&mut builder, 0o700);
@@ -195,16 +224,9 @@ fn devices(dir: &Path, sensors: u16, speed: f64, seed: u64, corrupt: f64) -> Exi
         eprintln!("error: --speed must be a positive number, got {speed}");
         return ExitCode::from(2);
     }
-    let setup = hw_sim::devices::ImuSetup {
-        sensors: (0..sensors).map(|i| 1201 + i).collect(),
-        speed,
-        seed,
-        corrupt,
-        log_samples: false,
-    };
     let imu_path = dir.join("imu0");
     let nao_path = dir.join("nao0");
-    let _imu = match hw_sim::devices::ImuDevice::start(&imu_path, setup) {
+    let mut imu = match hw_sim::devices::ImuDevice::start(&imu_path, setup) {
         Ok(d) => d,
         Err(e) => {
             eprintln!("error: cannot create the access point's pty: {e}");
@@ -217,8 +239,21 @@ fn devices(dir: &Path, sensors: u16, speed: f64, seed: u64, corrupt: f64) -> Exi
     }
     hw_sim::devices::report(&format!("imu0 {}", imu_path.display()));
     hw_sim::devices::report(&format!("nao0 {}", nao_path.display()));
+    let Some((every, away)) = unplug.filter(|(e, a)| *e > 0.0 && *a >= 0.0) else {
+        loop {
+            std::thread::park();
+        }
+    };
     loop {
-        std::thread::park();
+        std::thread::sleep(std::time::Duration::from_secs_f64(every));
+        imu.unplug();
+        hw_sim::devices::report("imu0 unplugged");
+        std::thread::sleep(std::time::Duration::from_secs_f64(away));
+        if let Err(e) = imu.plug() {
+            eprintln!("error: cannot bring imu0 back: {e}");
+            return ExitCode::from(2);
+        }
+        hw_sim::devices::report("imu0 plugged in");
     }
 }
 
