@@ -351,8 +351,17 @@ pub fn check_shape(kick: &KickTrajectory) -> Result<(), NaoError> {
             )));
         }
     }
+    if kick.duration_s() > MAX_KICK_S {
+        return Err(NaoError::Trajectory(format!(
+            "lasts {} s, longer than {MAX_KICK_S} s",
+            kick.duration_s()
+        )));
+    }
     Ok(())
 }
+
+/// The longest kick accepted, s (the paper's kick takes about 1.2 s).
+pub const MAX_KICK_S: f32 = 30.0;
 
 /// `limits` holds one entry per joint of `kick`, in its order. Every angle within [min, max] and every step's speed within the joint's maximum. The
 /// first step's speed is not known (it starts wherever the joint is), so it is checked from
@@ -467,6 +476,8 @@ mod tests {
         let err = check_limits(&kick, &knee()).unwrap_err().to_string();
         assert!(err.contains("RKneePitch speed 12"), "{err}");
         kick.joints[0].times = vec![0.5, 0.4];
+        assert!(matches!(check_shape(&kick), Err(NaoError::Trajectory(_))));
+        kick.joints[0].times = vec![0.5, 1e30];
         assert!(matches!(check_shape(&kick), Err(NaoError::Trajectory(_))));
     }
 }

@@ -389,11 +389,11 @@ impl Robot {
     }
 
     fn motion_answer(&mut self, name: &str, a: &[Value]) -> Result<Answer, String> {
-        let done = |v: Value, d: f64| {
-            Ok(Answer::Reply(
-                v.to_bytes(),
-                Duration::from_secs_f64(d.max(0.0)),
-            ))
+        // A motion longer than an hour is refused rather than slept through (or, beyond
+        // what a Duration holds, panicked on).
+        let done = |v: Value, d: f64| match Duration::try_from_secs_f64(d.max(0.0)) {
+            Ok(t) if t <= Duration::from_secs(3600) => Ok(Answer::Reply(v.to_bytes(), t)),
+            _ => Err(format!("motion of {d} s is longer than an hour")),
         };
         match name {
             "wakeUp" => {
@@ -461,7 +461,7 @@ impl Robot {
                     let mut t0 = 0.0;
                     for (&target, &t) in path.iter().zip(when) {
                         let target = if absolute { target } else { from + target };
-                        if target < j.min || target > j.max {
+                        if !(j.min..=j.max).contains(&target) {
                             return Err(format!(
                                 "{joint} angle {target} outside [{}, {}]",
                                 j.min, j.max
@@ -483,12 +483,13 @@ impl Robot {
                 if !self.awake {
                     return Err("the robot is not awake (call wakeUp first)".into());
                 }
+                let reply = done(Value::Void, f64::from(end) / self.speed)?;
                 for (joint, angle) in targets {
                     if let Some(j) = self.joints.get_mut(&joint) {
                         j.angle = angle;
                     }
                 }
-                done(Value::Void, f64::from(end) / self.speed)
+                Ok(reply)
             }
             "angleInterpolationWithSpeed" | "setAngles" => {
                 let names = self.joint_names(&a[0])?;
@@ -501,7 +502,7 @@ impl Robot {
                 for (joint, path) in names.iter().zip(&angles) {
                     let target = *path.last().ok_or("empty angle list")?;
                     let j = self.joints[joint];
-                    if target < j.min || target > j.max {
+                    if !(j.min..=j.max).contains(&target) {
                         return Err(format!(
                             "{joint} angle {target} outside [{}, {}]",
                             j.min, j.max
@@ -509,20 +510,21 @@ impl Robot {
                     }
                     duration = duration.max((target - j.angle).abs() / (j.speed * fraction));
                 }
-                for (joint, path) in names.iter().zip(&angles) {
-                    if let (Some(j), Some(&t)) = (self.joints.get_mut(joint), path.last()) {
-                        j.angle = t;
-                    }
-                }
                 let blocking = name == "angleInterpolationWithSpeed";
-                done(
+                let reply = done(
                     Value::Void,
                     if blocking {
                         f64::from(duration) / self.speed
                     } else {
                         0.0
                     },
-                )
+                )?;
+                for (joint, path) in names.iter().zip(&angles) {
+                    if let (Some(j), Some(&t)) = (self.joints.get_mut(joint), path.last()) {
+                        j.angle = t;
+                    }
+                }
+                Ok(reply)
             }
             "getAngles" => {
                 let names = self.joint_names(&a[0])?;
@@ -695,6 +697,21 @@ mod tests {
         }
         assert_eq!(robot.angle("RKneePitch"), Some(1.2));
         assert!(robot.log().iter().all(|c| c.accepted));
+    }
+
+    #[test]
+    fn nan_angles_and_endless_motions_are_refused() {
+        let mut robot = Robot::new("tcp://127.0.0.1:1", 1.0);
+        robot.call(2, 1, 100, &[]);
+        assert!(matches!(
+            robot.call(2, 1, 105, &kick(f32::NAN, 1.0)),
+            Answer::Error(_)
+        ));
+        assert!(matches!(
+            robot.call(2, 1, 105, &kick(0.5, 1e30)),
+            Answer::Error(_)
+        ));
+        assert_eq!(robot.angle("RKneePitch"), Some(0.0));
     }
 
     #[test]
