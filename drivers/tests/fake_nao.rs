@@ -225,3 +225,29 @@ fn the_same_driver_works_over_a_pty_as_over_tcp() {
             .any(|c| c.starts_with("ALMotion.angleInterpolation"))
     );
 }
+
+#[test]
+fn a_stalled_robot_times_the_kick_out_naming_the_call() {
+    let (endpoint, robot) = fake_nao(4.0);
+    let timeouts = Timeouts {
+        motion_margin: Duration::from_millis(300),
+        ..Timeouts::default()
+    };
+    let ready = Nao::connect(&endpoint, timeouts)
+        .unwrap()
+        .prepare(KickTrajectory::default())
+        .unwrap();
+    robot.lock().unwrap().stall_after(Some(0));
+    let started = Instant::now();
+    match ready.reward_kick() {
+        Err(NaoError::Call(CallError::Timeout { what, timeout })) => {
+            assert_eq!(what, "ALMotion.angleInterpolation(mmmb)");
+            // The 1.2 s kick plus the 0.3 s margin.
+            assert!((timeout.as_secs_f64() - 1.5).abs() < 1e-6, "{timeout:?}");
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(started.elapsed() < Duration::from_secs(3));
+    let log = calls(&robot);
+    assert!(log.last().unwrap().contains("stalled"), "{log:?}");
+}

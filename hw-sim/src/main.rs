@@ -114,6 +114,9 @@ enum Command {
         /// Motion runs this many times faster than a real robot's.
         #[arg(long, default_value_t = 1.0)]
         speed: f64,
+        /// Stall after this many ALMotion calls: take calls, never answer (a hung robot).
+        #[arg(long)]
+        stall_after: Option<u64>,
     },
 }
 
@@ -154,7 +157,11 @@ fn main() -> ExitCode {
             seed,
             corrupt,
         } => capture(&out, sensors, rate, seconds, seed, corrupt),
-        Command::Robot { listen, speed } => robot(&listen, speed),
+        Command::Robot {
+            listen,
+            speed,
+            stall_after,
+        } => robot(&listen, speed, stall_after),
         Command::Devices {
             dir,
             sensors,
@@ -258,7 +265,7 @@ fn devices(dir: &Path, setup: hw_sim::devices::ImuSetup, unplug: Option<(f64, f6
 }
 
 /// `hw-sim robot`: serves a fake NAO until stopped, printing its commands.
-fn robot(listen: &str, speed: f64) -> ExitCode {
+fn robot(listen: &str, speed: f64, stall_after: Option<u64>) -> ExitCode {
     let Some(address) = listen.strip_prefix("tcp://") else {
         eprintln!("error: --listen must be tcp://HOST:PORT, got {listen:?}");
         return ExitCode::from(2);
@@ -278,9 +285,9 @@ fn robot(listen: &str, speed: f64) -> ExitCode {
         }
     };
     println!("fake NAO listening on {endpoint}");
-    let robot = std::sync::Arc::new(std::sync::Mutex::new(hw_sim::nao::Robot::new(
-        &endpoint, speed,
-    )));
+    let mut fake = hw_sim::nao::Robot::new(&endpoint, speed);
+    fake.stall_after(stall_after);
+    let robot = std::sync::Arc::new(std::sync::Mutex::new(fake));
     let printer = std::sync::Arc::clone(&robot);
     std::thread::spawn(move || {
         let mut shown = 0;

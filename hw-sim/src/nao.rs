@@ -67,6 +67,9 @@ pub struct Robot {
     /// Factor on simulated motion time (2 = twice as fast as a real robot).
     speed: f64,
     log: Vec<Command>,
+    /// Motion calls after which the robot stalls: it takes commands and never answers.
+    stall_after: Option<u64>,
+    motion_calls: u64,
     endpoint: String,
 }
 
@@ -77,6 +80,8 @@ pub enum Answer {
     Reply(Vec<u8>, Duration),
     /// An Error holding this message.
     Error(String),
+    /// No answer ever (a stalled robot).
+    Silence,
 }
 
 /// Method uids of the fake ALMotion, and their signatures (name, parameters, return).
@@ -234,8 +239,16 @@ impl Robot {
             started: Instant::now(),
             speed: if speed > 0.0 { speed } else { 1.0 },
             log: Vec::new(),
+            stall_after: None,
+            motion_calls: 0,
             endpoint: endpoint.to_owned(),
         }
+    }
+
+    /// Stalls the robot after `calls` more ALMotion calls (0: at once): from then on it
+    /// takes every motion call and never answers, as a hung NAOqi does. `None` un-stalls.
+    pub fn stall_after(&mut self, calls: Option<u64>) {
+        self.stall_after = calls.map(|c| self.motion_calls + c);
     }
 
     /// Every command so far.
@@ -344,6 +357,7 @@ impl Robot {
         let (accepted, error) = match &answer {
             Answer::Reply(..) => (true, None),
             Answer::Error(e) => (false, Some(e.clone())),
+            Answer::Silence => (false, Some("stalled: never answered".into())),
         };
         self.log.push(Command {
             at_s: self.started.elapsed().as_secs_f64(),
@@ -371,6 +385,10 @@ impl Robot {
 
     fn motion(&mut self, name: &str, params: &str, payload: &[u8]) -> Answer {
         let what = format!("ALMotion.{name}{params}");
+        if self.stall_after.is_some_and(|n| self.motion_calls >= n) {
+            return self.logged(format!("{what} (stalled: no answer)"), Answer::Silence);
+        }
+        self.motion_calls += 1;
         let args = match Value::decode(&ty(params), payload, &Limits::default()) {
             Ok(v) => v,
             Err(e) => {
@@ -636,6 +654,7 @@ pub fn serve_stream(
                         Value::dynamic(Value::string(text)).to_bytes(),
                         Duration::ZERO,
                     ),
+                    Answer::Silence => return,
                 };
                 std::thread::sleep(delay);
                 let reply = HeaderRepr {
