@@ -126,7 +126,7 @@ fn free_port() -> u16 {
         .port()
 }
 
-/// The libqi server, killed when dropped.
+/// A libqi process (server or client), killed when dropped.
 struct Server(Child);
 
 impl Drop for Server {
@@ -148,12 +148,20 @@ fn our_driver_commands_a_libqi_almotion_exactly() {
         .stderr(Stdio::null())
         .spawn()
         .expect("start the libqi server");
-    let mut lines = BufReader::new(child.stdout.take().unwrap()).lines();
-    let mut server = Server(child);
-    assert!(
-        lines.by_ref().map_while(Result::ok).any(|l| l == "READY"),
-        "the libqi server did not start"
-    );
+    // The server's lines arrive through a thread, so that no read can hang the test (libqi's
+    // shutdown is not always prompt): the test waits for what it needs, with a deadline.
+    let stdout = child.stdout.take().unwrap();
+    let _server = Server(child);
+    let (tx, lines) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let next_line = || lines.recv_timeout(std::time::Duration::from_secs(30)).ok();
+    while next_line().expect("the libqi server did not start") != "READY" {}
 
     let nao = Nao::connect(&format!("tcp://127.0.0.1:{port}"), Timeouts::default()).unwrap();
     let kick = KickTrajectory::default();
@@ -165,15 +173,14 @@ fn our_driver_commands_a_libqi_almotion_exactly() {
     );
     ready.reward_kick().unwrap();
     ready.rest().unwrap();
-    drop(server.0.stdin.take());
 
-    let received: Vec<serde_json::Value> = lines
-        .map_while(Result::ok)
-        .filter_map(|l| {
-            l.strip_prefix("CALL ")
-                .map(|j| serde_json::from_str(j).unwrap())
-        })
-        .collect();
+    let mut received: Vec<serde_json::Value> = Vec::new();
+    while received.len() < 5 {
+        let line = next_line().unwrap_or_else(|| panic!("the server reported only {received:?}"));
+        if let Some(json) = line.strip_prefix("CALL ") {
+            received.push(serde_json::from_str(json).unwrap());
+        }
+    }
     let names: Vec<&str> = received.iter().map(|c| c[0].as_str().unwrap()).collect();
     assert_eq!(
         names,
@@ -216,20 +223,32 @@ fn a_libqi_client_drives_our_fake_nao() {
     let served = Arc::clone(&robot);
     std::thread::spawn(move || serve(listener, served));
 
-    let out = libqi
+    let mut child = libqi
         .command("nao_client.py")
         .arg(&endpoint)
-        .stderr(Stdio::piped())
-        .output()
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
         .expect("run the libqi client");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "libqi client failed: {stderr}");
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    let result: serde_json::Value = stdout
-        .lines()
-        .find_map(|l| l.strip_prefix("RESULT "))
-        .map(|j| serde_json::from_str(j).unwrap())
-        .unwrap_or_else(|| panic!("no result from the libqi client: {stdout}"));
+    let stdout = child.stdout.take().unwrap();
+    let _client = Server(child);
+    // Read through a thread with a deadline, so a lingering libqi cannot hang the test.
+    let (tx, lines) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let result: serde_json::Value = loop {
+        let line = lines
+            .recv_timeout(std::time::Duration::from_secs(30))
+            .expect("no result from the libqi client");
+        if let Some(json) = line.strip_prefix("RESULT ") {
+            break serde_json::from_str(json).unwrap();
+        }
+    };
     assert_eq!(
         result["services"],
         serde_json::json!(["ALMotion", "ServiceDirectory"])

@@ -7,6 +7,7 @@ between). Exits when standard input closes.
 """
 
 import json
+import os
 import sys
 
 import qi
@@ -49,7 +50,8 @@ def main():
     session.registerService("ALMotion", FakeMotion())
     print("READY", flush=True)
     sys.stdin.read()
-    session.close()
+    # libqi's shutdown can linger; nothing is left to do.
+    os._exit(0)
 
 
 if __name__ == "__main__":

@@ -6,6 +6,7 @@ and the error a kick beyond the knee's limit raised.
 """
 
 import json
+import os
 import sys
 import time
 
@@ -29,7 +30,8 @@ def main():
         result["out_of_limit_error"] = str(e)
     result["knee"] = motion.getAngles("RKneePitch", False)
     print("RESULT " + json.dumps(result), flush=True)
-    session.close()
+    # libqi's shutdown can linger; nothing is left to do.
+    os._exit(0)
 
 
 if __name__ == "__main__":
