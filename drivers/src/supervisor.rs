@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 /// First wait after a failed attempt.
 pub const FIRST_BACKOFF: Duration = Duration::from_millis(100);
 /// Longest wait between attempts: a robot that comes back is reached within this.
-pub const MAX_BACKOFF: Duration = Duration::from_millis(800);
+pub const MAX_BACKOFF: Duration = Duration::from_millis(500);
 
 /// Connection state changes, for the session's event log.
 #[derive(Debug, Clone, PartialEq)]

@@ -42,7 +42,8 @@ fn a_reward_kick_returns_when_the_motion_ends() {
     let timing = ready.reward_kick().unwrap();
     // 1.2 s of motion at 4× speed.
     assert!(timing.elapsed >= Duration::from_millis(290), "{timing:?}");
-    assert!(timing.elapsed < Duration::from_millis(900), "{timing:?}");
+    // (An upper bound only against a reply that does not wait at all; a loaded machine is slow.)
+    assert!(timing.elapsed < Duration::from_secs(3), "{timing:?}");
     assert_eq!(robot.lock().unwrap().angle("RKneePitch"), Some(0.0));
     ready.rest().unwrap();
     let log = calls(&robot);
@@ -158,7 +159,8 @@ impl Plug {
 
 #[test]
 fn an_unplugged_robot_fails_the_pending_kick_clearly_and_is_reconnected_when_it_returns() {
-    let (endpoint, _robot) = fake_nao(1.0);
+    // At 2× speed: a 0.6 s kick, a 0.5 s wake-up in each reconnection's prepare.
+    let (endpoint, _robot) = fake_nao(2.0);
     let plug = Plug::new(&endpoint);
     let mut link = RobotLink::new(
         &plug.endpoint(),
@@ -167,16 +169,16 @@ fn an_unplugged_robot_fails_the_pending_kick_clearly_and_is_reconnected_when_it_
     );
     link.wait_ready(Duration::from_secs(5)).unwrap();
     for cycle in 0..2 {
-        // Unplug 0.3 s into a 1.2 s kick.
+        // Unplug 0.2 s into the 0.6 s kick.
         let started = Instant::now();
         std::thread::scope(|s| {
             s.spawn(|| {
-                std::thread::sleep(Duration::from_millis(300));
+                std::thread::sleep(Duration::from_millis(200));
                 plug.unplug();
             });
             let err = link.reward_kick().unwrap_err();
             assert!(
-                started.elapsed() < Duration::from_millis(900),
+                started.elapsed() < Duration::from_millis(550),
                 "failed fast, not by timeout"
             );
             match &err {

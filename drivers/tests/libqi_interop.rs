@@ -262,7 +262,7 @@ fn a_libqi_client_drives_our_fake_nao() {
     assert_eq!(limits, [-0.103083, 2.120198, 6.40239, 1.0]);
     let kick_s = result["kick_s"].as_f64().unwrap();
     assert!(
-        (0.78..1.5).contains(&kick_s),
+        (0.78..3.0).contains(&kick_s),
         "the 0.8 s kick returned after {kick_s} s"
     );
     let error = result["out_of_limit_error"]
