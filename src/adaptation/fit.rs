@@ -12,9 +12,7 @@
 //!    errors of mean, sd, the three quartiles and the typical maximum of N peaks, so the fit
 //!    matches every statistic of the summary as well as the family can.
 
-use super::groups::Peaks;
-use argmin::core::{CostFunction, Executor, State};
-use argmin::solver::neldermead::NelderMead;
+use super::groups::{Peaks, least_squares};
 use rand::Rng;
 use rand_distr::Distribution;
 use statrs::distribution::{Continuous, ContinuousCDF, Gamma, LogNormal, Weibull};
@@ -130,26 +128,13 @@ impl PeakDistribution {
         Ok(start.refined(summary))
     }
 
-    /// Least squares from this fit over the relative errors of [`PeakDistribution::errors`].
-    /// Keeps this fit if the search does not improve on it.
+    /// Least squares from this fit over the relative errors of [`Peaks::errors`]. Keeps this
+    /// fit if the search does not improve on it.
     fn refined(self, summary: &Summary) -> PeakDistribution {
-        let problem = LeastSquares {
-            start: self,
-            summary: *summary,
-        };
-        let simplex = vec![vec![0.0, 0.0], vec![0.1, 0.0], vec![0.0, 0.1]];
-        let Ok(solver) = NelderMead::new(simplex).with_sd_tolerance(1e-12) else {
-            return self;
-        };
-        let best = Executor::new(problem, solver)
-            .configure(|state| state.max_iters(2000))
-            .run()
-            .ok()
-            .and_then(|result| result.state().get_best_param().cloned());
-        match best.map(|step| moved(&self, &step)) {
-            Some(c) if squared_error(&c, summary) < squared_error(&self, summary) => c,
-            _ => self,
-        }
+        least_squares(Peaks::single(self), summary, 2, 0.1, 2000, |p, step| {
+            Peaks::single(moved(&p.main, step))
+        })
+        .main
     }
 
     /// Fits `family` to the quartiles of `summary` alone (closed form, or bisection for gamma).
@@ -296,22 +281,6 @@ impl PeakDistribution {
     }
 }
 
-/// The fit's objective: the summed squared relative errors; infinite where the parameters make
-/// no distribution or its moments do not exist.
-fn squared_error(d: &PeakDistribution, summary: &Summary) -> f64 {
-    let scale_ok = d.params[1].is_finite() && d.params[1] > 0.0;
-    let first_ok = d.params[0].is_finite() && (d.family == Family::LogNormal || d.params[0] > 0.0);
-    if !(scale_ok && first_ok) {
-        return f64::INFINITY;
-    }
-    let e: f64 = Peaks::single(*d)
-        .errors(summary)
-        .iter()
-        .map(|x| x * x)
-        .sum();
-    if e.is_finite() { e } else { f64::INFINITY }
-}
-
 /// The distribution `step` away from `start`: each parameter scaled by e^step, but the
 /// log-normal μ shifted by step, since it may be of any sign.
 pub(super) fn moved(start: &PeakDistribution, step: &[f64]) -> PeakDistribution {
@@ -324,21 +293,6 @@ pub(super) fn moved(start: &PeakDistribution, step: &[f64]) -> PeakDistribution 
         }
     }
     PeakDistribution { params, ..*start }
-}
-
-/// The least-squares problem for `argmin`, over steps from the quartile fit.
-struct LeastSquares {
-    start: PeakDistribution,
-    summary: Summary,
-}
-
-impl CostFunction for LeastSquares {
-    type Param = Vec<f64>;
-    type Output = f64;
-
-    fn cost(&self, step: &Vec<f64>) -> Result<f64, argmin::core::Error> {
-        Ok(squared_error(&moved(&self.start, step), &self.summary))
-    }
 }
 
 impl Distribution<f64> for PeakDistribution {

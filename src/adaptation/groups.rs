@@ -156,7 +156,7 @@ impl Peaks {
                     distribution: hard_start,
                 }),
             };
-            let candidate = refine_two(start, summary);
+            let candidate = least_squares(start, summary, 5, 0.2, 4000, moved_two);
             if squared_error(&candidate, summary) < squared_error(&best, summary) {
                 best = candidate;
             }
@@ -165,8 +165,9 @@ impl Peaks {
     }
 }
 
-/// Summed squared relative errors; infinite where the parameters make no distribution.
-fn squared_error(peaks: &Peaks, summary: &Summary) -> f64 {
+/// The fits' objective: the summed squared relative errors of [`Peaks::errors`]; infinite
+/// where the parameters make no distribution or its moments do not exist.
+pub(super) fn squared_error(peaks: &Peaks, summary: &Summary) -> f64 {
     let valid = |d: &PeakDistribution| {
         d.params[1].is_finite()
             && d.params[1] > 0.0
@@ -199,41 +200,57 @@ fn moved_two(start: &Peaks, step: &[f64]) -> Peaks {
     }
 }
 
-struct TwoGroupSquares {
+/// The least-squares problem for `argmin`: steps from `start`, applied by `moved`.
+struct Squares {
     start: Peaks,
     summary: Summary,
+    moved: fn(&Peaks, &[f64]) -> Peaks,
 }
 
-impl CostFunction for TwoGroupSquares {
+impl CostFunction for Squares {
     type Param = Vec<f64>;
     type Output = f64;
 
     fn cost(&self, step: &Vec<f64>) -> Result<f64, argmin::core::Error> {
-        Ok(squared_error(&moved_two(&self.start, step), &self.summary))
+        Ok(squared_error(&(self.moved)(&self.start, step), &self.summary))
     }
 }
 
-/// Nelder–Mead from `start`; `start` itself if the search fails.
-fn refine_two(start: Peaks, summary: &Summary) -> Peaks {
-    let mut simplex = vec![vec![0.0; 5]];
-    for i in 0..5 {
-        let mut v = vec![0.0; 5];
-        v[i] = 0.2;
+/// Nelder–Mead over `dimensions` step parameters from `start` (simplex edges of `edge`, at
+/// most `max_iters` iterations), the step applied by `moved`. Returns the best found, or
+/// `start` if the search fails or finds nothing better: the one least-squares refinement of
+/// one- and two-group fits.
+pub(super) fn least_squares(
+    start: Peaks,
+    summary: &Summary,
+    dimensions: usize,
+    edge: f64,
+    max_iters: u64,
+    moved: fn(&Peaks, &[f64]) -> Peaks,
+) -> Peaks {
+    let mut simplex = vec![vec![0.0; dimensions]];
+    for i in 0..dimensions {
+        let mut v = vec![0.0; dimensions];
+        v[i] = edge;
         simplex.push(v);
     }
-    let problem = TwoGroupSquares {
+    let problem = Squares {
         start,
         summary: *summary,
+        moved,
     };
     let Ok(solver) = NelderMead::new(simplex).with_sd_tolerance(1e-12) else {
         return start;
     };
-    Executor::new(problem, solver)
-        .configure(|state| state.max_iters(4000))
+    let best = Executor::new(problem, solver)
+        .configure(|state| state.max_iters(max_iters))
         .run()
         .ok()
-        .and_then(|result| result.state().get_best_param().cloned())
-        .map_or(start, |step| moved_two(&start, &step))
+        .and_then(|result| result.state().get_best_param().cloned());
+    match best.map(|step| moved(&start, &step)) {
+        Some(c) if squared_error(&c, summary) < squared_error(&start, summary) => c,
+        _ => start,
+    }
 }
 
 /// Cells of a [`PeakSampler`]'s quantile table per group.
