@@ -126,13 +126,45 @@ fn free_port() -> u16 {
         .port()
 }
 
-/// A libqi process (server or client), killed when dropped.
-struct Server(Child);
+/// A running libqi peer (server or client script), killed when dropped. Its output lines
+/// arrive through a thread, so no read can hang a test (libqi's shutdown is not always
+/// prompt): a test waits for what it needs, with a deadline.
+struct Peer {
+    child: Child,
+    lines: std::sync::mpsc::Receiver<String>,
+}
 
-impl Drop for Server {
+impl Peer {
+    fn spawn(mut command: Command) -> Peer {
+        let mut child = command
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("start a libqi peer");
+        let stdout = child.stdout.take().expect("piped stdout");
+        let (tx, lines) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines().map_while(Result::ok) {
+                if tx.send(line).is_err() {
+                    break;
+                }
+            }
+        });
+        Peer { child, lines }
+    }
+
+    /// The next line, or `None` after 30 s without one.
+    fn next_line(&self) -> Option<String> {
+        self.lines
+            .recv_timeout(std::time::Duration::from_secs(30))
+            .ok()
+    }
+}
+
+impl Drop for Peer {
     fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
+        let _ = self.child.kill();
+        let _ = self.child.wait();
     }
 }
 
@@ -140,28 +172,10 @@ impl Drop for Server {
 fn our_driver_commands_a_libqi_almotion_exactly() {
     let Some(libqi) = libqi() else { return };
     let port = free_port();
-    let mut child = libqi
-        .command("almotion_server.py")
-        .arg(port.to_string())
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("start the libqi server");
-    // The server's lines arrive through a thread, so that no read can hang the test (libqi's
-    // shutdown is not always prompt): the test waits for what it needs, with a deadline.
-    let stdout = child.stdout.take().unwrap();
-    let _server = Server(child);
-    let (tx, lines) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            if tx.send(line).is_err() {
-                break;
-            }
-        }
-    });
-    let next_line = || lines.recv_timeout(std::time::Duration::from_secs(30)).ok();
-    while next_line().expect("the libqi server did not start") != "READY" {}
+    let mut command = libqi.command("almotion_server.py");
+    command.arg(port.to_string()).stdin(Stdio::piped());
+    let server = Peer::spawn(command);
+    while server.next_line().expect("the libqi server did not start") != "READY" {}
 
     let nao = Nao::connect(&format!("tcp://127.0.0.1:{port}"), Timeouts::default()).unwrap();
     let kick = KickTrajectory::default();
@@ -176,7 +190,9 @@ fn our_driver_commands_a_libqi_almotion_exactly() {
 
     let mut received: Vec<serde_json::Value> = Vec::new();
     while received.len() < 5 {
-        let line = next_line().unwrap_or_else(|| panic!("the server reported only {received:?}"));
+        let line = server
+            .next_line()
+            .unwrap_or_else(|| panic!("the server reported only {received:?}"));
         if let Some(json) = line.strip_prefix("CALL ") {
             received.push(serde_json::from_str(json).unwrap());
         }
@@ -223,28 +239,11 @@ fn a_libqi_client_drives_our_fake_nao() {
     let served = Arc::clone(&robot);
     std::thread::spawn(move || serve(listener, served));
 
-    let mut child = libqi
-        .command("nao_client.py")
-        .arg(&endpoint)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("run the libqi client");
-    let stdout = child.stdout.take().unwrap();
-    let _client = Server(child);
-    // Read through a thread with a deadline, so a lingering libqi cannot hang the test.
-    let (tx, lines) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        for line in BufReader::new(stdout).lines().map_while(Result::ok) {
-            if tx.send(line).is_err() {
-                break;
-            }
-        }
-    });
+    let mut command = libqi.command("nao_client.py");
+    command.arg(&endpoint);
+    let client = Peer::spawn(command);
     let result: serde_json::Value = loop {
-        let line = lines
-            .recv_timeout(std::time::Duration::from_secs(30))
-            .expect("no result from the libqi client");
+        let line = client.next_line().expect("no result from the libqi client");
         if let Some(json) = line.strip_prefix("RESULT ") {
             break serde_json::from_str(json).unwrap();
         }

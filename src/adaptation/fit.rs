@@ -320,6 +320,18 @@ impl Distribution<f64> for PeakDistribution {
     }
 }
 
+/// U07's row of Table 1, for the tests of the fits.
+#[cfg(test)]
+pub(super) const U07_ROW: Summary = Summary {
+    n: 273,
+    mean: 18.56,
+    sd: 22.72,
+    q1: 4.12,
+    median: 6.53,
+    q3: 24.46,
+    max: 94.92,
+};
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -401,15 +413,7 @@ mod tests {
 
     #[test]
     fn least_squares_improves_on_the_quartile_start() {
-        let u07 = Summary {
-            n: 273,
-            mean: 18.56,
-            sd: 22.72,
-            q1: 4.12,
-            median: 6.53,
-            q3: 24.46,
-            max: 94.92,
-        };
+        let u07 = U07_ROW;
         for family in Family::ALL {
             let start = PeakDistribution::fit_quartiles(&u07, family, 3.0).unwrap();
             let fitted = PeakDistribution::fit(&u07, family, 3.0).unwrap();

@@ -212,7 +212,10 @@ impl CostFunction for Squares {
     type Output = f64;
 
     fn cost(&self, step: &Vec<f64>) -> Result<f64, argmin::core::Error> {
-        Ok(squared_error(&(self.moved)(&self.start, step), &self.summary))
+        Ok(squared_error(
+            &(self.moved)(&self.start, step),
+            &self.summary,
+        ))
     }
 }
 
@@ -324,15 +327,7 @@ impl Distribution<f64> for Peaks {
 mod tests {
     use super::*;
 
-    const U07: Summary = Summary {
-        n: 273,
-        mean: 18.56,
-        sd: 22.72,
-        q1: 4.12,
-        median: 6.53,
-        q3: 24.46,
-        max: 94.92,
-    };
+    const U07: Summary = super::super::fit::U07_ROW;
 
     #[test]
     fn two_groups_fit_u07_far_better_than_one() {
