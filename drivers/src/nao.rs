@@ -404,11 +404,6 @@ impl ReadyNao {
         &self.limits
     }
 
-    /// The checked kick.
-    pub fn kick(&self) -> &KickTrajectory {
-        &self.kick
-    }
-
     /// One reward kick; returns when the robot reports that the motion ended.
     pub fn reward_kick(&self) -> Result<KickTiming, NaoError> {
         let timeout =

@@ -11,25 +11,6 @@ pub const FIRST_BACKOFF: Duration = Duration::from_millis(100);
 /// Longest wait between attempts: a robot that comes back is reached within this.
 pub const MAX_BACKOFF: Duration = Duration::from_millis(500);
 
-/// Connection state changes, for the session's event log.
-#[derive(Debug, Clone, PartialEq)]
-pub enum LinkEvent {
-    /// Connected and prepared.
-    Connected {
-        /// The robot.
-        endpoint: String,
-        /// Attempts it took since the link was lost.
-        attempts: u32,
-    },
-    /// The link was lost.
-    Lost {
-        /// The robot.
-        endpoint: String,
-        /// Why.
-        reason: String,
-    },
-}
-
 /// A robot link that reconnects by itself.
 #[derive(Debug)]
 pub struct RobotLink {
@@ -39,9 +20,7 @@ pub struct RobotLink {
     ready: Option<ReadyNao>,
     backoff: Duration,
     next_attempt: Instant,
-    attempts: u32,
     last_error: Option<NaoError>,
-    events: Vec<LinkEvent>,
 }
 
 impl RobotLink {
@@ -55,9 +34,7 @@ impl RobotLink {
             ready: None,
             backoff: FIRST_BACKOFF,
             next_attempt: Instant::now(),
-            attempts: 0,
             last_error: None,
-            events: Vec::new(),
         }
     }
 
@@ -67,18 +44,12 @@ impl RobotLink {
             if Instant::now() < self.next_attempt {
                 return Err(self.last_error.clone().unwrap_or_else(|| self.not_yet()));
             }
-            self.attempts += 1;
             match Nao::connect(&self.address, self.timeouts)
                 .and_then(|n| n.prepare(self.kick.clone()))
             {
                 Ok(ready) => {
-                    self.events.push(LinkEvent::Connected {
-                        endpoint: self.address.clone(),
-                        attempts: self.attempts,
-                    });
                     self.ready = Some(ready);
                     self.backoff = FIRST_BACKOFF;
-                    self.attempts = 0;
                     self.last_error = None;
                 }
                 Err(e) => {
@@ -129,11 +100,7 @@ impl RobotLink {
     /// and is set up again by the next call to `ensure`, `wait_ready` or `reward_kick`.
     pub fn reward_kick(&mut self) -> Result<KickTiming, NaoError> {
         let result = self.ensure()?.reward_kick();
-        if let Err(NaoError::Call(CallError::Disconnected { reason, .. })) = &result {
-            self.events.push(LinkEvent::Lost {
-                endpoint: self.address.clone(),
-                reason: reason.clone(),
-            });
+        if let Err(NaoError::Call(CallError::Disconnected { .. })) = &result {
             self.ready = None;
             self.next_attempt = Instant::now();
         }
@@ -146,10 +113,5 @@ impl RobotLink {
             Some(ready) => ready.rest(),
             None => Ok(()),
         }
-    }
-
-    /// Connection events since the last call (connected, lost).
-    pub fn take_events(&mut self) -> Vec<LinkEvent> {
-        std::mem::take(&mut self.events)
     }
 }

@@ -36,7 +36,6 @@ pub struct ApDevice {
     clock_us: u64,
     stream: Option<AccessPoint>,
     out: Vec<u8>,
-    commands: u64,
     /// Simulated time since power-on, µs.
     powered_us: u64,
 }
@@ -55,7 +54,6 @@ impl ApDevice {
             clock_us,
             stream: None,
             out: Vec::new(),
-            commands: 0,
             powered_us: 0,
         }
     }
@@ -68,11 +66,6 @@ impl ApDevice {
     /// The configured rate.
     pub fn rate(&self) -> OutputRate {
         self.rate
-    }
-
-    /// Host commands answered so far.
-    pub fn commands(&self) -> u64 {
-        self.commands
     }
 
     /// Sets how long the device has been powered, µs of simulated time: a stream started
@@ -124,7 +117,6 @@ impl ApDevice {
     }
 
     fn answer(&mut self, command: Command) {
-        self.commands += 1;
         match command {
             Command::Identify(seq) => self.emit(&Repr::Identity(IdentityRepr {
                 seq,

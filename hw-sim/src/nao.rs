@@ -261,11 +261,6 @@ impl Robot {
         self.joints.get(joint).map(|j| j.angle)
     }
 
-    /// Whether the robot is awake.
-    pub fn awake(&self) -> bool {
-        self.awake
-    }
-
     fn service_info(&self, name: &str, id: u32) -> Value {
         Value::Tuple(vec![
             Value::string(name),

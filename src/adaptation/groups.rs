@@ -285,11 +285,6 @@ impl PeakSampler {
             peaks,
         }
     }
-
-    /// The distribution sampled.
-    pub fn peaks(&self) -> &Peaks {
-        &self.peaks
-    }
 }
 
 /// A draw at probability `u` from `table`, the tabulated quantiles of `d`.
