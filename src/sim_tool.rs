@@ -5,7 +5,7 @@
 //! paper's findings holds ([`crate::adaptation::sweep`]), and writes the tables, the sweep and
 //! the figures into one directory.
 
-use crate::adaptation::agent::{Action, LEVEL_NAMES, LEVELS, STATES, State};
+use crate::adaptation::agent::{Action, LEVEL_NAMES, LEVELS, QTable, STATES, State};
 use crate::adaptation::kmeans::{KMeansError, kmeans_1d};
 use crate::adaptation::profile::{Profile, ProfileError};
 use crate::adaptation::sweep::{Frequencies, SeedOutcome, paper_q};
@@ -92,6 +92,9 @@ pub struct InfantResult {
     /// The table trained with the first seed.
     #[serde(flatten)]
     pub table: TrainReport,
+    /// The same table, for the figure.
+    #[serde(skip)]
+    pub qtable: QTable,
     /// Mean reward of a segment when θ stays at each level (the infant settled).
     pub stay_rewards: [f64; LEVELS],
     /// Each seed's outcome.
@@ -160,10 +163,11 @@ fn create_private_dir(dir: &Path) -> io::Result<()> {
 }
 
 /// Trains, sweeps and measures one infant.
+/// The table shown is the sweep's first seed's (`--seeds` is at least 1), trained once.
 fn evaluate(profile: &Profile, request: &SimRequest) -> InfantResult {
     let first = request.train.seed;
-    let table = train_profile(profile, &request.train, |_| {});
     let paper = paper_q(&profile.infant);
+    let mut qtable = None;
     let sweep: Vec<SeedOutcome> = (0..u64::from(request.seeds))
         .map(|i| {
             let seed = first.wrapping_add(i);
@@ -171,13 +175,17 @@ fn evaluate(profile: &Profile, request: &SimRequest) -> InfantResult {
                 seed,
                 ..request.train.clone()
             };
-            SeedOutcome::of(&train_profile(profile, &one, |_| {}), seed)
+            let agent = train_profile(profile, &one, |_| {});
+            qtable.get_or_insert_with(|| agent.table().clone());
+            SeedOutcome::of(&agent, seed)
         })
         .collect();
+    let qtable = qtable.unwrap_or_default();
     InfantResult {
         infant: profile.infant.clone(),
         thresholds: profile.thresholds.values,
-        table: report(table.table(), &profile.thresholds.values),
+        table: report(&qtable, &profile.thresholds.values),
+        qtable,
         stay_rewards: stay_rewards(profile, &request.train, STAY_SEGMENTS),
         frequencies: Frequencies::of(&sweep, paper),
         sweep,
@@ -237,12 +245,11 @@ fn draw(
             thresholds: &profile.thresholds.values,
         },
     )?);
-    let agent = train_profile(profile, &request.train, |_| {});
     files.extend(qtable_heatmap(
         &request.out.join(format!("qtable-{id}")),
         &QFigure {
             infant: id,
-            table: agent.table(),
+            table: &result.qtable,
             thresholds: &result.thresholds,
         },
     )?);
