@@ -8,10 +8,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Difficulty levels: low, mid-low, mid, mid-high, high.
-pub const LEVELS: usize = 5;
-/// The levels' names, low to high.
-pub const LEVEL_NAMES: [&str; LEVELS] = ["low", "mid-low", "mid", "mid-high", "high"];
+pub use contingency_model::{LEVEL_NAMES, LEVELS};
 /// States: engaged and disengaged at each level.
 pub const STATES: usize = 2 * LEVELS;
 

@@ -10,11 +10,8 @@
 //! - [`train`]: episodes of segments against a simulated infant, with pluggable rewards.
 
 pub mod agent;
-pub mod fit;
-pub mod groups;
-pub mod infant;
-pub mod kmeans;
 pub mod live;
-pub mod profile;
 pub mod sweep;
 pub mod train;
+
+pub use contingency_model::{fit, groups, infant, kmeans, profile};

@@ -15,9 +15,10 @@ pub mod engine;
 pub mod gate;
 pub mod ring;
 pub mod sample;
-pub mod segment;
 pub mod signal;
 pub mod synth;
+
+pub use contingency_model::segment;
 
 pub use detector::{DetectorConfig, Movement, MovementDetector};
 pub use engine::{Pipeline, PipelineConfig, PipelineSink, ThresholdPolicy};

@@ -10,7 +10,7 @@
 //! Segments are tallied by the same code as a live session ([`SegmentTally`]), so Eq. 1 and
 //! Eq. 3 mean the same in simulation and in the lab.
 
-use crate::pipeline::{SegmentRecord, SegmentTally};
+use crate::segment::{SegmentRecord, SegmentTally};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Exp1};

@@ -31,9 +31,9 @@
 //! origin = "published"                # published | kmeans
 //! ```
 
-use super::agent::LEVELS;
 use super::fit::{PeakDistribution, Summary};
 use super::groups::{HardGroup, Peaks};
+use crate::LEVELS;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -178,7 +178,7 @@ impl Profile {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::adaptation::fit::Family;
+    use crate::fit::Family;
 
     fn profile() -> Profile {
         Profile {

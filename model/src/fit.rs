@@ -456,7 +456,7 @@ mod tests {
         let grid: Vec<f64> = (0..n)
             .map(|i| d.quantile((i as f64 + 0.5) / n as f64))
             .collect();
-        let clusters = crate::adaptation::kmeans::kmeans_1d(&grid, 5).unwrap();
+        let clusters = crate::kmeans::kmeans_1d(&grid, 5).unwrap();
         let published = [4.97, 10.81, 17.32, 28.89, 52.56];
         let shares = [0.47, 0.29, 0.15, 0.06, 0.02];
         for (got, want) in clusters.centers.iter().zip(published) {
@@ -600,10 +600,9 @@ mod table1 {
                 e[5]
             );
         }
-        let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants");
+        let dir = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../fixtures/infants");
         for i in 1..=8 {
-            let p = crate::adaptation::profile::Profile::load(&dir.join(format!("U0{i}.toml")))
-                .unwrap();
+            let p = crate::profile::Profile::load(&dir.join(format!("U0{i}.toml"))).unwrap();
             let r = p
                 .thresholds
                 .values

@@ -322,7 +322,7 @@ impl Distribution<f64> for Peaks {
 mod tests {
     use super::*;
 
-    const U07: Summary = super::super::fit::U07_ROW;
+    const U07: Summary = crate::fit::U07_ROW;
 
     #[test]
     fn two_groups_fit_u07_far_better_than_one() {

@@ -1,0 +1,25 @@
+//! The models the study program and its simulator share: infants' peak distributions and
+//! profiles, the thresholds Γ, the segment statistics of Eq. 1 and Eq. 3, and simulated
+//! infants.
+//!
+//! A crate of its own so that the hardware simulator draws its infant's kicks from the same
+//! profile and distributions the program adapts to, without depending on the program.
+//!
+//! - [`kmeans`]: the exact, minimum-SSE one-dimensional k-means that gives the thresholds Γ.
+//! - [`fit`], [`groups`]: floor-shifted log-normal, gamma and Weibull peak distributions (one
+//!   group or a main group plus hard kicks) fitted to summary statistics.
+//! - [`profile`]: an infant's profile (peak distribution, thresholds, rate) as TOML.
+//! - [`segment`]: per-segment counts and reward.
+//! - [`infant`]: simulated infants (Poisson movements, fitted peaks, engagement models).
+
+pub mod fit;
+pub mod groups;
+pub mod infant;
+pub mod kmeans;
+pub mod profile;
+pub mod segment;
+
+/// Difficulty levels: low, mid-low, mid, mid-high, high.
+pub const LEVELS: usize = 5;
+/// The levels' names, low to high.
+pub const LEVEL_NAMES: [&str; LEVELS] = ["low", "mid-low", "mid", "mid-high", "high"];
