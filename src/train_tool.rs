@@ -4,99 +4,13 @@ use crate::adaptation::agent::{
     Action, Agent, LEVEL_NAMES, LEVELS, QLearningConfig, QTable, STATES, State,
 };
 use crate::adaptation::groups::PeakSampler;
-use crate::adaptation::infant::{
-    Engagement, Frustration, Learning, RarelyRewarded, SimulatedInfant, Steady,
-};
+use crate::adaptation::infant::SimulatedInfant;
 use crate::adaptation::profile::{Profile, ProfileError};
 use crate::adaptation::train::{Eq3, HarderKicks, RewardFn, TrainConfig, greedy_path, train};
+pub use contingency_model::engagement::{EngagementModel, ModelEngagement};
 use serde::Serialize;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
-
-/// How the simulated infant's engagement responds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum EngagementModel {
-    /// Never changes.
-    None,
-    /// Gives up (a fiftieth of the rate) after 30 unrewarded movements in a row, until a
-    /// reward or a minute's rest.
-    RarelyRewarded,
-    /// Frustration builds with unrewarded movements and eases with rewarded ones.
-    Frustration,
-    /// Kicks harder when reward is selective (up to 1.6 × the excess over the floor when half
-    /// the movements are rewarded), and gives up like `rarely-rewarded`.
-    Learning,
-}
-
-impl EngagementModel {
-    /// The model with the calibrated parameters (docs/adaptation.md).
-    pub fn build(self) -> ModelEngagement {
-        let gives_up = || RarelyRewarded::new(30, 0.02, 60.0);
-        match self {
-            EngagementModel::None => ModelEngagement::None(Steady),
-            EngagementModel::RarelyRewarded => ModelEngagement::RarelyRewarded(gives_up()),
-            EngagementModel::Frustration => {
-                ModelEngagement::Frustration(Frustration::new(0.08, 0.5, 0.05))
-            }
-            EngagementModel::Learning => {
-                ModelEngagement::Learning((Learning::new(0.6, 0.1), gives_up()))
-            }
-        }
-    }
-}
-
-/// One of the engagement models `train` and `sim` offer, dispatched by a `match` rather than
-/// a virtual call, since the simulated infant asks it several questions per movement.
-#[derive(Debug, Clone, Copy)]
-pub enum ModelEngagement {
-    /// [`EngagementModel::None`].
-    None(Steady),
-    /// [`EngagementModel::RarelyRewarded`].
-    RarelyRewarded(RarelyRewarded),
-    /// [`EngagementModel::Frustration`].
-    Frustration(Frustration),
-    /// [`EngagementModel::Learning`].
-    Learning((Learning, RarelyRewarded)),
-}
-
-/// Runs `$body` with `$e` bound to whichever model `$self` holds.
-macro_rules! each_model {
-    ($self:expr, $e:ident => $body:expr) => {
-        match $self {
-            ModelEngagement::None($e) => $body,
-            ModelEngagement::RarelyRewarded($e) => $body,
-            ModelEngagement::Frustration($e) => $body,
-            ModelEngagement::Learning($e) => $body,
-        }
-    };
-}
-
-impl Engagement for ModelEngagement {
-    #[inline]
-    fn rate_factor(&self) -> f64 {
-        each_model!(self, e => e.rate_factor())
-    }
-    #[inline]
-    fn vigor(&self) -> f64 {
-        each_model!(self, e => e.vigor())
-    }
-    #[inline]
-    fn movement(&mut self, rewarded: bool) {
-        each_model!(self, e => e.movement(rewarded))
-    }
-    #[inline]
-    fn steady_for_s(&self) -> f64 {
-        each_model!(self, e => e.steady_for_s())
-    }
-    #[inline]
-    fn elapsed(&mut self, seconds: f64) {
-        each_model!(self, e => e.elapsed(seconds))
-    }
-    #[inline]
-    fn reset(&mut self) {
-        each_model!(self, e => e.reset())
-    }
-}
 
 /// What the agent is paid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]

@@ -19,6 +19,7 @@ fn monitor_reports_128_hz_per_sensor() {
             drop: 0.0,
             insert: 0.0,
             log_samples: false,
+            infant: None,
         },
     )
     .unwrap();

@@ -4,6 +4,7 @@
 use contingency_drivers::nao::{KickTrajectory, Nao, NaoError, Timeouts};
 use contingency_drivers::qi::connection::CallError;
 use contingency_drivers::supervisor::RobotLink;
+use hw_sim::devices::NaoDevice;
 use hw_sim::nao::{Robot, SharedRobot, serve};
 use std::io::{Read, Write};
 use std::net::{Shutdown, TcpListener, TcpStream};
@@ -206,26 +207,36 @@ fn an_unplugged_robot_fails_the_pending_kick_clearly_and_is_reconnected_when_it_
 }
 
 #[test]
-fn the_same_driver_works_over_a_pty_as_over_tcp() {
-    use serialport::{SerialPort, TTYPort};
-    let (master, slave) = TTYPort::pair().expect("a pty pair");
-    let path = slave.name().expect("the pty's path");
-    drop(slave);
-    let robot = Arc::new(Mutex::new(Robot::new(&format!("serial:{path}"), 4.0)));
-    let served = Arc::clone(&robot);
-    let reader = master.try_clone_native().unwrap();
-    std::thread::spawn(move || {
-        hw_sim::nao::serve_stream(Box::new(reader), Box::new(master), &served)
-    });
-    let nao = Nao::connect(&format!("serial:{path}"), Timeouts::default()).unwrap();
-    let ready = nao.prepare(KickTrajectory::default()).unwrap();
-    ready.reward_kick().unwrap();
-    ready.rest().unwrap();
+fn the_same_driver_works_over_a_pty_as_over_tcp_and_reconnects_when_the_pty_returns() {
+    let dir = std::env::temp_dir().join(format!("contingency-nao-pty-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut nao = NaoDevice::start(&dir.join("nao0"), 4.0).unwrap();
+    let address = format!("serial:{}", nao.path().display());
+    let mut link = RobotLink::new(&address, KickTrajectory::default(), Timeouts::default());
+    link.wait_ready(Duration::from_secs(5)).unwrap();
+    link.reward_kick().unwrap();
+    // The simulator's robot-link drop: the pty vanishes and comes back at the same path.
+    nao.unplug();
     assert!(
-        calls(&robot)
-            .iter()
-            .any(|c| c.starts_with("ALMotion.angleInterpolation"))
+        link.reward_kick().is_err(),
+        "a kick on a vanished link fails"
     );
+    nao.plug().unwrap();
+    let back = Instant::now();
+    link.wait_ready(Duration::from_secs(5)).unwrap();
+    eprintln!(
+        "ready again {:?} after the robot's pty returned",
+        back.elapsed()
+    );
+    link.reward_kick().unwrap();
+    link.rest().unwrap();
+    let kicks = calls(nao.robot())
+        .iter()
+        .filter(|c| c.starts_with("ALMotion.angleInterpolation"))
+        .count();
+    assert_eq!(kicks, 2);
+    drop(nao);
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

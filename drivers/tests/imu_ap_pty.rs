@@ -21,6 +21,7 @@ fn device(name: &str, sensors: u16) -> ImuDevice {
             drop: 0.0,
             insert: 0.0,
             log_samples: false,
+            infant: None,
         },
     )
     .unwrap()
@@ -186,6 +187,7 @@ fn through_a_faulty_link(name: &str, flip: f64, lose: f64, insert: f64) {
             drop: lose,
             insert,
             log_samples: true,
+            infant: None,
         },
     )
     .unwrap();

@@ -1,5 +1,6 @@
 //! The byte stream of a simulated IMU access point (docs/imu-protocol.md).
 
+use crate::infant::KickingInfant;
 use contingency_protocol::imu::{
     ApState, DeviceListRepr, IdentityRepr, Kind, List, MAX_FRAME_LEN, OutputRate, ReplyCode,
     ReplyRepr, Repr, SampleRepr, SampleStatus, SensorFlags, SensorInfo, StatusRepr,
@@ -11,19 +12,23 @@ use rand_distr::{Distribution, Normal, UnitSphere};
 /// Standard gravity, m/s².
 pub const GRAVITY: f32 = 9.806_65;
 
-/// A sensor lying still: gravity in a fixed orientation plus white sensor noise.
+/// A sensor strapped to a limb: gravity in a fixed orientation plus white sensor noise, and
+/// the simulated infant's kicks when it is the kicking leg.
 #[derive(Debug, Clone)]
-struct StillSensor {
+struct Sensor {
     id: u16,
-    gravity: [f32; 3],
+    /// Unit vector of gravity in the sensor's frame.
+    down: [f32; 3],
+    /// The axis the shank turns about in a kick: perpendicular to gravity.
+    hinge: [f32; 3],
     field: [f32; 3],
 }
 
-/// A simulated access point streaming still sensors: sample frames of every sensor per record
+/// A simulated access point streaming its sensors: sample frames of every sensor per record
 /// tick at the output rate, a status frame every second of sync time.
 #[derive(Debug)]
 pub struct AccessPoint {
-    sensors: Vec<StillSensor>,
+    sensors: Vec<Sensor>,
     rate: OutputRate,
     t0_us: u64,
     tick: u64,
@@ -61,10 +66,11 @@ impl AccessPoint {
         let sensors = ids
             .iter()
             .map(|&id| {
-                let g: [f32; 3] = UnitSphere.sample(&mut rng);
-                StillSensor {
+                let down: [f32; 3] = UnitSphere.sample(&mut rng);
+                Sensor {
                     id,
-                    gravity: g.map(|x| x * GRAVITY),
+                    down,
+                    hinge: perpendicular(down),
                     field: [21.0, -4.5, 40.0],
                 }
             })
@@ -130,8 +136,9 @@ impl AccessPoint {
     }
 
     /// Appends the frames of the next record tick (a status frame first when a second of
-    /// sync time has passed) and returns the tick's sync time.
-    pub fn next_tick(&mut self, out: &mut Vec<u8>) -> u64 {
+    /// sync time has passed) and returns the tick's sync time. With `infant`, its leg's
+    /// sensor carries its kicks.
+    pub fn next_tick(&mut self, out: &mut Vec<u8>, mut infant: Option<&mut KickingInfant>) -> u64 {
         let t = self.next_time_us();
         if t >= self.next_status_us {
             emit(
@@ -147,11 +154,22 @@ impl AccessPoint {
             self.next_status_us += 1_000_000;
         }
         let counter = u32::try_from(self.tick % (1 << 32)).unwrap_or_default();
+        let powered_us = t - self.t0_us;
         for i in 0..self.sensors.len() {
             let s = &self.sensors[i];
-            let (id, gravity, field) = (s.id, s.gravity, s.field);
-            let accel = gravity.map(|g| g + self.accel_noise.sample(&mut self.rng));
-            let gyro = [0.0f32; 3].map(|_| self.gyro_noise.sample(&mut self.rng));
+            let (id, down, hinge, field) = (s.id, s.down, s.hinge, s.field);
+            let (lift, turn) = match infant.as_deref_mut() {
+                Some(infant) if infant.leg() == id => infant.at(powered_us, self.t0_us),
+                _ => (0.0, 0.0),
+            };
+            let mut accel = down.map(|d| d * (GRAVITY + lift));
+            let mut gyro = hinge.map(|h| h * turn);
+            for a in &mut accel {
+                *a += self.accel_noise.sample(&mut self.rng);
+            }
+            for g in &mut gyro {
+                *g += self.gyro_noise.sample(&mut self.rng);
+            }
             let mag = field.map(|m| m + self.rng.random_range(-0.5..0.5f32));
             emit(
                 out,
@@ -171,6 +189,23 @@ impl AccessPoint {
         self.tick += 1;
         t
     }
+}
+
+/// A unit vector perpendicular to the unit vector `v`.
+fn perpendicular(v: [f32; 3]) -> [f32; 3] {
+    // Cross with the axis least aligned with v.
+    let axis = if v[0].abs() < 0.6 {
+        [1.0, 0.0, 0.0]
+    } else {
+        [0.0, 1.0, 0.0]
+    };
+    let c = [
+        v[1] * axis[2] - v[2] * axis[1],
+        v[2] * axis[0] - v[0] * axis[2],
+        v[0] * axis[1] - v[1] * axis[0],
+    ];
+    let n = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+    c.map(|x| x / n)
 }
 
 /// Appends one frame; the access point only builds frames its own kinds allow.

@@ -7,10 +7,12 @@
 //! [`ApDevice::take_output`] to the link.
 
 use crate::access_point::AccessPoint;
+use crate::infant::KickingInfant;
 use contingency_protocol::imu::{
     Decoder, DeviceListRepr, Event, IdentityRepr, Kind, List, MAX_FRAME_LEN, OutputRate, ReplyCode,
     ReplyRepr, Repr, SensorFlags, SensorInfo,
 };
+use std::sync::{Arc, Mutex, PoisonError};
 
 /// What the access point is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -38,7 +40,13 @@ pub struct ApDevice {
     out: Vec<u8>,
     /// Simulated time since power-on, µs.
     powered_us: u64,
+    /// The infant wearing the sensors, shared with whoever reads its kick log.
+    infant: Option<SharedInfant>,
 }
+
+/// A simulated infant shared between the access point that streams its kicks and the
+/// simulator that tells it of the robot's motions and reads its log.
+pub type SharedInfant = Arc<Mutex<KickingInfant>>;
 
 impl ApDevice {
     /// An access point paired with `sensors`, its sync clock at `clock_us` at power-on; sensor
@@ -55,7 +63,14 @@ impl ApDevice {
             stream: None,
             out: Vec::new(),
             powered_us: 0,
+            infant: None,
         }
+    }
+
+    /// The same access point with `infant` wearing its sensors.
+    pub fn with_infant(mut self, infant: SharedInfant) -> ApDevice {
+        self.infant = Some(infant);
+        self
     }
 
     /// What it is doing.
@@ -97,7 +112,11 @@ impl ApDevice {
     /// frame each second). Returns the tick's sync time, or `None` when not streaming.
     pub fn tick(&mut self) -> Option<u64> {
         let stream = self.stream.as_mut()?;
-        Some(stream.next_tick(&mut self.out))
+        let mut infant = self
+            .infant
+            .as_ref()
+            .map(|i| i.lock().unwrap_or_else(PoisonError::into_inner));
+        Some(stream.next_tick(&mut self.out, infant.as_deref_mut()))
     }
 
     /// The sync time of the next record tick when streaming, µs.

@@ -10,16 +10,17 @@
 //! [`ImuDevice::unplug`] and [`ImuDevice::plug`] close the pty and bring a new one back at
 //! the same path.
 
-use crate::ap_device::{ApDevice, ApMode};
+use crate::ap_device::{ApDevice, ApMode, SharedInfant};
 use crate::faults::{ALTERED, FaultCounts, INSERTED_BEFORE, LinkFaults};
-use crate::nao::{Robot, SharedRobot, serve_stream};
+use crate::infant::{InfantSetup, KickingInfant, LoggedKick};
+use crate::nao::{MotionWatcher, Robot, SharedRobot, serve_stream};
 use contingency_drivers::capture::{Chunk, read_capture};
 use contingency_protocol::imu::{Decoder, Event, Repr};
 use serialport::{SerialPort, TTYPort};
 use std::io::{self, Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
@@ -44,6 +45,9 @@ pub struct ImuSetup {
     /// Keep a log of every sample frame sent, clean, with whether the link damaged it (see
     /// [`ImuDevice::sent`]); for tests that check what a host accepted against the truth.
     pub log_samples: bool,
+    /// The simulated infant wearing the sensors (its right leg on the first sensor); `None`:
+    /// the sensors lie still.
+    pub infant: Option<InfantSetup>,
 }
 
 /// A sample frame the device sent: the clean sample, and whether the fault injection damaged
@@ -84,6 +88,7 @@ pub struct ImuDevice {
     running: Option<(Arc<AtomicBool>, JoinHandle<()>)>,
     faults: Arc<Mutex<LinkFaults>>,
     sent: Arc<Mutex<Vec<SentSample>>>,
+    infant: Option<SharedInfant>,
 }
 
 impl ImuDevice {
@@ -95,6 +100,11 @@ impl ImuDevice {
             setup.insert,
             setup.seed ^ 0xFA17,
         )));
+        let infant = setup
+            .infant
+            .as_ref()
+            .zip(setup.sensors.first())
+            .map(|(i, &leg)| Arc::new(Mutex::new(KickingInfant::new(i, leg, setup.seed ^ 0x1AF0))));
         let mut device = ImuDevice {
             path: path.to_owned(),
             setup,
@@ -102,6 +112,7 @@ impl ImuDevice {
             running: None,
             faults,
             sent: Arc::default(),
+            infant,
         };
         device.plug()?;
         Ok(device)
@@ -115,6 +126,37 @@ impl ImuDevice {
     /// What the fault injection has done so far.
     pub fn faults(&self) -> FaultCounts {
         self.faults.lock().map(|f| f.counts()).unwrap_or_default()
+    }
+
+    /// Every kick the simulated infant has made so far (none without an infant).
+    pub fn kicks(&self) -> Vec<LoggedKick> {
+        self.infant.as_ref().map_or_else(Vec::new, |i| {
+            i.lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .kicks()
+                .to_vec()
+        })
+    }
+
+    /// A watcher for the fake NAO that tells the simulated infant when the robot moves, in
+    /// the access point's simulated time; `None` without an infant.
+    pub fn reward_watcher(&self) -> Option<MotionWatcher> {
+        let infant = Arc::clone(self.infant.as_ref()?);
+        let (powered, speed) = (self.powered, self.setup.speed);
+        Some(MotionWatcher::new(move || {
+            let at_us = (powered.elapsed().as_secs_f64() * speed * 1e6) as u64;
+            infant
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .robot_moved(at_us);
+        }))
+    }
+
+    /// Garbles the next `bytes` bytes the access point sends (a burst of line noise).
+    pub fn burst(&self, bytes: u64) {
+        if let Ok(mut f) = self.faults.lock() {
+            f.burst(bytes);
+        }
     }
 
     /// Every sample frame sent so far (when `log_samples` is set).
@@ -144,9 +186,13 @@ impl ImuDevice {
             Arc::clone(&self.faults),
             Arc::clone(&self.sent),
         );
+        let mut ap = ApDevice::new(&setup.sensors, POWER_ON_US, setup.seed);
+        if let Some(infant) = &self.infant {
+            ap = ap.with_infant(Arc::clone(infant));
+        }
         let thread = std::thread::Builder::new()
             .name("fake-imu-ap".into())
-            .spawn(move || pace(master, &setup, powered, &s, &faults, &sent))?;
+            .spawn(move || pace(master, ap, &setup, powered, &s, &faults, &sent))?;
         self.running = Some((stop, thread));
         Ok(())
     }
@@ -161,6 +207,7 @@ impl Drop for ImuDevice {
 /// The pacing loop: answers commands, writes the record ticks that are due.
 fn pace(
     mut master: TTYPort,
+    mut ap: ApDevice,
     setup: &ImuSetup,
     powered: Instant,
     stop: &AtomicBool,
@@ -169,7 +216,6 @@ fn pace(
 ) {
     let (mut damaged, mut touched) = (Vec::new(), Vec::new());
     let _ = master.set_timeout(Duration::from_millis(2));
-    let mut ap = ApDevice::new(&setup.sensors, POWER_ON_US, setup.seed);
     let mut buf = [0u8; 4096];
     while !stop.load(Ordering::SeqCst) {
         let sim_us = (powered.elapsed().as_secs_f64() * setup.speed * 1e6) as u64;
@@ -262,20 +308,75 @@ impl<R: Read> Read for AlwaysThere<R> {
     }
 }
 
-/// The fake NAO on a pty at `path`, served until the process ends.
-pub fn nao_on_pty(path: &Path, speed: f64) -> io::Result<SharedRobot> {
-    let (master, slave_path) = pty()?;
-    symlink(&slave_path, path)?;
-    let robot = Arc::new(Mutex::new(Robot::new(
-        &format!("serial:{}", path.display()),
-        speed,
-    )));
-    let served = Arc::clone(&robot);
-    let reader = master.try_clone_native().map_err(io::Error::from)?;
-    std::thread::Builder::new()
-        .name("fake-nao-pty".into())
-        .spawn(move || serve_stream(Box::new(AlwaysThere(reader)), Box::new(master), &served))?;
-    Ok(robot)
+/// The fake NAO on a pty: `unplug` closes the pty (the host's link drops), `plug` brings a
+/// new one back at the same path; the robot and its log live on.
+#[derive(Debug)]
+pub struct NaoDevice {
+    path: PathBuf,
+    robot: SharedRobot,
+    running: Option<(Arc<AtomicBool>, JoinHandle<()>)>,
+}
+
+impl NaoDevice {
+    /// A fake NAO whose motion runs at `speed` × a real robot's, linked at `path`.
+    pub fn start(path: &Path, speed: f64) -> io::Result<NaoDevice> {
+        let robot = Arc::new(Mutex::new(Robot::new(
+            &format!("serial:{}", path.display()),
+            speed,
+        )));
+        let mut device = NaoDevice {
+            path: path.to_owned(),
+            robot,
+            running: None,
+        };
+        device.plug()?;
+        Ok(device)
+    }
+
+    /// The robot, to read its log or stall it.
+    pub fn robot(&self) -> &SharedRobot {
+        &self.robot
+    }
+
+    /// The link's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Closes the pty and removes the link: the host's connection drops.
+    pub fn unplug(&mut self) {
+        if let Some((stop, thread)) = self.running.take() {
+            stop.store(true, Ordering::SeqCst);
+            let _ = thread.join();
+        }
+        let _ = std::fs::remove_file(&self.path);
+    }
+
+    /// A new pty at the same path.
+    pub fn plug(&mut self) -> io::Result<()> {
+        self.unplug();
+        let (mut master, slave_path) = pty()?;
+        symlink(&slave_path, &self.path)?;
+        master
+            .set_timeout(Duration::from_millis(20))
+            .map_err(io::Error::from)?;
+        let reader = master.try_clone_native().map_err(io::Error::from)?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let (s, served) = (Arc::clone(&stop), Arc::clone(&self.robot));
+        let thread = std::thread::Builder::new()
+            .name("fake-nao-pty".into())
+            .spawn(move || {
+                serve_stream(Box::new(AlwaysThere(reader)), Box::new(master), &served, &s);
+            })?;
+        self.running = Some((stop, thread));
+        Ok(())
+    }
+}
+
+impl Drop for NaoDevice {
+    fn drop(&mut self) {
+        self.unplug();
+    }
 }
 
 /// Writes to stdout that flushes, for the `devices` command's report.

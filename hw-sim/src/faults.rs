@@ -59,6 +59,8 @@ pub struct LinkFaults {
     flip: f64,
     drop: f64,
     insert: f64,
+    /// Bytes still to be garbled by a burst.
+    burst_left: u64,
     counts: FaultCounts,
 }
 
@@ -76,6 +78,8 @@ pub struct FaultCounts {
     pub dropped: u64,
     /// Bytes inserted.
     pub inserted: u64,
+    /// Bytes garbled by bursts.
+    pub burst: u64,
 }
 
 fn rate(r: f64) -> f64 {
@@ -90,13 +94,20 @@ impl LinkFaults {
             flip: rate(flip),
             drop: rate(drop),
             insert: rate(insert),
+            burst_left: 0,
             counts: FaultCounts::default(),
         }
     }
 
-    /// Whether any fault is configured.
+    /// Whether any fault is configured or under way.
     pub fn active(&self) -> bool {
-        self.flip > 0.0 || self.drop > 0.0 || self.insert > 0.0
+        self.flip > 0.0 || self.drop > 0.0 || self.insert > 0.0 || self.burst_left > 0
+    }
+
+    /// A burst of noise on the line: the next `bytes` bytes sent are each replaced by a
+    /// random byte (as a loose connector or static does).
+    pub fn burst(&mut self, bytes: u64) {
+        self.burst_left += bytes;
     }
 
     /// Sends `input` through the faulty link into `out`; `touched[i]` tells what happened to
@@ -111,7 +122,15 @@ impl LinkFaults {
                 what |= INSERTED_BEFORE;
             }
             let mut b = byte;
-            if self.flip > 0.0 && self.rng.random_bool(self.flip) {
+            if self.burst_left > 0 {
+                self.burst_left -= 1;
+                let noise = self.rng.random::<u8>();
+                if noise != b {
+                    b = noise;
+                    self.counts.burst += 1;
+                    what |= ALTERED;
+                }
+            } else if self.flip > 0.0 && self.rng.random_bool(self.flip) {
                 b ^= self.rng.random_range(1..=255u8);
                 self.counts.flipped += 1;
                 what |= ALTERED;
@@ -157,6 +176,27 @@ mod tests {
         let mut b = Vec::new();
         LinkFaults::new(0.01, 0.0, 0.0, 9).apply(&input, &mut b, &mut touched);
         assert_eq!(a, b);
+    }
+
+    #[test]
+    fn a_burst_garbles_the_next_bytes_and_then_the_line_is_clean() {
+        let input = vec![0x55u8; 1000];
+        let mut faults = LinkFaults::new(0.0, 0.0, 0.0, 4);
+        assert!(!faults.active());
+        faults.burst(100);
+        assert!(faults.active());
+        let (mut out, mut touched) = (Vec::new(), Vec::new());
+        faults.apply(&input, &mut out, &mut touched);
+        assert_eq!(out.len(), 1000);
+        assert!(out[100..].iter().all(|b| *b == 0x55));
+        let altered = touched.iter().filter(|t| **t & ALTERED != 0).count() as u64;
+        assert_eq!(altered, faults.counts().burst);
+        assert!(
+            altered > 95,
+            "{altered}: a random byte rarely equals the one it replaces"
+        );
+        assert!(touched[100..].iter().all(|t| *t == 0));
+        assert!(!faults.active());
     }
 
     #[test]

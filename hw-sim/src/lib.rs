@@ -3,6 +3,8 @@
 //! - [`access_point`]: the byte stream a simulated IMU access point sends.
 //! - [`faults`]: seeded damage to a byte stream, so a test can replay the same faults.
 //! - [`nao`]: a fake NAO speaking qi messaging (ServiceDirectory and ALMotion).
+//! - [`infant`]: the simulated infant whose kicks the access point's sensors carry.
+//! - [`devices`], [`world`]: the devices on ptys, wired together; [`script`]: timed faults.
 //!
 //! All randomness comes from seeded ChaCha8 streams, so the same seed gives the same bytes.
 
@@ -10,4 +12,7 @@ pub mod access_point;
 pub mod ap_device;
 pub mod devices;
 pub mod faults;
+pub mod infant;
 pub mod nao;
+pub mod script;
+pub mod world;

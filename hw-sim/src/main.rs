@@ -1,13 +1,22 @@
 //! The `hw-sim` command line: fake devices for tests, demos and replay.
 
 use clap::{Parser, Subcommand};
+use contingency_model::engagement::EngagementModel;
+use contingency_model::profile::Profile;
 use contingency_protocol::imu::OutputRate;
 use hw_sim::access_point::AccessPoint;
+use hw_sim::devices::report;
 use hw_sim::faults::ByteCorruptor;
+use hw_sim::infant::InfantSetup;
+use hw_sim::script::FaultScript;
+use hw_sim::world::SimWorld;
 use std::fs::File;
 use std::io::{self, Write};
+use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::AtomicBool;
+use std::sync::{Arc, Mutex, PoisonError};
 
 /// Simulated hardware of the contingency study, speaking the same bytes as the real devices.
 #[derive(Debug, Parser)]
@@ -50,8 +59,10 @@ enum Command {
     /// The access point answers the host's handshake (identify, list sensors, configure,
     /// time sync, start, stop) and streams sample frames of the configured sensors at the
     /// configured rate, paced in real time × `--speed`, with a status frame every second.
-    /// Sensors lie still (gravity in a seeded orientation and noise). Prints the two paths,
-    /// then runs until stopped.
+    /// Each sensor carries gravity in a seeded orientation and noise; with `--profile` a
+    /// simulated infant kicks with the first (its right leg): peaks from the profile's
+    /// distribution at its movement rate, an engagement that answers the fake NAO's reward
+    /// kicks. Prints the two paths, then runs until stopped.
     Devices {
         /// Directory for the `imu0` and `nao0` links (created owner-only if missing).
         #[arg(long)]
@@ -81,6 +92,21 @@ enum Command {
         /// ... for this many seconds, then bring it back at the same path.
         #[arg(long, requires = "unplug_every")]
         unplug_for: Option<f64>,
+        /// The simulated infant's profile (e.g. fixtures/infants/U05.toml); without one the
+        /// sensors lie still.
+        #[arg(long)]
+        profile: Option<PathBuf>,
+        /// How the infant answers rewards.
+        #[arg(long, value_enum, default_value_t = EngagementModel::Learning)]
+        engagement: EngagementModel,
+        /// Append every kick, once its reward window has closed, to this CSV file:
+        /// `sensor,start_us,peak_us,end_us,peak_mps2,rewarded` (sync time).
+        #[arg(long, requires = "profile")]
+        kick_log: Option<PathBuf>,
+        /// A fault script (TOML: unplug-imu, unplug-robot, stall-robot, burst at simulated
+        /// times; see hw-sim/src/script.rs).
+        #[arg(long)]
+        faults: Option<PathBuf>,
     },
     /// Play a recorded IMU capture into DIR/imu0 as a fake access point.
     ///
@@ -172,7 +198,28 @@ fn main() -> ExitCode {
             insert,
             unplug_every,
             unplug_for,
+            profile,
+            engagement,
+            kick_log,
+            faults,
         } => {
+            let infant = match profile.as_deref().map(Profile::load).transpose() {
+                Ok(p) => p.map(|profile| InfantSetup {
+                    profile,
+                    engagement,
+                }),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let script = match faults.as_deref().map(FaultScript::load).transpose() {
+                Ok(s) => s.unwrap_or_default(),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
             let setup = hw_sim::devices::ImuSetup {
                 sensors: (0..sensors).map(|i| 1201 + i).collect(),
                 speed,
@@ -181,8 +228,14 @@ fn main() -> ExitCode {
                 drop,
                 insert,
                 log_samples: false,
+                infant,
             };
-            devices(&dir, setup, unplug_every.zip(unplug_for))
+            let plan = Plan {
+                unplug: unplug_every.zip(unplug_for),
+                script,
+                kick_log,
+            };
+            devices(&dir, setup, plan)
         }
         Command::Replay {
             capture,
@@ -216,51 +269,75 @@ fn replay(capture: &Path, dir: &Path, speed: f64) -> ExitCode {
     ExitCode::SUCCESS
 }
 
-/// `hw-sim devices`: the fake access point and the fake NAO on ptys until stopped; with
-/// `unplug` = (every, for) the access point vanishes on that schedule.
-fn devices(dir: &Path, setup: hw_sim::devices::ImuSetup, unplug: Option<(f64, f64)>) -> ExitCode {
+/// What `hw-sim devices` does besides serving.
+struct Plan {
+    /// (every, for): unplug the access point on this schedule, wall seconds.
+    unplug: Option<(f64, f64)>,
+    script: FaultScript,
+    kick_log: Option<PathBuf>,
+}
+
+/// `hw-sim devices`: the fake access point and the fake NAO on ptys until stopped.
+fn devices(dir: &Path, setup: hw_sim::devices::ImuSetup, plan: Plan) -> ExitCode {
     let speed = setup.speed;
-    let mut builder = std::fs::DirBuilder::new();
-    builder.recursive(true);
-    std::os::unix::fs::DirBuilderExt::mode(&mut builder, 0o700);
-    if let Err(e) = builder.create(dir) {
-        eprintln!("error: cannot create {}: {e}", dir.display());
-        return ExitCode::from(2);
-    }
     if !(speed.is_finite() && speed > 0.0) {
         eprintln!("error: --speed must be a positive number, got {speed}");
         return ExitCode::from(2);
     }
-    let imu_path = dir.join("imu0");
-    let nao_path = dir.join("nao0");
-    let mut imu = match hw_sim::devices::ImuDevice::start(&imu_path, setup) {
-        Ok(d) => d,
+    let world = match SimWorld::start(dir, setup) {
+        Ok(w) => Arc::new(Mutex::new(w)),
         Err(e) => {
-            eprintln!("error: cannot create the access point's pty: {e}");
+            eprintln!("error: cannot start the devices in {}: {e}", dir.display());
             return ExitCode::from(2);
         }
     };
-    if let Err(e) = hw_sim::devices::nao_on_pty(&nao_path, speed) {
-        eprintln!("error: cannot create the robot's pty: {e}");
-        return ExitCode::from(2);
+    {
+        let w = world.lock().unwrap_or_else(PoisonError::into_inner);
+        report(&format!("imu0 {}", w.imu.path().display()));
+        report(&format!("nao0 {}", w.nao.path().display()));
     }
-    hw_sim::devices::report(&format!("imu0 {}", imu_path.display()));
-    hw_sim::devices::report(&format!("nao0 {}", nao_path.display()));
-    let Some((every, away)) = unplug.filter(|(e, a)| *e > 0.0 && *a >= 0.0) else {
+    if let Some(path) = plan.kick_log {
+        let w = Arc::clone(&world);
+        std::thread::spawn(move || log_kicks(&path, &w));
+    }
+    if !plan.script.faults.is_empty() {
+        let w = Arc::clone(&world);
+        let script = plan.script;
+        std::thread::spawn(move || {
+            // The world is held only while a step is carried out.
+            script.run(speed, &AtomicBool::new(false), |at, step| {
+                let done = w.lock().unwrap_or_else(PoisonError::into_inner).apply(step);
+                match done {
+                    Ok(()) => report(&format!("{at:.3} s {step:?}")),
+                    Err(e) => eprintln!("error: fault {step:?} at {at} s: {e}"),
+                }
+            });
+        });
+    }
+    let Some((every, away)) = plan.unplug.filter(|(e, a)| *e > 0.0 && *a >= 0.0) else {
         loop {
             std::thread::park();
         }
     };
     loop {
         std::thread::sleep(std::time::Duration::from_secs_f64(every));
-        imu.unplug();
-        hw_sim::devices::report("imu0 unplugged");
+        world
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .imu
+            .unplug();
+        report("imu0 unplugged");
         std::thread::sleep(std::time::Duration::from_secs_f64(away));
-        if let Err(e) = imu.plug() {
+        if let Err(e) = world
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .imu
+            .plug()
+        {
             eprintln!("error: cannot bring imu0 back: {e}");
             return ExitCode::from(2);
         }
-        hw_sim::devices::report("imu0 plugged in");
+        report("imu0 plugged in");
     }
 }
 
@@ -352,9 +429,53 @@ fn write_capture(
         written += bytes.len() as u64;
         bytes.clear();
         if tick < ticks {
-            ap.next_tick(&mut bytes);
+            ap.next_tick(&mut bytes, None);
         }
     }
     file.flush()?;
     Ok((written, corruptor.hits()))
+}
+
+/// Appends each kick of the simulated infant to `path` once its outcome is known, checking
+/// twice a second; runs until the process ends.
+fn log_kicks(path: &Path, world: &Mutex<SimWorld>) {
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .mode(0o600)
+        .open(path);
+    let mut file = match file {
+        Ok(f) => io::BufWriter::new(f),
+        Err(e) => {
+            eprintln!("error: cannot open the kick log {}: {e}", path.display());
+            return;
+        }
+    };
+    let _ = writeln!(file, "sensor,start_us,peak_us,end_us,peak_mps2,rewarded");
+    let mut written = 0;
+    loop {
+        std::thread::sleep(std::time::Duration::from_millis(500));
+        let kicks = world
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .imu
+            .kicks();
+        for k in kicks[written..].iter().take_while(|k| k.rewarded.is_some()) {
+            let _ = writeln!(
+                file,
+                "{},{},{},{},{:.4},{}",
+                k.sensor_id,
+                k.start_us,
+                k.peak_us,
+                k.end_us,
+                k.peak_mps2,
+                k.rewarded == Some(true)
+            );
+            written += 1;
+        }
+        if file.flush().is_err() {
+            eprintln!("error: cannot write the kick log {}", path.display());
+            return;
+        }
+    }
 }

@@ -71,7 +71,32 @@ pub struct Robot {
     stall_after: Option<u64>,
     motion_calls: u64,
     endpoint: String,
+    watcher: Option<MotionWatcher>,
 }
+
+/// Called when the robot starts moving its joints on command (the simulated infant sees the
+/// reward kick).
+pub struct MotionWatcher(Box<dyn FnMut() + Send>);
+
+impl MotionWatcher {
+    /// Calls `f` at the start of every joint motion.
+    pub fn new(f: impl FnMut() + Send + 'static) -> MotionWatcher {
+        MotionWatcher(Box::new(f))
+    }
+}
+
+impl std::fmt::Debug for MotionWatcher {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("MotionWatcher")
+    }
+}
+
+/// The ALMotion calls that move joints.
+const JOINT_MOTIONS: [&str; 3] = [
+    "angleInterpolation",
+    "angleInterpolationWithSpeed",
+    "setAngles",
+];
 
 /// What the robot answers to one call.
 #[derive(Debug, Clone, PartialEq)]
@@ -242,7 +267,13 @@ impl Robot {
             stall_after: None,
             motion_calls: 0,
             endpoint: endpoint.to_owned(),
+            watcher: None,
         }
+    }
+
+    /// Has `watcher` called whenever a joint motion starts.
+    pub fn watch_motions(&mut self, watcher: MotionWatcher) {
+        self.watcher = Some(watcher);
     }
 
     /// Stalls the robot after `calls` more ALMotion calls (0: at once): from then on it
@@ -398,6 +429,12 @@ impl Robot {
         let answer = self
             .motion_answer(name, &a)
             .unwrap_or_else(|e| Answer::Error(format!("{what}: {e}")));
+        if matches!(answer, Answer::Reply(..))
+            && JOINT_MOTIONS.contains(&name)
+            && let Some(MotionWatcher(watch)) = &mut self.watcher
+        {
+            watch();
+        }
         self.logged(text, answer)
     }
 
@@ -616,19 +653,25 @@ fn connection(stream: TcpStream, robot: &SharedRobot) {
     let Ok(writer) = stream.try_clone() else {
         return;
     };
-    serve_stream(Box::new(stream), Box::new(writer), robot);
+    serve_stream(
+        Box::new(stream),
+        Box::new(writer),
+        robot,
+        &AtomicBool::new(false),
+    );
 }
 
 /// Serves `robot` on one byte stream (a TCP connection, the master side of a pty) until it
-/// ends. Reads that time out (a serial port's) are waited through.
+/// ends or `stop` is set (noticed when a read times out; reads that time out, a serial
+/// port's, are otherwise waited through).
 pub fn serve_stream(
     mut reader: Box<dyn Read + Send>,
     writer: Box<dyn Write + Send>,
     robot: &SharedRobot,
+    stop: &AtomicBool,
 ) {
     let writer = Arc::new(Mutex::new(writer));
-    let never = AtomicBool::new(false);
-    read_messages(&mut reader, &never, |header, payload| {
+    read_messages(&mut reader, stop, |header, payload| {
         if header.kind != MessageType::Call {
             return;
         }

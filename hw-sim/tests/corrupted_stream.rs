@@ -12,7 +12,7 @@ fn one_percent_byte_corruption_loses_no_undamaged_frame_and_accepts_no_damaged_o
     let mut clean = Vec::new();
     ap.handshake(&mut clean);
     for _ in 0..128 * 30 {
-        ap.next_tick(&mut clean);
+        ap.next_tick(&mut clean, None);
     }
     // Where each clean frame stands, from the decoder itself on the clean stream.
     let mut clean_decoder = Decoder::new();

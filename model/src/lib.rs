@@ -10,8 +10,10 @@
 //!   group or a main group plus hard kicks) fitted to summary statistics.
 //! - [`profile`]: an infant's profile (peak distribution, thresholds, rate) as TOML.
 //! - [`segment`]: per-segment counts and reward.
-//! - [`infant`]: simulated infants (Poisson movements, fitted peaks, engagement models).
+//! - [`infant`]: simulated infants (Poisson movements, fitted peaks, engagement models);
+//!   [`engagement`]: the models by name.
 
+pub mod engagement;
 pub mod fit;
 pub mod groups;
 pub mod infant;
