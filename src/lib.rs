@@ -12,5 +12,7 @@ pub mod pipeline;
 pub mod plots;
 pub mod ports_tool;
 pub mod robot_tool;
+pub mod run_tool;
+pub mod session;
 pub mod sim_tool;
 pub mod train_tool;

@@ -9,6 +9,7 @@ use contingency::monitor_tool::{self, MonitorError};
 use contingency::pipeline::DetectorConfig;
 use contingency::ports_tool;
 use contingency::robot_tool::{self, RobotCheckError};
+use contingency::run_tool;
 use contingency::sim_tool::{self, SimError, SimRequest};
 use contingency::train_tool::{self, TrainError, TrainRequest};
 use std::io::{self, ErrorKind};
@@ -20,12 +21,27 @@ use std::process::ExitCode;
 #[derive(Debug, Parser)]
 #[command(version, about, long_about = None)]
 struct Cli {
+    /// Without a command: `run`, a full session on the built-in simulator.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Run a study session: baseline (robot inactive), demonstration kicks, contingency
+    /// segments whose threshold the infant's agent adapts, extinction; the record goes into a
+    /// new owner-only directory.
+    ///
+    /// With no `--imu` and `--robot`, the built-in simulator runs in this process: a fake
+    /// access point on a pty, worn by a simulated infant of the profile, and a fake NAO on a
+    /// pty, opened through the same drivers as hardware, at 12× speed (the full session in
+    /// about a minute). Ctrl-C ends the session cleanly: the robot rests, the record is
+    /// closed. Logs go to standard error (RUST_LOG, default warnings), the status line to
+    /// standard output.
+    Run(run_tool::RunArgs),
+    /// Replay a session directory (byte-identical movements.csv and segments.csv) or a bare
+    /// capture through the same pipeline at full speed.
+    Replay(run_tool::ReplayArgs),
     /// Decode a byte capture of a wire protocol into readable frames or JSON lines.
     #[command(subcommand)]
     Decode(DecodeCommand),
@@ -251,7 +267,20 @@ fn parse_family(text: &str) -> Result<Family, String> {
 }
 
 fn main() -> ExitCode {
-    match Cli::parse().command {
+    let command = Cli::parse()
+        .command
+        .unwrap_or_else(|| Command::Run(Default::default()));
+    match command {
+        Command::Run(args) => {
+            run_tool::init_logging();
+            let result = run_tool::run(&args, &mut io::stdout().lock());
+            exit(result, |_| None)
+        }
+        Command::Replay(args) => {
+            run_tool::init_logging();
+            let result = run_tool::replay(&args, &mut io::stdout().lock());
+            exit(result, |_| None)
+        }
         Command::Train {
             profile,
             out,

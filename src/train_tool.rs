@@ -239,8 +239,8 @@ pub fn report(table: &QTable, gamma: &[f64; LEVELS]) -> TrainReport {
     TrainReport { states, policy }
 }
 
-/// Writes `qtable.csv`: state, disengaged, level, threshold, up, stay, down, visits.
-pub fn write_qtable(path: &Path, report: &TrainReport) -> io::Result<()> {
+/// `qtable.csv`'s text: state, disengaged, level, threshold, up, stay, down, visits.
+pub fn qtable_csv(report: &TrainReport) -> String {
     let mut csv = String::from("state,disengaged,level,threshold,up,stay,down,visits\n");
     for r in &report.states {
         csv.push_str(&format!(
@@ -248,7 +248,12 @@ pub fn write_qtable(path: &Path, report: &TrainReport) -> io::Result<()> {
             r.name, r.disengaged, r.level, r.threshold, r.up, r.stay, r.down, r.visits
         ));
     }
-    std::fs::write(path, csv)
+    csv
+}
+
+/// Writes `qtable.csv` (see [`qtable_csv`]).
+pub fn write_qtable(path: &Path, report: &TrainReport) -> io::Result<()> {
+    std::fs::write(path, qtable_csv(report))
 }
 
 /// Why a `qtable.csv` could not be read back.

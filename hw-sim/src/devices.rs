@@ -215,6 +215,7 @@ fn pace(
     sent: &Mutex<Vec<SentSample>>,
 ) {
     let (mut damaged, mut touched) = (Vec::new(), Vec::new());
+    let mut backlog: Vec<u8> = Vec::new();
     let _ = master.set_timeout(Duration::from_millis(2));
     let mut buf = [0u8; 4096];
     while !stop.load(Ordering::SeqCst) {
@@ -260,12 +261,31 @@ fn pace(
                 touched.resize(out.len(), 0);
                 log_samples(&out, &touched, &mut log);
             }
-            if master.write_all(&out).is_err() {
+            // Like a real access point's buffer: what the host has not read yet waits, up
+            // to a second of records; beyond that the oldest is lost.
+            backlog.extend_from_slice(&out);
+            if backlog.len() > BACKLOG_BYTES {
+                let excess = backlog.len() - BACKLOG_BYTES;
+                backlog.drain(..excess);
+            }
+        }
+        match master.write(&backlog) {
+            Ok(n) => {
+                backlog.drain(..n);
+            }
+            Err(e) if e.kind() == io::ErrorKind::TimedOut => {}
+            // No one has the slave side open: the bytes are lost, as on a real line.
+            Err(_) => {
+                backlog.clear();
                 std::thread::sleep(Duration::from_millis(2));
             }
         }
     }
 }
+
+/// What the fake access point holds for a host that does not read: about a second of four
+/// sensors at 128 Hz.
+const BACKLOG_BYTES: usize = 64 * 1024;
 
 /// Appends the sample frames of `clean` (whole frames, as the device built them) to `log`,
 /// each marked damaged if the link altered any of its bytes or inserted a byte inside it

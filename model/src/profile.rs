@@ -109,7 +109,13 @@ impl Profile {
             path: name.clone(),
             source,
         })?;
-        let profile: Profile = toml::from_str(&text).map_err(|e| ProfileError::Invalid {
+        Profile::parse(&text, &name)
+    }
+
+    /// Parses and checks a profile's TOML text; `name` says where it came from in errors.
+    pub fn parse(text: &str, name: &str) -> Result<Profile, ProfileError> {
+        let name = name.to_owned();
+        let profile: Profile = toml::from_str(text).map_err(|e| ProfileError::Invalid {
             path: name.clone(),
             message: e.to_string(),
         })?;

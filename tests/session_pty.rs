@@ -1,0 +1,260 @@
+//! A short configured session against the simulator's devices on real ptys (segments of a
+//! few seconds), its record checked against the study's rules, and its replay compared byte
+//! for byte.
+
+use contingency::session::config::SessionConfig;
+use contingency::session::live::{RunRequest, run};
+use contingency::session::replay::{ReplayRequest, replay};
+use contingency_model::engagement::EngagementModel;
+use contingency_model::profile::Profile;
+use hw_sim::devices::ImuSetup;
+use hw_sim::infant::InfantSetup;
+use hw_sim::world::SimWorld;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::AtomicBool;
+
+const SPEED: f64 = 8.0;
+
+fn profile_path() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants/U05.toml")
+}
+
+fn config() -> SessionConfig {
+    SessionConfig::parse(
+        "[phases]\nbaseline_s = 8.0\ndemonstration_kicks = 3\ndemonstration_gap_s = 1.0\n\
+         segments = 8\nsegment_s = 5.0\nextinction = true\nextinction_s = 6.0\n",
+    )
+    .unwrap()
+}
+
+/// A CSV file as rows of named fields.
+fn rows(path: &Path) -> Vec<BTreeMap<String, String>> {
+    let mut reader = csv::Reader::from_path(path).unwrap();
+    let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
+    reader
+        .records()
+        .map(|r| {
+            let r = r.unwrap();
+            header
+                .iter()
+                .cloned()
+                .zip(r.iter().map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+fn num(row: &BTreeMap<String, String>, key: &str) -> f64 {
+    row[key]
+        .parse()
+        .unwrap_or_else(|_| panic!("{key} = {:?}", row[key]))
+}
+
+#[test]
+fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
+    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("session-pty");
+    let _ = std::fs::remove_dir_all(&tmp);
+    let profile = Profile::load(&profile_path()).unwrap();
+    let gamma = profile.gamma();
+    let world = SimWorld::start(
+        &tmp.join("devices"),
+        ImuSetup {
+            sensors: vec![1201, 1202, 1203, 1204],
+            speed: SPEED,
+            seed: 5,
+            corrupt: 0.0,
+            drop: 0.0,
+            insert: 0.0,
+            log_samples: false,
+            infant: Some(InfantSetup {
+                profile,
+                engagement: EngagementModel::Learning,
+            }),
+        },
+    )
+    .unwrap();
+    let dir = tmp.join("record");
+    let request = RunRequest {
+        config: config(),
+        imu: Some(format!("serial:{}", world.imu.path().display())),
+        robot: Some(format!("serial:{}", world.nao.path().display())),
+        profile: Some(profile_path()),
+        policy: None,
+        out: Some(dir.clone()),
+        speed: Some(SPEED),
+        seed: 3,
+        status: false,
+    };
+    let summary = run(&request, &AtomicBool::new(false)).unwrap();
+    assert_eq!(summary.ended, "completed");
+
+    // Owner-only.
+    use std::os::unix::fs::PermissionsExt;
+    assert_eq!(
+        std::fs::metadata(&dir).unwrap().permissions().mode() & 0o777,
+        0o700
+    );
+    for f in [
+        "session.toml",
+        "movements.csv",
+        "segments.csv",
+        "rewards.csv",
+        "qtable.csv",
+        "events.jsonl",
+        "imu.pcapng",
+        "policy.csv",
+    ] {
+        let mode = std::fs::metadata(dir.join(f)).unwrap().permissions().mode();
+        assert_eq!(mode & 0o077, 0, "{f} is readable by others");
+    }
+
+    let movements = rows(&dir.join("movements.csv"));
+    let segments = rows(&dir.join("segments.csv"));
+    let kicks = rows(&dir.join("rewards.csv"));
+    let target: Vec<_> = movements.iter().filter(|m| m["sensor"] == "1201").collect();
+
+    // Phases from the events.
+    let mut phase_start = BTreeMap::new();
+    for line in std::fs::read_to_string(dir.join("events.jsonl"))
+        .unwrap()
+        .lines()
+    {
+        let v: serde_json::Value = serde_json::from_str(line).unwrap();
+        if v["event"] == "phase" {
+            phase_start.insert(
+                v["phase"].as_str().unwrap().to_owned(),
+                v["sensor_us"].as_u64().unwrap(),
+            );
+        }
+    }
+    let (c0, x0) = (phase_start["contingency"], phase_start["extinction"]);
+    assert_eq!(x0 - c0, 8 * 5_000_000, "eight segments of 5 s");
+    assert!(phase_start.contains_key("done"));
+
+    // Exactly 3 demonstration kicks, before the contingency; rewards only inside it.
+    let demos: Vec<_> = kicks
+        .iter()
+        .filter(|k| k["kind"] == "demonstration")
+        .collect();
+    assert_eq!(demos.len(), 3);
+    assert!(demos.iter().all(|k| (num(k, "trigger_us") as u64) < c0));
+    let rewards: Vec<_> = kicks.iter().filter(|k| k["kind"] == "reward").collect();
+    assert!(rewards.len() >= 5, "{} rewards", rewards.len());
+    for k in &rewards {
+        let t = num(k, "trigger_us") as u64;
+        assert!(
+            t >= c0 && t < x0,
+            "reward at {t} outside the contingency phase"
+        );
+        assert_eq!(k["result"], "ok");
+    }
+    // No kick was ordered while the robot was still busy with the one before.
+    for pair in kicks.windows(2) {
+        assert!(
+            num(&pair[1], "trigger_us") > num(&pair[0], "end_us"),
+            "{pair:?}"
+        );
+    }
+    for m in &movements {
+        let outcome = m["outcome"].as_str();
+        if m["phase"] != "contingency" || m["sensor"] != "1201" {
+            assert_eq!(outcome, "outside_contingency", "{m:?}");
+            continue;
+        }
+        let (peak, theta) = (num(m, "peak_mps2"), num(m, "threshold"));
+        match outcome {
+            "rewarded" | "robot_busy" => assert!(peak > theta, "{m:?}"),
+            "below_threshold" => assert!(peak <= theta, "{m:?}"),
+            other => panic!("{other} in the contingency phase: {m:?}"),
+        }
+    }
+    let rewarded = target.iter().filter(|m| m["outcome"] == "rewarded").count();
+    assert_eq!(rewarded, rewards.len(), "one reward per rewarded movement");
+
+    // θ always in Γ, one level at most per segment, as the agent chose; Eq. 1 and Eq. 3
+    // recomputed from the movements.
+    assert_eq!(segments.len(), 8);
+    let mut expected_level = 0usize;
+    for s in &segments {
+        let level = num(s, "level") as usize;
+        assert_eq!(level, expected_level, "{s:?}");
+        assert_eq!(num(s, "threshold") as f32, gamma[level]);
+        let next = s["next_level"].parse::<usize>().ok();
+        if let Some(next) = next {
+            let step = match s["action"].as_str() {
+                "up" => 1,
+                "stay" => 0,
+                "down" => -1,
+                a => panic!("action {a}"),
+            };
+            assert_eq!(next as i64, level as i64 + step, "{s:?}");
+            expected_level = next;
+        }
+        let theta = num(s, "threshold");
+        let mine: Vec<f64> = target
+            .iter()
+            .filter(|m| m["segment"] == s["segment"])
+            .map(|m| num(m, "peak_mps2"))
+            .collect();
+        let succ: Vec<f64> = mine.iter().copied().filter(|p| *p > theta).collect();
+        assert_eq!(num(s, "count_hits") as usize, mine.len(), "{s:?}");
+        assert_eq!(num(s, "count_succ_hits") as usize, succ.len(), "{s:?}");
+        let avg = if succ.is_empty() {
+            0.0
+        } else {
+            succ.iter().sum::<f64>() / succ.len() as f64
+        };
+        let reward = if mine.is_empty() {
+            0.0
+        } else {
+            avg * succ.len() as f64 / mine.len() as f64
+        };
+        assert!(
+            (num(s, "avg_succ_acc") - avg).abs() < 1e-4,
+            "{s:?} vs {avg}"
+        );
+        assert!(
+            (num(s, "reward") - reward).abs() < 1e-4,
+            "{s:?} vs {reward}"
+        );
+        assert_eq!(s["disengaged"] == "true", mine.len() < 2, "{s:?}");
+    }
+
+    // Every robot command within the joint limits: the fake NAO refuses any that is not.
+    let log = world.nao.robot().lock().unwrap().log().to_vec();
+    assert!(
+        log.iter().all(|c| c.accepted),
+        "{:?}",
+        log.iter().find(|c| !c.accepted)
+    );
+    let motions = log
+        .iter()
+        .filter(|c| c.call.starts_with("ALMotion.angleInterpolation"))
+        .count();
+    assert_eq!(motions, kicks.len());
+    drop(world);
+
+    // The replay of the record makes the same decisions.
+    let again = tmp.join("replay");
+    replay(&ReplayRequest {
+        source: dir.clone(),
+        out: Some(again.clone()),
+        ..ReplayRequest::default()
+    })
+    .unwrap();
+    for f in ["movements.csv", "segments.csv"] {
+        let (a, b) = (
+            std::fs::read(dir.join(f)).unwrap(),
+            std::fs::read(again.join(f)).unwrap(),
+        );
+        assert!(a == b, "{f} differs in the replay");
+    }
+    eprintln!(
+        "{} movements, {} kicks ({} rewards), {} segments; replay identical",
+        target.len(),
+        kicks.len(),
+        rewards.len(),
+        segments.len()
+    );
+}
