@@ -66,7 +66,7 @@ pub fn run(
     let driver = AccessPointDriver::start(
         address,
         ApConfig::default(),
-        move |sample| {
+        move |sample: &SampleRepr| {
             let mut seen = s.lock().unwrap_or_else(PoisonError::into_inner);
             seen.entry(sample.sensor_id)
                 .and_modify(|x| {

@@ -12,6 +12,7 @@ use contingency_drivers::nao::{KickTrajectory, Timeouts};
 use contingency_drivers::supervisor::RobotLink;
 use contingency_model::engagement::EngagementModel;
 use contingency_model::profile::Profile;
+use contingency_protocol::imu::SampleRepr;
 use hw_sim::devices::ImuSetup;
 use hw_sim::infant::{InfantSetup, LoggedKick};
 use hw_sim::world::SimWorld;
@@ -57,7 +58,7 @@ fn detect(
     let driver = AccessPointDriver::start(
         address.parse().unwrap(),
         ApConfig::default(),
-        move |s| {
+        move |s: &SampleRepr| {
             let _ = tx.send(*s);
         },
         |_| {},

@@ -26,6 +26,22 @@ pub const FIRST_BACKOFF: Duration = Duration::from_millis(50);
 /// Longest wait between reopen attempts.
 pub const MAX_BACKOFF: Duration = Duration::from_millis(400);
 
+/// Where the reader thread hands on samples: every sample as it is decoded, and a call after
+/// each read that delivered samples (a consumer can be woken once per burst, not once per
+/// sample). Any `FnMut(&SampleRepr)` is one that ignores the ends of reads.
+pub trait SampleSink: Send + 'static {
+    /// A sample frame, decoded.
+    fn sample(&mut self, sample: &SampleRepr);
+    /// The samples of one read have all been handed on.
+    fn end_of_read(&mut self) {}
+}
+
+impl<F: FnMut(&SampleRepr) + Send + 'static> SampleSink for F {
+    fn sample(&mut self, sample: &SampleRepr) {
+        self(sample);
+    }
+}
+
 /// What to ask the access point for.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ApConfig {
@@ -259,7 +275,7 @@ impl AccessPointDriver {
     pub fn start(
         address: Address,
         config: ApConfig,
-        mut on_sample: impl FnMut(&SampleRepr) + Send + 'static,
+        mut on_sample: impl SampleSink,
         mut on_event: impl FnMut(ApEvent) + Send + 'static,
     ) -> io::Result<AccessPointDriver> {
         let counters = Arc::new(Counters::new());
@@ -295,7 +311,7 @@ fn run(
     config: &ApConfig,
     counters: &Counters,
     stop: &AtomicBool,
-    on_sample: &mut dyn FnMut(&SampleRepr),
+    on_sample: &mut dyn SampleSink,
     on_event: &mut dyn FnMut(ApEvent),
 ) {
     let mut backoff = FIRST_BACKOFF;
@@ -351,7 +367,7 @@ struct Streaming<'a> {
     config: &'a ApConfig,
     counters: &'a Counters,
     stop: &'a AtomicBool,
-    on_sample: &'a mut dyn FnMut(&SampleRepr),
+    on_sample: &'a mut dyn SampleSink,
     capture: &'a mut Option<CaptureWriter>,
 }
 
@@ -362,7 +378,7 @@ fn stream(
     config: &ApConfig,
     counters: &Counters,
     stop: &AtomicBool,
-    on_sample: &mut dyn FnMut(&SampleRepr),
+    on_sample: &mut dyn SampleSink,
     capture: &mut Option<CaptureWriter>,
 ) -> String {
     let mut s = Streaming {
@@ -423,12 +439,13 @@ impl Streaming<'_> {
                 } = event
                 {
                     counters.sample(&s);
-                    on_sample(&s);
+                    on_sample.sample(&s);
                     got_sample = true;
                 }
             });
             if got_sample {
                 last_sample = Instant::now();
+                on_sample.end_of_read();
             }
             let stats = decoder.stats();
             counters

@@ -3,6 +3,7 @@
 
 use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent};
 use contingency_drivers::transport::Address;
+use contingency_protocol::imu::SampleRepr;
 use hw_sim::devices::{ImuDevice, ImuSetup};
 use std::path::PathBuf;
 use std::sync::mpsc;
@@ -38,7 +39,7 @@ fn every_sensor_streams_within_1_percent_of_128_hz_over_5_s() {
     let driver = AccessPointDriver::start(
         address(&dev),
         ApConfig::default(),
-        move |s| {
+        move |s: &SampleRepr| {
             let _ = tx.send((s.sensor_id, s.timestamp_us));
         },
         |_| {},
@@ -76,7 +77,7 @@ fn three_unplug_replug_cycles_reconnect_within_a_second_and_report_the_gaps() {
     let driver = AccessPointDriver::start(
         address(&dev),
         ApConfig::default(),
-        |_| {},
+        |_: &SampleRepr| {},
         move |e| {
             let _ = tx.send((Instant::now(), e));
         },
@@ -143,7 +144,7 @@ fn a_recorded_capture_replayed_into_a_pty_yields_the_live_runs_samples() {
         let driver = AccessPointDriver::start(
             address,
             config,
-            move |s| {
+            move |s: &SampleRepr| {
                 let _ = tx.send(*s);
             },
             |_| {},
@@ -195,7 +196,7 @@ fn through_a_faulty_link(name: &str, flip: f64, lose: f64, insert: f64) {
     let driver = AccessPointDriver::start(
         address(&dev),
         ApConfig::default(),
-        move |s| {
+        move |s: &SampleRepr| {
             let _ = tx.send(*s);
         },
         |_| {},

@@ -7,7 +7,7 @@ use contingency_protocol::imu::OutputRate;
 use hw_sim::access_point::AccessPoint;
 use hw_sim::devices::report;
 use hw_sim::faults::ByteCorruptor;
-use hw_sim::infant::InfantSetup;
+use hw_sim::infant::{InfantSetup, KickingInfant};
 use hw_sim::script::FaultScript;
 use hw_sim::world::SimWorld;
 use std::fs::File;
@@ -31,8 +31,9 @@ enum Command {
     /// Write the byte stream a simulated IMU access point sends during a session.
     ///
     /// The stream holds the answers to the host's handshake, then sample frames of every
-    /// sensor at the output rate (sensors lying still: gravity in a random orientation and
-    /// sensor noise) and a status frame every second. Sensor ids are 1201, 1202, ...
+    /// sensor at the output rate (gravity in a random orientation and sensor noise; with
+    /// `--profile`, a simulated infant's kicks on the first sensor, never rewarded) and a
+    /// status frame every second. Sensor ids are 1201, 1202, ...
     Capture {
         /// Where to write the capture (raw bytes, as read from the access point's port).
         #[arg(long)]
@@ -52,6 +53,9 @@ enum Command {
         /// Probability that a byte is flipped, 0 to 1 (0 = a clean stream).
         #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
         corrupt: f64,
+        /// A simulated infant of this profile kicks with the first sensor.
+        #[arg(long)]
+        profile: Option<PathBuf>,
     },
     /// Run the simulator's devices on pseudo-terminals: DIR/imu0, a fake IMU access point,
     /// and DIR/nao0, the fake NAO, opened by the program like real serial devices.
@@ -182,7 +186,23 @@ fn main() -> ExitCode {
             seconds,
             seed,
             corrupt,
-        } => capture(&out, sensors, rate, seconds, seed, corrupt),
+            profile,
+        } => {
+            let infant = match profile.as_deref().map(Profile::load).transpose() {
+                Ok(p) => p.map(|profile| {
+                    let setup = InfantSetup {
+                        profile,
+                        engagement: EngagementModel::None,
+                    };
+                    KickingInfant::new(&setup, 1201, seed ^ 0x1AF0)
+                }),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            capture(&out, sensors, rate, seconds, seed, corrupt, infant)
+        }
         Command::Robot {
             listen,
             speed,
@@ -388,11 +408,19 @@ fn robot(listen: &str, speed: f64, stall_after: Option<u64>) -> ExitCode {
     ExitCode::SUCCESS
 }
 
-fn capture(out: &Path, sensors: u16, rate: u16, seconds: f64, seed: u64, corrupt: f64) -> ExitCode {
+fn capture(
+    out: &Path,
+    sensors: u16,
+    rate: u16,
+    seconds: f64,
+    seed: u64,
+    corrupt: f64,
+    infant: Option<KickingInfant>,
+) -> ExitCode {
     let rate = OutputRate::from_hz(rate).expect("checked by the argument parser");
     let ids: Vec<u16> = (0..sensors).map(|i| 1201 + i).collect();
     let ticks = (seconds * f64::from(rate.hz())).floor() as u64;
-    match write_capture(out, &ids, rate, ticks, seed, corrupt) {
+    match write_capture(out, &ids, rate, ticks, seed, corrupt, infant) {
         Ok((bytes, damaged)) => {
             eprintln!(
                 "wrote {bytes} bytes to {} ({damaged} damaged)",
@@ -416,6 +444,7 @@ fn write_capture(
     ticks: u64,
     seed: u64,
     corrupt: f64,
+    mut infant: Option<KickingInfant>,
 ) -> io::Result<(u64, u64)> {
     let mut file = io::BufWriter::new(File::create(out)?);
     let mut ap = AccessPoint::new(ids, rate, START_US, seed);
@@ -429,7 +458,7 @@ fn write_capture(
         written += bytes.len() as u64;
         bytes.clear();
         if tick < ticks {
-            ap.next_tick(&mut bytes, None);
+            ap.next_tick(&mut bytes, infant.as_mut());
         }
     }
     file.flush()?;

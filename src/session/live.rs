@@ -18,7 +18,7 @@ use super::record::{self, SessionRecord, unix_us};
 use super::{SessionInfo, Totals, adaptive_policy, load_profile, program, starting_table};
 use crate::adaptation::agent::LEVEL_NAMES;
 use crate::pipeline::{ImuSample, sample_ring};
-use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent};
+use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent, SampleSink};
 use contingency_drivers::nao::Timeouts;
 use contingency_drivers::supervisor::RobotLink;
 use contingency_model::engagement::EngagementModel;
@@ -123,6 +123,28 @@ impl RobotPort for LiveRobot {
         self.ends.pop().ok()
     }
 }
+
+/// The reader thread's end of the sample ring: the processing thread is woken once per read
+/// that delivered samples (not once per sample). Waking it only for samples that could cross
+/// a threshold would save a third of the session's CPU, but a thread woken from a long sleep
+/// answers slowly: the measured p99 latency tripled (BENCHMARKS.md).
+struct ToRing {
+    producer: crate::pipeline::SampleProducer,
+    processing: std::thread::Thread,
+}
+
+impl SampleSink for ToRing {
+    fn sample(&mut self, sample: &contingency_protocol::imu::SampleRepr) {
+        self.producer.push(ImuSample::from(sample));
+    }
+
+    fn end_of_read(&mut self) {
+        self.processing.unpark();
+    }
+}
+
+/// The processing thread wakes at least this often (for Ctrl-C and the status line).
+const IDLE_WAKE: Duration = Duration::from_millis(50);
 
 /// Events from the device threads to the processing thread (rare: allocation is fine).
 enum DeviceEvent {
@@ -288,7 +310,7 @@ fn run_devices(
     let (events_tx, events_rx) = mpsc::channel::<DeviceEvent>();
 
     // The IMU reader thread: samples into the ring, the processing thread woken.
-    let (mut producer, mut consumer) = sample_ring(1 << 14);
+    let (producer, mut consumer) = sample_ring(1 << 14);
     let processing = std::thread::current();
     let address = imu.parse().map_err(|e| RunError::Imu {
         address: imu.to_owned(),
@@ -303,9 +325,9 @@ fn run_devices(
     let driver = AccessPointDriver::start(
         address,
         ap_config,
-        move |s| {
-            producer.push(ImuSample::from(s));
-            processing.unpark();
+        ToRing {
+            producer,
+            processing,
         },
         move |e| {
             let _ = imu_events.send(DeviceEvent::Imu(e));
@@ -415,7 +437,7 @@ fn run_devices(
             break "interrupted".to_owned();
         }
         status.show(&core.status(), robot_state);
-        std::thread::park_timeout(Duration::from_millis(20));
+        std::thread::park_timeout(IDLE_WAKE);
     };
     status.clear();
     tracing::info!(%ended, "session ending");
@@ -560,11 +582,14 @@ fn robot_loop(
     report(&link, first, &mut ready);
     while !stop.load(Ordering::SeqCst) {
         let Ok(order) = orders.pop() else {
+            // Orders unpark this thread; the timeout paces reconnection attempts.
             if !link.is_ready() {
                 let why = link.ensure().err().map(|e| e.to_string());
                 report(&link, why, &mut ready);
+                std::thread::park_timeout(Duration::from_millis(50));
+            } else {
+                std::thread::park_timeout(Duration::from_millis(50));
             }
-            std::thread::park_timeout(Duration::from_millis(50));
             continue;
         };
         let picked = Instant::now();

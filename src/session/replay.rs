@@ -11,7 +11,8 @@
 //! The capture is decoded as the driver decoded it live: bytes up to the access point's
 //! acknowledgement of `start` belong to the handshake (the driver read no samples there), the
 //! stream's decoder starts with the next read, and an identity frame in the stream (the
-//! driver reopened a vanished device) starts a handshake again.
+//! driver reopened a vanished device) starts a handshake again. A raw capture, which has no
+//! reads to go by, streams from the acknowledgement on.
 
 use super::config::{SessionConfig, micros};
 use super::core::{KickEnd, KickOrder, RobotPort, SessionCore};
@@ -128,6 +129,8 @@ pub fn capture_samples(chunks: &[Chunk], mut on_sample: impl FnMut(ImuSample)) {
     let mut handshake = true;
     let mut decoder = Decoder::new();
     for chunk in chunks {
+        // A raw capture is one chunk with no reads to go by: its samples follow the ack.
+        let raw = chunk.arrival.is_none();
         let mut started = false;
         let mut reopened = false;
         decoder.feed(&chunk.bytes, |event| {
@@ -141,7 +144,9 @@ pub fn capture_samples(chunks: &[Chunk], mut on_sample: impl FnMut(ImuSample)) {
                     started = true;
                 }
                 Repr::Identity(_) if !handshake => reopened = true,
-                Repr::Sample(s) if !handshake && !reopened => on_sample(ImuSample::from(&s)),
+                Repr::Sample(s) if (!handshake || raw && started) && !reopened => {
+                    on_sample(ImuSample::from(&s));
+                }
                 _ => {}
             }
         });

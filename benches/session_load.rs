@@ -1,0 +1,161 @@
+//! The cost of a session: CPU share and peak memory of `contingency run` in real time with 4
+//! sensors at 128 Hz (the simulator's devices in this process, the program in its own, read
+//! from /proc), and the speed of `replay` on a 12-minute 4-sensor capture.
+//!
+//! `cargo bench --bench session_load` (SESSION_SECONDS=N for the real-time part, default 60)
+
+use contingency::session::replay::{ReplayRequest, replay};
+use contingency_model::engagement::EngagementModel;
+use contingency_model::profile::Profile;
+use contingency_protocol::imu::OutputRate;
+use hw_sim::access_point::AccessPoint;
+use hw_sim::devices::ImuSetup;
+use hw_sim::infant::{InfantSetup, KickingInfant};
+use hw_sim::world::SimWorld;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+fn profile() -> Profile {
+    Profile::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants/U05.toml"))
+        .expect("U05")
+}
+
+/// CPU seconds (user + system) of a process, from /proc.
+fn cpu_s(pid: u32) -> f64 {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
+    // Fields after the command's closing parenthesis: utime and stime are the 12th and 13th.
+    let rest = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks: f64 = f.get(11).and_then(|u| u.parse().ok()).unwrap_or(0.0)
+        + f.get(12).and_then(|s| s.parse::<f64>().ok()).unwrap_or(0.0);
+    let hz = std::process::Command::new("getconf")
+        .arg("CLK_TCK")
+        .output()
+        .ok()
+        .and_then(|o| {
+            String::from_utf8_lossy(&o.stdout)
+                .trim()
+                .parse::<f64>()
+                .ok()
+        })
+        .unwrap_or(100.0);
+    ticks / hz
+}
+
+/// Peak resident memory of a process, MiB.
+fn peak_rss_mib(pid: u32) -> f64 {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .unwrap_or_default()
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))
+        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+        .map_or(0.0, |kb| kb / 1024.0)
+}
+
+fn real_time(seconds: u64, tmp: &Path) {
+    let world = SimWorld::start(
+        &tmp.join("devices"),
+        ImuSetup {
+            sensors: vec![1201, 1202, 1203, 1204],
+            speed: 1.0,
+            seed: 1,
+            corrupt: 0.0,
+            drop: 0.0,
+            insert: 0.0,
+            log_samples: false,
+            infant: Some(InfantSetup {
+                profile: profile(),
+                engagement: EngagementModel::Learning,
+            }),
+        },
+    )
+    .expect("devices");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_contingency"))
+        .args(["run", "--quiet", "--baseline-s", "10", "--segment-s", "10"])
+        .arg("--imu")
+        .arg(format!("serial:{}", world.imu.path().display()))
+        .arg("--robot")
+        .arg(format!("serial:{}", world.nao.path().display()))
+        .arg("--out")
+        .arg(tmp.join("record"))
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .expect("contingency run");
+    // The first seconds are start-up (training the policy, the handshakes): measured apart.
+    std::thread::sleep(Duration::from_secs(5));
+    let (cpu0, t0) = (cpu_s(child.id()), Instant::now());
+    std::thread::sleep(Duration::from_secs(seconds));
+    let (cpu1, wall) = (cpu_s(child.id()), t0.elapsed().as_secs_f64());
+    let rss = peak_rss_mib(child.id());
+    let _ = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status();
+    let _ = child.wait();
+    println!(
+        "real-time session, 4 sensors at 128 Hz: CPU {:.2} % of a core over {wall:.0} s \
+         (start-up {cpu0:.2} CPU s), peak RSS {rss:.1} MiB",
+        (cpu1 - cpu0) / wall * 100.0
+    );
+}
+
+/// A 12-minute capture of 4 sensors at 128 Hz with U05 kicking, as raw bytes.
+fn capture(path: &Path) -> f64 {
+    let seconds = 720u64;
+    let mut ap = AccessPoint::new(
+        &[1201, 1202, 1203, 1204],
+        OutputRate::Hz128,
+        1_767_225_600_000_000,
+        1,
+    );
+    let setup = InfantSetup {
+        profile: profile(),
+        engagement: EngagementModel::None,
+    };
+    let mut infant = KickingInfant::new(&setup, 1201, 7);
+    let mut bytes = Vec::new();
+    ap.handshake(&mut bytes);
+    for _ in 0..seconds * 128 {
+        ap.next_tick(&mut bytes, Some(&mut infant));
+    }
+    std::fs::write(path, &bytes).expect("capture");
+    seconds as f64
+}
+
+fn replay_speed(tmp: &Path) {
+    let path = tmp.join("twelve-minutes.bin");
+    let seconds = capture(&path);
+    let size = std::fs::metadata(&path).map_or(0, |m| m.len());
+    let mut walls = Vec::new();
+    for run in 0..5 {
+        let out = tmp.join(format!("replay-{run}"));
+        let _ = std::fs::remove_dir_all(&out);
+        let t = Instant::now();
+        replay(&ReplayRequest {
+            source: path.clone(),
+            out: Some(out),
+            ..ReplayRequest::default()
+        })
+        .expect("replay");
+        walls.push(t.elapsed().as_secs_f64());
+    }
+    walls.sort_by(f64::total_cmp);
+    let median = walls[walls.len() / 2];
+    println!(
+        "replay of a 12-minute 4-sensor capture ({:.1} MB): median {:.1} ms of 5, {:.0}× real time",
+        size as f64 / 1e6,
+        median * 1e3,
+        seconds / median
+    );
+}
+
+fn main() {
+    let seconds = std::env::var("SESSION_SECONDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(60);
+    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("session-load");
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp).expect("tmp");
+    replay_speed(&tmp);
+    real_time(seconds, &tmp);
+}
