@@ -588,7 +588,7 @@ fn robot_loop(
                 report(&link, why, &mut ready);
                 std::thread::park_timeout(Duration::from_millis(50));
             } else {
-                std::thread::park_timeout(Duration::from_millis(50));
+                std::thread::park_timeout(Duration::from_millis(500));
             }
             continue;
         };

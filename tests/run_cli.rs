@@ -1,0 +1,190 @@
+//! `contingency run` and `contingency replay` from the command line: a short simulated
+//! session and its replay, Ctrl-C, and the errors a user meets first.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::Duration;
+
+fn contingency() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_contingency"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn text(out: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+const SHORT: [&str; 10] = [
+    "--baseline-s",
+    "2",
+    "--segments",
+    "2",
+    "--segment-s",
+    "3",
+    "--extinction-s",
+    "1",
+    "--speed",
+    "10",
+];
+
+#[test]
+fn a_short_simulated_session_runs_and_its_replay_decides_the_same() {
+    let dir = tmp("run-cli");
+    let record = dir.join("session");
+    let out = contingency()
+        .arg("run")
+        .args(SHORT)
+        .arg("--out")
+        .arg(&record)
+        .output()
+        .unwrap();
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    assert!(stdout.contains("completed"), "{stdout}");
+    assert!(stdout.contains("seg"), "the summary table: {stdout}");
+    let info = std::fs::read_to_string(record.join("session.toml")).unwrap();
+    assert!(info.contains("ended = \"completed\"") && info.contains("simulated = true"));
+    let replayed = dir.join("replay");
+    let out = contingency()
+        .arg("replay")
+        .arg(&record)
+        .arg("--out")
+        .arg(&replayed)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{:?}", text(&out));
+    for f in ["movements.csv", "segments.csv"] {
+        assert_eq!(
+            std::fs::read(record.join(f)).unwrap(),
+            std::fs::read(replayed.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    // A record is never written into another.
+    let out = contingency()
+        .arg("run")
+        .args(SHORT)
+        .arg("--out")
+        .arg(&record)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(text(&out).1.contains("not empty"), "{:?}", text(&out));
+}
+
+#[test]
+fn ctrl_c_ends_the_session_cleanly_with_the_open_segment_closed() {
+    let dir = tmp("run-ctrl-c");
+    let record = dir.join("session");
+    let child = contingency()
+        .args([
+            "run",
+            "--quiet",
+            "--baseline-s",
+            "1",
+            "--demonstration-kicks",
+            "0",
+        ])
+        .args(["--segment-s", "2", "--speed", "5", "--out"])
+        .arg(&record)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Interrupted once two segments have closed (rows reach the file at each segment's end),
+    // partway into the third (a segment takes 0.4 s of wall time).
+    let rows = || {
+        std::fs::read_to_string(record.join("segments.csv"))
+            .map_or(0, |s| s.lines().count().saturating_sub(1))
+    };
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    while rows() < 2 && std::time::Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(150));
+    let killed = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{:?}", text(&out));
+    let info = std::fs::read_to_string(record.join("session.toml")).unwrap();
+    assert!(info.contains("ended = \"interrupted\""), "{info}");
+    let segments = std::fs::read_to_string(record.join("segments.csv")).unwrap();
+    let rows: Vec<&str> = segments.lines().skip(1).collect();
+    assert!(rows.len() >= 2, "{segments}");
+    // The last row is the segment cut short: shorter than 2 s, no decision after it.
+    let last: Vec<&str> = rows.last().unwrap().split(',').collect();
+    let (start, end): (u64, u64) = (last[1].parse().unwrap(), last[2].parse().unwrap());
+    assert!(end - start < 2_000_000, "{last:?}");
+    assert_eq!(last[10], "", "{last:?}");
+    assert!(record.join("qtable.csv").exists());
+}
+
+#[test]
+fn a_config_with_an_unknown_key_is_refused_naming_it_and_nothing_is_created() {
+    let dir = tmp("run-bad-config");
+    let config = dir.join("study.toml");
+    std::fs::write(&config, "[phases]\nbaseline_s = 60.0\nsegmnts = 4\n").unwrap();
+    let record = dir.join("session");
+    let out = contingency()
+        .arg("run")
+        .arg("--config")
+        .arg(&config)
+        .arg("--out")
+        .arg(&record)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let (_, stderr) = text(&out);
+    assert!(
+        stderr.contains("segmnts") && stderr.contains("study.toml"),
+        "{stderr}"
+    );
+    assert!(!record.exists());
+    let out = contingency()
+        .args(["run", "--segment-s", "0", "--out"])
+        .arg(&record)
+        .output()
+        .unwrap();
+    assert!(
+        text(&out).1.contains("phases.segment_s"),
+        "{:?}",
+        text(&out)
+    );
+    assert!(!Path::new(&record).exists());
+}
+
+#[test]
+fn help_explains_run_and_replay() {
+    let out = contingency().arg("--help").output().unwrap();
+    let (stdout, _) = text(&out);
+    assert!(
+        stdout.contains("run") && stdout.contains("replay"),
+        "{stdout}"
+    );
+    let out = contingency().args(["run", "--help"]).output().unwrap();
+    let (stdout, _) = text(&out);
+    for option in [
+        "--imu",
+        "--robot",
+        "--profile",
+        "--policy",
+        "--out",
+        "--speed",
+        "--seed",
+        "--config",
+    ] {
+        assert!(stdout.contains(option), "{option} missing from run --help");
+    }
+}
