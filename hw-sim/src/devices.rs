@@ -78,14 +78,58 @@ fn symlink(target: &str, link: &Path) -> io::Result<()> {
     std::os::unix::fs::symlink(target, link)
 }
 
+/// A device's pty at a fixed path, and the thread serving its master side.
+#[derive(Debug)]
+struct PtyLink {
+    path: PathBuf,
+    running: Option<(Arc<AtomicBool>, JoinHandle<()>)>,
+}
+
+impl PtyLink {
+    fn new(path: &Path) -> PtyLink {
+        PtyLink {
+            path: path.to_owned(),
+            running: None,
+        }
+    }
+
+    /// Stops the serving thread, which closes the pty, and removes the link: the host's
+    /// reads fail, its reopening fails.
+    fn unplug(&mut self) {
+        if let Some((stop, thread)) = self.running.take() {
+            stop.store(true, Ordering::SeqCst);
+            let _ = thread.join();
+        }
+        let _ = std::fs::remove_file(&self.path);
+    }
+
+    /// A new pty linked at the path, its master side served by `serve` (until the flag it
+    /// is given is set) on a thread named `name`.
+    fn plug(
+        &mut self,
+        name: &str,
+        serve: impl FnOnce(TTYPort, &AtomicBool) + Send + 'static,
+    ) -> io::Result<()> {
+        self.unplug();
+        let (master, slave_path) = pty()?;
+        symlink(&slave_path, &self.path)?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let s = Arc::clone(&stop);
+        let thread = std::thread::Builder::new()
+            .name(name.into())
+            .spawn(move || serve(master, &s))?;
+        self.running = Some((stop, thread));
+        Ok(())
+    }
+}
+
 /// The fake access point on a pty.
 #[derive(Debug)]
 pub struct ImuDevice {
-    path: PathBuf,
+    link: PtyLink,
     setup: ImuSetup,
     /// Real instant of power-on.
     powered: Instant,
-    running: Option<(Arc<AtomicBool>, JoinHandle<()>)>,
     faults: Arc<Mutex<LinkFaults>>,
     sent: Arc<Mutex<Vec<SentSample>>>,
     infant: Option<SharedInfant>,
@@ -106,10 +150,9 @@ impl ImuDevice {
             .zip(setup.sensors.first())
             .map(|(i, &leg)| Arc::new(Mutex::new(KickingInfant::new(i, leg, setup.seed ^ 0x1AF0))));
         let mut device = ImuDevice {
-            path: path.to_owned(),
+            link: PtyLink::new(path),
             setup,
             powered: Instant::now(),
-            running: None,
             faults,
             sent: Arc::default(),
             infant,
@@ -120,7 +163,7 @@ impl ImuDevice {
 
     /// The link's path.
     pub fn path(&self) -> &Path {
-        &self.path
+        &self.link.path
     }
 
     /// What the fault injection has done so far.
@@ -166,21 +209,12 @@ impl ImuDevice {
 
     /// Closes the pty and removes the link: the host's reads fail, its reopening fails.
     pub fn unplug(&mut self) {
-        if let Some((stop, thread)) = self.running.take() {
-            stop.store(true, Ordering::SeqCst);
-            let _ = thread.join();
-        }
-        let _ = std::fs::remove_file(&self.path);
+        self.link.unplug();
     }
 
     /// A new pty at the same path; the device has stayed powered, its clock has run on.
     pub fn plug(&mut self) -> io::Result<()> {
-        self.unplug();
-        let (master, slave_path) = pty()?;
-        symlink(&slave_path, &self.path)?;
-        let stop = Arc::new(AtomicBool::new(false));
-        let (s, setup, powered, faults, sent) = (
-            Arc::clone(&stop),
+        let (setup, powered, faults, sent) = (
             self.setup.clone(),
             self.powered,
             Arc::clone(&self.faults),
@@ -190,11 +224,9 @@ impl ImuDevice {
         if let Some(infant) = &self.infant {
             ap = ap.with_infant(Arc::clone(infant));
         }
-        let thread = std::thread::Builder::new()
-            .name("fake-imu-ap".into())
-            .spawn(move || pace(master, ap, &setup, powered, &s, &faults, &sent))?;
-        self.running = Some((stop, thread));
-        Ok(())
+        self.link.plug("fake-imu-ap", move |master, stop| {
+            pace(master, ap, &setup, powered, stop, &faults, &sent);
+        })
     }
 }
 
@@ -332,9 +364,8 @@ impl<R: Read> Read for AlwaysThere<R> {
 /// new one back at the same path; the robot and its log live on.
 #[derive(Debug)]
 pub struct NaoDevice {
-    path: PathBuf,
+    link: PtyLink,
     robot: SharedRobot,
-    running: Option<(Arc<AtomicBool>, JoinHandle<()>)>,
 }
 
 impl NaoDevice {
@@ -345,9 +376,8 @@ impl NaoDevice {
             speed,
         )));
         let mut device = NaoDevice {
-            path: path.to_owned(),
+            link: PtyLink::new(path),
             robot,
-            running: None,
         };
         device.plug()?;
         Ok(device)
@@ -360,36 +390,29 @@ impl NaoDevice {
 
     /// The link's path.
     pub fn path(&self) -> &Path {
-        &self.path
+        &self.link.path
     }
 
     /// Closes the pty and removes the link: the host's connection drops.
     pub fn unplug(&mut self) {
-        if let Some((stop, thread)) = self.running.take() {
-            stop.store(true, Ordering::SeqCst);
-            let _ = thread.join();
-        }
-        let _ = std::fs::remove_file(&self.path);
+        self.link.unplug();
     }
 
     /// A new pty at the same path.
     pub fn plug(&mut self) -> io::Result<()> {
-        self.unplug();
-        let (mut master, slave_path) = pty()?;
-        symlink(&slave_path, &self.path)?;
-        master
-            .set_timeout(Duration::from_millis(20))
-            .map_err(io::Error::from)?;
-        let reader = master.try_clone_native().map_err(io::Error::from)?;
-        let stop = Arc::new(AtomicBool::new(false));
-        let (s, served) = (Arc::clone(&stop), Arc::clone(&self.robot));
-        let thread = std::thread::Builder::new()
-            .name("fake-nao-pty".into())
-            .spawn(move || {
-                serve_stream(Box::new(AlwaysThere(reader)), Box::new(master), &served, &s);
-            })?;
-        self.running = Some((stop, thread));
-        Ok(())
+        let served = Arc::clone(&self.robot);
+        self.link.plug("fake-nao-pty", move |mut master, stop| {
+            // Reads time out so that the flag is seen.
+            let _ = master.set_timeout(Duration::from_millis(20));
+            if let Ok(reader) = master.try_clone_native() {
+                serve_stream(
+                    Box::new(AlwaysThere(reader)),
+                    Box::new(master),
+                    &served,
+                    stop,
+                );
+            }
+        })
     }
 }
 

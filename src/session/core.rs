@@ -189,6 +189,24 @@ struct Sink<'a, R: RobotPort> {
     error: &'a mut Option<io::Error>,
 }
 
+/// The sink over the core's own fields: a macro, so that its borrows stay apart from those of
+/// the pipeline and the policy it is handed to.
+macro_rules! sink {
+    ($core:ident, $robot:expr) => {
+        Sink {
+            record: &mut $core.record,
+            robot: $robot,
+            boundaries: &$core.boundaries,
+            thresholds: &$core.thresholds,
+            target: $core.target,
+            next_kick: &mut $core.next_kick,
+            counts: &mut $core.counts,
+            closed: &mut $core.closed,
+            error: &mut $core.error,
+        }
+    };
+}
+
 impl<R: RobotPort> PipelineSink for Sink<'_, R> {
     fn movement(&mut self, m: &Movement, outcome: Option<Outcome>, segment: Option<u32>) {
         if m.sensor_id == self.target {
@@ -414,17 +432,7 @@ impl SessionCore {
         if self.phase == Phase::Waiting {
             return;
         }
-        let mut sink = Sink {
-            record: &mut self.record,
-            robot,
-            boundaries: &self.boundaries,
-            thresholds: &self.thresholds,
-            target: self.target,
-            next_kick: &mut self.next_kick,
-            counts: &mut self.counts,
-            closed: &mut self.closed,
-            error: &mut self.error,
-        };
+        let mut sink = sink!(self, robot);
         let rewards_before = sink.counts.rewards;
         self.pipeline.on_sample(sample, &mut self.policy, &mut sink);
         if self.counts.rewards != rewards_before {
@@ -621,17 +629,7 @@ impl SessionCore {
     pub fn finish(&mut self) -> io::Result<()> {
         if self.phase == Phase::Contingency {
             let at = self.last_target_us;
-            let mut sink = Sink {
-                record: &mut self.record,
-                robot: &mut NoRobot,
-                boundaries: &self.boundaries,
-                thresholds: &self.thresholds,
-                target: self.target,
-                next_kick: &mut self.next_kick,
-                counts: &mut self.counts,
-                closed: &mut self.closed,
-                error: &mut self.error,
-            };
+            let mut sink = sink!(self, &mut NoRobot);
             self.pipeline.stop_contingency(at, &mut sink);
             self.close_segments();
         }
