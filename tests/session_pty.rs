@@ -258,3 +258,101 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
         segments.len()
     );
 }
+
+#[test]
+fn a_session_rides_out_an_unplugged_access_point_and_a_dropped_robot_link() {
+    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("session-faults");
+    let _ = std::fs::remove_dir_all(&tmp);
+    let world = SimWorld::start(
+        &tmp.join("devices"),
+        ImuSetup {
+            sensors: vec![1201, 1202],
+            speed: SPEED,
+            seed: 9,
+            corrupt: 0.0,
+            drop: 0.0,
+            insert: 0.0,
+            log_samples: false,
+            infant: Some(InfantSetup {
+                profile: Profile::load(&profile_path()).unwrap(),
+                engagement: EngagementModel::Learning,
+            }),
+        },
+    )
+    .unwrap();
+    let world = std::sync::Arc::new(std::sync::Mutex::new(world));
+    let (imu, robot) = {
+        let w = world.lock().unwrap();
+        (
+            format!("serial:{}", w.imu.path().display()),
+            format!("serial:{}", w.nao.path().display()),
+        )
+    };
+    // In simulated seconds from now: the access point away 4 s into the contingency phase,
+    // the robot's link 10 s into it (the baseline is 8 s, the demonstration about 9 s).
+    let script = hw_sim::script::FaultScript::parse(
+        "[[fault]]\nkind = \"unplug-imu\"\nat = 21.0\nseconds = 2.0\n\
+         [[fault]]\nkind = \"unplug-robot\"\nat = 27.0\nseconds = 3.0\n",
+    )
+    .unwrap();
+    let faults = {
+        let world = std::sync::Arc::clone(&world);
+        std::thread::spawn(move || {
+            script.run(SPEED, &AtomicBool::new(false), |_, step| {
+                world.lock().unwrap().apply(step).unwrap();
+            });
+        })
+    };
+    let dir = tmp.join("record");
+    let request = RunRequest {
+        config: config(),
+        imu: Some(imu),
+        robot: Some(robot),
+        profile: Some(profile_path()),
+        policy: None,
+        out: Some(dir.clone()),
+        speed: Some(SPEED),
+        seed: 4,
+        status: false,
+    };
+    let summary = run(&request, &AtomicBool::new(false)).unwrap();
+    faults.join().unwrap();
+    assert_eq!(summary.ended, "completed");
+    assert_eq!(summary.totals.reconnects, 1, "{:?}", summary.totals);
+    assert!(
+        summary.totals.gaps > 100,
+        "about 2 s of records missed: {:?}",
+        summary.totals
+    );
+    let events = std::fs::read_to_string(dir.join("events.jsonl")).unwrap();
+    for event in ["imu_lost", "\"reopened\":true", "robot_down", "gap"] {
+        assert!(
+            events.contains(event),
+            "{event} not in the events:\n{events}"
+        );
+    }
+    // Robot-ready twice: at the start and after the link came back.
+    assert!(events.matches("robot_ready").count() >= 2, "{events}");
+    assert_eq!(rows(&dir.join("segments.csv")).len(), 8);
+    let kicks = rows(&dir.join("rewards.csv"));
+    assert!(
+        kicks.iter().any(|k| k["result"] != "ok"),
+        "a kick on the dropped link failed"
+    );
+    // The capture holds both connections; the replay decodes it as the driver did.
+    let again = tmp.join("replay");
+    replay(&ReplayRequest {
+        source: dir.clone(),
+        out: Some(again.clone()),
+        ..ReplayRequest::default()
+    })
+    .unwrap();
+    for f in ["movements.csv", "segments.csv"] {
+        let (a, b) = (
+            std::fs::read(dir.join(f)).unwrap(),
+            std::fs::read(again.join(f)).unwrap(),
+        );
+        assert!(a == b, "{f} differs in the replay");
+    }
+    eprintln!("{:?}", summary.totals);
+}

@@ -92,10 +92,10 @@ fn the_detector_recovers_the_simulated_infants_logged_kicks() {
     let (first, found) = detect(&world, Duration::from_secs(8), |_| {});
     let last = found.last().map_or(0, |m| m.end_us);
     // Kicks wholly inside the streamed stretch and clearly above the detection floor.
-    let logged: Vec<LoggedKick> = world
-        .imu
-        .kicks()
-        .into_iter()
+    let all = world.imu.kicks();
+    let logged: Vec<LoggedKick> = all
+        .iter()
+        .copied()
         .filter(|k| k.start_us > first && k.end_us < last)
         .collect();
     let clear: Vec<&LoggedKick> = logged.iter().filter(|k| k.peak_mps2 > 3.5).collect();
@@ -118,13 +118,15 @@ fn the_detector_recovers_the_simulated_infants_logged_kicks() {
             m.peak_mps2
         );
     }
-    // Nothing is detected that the infant did not do.
+    // Nothing is detected that the infant did not do (a kick begun before the first sample
+    // read shows as a movement of its later part only).
     for m in found
         .iter()
         .filter(|m| m.start_us > first && m.end_us < last)
     {
         assert!(
-            logged.iter().any(|k| near(m, k)),
+            all.iter()
+                .any(|k| m.start_us <= k.end_us && m.end_us >= k.start_us),
             "movement {m:?} matches no kick"
         );
     }
