@@ -188,3 +188,24 @@ fn help_explains_run_and_replay() {
         assert!(stdout.contains(option), "{option} missing from run --help");
     }
 }
+
+#[test]
+fn an_access_point_that_is_not_there_fails_the_session_naming_it_and_leaves_no_record() {
+    let dir = tmp("run-no-imu");
+    let record = dir.join("session");
+    let out = contingency()
+        .args([
+            "run",
+            "--quiet",
+            "--imu",
+            "serial:/dev/no-such-access-point",
+            "--out",
+        ])
+        .arg(&record)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let (_, stderr) = text(&out);
+    assert!(stderr.contains("/dev/no-such-access-point"), "{stderr}");
+    assert!(!record.exists(), "an empty record was left");
+}

@@ -284,6 +284,13 @@ pub fn run(request: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, RunErr
         drop(w);
         let _ = std::fs::remove_dir_all(sim_dir);
     }
+    // A session that never began (no access point, say) leaves no record behind: the
+    // directory was made for it and holds only the starting policy.
+    if outcome.is_err() && !dir.join("session.toml").exists() {
+        let _ = std::fs::remove_file(&policy_path);
+        let _ = std::fs::remove_file(dir.join("imu.pcapng"));
+        let _ = std::fs::remove_dir(&dir);
+    }
     outcome
 }
 
