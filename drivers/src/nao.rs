@@ -149,6 +149,42 @@ pub struct ReadyNao {
     kick_args: Vec<Value>,
 }
 
+/// A reward kick ready to go (see [`ReadyNao::arm_kick`]).
+#[derive(Debug)]
+pub struct ArmedKick {
+    call: crate::qi::connection::ArmedCall,
+    timeout: Duration,
+    sent: Option<Instant>,
+}
+
+impl ArmedKick {
+    /// Sends the kick's Call now.
+    pub fn send(&mut self) -> Result<(), NaoError> {
+        self.sent = Some(Instant::now());
+        Ok(self.call.send()?)
+    }
+
+    /// Waits until the robot reports that the motion ended (or the motion's time and the
+    /// margin pass).
+    pub fn wait(self) -> Result<KickTiming, NaoError> {
+        let sent = self.sent.unwrap_or_else(Instant::now);
+        let reply = self.call.wait(self.timeout)?;
+        // angleInterpolation returns nothing; its Reply is the motion's end.
+        Value::decode(&Type::Void, &reply, &contingency_protocol::qi::Limits::default()).map_err(
+            |e| {
+                NaoError::Call(CallError::BadReply {
+                    what: "ALMotion.angleInterpolation(mmmb)".into(),
+                    signature: "v".into(),
+                    error: e.to_string(),
+                })
+            },
+        )?;
+        Ok(KickTiming {
+            elapsed: sent.elapsed(),
+        })
+    }
+}
+
 /// What one kick took.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KickTiming {
@@ -406,18 +442,28 @@ impl ReadyNao {
 
     /// One reward kick; returns when the robot reports that the motion ended.
     pub fn reward_kick(&self) -> Result<KickTiming, NaoError> {
-        let timeout =
-            Duration::from_secs_f32(self.kick.duration_s()) + self.nao.timeouts.motion_margin;
-        let start = Instant::now();
-        self.nao.connection.call(
+        let mut kick = self.arm_kick()?;
+        kick.send()?;
+        kick.wait()
+    }
+
+    /// The reward kick's Call, encoded and registered now, to be sent by [`ArmedKick::send`]
+    /// the moment it is due (one write, nothing allocated) and waited for by the caller of
+    /// [`ArmedKick::wait`], on another thread if need be.
+    pub fn arm_kick(&self) -> Result<ArmedKick, NaoError> {
+        let mut payload = Vec::new();
+        for a in &self.kick_args {
+            a.encode(&mut payload);
+        }
+        let call = self.nao.connection.arm(
             self.angle_interpolation,
-            &self.kick_args,
-            &Type::Void,
-            timeout,
+            &payload,
             "ALMotion.angleInterpolation(mmmb)",
         )?;
-        Ok(KickTiming {
-            elapsed: start.elapsed(),
+        Ok(ArmedKick {
+            call,
+            timeout: Duration::from_secs_f32(self.kick.duration_s()) + self.nao.timeouts.motion_margin,
+            sent: None,
         })
     }
 

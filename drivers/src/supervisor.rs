@@ -2,7 +2,7 @@
 //! with a clear error, and the link is set up again — connect, authenticate, resolve ALMotion,
 //! read the limits, check the kick — with back-off, without restarting the program.
 
-use crate::nao::{KickTiming, KickTrajectory, Nao, NaoError, ReadyNao, Timeouts};
+use crate::nao::{ArmedKick, KickTiming, KickTrajectory, Nao, NaoError, ReadyNao, Timeouts};
 use crate::qi::connection::CallError;
 use std::time::{Duration, Instant};
 
@@ -100,11 +100,26 @@ impl RobotLink {
     /// and is set up again by the next call to `ensure`, `wait_ready` or `reward_kick`.
     pub fn reward_kick(&mut self) -> Result<KickTiming, NaoError> {
         let result = self.ensure()?.reward_kick();
-        if let Err(NaoError::Call(CallError::Disconnected { .. })) = &result {
+        self.kick_ended(&result);
+        result
+    }
+
+    /// A kick armed on the prepared robot (see [`ReadyNao::arm_kick`]); its end is told back
+    /// with [`RobotLink::kick_ended`].
+    pub fn arm_kick(&mut self) -> Result<ArmedKick, NaoError> {
+        let armed = self.ensure()?.arm_kick();
+        if let Err(e) = &armed {
+            self.kick_ended(&Err(e.clone()));
+        }
+        armed
+    }
+
+    /// How a kick ended: a lost link is set up again by the next call.
+    pub fn kick_ended(&mut self, result: &Result<KickTiming, NaoError>) {
+        if let Err(NaoError::Call(CallError::Disconnected { .. })) = result {
             self.ready = None;
             self.next_attempt = Instant::now();
         }
-        result
     }
 
     /// Rests the robot if it is connected; the link stays down afterwards.

@@ -104,7 +104,7 @@ pub struct KickWall {
     pub sent_unix_us: u64,
     /// When the robot replied that the motion ended.
     pub ended_unix_us: u64,
-    /// From the order (the gate firing) to the command being sent, µs.
+    /// From the order (the gate firing) to the kick's Call being written, µs.
     pub latency_us: u64,
 }
 

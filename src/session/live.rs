@@ -19,7 +19,7 @@ use super::{SessionInfo, Totals, adaptive_policy, load_profile, program, startin
 use crate::adaptation::agent::LEVEL_NAMES;
 use crate::pipeline::{ImuSample, sample_ring};
 use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent, SampleSink};
-use contingency_drivers::nao::Timeouts;
+use contingency_drivers::nao::{ArmedKick, NaoError, Timeouts};
 use contingency_drivers::supervisor::RobotLink;
 use contingency_model::engagement::EngagementModel;
 use hw_sim::devices::ImuSetup;
@@ -107,15 +107,45 @@ pub struct RunSummary {
 
 /// The robot thread's side of the rings.
 struct LiveRobot {
-    orders: rtrb::Producer<KickOrder>,
+    /// Kicks the robot thread armed on the prepared robot, newest last.
+    armed: rtrb::Consumer<ArmedKick>,
+    fired: rtrb::Producer<Fired>,
     ends: rtrb::Consumer<KickEnd>,
     thread: std::thread::Thread,
 }
 
+/// A kick ordered by the processing thread: sent already if a kick was armed.
+struct Fired {
+    order: KickOrder,
+    /// The armed kick that was sent, and whether the write failed.
+    sent: Option<(ArmedKick, Result<(), NaoError>)>,
+    sent_unix_us: u64,
+    latency_us: u64,
+}
+
 impl RobotPort for LiveRobot {
+    /// Sends the armed kick's Call from this thread at once (one write, nothing allocated),
+    /// so the robot hears of the reward without waiting for the robot thread to wake; the
+    /// robot thread then waits for the motion's end. Without an armed kick (the robot is
+    /// reconnecting) the robot thread tries the whole kick itself.
     fn kick(&mut self, order: KickOrder) {
+        let mut armed = None;
+        // The newest: an older one belongs to a connection that has since been replaced.
+        while let Ok(kick) = self.armed.pop() {
+            armed = Some(kick);
+        }
+        let sent = armed.map(|mut kick| {
+            let result = kick.send();
+            (kick, result)
+        });
+        let fired = Fired {
+            order,
+            sent,
+            sent_unix_us: unix_us(),
+            latency_us: order.ordered.elapsed().as_micros() as u64,
+        };
         // Sixteen kicks cannot be outstanding: the gate allows one at a time.
-        let _ = self.orders.push(order);
+        let _ = self.fired.push(fired);
         self.thread.unpark();
     }
 
@@ -356,7 +386,8 @@ fn run_devices(
     };
 
     // The robot thread.
-    let (orders_tx, orders_rx) = rtrb::RingBuffer::<KickOrder>::new(16);
+    let (armed_tx, armed_rx) = rtrb::RingBuffer::<ArmedKick>::new(4);
+    let (fired_tx, fired_rx) = rtrb::RingBuffer::<Fired>::new(16);
     let (ends_tx, ends_rx) = rtrb::RingBuffer::<KickEnd>::new(16);
     let robot_stop = Arc::new(AtomicBool::new(false));
     let robot_thread = {
@@ -368,11 +399,19 @@ fn run_devices(
         );
         std::thread::Builder::new()
             .name("robot".into())
-            .spawn(move || robot_loop(&address, kick, orders_rx, ends_tx, &stop, &events))
+            .spawn(move || {
+                let rings = RobotRings {
+                    armed: armed_tx,
+                    fired: fired_rx,
+                    ends: ends_tx,
+                };
+                robot_loop(&address, kick, rings, &stop, &events);
+            })
             .map_err(RunError::Simulator)?
     };
     let mut robot_port = LiveRobot {
-        orders: orders_tx,
+        armed: armed_rx,
+        fired: fired_tx,
         ends: ends_rx,
         thread: robot_thread.thread().clone(),
     };
@@ -561,12 +600,19 @@ fn note_event(core: &mut SessionCore, event: DeviceEvent, robot: &mut RobotState
     let _ = core.record().event(at, name, detail);
 }
 
-/// The robot thread: keeps the link up, carries out kick orders, reports their ends.
+/// The robot thread's ends of the rings.
+struct RobotRings {
+    armed: rtrb::Producer<ArmedKick>,
+    fired: rtrb::Consumer<Fired>,
+    ends: rtrb::Producer<KickEnd>,
+}
+
+/// The robot thread: keeps the link up and a kick armed for the processing thread, waits
+/// for each kick's end and reports it.
 fn robot_loop(
     address: &str,
     kick: contingency_drivers::nao::KickTrajectory,
-    mut orders: rtrb::Consumer<KickOrder>,
-    mut ends: rtrb::Producer<KickEnd>,
+    mut rings: RobotRings,
     stop: &AtomicBool,
     events: &mpsc::Sender<DeviceEvent>,
 ) {
@@ -587,10 +633,19 @@ fn robot_loop(
         let _ = events.send(DeviceEvent::RobotDown(why.clone()));
     }
     report(&link, first, &mut ready);
+    // Whether the processing thread holds a kick armed on the current connection.
+    let mut armed_out = false;
     while !stop.load(Ordering::SeqCst) {
-        let Ok(order) = orders.pop() else {
+        if link.is_ready() && !armed_out {
+            match link.arm_kick() {
+                Ok(kick) => armed_out = rings.armed.push(kick).is_ok(),
+                Err(e) => report(&link, Some(e.to_string()), &mut ready),
+            }
+        }
+        let Ok(fired) = rings.fired.pop() else {
             // Orders unpark this thread; the timeout paces reconnection attempts.
             if !link.is_ready() {
+                armed_out = false;
                 let why = link.ensure().err().map(|e| e.to_string());
                 report(&link, why, &mut ready);
                 std::thread::park_timeout(Duration::from_millis(50));
@@ -599,24 +654,33 @@ fn robot_loop(
             }
             continue;
         };
-        let picked = Instant::now();
-        let sent_unix_us = unix_us();
-        let result = link.reward_kick();
+        let (result, sent_unix_us, latency_us) = match fired.sent {
+            Some((kick, sent)) => {
+                armed_out = false;
+                let result = sent.and_then(|()| kick.wait());
+                link.kick_ended(&result);
+                (result, fired.sent_unix_us, fired.latency_us)
+            }
+            None => {
+                let (at, latency) = (unix_us(), fired.order.ordered.elapsed());
+                (link.reward_kick(), at, latency.as_micros() as u64)
+            }
+        };
         let why = result.as_ref().err().map(|e| e.to_string());
         let end = KickEnd {
-            index: order.index,
+            index: fired.order.index,
             wall: Some(KickWall {
                 sent_unix_us,
                 ended_unix_us: unix_us(),
-                latency_us: picked.saturating_duration_since(order.ordered).as_micros() as u64,
+                latency_us,
             }),
             result: why.clone().unwrap_or_else(|| "ok".into()),
         };
         if let Some(w) = &why {
-            tracing::warn!(kick = order.index, error = %w, "kick failed");
+            tracing::warn!(kick = fired.order.index, error = %w, "kick failed");
         }
         report(&link, why, &mut ready);
-        let _ = ends.push(end);
+        let _ = rings.ends.push(end);
     }
     let _ = link.rest();
 }

@@ -101,13 +101,16 @@ fn lock(m: &Mutex<Shared>) -> MutexGuard<'_, Shared> {
     m.lock().unwrap_or_else(PoisonError::into_inner)
 }
 
+/// The writing half, shared by the connection and its armed calls.
+type SharedWriter = Arc<Mutex<Box<dyn Write + Send>>>;
+
 /// A live qi connection.
 pub struct Connection {
     endpoint: String,
-    writer: Mutex<Box<dyn Write + Send>>,
+    writer: SharedWriter,
     shared: Arc<Mutex<Shared>>,
     next_id: AtomicU32,
-    close: Box<dyn Fn() + Send + Sync>,
+    close: Arc<dyn Fn() + Send + Sync>,
     /// Set when closing, for readers that wake up by timeout (serial ports).
     stop: Arc<AtomicBool>,
     reader: Option<JoinHandle<()>>,
@@ -148,10 +151,10 @@ impl Connection {
         }
         Connection {
             endpoint,
-            writer: Mutex::new(writer),
+            writer: Arc::new(Mutex::new(writer)),
             shared,
             next_id: AtomicU32::new(1),
-            close,
+            close: Arc::from(close),
             stop,
             reader,
         }
@@ -176,6 +179,15 @@ impl Connection {
         timeout: Duration,
         what: &str,
     ) -> Result<Vec<u8>, CallError> {
+        let mut call = self.arm(target, payload, what)?;
+        call.send()?;
+        call.wait(timeout)
+    }
+
+    /// A Call to `target` with `payload`, registered and encoded now, sent later by
+    /// [`ArmedCall::send`] (one write, nothing allocated: from a thread that must not wait),
+    /// its answer taken by [`ArmedCall::wait`]. `what` names the method in errors.
+    pub fn arm(&self, target: Target, payload: &[u8], what: &str) -> Result<ArmedCall, CallError> {
         let id = self.next_id.fetch_add(1, Ordering::Relaxed);
         let (tx, rx) = mpsc::sync_channel(1);
         {
@@ -197,35 +209,16 @@ impl Connection {
         let mut message = Vec::with_capacity(HEADER_LEN + payload.len());
         message.extend_from_slice(&header.to_bytes());
         message.extend_from_slice(payload);
-        let written = {
-            let mut w = self.writer.lock().unwrap_or_else(PoisonError::into_inner);
-            w.write_all(&message).and_then(|()| w.flush())
-        };
-        if let Err(e) = written {
-            lock(&self.shared).pending.remove(&id);
-            (self.close)();
-            return Err(self.gone(what, format!("write failed: {e}")));
-        }
-        let answer = rx.recv_timeout(timeout);
-        lock(&self.shared).pending.remove(&id);
-        match answer {
-            Ok(Answer::Reply(payload)) => Ok(payload),
-            Ok(Answer::Error(payload)) => Err(CallError::Remote {
-                what: what.to_owned(),
-                message: error_message(&payload),
-            }),
-            Ok(Answer::Canceled) => Err(CallError::Canceled {
-                what: what.to_owned(),
-            }),
-            Ok(Answer::Gone(reason)) => Err(self.gone(what, reason)),
-            Err(RecvTimeoutError::Timeout) => Err(CallError::Timeout {
-                what: what.to_owned(),
-                timeout,
-            }),
-            Err(RecvTimeoutError::Disconnected) => {
-                Err(self.gone(what, self.closed().unwrap_or_default()))
-            }
-        }
+        Ok(ArmedCall {
+            id,
+            message,
+            rx,
+            writer: Arc::clone(&self.writer),
+            shared: Arc::clone(&self.shared),
+            close: Arc::clone(&self.close),
+            endpoint: self.endpoint.clone(),
+            what: what.to_owned(),
+        })
     }
 
     /// Calls with `args` encoded back to back and decodes the Reply as `returns`.
@@ -255,6 +248,76 @@ impl Connection {
             endpoint: self.endpoint.clone(),
             reason,
         }
+    }
+}
+
+/// A call registered with its connection and encoded, waiting to be sent (see
+/// [`Connection::arm`]). Dropped unsent or unanswered, it unregisters itself.
+pub struct ArmedCall {
+    id: u32,
+    message: Vec<u8>,
+    rx: mpsc::Receiver<Answer>,
+    writer: SharedWriter,
+    shared: Arc<Mutex<Shared>>,
+    close: Arc<dyn Fn() + Send + Sync>,
+    endpoint: String,
+    what: String,
+}
+
+impl std::fmt::Debug for ArmedCall {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ArmedCall")
+            .field("id", &self.id)
+            .field("what", &self.what)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ArmedCall {
+    /// Writes the call: one write under the writer's lock, which nothing else holds while a
+    /// session's kick is armed; no allocation. A failed write closes the connection.
+    pub fn send(&mut self) -> Result<(), CallError> {
+        let written = {
+            let mut w = self.writer.lock().unwrap_or_else(PoisonError::into_inner);
+            w.write_all(&self.message).and_then(|()| w.flush())
+        };
+        written.map_err(|e| {
+            (self.close)();
+            self.gone(format!("write failed: {e}"))
+        })
+    }
+
+    /// Waits up to `timeout` for the answer; returns the Reply's payload.
+    pub fn wait(self, timeout: Duration) -> Result<Vec<u8>, CallError> {
+        let what = self.what.clone();
+        match self.rx.recv_timeout(timeout) {
+            Ok(Answer::Reply(payload)) => Ok(payload),
+            Ok(Answer::Error(payload)) => Err(CallError::Remote {
+                what,
+                message: error_message(&payload),
+            }),
+            Ok(Answer::Canceled) => Err(CallError::Canceled { what }),
+            Ok(Answer::Gone(reason)) => Err(self.gone(reason)),
+            Err(RecvTimeoutError::Timeout) => Err(CallError::Timeout { what, timeout }),
+            Err(RecvTimeoutError::Disconnected) => {
+                let reason = lock(&self.shared).closed.clone().unwrap_or_default();
+                Err(self.gone(reason))
+            }
+        }
+    }
+
+    fn gone(&self, reason: String) -> CallError {
+        CallError::Disconnected {
+            what: self.what.clone(),
+            endpoint: self.endpoint.clone(),
+            reason,
+        }
+    }
+}
+
+impl Drop for ArmedCall {
+    fn drop(&mut self) {
+        lock(&self.shared).pending.remove(&self.id);
     }
 }
 
