@@ -170,15 +170,18 @@ impl ArmedKick {
         let sent = self.sent.unwrap_or_else(Instant::now);
         let reply = self.call.wait(self.timeout)?;
         // angleInterpolation returns nothing; its Reply is the motion's end.
-        Value::decode(&Type::Void, &reply, &contingency_protocol::qi::Limits::default()).map_err(
-            |e| {
-                NaoError::Call(CallError::BadReply {
-                    what: "ALMotion.angleInterpolation(mmmb)".into(),
-                    signature: "v".into(),
-                    error: e.to_string(),
-                })
-            },
-        )?;
+        Value::decode(
+            &Type::Void,
+            &reply,
+            &contingency_protocol::qi::Limits::default(),
+        )
+        .map_err(|e| {
+            NaoError::Call(CallError::BadReply {
+                what: "ALMotion.angleInterpolation(mmmb)".into(),
+                signature: "v".into(),
+                error: e.to_string(),
+            })
+        })?;
         Ok(KickTiming {
             elapsed: sent.elapsed(),
         })
@@ -462,7 +465,8 @@ impl ReadyNao {
         )?;
         Ok(ArmedKick {
             call,
-            timeout: Duration::from_secs_f32(self.kick.duration_s()) + self.nao.timeouts.motion_margin,
+            timeout: Duration::from_secs_f32(self.kick.duration_s())
+                + self.nao.timeouts.motion_margin,
             sent: None,
         })
     }

@@ -102,8 +102,9 @@ pub struct KickingInfant {
     rested_at: u64,
     /// Robot motion starts not yet matched to a kick, powered µs.
     motions: VecDeque<u64>,
-    /// Index in `log` of the first kick whose outcome is still open.
-    open: usize,
+    /// Kicks whose outcome is still open: index in `log`, onset and peak in powered time
+    /// (the sync clock may be set again meanwhile).
+    open: VecDeque<(usize, u64, u64)>,
     /// Sync time minus powered time, as of the last sample.
     clock_offset: u64,
     log: Vec<LoggedKick>,
@@ -132,7 +133,7 @@ impl KickingInfant {
             burst: None,
             rested_at: 0,
             motions: VecDeque::new(),
-            open: 0,
+            open: VecDeque::new(),
             clock_offset: 0,
             log: Vec::new(),
         }
@@ -209,6 +210,8 @@ impl KickingInfant {
             peak,
         });
         let sync = |t: u64| t + self.clock_offset;
+        self.open
+            .push_back((self.log.len(), start, start + duration / 2));
         self.log.push(LoggedKick {
             sensor_id: self.leg,
             start_us: sync(start),
@@ -221,11 +224,7 @@ impl KickingInfant {
 
     /// Tells the engagement the outcome of every kick whose reward window has closed.
     fn settle_outcomes(&mut self) {
-        while let Some(kick) = self.log.get(self.open).copied() {
-            let (start, peak) = (
-                kick.start_us - self.clock_offset.min(kick.start_us),
-                kick.peak_us - self.clock_offset.min(kick.peak_us),
-            );
+        while let Some(&(i, start, peak)) = self.open.front() {
             let closes = peak + REWARD_WINDOW_US;
             if self.now < closes {
                 return;
@@ -238,9 +237,9 @@ impl KickingInfant {
             if rewarded {
                 self.motions.pop_front();
             }
-            self.log[self.open].rewarded = Some(rewarded);
+            self.log[i].rewarded = Some(rewarded);
             self.engagement.movement(rewarded);
-            self.open += 1;
+            self.open.pop_front();
         }
     }
 }
