@@ -282,7 +282,13 @@ pub fn run(request: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, RunErr
                 engagement: EngagementModel::Learning,
             }),
         };
-        Some(SimWorld::start(&sim_dir, setup).map_err(RunError::Simulator)?)
+        match SimWorld::start(&sim_dir, setup) {
+            Ok(world) => Some(world),
+            Err(e) => {
+                discard_unstarted(&dir);
+                return Err(RunError::Simulator(e));
+            }
+        }
     } else {
         None
     };
@@ -314,14 +320,18 @@ pub fn run(request: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, RunErr
         drop(w);
         let _ = std::fs::remove_dir_all(sim_dir);
     }
-    // A session that never began (no access point, say) leaves no record behind: the
-    // directory was made for it and holds only the starting policy.
     if outcome.is_err() && !dir.join("session.toml").exists() {
-        let _ = std::fs::remove_file(&policy_path);
-        let _ = std::fs::remove_file(dir.join("imu.pcapng"));
-        let _ = std::fs::remove_dir(&dir);
+        discard_unstarted(&dir);
     }
     outcome
+}
+
+/// A session that never began (no access point, say) leaves no record behind: its directory
+/// was made for it and holds only the starting policy and an empty capture.
+fn discard_unstarted(dir: &Path) {
+    let _ = std::fs::remove_file(dir.join("policy.csv"));
+    let _ = std::fs::remove_file(dir.join("imu.pcapng"));
+    let _ = std::fs::remove_dir(dir);
 }
 
 /// The session proper, once the record's directory and the devices' addresses are known.
