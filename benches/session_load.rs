@@ -59,6 +59,7 @@ fn real_time(seconds: u64, tmp: &Path) {
             sensors: vec![1201, 1202, 1203, 1204],
             speed: 1.0,
             seed: 1,
+            max_rate: contingency_protocol::imu::OutputRate::Hz128,
             corrupt: 0.0,
             drop: 0.0,
             insert: 0.0,

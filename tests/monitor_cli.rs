@@ -15,6 +15,7 @@ fn monitor_reports_128_hz_per_sensor() {
             sensors: vec![1201, 1202, 1203, 1204],
             speed: 1.0,
             seed: 1,
+            max_rate: contingency_protocol::imu::OutputRate::Hz128,
             corrupt: 0.0,
             drop: 0.0,
             insert: 0.0,

@@ -32,6 +32,7 @@ fn world(name: &str, engagement: EngagementModel) -> SimWorld {
             sensors: vec![1201, 1202],
             speed: SPEED,
             seed: 21,
+            max_rate: contingency_protocol::imu::OutputRate::Hz128,
             corrupt: 0.0,
             drop: 0.0,
             insert: 0.0,

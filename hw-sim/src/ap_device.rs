@@ -42,6 +42,8 @@ pub struct ApDevice {
     powered_us: u64,
     /// The infant wearing the sensors, shared with whoever reads its kick log.
     infant: Option<SharedInfant>,
+    /// The highest output rate it streams; a faster `configure` gets `unsupported_rate`.
+    max_rate: OutputRate,
 }
 
 /// A simulated infant shared between the access point that streams its kicks and the
@@ -64,7 +66,14 @@ impl ApDevice {
             out: Vec::new(),
             powered_us: 0,
             infant: None,
+            max_rate: OutputRate::Hz1280,
         }
+    }
+
+    /// The same access point streaming at most `rate`.
+    pub fn with_max_rate(mut self, rate: OutputRate) -> ApDevice {
+        self.max_rate = rate;
+        self
     }
 
     /// The same access point with `infant` wearing its sensors.
@@ -169,6 +178,8 @@ impl ApDevice {
                     ReplyCode::BadState
                 } else if ids.iter().any(|id| !self.paired.contains(id)) {
                     ReplyCode::UnknownSensor
+                } else if rate.hz() > self.max_rate.hz() {
+                    ReplyCode::UnsupportedRate
                 } else {
                     self.rate = rate;
                     self.selected = ids;
@@ -300,5 +311,12 @@ mod tests {
         let a = answers(&mut ap);
         assert!(a[1].contains("UnknownSensor"), "{a:?}");
         assert_eq!(ap.tick(), None);
+        let mut slow = ApDevice::new(&[1201], 0, 1).with_max_rate(OutputRate::Hz128);
+        slow.receive(&frame(&Repr::Configure(ConfigureRepr {
+            seq: 7,
+            rate: OutputRate::Hz256,
+            sensors: List::Items(&[1201]),
+        })));
+        assert!(answers(&mut slow)[0].contains("UnsupportedRate"));
     }
 }

@@ -15,7 +15,7 @@ use crate::faults::{ALTERED, FaultCounts, INSERTED_BEFORE, LinkFaults};
 use crate::infant::{InfantSetup, KickingInfant, LoggedKick};
 use crate::nao::{MotionWatcher, Robot, SharedRobot, serve_stream};
 use contingency_drivers::capture::{Chunk, read_capture};
-use contingency_protocol::imu::{Decoder, Event, Repr};
+use contingency_protocol::imu::{Decoder, Event, OutputRate, Repr};
 use serialport::{SerialPort, TTYPort};
 use std::io::{self, Read, Write};
 use std::path::{Path, PathBuf};
@@ -36,6 +36,9 @@ pub struct ImuSetup {
     pub speed: f64,
     /// Seed of orientations, noise and faults.
     pub seed: u64,
+    /// The highest output rate the access point streams (a host asking for more is told
+    /// `unsupported_rate`).
+    pub max_rate: OutputRate,
     /// Per-byte probability of a flipped byte in what the device sends.
     pub corrupt: f64,
     /// Per-byte probability that a byte the device sends is lost.
@@ -220,7 +223,8 @@ impl ImuDevice {
             Arc::clone(&self.faults),
             Arc::clone(&self.sent),
         );
-        let mut ap = ApDevice::new(&setup.sensors, POWER_ON_US, setup.seed);
+        let mut ap =
+            ApDevice::new(&setup.sensors, POWER_ON_US, setup.seed).with_max_rate(setup.max_rate);
         if let Some(infant) = &self.infant {
             ap = ap.with_infant(Arc::clone(infant));
         }

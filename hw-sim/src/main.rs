@@ -74,6 +74,10 @@ enum Command {
         /// Paired sensors, 1 to 32 (ids 1201, 1202, ...).
         #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u16).range(1..=32))]
         sensors: u16,
+        /// The highest output rate the access point streams, Hz (the host configures the
+        /// rate; a faster one is refused with `unsupported_rate`).
+        #[arg(long, default_value_t = 128, value_parser = parse_rate)]
+        rate: u16,
         /// Simulated time runs this many times faster than real time (sensor pacing and the
         /// robot's motion time).
         #[arg(long, default_value_t = 1.0)]
@@ -211,6 +215,7 @@ fn main() -> ExitCode {
         Command::Devices {
             dir,
             sensors,
+            rate,
             speed,
             seed,
             corrupt,
@@ -244,6 +249,7 @@ fn main() -> ExitCode {
                 sensors: (0..sensors).map(|i| 1201 + i).collect(),
                 speed,
                 seed,
+                max_rate: OutputRate::from_hz(rate).expect("checked by the argument parser"),
                 corrupt,
                 drop,
                 insert,

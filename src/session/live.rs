@@ -273,6 +273,7 @@ pub fn run(request: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, RunErr
             sensors: vec![1201, 1202, 1203, 1204],
             speed,
             seed: request.seed,
+            max_rate: contingency_protocol::imu::OutputRate::Hz128,
             corrupt: 0.0,
             drop: 0.0,
             insert: 0.0,
