@@ -1,5 +1,6 @@
-//! The per-sample path (ring, signal, detector, gate, segments) allocates nothing once built.
-//! A counting global allocator sees every allocation of this test binary.
+//! The per-sample path (ring, signal, detector, gate, segments) allocates nothing once built,
+//! nor does the session core around it (phases, kick orders and ends, record rows) between
+//! segment ends. A counting global allocator sees every allocation of this test binary.
 
 // The only unsafe code of the project: a global allocator must implement an unsafe trait.
 #![allow(unsafe_code)]
@@ -10,16 +11,28 @@ use contingency::pipeline::{
     SignalConfig, sample_ring,
 };
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::cell::Cell;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicU64 = AtomicU64::new(0);
+thread_local! {
+    /// Allocations made by this thread: tests run in parallel, each counts its own.
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn count() {
+    // During a thread's teardown the count is gone; nothing is measured then.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(Cell::get)
+}
 
 // SAFETY: forwards every call to the system allocator unchanged; it only counts.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -28,7 +41,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        count();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -76,7 +89,7 @@ fn the_steady_state_path_allocates_nothing_per_sample() {
     let mut policy = 7.0f32;
     pipeline.start_contingency(0, 12, 7.0);
 
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = allocations();
     let mut robot_done_at = None;
     for chunk in samples.chunks(512) {
         for s in chunk {
@@ -94,10 +107,82 @@ fn the_steady_state_path_allocates_nothing_per_sample() {
             }
         }
     }
-    let allocated = ALLOCATIONS.load(Ordering::Relaxed) - before;
+    let allocated = allocations() - before;
 
     assert!(sink.movements > 1500, "{}", sink.movements);
     assert!(sink.rewards > 100, "{}", sink.rewards);
     assert_eq!(sink.segments, 12);
     assert_eq!(allocated, 0, "allocations over {} samples", samples.len());
+}
+
+/// A robot that ends each kick 1.2 s of sensor time after its trigger, without allocating.
+#[derive(Default)]
+struct Echo {
+    pending: Option<(u64, u32)>,
+    kicks: u32,
+}
+
+impl contingency::session::core::RobotPort for Echo {
+    fn kick(&mut self, order: contingency::session::core::KickOrder) {
+        self.pending = Some((order.trigger_us + 1_200_000, order.index));
+        self.kicks += 1;
+    }
+    fn take_end(&mut self, before_us: u64) -> Option<contingency::session::core::KickEnd> {
+        let (_, index) = self.pending.filter(|(end, _)| *end < before_us)?;
+        self.pending = None;
+        Some(contingency::session::core::KickEnd {
+            index,
+            wall: None,
+            result: String::new(),
+        })
+    }
+}
+
+#[test]
+fn the_session_core_allocates_nothing_per_sample_between_segment_ends() {
+    use contingency::session::config::SessionConfig;
+    use contingency::session::core::SessionCore;
+    use contingency::session::record::SessionRecord;
+    use contingency::session::{adaptive_policy, load_profile, starting_table};
+
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("session-alloc");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let config = SessionConfig::parse(
+        "[phases]\nbaseline_s = 5.0\ndemonstration_kicks = 2\nsegments = 12\nsegment_s = 40.0\n",
+    )
+    .unwrap();
+    let profile = load_profile(None).unwrap();
+    let (table, _) = starting_table(&profile, None, 1).unwrap();
+    let policy = adaptive_policy(&profile, table, &config, 1);
+    let record = SessionRecord::create(&dir, profile.thresholds.values).unwrap();
+    let mut core = SessionCore::new(
+        config,
+        &[0, 1, 2, 3],
+        0,
+        128.0,
+        profile.gamma(),
+        policy,
+        record,
+    );
+    let mut robot = Echo::default();
+    let samples = kicking_session(4, 600);
+
+    let (mut steady, mut allocated) = (0u64, 0u64);
+    for s in &samples {
+        let before = (core.phase(), core.status().segment);
+        let count = allocations();
+        core.on_sample(s, &mut robot);
+        let after = (core.phase(), core.status().segment);
+        // Phase changes and segment ends write events and checkpoints: they may allocate.
+        if before == after {
+            allocated += allocations() - count;
+            steady += 1;
+        }
+    }
+    let status = core.status();
+    assert!(status.movements > 300 && status.rewards > 50, "{status:?}");
+    assert!(robot.kicks > 50);
+    assert!(steady as usize > samples.len() - 100);
+    assert_eq!(allocated, 0, "allocations over {steady} samples");
 }
