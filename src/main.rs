@@ -19,7 +19,13 @@ use std::process::ExitCode;
 /// Runs infant-robot movement-contingency studies: IMU leg-movement peaks in, adaptive NAO
 /// reward kicks out.
 #[derive(Debug, Parser)]
-#[command(version, about, long_about = None)]
+#[command(
+    version,
+    about,
+    long_about = None,
+    after_help = "With no command, `contingency` runs `contingency run`: a full study session \
+                  on the built-in hardware simulator, in about a minute (docs/session.md)."
+)]
 struct Cli {
     /// Without a command: `run`, a full session on the built-in simulator.
     #[command(subcommand)]

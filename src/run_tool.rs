@@ -116,7 +116,7 @@ pub struct ReplayArgs {
     /// Starting Q-table for a bare capture; default: trained from the profile.
     #[arg(long)]
     pub policy: Option<PathBuf>,
-    /// Seed for a bare capture.
+    /// Seed for a bare capture (default 1).
     #[arg(long)]
     pub seed: Option<u64>,
     /// Where to write the replay's record (must be new or empty).
