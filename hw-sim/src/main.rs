@@ -80,7 +80,7 @@ enum Command {
         rate: u16,
         /// Simulated time runs this many times faster than real time (sensor pacing and the
         /// robot's motion time).
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = 1.0, value_parser = parse_speed)]
         speed: f64,
         /// Seed of orientations, noise and faults.
         #[arg(long, default_value_t = 1)]
@@ -95,10 +95,10 @@ enum Command {
         #[arg(long, default_value_t = 0.0, value_parser = parse_probability)]
         insert: f64,
         /// Unplug the access point (its pty vanishes) every this many seconds of wall time...
-        #[arg(long, requires = "unplug_for")]
+        #[arg(long, requires = "unplug_for", value_parser = parse_seconds)]
         unplug_every: Option<f64>,
         /// ... for this many seconds, then bring it back at the same path.
-        #[arg(long, requires = "unplug_every")]
+        #[arg(long, requires = "unplug_every", value_parser = parse_seconds)]
         unplug_for: Option<f64>,
         /// The simulated infant's profile (e.g. fixtures/infants/U05.toml); without one the
         /// sensors lie still.
@@ -129,7 +129,7 @@ enum Command {
         #[arg(long)]
         dir: PathBuf,
         /// Play this many times faster than recorded.
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = 1.0, value_parser = parse_speed)]
         speed: f64,
     },
     /// Run a fake NAO that speaks qi messaging, as a real robot does on TCP 9559.
@@ -146,7 +146,7 @@ enum Command {
         #[arg(long)]
         listen: String,
         /// Motion runs this many times faster than a real robot's.
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = 1.0, value_parser = parse_speed)]
         speed: f64,
         /// Stall after this many ALMotion calls: take calls, never answer (a hung robot).
         #[arg(long)]
@@ -168,6 +168,13 @@ fn parse_seconds(text: &str) -> Result<f64, String> {
         _ => Err(format!(
             "`{text}` is not a duration from 0 to 86400 seconds"
         )),
+    }
+}
+
+fn parse_speed(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(x) if x > 0.0 && x <= 1000.0 => Ok(x),
+        _ => Err(format!("`{text}` is not a speed factor above 0 and at most 1000")),
     }
 }
 
@@ -306,10 +313,6 @@ struct Plan {
 /// `hw-sim devices`: the fake access point and the fake NAO on ptys until stopped.
 fn devices(dir: &Path, setup: hw_sim::devices::ImuSetup, plan: Plan) -> ExitCode {
     let speed = setup.speed;
-    if !(speed.is_finite() && speed > 0.0) {
-        eprintln!("error: --speed must be a positive number, got {speed}");
-        return ExitCode::from(2);
-    }
     let world = match SimWorld::start(dir, setup) {
         Ok(w) => Arc::new(Mutex::new(w)),
         Err(e) => {
