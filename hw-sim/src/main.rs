@@ -174,7 +174,9 @@ fn parse_seconds(text: &str) -> Result<f64, String> {
 fn parse_speed(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(x) if x > 0.0 && x <= 1000.0 => Ok(x),
-        _ => Err(format!("`{text}` is not a speed factor above 0 and at most 1000")),
+        _ => Err(format!(
+            "`{text}` is not a speed factor above 0 and at most 1000"
+        )),
     }
 }
 
