@@ -55,20 +55,8 @@ fn peak_rss_mib(pid: u32) -> f64 {
 fn real_time(seconds: u64, tmp: &Path) {
     let world = SimWorld::start(
         &tmp.join("devices"),
-        ImuSetup {
-            sensors: vec![1201, 1202, 1203, 1204],
-            speed: 1.0,
-            seed: 1,
-            max_rate: contingency_protocol::imu::OutputRate::Hz128,
-            corrupt: 0.0,
-            drop: 0.0,
-            insert: 0.0,
-            log_samples: false,
-            infant: Some(InfantSetup {
-                profile: profile(),
-                engagement: EngagementModel::Learning,
-            }),
-        },
+        ImuSetup::new(vec![1201, 1202, 1203, 1204], 1.0, 1)
+            .worn_by(profile(), EngagementModel::Learning),
     )
     .expect("devices");
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_contingency"))

@@ -11,17 +11,7 @@ fn monitor_reports_128_hz_per_sensor() {
     std::fs::create_dir_all(&dir).unwrap();
     let dev = ImuDevice::start(
         &dir.join("imu0"),
-        ImuSetup {
-            sensors: vec![1201, 1202, 1203, 1204],
-            speed: 1.0,
-            seed: 1,
-            max_rate: contingency_protocol::imu::OutputRate::Hz128,
-            corrupt: 0.0,
-            drop: 0.0,
-            insert: 0.0,
-            log_samples: false,
-            infant: None,
-        },
+        ImuSetup::new(vec![1201, 1202, 1203, 1204], 1.0, 1),
     )
     .unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_contingency"))

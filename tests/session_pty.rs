@@ -8,7 +8,6 @@ use contingency::session::replay::{ReplayRequest, replay};
 use contingency_model::engagement::EngagementModel;
 use contingency_model::profile::Profile;
 use hw_sim::devices::ImuSetup;
-use hw_sim::infant::InfantSetup;
 use hw_sim::world::SimWorld;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -51,6 +50,24 @@ fn num(row: &BTreeMap<String, String>, key: &str) -> f64 {
         .unwrap_or_else(|_| panic!("{key} = {:?}", row[key]))
 }
 
+/// Replays the session record `dir` into `again`: the same movements and segments, byte
+/// for byte.
+fn assert_replays_identically(dir: &Path, again: &Path) {
+    replay(&ReplayRequest {
+        source: dir.to_owned(),
+        out: Some(again.to_owned()),
+        ..ReplayRequest::default()
+    })
+    .unwrap();
+    for f in ["movements.csv", "segments.csv"] {
+        let (a, b) = (
+            std::fs::read(dir.join(f)).unwrap(),
+            std::fs::read(again.join(f)).unwrap(),
+        );
+        assert!(a == b, "{f} differs in the replay");
+    }
+}
+
 #[test]
 fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
     let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("session-pty");
@@ -59,20 +76,8 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
     let gamma = profile.gamma();
     let world = SimWorld::start(
         &tmp.join("devices"),
-        ImuSetup {
-            sensors: vec![1201, 1202, 1203, 1204],
-            speed: SPEED,
-            seed: 5,
-            max_rate: contingency_protocol::imu::OutputRate::Hz128,
-            corrupt: 0.0,
-            drop: 0.0,
-            insert: 0.0,
-            log_samples: false,
-            infant: Some(InfantSetup {
-                profile,
-                engagement: EngagementModel::Learning,
-            }),
-        },
+        ImuSetup::new(vec![1201, 1202, 1203, 1204], SPEED, 5)
+            .worn_by(profile, EngagementModel::Learning),
     )
     .unwrap();
     let dir = tmp.join("record");
@@ -237,20 +242,7 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
     drop(world);
 
     // The replay of the record makes the same decisions.
-    let again = tmp.join("replay");
-    replay(&ReplayRequest {
-        source: dir.clone(),
-        out: Some(again.clone()),
-        ..ReplayRequest::default()
-    })
-    .unwrap();
-    for f in ["movements.csv", "segments.csv"] {
-        let (a, b) = (
-            std::fs::read(dir.join(f)).unwrap(),
-            std::fs::read(again.join(f)).unwrap(),
-        );
-        assert!(a == b, "{f} differs in the replay");
-    }
+    assert_replays_identically(&dir, &tmp.join("replay"));
     eprintln!(
         "{} movements, {} kicks ({} rewards), {} segments; replay identical",
         target.len(),
@@ -266,20 +258,10 @@ fn a_session_rides_out_an_unplugged_access_point_and_a_dropped_robot_link() {
     let _ = std::fs::remove_dir_all(&tmp);
     let world = SimWorld::start(
         &tmp.join("devices"),
-        ImuSetup {
-            sensors: vec![1201, 1202],
-            speed: SPEED,
-            seed: 9,
-            max_rate: contingency_protocol::imu::OutputRate::Hz128,
-            corrupt: 0.0,
-            drop: 0.0,
-            insert: 0.0,
-            log_samples: false,
-            infant: Some(InfantSetup {
-                profile: Profile::load(&profile_path()).unwrap(),
-                engagement: EngagementModel::Learning,
-            }),
-        },
+        ImuSetup::new(vec![1201, 1202], SPEED, 9).worn_by(
+            Profile::load(&profile_path()).unwrap(),
+            EngagementModel::Learning,
+        ),
     )
     .unwrap();
     let world = std::sync::Arc::new(std::sync::Mutex::new(world));
@@ -342,19 +324,6 @@ fn a_session_rides_out_an_unplugged_access_point_and_a_dropped_robot_link() {
         "a kick on the dropped link failed"
     );
     // The capture holds both connections; the replay decodes it as the driver did.
-    let again = tmp.join("replay");
-    replay(&ReplayRequest {
-        source: dir.clone(),
-        out: Some(again.clone()),
-        ..ReplayRequest::default()
-    })
-    .unwrap();
-    for f in ["movements.csv", "segments.csv"] {
-        let (a, b) = (
-            std::fs::read(dir.join(f)).unwrap(),
-            std::fs::read(again.join(f)).unwrap(),
-        );
-        assert!(a == b, "{f} differs in the replay");
-    }
+    assert_replays_identically(&dir, &tmp.join("replay"));
     eprintln!("{:?}", summary.totals);
 }

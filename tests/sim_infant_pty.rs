@@ -14,7 +14,7 @@ use contingency_model::engagement::EngagementModel;
 use contingency_model::profile::Profile;
 use contingency_protocol::imu::SampleRepr;
 use hw_sim::devices::ImuSetup;
-use hw_sim::infant::{InfantSetup, LoggedKick};
+use hw_sim::infant::LoggedKick;
 use hw_sim::world::SimWorld;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
@@ -28,20 +28,8 @@ fn world(name: &str, engagement: EngagementModel) -> SimWorld {
     let profile = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants/U05.toml");
     SimWorld::start(
         &dir,
-        ImuSetup {
-            sensors: vec![1201, 1202],
-            speed: SPEED,
-            seed: 21,
-            max_rate: contingency_protocol::imu::OutputRate::Hz128,
-            corrupt: 0.0,
-            drop: 0.0,
-            insert: 0.0,
-            log_samples: false,
-            infant: Some(InfantSetup {
-                profile: Profile::load(&profile).unwrap(),
-                engagement,
-            }),
-        },
+        ImuSetup::new(vec![1201, 1202], SPEED, 21)
+            .worn_by(Profile::load(&profile).unwrap(), engagement),
     )
     .unwrap()
 }

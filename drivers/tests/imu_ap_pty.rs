@@ -14,17 +14,7 @@ fn device(name: &str, sensors: u16) -> ImuDevice {
     std::fs::create_dir_all(&dir).unwrap();
     ImuDevice::start(
         &dir.join("imu0"),
-        ImuSetup {
-            sensors: (0..sensors).map(|i| 1201 + i).collect(),
-            speed: 1.0,
-            seed: 3,
-            max_rate: contingency_protocol::imu::OutputRate::Hz128,
-            corrupt: 0.0,
-            drop: 0.0,
-            insert: 0.0,
-            log_samples: false,
-            infant: None,
-        },
+        ImuSetup::new((0..sensors).map(|i| 1201 + i).collect(), 1.0, 3),
     )
     .unwrap()
 }

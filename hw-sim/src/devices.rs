@@ -15,6 +15,8 @@ use crate::faults::{ALTERED, FaultCounts, INSERTED_BEFORE, LinkFaults};
 use crate::infant::{InfantSetup, KickingInfant, LoggedKick};
 use crate::nao::{MotionWatcher, Robot, SharedRobot, serve_stream};
 use contingency_drivers::capture::{Chunk, read_capture};
+use contingency_model::engagement::EngagementModel;
+use contingency_model::profile::Profile;
 use contingency_protocol::imu::{Decoder, Event, OutputRate, Repr};
 use serialport::{SerialPort, TTYPort};
 use std::io::{self, Read, Write};
@@ -51,6 +53,35 @@ pub struct ImuSetup {
     /// The simulated infant wearing the sensors (its right leg on the first sensor); `None`:
     /// the sensors lie still.
     pub infant: Option<InfantSetup>,
+}
+
+impl ImuSetup {
+    /// `sensors` on a clean link, streaming at up to 128 Hz, lying still; set other fields
+    /// on the result.
+    pub fn new(sensors: Vec<u16>, speed: f64, seed: u64) -> ImuSetup {
+        ImuSetup {
+            sensors,
+            speed,
+            seed,
+            max_rate: OutputRate::Hz128,
+            corrupt: 0.0,
+            drop: 0.0,
+            insert: 0.0,
+            log_samples: false,
+            infant: None,
+        }
+    }
+
+    /// The same, worn by a simulated infant of `profile` answering rewards as `engagement`.
+    pub fn worn_by(self, profile: Profile, engagement: EngagementModel) -> ImuSetup {
+        ImuSetup {
+            infant: Some(InfantSetup {
+                profile,
+                engagement,
+            }),
+            ..self
+        }
+    }
 }
 
 /// A sample frame the device sent: the clean sample, and whether the fault injection damaged

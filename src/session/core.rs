@@ -618,8 +618,7 @@ impl SessionCore {
         }
         self.closed = closed;
         self.closed.clear();
-        let table = self.policy.policy.table().clone();
-        if let Err(e) = self.record.checkpoint(&table) {
+        if let Err(e) = self.record.checkpoint(self.policy.policy.table()) {
             self.error.get_or_insert(e);
         }
     }
@@ -636,8 +635,7 @@ impl SessionCore {
         if let Some(e) = self.error.take() {
             return Err(e);
         }
-        let table = self.policy.policy.table().clone();
-        self.record.checkpoint(&table)
+        self.record.checkpoint(self.policy.policy.table())
     }
 }
 

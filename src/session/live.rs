@@ -23,7 +23,6 @@ use contingency_drivers::nao::{ArmedKick, NaoError, Timeouts};
 use contingency_drivers::supervisor::RobotLink;
 use contingency_model::engagement::EngagementModel;
 use hw_sim::devices::ImuSetup;
-use hw_sim::infant::InfantSetup;
 use hw_sim::world::SimWorld;
 use std::io::{self, IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -269,20 +268,8 @@ pub fn run(request: &RunRequest, stop: &AtomicBool) -> Result<RunSummary, RunErr
             std::process::id(),
             unix_us()
         ));
-        let setup = ImuSetup {
-            sensors: vec![1201, 1202, 1203, 1204],
-            speed,
-            seed: request.seed,
-            max_rate: contingency_protocol::imu::OutputRate::Hz128,
-            corrupt: 0.0,
-            drop: 0.0,
-            insert: 0.0,
-            log_samples: false,
-            infant: Some(InfantSetup {
-                profile: profile.clone(),
-                engagement: EngagementModel::Learning,
-            }),
-        };
+        let setup = ImuSetup::new(vec![1201, 1202, 1203, 1204], speed, request.seed)
+            .worn_by(profile.clone(), EngagementModel::Learning);
         match SimWorld::start(&sim_dir, setup) {
             Ok(world) => Some(world),
             Err(e) => {

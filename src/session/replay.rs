@@ -209,15 +209,16 @@ pub fn replay(request: &ReplayRequest) -> Result<ReplaySummary, String> {
             (config, profile, table, source, seed)
         }
     };
-    let mut sensors: Vec<u16> = Vec::new();
-    for s in &samples {
-        if !sensors.contains(&s.sensor_id) {
-            sensors.push(s.sensor_id);
-        }
-    }
     let (sensors, target, rate_hz) = match &info {
         Some(i) => (i.sensors.clone(), i.target_sensor, i.rate_hz),
         None => {
+            // The sensors in the order they first stream.
+            let mut sensors: Vec<u16> = Vec::new();
+            for s in &samples {
+                if !sensors.contains(&s.sensor_id) {
+                    sensors.push(s.sensor_id);
+                }
+            }
             let target = match config.detector.target_sensor {
                 0 => sensors[0],
                 id => id,
