@@ -74,10 +74,7 @@ pub struct RunArgs {
 impl Default for RunArgs {
     /// Every option at its default, as `contingency run` with none given.
     fn default() -> RunArgs {
-        use clap::{Args, FromArgMatches};
-        let command = RunArgs::augment_args(clap::Command::new("defaults"));
-        let matches = command.get_matches_from(["defaults"]);
-        RunArgs::from_arg_matches(&matches).expect("every option has a default")
+        crate::option_defaults()
     }
 }
 

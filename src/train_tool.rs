@@ -79,10 +79,7 @@ pub struct TrainRequest {
 
 impl Default for TrainRequest {
     fn default() -> TrainRequest {
-        use clap::{Args, FromArgMatches};
-        let command = TrainRequest::augment_args(clap::Command::new("defaults"));
-        let matches = command.get_matches_from(["defaults"]);
-        TrainRequest::from_arg_matches(&matches).expect("every option has a default")
+        crate::option_defaults()
     }
 }
 
