@@ -85,10 +85,14 @@ pub enum NaoError {
     #[error(transparent)]
     Call(#[from] CallError),
     /// A kick outside the robot's limits, refused before anything was sent.
-    #[error("kick refused: {joint} {what} {value} is outside the robot's limit {limit}")]
+    #[error(
+        "kick refused: {joint} step {step}: {what} {value} is outside the robot's limit {limit}"
+    )]
     OutOfLimits {
         /// The joint.
         joint: String,
+        /// The step of the joint's path, from 1 (the move to its first angle).
+        step: usize,
         /// "angle" (rad) or "speed" (rad/s).
         what: &'static str,
         /// The commanded value.
@@ -279,10 +283,11 @@ impl Nao {
     ) -> Result<Value, NaoError> {
         let method = self.motion.method(name, params)?;
         let returns = Type::parse(&method.returns).unwrap_or(Type::Dynamic);
-        let what = format!("ALMotion.{name}{params}");
+        let what = format!("ALMotion.{name}{}", method.parameters);
+        let args = method.adapt(args);
         Ok(self
             .connection
-            .call(self.motion.target(method), args, &returns, timeout, &what)?)
+            .call(self.motion.target(method), &args, &returns, timeout, &what)?)
     }
 
     /// `getLimits(joint)`: min, max and speed of one joint.
@@ -337,12 +342,12 @@ impl Nao {
         let names: Vec<&str> = kick.joints.iter().map(|j| j.joint.as_str()).collect();
         let angles: Vec<&[f32]> = kick.joints.iter().map(|j| j.angles.as_slice()).collect();
         let times: Vec<&[f32]> = kick.joints.iter().map(|j| j.times.as_slice()).collect();
-        let kick_args = vec![
+        let kick_args = method.adapt(&[
             names_arg(&names),
             series_arg(&angles),
             series_arg(&times),
             Value::Bool(true),
-        ];
+        ]);
         let motion_timeout = self.timeouts.call + self.timeouts.motion_margin;
         self.call0("wakeUp", "()", &[], motion_timeout)?;
         self.call0(
@@ -402,39 +407,48 @@ pub fn check_shape(kick: &KickTrajectory) -> Result<(), NaoError> {
 /// The longest kick accepted, s (the paper's kick takes about 1.2 s).
 pub const MAX_KICK_S: f32 = 30.0;
 
-/// `limits` holds one entry per joint of `kick`, in its order. Every angle within [min, max] and every step's speed within the joint's maximum. The
-/// first step's speed is not known (it starts wherever the joint is), so it is checked from
-/// the joint's far limit no more than its maximum speed allows.
+/// Checks `kick` against `limits` (one entry per joint of the kick, in its order): every
+/// angle within [min, max] and every step's speed within the joint's maximum. The first step
+/// starts wherever the joint is, so its speed is taken from the joint's farther limit: the
+/// fastest the robot could be asked to move. This is the safety gate: nothing the robot's
+/// limits forbid is ever sent.
 pub fn check_limits(
     kick: &KickTrajectory,
     limits: &[(String, JointLimits)],
 ) -> Result<(), NaoError> {
     for (j, (_, l)) in kick.joints.iter().zip(limits) {
-        for &a in &j.angles {
+        let refuse = |step: usize, what, value, limit| NaoError::OutOfLimits {
+            joint: j.joint.clone(),
+            step: step + 1,
+            what,
+            value,
+            limit,
+        };
+        for (step, &a) in j.angles.iter().enumerate() {
             if a < l.min {
-                return Err(out(&j.joint, "angle", a, l.min));
+                return Err(refuse(step, "angle", a, l.min));
             }
             if a > l.max {
-                return Err(out(&j.joint, "angle", a, l.max));
+                return Err(refuse(step, "angle", a, l.max));
             }
         }
-        for (w, t) in j.angles.windows(2).zip(j.times.windows(2)) {
-            let speed = (w[1] - w[0]).abs() / (t[1] - t[0]);
+        let first = j
+            .angles
+            .first()
+            .zip(j.times.first())
+            .map(|(a, t)| (a - l.min).max(l.max - a) / t);
+        let later = j
+            .angles
+            .windows(2)
+            .zip(j.times.windows(2))
+            .map(|(a, t)| (a[1] - a[0]).abs() / (t[1] - t[0]));
+        for (step, speed) in first.into_iter().chain(later).enumerate() {
             if speed > l.max_velocity {
-                return Err(out(&j.joint, "speed", speed, l.max_velocity));
+                return Err(refuse(step, "speed", speed, l.max_velocity));
             }
         }
     }
     Ok(())
-}
-
-fn out(joint: &str, what: &'static str, value: f32, limit: f32) -> NaoError {
-    NaoError::OutOfLimits {
-        joint: joint.to_owned(),
-        what,
-        value,
-        limit,
-    }
 }
 
 impl ReadyNao {
@@ -514,14 +528,34 @@ mod tests {
         let err = check_limits(&kick, &knee()).unwrap_err();
         assert_eq!(
             err.to_string(),
-            "kick refused: RKneePitch angle 2.5 is outside the robot's limit 2.120198"
+            "kick refused: RKneePitch step 1: angle 2.5 is outside the robot's limit 2.120198"
         );
         kick.joints[0].angles = vec![1.2, 0.0];
         kick.joints[0].times = vec![0.4, 0.5];
         let err = check_limits(&kick, &knee()).unwrap_err().to_string();
-        assert!(err.contains("RKneePitch speed 12"), "{err}");
+        assert!(err.contains("RKneePitch step 2: speed 12"), "{err}");
         kick.joints[0].times = vec![0.5, 0.4];
         assert!(matches!(check_shape(&kick), Err(NaoError::Trajectory(_))));
+    }
+
+    #[test]
+    fn a_first_step_too_fast_from_anywhere_the_joint_may_be_is_refused() {
+        // 1.2 rad within 0.02 s: from the knee's far limit (-0.103 rad), 65 rad/s.
+        let mut kick = KickTrajectory::default();
+        kick.joints[0].times = vec![0.02, 1.2];
+        let err = check_limits(&kick, &knee()).unwrap_err();
+        let NaoError::OutOfLimits {
+            step, what, value, ..
+        } = &err
+        else {
+            panic!("{err}");
+        };
+        assert_eq!((*step, *what), (1, "speed"));
+        assert!((value - 1.303083 / 0.02).abs() < 0.01, "{err}");
+        assert!(
+            err.to_string().contains("RKneePitch step 1: speed"),
+            "{err}"
+        );
         kick.joints[0].times = vec![0.5, 1e30];
         assert!(matches!(check_shape(&kick), Err(NaoError::Trajectory(_))));
     }

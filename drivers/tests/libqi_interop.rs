@@ -168,14 +168,36 @@ impl Drop for Peer {
     }
 }
 
+/// The libqi ALMotion server on a free port, once it listens; `options` go to the script.
+fn almotion_server(libqi: &Libqi, options: &[&str]) -> (Peer, u16) {
+    let port = free_port();
+    let mut command = libqi.command("almotion_server.py");
+    command
+        .arg(port.to_string())
+        .args(options)
+        .stdin(Stdio::piped());
+    let server = Peer::spawn(command);
+    while server.next_line().expect("the libqi server did not start") != "READY" {}
+    (server, port)
+}
+
+#[test]
+fn a_libqi_almotion_binding_get_limits_with_a_dynamic_parameter_is_resolved_and_called() {
+    let Some(libqi) = libqi() else { return };
+    let (server, port) = almotion_server(&libqi, &["--dynamic-get-limits"]);
+    let nao = Nao::connect(&format!("tcp://127.0.0.1:{port}"), Timeouts::default()).unwrap();
+    let ready = nao.prepare(KickTrajectory::default()).unwrap();
+    assert_eq!(ready.limits()[0].1.max, 2.120198);
+    let line = std::iter::from_fn(|| server.next_line())
+        .find(|l| l.starts_with("CALL "))
+        .expect("the server reported no call");
+    assert_eq!(line, r#"CALL ["getLimits", "RKneePitch"]"#);
+}
+
 #[test]
 fn our_driver_commands_a_libqi_almotion_exactly() {
     let Some(libqi) = libqi() else { return };
-    let port = free_port();
-    let mut command = libqi.command("almotion_server.py");
-    command.arg(port.to_string()).stdin(Stdio::piped());
-    let server = Peer::spawn(command);
-    while server.next_line().expect("the libqi server did not start") != "READY" {}
+    let (server, port) = almotion_server(&libqi, &[]);
 
     let nao = Nao::connect(&format!("tcp://127.0.0.1:{port}"), Timeouts::default()).unwrap();
     let kick = KickTrajectory::default();

@@ -132,16 +132,68 @@ pub struct Service {
     pub methods: BTreeMap<u32, Method>,
 }
 
-impl Service {
-    /// The method `name` with parameter signature `parameters`.
-    pub fn method(&self, name: &str, parameters: &str) -> Result<&Method, SessionError> {
-        let mut offered = Vec::new();
-        for m in self.methods.values().filter(|m| m.name == name) {
-            if m.parameters == parameters {
-                return Ok(m);
+impl Method {
+    /// Whether arguments of the tuple signature `parameters` can be passed to this method: the
+    /// same number of them, each of the method's own type or taken by a dynamic `m`, which
+    /// holds any value.
+    pub fn accepts(&self, parameters: &str) -> bool {
+        match (Type::parse(&self.parameters), Type::parse(parameters)) {
+            (Ok(Type::Tuple(own)), Ok(Type::Tuple(given))) => {
+                own.len() == given.len()
+                    && own
+                        .iter()
+                        .zip(&given)
+                        .all(|(o, g)| o == g || *o == Type::Dynamic)
             }
-            offered.push(format!("{}{}", m.name, m.parameters));
+            _ => false,
         }
+    }
+
+    /// `args` as this method takes them: an argument that a dynamic parameter takes is sent
+    /// as a dynamic value (its signature, then its bytes), as libqi converts it.
+    pub fn adapt(&self, args: &[Value]) -> Vec<Value> {
+        let own = match Type::parse(&self.parameters) {
+            Ok(Type::Tuple(own)) => own,
+            _ => Vec::new(),
+        };
+        args.iter()
+            .enumerate()
+            .map(|(i, a)| {
+                let wrap = own.get(i) == Some(&Type::Dynamic) && !matches!(a, Value::Dynamic(_));
+                if wrap {
+                    Value::dynamic(a.clone())
+                } else {
+                    a.clone()
+                }
+            })
+            .collect()
+    }
+}
+
+impl Service {
+    /// The method `name` for arguments of the tuple signature `parameters`, resolved as libqi
+    /// resolves a call: the overload with exactly that signature, otherwise the one overload
+    /// that [accepts](Method::accepts) those arguments (a robot may bind `getLimits::(m)`
+    /// where NAOqi binds `getLimits::(s)`). The choice is logged. None, or more than one that
+    /// accepts them, is an error naming the overloads offered.
+    pub fn method(&self, name: &str, parameters: &str) -> Result<&Method, SessionError> {
+        let named: Vec<&Method> = self.methods.values().filter(|m| m.name == name).collect();
+        if let Some(exact) = named.iter().find(|m| m.parameters == parameters) {
+            return Ok(exact);
+        }
+        let accepting: Vec<&&Method> = named.iter().filter(|m| m.accepts(parameters)).collect();
+        if let [only] = accepting.as_slice() {
+            tracing::info!(
+                service = %self.name,
+                "no {name}{parameters}: calling {name}{} instead",
+                only.parameters
+            );
+            return Ok(only);
+        }
+        let offered: Vec<String> = named
+            .iter()
+            .map(|m| format!("{}{}", m.name, m.parameters))
+            .collect();
         Err(SessionError::NoMethod {
             service: self.name.clone(),
             name: name.to_owned(),
@@ -395,5 +447,57 @@ mod tests {
             err,
             "ALMotion has no method setAngles(sf); it offers setAngles(mmf), setAngles(mm[f])"
         );
+    }
+
+    fn service(overloads: &[(u32, &str, &str)]) -> Service {
+        let methods = overloads
+            .iter()
+            .map(|&(uid, name, parameters)| {
+                let m = Method {
+                    uid,
+                    name: name.into(),
+                    parameters: parameters.into(),
+                    returns: "m".into(),
+                };
+                (uid, m)
+            })
+            .collect();
+        Service {
+            name: "ALMotion".into(),
+            id: 2,
+            methods,
+        }
+    }
+
+    #[test]
+    fn a_dynamic_overload_takes_arguments_of_any_type_as_libqi_does() {
+        let s = service(&[(100, "getLimits", "(m)")]);
+        let m = s.method("getLimits", "(s)").unwrap();
+        assert_eq!(m.uid, 100);
+        assert_eq!(
+            m.adapt(&[Value::string("RKneePitch")]),
+            vec![Value::dynamic(Value::string("RKneePitch"))]
+        );
+        // The exact overload wins, and its arguments go as they are.
+        let s = service(&[(100, "getLimits", "(m)"), (101, "getLimits", "(s)")]);
+        let m = s.method("getLimits", "(s)").unwrap();
+        assert_eq!(m.uid, 101);
+        assert_eq!(m.adapt(&[Value::string("x")]), vec![Value::string("x")]);
+        // Wrong count, wrong type, or two that would do: refused.
+        assert!(
+            service(&[(1, "getLimits", "(mm)")])
+                .method("getLimits", "(s)")
+                .is_err()
+        );
+        assert!(
+            service(&[(1, "getLimits", "(i)")])
+                .method("getLimits", "(s)")
+                .is_err()
+        );
+        let other_counts = service(&[(1, "f", "(m)"), (2, "f", "(mm)")]);
+        assert_eq!(other_counts.method("f", "(s)").unwrap().uid, 1);
+        let ambiguous = service(&[(1, "f", "(ms)"), (2, "f", "(sm)")]);
+        let err = ambiguous.method("f", "(ss)").unwrap_err().to_string();
+        assert!(err.contains("f(ms), f(sm)"), "{err}");
     }
 }
