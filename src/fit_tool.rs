@@ -82,6 +82,9 @@ pub enum FitToolError {
     /// Too few peaks for the clustering.
     #[error("{0}")]
     Clustering(#[from] KMeansError),
+    /// The fitted profile has no TOML form (it would be written incomplete).
+    #[error("cannot write the profile as TOML: {0}")]
+    Serialize(#[from] toml::ser::Error),
     /// The profile could not be written.
     #[error("cannot write {path}: {source}")]
     Write {
@@ -280,7 +283,7 @@ pub fn run(
 ) -> Result<(), FitToolError> {
     let (profile, report) = fit(request)?;
     if let Some(path) = out_path {
-        std::fs::write(path, profile.to_toml()).map_err(|source| FitToolError::Write {
+        std::fs::write(path, profile.to_toml()?).map_err(|source| FitToolError::Write {
             path: path.to_owned(),
             source,
         })?;

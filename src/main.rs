@@ -130,8 +130,8 @@ enum Command {
     /// acceleration, and the corrupt-candidate, skipped-byte and reconnect counts. A device
     /// that vanishes is reopened with back-off until it returns.
     Monitor {
-        /// The access point: serial:PATH[:BAUD] (`hw-sim devices` makes DIR/imu0), tcp://…,
-        /// or file:CAPTURE.
+        /// The access point: serial:PATH[:BAUD] (`hw-sim devices` makes DIR/imu0) or
+        /// tcp://HOST:PORT. A capture is not a device: `decode imu` or `replay` reads it.
         #[arg(long)]
         imu: String,
         /// How long to stream, seconds of wall time.

@@ -1,7 +1,7 @@
 //! `contingency monitor`: handshake with an IMU access point, stream, and show per sensor the
 //! sample rate (from the sensors' own timestamps), the counters and the last sample.
 
-use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent};
+use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent, StartError};
 use contingency_drivers::transport::Address;
 use contingency_protocol::imu::SampleRepr;
 use serde::Serialize;
@@ -45,9 +45,9 @@ struct Seen {
 /// Why the monitor stopped early.
 #[derive(Debug, thiserror::Error)]
 pub enum MonitorError {
-    /// The driver thread could not start.
-    #[error("cannot start the access-point reader: {0}")]
-    Start(io::Error),
+    /// The driver could not start.
+    #[error(transparent)]
+    Start(#[from] StartError),
     /// Standard output failed.
     #[error("cannot write output: {0}")]
     Output(#[from] io::Error),

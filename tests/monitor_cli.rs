@@ -47,3 +47,57 @@ fn a_bad_address_is_refused_with_the_forms_that_work() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("serial:PATH[:BAUD]"));
 }
+
+/// Runs `contingency monitor ARGS`, killing it if it has not exited after `limit` (a hang is
+/// the defect some of these tests guard against; the limit is far above the time asked for).
+fn monitor_within(args: &[&str], limit: std::time::Duration) -> std::process::Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_contingency"))
+        .arg("monitor")
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + limit;
+    while child.try_wait().unwrap().is_none() {
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("monitor {args:?} still running after {limit:?}");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn a_tcp_peer_that_accepts_and_never_answers_does_not_hang_the_monitor() {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let address = format!("tcp://{}", listener.local_addr().unwrap());
+    // Accept every connection and hold it open without a byte.
+    std::thread::spawn(move || {
+        let mut held = Vec::new();
+        for stream in listener.incoming() {
+            held.push(stream);
+        }
+    });
+    let out = monitor_within(
+        &["--imu", &address, "--seconds", "3"],
+        std::time::Duration::from_secs(30),
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("no answer to identify"), "{stdout}");
+}
+
+#[test]
+fn a_capture_is_not_offered_as_an_access_point() {
+    let out = monitor_within(
+        &["--imu", "file:capture.pcapng", "--seconds", "1"],
+        std::time::Duration::from_secs(30),
+    );
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("is a capture, not an access point") && stderr.contains("replay"),
+        "{stderr}"
+    );
+}

@@ -417,8 +417,10 @@ fn a_restarted_or_repeated_counter_is_a_gap_of_unknown_size_not_a_panic() {
     for c in [0u32, 1, 2, 2, 0, 1, u32::MAX, 0] {
         pipeline.on_sample(&leg.sample(c), &mut 5.0f32, &mut record);
     }
+    // 2 → 2 repeats, 2 → 0 goes back, 1 → u32::MAX is a step back modulo 2³² (the driver's
+    // rule, `CounterStep`): three restarts; u32::MAX → 0 is the wrap, no gap.
     let lost: Vec<u32> = record.gaps.iter().map(|g| g.2).collect();
-    assert_eq!(lost, vec![0, 0, u32::MAX - 2]);
+    assert_eq!(lost, vec![0, 0, 0]);
 }
 
 #[test]

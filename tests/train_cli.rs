@@ -98,3 +98,31 @@ fn a_missing_profile_or_bad_option_fails_clearly() {
         String::from_utf8_lossy(&out.stderr).contains("invalid value 'bored' for '--engagement")
     );
 }
+
+#[test]
+fn a_profile_whose_distribution_cannot_exist_is_refused_by_key_not_a_panic() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("train-bad-params");
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants/U05.toml"),
+    )
+    .unwrap();
+    let line = good
+        .lines()
+        .find(|l| l.starts_with("params = "))
+        .expect("U05 has distribution.params");
+    let profile = dir.join("bad.toml");
+    std::fs::write(&profile, good.replacen(line, "params = [-0.66, 2.17]", 1)).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
+        .args(["train", "--profile", profile.to_str().unwrap(), "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("distribution.params[0] = -0.66"),
+        "{stderr}"
+    );
+    assert!(!dir.join("qtable.csv").exists());
+}

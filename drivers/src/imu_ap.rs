@@ -10,8 +10,8 @@
 use crate::capture::CaptureWriter;
 use crate::transport::{Address, Link};
 use contingency_protocol::imu::{
-    ConfigureRepr, Decoder, Event, IdentityRepr, Kind, List, MAX_FRAME_LEN, OutputRate, ReplyCode,
-    Repr, SampleRepr,
+    ConfigureRepr, CounterStep, Decoder, Event, FrameError, IdentityRepr, Kind, List,
+    MAX_FRAME_LEN, MAX_SENSORS, OutputRate, ReplyCode, Repr, SampleRepr,
 };
 use std::io::{self, Read, Write};
 use std::sync::Arc;
@@ -19,8 +19,6 @@ use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-/// The most sensors an access point streams (docs/imu-protocol.md).
-pub const MAX_SENSORS: usize = 32;
 /// First wait before reopening a vanished device.
 pub const FIRST_BACKOFF: Duration = Duration::from_millis(50);
 /// Longest wait between reopen attempts.
@@ -72,16 +70,55 @@ impl Default for ApConfig {
     }
 }
 
+/// Why the driver could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum StartError {
+    /// A `file:` address: a capture is read, not handshaken with.
+    #[error(
+        "{address} is a capture, not an access point: read it with `contingency replay` or \
+         `contingency decode imu`"
+    )]
+    Capture {
+        /// The address.
+        address: String,
+    },
+    /// The capture file could not be created.
+    #[error("cannot create the capture {path}: {source}")]
+    CaptureFile {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What the system said.
+        source: io::Error,
+    },
+    /// The reader thread could not be started.
+    #[error("cannot start the access-point reader: {0}")]
+    Thread(#[source] io::Error),
+}
+
+/// Why a link that was streaming (or answering the handshake) ended.
+#[derive(Debug, thiserror::Error)]
+pub enum LinkLost {
+    /// The device closed the link.
+    #[error("end of stream")]
+    EndOfStream,
+    /// A read failed.
+    #[error("read failed: {0}")]
+    Read(#[source] io::Error),
+    /// No sample frame for this long while streaming.
+    #[error("no sample for {0:?}")]
+    Silent(Duration),
+}
+
 /// Why the handshake failed.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, thiserror::Error)]
 pub enum HandshakeError {
     /// The link could not be opened.
-    #[error("cannot open {address}: {reason}")]
+    #[error("cannot open {address}: {source}")]
     Open {
         /// The device.
         address: String,
         /// What the system said.
-        reason: String,
+        source: io::Error,
     },
     /// No answer to a command after every attempt.
     #[error("{address}: no answer to {command} after {attempts} attempts")]
@@ -103,26 +140,56 @@ pub enum HandshakeError {
         /// Its reply code.
         code: ReplyCode,
     },
+    /// An answer of the wrong kind to a command.
+    #[error("{address}: unexpected answer to {command}")]
+    Unexpected {
+        /// The device.
+        address: String,
+        /// The command.
+        command: Kind,
+    },
     /// An access point speaking a protocol version below 1.
-    #[error("{address}: protocol version {0} is below 1", .version)]
+    #[error("{address}: protocol version {version} is below 1")]
     Version {
         /// The device.
         address: String,
         /// Its version.
         version: u8,
     },
-    /// Reading or writing failed.
-    #[error("{address}: {reason}")]
-    Io {
+    /// A command could not be encoded (a sensor selection longer than the protocol allows).
+    #[error("{address}: cannot encode {command}: {source}")]
+    Emit {
         /// The device.
         address: String,
-        /// What failed.
-        reason: String,
+        /// The command.
+        command: Kind,
+        /// What the encoder said.
+        source: FrameError,
+    },
+    /// Writing a command failed.
+    #[error("{address}: cannot send {command}: {source}")]
+    Write {
+        /// The device.
+        address: String,
+        /// The command.
+        command: Kind,
+        /// What the system said.
+        source: io::Error,
+    },
+    /// The link went away while waiting for an answer.
+    #[error("{address}: lost while waiting for the answer to {command}: {source}")]
+    Lost {
+        /// The device.
+        address: String,
+        /// The command.
+        command: Kind,
+        /// What ended the link.
+        source: LinkLost,
     },
 }
 
 /// A connection change, for the caller's event log.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug)]
 pub enum ApEvent {
     /// Handshake done, streaming.
     Streaming {
@@ -136,12 +203,12 @@ pub enum ApEvent {
     /// The device vanished.
     Lost {
         /// Why.
-        reason: String,
+        reason: LinkLost,
     },
     /// A reopen attempt failed (the device is still away).
     Retrying {
         /// Why it failed.
-        reason: String,
+        reason: HandshakeError,
     },
 }
 
@@ -228,13 +295,9 @@ impl Counters {
             .last_counter
             .swap(u64::from(s.counter) + 1, Ordering::Relaxed);
         if last != NO_COUNTER {
-            // `last` is the previous counter + 1: the counter expected now.
-            let expected = last & 0xffff_ffff;
-            let missing = (u64::from(s.counter).wrapping_sub(expected)) & 0xffff_ffff;
-            // A counter that went back (a restarted stream) is not a gap.
-            if missing < 1 << 31 {
-                slot.gaps.fetch_add(missing, Ordering::Relaxed);
-            }
+            let previous = (last - 1) as u32;
+            let lost = CounterStep::between(previous, s.counter).lost();
+            slot.gaps.fetch_add(u64::from(lost), Ordering::Relaxed);
         }
     }
 
@@ -271,19 +334,46 @@ pub struct AccessPointDriver {
 impl AccessPointDriver {
     /// Starts the reader thread on `address`: it handshakes, streams, and reopens the device
     /// whenever it vanishes, until the driver is dropped. `on_sample` gets every sample frame
-    /// (it must not block: push into a ring), `on_event` every connection change.
+    /// (it must not block: push into a ring), `on_event` every connection change. A `file:`
+    /// address is refused (a capture has no one to answer the handshake), and so is a capture
+    /// file that cannot be created.
     pub fn start(
         address: Address,
         config: ApConfig,
         mut on_sample: impl SampleSink,
         mut on_event: impl FnMut(ApEvent) + Send + 'static,
-    ) -> io::Result<AccessPointDriver> {
+    ) -> Result<AccessPointDriver, StartError> {
+        if matches!(address, Address::File(_)) {
+            return Err(StartError::Capture {
+                address: address.to_string(),
+            });
+        }
+        let mut capture = match &config.capture {
+            Some(path) => Some(CaptureWriter::create(path, &address.to_string()).map_err(
+                |source| StartError::CaptureFile {
+                    path: path.clone(),
+                    source,
+                },
+            )?),
+            None => None,
+        };
         let counters = Arc::new(Counters::new());
         let stop = Arc::new(AtomicBool::new(false));
         let (c, s) = (Arc::clone(&counters), Arc::clone(&stop));
         let thread = std::thread::Builder::new()
             .name("imu-ap-reader".into())
-            .spawn(move || run(&address, &config, &c, &s, &mut on_sample, &mut on_event))?;
+            .spawn(move || {
+                let mut reader = Reader {
+                    address: &address,
+                    config: &config,
+                    counters: &c,
+                    stop: &s,
+                    on_sample: &mut on_sample,
+                    capture: &mut capture,
+                };
+                reader.run(&mut on_event);
+            })
+            .map_err(StartError::Thread)?;
         Ok(AccessPointDriver {
             counters,
             stop,
@@ -306,64 +396,9 @@ impl Drop for AccessPointDriver {
     }
 }
 
-fn run(
-    address: &Address,
-    config: &ApConfig,
-    counters: &Counters,
-    stop: &AtomicBool,
-    on_sample: &mut dyn SampleSink,
-    on_event: &mut dyn FnMut(ApEvent),
-) {
-    let mut backoff = FIRST_BACKOFF;
-    let mut reopened = false;
-    let mut capture = match &config.capture {
-        Some(path) => match CaptureWriter::create(path, &address.to_string()) {
-            Ok(w) => Some(w),
-            Err(e) => {
-                on_event(ApEvent::Lost {
-                    reason: format!("cannot create capture {}: {e}", path.display()),
-                });
-                return;
-            }
-        },
-        None => None,
-    };
-    while !stop.load(Ordering::SeqCst) {
-        match handshake(address, config, &mut capture) {
-            Ok((link, identity, sensors)) => {
-                if reopened {
-                    counters.reconnects.fetch_add(1, Ordering::Relaxed);
-                }
-                on_event(ApEvent::Streaming {
-                    identity,
-                    sensors,
-                    reopened,
-                });
-                backoff = FIRST_BACKOFF;
-                let reason = stream(link, config, counters, stop, on_sample, &mut capture);
-                if stop.load(Ordering::SeqCst) {
-                    return;
-                }
-                on_event(ApEvent::Lost { reason });
-                reopened = true;
-            }
-            Err(e) => {
-                on_event(ApEvent::Retrying {
-                    reason: e.to_string(),
-                });
-                reopened = true;
-                let until = Instant::now() + backoff;
-                while Instant::now() < until && !stop.load(Ordering::SeqCst) {
-                    std::thread::sleep(Duration::from_millis(10));
-                }
-                backoff = (backoff * 2).min(MAX_BACKOFF);
-            }
-        }
-    }
-}
-
-/// What the reader streams with.
-struct Streaming<'a> {
+/// The reader thread's state: what it reads from, where samples and bytes go.
+struct Reader<'a> {
+    address: &'a Address,
     config: &'a ApConfig,
     counters: &'a Counters,
     stop: &'a AtomicBool,
@@ -371,83 +406,87 @@ struct Streaming<'a> {
     capture: &'a mut Option<CaptureWriter>,
 }
 
-/// Reads until the device vanishes or the driver stops; returns why it ended. The capture is
-/// flushed at the end, whatever ended it.
-fn stream(
-    mut link: Link,
-    config: &ApConfig,
-    counters: &Counters,
-    stop: &AtomicBool,
-    on_sample: &mut dyn SampleSink,
-    capture: &mut Option<CaptureWriter>,
-) -> String {
-    let mut s = Streaming {
-        config,
-        counters,
-        stop,
-        on_sample,
-        capture,
-    };
-    let reason = s.until_lost(&mut link);
-    if let Some(c) = s.capture.as_mut() {
-        let _ = c.flush();
+impl Reader<'_> {
+    fn stopped(&self) -> bool {
+        self.stop.load(Ordering::SeqCst)
     }
-    reason
-}
 
-impl Streaming<'_> {
-    fn until_lost(&mut self, link: &mut Link) -> String {
-        let (config, counters, stop) = (self.config, self.counters, self.stop);
-        let on_sample = &mut *self.on_sample;
-        let capture = &mut *self.capture;
+    /// Handshakes and streams, reopening with back-off, until the driver stops.
+    fn run(&mut self, on_event: &mut dyn FnMut(ApEvent)) {
+        let mut backoff = FIRST_BACKOFF;
+        let mut reopened = false;
+        while !self.stopped() {
+            match handshake(self.address, self.config, self.capture) {
+                Ok((mut link, identity, sensors)) => {
+                    if reopened {
+                        self.counters.reconnects.fetch_add(1, Ordering::Relaxed);
+                    }
+                    on_event(ApEvent::Streaming {
+                        identity,
+                        sensors,
+                        reopened,
+                    });
+                    backoff = FIRST_BACKOFF;
+                    let lost = self.until_lost(&mut link);
+                    if let Some(c) = self.capture.as_mut() {
+                        let _ = c.flush();
+                    }
+                    match lost {
+                        Some(reason) => on_event(ApEvent::Lost { reason }),
+                        None => return,
+                    }
+                    reopened = true;
+                }
+                Err(reason) => {
+                    on_event(ApEvent::Retrying { reason });
+                    reopened = true;
+                    let until = Instant::now() + backoff;
+                    while Instant::now() < until && !self.stopped() {
+                        std::thread::sleep(Duration::from_millis(10));
+                    }
+                    backoff = (backoff * 2).min(MAX_BACKOFF);
+                }
+            }
+        }
+    }
+
+    /// Reads until the device vanishes (returns why) or the driver stops (`None`: the device
+    /// is told to stop, best effort, so the next host finds it idle).
+    fn until_lost(&mut self, link: &mut Link) -> Option<LinkLost> {
         let mut last_flush = Instant::now();
         let mut decoder = Decoder::new();
         let mut buf = [0u8; 4096];
         let mut last_sample = Instant::now();
         let mut seen = (0u64, 0u64);
         loop {
-            if stop.load(Ordering::SeqCst) {
-                // Leave the device idle for the next host; best effort.
-                if let Some(w) = link.writer.as_mut() {
-                    let _ = w
-                        .write_all(&frame(&Repr::Stop { seq: 6 }))
-                        .and_then(|()| w.flush());
+            if self.stopped() {
+                if let (Some(w), Ok(bytes)) = (link.writer.as_mut(), frame(&Repr::Stop { seq: 6 }))
+                {
+                    let _ = w.write_all(&bytes).and_then(|()| w.flush());
                 }
                 (link.close)();
-                return "stopped".into();
+                return None;
             }
-            if last_sample.elapsed() > config.silence {
+            if last_sample.elapsed() > self.config.silence {
                 (link.close)();
-                return format!("no sample for {:?}", config.silence);
+                return Some(LinkLost::Silent(self.config.silence));
             }
-            let n = match read_recorded(link, &mut buf, capture) {
+            let n = match read_recorded(link, &mut buf, self.capture) {
                 Ok(Some(n)) => n,
                 Ok(None) => continue,
-                Err(reason) => return reason,
+                Err(lost) => return Some(lost),
             };
             if last_flush.elapsed() > Duration::from_secs(1) {
-                if let Some(c) = capture.as_mut() {
+                if let Some(c) = self.capture.as_mut() {
                     let _ = c.flush();
                 }
                 last_flush = Instant::now();
             }
-            let mut got_sample = false;
-            decoder.feed(&buf[..n], |event| {
-                if let Event::Frame {
-                    repr: Repr::Sample(s),
-                    ..
-                } = event
-                {
-                    counters.sample(&s);
-                    on_sample.sample(&s);
-                    got_sample = true;
-                }
-            });
-            if got_sample {
+            if self.hand_on(&mut decoder, &buf[..n]) {
                 last_sample = Instant::now();
-                on_sample.end_of_read();
             }
             let stats = decoder.stats();
+            let counters = self.counters;
             counters
                 .corrupt
                 .fetch_add(stats.corrupt - seen.0, Ordering::Relaxed);
@@ -457,18 +496,39 @@ impl Streaming<'_> {
             seen = (stats.corrupt, stats.skipped_bytes);
         }
     }
+
+    /// Decodes one read's bytes and hands on its samples; whether there were any.
+    fn hand_on(&mut self, decoder: &mut Decoder, bytes: &[u8]) -> bool {
+        let (counters, on_sample) = (self.counters, &mut *self.on_sample);
+        let mut got_sample = false;
+        decoder.feed(bytes, |event| {
+            if let Event::Frame {
+                repr: Repr::Sample(s),
+                ..
+            } = event
+            {
+                counters.sample(&s);
+                on_sample.sample(&s);
+                got_sample = true;
+            }
+        });
+        if got_sample {
+            on_sample.end_of_read();
+        }
+        got_sample
+    }
 }
 
 /// One read from the device, recorded into the capture if there is one: `Ok(Some(n))` for
-/// bytes, `Ok(None)` for a read that timed out or was interrupted (try again), `Err` with
-/// the reason when the device is gone.
+/// bytes, `Ok(None)` for a read that timed out or was interrupted (try again), `Err` when the
+/// device is gone.
 fn read_recorded(
     link: &mut Link,
     buf: &mut [u8],
     capture: &mut Option<CaptureWriter>,
-) -> Result<Option<usize>, String> {
+) -> Result<Option<usize>, LinkLost> {
     match link.reader.read(buf) {
-        Ok(0) => Err("end of stream".into()),
+        Ok(0) => Err(LinkLost::EndOfStream),
         Ok(n) => {
             // A capture that cannot be written must not stop the session: it is dropped.
             if capture
@@ -487,100 +547,60 @@ fn read_recorded(
         {
             Ok(None)
         }
-        Err(e) => Err(format!("read failed: {e}")),
+        Err(e) => Err(LinkLost::Read(e)),
     }
 }
 
-fn frame(repr: &Repr<'_>) -> Vec<u8> {
+/// A command's bytes.
+fn frame(repr: &Repr<'_>) -> Result<Vec<u8>, FrameError> {
     let mut buf = [0u8; MAX_FRAME_LEN];
-    let n = repr.emit(&mut buf).unwrap_or(0);
-    buf[..n].to_vec()
+    let n = repr.emit(&mut buf)?;
+    Ok(buf[..n].to_vec())
 }
 
-/// Opens the device and runs the session flow up to `start`.
+/// The host's side of the session flow on one open link: each command sent and its answer
+/// awaited, repeated up to the configured attempts.
+struct Handshake<'a> {
+    address: String,
+    link: Link,
+    decoder: Decoder,
+    config: &'a ApConfig,
+    capture: &'a mut Option<CaptureWriter>,
+}
+
+/// Opens the device and runs the session flow up to `start`: identify, list the sensors,
+/// stop (a device another host left streaming; stop is idempotent), configure, start.
 fn handshake(
     address: &Address,
     config: &ApConfig,
     capture: &mut Option<CaptureWriter>,
 ) -> Result<(Link, IdentityRepr, Vec<u16>), HandshakeError> {
-    let name = address.to_string();
-    let mut link = address
+    let link = address
         .open(Duration::from_secs(2))
-        .map_err(|e| HandshakeError::Open {
-            address: name.clone(),
-            reason: e.to_string(),
+        .map_err(|source| HandshakeError::Open {
+            address: address.to_string(),
+            source,
         })?;
-    let mut decoder = Decoder::new();
-    let mut exchange =
-        |link: &mut Link, command: &Repr<'_>, seq: u16| -> Result<Answer, HandshakeError> {
-            let kind = command.kind();
-            let bytes = frame(command);
-            for _ in 0..config.attempts {
-                let writer = link.writer.as_mut().ok_or_else(|| HandshakeError::Io {
-                    address: name.clone(),
-                    reason: "the link cannot be written".into(),
-                })?;
-                writer
-                    .write_all(&bytes)
-                    .and_then(|()| writer.flush())
-                    .map_err(|e| HandshakeError::Io {
-                        address: name.clone(),
-                        reason: format!("write failed: {e}"),
-                    })?;
-                let deadline = Instant::now() + config.answer_timeout;
-                let mut buf = [0u8; 1024];
-                while Instant::now() < deadline {
-                    let n = match read_recorded(link, &mut buf, capture) {
-                        Ok(Some(n)) => n,
-                        Ok(None) => continue,
-                        Err(reason) => {
-                            return Err(HandshakeError::Io {
-                                address: name.clone(),
-                                reason,
-                            });
-                        }
-                    };
-                    let mut answer = None;
-                    decoder.feed(&buf[..n], |event| {
-                        if let Event::Frame { repr, .. } = event {
-                            answer = answer.take().or_else(|| Answer::of(&repr, seq, kind));
-                        }
-                    });
-                    if let Some(a) = answer {
-                        return Ok(a);
-                    }
-                }
-            }
-            Err(HandshakeError::NoAnswer {
-                address: name.clone(),
-                command: kind,
-                attempts: config.attempts,
-            })
-        };
-    let refused = |command, code| HandshakeError::Refused {
+    let mut h = Handshake {
         address: address.to_string(),
-        command,
-        code,
+        link,
+        decoder: Decoder::new(),
+        config,
+        capture,
     };
-    let unexpected = |command: Kind| HandshakeError::Io {
-        address: address.to_string(),
-        reason: format!("unexpected answer to {command}"),
-    };
-    let identity = match exchange(&mut link, &Repr::Identify { seq: 1 }, 1)? {
+    let identity = match h.exchange(&Repr::Identify { seq: 1 }, 1)? {
         Answer::Identity(i) => i,
-        Answer::Reply(code) => return Err(refused(Kind::Identify, code)),
-        Answer::Sensors(_) => return Err(unexpected(Kind::Identify)),
+        other => return Err(h.wrong(Kind::Identify, other)),
     };
     if identity.protocol_version < 1 {
         return Err(HandshakeError::Version {
-            address: address.to_string(),
+            address: h.address,
             version: identity.protocol_version,
         });
     }
-    let paired = match exchange(&mut link, &Repr::ListSensors { seq: 2 }, 2)? {
+    let paired = match h.exchange(&Repr::ListSensors { seq: 2 }, 2)? {
         Answer::Sensors(ids) => ids,
-        Answer::Reply(code) => return Err(refused(Kind::ListSensors, code)),
-        Answer::Identity(_) => return Err(unexpected(Kind::ListSensors)),
+        other => return Err(h.wrong(Kind::ListSensors, other)),
     };
     let sensors = config.sensors.clone().unwrap_or(paired);
     let configure = Repr::Configure(ConfigureRepr {
@@ -588,21 +608,103 @@ fn handshake(
         rate: config.rate,
         sensors: List::Items(&sensors),
     });
-    // A device another host left streaming is stopped first (stop is idempotent).
-    let steps = [
-        (Repr::Stop { seq: 3 }, 3u16),
+    for (command, seq) in [
+        (Repr::Stop { seq: 3 }, 3),
         (configure, 4),
         (Repr::Start { seq: 5 }, 5),
-    ];
-    for (command, seq) in steps {
-        let kind = command.kind();
-        match exchange(&mut link, &command, seq)? {
+    ] {
+        match h.exchange(&command, seq)? {
             Answer::Reply(ReplyCode::Ack) => {}
-            Answer::Reply(code) => return Err(refused(kind, code)),
-            _ => return Err(unexpected(kind)),
+            other => return Err(h.wrong(command.kind(), other)),
         }
     }
-    Ok((link, identity, sensors))
+    Ok((h.link, identity, sensors))
+}
+
+impl Handshake<'_> {
+    /// Sends `command` (sequence number `seq`) and waits for its answer, up to the configured
+    /// attempts.
+    fn exchange(&mut self, command: &Repr<'_>, seq: u16) -> Result<Answer, HandshakeError> {
+        let kind = command.kind();
+        let bytes = frame(command).map_err(|source| HandshakeError::Emit {
+            address: self.address.clone(),
+            command: kind,
+            source,
+        })?;
+        for _ in 0..self.config.attempts {
+            self.send(kind, &bytes)?;
+            if let Some(answer) = self.await_answer(kind, seq)? {
+                return Ok(answer);
+            }
+        }
+        Err(HandshakeError::NoAnswer {
+            address: self.address.clone(),
+            command: kind,
+            attempts: self.config.attempts,
+        })
+    }
+
+    fn send(&mut self, command: Kind, bytes: &[u8]) -> Result<(), HandshakeError> {
+        let failed = |source| HandshakeError::Write {
+            address: self.address.clone(),
+            command,
+            source,
+        };
+        let writer = self.link.writer.as_mut().ok_or_else(|| {
+            failed(io::Error::new(
+                io::ErrorKind::Unsupported,
+                "the link cannot be written",
+            ))
+        })?;
+        writer
+            .write_all(bytes)
+            .and_then(|()| writer.flush())
+            .map_err(failed)
+    }
+
+    /// Reads until the answer to `command` with `seq` comes or the answer timeout passes.
+    fn await_answer(&mut self, command: Kind, seq: u16) -> Result<Option<Answer>, HandshakeError> {
+        let deadline = Instant::now() + self.config.answer_timeout;
+        let mut buf = [0u8; 1024];
+        while Instant::now() < deadline {
+            let n = match read_recorded(&mut self.link, &mut buf, self.capture) {
+                Ok(Some(n)) => n,
+                Ok(None) => continue,
+                Err(source) => {
+                    return Err(HandshakeError::Lost {
+                        address: self.address.clone(),
+                        command,
+                        source,
+                    });
+                }
+            };
+            let mut answer = None;
+            self.decoder.feed(&buf[..n], |event| {
+                if let Event::Frame { repr, .. } = event {
+                    answer = answer.take().or_else(|| Answer::of(&repr, seq, command));
+                }
+            });
+            if answer.is_some() {
+                return Ok(answer);
+            }
+        }
+        Ok(None)
+    }
+
+    /// The error for an answer to `command` that is not the one it needs.
+    fn wrong(&self, command: Kind, answer: Answer) -> HandshakeError {
+        match answer {
+            Answer::Reply(code) => HandshakeError::Refused {
+                address: self.address.clone(),
+                command,
+                code,
+            },
+            Answer::Identity(_) | Answer::Sensors(_) => HandshakeError::Unexpected {
+                address: self.address.clone(),
+                command,
+            },
+        }
+    }
 }
 
 enum Answer {

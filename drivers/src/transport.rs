@@ -10,9 +10,10 @@ use std::time::Duration;
 /// The baud rate of a serial address that names none.
 pub const DEFAULT_BAUD: u32 = 115_200;
 
-/// How long a serial read waits before it returns `TimedOut` (so readers can check for
-/// closing and for silence).
-pub const SERIAL_READ_TIMEOUT: Duration = Duration::from_millis(50);
+/// How long a read of any link waits before it returns [`io::ErrorKind::TimedOut`], so that
+/// readers can check for closing and for silence, and a peer that never answers cannot hang
+/// them.
+pub const READ_TIMEOUT: Duration = Duration::from_millis(50);
 
 /// A parsed address.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -95,11 +96,12 @@ impl std::str::FromStr for Address {
 
 /// An open link: its two halves and a way to make a blocked read return.
 pub struct Link {
-    /// Reading half.
+    /// Reading half: a read that waited [`READ_TIMEOUT`] for nothing fails with
+    /// [`io::ErrorKind::TimedOut`], whatever the transport.
     pub reader: Box<dyn Read + Send>,
     /// Writing half (none for a capture file).
     pub writer: Option<Box<dyn Write + Send>>,
-    /// Ends the link: a blocked TCP read returns; serial reads return at their next timeout.
+    /// Ends the link: a blocked TCP read returns at once; serial reads at their next timeout.
     pub close: Box<dyn Fn() + Send + Sync>,
 }
 
@@ -115,7 +117,7 @@ impl Address {
         match self {
             Address::Serial { path, baud } => {
                 let port = serialport::new(path, *baud)
-                    .timeout(SERIAL_READ_TIMEOUT)
+                    .timeout(READ_TIMEOUT)
                     .open_native()
                     .map_err(io::Error::from)?;
                 let reader = port.try_clone_native().map_err(io::Error::from)?;
@@ -132,11 +134,12 @@ impl Address {
                     .ok_or_else(|| io::Error::new(io::ErrorKind::NotFound, "no address"))?;
                 let stream = TcpStream::connect_timeout(&addr, connect_timeout)?;
                 stream.set_nodelay(true)?;
+                stream.set_read_timeout(Some(READ_TIMEOUT))?;
                 socket2::SockRef::from(&stream).set_keepalive(true)?;
                 let reader = stream.try_clone()?;
                 let closer = stream.try_clone()?;
                 Ok(Link {
-                    reader: Box::new(reader),
+                    reader: Box::new(TcpReader(reader)),
                     writer: Some(Box::new(stream)),
                     close: Box::new(move || {
                         let _ = closer.shutdown(Shutdown::Both);
@@ -149,6 +152,19 @@ impl Address {
                 close: Box::new(|| {}),
             }),
         }
+    }
+}
+
+/// A TCP stream's reading half whose timed-out reads fail with `TimedOut`, as a serial
+/// port's do (a socket says `WouldBlock`).
+struct TcpReader(TcpStream);
+
+impl Read for TcpReader {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        self.0.read(buf).map_err(|e| match e.kind() {
+            io::ErrorKind::WouldBlock => io::ErrorKind::TimedOut.into(),
+            _ => e,
+        })
     }
 }
 
@@ -183,5 +199,15 @@ mod tests {
             "{err}"
         );
         assert!("tcp://robot".parse::<Address>().is_err());
+    }
+
+    #[test]
+    fn a_tcp_peer_that_never_sends_times_reads_out() {
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let address = Address::Tcp(listener.local_addr().unwrap().to_string());
+        let mut link = address.open(Duration::from_secs(1)).unwrap();
+        let _peer = listener.accept().unwrap();
+        let err = link.reader.read(&mut [0u8; 16]).unwrap_err();
+        assert_eq!(err.kind(), io::ErrorKind::TimedOut);
     }
 }

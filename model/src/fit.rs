@@ -96,6 +96,47 @@ pub struct PeakDistribution {
     pub params: [f64; 2],
 }
 
+impl PeakDistribution {
+    /// The rules a stored distribution must meet before anything is drawn from it, each
+    /// naming the key under `key` (e.g. `distribution`): a finite, non-negative floor; for
+    /// log-normal a finite μ and a positive σ, for gamma and Weibull two positive parameters.
+    pub fn check(&self, key: &str) -> Result<(), String> {
+        if !(self.floor.is_finite() && self.floor >= 0.0) {
+            return Err(format!(
+                "{key}.floor = {} is not a finite number ≥ 0",
+                self.floor
+            ));
+        }
+        let [p, q] = self.params;
+        let (first, second) = match self.family {
+            Family::LogNormal => ("μ", "σ"),
+            Family::Gamma => ("shape", "rate"),
+            Family::Weibull => ("shape", "scale"),
+        };
+        let first_ok = match self.family {
+            Family::LogNormal => p.is_finite(),
+            Family::Gamma | Family::Weibull => p.is_finite() && p > 0.0,
+        };
+        if !first_ok {
+            let must = match self.family {
+                Family::LogNormal => "finite",
+                Family::Gamma | Family::Weibull => "finite and positive",
+            };
+            return Err(format!(
+                "{key}.params[0] = {p} ({} {first}) must be {must}",
+                self.family.name()
+            ));
+        }
+        if !(q.is_finite() && q > 0.0) {
+            return Err(format!(
+                "{key}.params[1] = {q} ({} {second}) must be finite and positive",
+                self.family.name()
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// The family's distribution of Y = peak − floor.
 enum Shape {
     LogNormal(LogNormal),

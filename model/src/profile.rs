@@ -127,8 +127,8 @@ impl Profile {
     }
 
     /// The profile as TOML.
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).unwrap_or_default()
+    pub fn to_toml(&self) -> Result<String, toml::ser::Error> {
+        toml::to_string(self)
     }
 
     /// The peak distribution, with its hard group if any.
@@ -158,11 +158,7 @@ impl Profile {
                 self.movements_per_segment
             ));
         }
-        let valid = |p: [f64; 2]| p[1].is_finite() && p[1] > 0.0 && p[0].is_finite();
-        let p = self.distribution.params;
-        if !valid(p) {
-            return Err(format!("distribution.params are not valid: {p:?}"));
-        }
+        self.distribution.check("distribution")?;
         if let Some(hard) = &self.hard_group {
             if !(hard.share > 0.0 && hard.share < 1.0) {
                 return Err(format!(
@@ -170,12 +166,7 @@ impl Profile {
                     hard.share
                 ));
             }
-            let p = hard.distribution.params;
-            if !valid(p) {
-                return Err(format!(
-                    "hard_group.distribution.params are not valid: {p:?}"
-                ));
-            }
+            hard.distribution.check("hard_group.distribution")?;
         }
         Ok(())
     }
@@ -209,7 +200,7 @@ mod tests {
     #[test]
     fn a_profile_round_trips_through_toml() {
         let p = profile();
-        let back: Profile = toml::from_str(&p.to_toml()).unwrap();
+        let back: Profile = toml::from_str(&p.to_toml().unwrap()).unwrap();
         assert_eq!(back, p);
     }
 
@@ -218,15 +209,66 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("profile-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("p.toml");
-        let text = profile().to_toml().replace("infant = ", "infnat = ");
+        let text = profile()
+            .to_toml()
+            .unwrap()
+            .replace("infant = ", "infnat = ");
         std::fs::write(&path, text).unwrap();
         let err = Profile::load(&path).unwrap_err().to_string();
         assert!(err.contains("infnat"), "{err}");
         let mut bad = profile();
         bad.thresholds.values = [3.5, 3.0, 8.0, 12.0, 20.0];
-        std::fs::write(&path, bad.to_toml()).unwrap();
+        std::fs::write(&path, bad.to_toml().unwrap()).unwrap();
         let err = Profile::load(&path).unwrap_err().to_string();
         assert!(err.contains("thresholds.values must increase"), "{err}");
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn distribution_parameters_that_no_distribution_has_are_refused_by_key() {
+        let text = profile().to_toml().unwrap();
+        let cases = [
+            (
+                "params = [0.7, 3.0]",
+                "params = [-0.7, 3.0]",
+                "distribution.params[0] = -0.7",
+            ),
+            (
+                "params = [0.7, 3.0]",
+                "params = [0.0, 3.0]",
+                "distribution.params[0] = 0",
+            ),
+            (
+                "params = [0.7, 3.0]",
+                "params = [0.7, 0.0]",
+                "distribution.params[1] = 0",
+            ),
+            (
+                "params = [0.7, 3.0]",
+                "params = [0.7, nan]",
+                "distribution.params[1] = NaN",
+            ),
+            ("floor = 3.0", "floor = nan", "distribution.floor = NaN"),
+            ("family = \"weibull\"", "family = \"gamma\"", ""),
+        ];
+        for (from, to, expected) in cases {
+            let bad = text.replace(from, to);
+            assert_ne!(bad, text, "{from}");
+            match Profile::parse(&bad, "p.toml") {
+                Ok(_) => assert!(expected.is_empty(), "{to} was accepted"),
+                Err(e) => assert!(
+                    !expected.is_empty() && e.to_string().contains(expected),
+                    "{to}: {e}"
+                ),
+            }
+        }
+        let gamma = text
+            .replace("family = \"weibull\"", "family = \"gamma\"")
+            .replace("params = [0.7, 3.0]", "params = [-1.0, 3.0]");
+        let err = Profile::parse(&gamma, "p.toml").unwrap_err().to_string();
+        assert!(
+            err.contains("(gamma shape) must be finite and positive"),
+            "{err}"
+        );
     }
 }

@@ -135,7 +135,8 @@ impl MovementDetector {
                     *below_since = None;
                 } else if signal < c.floor_mps2 - c.hysteresis_mps2 {
                     let since = *below_since.get_or_insert(t_us);
-                    if t_us - since >= c.min_pause_us {
+                    // A sensor clock that steps back counts no pause until it has caught up.
+                    if t_us.saturating_sub(since) >= c.min_pause_us {
                         let movement = Movement {
                             sensor_id: self.sensor_id,
                             start_us: *start_us,
@@ -172,5 +173,27 @@ impl MovementDetector {
                 cut_by_gap: true,
             }),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sensor_time_that_steps_back_inside_a_pause_neither_wraps_nor_ends_the_movement_early() {
+        let mut d = MovementDetector::new(7, DetectorConfig::default());
+        assert_eq!(d.step(1_000_000, 5.0, 0.0), Step::Started);
+        assert_eq!(d.step(1_010_000, 1.0, 0.0), Step::Quiet);
+        // 20 ms back: the pause that began at 1.010 s has not lasted 80 ms.
+        assert_eq!(d.step(990_000, 1.0, 0.0), Step::Quiet);
+        assert_eq!(d.step(1_050_000, 1.0, 0.0), Step::Quiet);
+        let Step::Ended(m) = d.step(1_090_000, 1.0, 0.0) else {
+            panic!("the movement should end 80 ms into its pause");
+        };
+        assert_eq!(
+            (m.start_us, m.end_us, m.peak_mps2),
+            (1_000_000, 1_010_000, 5.0)
+        );
     }
 }

@@ -6,6 +6,7 @@ use super::gate::{ContingencyGate, GateConfig, Outcome, RewardCommand};
 use super::sample::ImuSample;
 use super::segment::{SegmentRecord, SegmentTally};
 use super::signal::{SignalConfig, SignalFilter, gyro_magnitude};
+use contingency_protocol::imu::CounterStep;
 
 /// Pipeline settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -188,20 +189,21 @@ impl Pipeline {
             return;
         };
         let is_target = i == self.target;
-        if let Some(last) = self.sensors[i].last_counter
-            && sample.counter != last.wrapping_add(1)
-        {
-            // A counter that went back (or repeated) means the sensor restarted: how much was
-            // lost is unknown, and reported as 0.
-            let lost = sample
-                .counter
-                .checked_sub(last)
-                .map_or(0, |d| d.saturating_sub(1));
-            sink.gap(sample.sensor_id, self.sensors[i].detector.last_t_us(), lost);
-            if let Some(m) = self.sensors[i].detector.cut() {
-                self.finish_movement(&m, is_target, sink);
+        if let Some(last) = self.sensors[i].last_counter {
+            let step = CounterStep::between(last, sample.counter);
+            if step != CounterStep::Next {
+                // A restarted stream (a counter that went back) lost an unknown number of
+                // records: reported as 0.
+                sink.gap(
+                    sample.sensor_id,
+                    self.sensors[i].detector.last_t_us(),
+                    step.lost(),
+                );
+                if let Some(m) = self.sensors[i].detector.cut() {
+                    self.finish_movement(&m, is_target, sink);
+                }
+                self.sensors[i].filter.reset();
             }
-            self.sensors[i].filter.reset();
         }
         self.sensors[i].last_counter = Some(sample.counter);
         if is_target {

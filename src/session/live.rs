@@ -544,9 +544,8 @@ fn wait_streaming(
             Ok(DeviceEvent::Imu(ApEvent::Streaming { sensors, .. })) if !sensors.is_empty() => {
                 return Ok(sensors);
             }
-            Ok(DeviceEvent::Imu(ApEvent::Lost { reason } | ApEvent::Retrying { reason })) => {
-                last = reason;
-            }
+            Ok(DeviceEvent::Imu(ApEvent::Lost { reason })) => last = reason.to_string(),
+            Ok(DeviceEvent::Imu(ApEvent::Retrying { reason })) => last = reason.to_string(),
             _ => {}
         }
     }
@@ -578,11 +577,17 @@ fn note_event(core: &mut SessionCore, event: DeviceEvent, robot: &mut RobotState
         }
         DeviceEvent::Imu(ApEvent::Lost { reason }) => {
             tracing::warn!(%reason, "IMU access point lost");
-            ("imu_lost", serde_json::json!({"reason": reason}))
+            (
+                "imu_lost",
+                serde_json::json!({"reason": reason.to_string()}),
+            )
         }
         DeviceEvent::Imu(ApEvent::Retrying { reason }) => {
             tracing::debug!(%reason, "IMU reopen failed");
-            ("imu_retrying", serde_json::json!({"reason": reason}))
+            (
+                "imu_retrying",
+                serde_json::json!({"reason": reason.to_string()}),
+            )
         }
         DeviceEvent::RobotReady => {
             *robot = RobotState::Ready;

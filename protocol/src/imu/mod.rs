@@ -19,6 +19,7 @@
 //! - [`Decoder`] turns an arbitrary chunked byte stream into [`Event`]s, resynchronising one
 //!   byte after every bad candidate so a frame hidden inside damage is still found.
 
+mod counter;
 mod decoder;
 mod error;
 mod field;
@@ -27,6 +28,7 @@ mod kind;
 mod list;
 mod repr;
 
+pub use counter::CounterStep;
 pub use decoder::{DecodeStats, Decoder, Event};
 pub use error::{FieldProblem, FrameError};
 pub use frame::{CRC, Frame, Header, check_header, crc32c};
