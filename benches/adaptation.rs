@@ -3,10 +3,11 @@
 //!
 //! `cargo bench --bench adaptation`
 
-use contingency::adaptation::groups::PeakSampler;
-use contingency::adaptation::infant::{SimulatedInfant, Steady};
-use contingency::adaptation::profile::Profile;
-use contingency::train_tool::{EngagementModel, TrainRequest, train_profile};
+use contingency::adaptation::settings::TrainSettings;
+use contingency_model::engagement::EngagementModel;
+use contingency_model::groups::PeakSampler;
+use contingency_model::infant::{SimulatedInfant, Steady};
+use contingency_model::profile::Profile;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -21,11 +22,11 @@ fn profiles() -> Vec<Profile> {
 fn bench(c: &mut Criterion) {
     let profiles = profiles();
     // The calibrated defaults of `contingency train` and `sim`.
-    let request = TrainRequest::default();
+    let settings = TrainSettings::CALIBRATED;
     c.bench_function("train_50x20_all_8_infants", |b| {
         b.iter(|| {
             for p in &profiles {
-                black_box(train_profile(p, &request, |_| {}).table().q);
+                black_box(settings.train(p, |_| {}).table().q);
             }
         })
     });

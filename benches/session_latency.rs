@@ -139,7 +139,7 @@ fn main() {
         .ok()
         .and_then(|k| k.parse().ok())
         .unwrap_or(1000);
-    contingency::run_tool::init_logging();
+    contingency::logging::init_logging();
     let base = Instant::now();
 
     // The robot: the fake NAO on a pty, 100× faster than a real one (a 12 ms kick), its
@@ -181,6 +181,7 @@ fn main() {
     let config = SessionConfig::parse(
         "[phases]\nbaseline_s = 0.5\ndemonstration_kicks = 0\nsegments = 1000\n\
          segment_s = 40.0\nextinction = false\n",
+        "session_latency.rs",
     )
     .expect("config");
     let request = RunRequest {

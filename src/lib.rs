@@ -1,26 +1,19 @@
-//! The contingency study program: pipeline, session and command-line tools.
+//! The contingency study program: pipeline, adaptation, session and the command line.
 //!
-//! The binary `contingency` is a thin command-line shell over this library, so every tool can
-//! be tested as a function.
+//! - [`pipeline`]: samples in, movements, reward commands and segment statistics out.
+//! - [`adaptation`]: the infant's agent: Q-learning, training, the Q-table file, the live
+//!   adaptive threshold.
+//! - [`session`]: a study session, live or replayed, and its record.
+//! - [`cli`]: the command line, one module per command; the binary only dispatches to it.
+//!
+//! The models the program shares with its simulator (profiles, peak distributions, simulated
+//! infants) are the `contingency-model` crate.
 
 pub mod adaptation;
-pub mod decode;
-pub mod detect;
-pub mod fit_tool;
-pub mod monitor_tool;
+pub mod cli;
+pub mod decimal;
+pub mod files;
+pub mod logging;
 pub mod pipeline;
 pub mod plots;
-pub mod ports_tool;
-pub mod robot_tool;
-pub mod run_tool;
 pub mod session;
-pub mod sim_tool;
-pub mod train_tool;
-
-/// Options parsed from an empty command line: every option at its declared default, so a
-/// tool's request struct and its `--help` cannot disagree on them.
-pub fn option_defaults<T: clap::Args + clap::FromArgMatches>() -> T {
-    let command = T::augment_args(clap::Command::new("defaults"));
-    let matches = command.get_matches_from(["defaults"]);
-    T::from_arg_matches(&matches).expect("every option has a default")
-}

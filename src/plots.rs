@@ -5,8 +5,8 @@
 //! where Debian's `fonts-dejavu-core` puts it), so no system font library is needed.
 
 use crate::adaptation::agent::{Action, LEVEL_NAMES, LEVELS, QTable, STATES, State};
-use crate::adaptation::groups::Peaks;
-use crate::adaptation::kmeans::Clustering;
+use contingency_model::groups::Peaks;
+use contingency_model::kmeans::Clustering;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;

@@ -1,6 +1,6 @@
 //! `contingency fit` as a user runs it, and the shipped profiles.
 
-use contingency::adaptation::profile::{Origin, Profile};
+use contingency_model::profile::{Origin, Profile};
 use std::path::PathBuf;
 use std::process::{Command, Output};
 

@@ -122,15 +122,15 @@ struct Echo {
     kicks: u32,
 }
 
-impl contingency::session::core::RobotPort for Echo {
-    fn kick(&mut self, order: contingency::session::core::KickOrder) {
+impl contingency::session::kicks::RobotPort for Echo {
+    fn kick(&mut self, order: contingency::session::kicks::KickOrder) {
         self.pending = Some((order.trigger_us + 1_200_000, order.index));
         self.kicks += 1;
     }
-    fn take_end(&mut self, before_us: u64) -> Option<contingency::session::core::KickEnd> {
+    fn take_end(&mut self, before_us: u64) -> Option<contingency::session::kicks::KickEnd> {
         let (_, index) = self.pending.filter(|(end, _)| *end < before_us)?;
         self.pending = None;
-        Some(contingency::session::core::KickEnd {
+        Some(contingency::session::kicks::KickEnd {
             index,
             wall: None,
             result: String::new(),
@@ -141,30 +141,25 @@ impl contingency::session::core::RobotPort for Echo {
 #[test]
 fn the_session_core_allocates_nothing_per_sample_between_segment_ends() {
     use contingency::session::config::SessionConfig;
-    use contingency::session::core::SessionCore;
-    use contingency::session::record::SessionRecord;
-    use contingency::session::{adaptive_policy, load_profile, starting_table};
+    use contingency::session::setup::{Devices, SessionPlan, Streams};
 
     let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("session-alloc");
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let config = SessionConfig::parse(
         "[phases]\nbaseline_s = 5.0\ndemonstration_kicks = 2\nsegments = 12\nsegment_s = 40.0\n",
+        "pipeline_alloc.rs",
     )
     .unwrap();
-    let profile = load_profile(None).unwrap();
-    let (table, _) = starting_table(&profile, None, 1).unwrap();
-    let policy = adaptive_policy(&profile, table, &config, 1);
-    let record = SessionRecord::create(&dir, profile.thresholds.values).unwrap();
-    let mut core = SessionCore::new(
-        config,
-        &[0, 1, 2, 3],
-        0,
-        128.0,
-        profile.gamma(),
-        policy,
-        record,
-    );
+    let plan = SessionPlan::new(config, None, None, 1).unwrap();
+    let streams = Streams::choose(vec![0, 1, 2, 3], 0, 128.0).unwrap();
+    let devices = Devices {
+        imu: "synthetic".into(),
+        robot: "echo".into(),
+        simulated: true,
+        speed: 0.0,
+    };
+    let mut core = plan.begin(&dir, streams, devices).unwrap().core;
     let mut robot = Echo::default();
     let samples = kicking_session(4, 600);
 

@@ -23,6 +23,7 @@ fn config() -> SessionConfig {
     SessionConfig::parse(
         "[phases]\nbaseline_s = 8.0\ndemonstration_kicks = 3\ndemonstration_gap_s = 1.0\n\
          segments = 8\nsegment_s = 5.0\nextinction = true\nextinction_s = 6.0\n",
+        "session_pty.rs",
     )
     .unwrap()
 }

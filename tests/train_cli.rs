@@ -58,7 +58,7 @@ fn json_lists_the_states_in_order_with_zero_for_impossible_moves() {
     let states = v["states"].as_array().unwrap();
     assert_eq!(states.len(), 10);
     for (i, s) in states.iter().enumerate() {
-        assert_eq!(s["name"], format!("S{i}"));
+        assert_eq!(s["state"], format!("S{i}"));
         assert_eq!(s["disengaged"], i >= 5);
         assert_eq!(s["level"], i % 5);
     }

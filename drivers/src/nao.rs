@@ -5,7 +5,7 @@
 //! the limits of every joint the kick moves and checked the kick against them (positions and
 //! speeds), so a kick outside the limits is refused before any motion byte is sent.
 
-use crate::qi::connection::{CallError, Connection, Target};
+use crate::qi::connection::{CallError, Connection, SendProgress, Target};
 use crate::qi::session::{self, Credentials, Service, SessionError};
 use crate::transport::{Address, AddressError};
 use contingency_protocol::qi::{Type, Value};
@@ -166,6 +166,19 @@ impl ArmedKick {
     pub fn send(&mut self) -> Result<(), NaoError> {
         self.sent = Some(Instant::now());
         Ok(self.call.send()?)
+    }
+
+    /// Sends what the link takes of the kick's Call now, never waiting (see
+    /// [`ArmedCall::try_send`](crate::qi::connection::ArmedCall::try_send)); after
+    /// [`SendProgress::Partial`] the rest goes with [`ArmedKick::finish_send`].
+    pub fn try_send(&mut self) -> Result<SendProgress, NaoError> {
+        self.sent.get_or_insert_with(Instant::now);
+        Ok(self.call.try_send()?)
+    }
+
+    /// Sends the rest of a partly sent Call, waiting as long as the link needs.
+    pub fn finish_send(&mut self) -> Result<(), NaoError> {
+        Ok(self.call.finish_send()?)
     }
 
     /// Waits until the robot reports that the motion ended (or the motion's time and the

@@ -94,13 +94,47 @@ impl std::str::FromStr for Address {
     }
 }
 
+/// A link's writing half.
+pub trait LinkWriter: Write + Send {
+    /// Writes as much of `buf` as the link takes now, without waiting: the count written, 0
+    /// when it takes nothing (for a thread that must never block on a peer that stopped
+    /// reading).
+    fn try_write(&mut self, buf: &[u8]) -> io::Result<usize>;
+}
+
+impl LinkWriter for serialport::TTYPort {
+    fn try_write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        // The port polls for room for up to its timeout before each write: none at all.
+        use serialport::SerialPort;
+        let timeout = self.timeout();
+        self.set_timeout(Duration::ZERO).map_err(io::Error::from)?;
+        let written = match self.write(buf) {
+            Err(e) if e.kind() == io::ErrorKind::TimedOut => Ok(0),
+            other => other,
+        };
+        self.set_timeout(timeout).map_err(io::Error::from)?;
+        written
+    }
+}
+
+impl LinkWriter for TcpStream {
+    fn try_write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        use rustix::net::{SendFlags, send};
+        match send(&*self, buf, SendFlags::DONTWAIT | SendFlags::NOSIGNAL) {
+            Ok(n) => Ok(n),
+            Err(e) if e == rustix::io::Errno::WOULDBLOCK => Ok(0),
+            Err(e) => Err(e.into()),
+        }
+    }
+}
+
 /// An open link: its two halves and a way to make a blocked read return.
 pub struct Link {
     /// Reading half: a read that waited [`READ_TIMEOUT`] for nothing fails with
     /// [`io::ErrorKind::TimedOut`], whatever the transport.
     pub reader: Box<dyn Read + Send>,
     /// Writing half (none for a capture file).
-    pub writer: Option<Box<dyn Write + Send>>,
+    pub writer: Option<Box<dyn LinkWriter>>,
     /// Ends the link: a blocked TCP read returns at once; serial reads at their next timeout.
     pub close: Box<dyn Fn() + Send + Sync>,
 }

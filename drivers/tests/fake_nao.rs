@@ -68,7 +68,7 @@ fn a_kick_outside_the_limits_read_from_the_robot_is_refused_before_it_is_sent() 
     let err = nao.prepare(kick).unwrap_err();
     assert_eq!(
         err.to_string(),
-        "kick refused: RKneePitch angle 2.5 is outside the robot's limit 2.120198"
+        "kick refused: RKneePitch step 1: angle 2.5 is outside the robot's limit 2.120198"
     );
     let log = calls(&robot);
     assert!(

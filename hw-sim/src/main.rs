@@ -104,8 +104,12 @@ enum Command {
         /// sensors lie still.
         #[arg(long)]
         profile: Option<PathBuf>,
-        /// How the infant answers rewards.
-        #[arg(long, value_enum, default_value_t = EngagementModel::Learning)]
+        /// How the infant answers rewards: `none` (never changes), `rarely-rewarded` (gives
+        /// up, at a fiftieth of its rate, after 30 unrewarded movements in a row, until a reward
+        /// or a minute's rest), `frustration` (builds with unrewarded movements, eases with
+        /// rewarded ones) or `learning` (kicks harder when reward is selective, and gives up
+        /// like `rarely-rewarded`); docs/adaptation.md.
+        #[arg(long, default_value_t = EngagementModel::Learning)]
         engagement: EngagementModel,
         /// Append every kick, once its reward window has closed, to this CSV file:
         /// `sensor,start_us,peak_us,end_us,peak_mps2,rewarded` (sync time).

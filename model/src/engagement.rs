@@ -5,7 +5,7 @@ use crate::infant::{Engagement, Frustration, Learning, RarelyRewarded, Steady};
 use serde::{Deserialize, Serialize};
 
 /// How the simulated infant's engagement responds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum EngagementModel {
     /// Never changes.
@@ -21,6 +21,24 @@ pub enum EngagementModel {
 }
 
 impl EngagementModel {
+    /// Every model, in the order of the docs.
+    pub const ALL: [EngagementModel; 4] = [
+        EngagementModel::None,
+        EngagementModel::RarelyRewarded,
+        EngagementModel::Frustration,
+        EngagementModel::Learning,
+    ];
+
+    /// The spelling on the command line and in files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            EngagementModel::None => "none",
+            EngagementModel::RarelyRewarded => "rarely-rewarded",
+            EngagementModel::Frustration => "frustration",
+            EngagementModel::Learning => "learning",
+        }
+    }
+
     /// The model with the calibrated parameters (docs/adaptation.md).
     pub fn build(self) -> ModelEngagement {
         let gives_up = || RarelyRewarded::new(30, 0.02, 60.0);
@@ -34,6 +52,25 @@ impl EngagementModel {
                 ModelEngagement::Learning((Learning::new(0.6, 0.1), gives_up()))
             }
         }
+    }
+}
+
+impl std::fmt::Display for EngagementModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for EngagementModel {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<EngagementModel, String> {
+        EngagementModel::ALL
+            .into_iter()
+            .find(|m| m.name() == text)
+            .ok_or_else(|| {
+                format!("`{text}` is not an engagement model: none, rarely-rewarded, frustration or learning")
+            })
     }
 }
 

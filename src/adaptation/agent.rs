@@ -13,7 +13,8 @@ pub use contingency_model::{LEVEL_NAMES, LEVELS};
 pub const STATES: usize = 2 * LEVELS;
 
 /// One decision per segment.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Action {
     /// Raise θ one level.
     Up,

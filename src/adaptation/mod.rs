@@ -1,17 +1,18 @@
 //! Per-infant adaptation of the activation threshold (paper: difficulty levels from
 //! one-dimensional k-means over an infant's past peaks).
 //!
-//! - [`kmeans`]: the exact, minimum-SSE one-dimensional k-means that gives the thresholds Γ.
-//! - [`fit`]: floor-shifted log-normal, gamma and Weibull peak distributions fitted to
-//!   summary statistics.
 //! - [`agent`]: the decision problem (10 states, 3 actions) and its ε-greedy Q-learning agent.
-//! - [`infant`]: simulated infants (Poisson movements, fitted peaks, engagement models).
-//! - [`profile`]: an infant's profile (peak distribution, thresholds, rate) as TOML.
-//! - [`train`]: episodes of segments against a simulated infant, with pluggable rewards.
+//! - [`train`]: episodes of segments against a simulated infant, with pluggable rewards;
+//!   [`settings`]: the calibrated training settings.
+//! - [`qtable`]: the Q-table file (`qtable.csv`, `policy.csv`).
+//! - [`live`]: the trained policy choosing θ in a live session.
+//! - [`sweep`]: the seed sweep of the paper's findings.
+//!
+//! Profiles, peak distributions, k-means and simulated infants are `contingency_model`'s.
 
 pub mod agent;
 pub mod live;
+pub mod qtable;
+pub mod settings;
 pub mod sweep;
 pub mod train;
-
-pub use contingency_model::{fit, groups, infant, kmeans, profile};

@@ -5,8 +5,8 @@
 //! at its θ; the segment's reward and engagement give r and s_{n+1}; the agent learns.
 
 use super::agent::{Action, Agent, LEVELS, State};
-use super::infant::{Engagement, SimulatedInfant};
 use crate::pipeline::SegmentRecord;
+use contingency_model::infant::{Engagement, SimulatedInfant};
 use rand_distr::Distribution;
 
 /// What the agent is paid for a segment.
@@ -104,7 +104,7 @@ pub fn greedy_path(agent: &Agent, start: State, steps: usize) -> Vec<usize> {
 mod tests {
     use super::*;
     use crate::adaptation::agent::QLearningConfig;
-    use crate::adaptation::infant::Steady;
+    use contingency_model::infant::Steady;
     use rand_distr::Uniform;
 
     const GAMMA: [f32; LEVELS] = [3.5, 5.0, 7.0, 9.5, 12.0];

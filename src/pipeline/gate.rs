@@ -23,7 +23,8 @@ pub struct RewardCommand {
 }
 
 /// What became of a movement, as the session record spells it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Outcome {
     /// The gate fired for it.
     Rewarded,

@@ -140,66 +140,138 @@ pub fn micros(seconds: f64) -> u64 {
     (seconds * 1e6).round() as u64
 }
 
+/// A setting the types allow but the study does not.
+#[derive(Debug, thiserror::Error)]
+pub enum InvalidSetting {
+    /// A value outside its range.
+    #[error("{key} = {value} {rule}")]
+    Value {
+        /// The key, as in the file (`phases.segment_s`).
+        key: &'static str,
+        /// The value given.
+        value: String,
+        /// The rule it breaks.
+        rule: &'static str,
+    },
+    /// A reward kick that is not a trajectory.
+    #[error("robot.kick: {0}")]
+    Kick(#[source] contingency_drivers::nao::NaoError),
+}
+
+/// Why a configuration could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read config {path}: {source}")]
+    Read {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// Not TOML, or a key or type the config does not have (the message names it).
+    #[error("config {origin}: {source}")]
+    Syntax {
+        /// Where the text came from.
+        origin: String,
+        /// What the TOML reader said.
+        source: toml::de::Error,
+    },
+    /// A value the study does not allow.
+    #[error("config {origin}: {source}")]
+    Invalid {
+        /// Where the settings came from.
+        origin: String,
+        /// The setting.
+        source: InvalidSetting,
+    },
+}
+
 impl SessionConfig {
     /// Reads a configuration file; errors name the file and the key.
-    pub fn load(path: &Path) -> Result<SessionConfig, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read config {}: {e}", path.display()))?;
-        SessionConfig::parse(&text).map_err(|e| format!("config {}: {e}", path.display()))
+    pub fn load(path: &Path) -> Result<SessionConfig, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.to_owned(),
+            source,
+        })?;
+        SessionConfig::parse(&text, &path.display().to_string())
     }
 
-    /// Parses and checks TOML text.
-    pub fn parse(text: &str) -> Result<SessionConfig, String> {
-        let config: SessionConfig = toml::from_str(text).map_err(|e| e.to_string())?;
-        config.check()?;
+    /// Parses and checks TOML text; `origin` says where it came from in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<SessionConfig, ConfigError> {
+        let config: SessionConfig = toml::from_str(text).map_err(|source| ConfigError::Syntax {
+            origin: origin.to_owned(),
+            source,
+        })?;
+        config.check().map_err(|source| ConfigError::Invalid {
+            origin: origin.to_owned(),
+            source,
+        })?;
         Ok(config)
     }
 
     /// The configuration as TOML.
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).unwrap_or_default()
+    pub fn to_toml(&self) -> Result<String, toml::ser::Error> {
+        toml::to_string(self)
     }
 
     /// Checks values the types allow but the study does not, naming the key.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), InvalidSetting> {
         let p = &self.phases;
-        let day = 86_400.0;
-        for (key, v) in [
+        let bad = |key, value: &dyn std::fmt::Display, rule| {
+            Err(InvalidSetting::Value {
+                key,
+                value: value.to_string(),
+                rule,
+            })
+        };
+        for (key, seconds) in [
             ("phases.baseline_s", p.baseline_s),
             ("phases.demonstration_gap_s", p.demonstration_gap_s),
             ("phases.extinction_s", p.extinction_s),
             ("detector.min_pause_ms", self.detector.min_pause_ms / 1000.0),
             ("robot.extra_pause_ms", self.robot.extra_pause_ms / 1000.0),
         ] {
-            if !(0.0..=day).contains(&v) {
-                return Err(format!("{key} = {v} is not a duration from 0 to a day"));
+            if !(0.0..=86_400.0).contains(&seconds) {
+                return bad(key, &seconds, "is not a duration from 0 to a day (s)");
             }
         }
         if !(0.5..=3600.0).contains(&p.segment_s) {
-            return Err(format!(
-                "phases.segment_s = {} is not from 0.5 to 3600 s",
-                p.segment_s
-            ));
-        }
-        if p.segments > 1000 || p.demonstration_kicks > 100 {
-            return Err("phases.segments is at most 1000, demonstration_kicks 100".into());
-        }
-        if self.adaptation.start_level >= crate::adaptation::agent::LEVELS {
-            return Err(format!(
-                "adaptation.start_level = {} is not a level (0 = low to 4 = high)",
-                self.adaptation.start_level
-            ));
-        }
-        let d = &self.detector;
-        let floor_ok = d.floor_mps2.is_finite() && d.floor_mps2 > 0.0;
-        let hysteresis_ok = d.hysteresis_mps2.is_finite() && d.hysteresis_mps2 >= 0.0;
-        if !(floor_ok && hysteresis_ok) {
-            return Err(
-                "detector.floor_mps2 must be positive, hysteresis_mps2 not negative".into(),
+            return bad(
+                "phases.segment_s",
+                &p.segment_s,
+                "is not from 0.5 to 3600 s",
             );
         }
-        contingency_drivers::nao::check_shape(&self.robot.kick)
-            .map_err(|e| format!("robot.kick: {e}"))
+        if p.segments > 1000 {
+            return bad("phases.segments", &p.segments, "is more than 1000");
+        }
+        if p.demonstration_kicks > 100 {
+            return bad(
+                "phases.demonstration_kicks",
+                &p.demonstration_kicks,
+                "is more than 100",
+            );
+        }
+        if self.adaptation.start_level >= crate::adaptation::agent::LEVELS {
+            return bad(
+                "adaptation.start_level",
+                &self.adaptation.start_level,
+                "is not a level (0 = low to 4 = high)",
+            );
+        }
+        let d = &self.detector;
+        if !(d.floor_mps2.is_finite() && d.floor_mps2 > 0.0) {
+            return bad("detector.floor_mps2", &d.floor_mps2, "must be positive");
+        }
+        if !(d.hysteresis_mps2.is_finite() && d.hysteresis_mps2 >= 0.0) {
+            return bad(
+                "detector.hysteresis_mps2",
+                &d.hysteresis_mps2,
+                "must not be negative",
+            );
+        }
+        contingency_drivers::nao::check_shape(&self.robot.kick).map_err(InvalidSetting::Kick)
     }
 
     /// The pipeline's settings for sensors at `rate_hz` with the rewarded leg `target`.
@@ -246,25 +318,41 @@ mod tests {
             .map(|l| format!("{}\n", l.split('#').next().unwrap_or("")))
             .collect();
         assert_eq!(
-            SessionConfig::parse(&text).unwrap(),
+            SessionConfig::parse(&text, "docs").unwrap(),
             SessionConfig::default()
         );
-        assert_eq!(SessionConfig::parse("").unwrap(), SessionConfig::default());
-        let round = SessionConfig::parse(&SessionConfig::default().to_toml()).unwrap();
-        assert_eq!(round, SessionConfig::default());
+        assert_eq!(
+            SessionConfig::parse("", "empty").unwrap(),
+            SessionConfig::default()
+        );
+        let toml = SessionConfig::default().to_toml().unwrap();
+        assert_eq!(
+            SessionConfig::parse(&toml, "round").unwrap(),
+            SessionConfig::default()
+        );
     }
 
     #[test]
     fn unknown_keys_and_bad_values_are_refused_by_name() {
-        let e = SessionConfig::parse("[phases]\nbaseline = 60\n").unwrap_err();
-        assert!(e.contains("baseline"), "{e}");
-        let e = SessionConfig::parse("[phase]\n").unwrap_err();
-        assert!(e.contains("phase"), "{e}");
-        let e = SessionConfig::parse("[phases]\nsegment_s = 0.0\n").unwrap_err();
-        assert!(e.contains("phases.segment_s"), "{e}");
-        let e = SessionConfig::parse("[adaptation]\nstart_level = 7\n").unwrap_err();
-        assert!(e.contains("start_level"), "{e}");
-        let e = SessionConfig::parse("[phases]\nbaseline_s = -1.0\n").unwrap_err();
-        assert!(e.contains("phases.baseline_s"), "{e}");
+        let refused = |text: &str| {
+            SessionConfig::parse(text, "c.toml")
+                .unwrap_err()
+                .to_string()
+        };
+        for (text, expected) in [
+            ("[phases]\nbaseline = 60\n", "baseline"),
+            ("[phase]\n", "phase"),
+            ("[phases]\nsegment_s = 0.0\n", "phases.segment_s = 0"),
+            (
+                "[adaptation]\nstart_level = 7\n",
+                "adaptation.start_level = 7",
+            ),
+            ("[phases]\nbaseline_s = -1.0\n", "phases.baseline_s = -1"),
+            ("[phases]\nsegments = 5000\n", "phases.segments = 5000"),
+            ("[detector]\nfloor_mps2 = 0.0\n", "detector.floor_mps2 = 0"),
+        ] {
+            let e = refused(text);
+            assert!(e.contains(expected) && e.contains("c.toml"), "{e}");
+        }
     }
 }

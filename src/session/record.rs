@@ -1,140 +1,147 @@
 //! The session record: a directory per session, owner-only, written as the session goes and
-//! flushed to disk at every segment end, so a crash loses at most the current segment.
+//! pushed to disk at every segment end, so a crash loses at most the current segment.
 //!
 //! | file | what |
 //! |---|---|
-//! | `session.toml` | config, profile, policy, program version, seed, devices, how it ended |
-//! | `policy.csv` | the Q-table the session started from (`train`'s layout) |
-//! | `movements.csv` | `t_peak_us,sensor,peak_mps2,phase,segment,threshold,outcome` |
-//! | `segments.csv` | `segment,start_us,end_us,level,threshold,count_hits,count_succ_hits,avg_succ_acc,reward,disengaged,action,next_level` |
-//! | `rewards.csv` | `kick,kind,trigger_us,end_us,sent_unix_us,ended_unix_us,latency_us,result` |
+//! | `session.toml` | format, config, profile, policy, program version, seed, devices, how it ended ([`SessionInfo`](super::info::SessionInfo)) |
+//! | `policy.csv` | the Q-table the session started from (the Q-table file's layout) |
+//! | `movements.csv` | [`MovementRow`]s |
+//! | `segments.csv` | [`SegmentRow`]s |
+//! | `rewards.csv` | [`RewardRow`]s |
 //! | `qtable.csv` | the Q-table after the last closed segment |
-//! | `events.jsonl` | connects, disconnects, gaps, faults, errors: one JSON object a line |
+//! | `events.jsonl` | connects, disconnects, gaps, phases: one JSON object a line |
 //! | `imu.pcapng` | the raw IMU bytes with their arrival times (live sessions) |
 //!
-//! Numbers are written in Rust's shortest round-trip form, so the same session processed
-//! twice gives the same bytes.
+//! Every CSV file has its header from the start; rows are the [`rows`](super::rows) structs.
 
-use crate::adaptation::agent::QTable;
-use crate::train_tool;
-use std::fs::{File, OpenOptions};
+use super::rows::{MovementRow, RewardRow, Row, SegmentRow};
+use crate::adaptation::agent::{LEVELS, QTable};
+use crate::adaptation::qtable;
+use crate::files::create_owner_only;
+use std::fs::File;
 use std::io::{self, BufWriter, Write};
-use std::os::unix::fs::{DirBuilderExt, OpenOptionsExt};
+use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
-/// Creates `dir` (and missing parents) owner-only; fails if it exists and is not empty, so a
-/// record is never mixed with another.
-pub fn create_dir(dir: &Path) -> io::Result<()> {
-    if dir.exists() && std::fs::read_dir(dir)?.next().is_some() {
-        return Err(io::Error::new(
-            io::ErrorKind::AlreadyExists,
-            format!("{} exists and is not empty", dir.display()),
-        ));
+/// A file of the record that could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("session record {path}: {source}")]
+pub struct RecordError {
+    /// The file or directory.
+    pub path: PathBuf,
+    /// What went wrong.
+    pub source: io::Error,
+}
+
+impl RecordError {
+    /// An error of `path`.
+    pub fn at(path: &Path) -> impl FnOnce(io::Error) -> RecordError + '_ {
+        move |source| RecordError {
+            path: path.to_owned(),
+            source,
+        }
     }
-    std::fs::DirBuilder::new()
-        .recursive(true)
-        .mode(0o700)
-        .create(dir)
 }
 
-/// A new owner-only file (truncated if it exists).
-pub fn owner_only(path: &Path) -> io::Result<File> {
-    OpenOptions::new()
-        .write(true)
-        .create(true)
-        .truncate(true)
-        .mode(0o600)
-        .open(path)
-}
-
-/// Writes `text` to `path` owner-only and syncs it.
-pub fn write_file(path: &Path, text: &str) -> io::Result<()> {
-    let mut f = owner_only(path)?;
-    f.write_all(text.as_bytes())?;
-    f.sync_data()
-}
-
-/// One CSV or JSON-lines file of the record.
+/// One CSV file of rows `R`, header written at creation.
 #[derive(Debug)]
-struct Log {
+struct Table<R> {
+    path: PathBuf,
+    out: csv::Writer<File>,
+    row: PhantomData<R>,
+}
+
+impl<R: Row> Table<R> {
+    fn create(dir: &Path) -> Result<Table<R>, RecordError> {
+        let path = dir.join(R::FILE);
+        let file = create_owner_only(&path).map_err(RecordError::at(&path))?;
+        let mut out = csv::WriterBuilder::new()
+            .has_headers(false)
+            .buffer_capacity(64 * 1024)
+            .from_writer(file);
+        out.write_record(R::columns())
+            .map_err(|e| RecordError::at(&path)(e.into()))?;
+        Ok(Table {
+            path,
+            out,
+            row: PhantomData,
+        })
+    }
+
+    fn append(&mut self, row: &R) -> Result<(), RecordError> {
+        self.out
+            .serialize(row)
+            .map_err(|e| RecordError::at(&self.path)(e.into()))
+    }
+
+    fn sync(&mut self) -> Result<(), RecordError> {
+        self.out
+            .flush()
+            .and_then(|()| self.out.get_ref().sync_data())
+            .map_err(RecordError::at(&self.path))
+    }
+}
+
+/// `events.jsonl`.
+#[derive(Debug)]
+struct Events {
+    path: PathBuf,
     out: BufWriter<File>,
 }
-
-impl Log {
-    fn create(path: &Path, header: &str) -> io::Result<Log> {
-        let mut out = BufWriter::with_capacity(64 * 1024, owner_only(path)?);
-        if !header.is_empty() {
-            writeln!(out, "{header}")?;
-        }
-        Ok(Log { out })
-    }
-
-    fn sync(&mut self) -> io::Result<()> {
-        self.out.flush()?;
-        self.out.get_ref().sync_data()
-    }
-}
-
-/// The header of `movements.csv`.
-pub const MOVEMENTS_HEADER: &str = "t_peak_us,sensor,peak_mps2,phase,segment,threshold,outcome";
-/// The header of `segments.csv`.
-pub const SEGMENTS_HEADER: &str = "segment,start_us,end_us,level,threshold,count_hits,count_succ_hits,avg_succ_acc,reward,disengaged,action,next_level";
-/// The header of `rewards.csv`.
-pub const REWARDS_HEADER: &str =
-    "kick,kind,trigger_us,end_us,sent_unix_us,ended_unix_us,latency_us,result";
 
 /// The open record of a running session.
 #[derive(Debug)]
 pub struct SessionRecord {
-    dir: PathBuf,
-    movements: Log,
-    segments: Log,
-    rewards: Log,
-    events: Log,
-    gamma: [f64; crate::adaptation::agent::LEVELS],
+    qtable: PathBuf,
+    movements: Table<MovementRow>,
+    segments: Table<SegmentRow>,
+    rewards: Table<RewardRow>,
+    events: Events,
+    gamma: [f64; LEVELS],
 }
 
 impl SessionRecord {
-    /// Opens the record's files in `dir` (which must exist, owner-only); `gamma` is Γ, for
-    /// the thresholds column of `qtable.csv`.
-    pub fn create(dir: &Path, gamma: [f64; crate::adaptation::agent::LEVELS]) -> io::Result<Self> {
+    /// Opens the record's files in `dir` (which must exist, owner-only), each CSV file with its
+    /// header; `gamma` is Γ, for the thresholds column of `qtable.csv`.
+    pub fn create(dir: &Path, gamma: [f64; LEVELS]) -> Result<Self, RecordError> {
+        let events = dir.join("events.jsonl");
+        let file = create_owner_only(&events).map_err(RecordError::at(&events))?;
         Ok(SessionRecord {
-            dir: dir.to_owned(),
-            movements: Log::create(&dir.join("movements.csv"), MOVEMENTS_HEADER)?,
-            segments: Log::create(&dir.join("segments.csv"), SEGMENTS_HEADER)?,
-            rewards: Log::create(&dir.join("rewards.csv"), REWARDS_HEADER)?,
-            events: Log::create(&dir.join("events.jsonl"), "")?,
+            qtable: dir.join("qtable.csv"),
+            movements: Table::create(dir)?,
+            segments: Table::create(dir)?,
+            rewards: Table::create(dir)?,
+            events: Events {
+                path: events,
+                out: BufWriter::with_capacity(64 * 1024, file),
+            },
             gamma,
         })
     }
 
-    /// The record's directory.
-    pub fn dir(&self) -> &Path {
-        &self.dir
-    }
-
-    /// Appends a row to `movements.csv` (fields already in order).
-    pub fn movement(&mut self, row: std::fmt::Arguments<'_>) -> io::Result<()> {
-        writeln!(self.movements.out, "{row}")
+    /// Appends a row to `movements.csv`.
+    pub fn movement(&mut self, row: &MovementRow) -> Result<(), RecordError> {
+        self.movements.append(row)
     }
 
     /// Appends a row to `segments.csv`.
-    pub fn segment(&mut self, row: std::fmt::Arguments<'_>) -> io::Result<()> {
-        writeln!(self.segments.out, "{row}")
+    pub fn segment(&mut self, row: &SegmentRow) -> Result<(), RecordError> {
+        self.segments.append(row)
     }
 
     /// Appends a row to `rewards.csv`.
-    pub fn reward(&mut self, row: std::fmt::Arguments<'_>) -> io::Result<()> {
-        writeln!(self.rewards.out, "{row}")
+    pub fn reward(&mut self, row: &RewardRow) -> Result<(), RecordError> {
+        self.rewards.append(row)
     }
 
-    /// Appends an event to `events.jsonl`: `{"unix_us":..,"sensor_us":..,"event":..,...}`.
+    /// Appends an event to `events.jsonl`: `{"unix_us":..,"sensor_us":..,"event":..,...}`,
+    /// with the fields of `detail` (an object) after those.
     pub fn event(
         &mut self,
         sensor_us: u64,
         event: &str,
         detail: serde_json::Value,
-    ) -> io::Result<()> {
+    ) -> Result<(), RecordError> {
         let mut line = serde_json::json!({
             "unix_us": unix_us(),
             "sensor_us": sensor_us,
@@ -143,30 +150,26 @@ impl SessionRecord {
         if let (Some(line), serde_json::Value::Object(more)) = (line.as_object_mut(), detail) {
             line.extend(more);
         }
-        writeln!(self.events.out, "{line}")
+        writeln!(self.events.out, "{line}").map_err(RecordError::at(&self.events.path))
     }
 
     /// Writes `qtable.csv` and pushes every file to disk: what a crash may not lose.
-    pub fn checkpoint(&mut self, table: &QTable) -> io::Result<()> {
-        let report = train_tool::report(table, &self.gamma);
-        write_file(
-            &self.dir.join("qtable.csv"),
-            &train_tool::qtable_csv(&report),
-        )?;
+    pub fn checkpoint(&mut self, table: &QTable) -> Result<(), RecordError> {
+        qtable::write(&self.qtable, table, &self.gamma).map_err(RecordError::at(&self.qtable))?;
         self.sync()
     }
 
     /// Pushes every file to disk.
-    pub fn sync(&mut self) -> io::Result<()> {
-        for log in [
-            &mut self.movements,
-            &mut self.segments,
-            &mut self.rewards,
-            &mut self.events,
-        ] {
-            log.sync()?;
-        }
-        Ok(())
+    pub fn sync(&mut self) -> Result<(), RecordError> {
+        self.movements.sync()?;
+        self.segments.sync()?;
+        self.rewards.sync()?;
+        let events = &mut self.events;
+        events
+            .out
+            .flush()
+            .and_then(|()| events.out.get_ref().sync_data())
+            .map_err(RecordError::at(&events.path))
     }
 }
 

@@ -15,13 +15,14 @@
 //! reads to go by, streams from the acknowledgement on.
 
 use super::config::{SessionConfig, micros};
-use super::core::{KickEnd, KickOrder, RobotPort, SessionCore};
-use super::record::{self, SessionRecord};
-use super::{SessionInfo, Totals, adaptive_policy, load_profile, program, starting_table};
+use super::info::Totals;
+use super::kicks::{KickEnd, KickOrder, RobotPort};
+use super::record::RecordError;
+use super::rows::{RewardRow, read_rows};
+use super::setup::{Devices, SessionPlan, SessionSummary, SetupError, Streams};
 use crate::pipeline::ImuSample;
-use crate::train_tool;
 use contingency_drivers::capture::{Chunk, read_capture};
-use contingency_drivers::transport::Address;
+use contingency_drivers::transport::{Address, AddressError};
 use contingency_protocol::imu::{Decoder, Event, Kind, ReplyCode, Repr};
 use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
@@ -43,31 +44,39 @@ pub struct ReplayRequest {
     pub out: Option<PathBuf>,
 }
 
-/// How a replay went.
-#[derive(Debug, Clone)]
-pub struct ReplaySummary {
-    /// The replay's record.
-    pub dir: PathBuf,
-    /// Counts.
-    pub totals: Totals,
-    /// Sensor time covered, s.
-    pub sensor_s: f64,
-    /// Wall time taken, s.
-    pub wall_s: f64,
-}
-
-/// A kick's end as the live record has it.
-#[derive(Debug, Clone)]
-struct RecordedEnd {
-    end_us: u64,
-    result: String,
+/// Why a replay could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    /// The session's record, or the settings for a capture.
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    /// The capture's path is not a file address.
+    #[error(transparent)]
+    Address(#[from] AddressError),
+    /// The capture could not be read.
+    #[error("cannot read {path}: {source}")]
+    Capture {
+        /// The file.
+        path: PathBuf,
+        /// What the reader said.
+        source: std::io::Error,
+    },
+    /// A capture with nothing to replay.
+    #[error("{path} holds no sample frame after a handshake")]
+    NoSamples {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The replay's record could not be made.
+    #[error(transparent)]
+    Record(#[from] RecordError),
 }
 
 /// The robot of a replay: a recorded kick ends when it ended live; one the record does not
 /// have takes `kick_us` from its trigger.
 #[derive(Debug)]
 struct ReplayRobot {
-    recorded: HashMap<u32, RecordedEnd>,
+    recorded: HashMap<u32, RewardRow>,
     kick_us: u64,
     pending: VecDeque<(u64, KickEnd)>,
 }
@@ -78,14 +87,12 @@ impl RobotPort for ReplayRobot {
             Some(r) => (r.end_us, r.result.clone()),
             None => (order.trigger_us + self.kick_us, "simulated".to_owned()),
         };
-        self.pending.push_back((
-            end_us,
-            KickEnd {
-                index: order.index,
-                wall: None,
-                result,
-            },
-        ));
+        let end = KickEnd {
+            index: order.index,
+            wall: None,
+            result,
+        };
+        self.pending.push_back((end_us, end));
     }
 
     fn take_end(&mut self, before_us: u64) -> Option<KickEnd> {
@@ -98,30 +105,6 @@ impl RobotPort for ReplayRobot {
         }
         None
     }
-}
-
-/// Reads `rewards.csv` of a session: kick index → its end.
-fn robot_timeline(path: &Path) -> Result<HashMap<u32, RecordedEnd>, String> {
-    #[derive(serde::Deserialize)]
-    struct Row {
-        kick: u32,
-        end_us: u64,
-        result: String,
-    }
-    let mut reader =
-        csv::Reader::from_path(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut out = HashMap::new();
-    for (i, row) in reader.deserialize::<Row>().enumerate() {
-        let row = row.map_err(|e| format!("{}:{}: {e}", path.display(), i + 2))?;
-        out.insert(
-            row.kick,
-            RecordedEnd {
-                end_us: row.end_us,
-                result: row.result,
-            },
-        );
-    }
-    Ok(out)
 }
 
 /// The samples the driver handed on live, from the capture's chunks.
@@ -160,151 +143,144 @@ pub fn capture_samples(chunks: &[Chunk], mut on_sample: impl FnMut(ImuSample)) {
     }
 }
 
-/// Replays a session or capture.
-pub fn replay(request: &ReplayRequest) -> Result<ReplaySummary, String> {
-    let started = std::time::Instant::now();
-    let source = &request.source;
-    let from_session = source.is_dir();
-    let (info, capture, recorded) = if from_session {
-        let info = SessionInfo::load(source)?;
-        let recorded = robot_timeline(&source.join("rewards.csv"))?;
-        (Some(info), source.join("imu.pcapng"), recorded)
-    } else {
-        (None, source.clone(), HashMap::new())
+/// What a replay runs: the plan, the sensors, the robot's timeline, the capture, and how the
+/// record names its devices.
+struct Replayed {
+    plan: SessionPlan,
+    streams: Streams,
+    recorded: HashMap<u32, RewardRow>,
+    devices: Devices,
+}
+
+/// A recorded session's plan, sensors and robot timeline (`rewards.csv`: when each kick
+/// ended, in sensor time).
+fn of_session(dir: &Path, capture: &Address) -> Result<Replayed, ReplayError> {
+    let (plan, info) = SessionPlan::of_record(dir)?;
+    let recorded = read_rows::<RewardRow>(dir)
+        .map_err(SetupError::from)?
+        .into_iter()
+        .map(|row| (row.kick, row))
+        .collect();
+    let streams = Streams {
+        sensors: info.sensors,
+        target: info.target_sensor,
+        rate_hz: info.rate_hz,
     };
-    // Through the file: transport, as any address.
-    let address: Address = format!("file:{}", capture.display())
-        .parse()
-        .map_err(|e| format!("{e}"))?;
-    let Address::File(path) = &address else {
-        return Err(format!("{address} is not a file"));
+    let devices = Devices {
+        imu: capture.to_string(),
+        robot: format!(
+            "the robot timeline of {}",
+            dir.join("rewards.csv").display()
+        ),
+        simulated: info.simulated,
+        speed: 0.0,
     };
-    let chunks = read_capture(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    Ok(Replayed {
+        plan,
+        streams,
+        recorded,
+        devices,
+    })
+}
+
+/// A bare capture's plan from the request's options, its sensors in the order they first
+/// stream, and a simulated robot.
+fn of_capture(
+    request: &ReplayRequest,
+    capture: &Address,
+    samples: &[ImuSample],
+) -> Result<Replayed, ReplayError> {
+    let config = request.config.clone().unwrap_or_default();
+    let seed = request.seed.unwrap_or(1);
+    let plan = SessionPlan::new(
+        config,
+        request.profile.as_deref(),
+        request.policy.as_deref(),
+        seed,
+    )?;
+    let mut sensors: Vec<u16> = Vec::new();
+    for s in samples {
+        if !sensors.contains(&s.sensor_id) {
+            sensors.push(s.sensor_id);
+        }
+    }
+    let streams = Streams::choose(sensors, plan.config.detector.target_sensor, 128.0)?;
+    let kick_s = plan.config.robot.kick.duration_s();
+    let devices = Devices {
+        imu: capture.to_string(),
+        robot: format!("simulated ({kick_s} s kicks)"),
+        simulated: true,
+        speed: 0.0,
+    };
+    Ok(Replayed {
+        plan,
+        streams,
+        recorded: HashMap::new(),
+        devices,
+    })
+}
+
+/// The samples of a capture file, read through the `file:` transport's address as any
+/// device.
+fn read_samples(path: &Path) -> Result<(Address, Vec<ImuSample>), ReplayError> {
+    let address: Address = format!("file:{}", path.display()).parse()?;
+    let chunks = read_capture(path).map_err(|source| ReplayError::Capture {
+        path: path.to_owned(),
+        source,
+    })?;
     let mut samples = Vec::new();
     capture_samples(&chunks, |s| samples.push(s));
     if samples.is_empty() {
-        return Err(format!(
-            "{} holds no sample frame after a handshake",
-            path.display()
-        ));
+        return Err(ReplayError::NoSamples {
+            path: path.to_owned(),
+        });
     }
+    Ok((address, samples))
+}
 
-    let (config, profile, table, policy_source, seed) = match &info {
-        Some(info) => {
-            let policy = source.join("policy.csv");
-            let table = train_tool::read_qtable(&policy).map_err(|e| e.to_string())?;
-            (
-                info.config.clone(),
-                info.profile.clone(),
-                table,
-                policy.display().to_string(),
-                info.seed,
-            )
-        }
-        None => {
-            let config = request.config.clone().unwrap_or_default();
-            let profile = load_profile(request.profile.as_deref())?;
-            let seed = request.seed.unwrap_or(1);
-            let (table, source) = starting_table(&profile, request.policy.as_deref(), seed)?;
-            (config, profile, table, source, seed)
-        }
+/// Replays a session or capture.
+pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
+    let started = std::time::Instant::now();
+    let source = &request.source;
+    let from_session = source.is_dir();
+    let capture = if from_session {
+        source.join("imu.pcapng")
+    } else {
+        source.clone()
     };
-    let (sensors, target, rate_hz) = match &info {
-        Some(i) => (i.sensors.clone(), i.target_sensor, i.rate_hz),
-        None => {
-            // The sensors in the order they first stream.
-            let mut sensors: Vec<u16> = Vec::new();
-            for s in &samples {
-                if !sensors.contains(&s.sensor_id) {
-                    sensors.push(s.sensor_id);
-                }
-            }
-            let target = match config.detector.target_sensor {
-                0 => sensors[0],
-                id => id,
-            };
-            (sensors, target, 128.0)
-        }
+    let (address, samples) = read_samples(&capture)?;
+    let replayed = if from_session {
+        of_session(source, &address)?
+    } else {
+        of_capture(request, &address, &samples)?
     };
-
-    let dir = request
-        .out
-        .clone()
-        .unwrap_or_else(|| super::live::default_dir(&format!("{}-replay", profile.infant)));
-    record::create_dir(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    let write = |name: &str, text: &str| {
-        let p = dir.join(name);
-        record::write_file(&p, text).map_err(|e| format!("{}: {e}", p.display()))
-    };
-    write(
-        "policy.csv",
-        &train_tool::qtable_csv(&train_tool::report(&table, &profile.thresholds.values)),
-    )?;
-    let record = SessionRecord::create(&dir, profile.thresholds.values)
-        .map_err(|e| format!("{}: {e}", dir.display()))?;
-    let policy = adaptive_policy(&profile, table, &config, seed);
-    let mut core = SessionCore::new(
-        config.clone(),
-        &sensors,
-        target,
-        rate_hz,
-        profile.gamma(),
-        policy,
-        record,
-    );
+    let dir = request.out.clone().unwrap_or_else(|| {
+        super::live::default_dir(&format!("{}-replay", replayed.plan.profile.infant))
+    });
+    crate::files::create_private_dir(&dir).map_err(RecordError::at(&dir))?;
+    let config = &replayed.plan.config;
     let mut robot = ReplayRobot {
-        recorded,
+        recorded: replayed.recorded,
         kick_us: micros(f64::from(config.robot.kick.duration_s())),
         pending: VecDeque::new(),
     };
+    let mut session = replayed
+        .plan
+        .begin(&dir, replayed.streams, replayed.devices)?;
     for s in &samples {
-        core.on_sample(s, &mut robot);
+        session.core.on_sample(s, &mut robot);
     }
-    while core.kick_in_flight() {
-        match robot.take_end(u64::MAX) {
-            Some(end) => core.take_late_end(&end),
-            None => break,
-        }
+    while let Some(end) = robot.take_end(u64::MAX) {
+        session.core.take_late_end(end);
     }
-    core.finish()
-        .map_err(|e| format!("{}: {e}", dir.display()))?;
-    let status = core.status();
+    let status = session.core.status();
     let totals = Totals {
         samples: samples.len() as u64,
         movements: status.movements,
-        kicks: core.kicks_ordered(),
+        kicks: session.core.kicks_ordered(),
         ..Totals::default()
     };
-    let info = SessionInfo {
-        program: program(),
-        infant: profile.infant.clone(),
-        seed,
-        speed: 0.0,
-        started_unix_us: record::unix_us(),
-        ended: format!("replayed ({})", core.phase().name()),
-        imu: address.to_string(),
-        robot: if from_session {
-            format!(
-                "the robot timeline of {}",
-                source.join("rewards.csv").display()
-            )
-        } else {
-            format!("simulated ({} s kicks)", config.robot.kick.duration_s())
-        },
-        simulated: info.as_ref().is_none_or(|i| i.simulated),
-        sensors,
-        target_sensor: target,
-        rate_hz,
-        policy: policy_source,
-        totals: totals.clone(),
-        config,
-        profile,
-    };
-    write("session.toml", &info.to_toml())?;
-    Ok(ReplaySummary {
-        dir,
-        totals,
-        sensor_s: status.elapsed_s,
-        wall_s: started.elapsed().as_secs_f64(),
-    })
+    let ended = format!("replayed ({})", session.core.phase().name());
+    let wall_s = started.elapsed().as_secs_f64();
+    Ok(session.close(ended, totals, wall_s)?)
 }

@@ -5,6 +5,7 @@
 //! call fails with [`CallError::Disconnected`] at once, and so does every later call, so a
 //! caller never waits out a timeout on a dead link.
 
+use crate::transport::LinkWriter;
 use contingency_protocol::qi::{
     DEFAULT_MAX_PAYLOAD, Event, Flags, HEADER_LEN, HeaderRepr, Limits, MessageDecoder, MessageType,
     Type, Value, error_message,
@@ -102,7 +103,7 @@ fn lock(m: &Mutex<Shared>) -> MutexGuard<'_, Shared> {
 }
 
 /// The writing half, shared by the connection and its armed calls.
-type SharedWriter = Arc<Mutex<Box<dyn Write + Send>>>;
+type SharedWriter = Arc<Mutex<Box<dyn LinkWriter>>>;
 
 /// A live qi connection.
 pub struct Connection {
@@ -132,7 +133,7 @@ impl Connection {
     pub fn over(
         endpoint: String,
         reader: Box<dyn Read + Send>,
-        writer: Box<dyn Write + Send>,
+        writer: Box<dyn LinkWriter>,
         close: Box<dyn Fn() + Send + Sync>,
     ) -> Connection {
         let shared = Arc::new(Mutex::new(Shared {
@@ -212,6 +213,7 @@ impl Connection {
         Ok(ArmedCall {
             id,
             message,
+            written: 0,
             rx,
             writer: Arc::clone(&self.writer),
             shared: Arc::clone(&self.shared),
@@ -256,6 +258,8 @@ impl Connection {
 pub struct ArmedCall {
     id: u32,
     message: Vec<u8>,
+    /// Bytes of `message` written so far.
+    written: usize,
     rx: mpsc::Receiver<Answer>,
     writer: SharedWriter,
     shared: Arc<Mutex<Shared>>,
@@ -273,18 +277,57 @@ impl std::fmt::Debug for ArmedCall {
     }
 }
 
+/// How far [`ArmedCall::try_send`] got.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SendProgress {
+    /// The whole Call is written.
+    Sent,
+    /// The link took only part of it (or the writer was busy): [`ArmedCall::finish_send`]
+    /// writes the rest, on a thread that may wait.
+    Partial,
+}
+
 impl ArmedCall {
     /// Writes the call: one write under the writer's lock, which nothing else holds while a
     /// session's kick is armed; no allocation. A failed write closes the connection.
     pub fn send(&mut self) -> Result<(), CallError> {
+        self.finish_send()
+    }
+
+    /// Writes what the link takes of the call now, without waiting for the writer's lock or
+    /// for room on the link (a robot that stopped reading cannot stall the caller); no
+    /// allocation. A failed write closes the connection.
+    pub fn try_send(&mut self) -> Result<SendProgress, CallError> {
+        let written = match self.writer.try_lock() {
+            Ok(mut w) => w.try_write(&self.message[self.written..]),
+            Err(std::sync::TryLockError::Poisoned(p)) => {
+                p.into_inner().try_write(&self.message[self.written..])
+            }
+            Err(std::sync::TryLockError::WouldBlock) => Ok(0),
+        };
+        self.written += written.map_err(|e| self.failed(&e))?;
+        Ok(if self.written == self.message.len() {
+            SendProgress::Sent
+        } else {
+            SendProgress::Partial
+        })
+    }
+
+    /// Writes the rest of the call, waiting as long as the link needs.
+    pub fn finish_send(&mut self) -> Result<(), CallError> {
         let written = {
             let mut w = self.writer.lock().unwrap_or_else(PoisonError::into_inner);
-            w.write_all(&self.message).and_then(|()| w.flush())
+            w.write_all(&self.message[self.written..])
+                .and_then(|()| w.flush())
         };
-        written.map_err(|e| {
-            (self.close)();
-            self.gone(format!("write failed: {e}"))
-        })
+        written.map_err(|e| self.failed(&e))?;
+        self.written = self.message.len();
+        Ok(())
+    }
+
+    fn failed(&self, e: &std::io::Error) -> CallError {
+        (self.close)();
+        self.gone(format!("write failed: {e}"))
     }
 
     /// Waits up to `timeout` for the answer; returns the Reply's payload.
@@ -383,4 +426,31 @@ fn read_loop(mut reader: Box<dyn Read + Send>, shared: &Mutex<Shared>, stop: &At
         let _ = tx.try_send(Answer::Gone(reason.clone()));
     }
     s.closed = Some(reason);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::transport::Address;
+
+    #[test]
+    fn a_peer_that_stops_reading_cannot_block_a_try_send() {
+        let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let address = Address::Tcp(listener.local_addr().unwrap().to_string());
+        let link = address.open(Duration::from_secs(1)).unwrap();
+        // Accepted, and never read from.
+        let (_peer, _) = listener.accept().unwrap();
+        let writer = link.writer.unwrap();
+        let connection = Connection::over("peer".into(), link.reader, writer, link.close);
+        let target = Target {
+            service: 2,
+            object: 1,
+            action: 100,
+        };
+        // Far more than the socket buffers hold: a blocking write would wait forever.
+        let payload = vec![0u8; 64 << 20];
+        let mut call = connection.arm(target, &payload, "big").unwrap();
+        assert_eq!(call.try_send().unwrap(), SendProgress::Partial);
+        assert_eq!(call.try_send().unwrap(), SendProgress::Partial);
+    }
 }

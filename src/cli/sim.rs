@@ -5,14 +5,15 @@
 //! paper's findings holds ([`crate::adaptation::sweep`]), and writes the tables, the sweep and
 //! the figures into one directory.
 
-use crate::adaptation::agent::{Action, LEVEL_NAMES, LEVELS, QTable, STATES, State};
-use crate::adaptation::kmeans::{KMeansError, kmeans_1d};
-use crate::adaptation::profile::{Profile, ProfileError};
+use super::train::{TrainError, TrainOptions, q_cell};
+use crate::adaptation::agent::{Action, QTable, STATES, State};
+use crate::adaptation::qtable::{self, TableReport};
+use crate::adaptation::settings::TrainSettings;
 use crate::adaptation::sweep::{Frequencies, SeedOutcome, paper_q};
 use crate::plots::{PeakFigure, PlotError, QFigure, peak_histogram, qtable_heatmap};
-use crate::train_tool::{
-    TrainReport, TrainRequest, q_cell, report, stay_rewards, train_profile, write_qtable,
-};
+use contingency_model::kmeans::{KMeansError, kmeans_1d};
+use contingency_model::profile::{Profile, ProfileError};
+use contingency_model::{LEVEL_NAMES, LEVELS};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::Distribution;
@@ -26,26 +27,82 @@ pub const PAPER_INFANTS: [&str; 2] = ["U05", "U07"];
 /// Segments per level behind the stay values.
 const STAY_SEGMENTS: u32 = 4000;
 
-/// What `sim` is asked.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SimRequest {
-    /// Directory of the profiles (`U05.toml`, ...).
+/// The paper's simulation evaluation: train U05 and U07, sweep the seeds, draw figures.
+///
+/// Trains each infant's policy with the calibrated defaults (or the options given), prints
+/// the Q-tables side by side with the greedy policies and paths, trains once per seed of
+/// the sweep and counts how often each of the paper's findings holds: U05 settles at the
+/// low threshold, U07 climbs to mid-low or mid and stays there, disengaged states are
+/// visited only at high thresholds, the best Q of S0–S2 lies near the paper's. Writes
+/// `qtable-ID.csv`, `sweep.csv`, `summary.json` and, per infant, `peaks-ID` (histogram
+/// of simulated peaks, fitted density, k-means clusters, Γ) and `qtable-ID` (heatmap) as
+/// PNG and SVG into `--out`, created owner-only.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SimArgs {
+    /// Directory holding the profiles `U05.toml`, `U07.toml`, ...
+    #[arg(long, default_value = "fixtures/infants")]
     pub profiles: PathBuf,
-    /// Every profile in the directory instead of U05 and U07.
+    /// Evaluate every profile in the directory, not just U05 and U07.
+    #[arg(long)]
     pub all: bool,
-    /// Seeds in the sweep, from the training seed on.
+    /// Seeds in the sweep, starting at `--seed`.
+    #[arg(long, default_value_t = 20)]
     pub seeds: u32,
-    /// Directory for tables, sweep and figures.
+    /// Directory for the tables, the sweep and the figures.
+    #[arg(long, default_value = "sim")]
     pub out: PathBuf,
-    /// Skip the figures.
+    /// Do not draw the figures (they need a TrueType font: CONTINGENCY_FONT or DejaVu Sans).
+    #[arg(long)]
     pub no_plots: bool,
+    /// Print the whole report as one JSON object instead of tables.
+    #[arg(long)]
+    pub json: bool,
     /// Training options (the seed is the first of the sweep and that of the shown tables).
-    pub train: TrainRequest,
+    #[command(flatten)]
+    pub train: TrainOptions,
+}
+
+/// What `sim` is asked: the options with the training settings checked.
+#[derive(Debug, Clone, PartialEq)]
+struct SimRequest {
+    profiles: PathBuf,
+    all: bool,
+    seeds: u32,
+    out: PathBuf,
+    no_plots: bool,
+    train: TrainSettings,
+}
+
+/// `contingency sim`: the exit status, the error on standard error.
+pub fn exec(args: &SimArgs) -> std::process::ExitCode {
+    let mut stdout = io::BufWriter::new(io::stdout().lock());
+    let result = args
+        .train
+        .settings()
+        .map_err(SimError::from)
+        .and_then(|train| {
+            let request = SimRequest {
+                profiles: args.profiles.clone(),
+                all: args.all,
+                seeds: args.seeds,
+                out: args.out.clone(),
+                no_plots: args.no_plots,
+                train,
+            };
+            run(&request, args.json, &mut stdout)
+        });
+    super::exit(result, |e| match e {
+        SimError::Output(e) => Some(e),
+        _ => None,
+    })
 }
 
 /// Why `sim` stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
+    /// A training option.
+    #[error(transparent)]
+    Train(#[from] TrainError),
     /// A profile could not be loaded.
     #[error(transparent)]
     Profile(#[from] ProfileError),
@@ -91,7 +148,7 @@ pub struct InfantResult {
     pub thresholds: [f64; LEVELS],
     /// The table trained with the first seed.
     #[serde(flatten)]
-    pub table: TrainReport,
+    pub table: TableReport,
     /// The same table, for the figure.
     #[serde(skip)]
     pub qtable: QTable,
@@ -153,13 +210,15 @@ fn profiles(request: &SimRequest) -> Result<Vec<Profile>, SimError> {
         .collect()
 }
 
-/// Creates `dir` (and its parents) readable by the owner only: the results describe infants.
-fn create_private_dir(dir: &Path) -> io::Result<()> {
-    let mut builder = std::fs::DirBuilder::new();
-    builder.recursive(true);
-    #[cfg(unix)]
-    std::os::unix::fs::DirBuilderExt::mode(&mut builder, 0o700);
-    builder.create(dir)
+/// Creates `dir` (and its parents) owner-only: the results describe infants. Unlike a
+/// session's record, an existing directory is reused (a second `sim` refreshes its files).
+fn create_output_dir(dir: &Path) -> io::Result<()> {
+    use std::os::unix::fs::{DirBuilderExt, PermissionsExt};
+    std::fs::DirBuilder::new()
+        .recursive(true)
+        .mode(0o700)
+        .create(dir)?;
+    std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700))
 }
 
 /// Trains, sweeps and measures one infant.
@@ -171,11 +230,11 @@ fn evaluate(profile: &Profile, request: &SimRequest) -> InfantResult {
     let sweep: Vec<SeedOutcome> = (0..u64::from(request.seeds))
         .map(|i| {
             let seed = first.wrapping_add(i);
-            let one = TrainRequest {
+            let one = TrainSettings {
                 seed,
-                ..request.train.clone()
+                ..request.train
             };
-            let agent = train_profile(profile, &one, |_| {});
+            let agent = one.train(profile, |_| {});
             qtable.get_or_insert_with(|| agent.table().clone());
             SeedOutcome::of(&agent, seed)
         })
@@ -184,9 +243,9 @@ fn evaluate(profile: &Profile, request: &SimRequest) -> InfantResult {
     InfantResult {
         infant: profile.infant.clone(),
         thresholds: profile.thresholds.values,
-        table: report(&qtable, &profile.thresholds.values),
+        table: qtable::report(&qtable, &profile.thresholds.values),
         qtable,
-        stay_rewards: stay_rewards(profile, &request.train, STAY_SEGMENTS),
+        stay_rewards: request.train.stay_rewards(profile, STAY_SEGMENTS),
         frequencies: Frequencies::of(&sweep, paper),
         sweep,
         paper_q: paper,
@@ -218,7 +277,7 @@ fn write_sweep(path: &Path, results: &[InfantResult]) -> io::Result<()> {
             ));
         }
     }
-    std::fs::write(path, csv)
+    crate::files::write_owner_only(path, &csv)
 }
 
 /// Draws the infant's figures; returns the files.
@@ -257,7 +316,7 @@ fn draw(
 }
 
 /// `contingency sim`.
-pub fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimError> {
+fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimError> {
     if request.seeds == 0 {
         return Err(SimError::NoSeeds);
     }
@@ -267,11 +326,11 @@ pub fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), 
         let path = path.to_owned();
         move |source| SimError::Write { path, source }
     };
-    create_private_dir(&request.out).map_err(write_error(&request.out))?;
+    create_output_dir(&request.out).map_err(write_error(&request.out))?;
     let mut files = Vec::new();
     for r in &results {
         let path = request.out.join(format!("qtable-{}.csv", r.infant));
-        write_qtable(&path, &r.table).map_err(write_error(&path))?;
+        qtable::write(&path, &r.qtable, &r.thresholds).map_err(write_error(&path))?;
         files.push(path);
     }
     let sweep_path = request.out.join("sweep.csv");
@@ -298,7 +357,8 @@ pub fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), 
     };
     let summary_path = request.out.join("summary.json");
     let summary = serde_json::to_string_pretty(&sim).map_err(io::Error::from)?;
-    std::fs::write(&summary_path, summary + "\n").map_err(write_error(&summary_path))?;
+    crate::files::write_owner_only(&summary_path, &(summary + "\n"))
+        .map_err(write_error(&summary_path))?;
     if json {
         serde_json::to_writer(&mut *out, &sim).map_err(io::Error::from)?;
         writeln!(out)?;
@@ -338,57 +398,72 @@ fn print_report(out: &mut dyn Write, sim: &SimReport) -> io::Result<()> {
     )?;
     for pair in sim.infants.chunks(2) {
         writeln!(out)?;
-        write!(out, "{:<25}", format!("Q-tables, seed {}", sim.seeds.0))?;
+        print_tables(out, pair, sim.seeds.0)?;
+    }
+    writeln!(out)?;
+    print_findings(out, sim)?;
+    writeln!(out)?;
+    print_values(out, sim)
+}
+
+/// The Q-tables of up to two infants side by side, with the greedy path from low.
+fn print_tables(out: &mut dyn Write, pair: &[InfantResult], seed: u64) -> io::Result<()> {
+    write!(out, "{:<25}", format!("Q-tables, seed {seed}"))?;
+    for r in pair {
+        write!(out, " | {:<50}", r.infant)?;
+    }
+    writeln!(out)?;
+    write!(out, "{:<25}", "")?;
+    for _ in pair {
+        write!(
+            out,
+            " | {:>6} {:>8} {:>8} {:>8} {:>6}  {:<8}",
+            "θ", "UP", "STAY", "DOWN", "visits", "policy"
+        )?;
+    }
+    writeln!(out)?;
+    for i in 0..STATES {
+        let s = State::from_index(i);
+        let engagement = if s.disengaged {
+            "disengaged"
+        } else {
+            "engaged"
+        };
+        let label = format!("S{i} {engagement} {}", LEVEL_NAMES[s.level]);
+        write!(out, "{label:<25}")?;
         for r in pair {
-            write!(out, " | {:<50}", r.infant)?;
-        }
-        writeln!(out)?;
-        write!(out, "{:<25}", "")?;
-        for _ in pair {
+            let row = &r.table.states[i];
+            let cell = |a: Action, q: f64| q_cell(s.level, a, q, 8);
             write!(
                 out,
-                " | {:>6} {:>8} {:>8} {:>8} {:>6}  {:<8}",
-                "θ", "UP", "STAY", "DOWN", "visits", "policy"
+                " | {:>6.2} {} {} {} {:>6}  {:<8}",
+                row.threshold,
+                cell(Action::Up, row.up),
+                cell(Action::Stay, row.stay),
+                cell(Action::Down, row.down),
+                row.visits,
+                r.table.policy[i]
             )?;
         }
         writeln!(out)?;
-        for i in 0..STATES {
-            let s = State::from_index(i);
-            let engagement = if s.disengaged {
-                "disengaged"
-            } else {
-                "engaged"
-            };
-            let label = format!("S{i} {engagement} {}", LEVEL_NAMES[s.level]);
-            write!(out, "{label:<25}")?;
-            for r in pair {
-                let row = &r.table.states[i];
-                let cell = |a: Action, q: f64| q_cell(s.level, a, q, 8);
-                write!(
-                    out,
-                    " | {:>6.2} {} {} {} {:>6}  {:<8}",
-                    row.threshold,
-                    cell(Action::Up, row.up),
-                    cell(Action::Stay, row.stay),
-                    cell(Action::Down, row.down),
-                    row.visits,
-                    r.table.policy[i]
-                )?;
-            }
-            writeln!(out)?;
-        }
-        write!(out, "{:<25}", "greedy path from low")?;
-        for r in pair {
-            let path = r
-                .sweep
-                .first()
-                .map(|o| path_text(&o.path_from_low))
-                .unwrap_or_default();
-            write!(out, " | {path:<50}")?;
-        }
-        writeln!(out)?;
     }
-    writeln!(out)?;
+    write!(out, "{:<25}", "greedy path from low")?;
+    for r in pair {
+        let path = r
+            .sweep
+            .first()
+            .map(|o| path_text(&o.path_from_low))
+            .unwrap_or_default();
+        write!(out, " | {path:<50}")?;
+    }
+    writeln!(out)
+}
+
+/// A finding's name and how often it held (`None`: not asked of this infant).
+type Finding = (&'static str, fn(&Frequencies) -> Option<u32>);
+
+/// How often each of the paper's findings held over the sweep, per infant.
+fn print_findings(out: &mut dyn Write, sim: &SimReport) -> io::Result<()> {
     let n = sim.seeds.1.wrapping_sub(sim.seeds.0) + 1;
     writeln!(out, "Seed sweep ({n} seeds): how often each finding holds")?;
     write!(out, "{:<46}", "finding")?;
@@ -396,28 +471,32 @@ fn print_report(out: &mut dyn Write, sim: &SimReport) -> io::Result<()> {
         write!(out, " {:>8}", r.infant)?;
     }
     writeln!(out)?;
-    let row = |out: &mut dyn Write, name: &str, f: &dyn Fn(&Frequencies) -> Option<u32>| {
+    let findings: [Finding; 4] = [
+        ("greedy policy settles at low", |f| Some(f.settles_low)),
+        ("climbs to mid-low or mid and stays there", |f| {
+            Some(f.climbs_to_mid_low_or_mid)
+        }),
+        ("disengaged only at mid-high or high", |f| {
+            Some(f.disengaged_only_high)
+        }),
+        ("best Q of S0–S2 near the paper's (±10 %)", |f| {
+            f.q_near_paper
+        }),
+    ];
+    for (name, count) in findings {
         write!(out, "{name:<46}")?;
         for r in &sim.infants {
-            let cell = f(&r.frequencies)
+            let cell = count(&r.frequencies)
                 .map_or("-".to_owned(), |k| format!("{k}/{}", r.frequencies.seeds));
             write!(out, " {cell:>8}")?;
         }
-        writeln!(out)
-    };
-    row(out, "greedy policy settles at low", &|f| {
-        Some(f.settles_low)
-    })?;
-    row(out, "climbs to mid-low or mid and stays there", &|f| {
-        Some(f.climbs_to_mid_low_or_mid)
-    })?;
-    row(out, "disengaged only at mid-high or high", &|f| {
-        Some(f.disengaged_only_high)
-    })?;
-    row(out, "best Q of S0–S2 near the paper's (±10 %)", &|f| {
-        f.q_near_paper
-    })?;
-    writeln!(out)?;
+        writeln!(out)?;
+    }
+    Ok(())
+}
+
+/// Mean best Q of S0–S2 against the paper's, and the stay value of each level.
+fn print_values(out: &mut dyn Write, sim: &SimReport) -> io::Result<()> {
     writeln!(
         out,
         "{:<8} {:>26} {:>16}  stay value r/(1−γ) low … high",

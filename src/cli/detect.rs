@@ -12,6 +12,59 @@ use serde::Serialize;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
+/// Detect leg movements in a CSV of raw samples of one sensor.
+///
+/// The CSV needs the header `t_us,ax,ay,az,gx,gy,gz`: sensor time in µs (increasing),
+/// accelerometer in m/s² including gravity, gyroscope in rad/s. The movement signal is the
+/// acceleration magnitude minus gravity; a movement starts above the floor and ends after
+/// the signal stayed below floor − hysteresis for the minimum pause. The sample rate is
+/// taken from the median time step; a missing stretch of samples closes a movement.
+#[derive(Debug, Clone, clap::Args)]
+pub struct DetectArgs {
+    /// The CSV file.
+    #[arg(long)]
+    pub samples: PathBuf,
+    /// Print one JSON object per movement per line:
+    /// `{"start_us":..,"peak_us":..,"end_us":..,"peak_mps2":..}`.
+    #[arg(long)]
+    pub json: bool,
+    /// Detection floor, m/s².
+    #[arg(long, default_value_t = DetectorConfig::default().floor_mps2)]
+    pub floor: f32,
+    /// Hysteresis below the floor before a movement may end, m/s².
+    #[arg(long, default_value_t = DetectorConfig::default().hysteresis_mps2)]
+    pub hysteresis: f32,
+    /// Minimum pause that ends a movement, ms.
+    #[arg(long, default_value_t = DetectorConfig::default().min_pause_us / 1000)]
+    pub min_pause_ms: u64,
+    /// Low-pass the accelerometer axes (2nd-order Butterworth) at this cut-off, Hz.
+    #[arg(long)]
+    pub lowpass_hz: Option<f32>,
+    /// Start a movement only while the angular-velocity magnitude exceeds this, rad/s.
+    #[arg(long)]
+    pub onset_gyro: Option<f32>,
+}
+
+/// `contingency detect`: the exit status, the error on standard error.
+pub fn exec(args: &DetectArgs) -> std::process::ExitCode {
+    let options = DetectOptions {
+        detector: DetectorConfig {
+            floor_mps2: args.floor,
+            hysteresis_mps2: args.hysteresis,
+            min_pause_us: args.min_pause_ms.saturating_mul(1000),
+            onset_gyro_rad_s: args.onset_gyro,
+        },
+        lowpass_hz: args.lowpass_hz,
+        json: args.json,
+    };
+    let mut out = io::BufWriter::new(io::stdout().lock());
+    let result = run(&args.samples, &options, &mut out);
+    super::exit(result, |e| match e {
+        DetectError::Write(e) => Some(e),
+        _ => None,
+    })
+}
+
 /// The columns the CSV must have.
 pub const COLUMNS: [&str; 7] = ["t_us", "ax", "ay", "az", "gx", "gy", "gz"];
 

@@ -10,6 +10,37 @@ use contingency_drivers::nao::{
 use std::io::{self, Write};
 use std::time::Instant;
 
+/// Talk to a NAO robot.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum RobotCommand {
+    /// Check that a robot is ready for a session: connect, authenticate, list its services,
+    /// read the right leg's joint limits, check the reward kick against them, perform one
+    /// kick and rest. Exit status 0 only if every step succeeded.
+    ///
+    /// Credentials, for robots that ask for them, come from the environment
+    /// (CONTINGENCY_NAO_USER and CONTINGENCY_NAO_TOKEN) or from the file named by
+    /// CONTINGENCY_NAO_CREDENTIALS (user on the first line, token on the second), never from
+    /// the command line.
+    Check {
+        /// The robot: tcp://HOST:PORT (a NAO listens on port 9559; `hw-sim robot` anywhere).
+        #[arg(long)]
+        robot: String,
+        /// Do everything but move the robot: no wake-up, no kick, no rest.
+        #[arg(long)]
+        dry_run: bool,
+    },
+}
+
+/// `contingency robot`: the exit status, the error on standard error.
+pub fn exec(command: &RobotCommand) -> std::process::ExitCode {
+    let RobotCommand::Check { robot, dry_run } = command;
+    let result = check(robot, *dry_run, &mut io::stdout().lock());
+    super::exit(result, |e| match e {
+        RobotCheckError::Output(e) => Some(e),
+        RobotCheckError::Robot(_) => None,
+    })
+}
+
 /// Why the check failed.
 #[derive(Debug, thiserror::Error)]
 pub enum RobotCheckError {

@@ -4,6 +4,20 @@
 use serde::Serialize;
 use std::io::{self, Write};
 
+/// List the serial ports, with USB vendor and product ids where the system gives them.
+#[derive(Debug, Clone, clap::Args)]
+pub struct PortsArgs {
+    /// Print one JSON array of `{"path","kind","vid","pid","description"}`.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `contingency ports`: the exit status, the error on standard error.
+pub fn exec(args: &PortsArgs) -> std::process::ExitCode {
+    let result = run(args.json, &mut io::stdout().lock());
+    super::exit(result, |e| Some(e))
+}
+
 /// One port.
 #[derive(Debug, Serialize)]
 pub struct Port {

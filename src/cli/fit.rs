@@ -1,13 +1,109 @@
 //! `contingency fit`: an infant's profile from its past peaks or from their summary.
 
-use crate::adaptation::agent::{LEVEL_NAMES, LEVELS};
-use crate::adaptation::fit::{Family, FitError, PeakDistribution, Summary};
-use crate::adaptation::groups::Peaks;
-use crate::adaptation::kmeans::{KMeansError, kmeans_1d};
-use crate::adaptation::profile::{Origin, Profile, Thresholds};
+use contingency_model::fit::{Family, FitError, PeakDistribution, Summary};
+use contingency_model::groups::Peaks;
+use contingency_model::kmeans::{KMeansError, kmeans_1d};
+use contingency_model::profile::{Origin, Profile, Thresholds};
+use contingency_model::{LEVEL_NAMES, LEVELS};
 use serde::Serialize;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Make an infant's profile: thresholds by exact k-means and a fitted peak distribution.
+///
+/// From past peaks (`--peaks`): Γ is the exact minimum-SSE 1-D k-means of the peaks. From
+/// summary statistics only (`--summary`): a floor-shifted distribution is fitted to them
+/// and Γ is the k-means of N evenly spaced quantiles of it. `--thresholds` carries
+/// published thresholds instead. Nothing is written when anything fails.
+#[derive(Debug, Clone, clap::Args)]
+pub struct FitArgs {
+    /// A CSV with a `peak_mps2` column, or a session directory (its `movements.csv`).
+    #[arg(long, conflicts_with = "summary", required_unless_present = "summary")]
+    pub peaks: Option<PathBuf>,
+    /// `N,mean,sd,min,Q1,median,Q3,max` as in the paper's Table 1.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub summary: Option<Vec<f64>>,
+    /// Pseudonymous infant id (never a name).
+    #[arg(long)]
+    pub infant: String,
+    /// Write the profile (TOML) here.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print `{"infant":..,"n":..,"thresholds":[..],"shares":[..],"sse":..}`.
+    #[arg(long)]
+    pub json: bool,
+    /// Family of the peak distribution: lognormal, gamma or weibull (the best fit of the
+    /// paper's eight infants, docs/adaptation.md).
+    #[arg(long, default_value = "weibull", value_parser = parse_family)]
+    pub family: Family,
+    /// Detection floor where the distribution starts, m/s².
+    #[arg(long, default_value_t = 3.0)]
+    pub floor: f64,
+    /// Fit a second group of hard kicks besides the main one (for peaks that are not one
+    /// mode, like U07's: median far below the mean).
+    #[arg(long)]
+    pub two_groups: bool,
+    /// Published thresholds `θ1,...,θ5` to carry instead of k-means ones.
+    #[arg(long, value_delimiter = ',')]
+    pub thresholds: Option<Vec<f64>>,
+    /// Mean movements per 40 s segment (default: N / 18, the earlier study's sessions).
+    #[arg(long)]
+    pub movements_per_segment: Option<f64>,
+    /// Where the data came from, recorded in the profile.
+    #[arg(long)]
+    pub source: Option<String>,
+}
+
+fn parse_family(text: &str) -> Result<Family, String> {
+    Family::ALL
+        .into_iter()
+        .find(|f| f.name() == text)
+        .ok_or_else(|| format!("`{text}` is not a family: lognormal, gamma or weibull"))
+}
+
+impl FitArgs {
+    /// What the options ask for.
+    pub fn request(&self) -> Result<FitRequest, FitToolError> {
+        let source = match (&self.peaks, &self.summary) {
+            (Some(p), _) => Source::Peaks(p.clone()),
+            (None, Some(v)) => Source::Summary(
+                <[f64; 8]>::try_from(v.as_slice())
+                    .map_err(|_| FitToolError::SummaryLength(v.len()))?,
+            ),
+            (None, None) => return Err(FitToolError::NoSource),
+        };
+        let published = match &self.thresholds {
+            None => None,
+            Some(t) => Some(
+                <[f64; LEVELS]>::try_from(t.as_slice())
+                    .map_err(|_| FitToolError::ThresholdCount(t.len()))?,
+            ),
+        };
+        Ok(FitRequest {
+            infant: self.infant.clone(),
+            source,
+            family: self.family,
+            floor: self.floor,
+            two_groups: self.two_groups,
+            published,
+            movements_per_segment: self.movements_per_segment,
+            source_note: self.source.clone(),
+        })
+    }
+}
+
+/// `contingency fit`: the exit status, the error on standard error.
+pub fn exec(args: &FitArgs) -> ExitCode {
+    let mut stdout = io::BufWriter::new(io::stdout().lock());
+    let result = args
+        .request()
+        .and_then(|request| run(&request, args.out.as_deref(), args.json, &mut stdout));
+    super::exit(result, |e| match e {
+        FitToolError::Output(e) => Some(e),
+        _ => None,
+    })
+}
 
 /// Segments of 40 s in a session of the earlier study (2 + 8 + 2 minutes), for the movement
 /// rate of a summary row: N peaks over 18 segments.
@@ -82,6 +178,9 @@ pub enum FitToolError {
     /// Too few peaks for the clustering.
     #[error("{0}")]
     Clustering(#[from] KMeansError),
+    /// Neither `--peaks` nor `--summary`.
+    #[error("fit needs --peaks or --summary")]
+    NoSource,
     /// The fitted profile has no TOML form (it would be written incomplete).
     #[error("cannot write the profile as TOML: {0}")]
     Serialize(#[from] toml::ser::Error),
@@ -283,9 +382,11 @@ pub fn run(
 ) -> Result<(), FitToolError> {
     let (profile, report) = fit(request)?;
     if let Some(path) = out_path {
-        std::fs::write(path, profile.to_toml()?).map_err(|source| FitToolError::Write {
-            path: path.to_owned(),
-            source,
+        crate::files::write_owner_only(path, &profile.to_toml()?).map_err(|source| {
+            FitToolError::Write {
+                path: path.to_owned(),
+                source,
+            }
         })?;
     }
     if json {

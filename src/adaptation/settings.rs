@@ -1,0 +1,186 @@
+//! How an infant's agent is trained: the shape of the run, the learning parameters and the
+//! simulated infant, with the calibrated defaults of docs/adaptation.md. `train`, `sim` and a
+//! session that trains its starting table share them (the command line's defaults are read
+//! from [`TrainSettings::CALIBRATED`]).
+
+use super::agent::{Agent, LEVELS, QLearningConfig, State};
+use super::train::{Eq3, HarderKicks, RewardFn, TrainConfig, train};
+use contingency_model::engagement::{EngagementModel, ModelEngagement};
+use contingency_model::groups::PeakSampler;
+use contingency_model::infant::SimulatedInfant;
+use contingency_model::profile::Profile;
+
+/// What the agent is paid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RewardModel {
+    /// Eq. 3 of the paper.
+    Eq3,
+    /// Mean successful peak squared: pays harder kicks more.
+    HarderKicks,
+}
+
+impl RewardModel {
+    /// Every model, by name.
+    pub const ALL: [RewardModel; 2] = [RewardModel::Eq3, RewardModel::HarderKicks];
+
+    /// The spelling on the command line.
+    pub const fn name(self) -> &'static str {
+        match self {
+            RewardModel::Eq3 => "eq3",
+            RewardModel::HarderKicks => "harder-kicks",
+        }
+    }
+
+    /// The reward function.
+    pub fn build(self) -> Box<dyn RewardFn> {
+        match self {
+            RewardModel::Eq3 => Box::new(Eq3),
+            RewardModel::HarderKicks => Box::new(HarderKicks { exponent: 2.0 }),
+        }
+    }
+}
+
+impl std::fmt::Display for RewardModel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for RewardModel {
+    type Err = String;
+
+    fn from_str(text: &str) -> Result<RewardModel, String> {
+        RewardModel::ALL
+            .into_iter()
+            .find(|m| m.name() == text)
+            .ok_or_else(|| format!("`{text}` is not a reward: eq3 or harder-kicks"))
+    }
+}
+
+/// The shape of a training run, the learning parameters and the simulated infant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrainSettings {
+    /// Episodes (simulated sessions).
+    pub episodes: u32,
+    /// Segments per episode.
+    pub steps: u32,
+    /// Seed of every random choice (the agent's and the infant's named streams).
+    pub seed: u64,
+    /// Learning rate α (the floor of the rate once a move's first 1/α targets are averaged).
+    pub alpha: f64,
+    /// Learn at α from the first update instead of averaging a move's first 1/α targets.
+    pub constant_alpha: bool,
+    /// Discount γ.
+    pub gamma: f64,
+    /// Exploration rate ε at the start.
+    pub epsilon: f64,
+    /// Factor on ε after each episode.
+    pub epsilon_decay: f64,
+    /// Lowest ε.
+    pub epsilon_min: f64,
+    /// Initial Q of every move, as a multiple of the profile's expected value of staying at
+    /// the low threshold (E[r | θ_low] / (1 − γ)); 0 starts from an all-zero table.
+    pub optimism: f64,
+    /// Level each episode starts at: 0 (low) to 4 (high).
+    pub start_level: usize,
+    /// Engagement model of the simulated infant.
+    pub engagement: EngagementModel,
+    /// What the agent is paid.
+    pub reward: RewardModel,
+}
+
+impl TrainSettings {
+    /// The calibration of docs/adaptation.md.
+    pub const CALIBRATED: TrainSettings = TrainSettings {
+        episodes: 50,
+        steps: 20,
+        seed: 1,
+        alpha: 0.03,
+        constant_alpha: false,
+        gamma: 0.93,
+        epsilon: 0.3,
+        epsilon_decay: 0.97,
+        epsilon_min: 0.05,
+        optimism: 1.2,
+        start_level: 0,
+        engagement: EngagementModel::Learning,
+        reward: RewardModel::Eq3,
+    };
+
+    /// The learning parameters for `profile` (whose expected rewards set the initial Q).
+    pub fn learning(&self, profile: &Profile) -> QLearningConfig {
+        let low = profile.thresholds.values[0];
+        let stay_low = profile.peaks().expected_eq3_reward(low) / (1.0 - self.gamma);
+        QLearningConfig {
+            alpha: self.alpha,
+            average_first: !self.constant_alpha,
+            gamma: self.gamma,
+            epsilon: self.epsilon,
+            epsilon_decay: self.epsilon_decay,
+            epsilon_min: self.epsilon_min,
+            initial_q: self.optimism * stay_low,
+        }
+    }
+
+    /// The simulated infant of `profile`: its rate, peaks and floor, the engagement model, and
+    /// its own random stream from the seed.
+    pub fn simulated_infant(
+        &self,
+        profile: &Profile,
+    ) -> SimulatedInfant<PeakSampler, ModelEngagement> {
+        SimulatedInfant::new(
+            profile.movements_per_segment,
+            PeakSampler::new(profile.peaks()),
+            profile.distribution.floor,
+            self.engagement.build(),
+            self.seed ^ 0x1A7F,
+        )
+    }
+
+    /// Trains the profile's agent; `progress` hears the episodes done.
+    pub fn train(&self, profile: &Profile, progress: impl FnMut(u32)) -> Agent {
+        let mut agent = Agent::new(self.learning(profile), self.seed);
+        let config = TrainConfig {
+            episodes: self.episodes,
+            steps: self.steps,
+            start: State {
+                disengaged: false,
+                level: self.start_level,
+            },
+        };
+        train(
+            &mut agent,
+            &mut self.simulated_infant(profile),
+            &profile.gamma(),
+            self.reward.build().as_ref(),
+            &config,
+            progress,
+        );
+        agent
+    }
+
+    /// The mean reward of a segment at each level when the threshold stays there, after the
+    /// infant has settled: `segments` segments per level, each level from a new session, the
+    /// first five not counted. Divided by 1 − γ this is the value of staying at the level,
+    /// what a converged Q of "stay" would be.
+    pub fn stay_rewards(&self, profile: &Profile, segments: u32) -> [f64; LEVELS] {
+        let reward = self.reward.build();
+        let mut infant = self.simulated_infant(profile);
+        profile.gamma().map(|theta| {
+            infant.reset();
+            for _ in 0..5 {
+                infant.segment(theta);
+            }
+            let total: f64 = (0..segments)
+                .map(|_| reward.reward(&infant.segment(theta)))
+                .sum();
+            total / f64::from(segments.max(1))
+        })
+    }
+}
+
+impl Default for TrainSettings {
+    fn default() -> TrainSettings {
+        TrainSettings::CALIBRATED
+    }
+}

@@ -1,0 +1,95 @@
+//! `contingency decode`: turn a byte capture into frames a person or a script can read.
+
+pub mod imu;
+pub mod qi;
+
+use std::io;
+use std::path::PathBuf;
+
+/// Decode a byte capture of a wire protocol into readable frames or JSON lines.
+#[derive(Debug, Clone, clap::Subcommand)]
+pub enum DecodeCommand {
+    /// Decode an IMU access-point capture (the Opal-style protocol, docs/imu-protocol.md).
+    ///
+    /// FILE holds the raw bytes as read from the access point's serial port (pcapng as the
+    /// driver records it, or raw). Damage in the capture does not stop the decode: corrupt
+    /// candidates are reported with their byte offset and reason, bytes in no frame are
+    /// counted, and decoding resumes one byte on. The exit status is 0 whenever the capture
+    /// could be read to its end.
+    Imu {
+        /// The capture file.
+        file: PathBuf,
+        /// Print one JSON object per frame per line (`offset`, `kind` and the frame's fields),
+        /// then a last line `{"summary": {"frames": {KIND: N, ...}, "corrupt": N,
+        /// "skipped_bytes": N}}`. Corrupt candidates then go to standard error.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Decode a capture of qi messaging, the protocol a NAO speaks on TCP 9559.
+    ///
+    /// FILE holds the bytes of one direction of a connection. Garbage does not stop the
+    /// decode: candidates that begin with the magic but have a bad header are reported with
+    /// their byte offset, bytes in no message are counted, and decoding resumes one byte on.
+    Qi {
+        /// The capture file.
+        file: PathBuf,
+        /// Print one JSON object per message per line (`offset`, `id`, `type` as its
+        /// lower-case name, `flags`, `service`, `object`, `action`, `size`, and for Error
+        /// messages `error` with the message text), then a last line `{"summary":
+        /// {"messages": N, "corrupt": N, "skipped_bytes": N}}`. Corrupt candidates then go to
+        /// standard error.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// `contingency decode`: the exit status, the error on standard error.
+pub fn exec(command: &DecodeCommand) -> std::process::ExitCode {
+    let mut out = io::BufWriter::new(io::stdout().lock());
+    let mut err = io::stderr().lock();
+    let result = match command {
+        DecodeCommand::Imu { file, json } => {
+            imu::decode_file(file, Format::from_json(*json), &mut out, &mut err).map(drop)
+        }
+        DecodeCommand::Qi { file, json } => {
+            qi::decode_file(file, Format::from_json(*json), &mut out, &mut err).map(drop)
+        }
+    };
+    super::exit(result, |e| match e {
+        DecodeError::Write(e) => Some(e),
+        DecodeError::Read { .. } => None,
+    })
+}
+
+/// Why a decode tool stopped. Damage inside the capture is not an error: it is reported in
+/// the output and counted in the summary.
+#[derive(Debug, thiserror::Error)]
+pub enum DecodeError {
+    /// The capture could not be opened or read.
+    #[error("cannot read capture {path}: {source}")]
+    Read {
+        /// The capture's path.
+        path: PathBuf,
+        /// What the system said.
+        source: io::Error,
+    },
+    /// The output could not be written.
+    #[error("cannot write output: {0}")]
+    Write(#[from] io::Error),
+}
+
+/// How to print decoded frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// An aligned table for reading.
+    Table,
+    /// One JSON object per frame per line, then a summary line.
+    Json,
+}
+
+impl Format {
+    /// `Json` if `--json` was given, else `Table`.
+    pub fn from_json(json: bool) -> Format {
+        if json { Format::Json } else { Format::Table }
+    }
+}

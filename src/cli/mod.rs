@@ -1,0 +1,98 @@
+//! The `contingency` command line: one module per command, each owning its clap arguments
+//! and an `exec` that calls the library and turns the outcome into an exit status. `main.rs`
+//! only parses and dispatches; nothing outside this module depends on it.
+
+pub mod decode;
+pub mod detect;
+pub mod fit;
+pub mod monitor;
+pub mod ports;
+pub mod replay;
+pub mod robot;
+pub mod run;
+pub mod sim;
+mod summary;
+pub mod train;
+
+use clap::{Parser, Subcommand};
+use std::io::{self, ErrorKind};
+use std::process::ExitCode;
+
+/// Runs infant-robot movement-contingency studies: IMU leg-movement peaks in, adaptive NAO
+/// reward kicks out.
+#[derive(Debug, Parser)]
+#[command(
+    version,
+    about,
+    long_about = None,
+    after_help = "With no command, `contingency` runs `contingency run`: a full study session \
+                  on the built-in hardware simulator, in about a minute (docs/session.md)."
+)]
+pub struct Cli {
+    /// Without a command: `run`, a full session on the built-in simulator.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a study session (baseline, demonstration, adaptive contingency, extinction).
+    Run(run::RunArgs),
+    /// Replay a session directory or a capture through the same pipeline at full speed.
+    Replay(replay::ReplayArgs),
+    /// Decode a byte capture of a wire protocol into readable frames or JSON lines.
+    #[command(subcommand)]
+    Decode(decode::DecodeCommand),
+    /// Make an infant's profile: thresholds by exact k-means and a fitted peak distribution.
+    Fit(fit::FitArgs),
+    /// Train an infant's threshold policy in simulation, from its profile.
+    Train(train::TrainArgs),
+    /// List the serial ports, with USB vendor and product ids where the system gives them.
+    Ports(ports::PortsArgs),
+    /// Stream from an IMU access point and show what arrives.
+    Monitor(monitor::MonitorArgs),
+    /// Talk to a NAO robot.
+    #[command(subcommand)]
+    Robot(robot::RobotCommand),
+    /// The paper's simulation evaluation: train U05 and U07, sweep the seeds, draw figures.
+    Sim(sim::SimArgs),
+    /// Detect leg movements in a CSV of raw samples of one sensor.
+    Detect(detect::DetectArgs),
+}
+
+impl Command {
+    /// Runs the command.
+    pub fn exec(&self) -> ExitCode {
+        match self {
+            Command::Run(args) => run::exec(args),
+            Command::Replay(args) => replay::exec(args),
+            Command::Decode(command) => decode::exec(command),
+            Command::Fit(args) => fit::exec(args),
+            Command::Train(args) => train::exec(args),
+            Command::Ports(args) => ports::exec(args),
+            Command::Monitor(args) => monitor::exec(args),
+            Command::Robot(command) => robot::exec(command),
+            Command::Sim(args) => sim::exec(args),
+            Command::Detect(args) => detect::exec(args),
+        }
+    }
+}
+
+/// The exit status of a tool: 0 on success, 2 with the error on standard error otherwise.
+/// A reader that stopped early (`| head`) is not a failure.
+pub fn exit<T, E: std::fmt::Display>(
+    result: Result<T, E>,
+    write_error: impl FnOnce(&E) -> Option<&io::Error>,
+) -> ExitCode {
+    match result {
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) if write_error(&e).is_some_and(|w| w.kind() == ErrorKind::BrokenPipe) => {
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,242 @@
+//! `contingency monitor`: handshake with an IMU access point, stream, and show per sensor the
+//! sample rate (from the sensors' own timestamps), the counters and the last sample.
+
+use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent, StartError, Totals};
+use contingency_drivers::transport::{Address, AddressError};
+use contingency_protocol::imu::SampleRepr;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::{self, Write};
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
+
+/// One sensor's line of the `--json` summary.
+#[derive(Debug, Serialize)]
+pub struct SensorSummary {
+    /// Sensor id.
+    pub id: u16,
+    /// Records per second of sensor time over the run.
+    pub rate_hz: f64,
+    /// Sample frames received.
+    pub frames: u64,
+    /// Records missing by the counter.
+    pub gaps: u64,
+}
+
+/// The `--json` summary.
+#[derive(Debug, Serialize)]
+pub struct MonitorSummary {
+    /// Per sensor.
+    pub sensors: Vec<SensorSummary>,
+    /// Corrupt candidates.
+    pub corrupt: u64,
+    /// Times the device was reopened.
+    pub reconnects: u64,
+}
+
+/// What the sample callback keeps per sensor: first and last timestamp, the last sample.
+#[derive(Debug, Clone, Copy)]
+struct Seen {
+    first_us: u64,
+    last: SampleRepr,
+    count: u64,
+}
+
+/// Why the monitor stopped early.
+#[derive(Debug, thiserror::Error)]
+pub enum MonitorError {
+    /// The address is not one.
+    #[error(transparent)]
+    Address(#[from] AddressError),
+    /// The driver could not start.
+    #[error(transparent)]
+    Start(#[from] StartError),
+    /// Standard output failed.
+    #[error("cannot write output: {0}")]
+    Output(#[from] io::Error),
+}
+
+/// Stream from an IMU access point and show what arrives.
+///
+/// Handshakes (identify, list sensors, configure 128 Hz with every paired sensor, start),
+/// then prints every second, per sensor, the sample rate measured on the sensors' own
+/// timestamps, frames, gaps (records missing by the counter), the last counter and
+/// acceleration, and the corrupt-candidate, skipped-byte and reconnect counts. A device
+/// that vanishes is reopened with back-off until it returns.
+#[derive(Debug, Clone, clap::Args)]
+pub struct MonitorArgs {
+    /// The access point: serial:PATH[:BAUD] (`hw-sim devices` makes DIR/imu0) or
+    /// tcp://HOST:PORT. A capture is not a device: `decode imu` or `replay` reads it.
+    #[arg(long)]
+    pub imu: String,
+    /// How long to stream, seconds of wall time.
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Print only a final summary `{"sensors":[{"id":..,"rate_hz":..,"frames":..,
+    /// "gaps":..}],"corrupt":..,"reconnects":..}`.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `contingency monitor`: the exit status, the error on standard error.
+pub fn exec(args: &MonitorArgs) -> std::process::ExitCode {
+    let mut stdout = io::stdout().lock();
+    let result = args
+        .imu
+        .parse::<Address>()
+        .map_err(MonitorError::from)
+        .and_then(|address| run(address, args.seconds, args.json, &mut stdout));
+    super::exit(result, |e| match e {
+        MonitorError::Output(e) => Some(e),
+        _ => None,
+    })
+}
+
+/// What the driver's callbacks keep, shared with the printing loop.
+#[derive(Debug, Default)]
+struct Watched {
+    seen: Mutex<BTreeMap<u16, Seen>>,
+    events: Mutex<Vec<ApEvent>>,
+}
+
+impl Watched {
+    fn seen(&self) -> std::sync::MutexGuard<'_, BTreeMap<u16, Seen>> {
+        self.seen.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    fn note(&self, sample: &SampleRepr) {
+        self.seen()
+            .entry(sample.sensor_id)
+            .and_modify(|x| {
+                x.last = *sample;
+                x.count += 1;
+            })
+            .or_insert(Seen {
+                first_us: sample.timestamp_us,
+                last: *sample,
+                count: 1,
+            });
+    }
+
+    /// Prints the connection events since the last call, then a line per sensor.
+    fn print(&self, totals: &Totals, out: &mut dyn Write) -> io::Result<()> {
+        let events: Vec<ApEvent> = self
+            .events
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .drain(..)
+            .collect();
+        for event in events {
+            print_event(&event, out)?;
+        }
+        let seen = self.seen();
+        for t in &totals.sensors {
+            if let Some(x) = seen.get(&t.id) {
+                writeln!(
+                    out,
+                    "sensor {:>5}  {:>7.2} Hz  frames {:>7}  gaps {:>5}  counter {:>8}  accel [{:>7.2} {:>7.2} {:>7.2}] m/s²",
+                    t.id,
+                    rate(x),
+                    t.frames,
+                    t.gaps,
+                    x.last.counter,
+                    x.last.accel[0],
+                    x.last.accel[1],
+                    x.last.accel[2]
+                )?;
+            }
+        }
+        writeln!(
+            out,
+            "corrupt {}  skipped bytes {}  reconnects {}",
+            totals.corrupt, totals.skipped_bytes, totals.reconnects
+        )
+    }
+
+    fn summary(&self, totals: &Totals) -> MonitorSummary {
+        let seen = self.seen();
+        MonitorSummary {
+            sensors: totals
+                .sensors
+                .iter()
+                .map(|t| SensorSummary {
+                    id: t.id,
+                    rate_hz: seen.get(&t.id).map_or(0.0, rate),
+                    frames: t.frames,
+                    gaps: t.gaps,
+                })
+                .collect(),
+            corrupt: totals.corrupt,
+            reconnects: totals.reconnects,
+        }
+    }
+}
+
+fn print_event(event: &ApEvent, out: &mut dyn Write) -> io::Result<()> {
+    match event {
+        ApEvent::Streaming {
+            identity,
+            sensors,
+            reopened,
+        } => writeln!(
+            out,
+            "{} access point {:08x} (protocol {}), streaming sensors {sensors:?}",
+            if *reopened { "reopened:" } else { "connected:" },
+            identity.serial_number,
+            identity.protocol_version
+        ),
+        ApEvent::Lost { reason } => writeln!(out, "lost: {reason}"),
+        ApEvent::Retrying { reason } => writeln!(out, "retrying: {reason}"),
+    }
+}
+
+/// Runs the monitor for `seconds` of wall time.
+pub fn run(
+    address: Address,
+    seconds: f64,
+    json: bool,
+    out: &mut dyn Write,
+) -> Result<MonitorSummary, MonitorError> {
+    let watched = Arc::new(Watched::default());
+    let (on_sample, on_event) = (Arc::clone(&watched), Arc::clone(&watched));
+    let driver = AccessPointDriver::start(
+        address,
+        ApConfig::default(),
+        move |sample: &SampleRepr| on_sample.note(sample),
+        move |event| {
+            let mut events = on_event
+                .events
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner);
+            events.push(event);
+        },
+    )?;
+    let end = Instant::now() + Duration::from_secs_f64(seconds.max(0.0));
+    while Instant::now() < end {
+        std::thread::sleep(
+            Duration::from_secs(1).min(end.saturating_duration_since(Instant::now())),
+        );
+        if !json {
+            watched.print(&driver.totals(), out)?;
+        }
+    }
+    let totals = driver.totals();
+    drop(driver);
+    let summary = watched.summary(&totals);
+    if json {
+        serde_json::to_writer(&mut *out, &summary).map_err(io::Error::from)?;
+        writeln!(out)?;
+    }
+    out.flush()?;
+    Ok(summary)
+}
+
+/// Records per second of sensor time: (count − 1) intervals over the time they span.
+fn rate(x: &Seen) -> f64 {
+    let span = x.last.timestamp_us.saturating_sub(x.first_us);
+    if span == 0 {
+        0.0
+    } else {
+        (x.count - 1) as f64 * 1e6 / span as f64
+    }
+}

@@ -1,0 +1,76 @@
+//! `contingency replay`: a recorded session or a bare capture through the session's core.
+
+use super::summary::write_summary;
+use crate::session::config::{ConfigError, SessionConfig};
+use crate::session::replay::{self, ReplayError, ReplayRequest};
+use std::io::{self, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Replay a session directory (byte-identical movements.csv and segments.csv) or a bare
+/// capture through the same pipeline at full speed.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ReplayArgs {
+    /// A session directory (its config, profile, policy, seed and robot timeline are used),
+    /// or a capture (pcapng or raw IMU bytes).
+    pub source: PathBuf,
+    /// Settings for a bare capture.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Profile for a bare capture; default: the built-in U05.
+    #[arg(long)]
+    pub profile: Option<PathBuf>,
+    /// Starting Q-table for a bare capture; default: trained from the profile.
+    #[arg(long)]
+    pub policy: Option<PathBuf>,
+    /// Seed for a bare capture (default 1).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Where to write the replay's record (must be new or empty).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Why `replay` stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayCommandError {
+    /// The settings for a bare capture.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The replay.
+    #[error(transparent)]
+    Replay(#[from] ReplayError),
+    /// Standard output failed.
+    #[error("cannot write output: {0}")]
+    Output(#[from] io::Error),
+}
+
+/// `contingency replay`: the exit status, the error on standard error.
+pub fn exec(args: &ReplayArgs) -> ExitCode {
+    crate::logging::init_logging();
+    let result = run(args, &mut io::stdout().lock());
+    super::exit(result, |e| match e {
+        ReplayCommandError::Output(e) => Some(e),
+        _ => None,
+    })
+}
+
+/// The replay, then its summary on `out`.
+pub fn run(args: &ReplayArgs, out: &mut impl Write) -> Result<(), ReplayCommandError> {
+    let config = args
+        .config
+        .as_deref()
+        .map(SessionConfig::load)
+        .transpose()?;
+    let request = ReplayRequest {
+        source: args.source.clone(),
+        config,
+        profile: args.profile.clone(),
+        policy: args.policy.clone(),
+        seed: args.seed,
+        out: args.out.clone(),
+    };
+    let s = replay::replay(&request)?;
+    write_summary(out, &s)?;
+    Ok(())
+}

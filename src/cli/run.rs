@@ -1,0 +1,149 @@
+//! `contingency run` (and `contingency` with no command): the command line of a live session
+//! (options, config overrides, Ctrl-C), then the summary.
+
+use super::summary::write_summary;
+use crate::session::config::{ConfigError, SessionConfig};
+use crate::session::live::{self, RunError, RunRequest};
+use crate::session::setup::SessionSummary;
+use std::io::{self, Write};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Run a study session: baseline (robot inactive), demonstration kicks, contingency
+/// segments whose threshold the infant's agent adapts, extinction; the record goes into a
+/// new owner-only directory.
+///
+/// With no `--imu` and `--robot`, the built-in simulator runs in this process: a fake
+/// access point on a pty, worn by a simulated infant of the profile, and a fake NAO on a
+/// pty, opened through the same drivers as hardware, at 12× speed (the full session in
+/// about a minute). Ctrl-C ends the session cleanly: the robot rests, the record is
+/// closed. Logs go to standard error (RUST_LOG, default warnings), the status line to
+/// standard output.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct RunArgs {
+    /// Protocol settings (TOML; see `docs/session.md`); options below override it.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// The IMU access point: `serial:PATH[:BAUD]`. Without it the built-in simulator's access
+    /// point, worn by a simulated infant of the profile, runs in this process.
+    #[arg(long)]
+    pub imu: Option<String>,
+    /// The robot: `tcp://HOST:9559` or `serial:PATH`. Without it the simulator's fake NAO.
+    /// Credentials, if the robot asks, come from CONTINGENCY_NAO_USER/CONTINGENCY_NAO_TOKEN
+    /// or the file named by CONTINGENCY_NAO_CREDENTIALS, never from the command line.
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// The infant's profile (`contingency fit --out`); default: the built-in U05.
+    #[arg(long)]
+    pub profile: Option<PathBuf>,
+    /// The infant's trained Q-table (`contingency train --out`); default: trained from the
+    /// profile now with `train`'s defaults and `--seed`.
+    #[arg(long)]
+    pub policy: Option<PathBuf>,
+    /// The session record's directory (must be new or empty); default:
+    /// `sessions/YYYYMMDD-HHMMSS-INFANT`.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Speed of the built-in simulator's world (sensor pacing, the infant, the robot's
+    /// motion); default 12 when everything is simulated (the full session in about a
+    /// minute), else 1. Devices named by `--imu`/`--robot` keep their own pace. All decisions
+    /// are made in sensor time, whatever the speed.
+    #[arg(long)]
+    pub speed: Option<f64>,
+    /// Seed of the agent's exploration and of the simulated world (default 1).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Baseline length, s (overrides the config).
+    #[arg(long)]
+    pub baseline_s: Option<f64>,
+    /// Demonstration kicks.
+    #[arg(long)]
+    pub demonstration_kicks: Option<u32>,
+    /// Contingency segments.
+    #[arg(long)]
+    pub segments: Option<u32>,
+    /// Segment length, s.
+    #[arg(long)]
+    pub segment_s: Option<f64>,
+    /// Extinction length, s.
+    #[arg(long)]
+    pub extinction_s: Option<f64>,
+    /// Skip the extinction phase.
+    #[arg(long)]
+    pub no_extinction: bool,
+    /// Follow the trained table without learning in the session.
+    #[arg(long)]
+    pub offline: bool,
+    /// No live status line.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+impl RunArgs {
+    /// The config file with the command line's overrides.
+    pub fn config(&self) -> Result<SessionConfig, ConfigError> {
+        let mut c = match &self.config {
+            Some(path) => SessionConfig::load(path)?,
+            None => SessionConfig::default(),
+        };
+        let p = &mut c.phases;
+        p.baseline_s = self.baseline_s.unwrap_or(p.baseline_s);
+        p.demonstration_kicks = self.demonstration_kicks.unwrap_or(p.demonstration_kicks);
+        p.segments = self.segments.unwrap_or(p.segments);
+        p.segment_s = self.segment_s.unwrap_or(p.segment_s);
+        p.extinction_s = self.extinction_s.unwrap_or(p.extinction_s);
+        p.extinction &= !self.no_extinction;
+        c.adaptation.online &= !self.offline;
+        c.check().map_err(|source| ConfigError::Invalid {
+            origin: match &self.config {
+                Some(path) => format!("{} with the command line's overrides", path.display()),
+                None => "of the command line".to_owned(),
+            },
+            source,
+        })?;
+        Ok(c)
+    }
+}
+
+/// Why `run` stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum RunCommandError {
+    /// The settings.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The session.
+    #[error(transparent)]
+    Run(#[from] RunError),
+}
+
+/// `contingency run`: the exit status, the error on standard error.
+pub fn exec(args: &RunArgs) -> ExitCode {
+    crate::logging::init_logging();
+    let result = run(args, &mut io::stdout().lock());
+    super::exit(result, |_| None)
+}
+
+/// The session, Ctrl-C ending it cleanly, then the summary on `out`.
+pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCommandError> {
+    let config = args.config()?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    // A second Ctrl-C while the first is being handled is the same request.
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    let request = RunRequest {
+        config,
+        imu: args.imu.clone(),
+        robot: args.robot.clone(),
+        profile: args.profile.clone(),
+        policy: args.policy.clone(),
+        out: args.out.clone(),
+        speed: args.speed,
+        seed: args.seed.unwrap_or(1),
+        status: !args.quiet,
+    };
+    let summary = live::run(&request, &stop)?;
+    let _ = write_summary(out, &summary);
+    Ok(summary)
+}

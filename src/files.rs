@@ -1,0 +1,45 @@
+//! Files of research data: created owner-only (0600, directories 0700), whatever the umask,
+//! and synced where a crash must not lose them.
+
+use std::fs::{File, OpenOptions};
+use std::io::{self, Write};
+use std::os::unix::fs::{DirBuilderExt, OpenOptionsExt, PermissionsExt};
+use std::path::Path;
+
+/// Creates `dir` (and missing parents) owner-only; fails if it exists and is not empty, so a
+/// record is never mixed with another. An existing empty directory is made owner-only.
+pub fn create_private_dir(dir: &Path) -> io::Result<()> {
+    if dir.exists() {
+        if std::fs::read_dir(dir)?.next().is_some() {
+            return Err(io::Error::new(
+                io::ErrorKind::AlreadyExists,
+                format!("{} exists and is not empty", dir.display()),
+            ));
+        }
+        return std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700));
+    }
+    std::fs::DirBuilder::new()
+        .recursive(true)
+        .mode(0o700)
+        .create(dir)
+}
+
+/// A new owner-only file (truncated if it exists).
+pub fn create_owner_only(path: &Path) -> io::Result<File> {
+    let file = OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .mode(0o600)
+        .open(path)?;
+    // A file that existed keeps its mode through `open`: set it.
+    file.set_permissions(std::fs::Permissions::from_mode(0o600))?;
+    Ok(file)
+}
+
+/// Writes `text` to `path` owner-only and syncs it.
+pub fn write_owner_only(path: &Path, text: &str) -> io::Result<()> {
+    let mut f = create_owner_only(path)?;
+    f.write_all(text.as_bytes())?;
+    f.sync_data()
+}

@@ -1,0 +1,134 @@
+//! The robot's kicks as the session sees them: each order numbered and kept in flight until
+//! the robot side reports its end, which becomes a row of `rewards.csv`.
+
+use super::rows::RewardRow;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Why the robot kicks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum KickKind {
+    /// Shown in the demonstration phase.
+    Demonstration,
+    /// Earned by a movement.
+    Reward,
+}
+
+/// A kick the core orders.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KickOrder {
+    /// Kicks are numbered from 0 in the order given.
+    pub index: u32,
+    /// Why.
+    pub kind: KickKind,
+    /// Sensor time of the sample that triggered it, µs.
+    pub trigger_us: u64,
+    /// Wall instant the order was given (for latency).
+    pub ordered: Instant,
+}
+
+/// What the robot side reports of a kick that ended.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KickEnd {
+    /// The kick's index.
+    pub index: u32,
+    /// Wall-clock facts of a live kick; `None` in a replay.
+    pub wall: Option<KickWall>,
+    /// `ok`, or what went wrong.
+    pub result: String,
+}
+
+/// Wall-clock facts of a live kick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KickWall {
+    /// When the Call was written, µs since the Unix epoch.
+    pub sent_unix_us: u64,
+    /// When the robot replied that the motion ended.
+    pub ended_unix_us: u64,
+    /// From the order (the gate firing) to the kick's Call being written, µs.
+    pub latency_us: u64,
+}
+
+/// The robot side of a session: live, the robot thread; in a replay, the recorded timeline.
+pub trait RobotPort {
+    /// Orders a kick; must not block (the processing thread calls it from the gate).
+    fn kick(&mut self, order: KickOrder);
+    /// A kick end to take in before the rewarded leg's sample at `before_us`, if any.
+    fn take_end(&mut self, before_us: u64) -> Option<KickEnd>;
+}
+
+/// The kicks ordered so far and those in flight.
+#[derive(Debug)]
+pub struct Kicks {
+    next: u32,
+    rewards: u64,
+    in_flight: Vec<KickOrder>,
+}
+
+impl Default for Kicks {
+    fn default() -> Kicks {
+        Kicks::new()
+    }
+}
+
+impl Kicks {
+    /// No kick yet (room for a few in flight, so ordering one allocates nothing).
+    pub fn new() -> Kicks {
+        Kicks {
+            next: 0,
+            rewards: 0,
+            in_flight: Vec::with_capacity(4),
+        }
+    }
+
+    /// A new kick of `kind` triggered at `trigger_us`, now in flight: the order to send.
+    pub fn order(&mut self, kind: KickKind, trigger_us: u64) -> KickOrder {
+        let order = KickOrder {
+            index: self.next,
+            kind,
+            trigger_us,
+            ordered: Instant::now(),
+        };
+        self.next += 1;
+        if kind == KickKind::Reward {
+            self.rewards += 1;
+        }
+        self.in_flight.push(order);
+        order
+    }
+
+    /// Whether no kick is in flight.
+    pub fn idle(&self) -> bool {
+        self.in_flight.is_empty()
+    }
+
+    /// Kicks ordered (demonstration and reward).
+    pub fn ordered(&self) -> u64 {
+        u64::from(self.next)
+    }
+
+    /// Reward kicks ordered.
+    pub fn rewards(&self) -> u64 {
+        self.rewards
+    }
+
+    /// Takes `end` in at sensor time `at_us`: its kind and row, or `None` for a kick not in
+    /// flight (an end reported twice).
+    pub fn ended(&mut self, end: KickEnd, at_us: u64) -> Option<(KickKind, RewardRow)> {
+        let pos = self.in_flight.iter().position(|k| k.index == end.index)?;
+        let kick = self.in_flight.remove(pos);
+        let wall = end.wall;
+        let row = RewardRow {
+            kick: kick.index,
+            kind: kick.kind,
+            trigger_us: kick.trigger_us,
+            end_us: at_us,
+            sent_unix_us: wall.map(|w| w.sent_unix_us),
+            ended_unix_us: wall.map(|w| w.ended_unix_us),
+            latency_us: wall.map(|w| w.latency_us),
+            result: end.result,
+        };
+        Some((kick.kind, row))
+    }
+}

@@ -1,0 +1,132 @@
+//! Where a live session's devices are: the ones named on the command line, or the built-in
+//! simulator's (a fake access point worn by a simulated infant of the profile, a fake NAO)
+//! running in this process on ptys in a private temporary directory, opened through the same
+//! drivers. The simulator is the cargo feature `sim` (on by default); a lab build without it
+//! asks for both devices.
+
+use super::RunError;
+use contingency_model::profile::Profile;
+use std::path::PathBuf;
+
+/// The simulated world's speed when everything is simulated: the full 12.3-minute session in
+/// about a minute.
+pub const DEFAULT_SIM_SPEED: f64 = 12.0;
+
+/// The addresses a session opens, and the simulator that serves them, if any (stopped and its
+/// directory removed when this is dropped).
+#[derive(Debug)]
+pub struct LiveDevices {
+    /// The access point's address.
+    pub imu: String,
+    /// The robot's address.
+    pub robot: String,
+    /// Whether `imu` is the simulator's.
+    pub imu_simulated: bool,
+    /// Whether `robot` is the simulator's.
+    pub robot_simulated: bool,
+    /// The simulated world's speed (1 when nothing is simulated).
+    pub speed: f64,
+    #[cfg(feature = "sim")]
+    world: Option<hw_sim::world::SimWorld>,
+}
+
+impl LiveDevices {
+    /// The devices for `imu` and `robot` (`None`: the simulator's) at `speed` (default:
+    /// [`DEFAULT_SIM_SPEED`] when both are simulated, else 1).
+    pub fn open(
+        imu: Option<&str>,
+        robot: Option<&str>,
+        speed: Option<f64>,
+        profile: &Profile,
+        seed: u64,
+    ) -> Result<LiveDevices, RunError> {
+        let all_simulated = imu.is_none() && robot.is_none();
+        let speed = speed.unwrap_or(if all_simulated {
+            DEFAULT_SIM_SPEED
+        } else {
+            1.0
+        });
+        if !(speed.is_finite() && speed > 0.0 && speed <= 1000.0) {
+            return Err(RunError::Speed(speed));
+        }
+        let mut devices = LiveDevices {
+            imu: imu.unwrap_or_default().to_owned(),
+            robot: robot.unwrap_or_default().to_owned(),
+            imu_simulated: imu.is_none(),
+            robot_simulated: robot.is_none(),
+            speed,
+            #[cfg(feature = "sim")]
+            world: None,
+        };
+        if devices.imu_simulated || devices.robot_simulated {
+            devices.simulate(profile, seed)?;
+        }
+        Ok(devices)
+    }
+
+    /// Starts the simulator for the devices not named.
+    #[cfg(feature = "sim")]
+    fn simulate(&mut self, profile: &Profile, seed: u64) -> Result<(), RunError> {
+        use contingency_model::engagement::EngagementModel;
+        use hw_sim::devices::ImuSetup;
+        let dir = std::env::temp_dir().join(format!(
+            "contingency-sim-{}-{}",
+            std::process::id(),
+            super::unix_us()
+        ));
+        let setup = ImuSetup::new(vec![1201, 1202, 1203, 1204], self.speed, seed)
+            .worn_by(profile.clone(), EngagementModel::Learning);
+        let world = hw_sim::world::SimWorld::start(&dir, setup).map_err(RunError::Simulator)?;
+        let address = |device: &str| format!("serial:{}", world.dir().join(device).display());
+        if self.imu_simulated {
+            self.imu = address("imu0");
+        }
+        if self.robot_simulated {
+            self.robot = address("nao0");
+        }
+        self.world = Some(world);
+        Ok(())
+    }
+
+    /// Without the simulator, both devices must be named.
+    #[cfg(not(feature = "sim"))]
+    fn simulate(&mut self, _profile: &Profile, _seed: u64) -> Result<(), RunError> {
+        Err(RunError::NoSimulator)
+    }
+
+    /// The devices as the record names them.
+    pub fn described(&self) -> crate::session::setup::Devices {
+        let name = |simulated: bool, address: &str| {
+            if simulated {
+                "simulated".to_owned()
+            } else {
+                address.to_owned()
+            }
+        };
+        crate::session::setup::Devices {
+            imu: name(self.imu_simulated, &self.imu),
+            robot: name(self.robot_simulated, &self.robot),
+            simulated: self.imu_simulated || self.robot_simulated,
+            speed: self.speed,
+        }
+    }
+
+    /// The simulator's directory, removed with it.
+    fn sim_dir(&self) -> Option<PathBuf> {
+        #[cfg(feature = "sim")]
+        return self.world.as_ref().map(|w| w.dir().to_owned());
+        #[cfg(not(feature = "sim"))]
+        None
+    }
+}
+
+impl Drop for LiveDevices {
+    fn drop(&mut self) {
+        let dir = self.sim_dir();
+        #[cfg(feature = "sim")]
+        drop(self.world.take());
+        if let Some(dir) = dir {
+            let _ = std::fs::remove_dir_all(dir);
+        }
+    }
+}

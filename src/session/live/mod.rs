@@ -1,0 +1,444 @@
+//! A live session's threads.
+//!
+//! ```text
+//! IMU reader thread ──ring (SPSC)──► processing thread (this one) ──rings──► robot thread
+//!   (driver, capture)                 core: phases, pipeline, record, writes the kick's Call
+//! ```
+//!
+//! The reader pushes every sample into a wait-free ring and wakes the processing thread once
+//! per read; the processing thread runs the [`SessionCore`](crate::session::core::SessionCore),
+//! and when the gate fires it writes the armed kick's Call itself, without waiting
+//! ([`robot`]). Nothing on that path takes a lock or allocates. A session runs in four steps:
+//! open the access point, start the robot (a kick its limits forbid fails here, before the
+//! baseline), process until the protocol ends or a stop is asked for, shut down.
+
+mod devices;
+mod robot;
+mod status;
+
+pub use devices::{DEFAULT_SIM_SPEED, LiveDevices};
+
+use super::config::SessionConfig;
+use super::core::SessionCore;
+use super::info::Totals;
+use super::phases::Phase;
+use super::record::{RecordError, unix_us};
+use super::setup::{Session, SessionPlan, SessionSummary, SetupError, Streams};
+use crate::pipeline::{ImuSample, SampleConsumer, sample_ring};
+use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent, SampleSink, StartError};
+use contingency_drivers::nao::NaoError;
+use contingency_drivers::transport::AddressError;
+use robot::RobotSide;
+use status::{RobotState, StatusLine};
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+/// How long the access point may take to stream after the program opens it.
+const IMU_START: Duration = Duration::from_secs(10);
+/// The processing thread wakes at least this often (for Ctrl-C and the status line).
+const IDLE_WAKE: Duration = Duration::from_millis(50);
+
+/// What `contingency run` was asked for.
+#[derive(Debug, Clone)]
+pub struct RunRequest {
+    /// The protocol's settings.
+    pub config: SessionConfig,
+    /// The access point (`serial:PATH`), or `None` for the simulator's.
+    pub imu: Option<String>,
+    /// The robot (`tcp://HOST:PORT` or `serial:PATH`), or `None` for the simulator's.
+    pub robot: Option<String>,
+    /// The infant's profile; the built-in U05 if `None`.
+    pub profile: Option<PathBuf>,
+    /// The starting Q-table; trained from the profile if `None`.
+    pub policy: Option<PathBuf>,
+    /// The record's directory; a new one under `sessions/` if `None`.
+    pub out: Option<PathBuf>,
+    /// Speed of the simulated world; [`DEFAULT_SIM_SPEED`] when all is simulated, else 1.
+    pub speed: Option<f64>,
+    /// Seed of the agent's exploration and the simulated world.
+    pub seed: u64,
+    /// Show the live status line.
+    pub status: bool,
+}
+
+/// Why a session could not run (or its record could not be kept).
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    /// A setting, profile, policy or the record.
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    /// The record's directory could not be made.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// A speed factor outside (0, 1000].
+    #[error("--speed {0} is not from 0 to 1000")]
+    Speed(f64),
+    /// The simulator could not start.
+    #[error("cannot start the simulator's devices: {0}")]
+    Simulator(#[source] std::io::Error),
+    /// A thread of the session could not be started.
+    #[error("cannot start a session thread: {0}")]
+    Thread(#[source] std::io::Error),
+    /// A build without the simulator, and a device not named.
+    #[error(
+        "this contingency is built without the simulator: name the devices with --imu and --robot"
+    )]
+    NoSimulator,
+    /// The access point's address is not one.
+    #[error(transparent)]
+    ImuAddress(#[from] AddressError),
+    /// The access-point driver could not start.
+    #[error(transparent)]
+    ImuStart(#[from] StartError),
+    /// The access point did not stream in time.
+    #[error("the IMU access point at {address} did not start streaming: {reason}")]
+    ImuSilent {
+        /// Its address.
+        address: String,
+        /// The last thing it said, or that it said nothing.
+        reason: String,
+    },
+    /// The robot cannot kick as configured (refused before any motion).
+    #[error("the robot at {address} cannot take part: {source}")]
+    Robot {
+        /// Its address.
+        address: String,
+        /// Why.
+        source: Box<NaoError>,
+    },
+}
+
+/// Events from the device threads to the processing thread (rare: allocation is fine).
+pub(crate) enum DeviceEvent {
+    Imu(ApEvent),
+    RobotReady,
+    RobotDown(String),
+}
+
+/// Runs a session until its protocol ends or `stop` is set.
+pub fn run(request: &RunRequest, stop: &AtomicBool) -> Result<SessionSummary, RunError> {
+    let plan = SessionPlan::new(
+        request.config.clone(),
+        request.profile.as_deref(),
+        request.policy.as_deref(),
+        request.seed,
+    )?;
+    let devices = LiveDevices::open(
+        request.imu.as_deref(),
+        request.robot.as_deref(),
+        request.speed,
+        &plan.profile,
+        request.seed,
+    )?;
+    let dir = request
+        .out
+        .clone()
+        .unwrap_or_else(|| default_dir(&plan.profile.infant));
+    crate::files::create_private_dir(&dir).map_err(RecordError::at(&dir))?;
+    tracing::info!(imu = %devices.imu, robot = %devices.robot, dir = %dir.display(), "session starting");
+    let outcome = run_on(&plan, &devices, &dir, request.status, stop);
+    drop(devices);
+    if outcome.is_err() && !dir.join("session.toml").exists() {
+        discard_unstarted(&dir);
+    }
+    outcome
+}
+
+/// A session that never began (no access point, a robot that cannot kick) leaves no record
+/// behind: its directory was made for it and holds at most an empty capture.
+fn discard_unstarted(dir: &Path) {
+    let _ = std::fs::remove_file(dir.join("imu.pcapng"));
+    let _ = std::fs::remove_dir(dir);
+}
+
+/// The session proper, once the record's directory and the devices are known.
+fn run_on(
+    plan: &SessionPlan,
+    devices: &LiveDevices,
+    dir: &Path,
+    show_status: bool,
+    stop: &AtomicBool,
+) -> Result<SessionSummary, RunError> {
+    let started = Instant::now();
+    let (events_tx, events) = mpsc::channel::<DeviceEvent>();
+    let mut robot = RobotSide::spawn(
+        &devices.robot,
+        plan.config.robot.kick.clone(),
+        events_tx.clone(),
+    )
+    .map_err(RunError::Thread)?;
+    let mut imu = ImuSide::open(&devices.imu, dir, events_tx)?;
+    let sensors = imu.wait_streaming(&events, stop)?;
+    robot.preflight().map_err(|source| RunError::Robot {
+        address: devices.robot.clone(),
+        source: Box::new(source),
+    })?;
+    let streams = Streams::choose(sensors, plan.config.detector.target_sensor, imu.rate_hz)?;
+    let mut session = plan.begin(dir, streams, devices.described())?;
+    let detail = serde_json::json!({"address": devices.imu, "sensors": session.info.sensors});
+    session.core.event("imu_streaming", detail);
+    let mut live = Live {
+        imu: &mut imu,
+        robot: &mut robot,
+        events: &events,
+        robot_state: RobotState::Connecting,
+        samples: 0,
+    };
+    let ended = live.process(&mut session.core, show_status, stop);
+    live.let_kick_end(&mut session.core, plan, devices.speed);
+    let samples = live.samples;
+    drop(robot);
+    close(session, imu, &events, ended, samples, started)
+}
+
+/// Closes the session: the device events that came last recorded, the totals counted,
+/// `session.toml` written.
+fn close(
+    mut session: Session,
+    imu: ImuSide,
+    events: &mpsc::Receiver<DeviceEvent>,
+    ended: String,
+    samples: u64,
+    started: Instant,
+) -> Result<SessionSummary, RunError> {
+    let ring_dropped = imu.samples.dropped();
+    let imu_totals = imu.driver.totals();
+    drop(imu);
+    let mut robot_state = RobotState::Connecting;
+    for event in events.try_iter() {
+        note_event(&mut session.core, event, &mut robot_state);
+    }
+    let status = session.core.status();
+    let totals = Totals {
+        samples,
+        movements: status.movements,
+        kicks: session.core.kicks_ordered(),
+        ring_dropped,
+        corrupt: imu_totals.corrupt,
+        gaps: imu_totals.sensors.iter().map(|t| t.gaps).sum(),
+        reconnects: imu_totals.reconnects,
+    };
+    Ok(session.close(ended, totals, started.elapsed().as_secs_f64())?)
+}
+
+/// The processing thread's view of the devices while the session runs.
+struct Live<'a> {
+    imu: &'a mut ImuSide,
+    robot: &'a mut RobotSide,
+    events: &'a mpsc::Receiver<DeviceEvent>,
+    robot_state: RobotState,
+    samples: u64,
+}
+
+impl Live<'_> {
+    /// Processes samples and device events until the protocol ends, a record write fails or
+    /// `stop` is set; returns how it ended.
+    fn process(&mut self, core: &mut SessionCore, show_status: bool, stop: &AtomicBool) -> String {
+        let mut status = StatusLine::new(show_status);
+        let ended = loop {
+            while let Some(sample) = self.imu.samples.pop() {
+                core.on_sample(&sample, &mut self.robot.port);
+                self.samples += 1;
+            }
+            for event in self.events.try_iter() {
+                note_event(core, event, &mut self.robot_state);
+            }
+            if let Some(e) = core.take_error() {
+                break format!("record write failed: {e}");
+            }
+            if core.phase() == Phase::Done {
+                break "completed".to_owned();
+            }
+            if stop.load(Ordering::SeqCst) {
+                break "interrupted".to_owned();
+            }
+            status.show(&core.status(), self.robot_state);
+            std::thread::park_timeout(IDLE_WAKE);
+        };
+        status.clear();
+        tracing::info!(%ended, "session ending");
+        ended
+    }
+
+    /// Lets a kick in flight end (it is the infant's reward) before the robot rests.
+    fn let_kick_end(&mut self, core: &mut SessionCore, plan: &SessionPlan, speed: f64) {
+        let kick_s = f64::from(plan.config.robot.kick.duration_s());
+        let deadline =
+            Instant::now() + Duration::from_secs_f64(kick_s / speed) + Duration::from_secs(4);
+        use super::kicks::RobotPort;
+        while core.kick_in_flight() && Instant::now() < deadline {
+            while let Some(end) = self.robot.port.take_end(u64::MAX) {
+                core.take_late_end(end);
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+}
+
+/// The access point's side: the driver's reader thread and the ring it fills.
+struct ImuSide {
+    address: String,
+    driver: AccessPointDriver,
+    samples: SampleConsumer,
+    rate_hz: f32,
+}
+
+/// The reader thread's end of the sample ring: the processing thread is woken once per read
+/// that delivered samples (not once per sample). Waking it only for samples that could cross
+/// a threshold would save a third of the session's CPU, but a thread woken from a long sleep
+/// answers slowly: the measured p99 latency tripled (BENCHMARKS.md).
+struct ToRing {
+    producer: crate::pipeline::SampleProducer,
+    processing: std::thread::Thread,
+}
+
+impl SampleSink for ToRing {
+    fn sample(&mut self, sample: &contingency_protocol::imu::SampleRepr) {
+        self.producer.push(ImuSample::from(sample));
+    }
+
+    fn end_of_read(&mut self) {
+        self.processing.unpark();
+    }
+}
+
+impl ImuSide {
+    /// Starts the driver on `address`, recording into `dir/imu.pcapng`; its connection events
+    /// go to `events`.
+    fn open(
+        address: &str,
+        dir: &Path,
+        events: mpsc::Sender<DeviceEvent>,
+    ) -> Result<ImuSide, RunError> {
+        let (producer, samples) = sample_ring(1 << 14);
+        let config = ApConfig {
+            capture: Some(dir.join("imu.pcapng")),
+            ..ApConfig::default()
+        };
+        let rate_hz = f32::from(config.rate.hz());
+        let sink = ToRing {
+            producer,
+            processing: std::thread::current(),
+        };
+        let driver = AccessPointDriver::start(address.parse()?, config, sink, move |e| {
+            let _ = events.send(DeviceEvent::Imu(e));
+        })?;
+        Ok(ImuSide {
+            address: address.to_owned(),
+            driver,
+            samples,
+            rate_hz,
+        })
+    }
+
+    /// Waits for the access point's first `Streaming` and returns its sensors.
+    fn wait_streaming(
+        &self,
+        events: &mpsc::Receiver<DeviceEvent>,
+        stop: &AtomicBool,
+    ) -> Result<Vec<u16>, RunError> {
+        let deadline = Instant::now() + IMU_START;
+        let mut last = "no answer".to_owned();
+        while Instant::now() < deadline && !stop.load(Ordering::SeqCst) {
+            match events.recv_timeout(Duration::from_millis(100)) {
+                Ok(DeviceEvent::Imu(ApEvent::Streaming { sensors, .. })) if !sensors.is_empty() => {
+                    return Ok(sensors);
+                }
+                Ok(DeviceEvent::Imu(ApEvent::Lost { reason })) => last = reason.to_string(),
+                Ok(DeviceEvent::Imu(ApEvent::Retrying { reason })) => last = reason.to_string(),
+                _ => {}
+            }
+        }
+        Err(RunError::ImuSilent {
+            address: self.address.clone(),
+            reason: last,
+        })
+    }
+}
+
+/// Records a device event and logs it.
+fn note_event(core: &mut SessionCore, event: DeviceEvent, robot: &mut RobotState) {
+    let (name, detail) = match event {
+        DeviceEvent::Imu(ApEvent::Streaming {
+            sensors, reopened, ..
+        }) => {
+            tracing::info!(?sensors, reopened, "IMU streaming");
+            let detail = serde_json::json!({"sensors": sensors, "reopened": reopened});
+            ("imu_streaming", detail)
+        }
+        DeviceEvent::Imu(ApEvent::Lost { reason }) => {
+            tracing::warn!(%reason, "IMU access point lost");
+            (
+                "imu_lost",
+                serde_json::json!({"reason": reason.to_string()}),
+            )
+        }
+        DeviceEvent::Imu(ApEvent::Retrying { reason }) => {
+            tracing::debug!(%reason, "IMU reopen failed");
+            let detail = serde_json::json!({"reason": reason.to_string()});
+            ("imu_retrying", detail)
+        }
+        DeviceEvent::RobotReady => {
+            *robot = RobotState::Ready;
+            tracing::info!("robot ready");
+            ("robot_ready", serde_json::json!({}))
+        }
+        DeviceEvent::RobotDown(reason) => {
+            *robot = RobotState::Down;
+            tracing::warn!(%reason, "robot link down");
+            ("robot_down", serde_json::json!({"reason": reason}))
+        }
+    };
+    core.event(name, detail);
+}
+
+/// A new directory name under `sessions/`: UTC date and time and the infant's id.
+pub fn default_dir(infant: &str) -> PathBuf {
+    let safe: String = infant
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    PathBuf::from("sessions").join(format!("{}-{safe}", utc_stamp(unix_us() / 1_000_000)))
+}
+
+/// `YYYYMMDD-HHMMSS` of a Unix time (UTC, proleptic Gregorian calendar).
+fn utc_stamp(unix_s: u64) -> String {
+    let days = (unix_s / 86_400) as i64;
+    let secs = unix_s % 86_400;
+    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}{month:02}{day:02}-{:02}{:02}{:02}",
+        secs / 3600,
+        secs / 60 % 60,
+        secs % 60
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stamps_are_utc_calendar_dates() {
+        assert_eq!(utc_stamp(0), "19700101-000000");
+        assert_eq!(utc_stamp(1_767_225_600 + 3661), "20260101-010101");
+        assert_eq!(utc_stamp(951_782_400), "20000229-000000");
+    }
+}

@@ -1,0 +1,94 @@
+//! The live status line on standard output: redrawn in place on a terminal, a line every
+//! 10 s of wall time otherwise.
+
+use crate::adaptation::agent::LEVEL_NAMES;
+use crate::session::core::Status;
+use std::io::{self, IsTerminal, Write};
+use std::time::{Duration, Instant};
+
+/// The robot's connection, for the status line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RobotState {
+    /// Not yet ready.
+    Connecting,
+    /// Prepared: kicks go out.
+    Ready,
+    /// The link is down (reconnecting).
+    Down,
+}
+
+/// The status line on standard output: redrawn in place on a terminal, a line every 10 s
+/// of wall time otherwise.
+pub struct StatusLine {
+    on: bool,
+    tty: bool,
+    last: Option<Instant>,
+}
+
+impl StatusLine {
+    /// A status line, shown if `on`.
+    pub fn new(on: bool) -> StatusLine {
+        StatusLine {
+            on,
+            tty: io::stdout().is_terminal(),
+            last: None,
+        }
+    }
+
+    /// Shows `s`, at most every 200 ms on a terminal, every 10 s otherwise.
+    pub fn show(&mut self, s: &Status, robot: RobotState) {
+        let every = if self.tty {
+            Duration::from_millis(200)
+        } else {
+            Duration::from_secs(10)
+        };
+        if !self.on || self.last.is_some_and(|l| l.elapsed() < every) {
+            return;
+        }
+        self.last = Some(Instant::now());
+        let line = format_status(s, robot);
+        let mut out = io::stdout().lock();
+        let _ = if self.tty {
+            write!(out, "\r\x1b[2K{line}")
+        } else {
+            writeln!(out, "{line}")
+        };
+        let _ = out.flush();
+    }
+
+    /// Clears the line (before the summary).
+    pub fn clear(&mut self) {
+        if self.on && self.tty {
+            let _ = write!(io::stdout(), "\r\x1b[2K");
+            let _ = io::stdout().flush();
+        }
+    }
+}
+
+fn format_status(s: &Status, robot: RobotState) -> String {
+    let left = s
+        .left_s
+        .map_or(String::new(), |l| format!(" {l:5.1} s left"));
+    let segment = s
+        .segment
+        .map_or(String::new(), |i| format!(" segment {}", i + 1));
+    let level = s.level.map_or(String::new(), |(l, t)| {
+        format!(
+            " | {} θ {t:.2} m/s²",
+            LEVEL_NAMES[l.min(LEVEL_NAMES.len() - 1)]
+        )
+    });
+    let peak = s.last_peak.map_or("-".into(), |p| format!("{p:.2}"));
+    let robot = match robot {
+        RobotState::Connecting => "connecting",
+        RobotState::Ready => "ready",
+        RobotState::Down => "DOWN",
+    };
+    format!(
+        "{:>7.1} s {}{segment}{left}{level} | movements {} rewards {} last peak {peak} | robot {robot}",
+        s.elapsed_s,
+        s.phase.name(),
+        s.movements,
+        s.rewards,
+    )
+}

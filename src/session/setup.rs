@@ -1,0 +1,280 @@
+//! What a session needs before its first sample, set up the same way for a live run and a
+//! replay: the settings, the infant's profile, the starting Q-table and the seed (a
+//! [`SessionPlan`]), then, once the sensors are known, the record and the core
+//! ([`SessionPlan::begin`]). Live and replay differ only in where samples and kick ends come
+//! from.
+
+use super::config::{ConfigError, SessionConfig};
+use super::core::SessionCore;
+use super::info::{FORMAT, InfoError, SessionInfo, Totals, program};
+use super::record::{RecordError, SessionRecord, unix_us};
+use super::rows::RowsError;
+use crate::adaptation::agent::{Agent, QTable};
+use crate::adaptation::live::AdaptivePolicy;
+use crate::adaptation::qtable::{self, QTableFileError};
+use crate::adaptation::settings::TrainSettings;
+use contingency_model::profile::{Profile, ProfileError};
+use std::path::{Path, PathBuf};
+
+/// The default simulated infant (and profile) when none is named: U05 of the paper.
+pub const DEFAULT_PROFILE: &str = include_str!("../../fixtures/infants/U05.toml");
+
+/// Why a session could not be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum SetupError {
+    /// The settings.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The profile.
+    #[error(transparent)]
+    Profile(#[from] ProfileError),
+    /// The starting Q-table.
+    #[error(transparent)]
+    Policy(#[from] QTableFileError),
+    /// A recorded session's `session.toml`.
+    #[error(transparent)]
+    Info(#[from] InfoError),
+    /// A recorded session's rows.
+    #[error(transparent)]
+    Rows(#[from] RowsError),
+    /// The rewarded leg's sensor does not stream.
+    #[error("detector.target_sensor {target} is not streaming (sensors: {sensors:?})")]
+    TargetNotStreaming {
+        /// The sensor asked for.
+        target: u16,
+        /// Those streaming.
+        sensors: Vec<u16>,
+    },
+    /// The record could not be written.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+}
+
+/// The sensors a session processes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Streams {
+    /// Sensor ids, in the order they stream.
+    pub sensors: Vec<u16>,
+    /// The rewarded leg's.
+    pub target: u16,
+    /// Output rate, Hz.
+    pub rate_hz: f32,
+}
+
+impl Streams {
+    /// The streams of `sensors` at `rate_hz`, rewarding `target_sensor` (0: the first one).
+    pub fn choose(sensors: Vec<u16>, target_sensor: u16, rate_hz: f32) -> Result<Self, SetupError> {
+        let target = match target_sensor {
+            0 => sensors.first().copied(),
+            id => sensors.contains(&id).then_some(id),
+        };
+        match target {
+            Some(target) => Ok(Streams {
+                sensors,
+                target,
+                rate_hz,
+            }),
+            None => Err(SetupError::TargetNotStreaming {
+                target: target_sensor,
+                sensors,
+            }),
+        }
+    }
+}
+
+/// The devices as the record names them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Devices {
+    /// The IMU access point (or where the samples came from).
+    pub imu: String,
+    /// The robot (or what stood in for it).
+    pub robot: String,
+    /// Whether the built-in simulator's devices were used.
+    pub simulated: bool,
+    /// Speed of the simulated world (1 on hardware, 0 in a replay).
+    pub speed: f64,
+}
+
+/// The settings, profile, starting table and seed of a session.
+#[derive(Debug, Clone)]
+pub struct SessionPlan {
+    /// The protocol's settings.
+    pub config: SessionConfig,
+    /// The infant's profile.
+    pub profile: Profile,
+    /// The Q-table the agent starts from.
+    pub table: QTable,
+    /// Where it came from.
+    pub policy_source: String,
+    /// Seed of the agent's exploration.
+    pub seed: u64,
+}
+
+impl SessionPlan {
+    /// A new session's plan: the profile at `profile` (the built-in U05 if `None`), the table
+    /// at `policy` (trained from the profile now with `train`'s calibrated settings and `seed`
+    /// if `None`).
+    pub fn new(
+        config: SessionConfig,
+        profile: Option<&Path>,
+        policy: Option<&Path>,
+        seed: u64,
+    ) -> Result<SessionPlan, SetupError> {
+        let profile = match profile {
+            Some(p) => Profile::load(p)?,
+            None => Profile::parse(DEFAULT_PROFILE, "the built-in profile U05")?,
+        };
+        let (table, policy_source) = match policy {
+            Some(path) => (qtable::read(path)?, path.display().to_string()),
+            None => {
+                let settings = TrainSettings {
+                    seed,
+                    ..TrainSettings::CALIBRATED
+                };
+                let agent = settings.train(&profile, |_| {});
+                let source =
+                    format!("trained from the profile in-process (train defaults, seed {seed})");
+                (agent.table().clone(), source)
+            }
+        };
+        Ok(SessionPlan {
+            config,
+            profile,
+            table,
+            policy_source,
+            seed,
+        })
+    }
+
+    /// The plan of the recorded session in `dir`, as it ran: its settings, profile, starting
+    /// table (`policy.csv`) and seed; with its `session.toml`.
+    pub fn of_record(dir: &Path) -> Result<(SessionPlan, SessionInfo), SetupError> {
+        let info = SessionInfo::load(dir)?;
+        let policy = dir.join("policy.csv");
+        let plan = SessionPlan {
+            config: info.config.clone(),
+            profile: info.profile.clone(),
+            table: qtable::read(&policy)?,
+            policy_source: policy.display().to_string(),
+            seed: info.seed,
+        };
+        Ok((plan, info))
+    }
+
+    /// The session's agent: goes on from the table, exploring at the calibrated lowest ε when
+    /// learning online, seeded from the seed.
+    fn agent(&self) -> AdaptivePolicy {
+        let mut learning = TrainSettings::CALIBRATED.learning(&self.profile);
+        learning.epsilon = learning.epsilon_min;
+        let agent = Agent::from_table(learning, self.table.clone(), self.seed ^ 0x5E55_1011);
+        AdaptivePolicy::new(
+            agent,
+            self.profile.gamma(),
+            self.config.adaptation.start_level,
+            self.config.adaptation.online,
+        )
+    }
+
+    /// Begins the session in `dir` (existing, owner-only, empty): writes `policy.csv` and a
+    /// `session.toml` that says it is running, opens the record's files, and builds the core.
+    pub fn begin(
+        &self,
+        dir: &Path,
+        streams: Streams,
+        devices: Devices,
+    ) -> Result<Session, SetupError> {
+        let policy = dir.join("policy.csv");
+        let gamma = self.profile.thresholds.values;
+        qtable::write(&policy, &self.table, &gamma).map_err(RecordError::at(&policy))?;
+        let info = SessionInfo {
+            format: FORMAT,
+            program: program(),
+            infant: self.profile.infant.clone(),
+            seed: self.seed,
+            speed: devices.speed,
+            started_unix_us: unix_us(),
+            ended: "running".into(),
+            imu: devices.imu,
+            robot: devices.robot,
+            simulated: devices.simulated,
+            sensors: streams.sensors.clone(),
+            target_sensor: streams.target,
+            rate_hz: streams.rate_hz,
+            policy: self.policy_source.clone(),
+            totals: Totals::default(),
+            config: self.config.clone(),
+            profile: self.profile.clone(),
+        };
+        info.write(dir)?;
+        let record = SessionRecord::create(dir, gamma)?;
+        let core = SessionCore::new(
+            &self.config,
+            &streams,
+            self.profile.gamma(),
+            self.agent(),
+            record,
+        );
+        Ok(Session {
+            dir: dir.to_owned(),
+            info,
+            core,
+        })
+    }
+}
+
+/// How a session (live or replayed) went, for the summary table.
+#[derive(Debug, Clone)]
+pub struct SessionSummary {
+    /// The record's directory.
+    pub dir: PathBuf,
+    /// How it ended.
+    pub ended: String,
+    /// Counts.
+    pub totals: Totals,
+    /// Sensor time covered, s.
+    pub sensor_s: f64,
+    /// Wall time taken, s.
+    pub wall_s: f64,
+    /// The segments' rows, as written.
+    pub segments: Vec<super::rows::SegmentRow>,
+}
+
+/// A session begun: its core and its `session.toml` as it will be closed.
+#[derive(Debug)]
+pub struct Session {
+    /// The record's directory.
+    pub dir: PathBuf,
+    /// `session.toml`.
+    pub info: SessionInfo,
+    /// The core.
+    pub core: SessionCore,
+}
+
+impl Session {
+    /// Closes the session: the core finished (the open segment closed, every file synced) and
+    /// `session.toml` written with how it `ended` and its `totals`; `wall_s` is the wall time
+    /// it took. A record that could not be written says so in `ended`.
+    pub fn close(
+        mut self,
+        ended: String,
+        totals: Totals,
+        wall_s: f64,
+    ) -> Result<SessionSummary, SetupError> {
+        let finished = self.core.finish();
+        self.info.ended = match &finished {
+            Ok(()) => ended,
+            Err(e) => format!("{ended}; record write failed: {e}"),
+        };
+        self.info.totals = totals;
+        self.info.write(&self.dir)?;
+        finished?;
+        Ok(SessionSummary {
+            sensor_s: self.core.status().elapsed_s,
+            segments: self.core.segments().to_vec(),
+            dir: self.dir,
+            ended: self.info.ended,
+            totals: self.info.totals,
+            wall_s,
+        })
+    }
+}
