@@ -209,3 +209,32 @@ fn an_access_point_that_is_not_there_fails_the_session_naming_it_and_leaves_no_r
     assert!(stderr.contains("/dev/no-such-access-point"), "{stderr}");
     assert!(!record.exists(), "an empty record was left");
 }
+
+#[test]
+fn a_kick_the_robots_limits_forbid_fails_the_run_before_its_baseline_and_leaves_no_record() {
+    let dir = tmp("run-fast-kick");
+    let config = dir.join("study.toml");
+    // 1.2 rad within 0.02 s: from the knee's far limit, 65 rad/s (NAO V5: 6.4).
+    std::fs::write(
+        &config,
+        "[[robot.kick.joints]]\njoint = \"RKneePitch\"\nangles = [1.2, 0.0]\ntimes = [0.02, 1.2]\n",
+    )
+    .unwrap();
+    let record = dir.join("session");
+    let out = contingency()
+        .arg("run")
+        .args(SHORT)
+        .arg("--config")
+        .arg(&config)
+        .arg("--out")
+        .arg(&record)
+        .output()
+        .unwrap();
+    let (stdout, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(2), "{stdout}\n{stderr}");
+    assert!(
+        stderr.contains("RKneePitch step 1: speed") && stderr.contains("limit 6.4"),
+        "{stderr}"
+    );
+    assert!(!record.exists(), "a record was left behind");
+}

@@ -130,3 +130,57 @@ impl Drop for LiveDevices {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn profile() -> Profile {
+        Profile::parse(crate::session::setup::DEFAULT_PROFILE, "U05").unwrap()
+    }
+
+    #[test]
+    fn named_devices_need_no_simulator() {
+        let d = LiveDevices::open(
+            Some("serial:/dev/a"),
+            Some("tcp://h:9559"),
+            None,
+            &profile(),
+            1,
+        )
+        .unwrap();
+        assert_eq!(
+            (d.imu.as_str(), d.robot.as_str(), d.speed),
+            ("serial:/dev/a", "tcp://h:9559", 1.0)
+        );
+        assert!(!d.described().simulated);
+    }
+
+    /// `cargo test --no-default-features --lib` (in `.ci/run`): the lab build asks for both
+    /// devices.
+    #[cfg(not(feature = "sim"))]
+    #[test]
+    fn without_the_simulator_a_device_not_named_is_asked_for() {
+        for (imu, robot) in [
+            (None, None),
+            (Some("serial:/dev/a"), None),
+            (None, Some("tcp://h:1")),
+        ] {
+            let err = LiveDevices::open(imu, robot, None, &profile(), 1).unwrap_err();
+            assert!(
+                err.to_string()
+                    .contains("name the devices with --imu and --robot"),
+                "{err}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_speed_outside_its_range_is_refused() {
+        for speed in [0.0, -1.0, 1001.0, f64::NAN, f64::INFINITY] {
+            let err =
+                LiveDevices::open(Some("a"), Some("b"), Some(speed), &profile(), 1).unwrap_err();
+            assert!(matches!(err, RunError::Speed(_)), "{err}");
+        }
+    }
+}
