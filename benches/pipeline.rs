@@ -5,9 +5,9 @@
 
 use contingency::pipeline::synth::kicking_session;
 use contingency::pipeline::{
-    Movement, Outcome, Pipeline, PipelineConfig, PipelineSink, RewardCommand, SegmentRecord,
-    sample_ring,
+    Movement, Outcome, Pipeline, PipelineConfig, PipelineSink, RewardCommand, sample_ring,
 };
+use contingency_model::segment::SegmentRecord;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
 

@@ -6,8 +6,9 @@
 
 use contingency::pipeline::{
     ImuSample, Movement, Outcome, Pipeline, PipelineConfig, PipelineSink, RewardCommand,
-    SegmentRecord, sample_ring,
+    sample_ring,
 };
+use contingency_model::segment::SegmentRecord;
 use std::time::{Duration, Instant};
 
 const KICKS: usize = 20_000;

@@ -20,7 +20,6 @@ use std::time::{Duration, Instant};
 
 const SENSORS: [u16; 4] = [1201, 1202, 1203, 1204];
 const TICK_US: u64 = 7_812;
-const GRAVITY: f32 = 9.806_65;
 
 fn pty() -> (TTYPort, String) {
     let (master, slave) = TTYPort::pair().expect("a pty pair");
@@ -35,7 +34,7 @@ fn frame(sensor_id: u16, counter: u32, lift: f32) -> Vec<u8> {
         status: SampleStatus::empty(),
         counter,
         timestamp_us: 1_767_225_600_000_000 + u64::from(counter) * TICK_US,
-        accel: [0.0, 0.0, GRAVITY + lift],
+        accel: [0.0, 0.0, contingency_model::STANDARD_GRAVITY + lift],
         gyro: [0.2, 0.0, 0.0],
         mag: [21.0, -4.5, 40.0],
         temperature_cdeg: 3300,

@@ -4,9 +4,10 @@
 //! Text is drawn with a TrueType font read at run time (`CONTINGENCY_FONT`, or DejaVu Sans
 //! where Debian's `fonts-dejavu-core` puts it), so no system font library is needed.
 
-use crate::adaptation::agent::{Action, LEVEL_NAMES, LEVELS, QTable, STATES, State};
+use crate::adaptation::agent::{Action, QTable, STATES, State};
 use contingency_model::groups::Peaks;
 use contingency_model::kmeans::Clustering;
+use contingency_model::{LEVEL_NAMES, LEVELS};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontStyle;

@@ -3,8 +3,9 @@
 use contingency::pipeline::synth::{Kick, SyntheticLeg};
 use contingency::pipeline::{
     ImuSample, Movement, Outcome, Pipeline, PipelineConfig, PipelineSink, RewardCommand,
-    SegmentRecord, ThresholdPolicy, sample_ring,
+    ThresholdPolicy, sample_ring,
 };
+use contingency_model::segment::SegmentRecord;
 use proptest::prelude::*;
 
 const LEG: u16 = 7;

@@ -7,9 +7,10 @@
 
 use contingency::pipeline::synth::kicking_session;
 use contingency::pipeline::{
-    Movement, Outcome, Pipeline, PipelineConfig, PipelineSink, RewardCommand, SegmentRecord,
-    SignalConfig, sample_ring,
+    Movement, Outcome, Pipeline, PipelineConfig, PipelineSink, RewardCommand, SignalConfig,
+    sample_ring,
 };
+use contingency_model::segment::SegmentRecord;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 

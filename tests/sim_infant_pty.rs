@@ -2,10 +2,8 @@
 //! fake access point on a pty, the movement detector finds the infant's logged kicks in it,
 //! and the reward kicks the robot driver sends over the fake NAO's pty reach the infant.
 
-use contingency::pipeline::detector::Step;
-use contingency::pipeline::signal::gyro_magnitude;
 use contingency::pipeline::{
-    DetectorConfig, Movement, MovementDetector, SignalConfig, SignalFilter,
+    DetectorConfig, Movement, MovementDetector, SignalConfig, SignalFilter, Step, gyro_magnitude,
 };
 use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig};
 use contingency_drivers::nao::{KickTrajectory, Timeouts};

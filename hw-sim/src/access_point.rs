@@ -1,6 +1,7 @@
 //! The byte stream of a simulated IMU access point (docs/imu-protocol.md).
 
 use crate::infant::KickingInfant;
+use contingency_model::STANDARD_GRAVITY;
 use contingency_protocol::imu::{
     ApState, DeviceListRepr, IdentityRepr, Kind, List, MAX_FRAME_LEN, OutputRate, ReplyCode,
     ReplyRepr, Repr, SampleRepr, SampleStatus, SensorFlags, SensorInfo, StatusRepr,
@@ -8,9 +9,6 @@ use contingency_protocol::imu::{
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal, UnitSphere};
-
-/// Standard gravity, m/s².
-pub const GRAVITY: f32 = 9.806_65;
 
 /// A sensor strapped to a limb: gravity in a fixed orientation plus white sensor noise, and
 /// the simulated infant's kicks when it is the kicking leg.
@@ -162,7 +160,7 @@ impl AccessPoint {
                 Some(infant) if infant.leg() == id => infant.at(powered_us, self.t0_us),
                 _ => (0.0, 0.0),
             };
-            let mut accel = down.map(|d| d * (GRAVITY + lift));
+            let mut accel = down.map(|d| d * (STANDARD_GRAVITY + lift));
             let mut gyro = hinge.map(|h| h * turn);
             for a in &mut accel {
                 *a += self.accel_noise.sample(&mut self.rng);

@@ -439,12 +439,6 @@ impl Robot {
     }
 
     fn motion_answer(&mut self, name: &str, a: &[Value]) -> Result<Answer, String> {
-        // A motion longer than an hour is refused rather than slept through (or, beyond
-        // what a Duration holds, panicked on).
-        let done = |v: Value, d: f64| match Duration::try_from_secs_f64(d.max(0.0)) {
-            Ok(t) if t <= Duration::from_secs(3600) => Ok(Answer::Reply(v.to_bytes(), t)),
-            _ => Err(format!("motion of {d} s is longer than an hour")),
-        };
         match name {
             "wakeUp" => {
                 self.awake = true;
@@ -460,157 +454,174 @@ impl Robot {
                 done(Value::Void, 1.0 / self.speed)
             }
             "robotIsWakeUp" => done(Value::Bool(self.awake), 0.0),
-            "setStiffnesses" | "stiffnessInterpolation" => {
-                let names = self.joint_names(&a[0])?;
-                let values = series(&a[1], names.len()).ok_or("stiffnesses are not numbers")?;
-                for (joint, v) in names.iter().zip(values.iter().cycle()) {
-                    let s = *v.last().ok_or("empty stiffness")?;
-                    if !(0.0..=1.0).contains(&s) {
-                        return Err(format!("stiffness {s} outside [0, 1]"));
-                    }
-                    if let Some(j) = self.joints.get_mut(joint) {
-                        j.stiffness = s;
-                    }
-                }
-                let duration = if name == "stiffnessInterpolation" {
-                    series(&a[2], names.len())
-                        .and_then(|t| t.iter().filter_map(|r| r.last().copied()).reduce(f32::max))
-                        .unwrap_or(0.0)
-                } else {
-                    0.0
-                };
-                done(Value::Void, f64::from(duration) / self.speed)
-            }
-            "angleInterpolation" => {
-                let names = self.joint_names(&a[0])?;
-                let angles = series(&a[1], names.len()).ok_or("angles are not numbers")?;
-                let times = series(&a[2], names.len()).ok_or("times are not numbers")?;
-                if angles.len() != names.len() || times.len() != names.len() {
-                    return Err(format!(
-                        "{} names, {} angle lists, {} time lists",
-                        names.len(),
-                        angles.len(),
-                        times.len()
-                    ));
-                }
-                let absolute = matches!(a.get(3), Some(Value::Bool(true)));
-                let mut end = 0.0f32;
-                let mut targets = Vec::new();
-                for ((joint, path), when) in names.iter().zip(&angles).zip(&times) {
-                    if path.len() != when.len()
-                        || path.is_empty()
-                        || !when.windows(2).all(|w| w[0] < w[1])
-                        || when[0] <= 0.0
-                    {
-                        return Err(format!(
-                            "{joint}: angles and times must pair up, times increasing from above 0"
-                        ));
-                    }
-                    let j = self.joints[joint];
-                    let mut from = j.angle;
-                    let mut t0 = 0.0;
-                    for (&target, &t) in path.iter().zip(when) {
-                        let target = if absolute { target } else { from + target };
-                        if !(j.min..=j.max).contains(&target) {
-                            return Err(format!(
-                                "{joint} angle {target} outside [{}, {}]",
-                                j.min, j.max
-                            ));
-                        }
-                        let speed = (target - from).abs() / (t - t0);
-                        if speed > j.speed * 1.0001 {
-                            return Err(format!(
-                                "{joint} speed {speed} rad/s above its limit {}",
-                                j.speed
-                            ));
-                        }
-                        from = target;
-                        t0 = t;
-                    }
-                    end = end.max(t0);
-                    targets.push((joint.clone(), from));
-                }
-                if !self.awake {
-                    return Err("the robot is not awake (call wakeUp first)".into());
-                }
-                let reply = done(Value::Void, f64::from(end) / self.speed)?;
-                for (joint, angle) in targets {
-                    if let Some(j) = self.joints.get_mut(&joint) {
-                        j.angle = angle;
-                    }
-                }
-                Ok(reply)
-            }
-            "angleInterpolationWithSpeed" | "setAngles" => {
-                let names = self.joint_names(&a[0])?;
-                let angles = series(&a[1], names.len()).ok_or("angles are not numbers")?;
-                let fraction = a[2].as_f64().ok_or("speed fraction is not a number")? as f32;
-                if !(fraction > 0.0 && fraction <= 1.0) {
-                    return Err(format!("speed fraction {fraction} outside (0, 1]"));
-                }
-                let mut duration = 0.0f32;
-                for (joint, path) in names.iter().zip(&angles) {
-                    let target = *path.last().ok_or("empty angle list")?;
-                    let j = self.joints[joint];
-                    if !(j.min..=j.max).contains(&target) {
-                        return Err(format!(
-                            "{joint} angle {target} outside [{}, {}]",
-                            j.min, j.max
-                        ));
-                    }
-                    duration = duration.max((target - j.angle).abs() / (j.speed * fraction));
-                }
-                let blocking = name == "angleInterpolationWithSpeed";
-                let reply = done(
-                    Value::Void,
-                    if blocking {
-                        f64::from(duration) / self.speed
-                    } else {
-                        0.0
-                    },
-                )?;
-                for (joint, path) in names.iter().zip(&angles) {
-                    if let (Some(j), Some(&t)) = (self.joints.get_mut(joint), path.last()) {
-                        j.angle = t;
-                    }
-                }
-                Ok(reply)
-            }
-            "getAngles" => {
-                let names = self.joint_names(&a[0])?;
-                let angles = names
-                    .iter()
-                    .map(|n| Value::Float(self.joints[n].angle))
-                    .collect();
-                done(Value::List(Type::Float, angles), 0.0)
-            }
-            "getLimits" => {
-                let joint = a[0].as_str().ok_or("name is not a string")?;
-                let names = self
-                    .resolve(joint)
-                    .ok_or_else(|| format!("unknown joint or chain {joint:?}"))?;
-                let rows = names
-                    .iter()
-                    .map(|n| {
-                        let j = self.joints[n];
-                        Value::List(
-                            Type::Float,
-                            vec![
-                                Value::Float(j.min),
-                                Value::Float(j.max),
-                                Value::Float(j.speed),
-                                Value::Float(1.0),
-                            ],
-                        )
-                    })
-                    .collect();
-                done(
-                    Value::dynamic(Value::List(Type::List(Box::new(Type::Float)), rows)),
-                    0.0,
-                )
-            }
+            "setStiffnesses" | "stiffnessInterpolation" => self.stiffnesses(name, a),
+            "angleInterpolation" => self.angle_interpolation(a),
+            "angleInterpolationWithSpeed" | "setAngles" => self.set_angles(name, a),
+            "getAngles" => self.angles(a),
+            "getLimits" => self.limits(a),
             _ => Err("not simulated".into()),
         }
+    }
+
+    /// `setStiffnesses(names, stiffnesses)`, `stiffnessInterpolation(names, stiffnesses,
+    /// times)`.
+    fn stiffnesses(&mut self, name: &str, a: &[Value]) -> Result<Answer, String> {
+        let names = self.joint_names(&a[0])?;
+        let values = series(&a[1], names.len()).ok_or("stiffnesses are not numbers")?;
+        for (joint, v) in names.iter().zip(values.iter().cycle()) {
+            let s = *v.last().ok_or("empty stiffness")?;
+            if !(0.0..=1.0).contains(&s) {
+                return Err(format!("stiffness {s} outside [0, 1]"));
+            }
+            if let Some(j) = self.joints.get_mut(joint) {
+                j.stiffness = s;
+            }
+        }
+        let duration = if name == "stiffnessInterpolation" {
+            series(&a[2], names.len())
+                .and_then(|t| t.iter().filter_map(|r| r.last().copied()).reduce(f32::max))
+                .unwrap_or(0.0)
+        } else {
+            0.0
+        };
+        done(Value::Void, f64::from(duration) / self.speed)
+    }
+
+    /// `angleInterpolation(names, angles, times, absolute)`: every step within the joint's
+    /// range and speed from where it is, the robot awake.
+    fn angle_interpolation(&mut self, a: &[Value]) -> Result<Answer, String> {
+        let names = self.joint_names(&a[0])?;
+        let angles = series(&a[1], names.len()).ok_or("angles are not numbers")?;
+        let times = series(&a[2], names.len()).ok_or("times are not numbers")?;
+        if angles.len() != names.len() || times.len() != names.len() {
+            return Err(format!(
+                "{} names, {} angle lists, {} time lists",
+                names.len(),
+                angles.len(),
+                times.len()
+            ));
+        }
+        let absolute = matches!(a.get(3), Some(Value::Bool(true)));
+        let mut end = 0.0f32;
+        let mut targets = Vec::new();
+        for ((joint, path), when) in names.iter().zip(&angles).zip(&times) {
+            if path.len() != when.len()
+                || path.is_empty()
+                || !when.windows(2).all(|w| w[0] < w[1])
+                || when[0] <= 0.0
+            {
+                return Err(format!(
+                    "{joint}: angles and times must pair up, times increasing from above 0"
+                ));
+            }
+            let j = self.joints[joint];
+            let mut from = j.angle;
+            let mut t0 = 0.0;
+            for (&target, &t) in path.iter().zip(when) {
+                let target = if absolute { target } else { from + target };
+                if !(j.min..=j.max).contains(&target) {
+                    return Err(format!(
+                        "{joint} angle {target} outside [{}, {}]",
+                        j.min, j.max
+                    ));
+                }
+                let speed = (target - from).abs() / (t - t0);
+                if speed > j.speed * 1.0001 {
+                    return Err(format!(
+                        "{joint} speed {speed} rad/s above its limit {}",
+                        j.speed
+                    ));
+                }
+                from = target;
+                t0 = t;
+            }
+            end = end.max(t0);
+            targets.push((joint.clone(), from));
+        }
+        if !self.awake {
+            return Err("the robot is not awake (call wakeUp first)".into());
+        }
+        let reply = done(Value::Void, f64::from(end) / self.speed)?;
+        for (joint, angle) in targets {
+            if let Some(j) = self.joints.get_mut(&joint) {
+                j.angle = angle;
+            }
+        }
+        Ok(reply)
+    }
+
+    /// `angleInterpolationWithSpeed` (blocks for the motion) and `setAngles` (does not).
+    fn set_angles(&mut self, name: &str, a: &[Value]) -> Result<Answer, String> {
+        let names = self.joint_names(&a[0])?;
+        let angles = series(&a[1], names.len()).ok_or("angles are not numbers")?;
+        let fraction = a[2].as_f64().ok_or("speed fraction is not a number")? as f32;
+        if !(fraction > 0.0 && fraction <= 1.0) {
+            return Err(format!("speed fraction {fraction} outside (0, 1]"));
+        }
+        let mut duration = 0.0f32;
+        for (joint, path) in names.iter().zip(&angles) {
+            let target = *path.last().ok_or("empty angle list")?;
+            let j = self.joints[joint];
+            if !(j.min..=j.max).contains(&target) {
+                return Err(format!(
+                    "{joint} angle {target} outside [{}, {}]",
+                    j.min, j.max
+                ));
+            }
+            duration = duration.max((target - j.angle).abs() / (j.speed * fraction));
+        }
+        let blocking = name == "angleInterpolationWithSpeed";
+        let reply = done(
+            Value::Void,
+            if blocking {
+                f64::from(duration) / self.speed
+            } else {
+                0.0
+            },
+        )?;
+        for (joint, path) in names.iter().zip(&angles) {
+            if let (Some(j), Some(&t)) = (self.joints.get_mut(joint), path.last()) {
+                j.angle = t;
+            }
+        }
+        Ok(reply)
+    }
+
+    /// `getAngles(names)`.
+    fn angles(&self, a: &[Value]) -> Result<Answer, String> {
+        let names = self.joint_names(&a[0])?;
+        let angles = names
+            .iter()
+            .map(|n| Value::Float(self.joints[n].angle))
+            .collect();
+        done(Value::List(Type::Float, angles), 0.0)
+    }
+
+    /// `getLimits(name)`: `[[min, max, speed, torque]]` per joint of a joint or chain.
+    fn limits(&self, a: &[Value]) -> Result<Answer, String> {
+        let joint = a[0].as_str().ok_or("name is not a string")?;
+        let names = self
+            .resolve(joint)
+            .ok_or_else(|| format!("unknown joint or chain {joint:?}"))?;
+        let rows = names
+            .iter()
+            .map(|n| {
+                let j = self.joints[n];
+                Value::List(
+                    Type::Float,
+                    vec![
+                        Value::Float(j.min),
+                        Value::Float(j.max),
+                        Value::Float(j.speed),
+                        Value::Float(1.0),
+                    ],
+                )
+            })
+            .collect();
+        done(
+            Value::dynamic(Value::List(Type::List(Box::new(Type::Float)), rows)),
+            0.0,
+        )
     }
 
     fn joint_names(&self, v: &Value) -> Result<Vec<String>, String> {
@@ -704,6 +715,16 @@ pub fn serve_stream(
                 send(&writer, reply, &body);
             });
     });
+}
+
+/// The reply to a motion call, sent once the motion's `seconds` (of simulated time, already
+/// divided by the speed) have passed. A motion longer than an hour is refused rather than
+/// slept through (or, beyond what a Duration holds, panicked on).
+fn done(v: Value, seconds: f64) -> Result<Answer, String> {
+    match Duration::try_from_secs_f64(seconds.max(0.0)) {
+        Ok(t) if t <= Duration::from_secs(3600) => Ok(Answer::Reply(v.to_bytes(), t)),
+        _ => Err(format!("motion of {seconds} s is longer than an hour")),
+    }
 }
 
 #[cfg(test)]

@@ -21,6 +21,10 @@ pub mod kmeans;
 pub mod profile;
 pub mod segment;
 
+/// Standard gravity, m/s²: what a still accelerometer reads, and what the movement signal
+/// subtracts.
+pub const STANDARD_GRAVITY: f32 = 9.806_65;
+
 /// Difficulty levels: low, mid-low, mid, mid-high, high.
 pub const LEVELS: usize = 5;
 /// The levels' names, low to high.

@@ -8,7 +8,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-pub use contingency_model::{LEVEL_NAMES, LEVELS};
+use contingency_model::LEVELS;
 /// States: engaged and disengaged at each level.
 pub const STATES: usize = 2 * LEVELS;
 

@@ -7,8 +7,10 @@
 //! that chose the closed segment is updated with its Eq. 3 reward and s. This runs once per
 //! segment, without allocating.
 
-use super::agent::{Action, Agent, LEVELS, QTable, State};
-use crate::pipeline::{SegmentRecord, ThresholdPolicy};
+use super::agent::{Action, Agent, QTable, State};
+use crate::pipeline::ThresholdPolicy;
+use contingency_model::LEVELS;
+use contingency_model::segment::SegmentRecord;
 
 /// The adaptive threshold of a live session.
 #[derive(Debug, Clone)]
@@ -79,7 +81,7 @@ impl ThresholdPolicy for AdaptivePolicy {
 mod tests {
     use super::*;
     use crate::adaptation::agent::QLearningConfig;
-    use crate::pipeline::SegmentTally;
+    use contingency_model::segment::SegmentTally;
 
     const GAMMA: [f32; LEVELS] = [3.4, 5.0, 7.9, 12.2, 20.9];
 

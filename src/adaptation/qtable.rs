@@ -10,7 +10,8 @@
 //! level's θ, for a reader (Γ itself comes from the profile); a move that is impossible at a
 //! level (up from high, down from low) has Q 0.
 
-use super::agent::{Action, LEVELS, QTable, STATES, State};
+use super::agent::{Action, QTable, STATES, State};
+use contingency_model::LEVELS;
 use serde::{Deserialize, Serialize};
 use std::io;
 use std::path::{Path, PathBuf};

@@ -3,8 +3,9 @@
 //! session that trains its starting table share them (the command line's defaults are read
 //! from [`TrainSettings::CALIBRATED`]).
 
-use super::agent::{Agent, LEVELS, QLearningConfig, State};
+use super::agent::{Agent, QLearningConfig, State};
 use super::train::{Eq3, HarderKicks, RewardFn, TrainConfig, train};
+use contingency_model::LEVELS;
 use contingency_model::engagement::{EngagementModel, ModelEngagement};
 use contingency_model::groups::PeakSampler;
 use contingency_model::infant::SimulatedInfant;

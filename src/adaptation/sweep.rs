@@ -10,8 +10,9 @@
 //! - the best-action Q values of the engaged low-to-mid states S0–S2 lie near the paper's
 //!   (within [`Q_TOLERANCE`] of its range).
 
-use super::agent::{Agent, LEVELS, State};
+use super::agent::{Agent, State};
 use super::train::greedy_path;
+use contingency_model::LEVELS;
 
 /// The best-action Q values the paper reports for the engaged low-to-mid states.
 pub const PAPER_Q: [(&str, (f64, f64)); 2] = [("U05", (86.0, 89.0)), ("U07", (335.0, 350.0))];

@@ -4,9 +4,10 @@
 //! picks an action, which sets the level of the next segment; the infant lives that segment
 //! at its θ; the segment's reward and engagement give r and s_{n+1}; the agent learns.
 
-use super::agent::{Action, Agent, LEVELS, State};
-use crate::pipeline::SegmentRecord;
+use super::agent::{Action, Agent, State};
+use contingency_model::LEVELS;
 use contingency_model::infant::{Engagement, SimulatedInfant};
+use contingency_model::segment::SegmentRecord;
 use rand_distr::Distribution;
 
 /// What the agent is paid for a segment.

@@ -6,8 +6,9 @@
 
 use crate::pipeline::{
     DetectorConfig, ImuSample, Movement, Outcome, Pipeline, PipelineConfig, PipelineSink,
-    RewardCommand, SegmentRecord, SignalConfig,
+    RewardCommand, SignalConfig,
 };
+use contingency_model::segment::SegmentRecord;
 use serde::Serialize;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};

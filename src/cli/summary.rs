@@ -1,8 +1,8 @@
 //! The summary table at the end of a run or replay, with the per-segment rows the session
 //! wrote.
 
-use crate::adaptation::agent::LEVEL_NAMES;
 use crate::session::setup::SessionSummary;
+use contingency_model::LEVEL_NAMES;
 use std::io::{self, Write};
 
 /// Writes the summary of `s`.

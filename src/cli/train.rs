@@ -1,11 +1,12 @@
 //! `contingency train`: an infant's policy, learned in simulation from its profile.
 
-use crate::adaptation::agent::{Action, Agent, LEVEL_NAMES, LEVELS, State};
+use crate::adaptation::agent::{Action, Agent, State};
 use crate::adaptation::qtable::{self, TableReport};
 use crate::adaptation::settings::{RewardModel, TrainSettings};
 use crate::adaptation::train::greedy_path;
 use contingency_model::engagement::EngagementModel;
 use contingency_model::profile::{Profile, ProfileError};
+use contingency_model::{LEVEL_NAMES, LEVELS};
 use std::io::{self, Write};
 use std::path::PathBuf;
 

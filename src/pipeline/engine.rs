@@ -4,8 +4,8 @@
 use super::detector::{DetectorConfig, Movement, MovementDetector, Step};
 use super::gate::{ContingencyGate, GateConfig, Outcome, RewardCommand};
 use super::sample::ImuSample;
-use super::segment::{SegmentRecord, SegmentTally};
 use super::signal::{SignalConfig, SignalFilter, gyro_magnitude};
+use contingency_model::segment::{SegmentRecord, SegmentTally};
 use contingency_protocol::imu::CounterStep;
 
 /// Pipeline settings.
@@ -96,7 +96,6 @@ pub struct Pipeline {
     target: usize,
     gate: ContingencyGate,
     contingency: Option<Contingency>,
-    unknown_samples: u64,
 }
 
 impl Pipeline {
@@ -125,23 +124,12 @@ impl Pipeline {
             sensors,
             target,
             contingency: None,
-            unknown_samples: 0,
         }
-    }
-
-    /// The threshold in force, m/s².
-    pub fn threshold(&self) -> f32 {
-        self.gate.threshold()
     }
 
     /// The segment being counted, if the contingency phase runs.
     pub fn segment(&self) -> Option<u32> {
         self.contingency.map(|c| c.index)
-    }
-
-    /// Samples of sensors the pipeline was not made for (ignored).
-    pub fn unknown_samples(&self) -> u64 {
-        self.unknown_samples
     }
 
     /// Starts the contingency phase at sensor time `t_us` with `segments` segments, the first
@@ -184,8 +172,8 @@ impl Pipeline {
         policy: &mut impl ThresholdPolicy,
         sink: &mut impl PipelineSink,
     ) {
+        // A sensor the pipeline was not made for is ignored.
         let Some(i) = self.sensors.iter().position(|s| s.id == sample.sensor_id) else {
-            self.unknown_samples += 1;
             return;
         };
         let is_target = i == self.target;

@@ -87,11 +87,6 @@ impl ContingencyGate {
         }
     }
 
-    /// The threshold in force, m/s².
-    pub fn threshold(&self) -> f32 {
-        self.threshold
-    }
-
     /// Sets θ for the samples that follow.
     pub fn set_threshold(&mut self, threshold: f32) {
         self.threshold = threshold;
@@ -100,11 +95,6 @@ impl ContingencyGate {
     /// Opens or closes the gate: it fires only while the contingency phase is on.
     pub fn set_active(&mut self, active: bool) {
         self.active = active;
-    }
-
-    /// Whether the contingency phase is on.
-    pub fn is_active(&self) -> bool {
-        self.active
     }
 
     /// The robot reports its kick ended at sensor time `t_us`.

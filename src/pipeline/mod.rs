@@ -10,20 +10,17 @@
 //! locks, so the same sample stream always gives the same movements, outcomes and segments,
 //! however it was chunked and however fast it came.
 
-pub mod detector;
-pub mod engine;
-pub mod gate;
-pub mod ring;
-pub mod sample;
-pub mod signal;
+mod detector;
+mod engine;
+mod gate;
+mod ring;
+mod sample;
+mod signal;
 pub mod synth;
 
-pub use contingency_model::segment;
-
-pub use detector::{DetectorConfig, Movement, MovementDetector};
+pub use detector::{DetectorConfig, Movement, MovementDetector, Step};
 pub use engine::{Pipeline, PipelineConfig, PipelineSink, ThresholdPolicy};
 pub use gate::{ContingencyGate, GateConfig, Outcome, RewardCommand};
 pub use ring::{SampleConsumer, SampleProducer, sample_ring};
 pub use sample::ImuSample;
-pub use segment::{SegmentRecord, SegmentTally};
-pub use signal::{SignalConfig, SignalFilter};
+pub use signal::{SignalConfig, SignalFilter, gyro_magnitude};

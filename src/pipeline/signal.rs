@@ -1,9 +1,7 @@
 //! The movement signal: acceleration magnitude minus gravity, optionally low-pass filtered.
 
+use contingency_model::STANDARD_GRAVITY;
 use nalgebra::Vector3;
-
-/// Standard gravity, m/s².
-pub const STANDARD_GRAVITY: f32 = 9.806_65;
 
 /// How samples become the movement signal.
 #[derive(Debug, Clone, Copy, PartialEq)]

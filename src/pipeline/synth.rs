@@ -64,7 +64,7 @@ impl SyntheticLeg {
             sensor_id,
             rate_hz: rate_hz.max(1),
             t0_us: 0,
-            gravity: dir * super::signal::STANDARD_GRAVITY,
+            gravity: dir * contingency_model::STANDARD_GRAVITY,
             noise: Normal::new(0.0, noise_sd).ok().filter(|_| noise_sd > 0.0),
             rng: ChaCha8Rng::seed_from_u64(seed),
             kicks: Vec::new(),
@@ -113,7 +113,7 @@ impl SyntheticLeg {
                 (s, slope)
             });
         let dir = self.gravity.normalize();
-        let mut accel = dir * (super::signal::STANDARD_GRAVITY + bump);
+        let mut accel = dir * (contingency_model::STANDARD_GRAVITY + bump);
         if let Some(noise) = &self.noise {
             for x in accel.iter_mut() {
                 *x += noise.sample(&mut self.rng);

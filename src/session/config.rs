@@ -253,7 +253,7 @@ impl SessionConfig {
                 "is more than 100",
             );
         }
-        if self.adaptation.start_level >= crate::adaptation::agent::LEVELS {
+        if self.adaptation.start_level >= contingency_model::LEVELS {
             return bad(
                 "adaptation.start_level",
                 &self.adaptation.start_level,

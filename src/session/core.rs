@@ -17,12 +17,13 @@ use super::kicks::{KickEnd, KickKind, Kicks, RobotPort};
 use super::phases::{Next, Phase, PhaseClock};
 use super::record::{RecordError, SessionRecord};
 use super::rows::{MovementRow, SegmentRow};
-use crate::adaptation::agent::{Action, LEVELS};
+use crate::adaptation::agent::Action;
 use crate::adaptation::live::AdaptivePolicy;
 use crate::pipeline::{
-    ImuSample, Movement, Outcome, Pipeline, PipelineSink, RewardCommand, SegmentRecord,
-    ThresholdPolicy,
+    ImuSample, Movement, Outcome, Pipeline, PipelineSink, RewardCommand, ThresholdPolicy,
 };
+use contingency_model::LEVELS;
+use contingency_model::segment::SegmentRecord;
 
 /// The live status, for the terminal.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -15,9 +15,10 @@
 //! Every CSV file has its header from the start; rows are the [`rows`](super::rows) structs.
 
 use super::rows::{MovementRow, RewardRow, Row, SegmentRow};
-use crate::adaptation::agent::{LEVELS, QTable};
+use crate::adaptation::agent::QTable;
 use crate::adaptation::qtable;
 use crate::files::create_owner_only;
+use contingency_model::LEVELS;
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::marker::PhantomData;

@@ -166,11 +166,6 @@ impl Connection {
         &self.endpoint
     }
 
-    /// Why the connection ended, if it has.
-    pub fn closed(&self) -> Option<String> {
-        lock(&self.shared).closed.clone()
-    }
-
     /// Sends a Call to `target` with `payload` and waits up to `timeout` for its answer;
     /// returns the Reply's payload. `what` names the method in errors.
     pub fn call_raw(

@@ -1,8 +1,8 @@
 //! The live status line on standard output: redrawn in place on a terminal, a line every
 //! 10 s of wall time otherwise.
 
-use crate::adaptation::agent::LEVEL_NAMES;
 use crate::session::core::Status;
+use contingency_model::LEVEL_NAMES;
 use std::io::{self, IsTerminal, Write};
 use std::time::{Duration, Instant};
 
