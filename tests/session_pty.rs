@@ -121,12 +121,16 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
     let kicks = rows(&dir.join("rewards.csv"));
     let target: Vec<_> = movements.iter().filter(|m| m["sensor"] == "1201").collect();
 
-    // Phases from the events.
+    // Phases from the events; the robot, prepared before the baseline, said so.
     let mut phase_start = BTreeMap::new();
-    for line in std::fs::read_to_string(dir.join("events.jsonl"))
-        .unwrap()
+    let events = std::fs::read_to_string(dir.join("events.jsonl")).unwrap();
+    let names: Vec<String> = events
         .lines()
-    {
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["event"].to_string())
+        .collect();
+    assert_eq!(names[..2], ["\"imu_streaming\"", "\"phase\""], "{events}");
+    assert!(names.contains(&"\"robot_ready\"".to_owned()), "{events}");
+    for line in events.lines() {
         let v: serde_json::Value = serde_json::from_str(line).unwrap();
         if v["event"] == "phase" {
             phase_start.insert(

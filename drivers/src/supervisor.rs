@@ -76,14 +76,28 @@ impl RobotLink {
 
     /// Tries until the robot is prepared or `timeout` passes.
     pub fn wait_ready(&mut self, timeout: Duration) -> Result<&ReadyNao, NaoError> {
+        self.wait_ready_unless(timeout, || false)
+    }
+
+    /// Tries until the robot is prepared, `timeout` passes or `give_up()` says so (checked
+    /// at least every 20 ms). A kick the robot's limits forbid ends the wait at once: no
+    /// retry mends it.
+    pub fn wait_ready_unless(
+        &mut self,
+        timeout: Duration,
+        give_up: impl Fn() -> bool,
+    ) -> Result<&ReadyNao, NaoError> {
         let deadline = Instant::now() + timeout;
         loop {
             match self.ensure() {
                 Ok(_) => break,
                 Err(e @ (NaoError::OutOfLimits { .. } | NaoError::Trajectory(_))) => return Err(e),
-                Err(e) if Instant::now() >= deadline => return Err(e),
+                Err(e) if Instant::now() >= deadline || give_up() => return Err(e),
                 Err(_) => {
-                    let wake = self.next_attempt.min(deadline);
+                    let wake = self
+                        .next_attempt
+                        .min(deadline)
+                        .min(Instant::now() + Duration::from_millis(20));
                     std::thread::sleep(wake.saturating_duration_since(Instant::now()));
                 }
             }

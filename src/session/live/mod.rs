@@ -21,6 +21,7 @@ pub use devices::{DEFAULT_SIM_SPEED, LiveDevices};
 use super::config::SessionConfig;
 use super::core::SessionCore;
 use super::info::Totals;
+use super::kicks::RobotPort;
 use super::phases::Phase;
 use super::record::{RecordError, unix_us};
 use super::setup::{Session, SessionPlan, SessionSummary, SetupError, Streams};
@@ -162,15 +163,13 @@ fn run_on(
     stop: &AtomicBool,
 ) -> Result<SessionSummary, RunError> {
     let started = Instant::now();
-    let (events_tx, events) = mpsc::channel::<DeviceEvent>();
-    let mut robot = RobotSide::spawn(
-        &devices.robot,
-        plan.config.robot.kick.clone(),
-        events_tx.clone(),
-    )
-    .map_err(RunError::Thread)?;
-    let mut imu = ImuSide::open(&devices.imu, dir, events_tx)?;
-    let sensors = imu.wait_streaming(&events, stop)?;
+    // Two channels, so that waiting for the access point loses none of the robot's events.
+    let (imu_tx, imu_events) = mpsc::channel::<DeviceEvent>();
+    let (robot_tx, robot_events) = mpsc::channel::<DeviceEvent>();
+    let kick = plan.config.robot.kick.clone();
+    let mut robot = RobotSide::spawn(&devices.robot, kick, robot_tx).map_err(RunError::Thread)?;
+    let mut imu = ImuSide::open(&devices.imu, dir, imu_tx)?;
+    let sensors = imu.wait_streaming(&imu_events, stop)?;
     robot.preflight().map_err(|source| RunError::Robot {
         address: devices.robot.clone(),
         source: Box::new(source),
@@ -179,6 +178,7 @@ fn run_on(
     let mut session = plan.begin(dir, streams, devices.described())?;
     let detail = serde_json::json!({"address": devices.imu, "sensors": session.info.sensors});
     session.core.event("imu_streaming", detail);
+    let events = [imu_events, robot_events];
     let mut live = Live {
         imu: &mut imu,
         robot: &mut robot,
@@ -198,7 +198,7 @@ fn run_on(
 fn close(
     mut session: Session,
     imu: ImuSide,
-    events: &mpsc::Receiver<DeviceEvent>,
+    events: &[mpsc::Receiver<DeviceEvent>],
     ended: String,
     samples: u64,
     started: Instant,
@@ -207,7 +207,7 @@ fn close(
     let imu_totals = imu.driver.totals();
     drop(imu);
     let mut robot_state = RobotState::Connecting;
-    for event in events.try_iter() {
+    for event in events.iter().flat_map(mpsc::Receiver::try_iter) {
         note_event(&mut session.core, event, &mut robot_state);
     }
     let status = session.core.status();
@@ -227,7 +227,7 @@ fn close(
 struct Live<'a> {
     imu: &'a mut ImuSide,
     robot: &'a mut RobotSide,
-    events: &'a mpsc::Receiver<DeviceEvent>,
+    events: &'a [mpsc::Receiver<DeviceEvent>],
     robot_state: RobotState,
     samples: u64,
 }
@@ -242,7 +242,7 @@ impl Live<'_> {
                 core.on_sample(&sample, &mut self.robot.port);
                 self.samples += 1;
             }
-            for event in self.events.try_iter() {
+            for event in self.events.iter().flat_map(mpsc::Receiver::try_iter) {
                 note_event(core, event, &mut self.robot_state);
             }
             if let Some(e) = core.take_error() {
@@ -267,7 +267,6 @@ impl Live<'_> {
         let kick_s = f64::from(plan.config.robot.kick.duration_s());
         let deadline =
             Instant::now() + Duration::from_secs_f64(kick_s / speed) + Duration::from_secs(4);
-        use super::kicks::RobotPort;
         while core.kick_in_flight() && Instant::now() < deadline {
             while let Some(end) = self.robot.port.take_end(u64::MAX) {
                 core.take_late_end(end);

@@ -103,7 +103,8 @@ impl RobotSide {
             .name("robot".into())
             .spawn(move || {
                 let mut link = RobotLink::new(&address, kick, Timeouts::default());
-                let ready = link.wait_ready(ROBOT_START).map(drop);
+                let stopped = || thread_stop.load(Ordering::SeqCst);
+                let ready = link.wait_ready_unless(ROBOT_START, stopped).map(drop);
                 let _ = first_tx.send(ready.clone());
                 let rings = RobotRings {
                     armed: armed_tx,
