@@ -67,16 +67,36 @@ pub struct JointLimits {
     pub max_velocity: f32,
 }
 
+/// Why a robot could not be reached.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum ConnectError {
+    /// The address is not one.
+    #[error(transparent)]
+    Address(#[from] AddressError),
+    /// A `file:` address.
+    #[error("a robot cannot be a file")]
+    File,
+    /// The link could not be opened.
+    #[error("{0}")]
+    Open(#[source] std::sync::Arc<std::io::Error>),
+    /// A link without a writing half.
+    #[error("the link cannot be written")]
+    ReadOnly,
+    /// The link is down and the next attempt is not due yet.
+    #[error("not connected yet")]
+    NotYet,
+}
+
 /// Why the robot did not do what was asked.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum NaoError {
     /// Connecting failed.
     #[error("cannot connect to {endpoint}: {reason}")]
     Connect {
         /// The robot.
         endpoint: String,
-        /// What the system said.
-        reason: String,
+        /// Why.
+        reason: ConnectError,
     },
     /// Session setup failed.
     #[error(transparent)]
@@ -248,22 +268,20 @@ impl Nao {
     /// (the simulator's pty; 115200 baud unless given), authenticates with the configured
     /// credentials (if any) and resolves ALMotion.
     pub fn connect(address: &str, timeouts: Timeouts) -> Result<Nao, NaoError> {
-        let failed = |reason: String| NaoError::Connect {
+        let failed = |reason: ConnectError| NaoError::Connect {
             endpoint: address.to_owned(),
             reason,
         };
         let parsed: Address = address
             .parse()
-            .map_err(|e: AddressError| failed(e.to_string()))?;
+            .map_err(|e: AddressError| failed(e.into()))?;
         if matches!(parsed, Address::File(_)) {
-            return Err(failed("a robot cannot be a file".into()));
+            return Err(failed(ConnectError::File));
         }
         let link = parsed
             .open(timeouts.connect)
-            .map_err(|e| failed(e.to_string()))?;
-        let writer = link
-            .writer
-            .ok_or_else(|| failed("the link cannot be written".into()))?;
+            .map_err(|e| failed(ConnectError::Open(std::sync::Arc::new(e))))?;
+        let writer = link.writer.ok_or_else(|| failed(ConnectError::ReadOnly))?;
         Nao::over(
             Connection::over(address.to_owned(), link.reader, writer, link.close),
             timeouts,

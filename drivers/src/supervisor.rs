@@ -2,7 +2,9 @@
 //! with a clear error, and the link is set up again — connect, authenticate, resolve ALMotion,
 //! read the limits, check the kick — with back-off, without restarting the program.
 
-use crate::nao::{ArmedKick, KickTiming, KickTrajectory, Nao, NaoError, ReadyNao, Timeouts};
+use crate::nao::{
+    ArmedKick, ConnectError, KickTiming, KickTrajectory, Nao, NaoError, ReadyNao, Timeouts,
+};
 use crate::qi::connection::CallError;
 use std::time::{Duration, Instant};
 
@@ -70,7 +72,7 @@ impl RobotLink {
     fn not_yet(&self) -> NaoError {
         NaoError::Connect {
             endpoint: self.address.clone(),
-            reason: "not connected yet".into(),
+            reason: ConnectError::NotYet,
         }
     }
 

@@ -35,8 +35,28 @@ impl std::fmt::Display for Target {
     }
 }
 
+/// Why a connection ended.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum LinkEnded {
+    /// The peer closed it.
+    #[error("the peer closed the connection")]
+    PeerClosed,
+    /// This side closed it.
+    #[error("closed")]
+    Closed,
+    /// A read failed.
+    #[error("read failed: {0}")]
+    Read(#[source] Arc<std::io::Error>),
+    /// A write failed (and the connection was closed).
+    #[error("write failed: {0}")]
+    Write(#[source] Arc<std::io::Error>),
+    /// The reader thread could not be started.
+    #[error("could not start the reader thread")]
+    NoReader,
+}
+
 /// Why a call did not return a value.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum CallError {
     /// The peer answered with an Error message.
     #[error("{what} failed on the robot: {message}")]
@@ -68,7 +88,7 @@ pub enum CallError {
         /// The peer.
         endpoint: String,
         /// What ended it.
-        reason: String,
+        reason: LinkEnded,
     },
     /// The answer's payload is not what the method returns.
     #[error("{what}: reply does not decode as {signature}: {error}")]
@@ -87,14 +107,14 @@ enum Answer {
     Reply(Vec<u8>),
     Error(Vec<u8>),
     Canceled,
-    Gone(String),
+    Gone(LinkEnded),
 }
 
 /// State shared by callers and the reader thread.
 struct Shared {
     pending: HashMap<u32, SyncSender<Answer>>,
     /// Why the connection ended, once it has.
-    closed: Option<String>,
+    closed: Option<LinkEnded>,
 }
 
 fn lock(m: &Mutex<Shared>) -> MutexGuard<'_, Shared> {
@@ -148,7 +168,7 @@ impl Connection {
             .spawn(move || read_loop(reader, &thread_shared, &thread_stop))
             .ok();
         if reader.is_none() {
-            lock(&shared).closed = Some("could not start the reader thread".into());
+            lock(&shared).closed = Some(LinkEnded::NoReader);
         }
         Connection {
             endpoint,
@@ -239,7 +259,7 @@ impl Connection {
         })
     }
 
-    fn gone(&self, what: &str, reason: String) -> CallError {
+    fn gone(&self, what: &str, reason: LinkEnded) -> CallError {
         CallError::Disconnected {
             what: what.to_owned(),
             endpoint: self.endpoint.clone(),
@@ -300,7 +320,7 @@ impl ArmedCall {
             }
             Err(std::sync::TryLockError::WouldBlock) => Ok(0),
         };
-        self.written += written.map_err(|e| self.failed(&e))?;
+        self.written += written.map_err(|e| self.failed(e))?;
         Ok(if self.written == self.message.len() {
             SendProgress::Sent
         } else {
@@ -315,14 +335,14 @@ impl ArmedCall {
             w.write_all(&self.message[self.written..])
                 .and_then(|()| w.flush())
         };
-        written.map_err(|e| self.failed(&e))?;
+        written.map_err(|e| self.failed(e))?;
         self.written = self.message.len();
         Ok(())
     }
 
-    fn failed(&self, e: &std::io::Error) -> CallError {
+    fn failed(&self, e: std::io::Error) -> CallError {
         (self.close)();
-        self.gone(format!("write failed: {e}"))
+        self.gone(LinkEnded::Write(Arc::new(e)))
     }
 
     /// Waits up to `timeout` for the answer; returns the Reply's payload.
@@ -338,13 +358,13 @@ impl ArmedCall {
             Ok(Answer::Gone(reason)) => Err(self.gone(reason)),
             Err(RecvTimeoutError::Timeout) => Err(CallError::Timeout { what, timeout }),
             Err(RecvTimeoutError::Disconnected) => {
-                let reason = lock(&self.shared).closed.clone().unwrap_or_default();
-                Err(self.gone(reason))
+                let reason = lock(&self.shared).closed.clone();
+                Err(self.gone(reason.unwrap_or(LinkEnded::Closed)))
             }
         }
     }
 
-    fn gone(&self, reason: String) -> CallError {
+    fn gone(&self, reason: LinkEnded) -> CallError {
         CallError::Disconnected {
             what: self.what.clone(),
             endpoint: self.endpoint.clone(),
@@ -376,21 +396,21 @@ pub fn read_messages(
     reader: &mut dyn Read,
     stop: &AtomicBool,
     mut on_message: impl FnMut(HeaderRepr, &[u8]),
-) -> String {
+) -> LinkEnded {
     let mut decoder = MessageDecoder::new(DEFAULT_MAX_PAYLOAD);
     let mut buf = vec![0u8; 64 * 1024];
     loop {
         let n = match reader.read(&mut buf) {
-            Ok(0) => return "the peer closed the connection".to_owned(),
+            Ok(0) => return LinkEnded::PeerClosed,
             Ok(n) => n,
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
             Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {
                 if stop.load(Ordering::SeqCst) {
-                    return "closed".to_owned();
+                    return LinkEnded::Closed;
                 }
                 continue;
             }
-            Err(e) => return format!("read failed: {e}"),
+            Err(e) => return LinkEnded::Read(Arc::new(e)),
         };
         decoder.push(&buf[..n]);
         while let Some(event) = decoder.next_event() {

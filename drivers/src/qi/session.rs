@@ -39,11 +39,10 @@ impl Credentials {
         let Some(path) = std::env::var_os("CONTINGENCY_NAO_CREDENTIALS") else {
             return Ok(None);
         };
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            SessionError::Credentials(format!(
-                "cannot read {}: {e}",
-                std::path::Path::new(&path).display()
-            ))
+        let path = std::path::PathBuf::from(path);
+        let text = std::fs::read_to_string(&path).map_err(|e| SessionError::CredentialsRead {
+            path: path.clone(),
+            source: std::sync::Arc::new(e),
         })?;
         let mut lines = text.lines();
         match (lines.next(), lines.next()) {
@@ -53,16 +52,13 @@ impl Credentials {
                     token: token.trim().to_owned(),
                 }))
             }
-            _ => Err(SessionError::Credentials(format!(
-                "{} must hold the user on its first line and the token on its second",
-                std::path::Path::new(&path).display()
-            ))),
+            _ => Err(SessionError::CredentialsFormat { path }),
         }
     }
 }
 
 /// Why a session could not be set up.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[derive(Debug, Clone, thiserror::Error)]
 pub enum SessionError {
     /// A call failed.
     #[error(transparent)]
@@ -75,9 +71,20 @@ pub enum SessionError {
         /// `__qi_auth_state` as sent.
         state: f64,
     },
-    /// The credentials configuration is unusable.
-    #[error("credentials: {0}")]
-    Credentials(String),
+    /// The credentials file could not be read.
+    #[error("credentials: cannot read {path}: {source}")]
+    CredentialsRead {
+        /// `CONTINGENCY_NAO_CREDENTIALS`.
+        path: std::path::PathBuf,
+        /// What the system said.
+        source: std::sync::Arc<std::io::Error>,
+    },
+    /// The credentials file is not two lines.
+    #[error("credentials: {path} must hold the user on its first line and the token on its second")]
+    CredentialsFormat {
+        /// `CONTINGENCY_NAO_CREDENTIALS`.
+        path: std::path::PathBuf,
+    },
     /// A service is not registered.
     #[error("{endpoint}: no service {name:?}")]
     NoService {
