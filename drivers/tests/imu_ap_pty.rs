@@ -254,3 +254,44 @@ fn one_percent_byte_corruption_loses_no_undamaged_frame_and_accepts_no_damaged_o
 fn dropped_and_inserted_bytes_lose_no_undamaged_frame_and_pass_no_damaged_one() {
     through_a_faulty_link("imu-drops", 0.0, 0.005, 0.005);
 }
+
+#[test]
+fn a_command_that_cannot_be_encoded_is_reported_as_such_not_as_no_answer() {
+    use contingency_drivers::imu_ap::HandshakeError;
+    use contingency_protocol::imu::Kind;
+    let dev = device("imu-emit", 2);
+    let (tx, rx) = mpsc::channel();
+    // More sensors than a configure frame can carry (32).
+    let config = ApConfig {
+        sensors: Some((0..40).map(|i| 1201 + i).collect()),
+        ..ApConfig::default()
+    };
+    let driver = AccessPointDriver::start(
+        address(&dev),
+        config,
+        |_: &SampleRepr| {},
+        move |e| {
+            let _ = tx.send(e);
+        },
+    )
+    .unwrap();
+    let event = rx.recv_timeout(Duration::from_secs(10)).unwrap();
+    drop(driver);
+    let ApEvent::Retrying { reason } = event else {
+        panic!("{event:?}");
+    };
+    assert!(
+        matches!(
+            reason,
+            HandshakeError::Emit {
+                command: Kind::Configure,
+                ..
+            }
+        ),
+        "{reason}"
+    );
+    assert!(
+        reason.to_string().contains("cannot encode configure"),
+        "{reason}"
+    );
+}
