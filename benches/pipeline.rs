@@ -31,7 +31,7 @@ impl PipelineSink for Robot {
     fn segment(&mut self, record: &SegmentRecord) {
         black_box(record);
     }
-    fn gap(&mut self, _: u16, _: u64, _: u32) {}
+    fn gap(&mut self, _: &contingency::pipeline::Gap) {}
 }
 
 fn bench(c: &mut Criterion) {

@@ -28,7 +28,7 @@ impl PipelineSink for ToRobot {
         self.fired = true;
     }
     fn segment(&mut self, _: &SegmentRecord) {}
-    fn gap(&mut self, _: u16, _: u64, _: u32) {}
+    fn gap(&mut self, _: &contingency::pipeline::Gap) {}
 }
 
 fn sample(counter: u32, signal: f32) -> ImuSample {

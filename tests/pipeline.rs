@@ -2,7 +2,7 @@
 
 use contingency::pipeline::synth::{Kick, SyntheticLeg};
 use contingency::pipeline::{
-    ImuSample, Movement, Outcome, Pipeline, PipelineConfig, PipelineSink, RewardCommand,
+    Gap, ImuSample, Movement, Outcome, Pipeline, PipelineConfig, PipelineSink, RewardCommand,
     ThresholdPolicy, sample_ring,
 };
 use contingency_model::segment::SegmentRecord;
@@ -16,7 +16,7 @@ struct Record {
     movements: Vec<(Movement, Option<Outcome>, Option<u32>)>,
     rewards: Vec<RewardCommand>,
     segments: Vec<SegmentRecord>,
-    gaps: Vec<(u16, u64, u32)>,
+    gaps: Vec<(u16, u64, u32, bool)>,
 }
 
 impl PipelineSink for Record {
@@ -29,8 +29,9 @@ impl PipelineSink for Record {
     fn segment(&mut self, record: &SegmentRecord) {
         self.segments.push(*record);
     }
-    fn gap(&mut self, sensor_id: u16, after_us: u64, lost: u32) {
-        self.gaps.push((sensor_id, after_us, lost));
+    fn gap(&mut self, gap: &Gap) {
+        self.gaps
+            .push((gap.sensor_id, gap.after_us, gap.lost, gap.bridged));
     }
 }
 
@@ -227,6 +228,27 @@ fn a_kick_across_a_segment_boundary_belongs_to_the_segment_of_its_peak() {
 }
 
 #[test]
+fn a_short_gap_is_bridged_the_kick_stays_one_movement_with_its_missing_records_counted() {
+    let mut leg = SyntheticLeg::new(LEG, RATE, [0.0, 0.0, 1.0], 0.0, 6);
+    leg.kick(kick(1.0, 0.3, 10.0)).kick(kick(3.0, 0.3, 10.0));
+    let mut pipeline = Pipeline::new(config(), &[LEG]);
+    let mut record = Record::default();
+    // Inside the first kick: 3, 1 and 8 records lost (8 is the most bridged by default).
+    let lost = |c: &u32| (136..139).contains(c) || *c == 142 || (148..156).contains(c);
+    for counter in (0..5 * RATE).filter(|c| !lost(c)) {
+        pipeline.on_sample(&leg.sample(counter), &mut 3.0f32, &mut record);
+    }
+    let gaps: Vec<(u32, bool)> = record.gaps.iter().map(|g| (g.2, g.3)).collect();
+    assert_eq!(gaps, vec![(3, true), (1, true), (8, true)]);
+    assert_eq!(record.movements.len(), 2, "{:?}", record.movements);
+    let first = record.movements[0].0;
+    assert!(!first.cut_by_gap);
+    assert_eq!(first.missing_records, 12);
+    assert_eq!(record.movements[1].0.missing_records, 0);
+    assert!((first.peak_mps2 - record.movements[1].0.peak_mps2).abs() < 0.5);
+}
+
+#[test]
 fn a_gap_in_the_samples_closes_the_open_movement_and_is_reported() {
     let mut leg = SyntheticLeg::new(LEG, RATE, [0.0, 0.0, 1.0], 0.0, 6);
     leg.kick(kick(1.0, 0.3, 10.0)).kick(kick(3.0, 0.3, 10.0));
@@ -236,7 +258,7 @@ fn a_gap_in_the_samples_closes_the_open_movement_and_is_reported() {
     for counter in (0..5 * RATE).filter(|c| !lost.contains(c)) {
         pipeline.on_sample(&leg.sample(counter), &mut 3.0f32, &mut record);
     }
-    assert_eq!(record.gaps, vec![(LEG, leg.time_of(139), 10)]);
+    assert_eq!(record.gaps, vec![(LEG, leg.time_of(139), 10, false)]);
     assert_eq!(record.movements.len(), 3, "{:?}", record.movements);
     let first = record.movements[0].0;
     assert!(first.cut_by_gap);
@@ -420,8 +442,8 @@ fn a_restarted_or_repeated_counter_is_a_gap_of_unknown_size_not_a_panic() {
     }
     // 2 → 2 repeats, 2 → 0 goes back, 1 → u32::MAX is a step back modulo 2³² (the driver's
     // rule, `CounterStep`): three restarts; u32::MAX → 0 is the wrap, no gap.
-    let lost: Vec<u32> = record.gaps.iter().map(|g| g.2).collect();
-    assert_eq!(lost, vec![0, 0, 0]);
+    let lost: Vec<(u32, bool)> = record.gaps.iter().map(|g| (g.2, g.3)).collect();
+    assert_eq!(lost, vec![(0, false), (0, false), (0, false)]);
 }
 
 #[test]

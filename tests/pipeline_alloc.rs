@@ -69,7 +69,7 @@ impl PipelineSink for Tally {
     fn segment(&mut self, _: &SegmentRecord) {
         self.segments += 1;
     }
-    fn gap(&mut self, _: u16, _: u64, _: u32) {}
+    fn gap(&mut self, _: &contingency::pipeline::Gap) {}
 }
 
 #[test]

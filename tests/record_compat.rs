@@ -1,10 +1,19 @@
 //! Records outlive the code that wrote them: a short session recorded before the record had
 //! a format number (format 1, `fixtures/sessions/format1-U07`, two sensors of the simulator,
-//! U07, four 3 s segments) replays with today's code to the movements and segments it holds,
-//! byte for byte.
+//! U07, four 3 s segments) replays with today's code to the movements and segments it holds:
+//! `segments.csv` byte for byte, and every column of format 1's `movements.csv` byte for byte
+//! (format 2 adds `missing_records`, 0 for a record without gaps).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+fn lines(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(str::to_owned)
+        .collect()
+}
 
 #[test]
 fn a_format_1_record_replays_to_its_own_movements_and_segments() {
@@ -23,11 +32,22 @@ fn a_format_1_record_replays_to_its_own_movements_and_segments() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    for file in ["movements.csv", "segments.csv"] {
-        let (recorded, replayed) = (
-            std::fs::read_to_string(record.join(file)).unwrap(),
-            std::fs::read_to_string(again.join(file)).unwrap(),
+    assert_eq!(
+        std::fs::read_to_string(record.join("segments.csv")).unwrap(),
+        std::fs::read_to_string(again.join("segments.csv")).unwrap(),
+        "segments.csv differs in the replay"
+    );
+    let (recorded, replayed) = (
+        lines(&record.join("movements.csv")),
+        lines(&again.join("movements.csv")),
+    );
+    assert_eq!(recorded.len(), replayed.len());
+    assert_eq!(replayed[0], format!("{},missing_records", recorded[0]));
+    for (old, new) in recorded.iter().zip(&replayed).skip(1) {
+        assert_eq!(
+            &format!("{old},0"),
+            new,
+            "movements.csv differs in the replay"
         );
-        assert_eq!(recorded, replayed, "{file} differs in the replay");
     }
 }

@@ -417,7 +417,13 @@ impl Reader<'_> {
         let mut reopened = false;
         while !self.stopped() {
             match handshake(self.address, self.config, self.capture) {
-                Ok((mut link, identity, sensors)) => {
+                Ok(Streaming {
+                    mut link,
+                    identity,
+                    sensors,
+                    mut decoder,
+                    early,
+                }) => {
                     if reopened {
                         self.counters.reconnects.fetch_add(1, Ordering::Relaxed);
                     }
@@ -427,7 +433,14 @@ impl Reader<'_> {
                         reopened,
                     });
                     backoff = FIRST_BACKOFF;
-                    let lost = self.until_lost(&mut link);
+                    for s in &early {
+                        self.counters.sample(s);
+                        self.on_sample.sample(s);
+                    }
+                    if !early.is_empty() {
+                        self.on_sample.end_of_read();
+                    }
+                    let lost = self.until_lost(&mut link, &mut decoder);
                     if let Some(c) = self.capture.as_mut() {
                         let _ = c.flush();
                     }
@@ -452,9 +465,8 @@ impl Reader<'_> {
 
     /// Reads until the device vanishes (returns why) or the driver stops (`None`: the device
     /// is told to stop, best effort, so the next host finds it idle).
-    fn until_lost(&mut self, link: &mut Link) -> Option<LinkLost> {
+    fn until_lost(&mut self, link: &mut Link, decoder: &mut Decoder) -> Option<LinkLost> {
         let mut last_flush = Instant::now();
-        let mut decoder = Decoder::new();
         let mut buf = [0u8; 4096];
         let mut last_sample = Instant::now();
         let mut seen = (0u64, 0u64);
@@ -482,7 +494,7 @@ impl Reader<'_> {
                 }
                 last_flush = Instant::now();
             }
-            if self.hand_on(&mut decoder, &buf[..n]) {
+            if self.hand_on(decoder, &buf[..n]) {
                 last_sample = Instant::now();
             }
             let stats = decoder.stats();
@@ -564,8 +576,21 @@ struct Handshake<'a> {
     address: String,
     link: Link,
     decoder: Decoder,
+    /// Samples that came after an answer in the same read (the first records after `start`).
+    early: Vec<SampleRepr>,
     config: &'a ApConfig,
     capture: &'a mut Option<CaptureWriter>,
+}
+
+/// A link that answered the handshake and streams: the decoder goes on from the handshake's
+/// (a frame cut by the last read is completed by the next), and the samples that came in the
+/// same read as the acknowledgement of `start` are handed on first.
+struct Streaming {
+    link: Link,
+    identity: IdentityRepr,
+    sensors: Vec<u16>,
+    decoder: Decoder,
+    early: Vec<SampleRepr>,
 }
 
 /// Opens the device and runs the session flow up to `start`: identify, list the sensors,
@@ -574,7 +599,7 @@ fn handshake(
     address: &Address,
     config: &ApConfig,
     capture: &mut Option<CaptureWriter>,
-) -> Result<(Link, IdentityRepr, Vec<u16>), HandshakeError> {
+) -> Result<Streaming, HandshakeError> {
     let link = address
         .open(Duration::from_secs(2))
         .map_err(|source| HandshakeError::Open {
@@ -585,6 +610,7 @@ fn handshake(
         address: address.to_string(),
         link,
         decoder: Decoder::new(),
+        early: Vec::new(),
         config,
         capture,
     };
@@ -618,7 +644,13 @@ fn handshake(
             other => return Err(h.wrong(command.kind(), other)),
         }
     }
-    Ok((h.link, identity, sensors))
+    Ok(Streaming {
+        link: h.link,
+        identity,
+        sensors,
+        decoder: h.decoder,
+        early: h.early,
+    })
 }
 
 impl Handshake<'_> {
@@ -626,6 +658,9 @@ impl Handshake<'_> {
     /// attempts.
     fn exchange(&mut self, command: &Repr<'_>, seq: u16) -> Result<Answer, HandshakeError> {
         let kind = command.kind();
+        // Only the samples after the last answer (to `start`) are the stream's: any before
+        // are a previous host's, before our `stop`.
+        self.early.clear();
         let bytes = frame(command).map_err(|source| HandshakeError::Emit {
             address: self.address.clone(),
             command: kind,
@@ -678,10 +713,15 @@ impl Handshake<'_> {
                     });
                 }
             };
-            let mut answer = None;
+            let (mut answer, early) = (None, &mut self.early);
             self.decoder.feed(&buf[..n], |event| {
-                if let Event::Frame { repr, .. } = event {
-                    answer = answer.take().or_else(|| Answer::of(&repr, seq, command));
+                let Event::Frame { repr, .. } = event else {
+                    return;
+                };
+                match (&answer, repr) {
+                    (Some(_), Repr::Sample(s)) => early.push(s),
+                    (Some(_), _) => {}
+                    (None, repr) => answer = Answer::of(&repr, seq, command),
                 }
             });
             if answer.is_some() {

@@ -5,7 +5,7 @@
 //! go through the same [`Pipeline`] as a live session, as one sensor.
 
 use crate::pipeline::{
-    DetectorConfig, ImuSample, Movement, Outcome, Pipeline, PipelineConfig, PipelineSink,
+    DetectorConfig, Gap, ImuSample, Movement, Outcome, Pipeline, PipelineConfig, PipelineSink,
     RewardCommand, SignalConfig,
 };
 use contingency_model::segment::SegmentRecord;
@@ -44,6 +44,10 @@ pub struct DetectArgs {
     /// Start a movement only while the angular-velocity magnitude exceeds this, rad/s.
     #[arg(long)]
     pub onset_gyro: Option<f32>,
+    /// Bridge gaps of at most this many missing samples (a movement goes on across them);
+    /// a longer gap closes the open movement.
+    #[arg(long, default_value_t = DetectorConfig::default().max_bridged_records)]
+    pub max_bridged: u32,
 }
 
 /// `contingency detect`: the exit status, the error on standard error.
@@ -54,6 +58,7 @@ pub fn exec(args: &DetectArgs) -> std::process::ExitCode {
             hysteresis_mps2: args.hysteresis,
             min_pause_us: args.min_pause_ms.saturating_mul(1000),
             onset_gyro_rad_s: args.onset_gyro,
+            max_bridged_records: args.max_bridged,
         },
         lowpass_hz: args.lowpass_hz,
         json: args.json,
@@ -255,7 +260,7 @@ impl PipelineSink for Movements {
     }
     fn reward(&mut self, _: &RewardCommand) {}
     fn segment(&mut self, _: &SegmentRecord) {}
-    fn gap(&mut self, _: u16, _: u64, _: u32) {}
+    fn gap(&mut self, _: &Gap) {}
 }
 
 /// Detects the movements in `samples`.

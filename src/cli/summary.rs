@@ -21,9 +21,16 @@ pub fn write_summary(out: &mut impl Write, s: &SessionSummary) -> io::Result<()>
     )?;
     writeln!(
         out,
-        "  IMU: {} corrupt frames, {} missing records, {} reconnects; {} samples dropped by the ring",
-        t.corrupt, t.gaps, t.reconnects, t.ring_dropped
+        "  IMU: {} corrupt frames, {} missing records ({} gaps bridged, {} closing a movement), {} reconnects; {} samples dropped by the ring",
+        t.corrupt, t.gaps, t.gaps_bridged, t.gaps_closing, t.reconnects, t.ring_dropped
     )?;
+    let lost = s.quality.lost_share * 100.0;
+    if !s.quality.reliable {
+        writeln!(
+            out,
+            "  DATA UNRELIABLE: {lost:.1} % of the records were lost (more than quality.max_lost_share)"
+        )?;
+    }
     writeln!(
         out,
         "  {:>3} {:>8} {:>6} {:>5} {:>5} {:>8} {:>8} {:>6}",

@@ -2,6 +2,11 @@
 //! detection floor and ends when it has stayed below the floor minus a hysteresis for a
 //! minimum pause.
 
+/// Gaps bridged by default: 8 records, 62.5 ms at 128 Hz, shorter than the 80 ms pause
+/// that ends a movement, so a bridged gap alone never decides where a movement ends; a radio
+/// link that loses one record in eight seldom loses eight in a row.
+pub const DEFAULT_MAX_BRIDGED_RECORDS: u32 = 8;
+
 /// Detector settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DetectorConfig {
@@ -15,6 +20,10 @@ pub struct DetectorConfig {
     /// If set, a movement starts only while the angular-velocity magnitude exceeds this, rad/s
     /// (a limb that moves also turns; a knock on a still sensor does not).
     pub onset_gyro_rad_s: Option<f32>,
+    /// A gap of at most this many lost records is bridged: the open movement goes on across
+    /// it (nothing is invented for the missing records; the detector holds its state, and the
+    /// pause clock runs on sensor time). A longer gap, or a restarted stream, closes it.
+    pub max_bridged_records: u32,
 }
 
 impl Default for DetectorConfig {
@@ -24,6 +33,7 @@ impl Default for DetectorConfig {
             hysteresis_mps2: 0.5,
             min_pause_us: 80_000,
             onset_gyro_rad_s: None,
+            max_bridged_records: DEFAULT_MAX_BRIDGED_RECORDS,
         }
     }
 }
@@ -44,6 +54,8 @@ pub struct Movement {
     pub peak_mps2: f32,
     /// Closed by a gap in the samples rather than by a pause.
     pub cut_by_gap: bool,
+    /// Records missing inside it (gaps bridged while it was open).
+    pub missing_records: u32,
 }
 
 /// What one sample did to the detector.
@@ -66,6 +78,8 @@ enum State {
         peak: f32,
         /// When the signal fell below the release level, if it has not risen since.
         below_since: Option<u64>,
+        /// Records lost in bridged gaps so far.
+        missing: u32,
     },
 }
 
@@ -116,6 +130,7 @@ impl MovementDetector {
                         peak_us: t_us,
                         peak: signal,
                         below_since: None,
+                        missing: 0,
                     };
                     return Step::Started;
                 }
@@ -126,6 +141,7 @@ impl MovementDetector {
                 peak_us,
                 peak,
                 below_since,
+                missing,
             } => {
                 if signal > *peak {
                     *peak = signal;
@@ -144,6 +160,7 @@ impl MovementDetector {
                             end_us: since,
                             peak_mps2: *peak,
                             cut_by_gap: false,
+                            missing_records: *missing,
                         };
                         self.state = State::Idle;
                         return Step::Ended(movement);
@@ -154,8 +171,15 @@ impl MovementDetector {
         }
     }
 
-    /// Closes an open movement at the last sample seen, as when the samples stop (a gap, or
-    /// the end of the stream).
+    /// Bridges a gap of `lost` records: an open movement goes on, counting them.
+    pub fn bridge(&mut self, lost: u32) {
+        if let State::Moving { missing, .. } = &mut self.state {
+            *missing = missing.saturating_add(lost);
+        }
+    }
+
+    /// Closes an open movement at the last sample seen, as when the samples stop (a gap too
+    /// long to bridge, or the end of the stream).
     pub fn cut(&mut self) -> Option<Movement> {
         match std::mem::replace(&mut self.state, State::Idle) {
             State::Idle => None,
@@ -163,6 +187,7 @@ impl MovementDetector {
                 start_us,
                 peak_us,
                 peak,
+                missing,
                 ..
             } => Some(Movement {
                 sensor_id: self.sensor_id,
@@ -171,6 +196,7 @@ impl MovementDetector {
                 end_us: self.last_t_us,
                 peak_mps2: peak,
                 cut_by_gap: true,
+                missing_records: missing,
             }),
         }
     }

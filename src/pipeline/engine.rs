@@ -47,8 +47,21 @@ pub trait PipelineSink {
     fn reward(&mut self, command: &RewardCommand);
     /// A contingency segment closed.
     fn segment(&mut self, record: &SegmentRecord);
-    /// `lost` records of `sensor_id` are missing after the record at `after_us`.
-    fn gap(&mut self, sensor_id: u16, after_us: u64, lost: u32);
+    /// Records of a sensor are missing (by its counter).
+    fn gap(&mut self, gap: &Gap);
+}
+
+/// Records missing from a sensor's stream.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Gap {
+    /// The sensor.
+    pub sensor_id: u16,
+    /// Sensor time of the last record before the gap, µs.
+    pub after_us: u64,
+    /// Records lost (0 when the stream restarted: how many is not known).
+    pub lost: u32,
+    /// Whether the detector bridged it (a short gap) or it closed an open movement.
+    pub bridged: bool,
 }
 
 /// Chooses θ for the next segment from the record of the one that closed (the adaptation
@@ -180,17 +193,7 @@ impl Pipeline {
         if let Some(last) = self.sensors[i].last_counter {
             let step = CounterStep::between(last, sample.counter);
             if step != CounterStep::Next {
-                // A restarted stream (a counter that went back) lost an unknown number of
-                // records: reported as 0.
-                sink.gap(
-                    sample.sensor_id,
-                    self.sensors[i].detector.last_t_us(),
-                    step.lost(),
-                );
-                if let Some(m) = self.sensors[i].detector.cut() {
-                    self.finish_movement(&m, is_target, sink);
-                }
-                self.sensors[i].filter.reset();
+                self.on_gap(i, step, sink);
             }
         }
         self.sensors[i].last_counter = Some(sample.counter);
@@ -217,6 +220,28 @@ impl Pipeline {
             && let Some(command) = self.gate.sample(sample.sensor_id, sample.t_us, signal)
         {
             sink.reward(&command);
+        }
+    }
+
+    /// A gap before the sample of sensor `i`: bridged when short, else the open movement is
+    /// closed where the samples stopped and the filter starts afresh.
+    fn on_gap(&mut self, i: usize, step: CounterStep, sink: &mut impl PipelineSink) {
+        let max = self.config.detector.max_bridged_records;
+        let state = &mut self.sensors[i];
+        let gap = Gap {
+            sensor_id: state.id,
+            after_us: state.detector.last_t_us(),
+            lost: step.lost(),
+            bridged: matches!(step, CounterStep::Lost(n) if n <= max),
+        };
+        sink.gap(&gap);
+        if gap.bridged {
+            state.detector.bridge(gap.lost);
+            return;
+        }
+        state.filter.reset();
+        if let Some(m) = state.detector.cut() {
+            self.finish_movement(&m, i == self.target, sink);
         }
     }
 

@@ -18,8 +18,8 @@ mod sample;
 mod signal;
 pub mod synth;
 
-pub use detector::{DetectorConfig, Movement, MovementDetector, Step};
-pub use engine::{Pipeline, PipelineConfig, PipelineSink, ThresholdPolicy};
+pub use detector::{DEFAULT_MAX_BRIDGED_RECORDS, DetectorConfig, Movement, MovementDetector, Step};
+pub use engine::{Gap, Pipeline, PipelineConfig, PipelineSink, ThresholdPolicy};
 pub use gate::{ContingencyGate, GateConfig, Outcome, RewardCommand};
 pub use ring::{SampleConsumer, SampleProducer, sample_ring};
 pub use sample::ImuSample;

@@ -21,6 +21,10 @@
 //! hysteresis_mps2 = 0.5
 //! min_pause_ms = 80.0
 //! target_sensor = 0           # the rewarded leg's sensor id; 0 = the first one streaming
+//! max_bridged_records = 8     # a gap of up to 8 lost records does not end a movement
+//!
+//! [quality]
+//! max_lost_share = 0.2        # more records lost than this share: the data are unreliable
 //!
 //! [robot]
 //! extra_pause_ms = 0.0        # quiet time after a reward kick ends
@@ -97,6 +101,9 @@ pub struct Detector {
     pub min_pause_ms: f64,
     /// The rewarded leg's sensor; 0 = the first sensor the access point lists.
     pub target_sensor: u16,
+    /// Gaps of at most this many lost records are bridged (a movement goes on across them);
+    /// a longer one closes the open movement.
+    pub max_bridged_records: u32,
 }
 
 impl Default for Detector {
@@ -107,6 +114,24 @@ impl Default for Detector {
             hysteresis_mps2: d.hysteresis_mps2,
             min_pause_ms: d.min_pause_us as f64 / 1000.0,
             target_sensor: 0,
+            max_bridged_records: d.max_bridged_records,
+        }
+    }
+}
+
+/// When the data of a session are reliable.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Quality {
+    /// A session that lost a larger share of its records (by the sensors' counters) says its
+    /// data are unreliable, in its summary and `session.toml`.
+    pub max_lost_share: f64,
+}
+
+impl Default for Quality {
+    fn default() -> Quality {
+        Quality {
+            max_lost_share: 0.2,
         }
     }
 }
@@ -131,6 +156,8 @@ pub struct SessionConfig {
     pub adaptation: Adaptation,
     /// The detector.
     pub detector: Detector,
+    /// When the data are reliable.
+    pub quality: Quality,
     /// The robot.
     pub robot: RobotConfig,
 }
@@ -271,6 +298,17 @@ impl SessionConfig {
                 "must not be negative",
             );
         }
+        if d.max_bridged_records > 1000 {
+            return bad(
+                "detector.max_bridged_records",
+                &d.max_bridged_records,
+                "is more than 1000",
+            );
+        }
+        let q = self.quality.max_lost_share;
+        if !(0.0..=1.0).contains(&q) {
+            return bad("quality.max_lost_share", &q, "is not a share from 0 to 1");
+        }
         contingency_drivers::nao::check_shape(&self.robot.kick).map_err(InvalidSetting::Kick)
     }
 
@@ -285,6 +323,7 @@ impl SessionConfig {
                 hysteresis_mps2: self.detector.hysteresis_mps2,
                 min_pause_us: micros(self.detector.min_pause_ms / 1000.0),
                 onset_gyro_rad_s: None,
+                max_bridged_records: self.detector.max_bridged_records,
             },
             gate: GateConfig {
                 extra_pause_us: micros(self.robot.extra_pause_ms / 1000.0),

@@ -20,7 +20,7 @@ use super::rows::{MovementRow, SegmentRow};
 use crate::adaptation::agent::Action;
 use crate::adaptation::live::AdaptivePolicy;
 use crate::pipeline::{
-    ImuSample, Movement, Outcome, Pipeline, PipelineSink, RewardCommand, ThresholdPolicy,
+    Gap, ImuSample, Movement, Outcome, Pipeline, PipelineSink, RewardCommand, ThresholdPolicy,
 };
 use contingency_model::LEVELS;
 use contingency_model::segment::SegmentRecord;
@@ -88,6 +88,17 @@ impl Levels {
     }
 }
 
+/// The gaps the pipeline met, over every sensor.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct GapCounts {
+    /// Gaps bridged (short: a movement went on across them).
+    pub bridged: u64,
+    /// Gaps that closed an open movement, or a restarted stream.
+    pub closing: u64,
+    /// Records lost in all of them.
+    pub records: u64,
+}
+
 /// Writes rows and events, keeping the first error (the session should then end: its record
 /// is incomplete), and counts what the status shows.
 #[derive(Debug)]
@@ -96,6 +107,7 @@ struct Output {
     error: Option<RecordError>,
     /// The segments' rows as written (for the summary: a few dozen).
     segments: Vec<SegmentRow>,
+    gaps: GapCounts,
     movements: u64,
     last_peak: Option<f32>,
 }
@@ -145,6 +157,7 @@ impl<R: RobotPort> PipelineSink for Sink<'_, R> {
             segment: in_segment.map(|(s, _)| s),
             threshold: in_segment.map(|(_, t)| t),
             outcome: outcome.unwrap_or(Outcome::OutsideContingency),
+            missing_records: m.missing_records,
         };
         let written = p.out.record.movement(&row);
         p.out.keep(written);
@@ -159,9 +172,17 @@ impl<R: RobotPort> PipelineSink for Sink<'_, R> {
         self.parts.levels.closed.push(*record);
     }
 
-    fn gap(&mut self, sensor_id: u16, after_us: u64, lost: u32) {
-        let detail = serde_json::json!({"sensor": sensor_id, "lost": lost});
-        self.parts.out.event(after_us, "gap", detail);
+    /// Counts every gap; one that closed a movement (or a restarted stream) is an event.
+    fn gap(&mut self, gap: &Gap) {
+        let counts = &mut self.parts.out.gaps;
+        counts.records += u64::from(gap.lost);
+        if gap.bridged {
+            counts.bridged += 1;
+            return;
+        }
+        counts.closing += 1;
+        let detail = serde_json::json!({"sensor": gap.sensor_id, "lost": gap.lost});
+        self.parts.out.event(gap.after_us, "gap", detail);
     }
 }
 
@@ -207,6 +228,7 @@ impl SessionCore {
                     record,
                     error: None,
                     segments: Vec::new(),
+                    gaps: GapCounts::default(),
                     movements: 0,
                     last_peak: None,
                 },
@@ -233,6 +255,11 @@ impl SessionCore {
     /// Whether a kick is still in flight.
     pub fn kick_in_flight(&self) -> bool {
         !self.parts.kicks.idle()
+    }
+
+    /// The gaps met so far.
+    pub fn gaps(&self) -> GapCounts {
+        self.parts.out.gaps
     }
 
     /// The rows of the segments closed so far.

@@ -28,8 +28,40 @@ pub struct Totals {
     pub corrupt: u64,
     /// Records missing by the sensors' counters.
     pub gaps: u64,
+    /// Gaps the detector bridged (short ones: movements went on across them).
+    #[serde(default)]
+    pub gaps_bridged: u64,
+    /// Gaps that closed an open movement or a restarted stream (too long to bridge).
+    #[serde(default)]
+    pub gaps_closing: u64,
     /// Times the IMU link was reopened.
     pub reconnects: u64,
+}
+
+/// How far the data can be trusted: the share of records lost.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataQuality {
+    /// Records lost ÷ records the sensors sent (received + lost), by their counters.
+    pub lost_share: f64,
+    /// Whether that share is at most the config's `quality.max_lost_share`.
+    pub reliable: bool,
+}
+
+impl DataQuality {
+    /// The quality of `totals` against `max_lost_share`.
+    pub fn of(totals: &Totals, max_lost_share: f64) -> DataQuality {
+        let sent = totals.samples + totals.gaps;
+        let lost_share = if sent == 0 {
+            0.0
+        } else {
+            totals.gaps as f64 / sent as f64
+        };
+        DataQuality {
+            lost_share,
+            reliable: lost_share <= max_lost_share,
+        }
+    }
 }
 
 /// `session.toml`.
@@ -67,6 +99,9 @@ pub struct SessionInfo {
     pub policy: String,
     /// Counts at the end.
     pub totals: Totals,
+    /// How far the data can be trusted (absent in format 1).
+    #[serde(default)]
+    pub quality: DataQuality,
     /// The protocol's settings.
     pub config: SessionConfig,
     /// The infant's profile.

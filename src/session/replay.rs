@@ -15,7 +15,7 @@
 //! reads to go by, streams from the acknowledgement on.
 
 use super::config::{SessionConfig, micros};
-use super::info::Totals;
+use super::info::{SessionInfo, Totals};
 use super::kicks::{KickEnd, KickOrder, RobotPort};
 use super::record::RecordError;
 use super::rows::{RewardRow, read_rows};
@@ -107,13 +107,25 @@ impl RobotPort for ReplayRobot {
     }
 }
 
-/// The samples the driver handed on live, from the capture's chunks.
-pub fn capture_samples(chunks: &[Chunk], mut on_sample: impl FnMut(ImuSample)) {
+/// How the driver that wrote a capture handed on the samples around the acknowledgement of
+/// `start`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AckRead {
+    /// Format 2 (today's driver): the samples in the same read as the acknowledgement are
+    /// handed on, and the stream's decoder goes on from the handshake's.
+    HandsOn,
+    /// Format 1: that read's samples were dropped (a raw capture's kept), and the stream's
+    /// decoder started afresh with the next read.
+    Drops,
+}
+
+/// The samples the driver handed on live, from the capture's chunks (see [`AckRead`]).
+pub fn capture_samples(chunks: &[Chunk], rule: AckRead, mut on_sample: impl FnMut(ImuSample)) {
     let mut handshake = true;
     let mut decoder = Decoder::new();
     for chunk in chunks {
         // A raw capture is one chunk with no reads to go by: its samples follow the ack.
-        let raw = chunk.arrival.is_none();
+        let keep_ack_read = rule == AckRead::HandsOn || chunk.arrival.is_none();
         let mut started = false;
         let mut reopened = false;
         decoder.feed(&chunk.bytes, |event| {
@@ -127,7 +139,7 @@ pub fn capture_samples(chunks: &[Chunk], mut on_sample: impl FnMut(ImuSample)) {
                     started = true;
                 }
                 Repr::Identity(_) if !handshake => reopened = true,
-                Repr::Sample(s) if (!handshake || raw && started) && !reopened => {
+                Repr::Sample(s) if (!handshake || keep_ack_read && started) && !reopened => {
                     on_sample(ImuSample::from(&s));
                 }
                 _ => {}
@@ -135,7 +147,9 @@ pub fn capture_samples(chunks: &[Chunk], mut on_sample: impl FnMut(ImuSample)) {
         });
         if started {
             handshake = false;
-            decoder = Decoder::new();
+            if rule == AckRead::Drops {
+                decoder = Decoder::new();
+            }
         } else if reopened {
             handshake = true;
             decoder = Decoder::new();
@@ -154,8 +168,12 @@ struct Replayed {
 
 /// A recorded session's plan, sensors and robot timeline (`rewards.csv`: when each kick
 /// ended, in sensor time).
-fn of_session(dir: &Path, capture: &Address) -> Result<Replayed, ReplayError> {
-    let (plan, info) = SessionPlan::of_record(dir)?;
+fn of_session(
+    dir: &Path,
+    plan: SessionPlan,
+    info: SessionInfo,
+    capture: &Address,
+) -> Result<Replayed, ReplayError> {
     let recorded = read_rows::<RewardRow>(dir)
         .map_err(SetupError::from)?
         .into_iter()
@@ -221,15 +239,15 @@ fn of_capture(
 }
 
 /// The samples of a capture file, read through the `file:` transport's address as any
-/// device.
-fn read_samples(path: &Path) -> Result<(Address, Vec<ImuSample>), ReplayError> {
+/// device, as a driver of `rule` handed them on.
+fn read_samples(path: &Path, rule: AckRead) -> Result<(Address, Vec<ImuSample>), ReplayError> {
     let address: Address = format!("file:{}", path.display()).parse()?;
     let chunks = read_capture(path).map_err(|source| ReplayError::Capture {
         path: path.to_owned(),
         source,
     })?;
     let mut samples = Vec::new();
-    capture_samples(&chunks, |s| samples.push(s));
+    capture_samples(&chunks, rule, |s| samples.push(s));
     if samples.is_empty() {
         return Err(ReplayError::NoSamples {
             path: path.to_owned(),
@@ -248,11 +266,20 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
     } else {
         source.clone()
     };
-    let (address, samples) = read_samples(&capture)?;
-    let replayed = if from_session {
-        of_session(source, &address)?
+    let recorded = if from_session {
+        Some(SessionPlan::of_record(source)?)
     } else {
-        of_capture(request, &address, &samples)?
+        None
+    };
+    // A session's record says which driver wrote its capture; a bare one is today's.
+    let rule = match &recorded {
+        Some((_, info)) if info.format < 2 => AckRead::Drops,
+        _ => AckRead::HandsOn,
+    };
+    let (address, samples) = read_samples(&capture, rule)?;
+    let replayed = match recorded {
+        Some((plan, info)) => of_session(source, plan, info, &address)?,
+        None => of_capture(request, &address, &samples)?,
     };
     let dir = request.out.clone().unwrap_or_else(|| {
         super::live::default_dir(&format!("{}-replay", replayed.plan.profile.infant))
@@ -278,6 +305,9 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
         samples: samples.len() as u64,
         movements: status.movements,
         kicks: session.core.kicks_ordered(),
+        gaps: session.core.gaps().records,
+        gaps_bridged: session.core.gaps().bridged,
+        gaps_closing: session.core.gaps().closing,
         ..Totals::default()
     };
     let ended = format!("replayed ({})", session.core.phase().name());

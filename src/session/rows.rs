@@ -34,6 +34,10 @@ pub struct MovementRow {
     pub threshold: Option<f32>,
     /// What the gate made of it.
     pub outcome: Outcome,
+    /// Records missing inside it: gaps the detector bridged while it was open (absent, so
+    /// 0, in format 1).
+    #[serde(default)]
+    pub missing_records: u32,
 }
 
 /// One closed contingency segment: `segments.csv`.
@@ -231,6 +235,7 @@ mod tests {
             segment: Some(1),
             threshold: Some(7.58),
             outcome: Outcome::Rewarded,
+            missing_records: 0,
         };
         assert_eq!(header_of(&m), MovementRow::columns());
         assert_eq!(MovementRow::columns()[0], "t_peak_us");
@@ -275,12 +280,13 @@ mod tests {
             segment: None,
             threshold: Some(3.0),
             outcome: Outcome::OutsideContingency,
+            missing_records: 2,
         };
         w.serialize(&row).unwrap();
         let text = String::from_utf8(w.into_inner().unwrap()).unwrap();
         assert_eq!(
             text,
-            "1767225616671875,1201,59.999825,contingency,,3,outside_contingency\n"
+            "1767225616671875,1201,59.999825,contingency,,3,outside_contingency,2\n"
         );
     }
 }

@@ -6,7 +6,7 @@
 
 use super::config::{ConfigError, SessionConfig};
 use super::core::SessionCore;
-use super::info::{FORMAT, InfoError, SessionInfo, Totals, program};
+use super::info::{DataQuality, FORMAT, InfoError, SessionInfo, Totals, program};
 use super::record::{RecordError, SessionRecord, unix_us};
 use super::rows::RowsError;
 use crate::adaptation::agent::{Agent, QTable};
@@ -202,6 +202,7 @@ impl SessionPlan {
             rate_hz: streams.rate_hz,
             policy: self.policy_source.clone(),
             totals: Totals::default(),
+            quality: DataQuality::default(),
             config: self.config.clone(),
             profile: self.profile.clone(),
         };
@@ -231,6 +232,8 @@ pub struct SessionSummary {
     pub ended: String,
     /// Counts.
     pub totals: Totals,
+    /// How far the data can be trusted.
+    pub quality: DataQuality,
     /// Sensor time covered, s.
     pub sensor_s: f64,
     /// Wall time taken, s.
@@ -265,6 +268,7 @@ impl Session {
             Ok(()) => ended,
             Err(e) => format!("{ended}; record write failed: {e}"),
         };
+        self.info.quality = DataQuality::of(&totals, self.info.config.quality.max_lost_share);
         self.info.totals = totals;
         self.info.write(&self.dir)?;
         finished?;
@@ -274,6 +278,7 @@ impl Session {
             dir: self.dir,
             ended: self.info.ended,
             totals: self.info.totals,
+            quality: self.info.quality,
             wall_s,
         })
     }

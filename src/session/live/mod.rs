@@ -218,6 +218,8 @@ fn close(
         ring_dropped,
         corrupt: imu_totals.corrupt,
         gaps: imu_totals.sensors.iter().map(|t| t.gaps).sum(),
+        gaps_bridged: session.core.gaps().bridged,
+        gaps_closing: session.core.gaps().closing,
         reconnects: imu_totals.reconnects,
     };
     Ok(session.close(ended, totals, started.elapsed().as_secs_f64())?)
