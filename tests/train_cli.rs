@@ -92,7 +92,7 @@ fn a_missing_profile_or_bad_option_fails_clearly() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read profile /nonexistent.toml"));
     let out = train(&dir, &["--start-level", "7"]);
-    assert!(String::from_utf8_lossy(&out.stderr).contains("start level 7 is not a level"));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--start-level = 7 is not a level"));
     let out = train(&dir, &["--engagement", "bored"]);
     assert!(
         String::from_utf8_lossy(&out.stderr).contains("invalid value 'bored' for '--engagement")

@@ -93,6 +93,7 @@ pub struct PeakDistribution {
     pub floor: f64,
     /// The family's two parameters: (μ, σ) for log-normal, (shape, rate) for gamma,
     /// (shape, scale) for Weibull.
+    #[serde(deserialize_with = "crate::exact_array")]
     pub params: [f64; 2],
 }
 
@@ -103,7 +104,7 @@ impl PeakDistribution {
     pub fn check(&self, key: &str) -> Result<(), String> {
         if !(self.floor.is_finite() && self.floor >= 0.0) {
             return Err(format!(
-                "{key}.floor = {} is not a finite number ≥ 0",
+                "{key}.floor = {:?} is not a finite number ≥ 0",
                 self.floor
             ));
         }
@@ -123,13 +124,13 @@ impl PeakDistribution {
                 Family::Gamma | Family::Weibull => "finite and positive",
             };
             return Err(format!(
-                "{key}.params[0] = {p} ({} {first}) must be {must}",
+                "{key}.params[0] = {p:?} ({} {first}) must be {must}",
                 self.family.name()
             ));
         }
         if !(q.is_finite() && q > 0.0) {
             return Err(format!(
-                "{key}.params[1] = {q} ({} {second}) must be finite and positive",
+                "{key}.params[1] = {q:?} ({} {second}) must be finite and positive",
                 self.family.name()
             ));
         }

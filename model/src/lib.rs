@@ -18,8 +18,20 @@ pub mod fit;
 pub mod groups;
 pub mod infant;
 pub mod kmeans;
+pub mod limits;
 pub mod profile;
 pub mod segment;
+
+/// Deserializes a fixed-size array from a list of exactly that many numbers: serde's own
+/// array impl takes the first N and drops the rest silently.
+pub fn exact_array<'de, D: serde::Deserializer<'de>, const N: usize>(
+    deserializer: D,
+) -> Result<[f64; N], D::Error> {
+    let values: Vec<f64> = serde::Deserialize::deserialize(deserializer)?;
+    let n = values.len();
+    <[f64; N]>::try_from(values)
+        .map_err(|_| serde::de::Error::custom(format!("{n} values where {N} belong")))
+}
 
 /// Standard gravity, m/s²: what a still accelerometer reads, and what the movement signal
 /// subtracts.

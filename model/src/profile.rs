@@ -73,8 +73,10 @@ pub enum Origin {
 #[serde(deny_unknown_fields)]
 pub struct Thresholds {
     /// θ_1 < … < θ_5, m/s².
+    #[serde(deserialize_with = "crate::exact_array")]
     pub values: [f64; LEVELS],
     /// Share of peaks per level.
+    #[serde(deserialize_with = "crate::exact_array")]
     pub shares: [f64; LEVELS],
     /// Where they came from.
     pub origin: Origin,
@@ -144,19 +146,19 @@ impl Profile {
         self.thresholds.values.map(|v| v as f32)
     }
 
-    /// The rules a loaded profile must meet, each named.
-    fn check(&self) -> Result<(), String> {
-        let t = &self.thresholds.values;
-        if !t.windows(2).all(|w| w[0] < w[1]) || !t.iter().all(|v| v.is_finite() && *v > 0.0) {
-            return Err(format!(
-                "thresholds.values must increase and be positive: {t:?}"
-            ));
-        }
-        if !(self.movements_per_segment.is_finite() && self.movements_per_segment >= 0.0) {
-            return Err(format!(
-                "movements_per_segment must be a number ≥ 0: {}",
-                self.movements_per_segment
-            ));
+    /// The rules a profile must meet, each named: what a loaded one must pass, and what
+    /// `fit` checks before it writes one.
+    pub fn check(&self) -> Result<(), String> {
+        let named = |e: crate::limits::OutOfRange| e.to_string();
+        crate::limits::check_thresholds("thresholds.values", &self.thresholds.values)
+            .map_err(named)?;
+        crate::limits::check_movements_per_segment(
+            "movements_per_segment",
+            self.movements_per_segment,
+        )
+        .map_err(named)?;
+        if let Some(summary) = &self.summary {
+            crate::limits::check_summary("summary", summary).map_err(named)?;
         }
         self.distribution.check("distribution")?;
         if let Some(hard) = &self.hard_group {
@@ -220,7 +222,10 @@ mod tests {
         bad.thresholds.values = [3.5, 3.0, 8.0, 12.0, 20.0];
         std::fs::write(&path, bad.to_toml().unwrap()).unwrap();
         let err = Profile::load(&path).unwrap_err().to_string();
-        assert!(err.contains("thresholds.values must increase"), "{err}");
+        assert!(
+            err.contains("thresholds.values = [3.5, 3.0") && err.contains("increase"),
+            "{err}"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
@@ -249,6 +254,16 @@ mod tests {
                 "distribution.params[1] = NaN",
             ),
             ("floor = 3.0", "floor = nan", "distribution.floor = NaN"),
+            (
+                "params = [0.7, 3.0]",
+                "params = [0.7, 3.0, 9.0]",
+                "3 values where 2 belong",
+            ),
+            (
+                "movements_per_segment = 12.0",
+                "movements_per_segment = 1e308",
+                "movements_per_segment = 1",
+            ),
             ("family = \"weibull\"", "family = \"gamma\"", ""),
         ];
         for (from, to, expected) in cases {

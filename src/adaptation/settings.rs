@@ -9,6 +9,7 @@ use contingency_model::LEVELS;
 use contingency_model::engagement::{EngagementModel, ModelEngagement};
 use contingency_model::groups::PeakSampler;
 use contingency_model::infant::SimulatedInfant;
+use contingency_model::limits::{OutOfRange, out_of_range};
 use contingency_model::profile::Profile;
 
 /// What the agent is paid.
@@ -90,7 +91,74 @@ pub struct TrainSettings {
     pub reward: RewardModel,
 }
 
+/// The most segments one training may simulate (episodes × steps): about a second.
+pub const MAX_TRAINED_SEGMENTS: u64 = 1_000_000;
+
 impl TrainSettings {
+    /// Checks every setting, naming it as the command line does: α in (0, 1], γ in [0, 1),
+    /// ε, its floor and its decay factor in [0, 1] (decay above 0), optimism from 0 to 100,
+    /// at least one episode of one step and at most [`MAX_TRAINED_SEGMENTS`] segments, a
+    /// start level that is a level.
+    pub fn check(&self) -> Result<(), OutOfRange> {
+        let within = |name: &str, v: f64, ok: bool, rule| {
+            if ok && v.is_finite() {
+                Ok(())
+            } else {
+                Err(out_of_range(name, v, rule))
+            }
+        };
+        let a = self.alpha;
+        within("--alpha", a, a > 0.0 && a <= 1.0, "is not a rate in (0, 1]")?;
+        let g = self.gamma;
+        within(
+            "--gamma",
+            g,
+            (0.0..1.0).contains(&g),
+            "is not a discount in [0, 1)",
+        )?;
+        for (name, e) in [
+            ("--epsilon", self.epsilon),
+            ("--epsilon-min", self.epsilon_min),
+        ] {
+            within(
+                name,
+                e,
+                (0.0..=1.0).contains(&e),
+                "is not a probability in [0, 1]",
+            )?;
+        }
+        let d = self.epsilon_decay;
+        within(
+            "--epsilon-decay",
+            d,
+            d > 0.0 && d <= 1.0,
+            "is not a factor in (0, 1]",
+        )?;
+        let o = self.optimism;
+        within(
+            "--optimism",
+            o,
+            (0.0..=100.0).contains(&o),
+            "is not from 0 to 100",
+        )?;
+        let segments = u64::from(self.episodes) * u64::from(self.steps);
+        if !(1..=MAX_TRAINED_SEGMENTS).contains(&segments) {
+            return Err(out_of_range(
+                "--episodes × --steps",
+                segments,
+                "is not from 1 to 1000000 segments",
+            ));
+        }
+        if self.start_level >= LEVELS {
+            return Err(out_of_range(
+                "--start-level",
+                self.start_level,
+                "is not a level (0 = low to 4 = high)",
+            ));
+        }
+        Ok(())
+    }
+
     /// The calibration of docs/adaptation.md.
     pub const CALIBRATED: TrainSettings = TrainSettings {
         episodes: 50,

@@ -8,6 +8,7 @@ use crate::pipeline::{
     DetectorConfig, Gap, ImuSample, Movement, Outcome, Pipeline, PipelineConfig, PipelineSink,
     RewardCommand, SignalConfig,
 };
+use contingency_model::limits::{OutOfRange, out_of_range};
 use contingency_model::segment::SegmentRecord;
 use serde::Serialize;
 use std::io::{self, Write};
@@ -30,19 +31,19 @@ pub struct DetectArgs {
     #[arg(long)]
     pub json: bool,
     /// Detection floor, m/s².
-    #[arg(long, default_value_t = DetectorConfig::default().floor_mps2)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = DetectorConfig::default().floor_mps2)]
     pub floor: f32,
     /// Hysteresis below the floor before a movement may end, m/s².
-    #[arg(long, default_value_t = DetectorConfig::default().hysteresis_mps2)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = DetectorConfig::default().hysteresis_mps2)]
     pub hysteresis: f32,
     /// Minimum pause that ends a movement, ms.
     #[arg(long, default_value_t = DetectorConfig::default().min_pause_us / 1000)]
     pub min_pause_ms: u64,
     /// Low-pass the accelerometer axes (2nd-order Butterworth) at this cut-off, Hz.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub lowpass_hz: Option<f32>,
     /// Start a movement only while the angular-velocity magnitude exceeds this, rad/s.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub onset_gyro: Option<f32>,
     /// Bridge gaps of at most this many missing samples (a movement goes on across them);
     /// a longer gap closes the open movement.
@@ -77,6 +78,9 @@ pub const COLUMNS: [&str; 7] = ["t_us", "ax", "ay", "az", "gx", "gy", "gz"];
 /// Why `detect` stopped. Nothing is printed for a file that fails.
 #[derive(Debug, thiserror::Error)]
 pub enum DetectError {
+    /// An option outside its range.
+    #[error(transparent)]
+    Range(#[from] OutOfRange),
     /// The file could not be opened or read.
     #[error("cannot read {path}: {source}")]
     Read {
@@ -93,8 +97,8 @@ pub enum DetectError {
         /// The column.
         column: &'static str,
     },
-    /// A field is not a number.
-    #[error("{path}:{line}: column `{column}` is {value:?}, not a number")]
+    /// A field is not a number, or not a reading a sensor gives.
+    #[error("{path}:{line}: column `{column}` is {value:?}, not a number from -10000 to 10000")]
     NotANumber {
         /// The file.
         path: PathBuf,
@@ -181,11 +185,13 @@ pub fn read_samples(path: &Path) -> Result<Vec<ImuSample>, DetectError> {
         let record = record.map_err(read_error)?;
         let line = record.position().map_or(0, |p| p.line());
         let field = |i: usize| record.get(at[i]).unwrap_or("");
+        // A reading no sensor gives (beyond ±10 000 m/s² or rad/s) is refused: its
+        // magnitude could overflow.
         let number = |i: usize| {
             field(i)
-                .parse::<f64>()
+                .parse::<f32>()
                 .ok()
-                .filter(|v| v.is_finite())
+                .filter(|v| v.abs() <= 1e4)
                 .ok_or_else(|| DetectError::NotANumber {
                     path: path.to_owned(),
                     line,
@@ -213,7 +219,7 @@ pub fn read_samples(path: &Path) -> Result<Vec<ImuSample>, DetectError> {
         }
         let mut v = [0f32; 6];
         for (k, slot) in v.iter_mut().enumerate() {
-            *slot = number(k + 1)? as f32;
+            *slot = number(k + 1)?;
         }
         samples.push(ImuSample {
             sensor_id: 0,
@@ -294,13 +300,42 @@ pub fn detect(samples: &[ImuSample], options: &DetectOptions) -> Vec<MovementLin
         .collect()
 }
 
+/// The option that sets each detector field.
+fn option_of(field: &'static str) -> String {
+    match field {
+        "floor_mps2" => "--floor",
+        "hysteresis_mps2" => "--hysteresis",
+        "onset_gyro_rad_s" => "--onset-gyro",
+        "max_bridged_records" => "--max-bridged",
+        other => other,
+    }
+    .to_owned()
+}
+
+/// Checks the options; the low-pass cut-off against the samples' rate, below Nyquist.
+fn check_options(options: &DetectOptions, rate_hz: f32) -> Result<(), OutOfRange> {
+    options.detector.check(option_of)?;
+    if let Some(fc) = options.lowpass_hz
+        && !(fc.is_finite() && fc > 0.0 && fc < rate_hz / 2.0)
+    {
+        return Err(out_of_range(
+            "--lowpass-hz",
+            fc,
+            "is not a cut-off above 0 and below half the sample rate",
+        ));
+    }
+    Ok(())
+}
+
 /// `contingency detect`: reads `path`, detects, prints.
 pub fn run(
     path: &Path,
     options: &DetectOptions,
     out: &mut dyn Write,
 ) -> Result<usize, DetectError> {
+    options.detector.check(option_of)?;
     let samples = read_samples(path)?;
+    check_options(options, 1e6 / period_us(&samples) as f32)?;
     let movements = detect(&samples, options);
     if options.json {
         for m in &movements {

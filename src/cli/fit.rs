@@ -3,6 +3,7 @@
 use contingency_model::fit::{Family, FitError, PeakDistribution, Summary};
 use contingency_model::groups::Peaks;
 use contingency_model::kmeans::{KMeansError, kmeans_1d};
+use contingency_model::limits::{self, OutOfRange};
 use contingency_model::profile::{Origin, Profile, Thresholds};
 use contingency_model::{LEVEL_NAMES, LEVELS};
 use serde::Serialize;
@@ -22,7 +23,7 @@ pub struct FitArgs {
     #[arg(long, conflicts_with = "summary", required_unless_present = "summary")]
     pub peaks: Option<PathBuf>,
     /// `N,mean,sd,min,Q1,median,Q3,max` as in the paper's Table 1.
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub summary: Option<Vec<f64>>,
     /// Pseudonymous infant id (never a name).
     #[arg(long)]
@@ -38,17 +39,17 @@ pub struct FitArgs {
     #[arg(long, default_value = "weibull", value_parser = parse_family)]
     pub family: Family,
     /// Detection floor where the distribution starts, m/s².
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 3.0)]
     pub floor: f64,
     /// Fit a second group of hard kicks besides the main one (for peaks that are not one
     /// mode, like U07's: median far below the mean).
     #[arg(long)]
     pub two_groups: bool,
     /// Published thresholds `θ1,...,θ5` to carry instead of k-means ones.
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub thresholds: Option<Vec<f64>>,
     /// Mean movements per 40 s segment (default: N / 18, the earlier study's sessions).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub movements_per_segment: Option<f64>,
     /// Where the data came from, recorded in the profile.
     #[arg(long)]
@@ -67,19 +68,22 @@ impl FitArgs {
     pub fn request(&self) -> Result<FitRequest, FitToolError> {
         let source = match (&self.peaks, &self.summary) {
             (Some(p), _) => Source::Peaks(p.clone()),
-            (None, Some(v)) => Source::Summary(
-                <[f64; 8]>::try_from(v.as_slice())
-                    .map_err(|_| FitToolError::SummaryLength(v.len()))?,
-            ),
+            (None, Some(v)) => Source::Summary(summary_of(v)?),
             (None, None) => return Err(FitToolError::NoSource),
         };
         let published = match &self.thresholds {
             None => None,
-            Some(t) => Some(
-                <[f64; LEVELS]>::try_from(t.as_slice())
-                    .map_err(|_| FitToolError::ThresholdCount(t.len()))?,
-            ),
+            Some(t) => {
+                let t = <[f64; LEVELS]>::try_from(t.as_slice())
+                    .map_err(|_| FitToolError::ThresholdCount(t.len()))?;
+                limits::check_thresholds("--thresholds", &t)?;
+                Some(t)
+            }
         };
+        limits::check_peak("--floor", self.floor)?;
+        if let Some(m) = self.movements_per_segment {
+            limits::check_movements_per_segment("--movements-per-segment", m)?;
+        }
         Ok(FitRequest {
             infant: self.infant.clone(),
             source,
@@ -91,6 +95,28 @@ impl FitArgs {
             source_note: self.source.clone(),
         })
     }
+}
+
+/// `--summary N,mean,sd,min,Q1,median,Q3,max`, checked: N whole from 5 to 100 000 (a fit
+/// samples N quantiles), every peak finite, min ≤ Q1 (the minimum is the detection floor in
+/// Table 1 and not fitted).
+fn summary_of(v: &[f64]) -> Result<Summary, FitToolError> {
+    let v = <[f64; 8]>::try_from(v).map_err(|_| FitToolError::SummaryLength(v.len()))?;
+    let summary = Summary {
+        n: limits::summary_n("--summary N", v[0])?,
+        mean: v[1],
+        sd: v[2],
+        q1: v[4],
+        median: v[5],
+        q3: v[6],
+        max: v[7],
+    };
+    limits::check_summary("--summary", &summary)?;
+    limits::check_peak("--summary min", v[3])?;
+    if v[3] > summary.q1 {
+        return Err(limits::out_of_range("--summary min", v[3], "is above Q1").into());
+    }
+    Ok(summary)
 }
 
 /// `contingency fit`: the exit status, the error on standard error.
@@ -114,8 +140,8 @@ pub const STUDY_SEGMENTS: f64 = 18.0;
 pub enum Source {
     /// A CSV with a `peak_mps2` column, or a session directory holding `movements.csv`.
     Peaks(PathBuf),
-    /// N, mean, sd, min, Q1, median, Q3, max, as in Table 1.
-    Summary([f64; 8]),
+    /// N, mean, sd, Q1, median, Q3, max, as in Table 1 (checked).
+    Summary(Summary),
 }
 
 /// What `fit` is asked.
@@ -157,7 +183,7 @@ pub enum FitToolError {
         path: PathBuf,
     },
     /// A peak that is not a non-negative number.
-    #[error("{path}:{line}: peak_mps2 is {value:?}, not a number ≥ 0")]
+    #[error("{path}:{line}: peak_mps2 is {value:?}, not a peak from 0 to 2000 m/s²")]
     BadPeak {
         /// The file.
         path: PathBuf,
@@ -169,6 +195,12 @@ pub enum FitToolError {
     /// A summary that does not fit.
     #[error("summary: {0}")]
     Summary(#[from] FitError),
+    /// A number outside its range (the option named).
+    #[error(transparent)]
+    Range(#[from] OutOfRange),
+    /// What came out breaks a rule a profile must meet (so `train` would refuse it).
+    #[error("the fitted profile is not valid: {0}")]
+    Invalid(String),
     /// A summary with the wrong number of values.
     #[error("summary needs 8 values (N, mean, sd, min, Q1, median, Q3, max), got {0}")]
     SummaryLength(usize),
@@ -239,7 +271,7 @@ pub fn read_peaks(path: &Path) -> Result<Vec<f64>, FitToolError> {
         let record = record.map_err(read_error)?;
         let text = record.get(column).unwrap_or("");
         match text.parse::<f64>() {
-            Ok(v) if v.is_finite() && v >= 0.0 => peaks.push(v),
+            Ok(v) if limits::check_peak("peak_mps2", v).is_ok() => peaks.push(v),
             _ => {
                 return Err(FitToolError::BadPeak {
                     path: file.clone(),
@@ -294,12 +326,23 @@ fn around(peaks: &[f64], thresholds: &[f64; LEVELS]) -> ([f64; LEVELS], f64) {
 
 /// Fits the profile asked for.
 pub fn fit(request: &FitRequest) -> Result<(Profile, FitReport), FitToolError> {
-    let fit_summary = |summary: &Summary| {
-        if request.two_groups {
-            Peaks::fit_two_groups(summary, request.family, request.floor)
+    let fit_summary = |summary: &Summary| -> Result<Peaks, FitToolError> {
+        let peaks = if request.two_groups {
+            Peaks::fit_two_groups(summary, request.family, request.floor)?
         } else {
-            PeakDistribution::fit(summary, request.family, request.floor).map(Peaks::single)
+            PeakDistribution::fit(summary, request.family, request.floor).map(Peaks::single)?
+        };
+        // A degenerate fit is refused before anything is drawn from it.
+        peaks
+            .main
+            .check("fitted distribution")
+            .map_err(FitToolError::Invalid)?;
+        if let Some(hard) = &peaks.hard {
+            hard.distribution
+                .check("fitted hard group")
+                .map_err(FitToolError::Invalid)?;
         }
+        Ok(peaks)
     };
     let (peaks, summary, distribution, source) = match &request.source {
         Source::Peaks(path) => {
@@ -315,17 +358,8 @@ pub fn fit(request: &FitRequest) -> Result<(Profile, FitReport), FitToolError> {
                 format!("peaks of {}", path.display()),
             )
         }
-        Source::Summary(v) => {
-            // v[3], the minimum, is the detection floor in Table 1 and not fitted.
-            let summary = Summary {
-                n: v[0].max(0.0) as u32,
-                mean: v[1],
-                sd: v[2],
-                q1: v[4],
-                median: v[5],
-                q3: v[6],
-                max: v[7],
-            };
+        Source::Summary(summary) => {
+            let summary = *summary;
             let distribution = fit_summary(&summary)?;
             // The fitted distribution stands in for the peaks: N evenly spaced quantiles.
             let n = summary.n.max(LEVELS as u32);
@@ -381,6 +415,7 @@ pub fn run(
     out: &mut dyn Write,
 ) -> Result<(), FitToolError> {
     let (profile, report) = fit(request)?;
+    profile.check().map_err(FitToolError::Invalid)?;
     if let Some(path) = out_path {
         crate::files::write_owner_only(path, &profile.to_toml()?).map_err(|source| {
             FitToolError::Write {

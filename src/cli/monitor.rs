@@ -48,6 +48,14 @@ pub enum MonitorError {
     /// The address is not one.
     #[error(transparent)]
     Address(#[from] AddressError),
+    /// Nothing streamed in the time given.
+    #[error("no sample from {address} in {seconds} s")]
+    NoSamples {
+        /// The device.
+        address: String,
+        /// How long it was given.
+        seconds: f64,
+    },
     /// The driver could not start.
     #[error(transparent)]
     Start(#[from] StartError),
@@ -69,13 +77,23 @@ pub struct MonitorArgs {
     /// tcp://HOST:PORT. A capture is not a device: `decode imu` or `replay` reads it.
     #[arg(long)]
     pub imu: String,
-    /// How long to stream, seconds of wall time.
-    #[arg(long, default_value_t = 10.0)]
+    /// How long to stream, seconds of wall time (above 0, at most a day).
+    #[arg(long, allow_negative_numbers = true, default_value_t = 10.0, value_parser = parse_seconds)]
     pub seconds: f64,
     /// Print only a final summary `{"sensors":[{"id":..,"rate_hz":..,"frames":..,
     /// "gaps":..}],"corrupt":..,"reconnects":..}`.
     #[arg(long)]
     pub json: bool,
+}
+
+/// A monitoring time: a number of seconds above 0 and at most a day.
+fn parse_seconds(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(s) if s > 0.0 && s <= 86_400.0 => Ok(s),
+        _ => Err(format!(
+            "`{text}` is not a time above 0 and at most 86400 s"
+        )),
+    }
 }
 
 /// `contingency monitor`: the exit status, the error on standard error.
@@ -197,6 +215,7 @@ pub fn run(
     json: bool,
     out: &mut dyn Write,
 ) -> Result<MonitorSummary, MonitorError> {
+    let name = address.to_string();
     let watched = Arc::new(Watched::default());
     let (on_sample, on_event) = (Arc::clone(&watched), Arc::clone(&watched));
     let driver = AccessPointDriver::start(
@@ -211,7 +230,7 @@ pub fn run(
             events.push(event);
         },
     )?;
-    let end = Instant::now() + Duration::from_secs_f64(seconds.max(0.0));
+    let end = Instant::now() + Duration::try_from_secs_f64(seconds).unwrap_or(Duration::ZERO);
     while Instant::now() < end {
         std::thread::sleep(
             Duration::from_secs(1).min(end.saturating_duration_since(Instant::now())),
@@ -223,6 +242,12 @@ pub fn run(
     let totals = driver.totals();
     drop(driver);
     let summary = watched.summary(&totals);
+    if summary.sensors.is_empty() {
+        return Err(MonitorError::NoSamples {
+            address: name,
+            seconds,
+        });
+    }
     if json {
         serde_json::to_writer(&mut *out, &summary).map_err(io::Error::from)?;
         writeln!(out)?;

@@ -1,7 +1,6 @@
 //! `contingency replay`: a recorded session or a bare capture through the session's core.
 
 use super::summary::write_summary;
-use crate::session::config::{ConfigError, SessionConfig};
 use crate::session::replay::{self, ReplayError, ReplayRequest};
 use std::io::{self, Write};
 use std::path::PathBuf;
@@ -34,9 +33,6 @@ pub struct ReplayArgs {
 /// Why `replay` stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum ReplayCommandError {
-    /// The settings for a bare capture.
-    #[error(transparent)]
-    Config(#[from] ConfigError),
     /// The replay.
     #[error(transparent)]
     Replay(#[from] ReplayError),
@@ -57,14 +53,9 @@ pub fn exec(args: &ReplayArgs) -> ExitCode {
 
 /// The replay, then its summary on `out`.
 pub fn run(args: &ReplayArgs, out: &mut impl Write) -> Result<(), ReplayCommandError> {
-    let config = args
-        .config
-        .as_deref()
-        .map(SessionConfig::load)
-        .transpose()?;
     let request = ReplayRequest {
         source: args.source.clone(),
-        config,
+        config: args.config.clone(),
         profile: args.profile.clone(),
         policy: args.policy.clone(),
         seed: args.seed,

@@ -45,8 +45,8 @@ pub struct SimArgs {
     /// Evaluate every profile in the directory, not just U05 and U07.
     #[arg(long)]
     pub all: bool,
-    /// Seeds in the sweep, starting at `--seed`.
-    #[arg(long, default_value_t = 20)]
+    /// Seeds in the sweep, starting at `--seed`: 1 to 10 000 (each trains once per infant).
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub seeds: u32,
     /// Directory for the tables, the sweep and the figures.
     #[arg(long, default_value = "sim")]

@@ -39,7 +39,7 @@ pub struct TrainArgs {
 /// [`TrainSettings::CALIBRATED`].
 #[derive(Debug, Clone, PartialEq, clap::Args)]
 pub struct TrainOptions {
-    /// Episodes (simulated sessions).
+    /// Episodes (simulated sessions); episodes × steps is at most 1 000 000 segments.
     #[arg(long, default_value_t = TrainSettings::CALIBRATED.episodes)]
     pub episodes: u32,
     /// Segments per episode.
@@ -49,26 +49,26 @@ pub struct TrainOptions {
     #[arg(long, default_value_t = TrainSettings::CALIBRATED.seed)]
     pub seed: u64,
     /// Learning rate α (the floor of the rate once a move's first 1/α targets are averaged).
-    #[arg(long, default_value_t = TrainSettings::CALIBRATED.alpha)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = TrainSettings::CALIBRATED.alpha)]
     pub alpha: f64,
     /// Learn at α from the first update instead of averaging a move's first 1/α targets.
     #[arg(long)]
     pub constant_alpha: bool,
     /// Discount γ.
-    #[arg(long, default_value_t = TrainSettings::CALIBRATED.gamma)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = TrainSettings::CALIBRATED.gamma)]
     pub gamma: f64,
     /// Exploration rate ε at the start.
-    #[arg(long, default_value_t = TrainSettings::CALIBRATED.epsilon)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = TrainSettings::CALIBRATED.epsilon)]
     pub epsilon: f64,
     /// Factor on ε after each episode.
-    #[arg(long, default_value_t = TrainSettings::CALIBRATED.epsilon_decay)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = TrainSettings::CALIBRATED.epsilon_decay)]
     pub epsilon_decay: f64,
     /// Lowest ε.
-    #[arg(long, default_value_t = TrainSettings::CALIBRATED.epsilon_min)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = TrainSettings::CALIBRATED.epsilon_min)]
     pub epsilon_min: f64,
     /// Initial Q of every move, as a multiple of the profile's expected value of staying at
     /// the low threshold (E[r | θ_low] / (1 − γ)); 0 starts from an all-zero table.
-    #[arg(long, default_value_t = TrainSettings::CALIBRATED.optimism)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = TrainSettings::CALIBRATED.optimism)]
     pub optimism: f64,
     /// Level each episode starts at: 0 (low) to 4 (high).
     #[arg(long, default_value_t = TrainSettings::CALIBRATED.start_level)]
@@ -89,10 +89,7 @@ pub struct TrainOptions {
 impl TrainOptions {
     /// The settings the options give.
     pub fn settings(&self) -> Result<TrainSettings, TrainError> {
-        if self.start_level >= LEVELS {
-            return Err(TrainError::StartLevel(self.start_level));
-        }
-        Ok(TrainSettings {
+        let settings = TrainSettings {
             episodes: self.episodes,
             steps: self.steps,
             seed: self.seed,
@@ -106,7 +103,9 @@ impl TrainOptions {
             start_level: self.start_level,
             engagement: self.engagement,
             reward: self.reward,
-        })
+        };
+        settings.check()?;
+        Ok(settings)
     }
 }
 
@@ -116,9 +115,9 @@ pub enum TrainError {
     /// The profile could not be loaded.
     #[error(transparent)]
     Profile(#[from] ProfileError),
-    /// A start level outside 0..5.
-    #[error("start level {0} is not a level (0 = low to 4 = high)")]
-    StartLevel(usize),
+    /// An option outside its range.
+    #[error(transparent)]
+    Range(#[from] contingency_model::limits::OutOfRange),
     /// The table could not be written.
     #[error("cannot write {path}: {source}")]
     Write {

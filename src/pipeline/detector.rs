@@ -2,6 +2,8 @@
 //! detection floor and ends when it has stayed below the floor minus a hysteresis for a
 //! minimum pause.
 
+use contingency_model::limits::{MAX_PEAK_MPS2, OutOfRange, out_of_range};
+
 /// Gaps bridged by default: 8 records, 62.5 ms at 128 Hz, shorter than the 80 ms pause
 /// that ends a movement, so a bridged gap alone never decides where a movement ends; a radio
 /// link that loses one record in eight seldom loses eight in a row.
@@ -35,6 +37,48 @@ impl Default for DetectorConfig {
             onset_gyro_rad_s: None,
             max_bridged_records: DEFAULT_MAX_BRIDGED_RECORDS,
         }
+    }
+}
+
+impl DetectorConfig {
+    /// Checks the settings, naming each field by `name` (the config's key or the command's
+    /// option): a finite positive floor, a hysteresis from 0 to below the floor (else no
+    /// movement would ever end), a finite non-negative gyro onset, at most 1000 records
+    /// bridged.
+    pub fn check(&self, name: impl Fn(&'static str) -> String) -> Result<(), OutOfRange> {
+        let f = self.floor_mps2;
+        if !(f.is_finite() && f > 0.0 && f64::from(f) <= MAX_PEAK_MPS2) {
+            return Err(out_of_range(
+                &name("floor_mps2"),
+                f,
+                "is not a floor above 0 m/s²",
+            ));
+        }
+        let h = self.hysteresis_mps2;
+        if !(h.is_finite() && h >= 0.0 && h < f) {
+            return Err(out_of_range(
+                &name("hysteresis_mps2"),
+                h,
+                "is not from 0 to below the floor",
+            ));
+        }
+        if let Some(w) = self.onset_gyro_rad_s
+            && !(w.is_finite() && w >= 0.0)
+        {
+            return Err(out_of_range(
+                &name("onset_gyro_rad_s"),
+                w,
+                "is not a rate ≥ 0",
+            ));
+        }
+        if self.max_bridged_records > 1000 {
+            return Err(out_of_range(
+                &name("max_bridged_records"),
+                self.max_bridged_records,
+                "is more than 1000",
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -180,6 +180,9 @@ pub enum InvalidSetting {
         /// The rule it breaks.
         rule: &'static str,
     },
+    /// A number outside its range.
+    #[error(transparent)]
+    Range(contingency_model::limits::OutOfRange),
     /// A reward kick that is not a trajectory.
     #[error("robot.kick: {0}")]
     Kick(#[source] contingency_drivers::nao::NaoError),
@@ -245,10 +248,10 @@ impl SessionConfig {
     /// Checks values the types allow but the study does not, naming the key.
     pub fn check(&self) -> Result<(), InvalidSetting> {
         let p = &self.phases;
-        let bad = |key, value: &dyn std::fmt::Display, rule| {
+        let bad = |key, value: &dyn std::fmt::Debug, rule| {
             Err(InvalidSetting::Value {
                 key,
-                value: value.to_string(),
+                value: format!("{value:?}"),
                 rule,
             })
         };
@@ -287,24 +290,10 @@ impl SessionConfig {
                 "is not a level (0 = low to 4 = high)",
             );
         }
-        let d = &self.detector;
-        if !(d.floor_mps2.is_finite() && d.floor_mps2 > 0.0) {
-            return bad("detector.floor_mps2", &d.floor_mps2, "must be positive");
-        }
-        if !(d.hysteresis_mps2.is_finite() && d.hysteresis_mps2 >= 0.0) {
-            return bad(
-                "detector.hysteresis_mps2",
-                &d.hysteresis_mps2,
-                "must not be negative",
-            );
-        }
-        if d.max_bridged_records > 1000 {
-            return bad(
-                "detector.max_bridged_records",
-                &d.max_bridged_records,
-                "is more than 1000",
-            );
-        }
+        self.pipeline(128.0, 0)
+            .detector
+            .check(|field| format!("detector.{field}"))
+            .map_err(InvalidSetting::Range)?;
         let q = self.quality.max_lost_share;
         if !(0.0..=1.0).contains(&q) {
             return bad("quality.max_lost_share", &q, "is not a share from 0 to 1");
@@ -381,14 +370,21 @@ mod tests {
         for (text, expected) in [
             ("[phases]\nbaseline = 60\n", "baseline"),
             ("[phase]\n", "phase"),
-            ("[phases]\nsegment_s = 0.0\n", "phases.segment_s = 0"),
+            ("[phases]\nsegment_s = 0.0\n", "phases.segment_s = 0.0"),
             (
                 "[adaptation]\nstart_level = 7\n",
                 "adaptation.start_level = 7",
             ),
             ("[phases]\nbaseline_s = -1.0\n", "phases.baseline_s = -1"),
             ("[phases]\nsegments = 5000\n", "phases.segments = 5000"),
-            ("[detector]\nfloor_mps2 = 0.0\n", "detector.floor_mps2 = 0"),
+            (
+                "[detector]\nfloor_mps2 = 0.0\n",
+                "detector.floor_mps2 = 0.0",
+            ),
+            (
+                "[detector]\nhysteresis_mps2 = 3.0\n",
+                "detector.hysteresis_mps2 = 3.0 is not from 0 to below the floor",
+            ),
         ] {
             let e = refused(text);
             assert!(e.contains(expected) && e.contains("c.toml"), "{e}");

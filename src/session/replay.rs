@@ -23,7 +23,7 @@ use super::setup::{Devices, SessionPlan, SessionSummary, SetupError, Streams};
 use crate::pipeline::ImuSample;
 use contingency_drivers::capture::{Chunk, read_capture};
 use contingency_drivers::transport::{Address, AddressError};
-use contingency_protocol::imu::{Decoder, Event, Kind, ReplyCode, Repr};
+use contingency_protocol::imu::{Decoder, Event, Kind, OutputRate, ReplyCode, Repr};
 use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
 
@@ -32,8 +32,8 @@ use std::path::{Path, PathBuf};
 pub struct ReplayRequest {
     /// A session directory or a capture.
     pub source: PathBuf,
-    /// Settings for a bare capture (a session's own are used for a session).
-    pub config: Option<SessionConfig>,
+    /// Settings (a TOML file) for a bare capture (a session's own are used for a session).
+    pub config: Option<PathBuf>,
     /// Profile for a bare capture.
     pub profile: Option<PathBuf>,
     /// Starting policy for a bare capture.
@@ -50,6 +50,15 @@ pub enum ReplayError {
     /// The session's record, or the settings for a capture.
     #[error(transparent)]
     Setup(#[from] SetupError),
+    /// An option for a bare capture given with a session directory, which replays with its
+    /// own settings.
+    #[error("{option} is for a bare capture: {dir} replays with the settings it recorded")]
+    OwnSettings {
+        /// The option.
+        option: &'static str,
+        /// The session directory.
+        dir: PathBuf,
+    },
     /// The capture's path is not a file address.
     #[error(transparent)]
     Address(#[from] AddressError),
@@ -179,6 +188,13 @@ fn of_session(
         .into_iter()
         .map(|row| (row.kick, row))
         .collect();
+    if !info.sensors.contains(&info.target_sensor) {
+        return Err(SetupError::TargetNotStreaming {
+            target: info.target_sensor,
+            sensors: info.sensors,
+        }
+        .into());
+    }
     let streams = Streams {
         sensors: info.sensors,
         target: info.target_sensor,
@@ -208,7 +224,10 @@ fn of_capture(
     capture: &Address,
     samples: &[ImuSample],
 ) -> Result<Replayed, ReplayError> {
-    let config = request.config.clone().unwrap_or_default();
+    let config = match &request.config {
+        Some(path) => SessionConfig::load(path).map_err(SetupError::from)?,
+        None => SessionConfig::default(),
+    };
     let seed = request.seed.unwrap_or(1);
     let plan = SessionPlan::new(
         config,
@@ -222,7 +241,9 @@ fn of_capture(
             sensors.push(s.sensor_id);
         }
     }
-    let streams = Streams::choose(sensors, plan.config.detector.target_sensor, 128.0)?;
+    let target = Streams::choose(sensors.clone(), plan.config.detector.target_sensor, 0.0)?.target;
+    let rate_hz = output_rate(samples, target);
+    let streams = Streams::choose(sensors, target, rate_hz)?;
     let kick_s = plan.config.robot.kick.duration_s();
     let devices = Devices {
         imu: capture.to_string(),
@@ -236,6 +257,33 @@ fn of_capture(
         recorded: HashMap::new(),
         devices,
     })
+}
+
+/// The output rate of `sensor`'s samples: the access point's rate nearest to the median step
+/// of their timestamps (a bare capture does not say what was configured).
+fn output_rate(samples: &[ImuSample], sensor: u16) -> f32 {
+    let times: Vec<u64> = samples
+        .iter()
+        .filter(|s| s.sensor_id == sensor)
+        .map(|s| s.t_us)
+        .collect();
+    let mut steps: Vec<u64> = times
+        .windows(2)
+        .map(|w| w[1].saturating_sub(w[0]))
+        .collect();
+    steps.sort_unstable();
+    let Some(&median) = steps.get(steps.len() / 2).filter(|m| **m > 0) else {
+        return f32::from(OutputRate::Hz128.hz());
+    };
+    let measured = 1e6 / median as f64;
+    let nearest = OutputRate::ALL
+        .into_iter()
+        .min_by(|a, b| {
+            let off = |r: &OutputRate| (f64::from(r.hz()) / measured).ln().abs();
+            off(a).total_cmp(&off(b))
+        })
+        .unwrap_or(OutputRate::Hz128);
+    f32::from(nearest.hz())
 }
 
 /// The samples of a capture file, read through the `file:` transport's address as any
@@ -261,6 +309,18 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
     let started = std::time::Instant::now();
     let source = &request.source;
     let from_session = source.is_dir();
+    let for_capture = [
+        ("--config", request.config.is_some()),
+        ("--profile", request.profile.is_some()),
+        ("--policy", request.policy.is_some()),
+        ("--seed", request.seed.is_some()),
+    ];
+    if let Some((option, _)) = for_capture.iter().find(|(_, given)| *given && from_session) {
+        return Err(ReplayError::OwnSettings {
+            option,
+            dir: source.clone(),
+        });
+    }
     let capture = if from_session {
         source.join("imu.pcapng")
     } else {
