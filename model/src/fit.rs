@@ -99,15 +99,12 @@ pub struct PeakDistribution {
 
 impl PeakDistribution {
     /// The rules a stored distribution must meet before anything is drawn from it, each
-    /// naming the key under `key` (e.g. `distribution`): a finite, non-negative floor; for
-    /// log-normal a finite μ and a positive σ, for gamma and Weibull two positive parameters.
+    /// naming the key under `key` (e.g. `distribution`): a floor that is a peak (0 to
+    /// 2000 m/s²); for log-normal a finite μ and a positive σ, for gamma and Weibull two
+    /// positive parameters; and a 99.9th percentile of at most 2000 m/s².
     pub fn check(&self, key: &str) -> Result<(), String> {
-        if !(self.floor.is_finite() && self.floor >= 0.0) {
-            return Err(format!(
-                "{key}.floor = {:?} is not a finite number ≥ 0",
-                self.floor
-            ));
-        }
+        crate::limits::check_peak(&format!("{key}.floor"), self.floor)
+            .map_err(|e| e.to_string())?;
         let [p, q] = self.params;
         let (first, second) = match self.family {
             Family::LogNormal => ("μ", "σ"),
@@ -132,6 +129,14 @@ impl PeakDistribution {
             return Err(format!(
                 "{key}.params[1] = {q:?} ({} {second}) must be finite and positive",
                 self.family.name()
+            ));
+        }
+        // A tail no infant kicks: nine peaks in ten thousand above what any sensor reads.
+        let tail = self.quantile(0.999);
+        if !(tail.is_finite() && tail <= crate::limits::MAX_PEAK_MPS2) {
+            return Err(format!(
+                "{key}.params = {:?} put the 99.9th percentile at {tail:?} m/s², above 2000",
+                self.params
             ));
         }
         Ok(())

@@ -161,6 +161,12 @@ impl Profile {
             crate::limits::check_summary("summary", summary).map_err(named)?;
         }
         self.distribution.check("distribution")?;
+        if self.distribution.floor > self.thresholds.values[0] {
+            return Err(format!(
+                "distribution.floor = {:?} is above the lowest threshold {:?}",
+                self.distribution.floor, self.thresholds.values[0]
+            ));
+        }
         if let Some(hard) = &self.hard_group {
             if !(hard.share > 0.0 && hard.share < 1.0) {
                 return Err(format!(
