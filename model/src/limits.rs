@@ -147,7 +147,8 @@ mod tests {
     #[test]
     fn a_table_1_summary_passes_and_each_broken_field_is_named() {
         check_summary("summary", &u05()).unwrap();
-        let cases: [(fn(&mut Summary), &str); 6] = [
+        type Spoil = fn(&mut Summary);
+        let cases: [(Spoil, &str); 6] = [
             (|s| s.n = 2, "summary.n = 2"),
             (|s| s.n = 200_000, "summary.n = 200000"),
             (|s| s.mean = f64::NAN, "summary.mean = NaN"),
