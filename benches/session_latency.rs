@@ -193,6 +193,7 @@ fn main() {
         speed: None,
         seed: 1,
         status: false,
+        without_robot: false,
     };
     let stop = Arc::new(AtomicBool::new(false));
     let s = Arc::clone(&stop);

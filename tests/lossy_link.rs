@@ -48,6 +48,7 @@ fn lossy_session(name: &str, damage: f64, config: SessionConfig) -> (PathBuf, Ve
         speed: Some(SPEED),
         seed: 1,
         status: false,
+        without_robot: false,
     };
     let summary = run(&request, &AtomicBool::new(false)).unwrap();
     assert_eq!(summary.ended, "completed");

@@ -238,3 +238,79 @@ fn a_kick_the_robots_limits_forbid_fails_the_run_before_its_baseline_and_leaves_
     );
     assert!(!record.exists(), "a record was left behind");
 }
+
+/// A port on loopback that nothing listens on.
+fn closed_port() -> u16 {
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    listener.local_addr().unwrap().port()
+}
+
+#[test]
+fn a_robot_that_is_not_ready_fails_the_run_before_its_baseline_and_leaves_no_record() {
+    let dir = tmp("run-no-robot");
+    let config = dir.join("study.toml");
+    std::fs::write(&config, "[robot]\nready_within_s = 1.0\n").unwrap();
+    let credentials = dir.join("credentials");
+    std::fs::write(&credentials, "only-a-user\n").unwrap();
+    let closed = format!("tcp://127.0.0.1:{}", closed_port());
+    // A fake NAO that answers: the credentials are read once connected.
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let nao = format!("tcp://{}", listener.local_addr().unwrap());
+    let fake = std::sync::Arc::new(std::sync::Mutex::new(hw_sim::nao::Robot::new(&nao, 10.0)));
+    std::thread::spawn(move || hw_sim::nao::serve(listener, fake));
+    for (robot, credentials_file, names) in [
+        (closed.as_str(), None, "Connection refused"),
+        ("garbage", None, "is not an address"),
+        ("serial:/nonexistent/nao0", None, "nao0"),
+        (
+            nao.as_str(),
+            Some(&credentials),
+            "must hold the user on its first line",
+        ),
+    ] {
+        let record = dir.join("session");
+        let mut command = contingency();
+        command
+            .arg("run")
+            .args(SHORT)
+            .args(["--robot", robot, "--config"])
+            .arg(&config)
+            .arg("--out")
+            .arg(&record);
+        if let Some(file) = credentials_file {
+            command.env("CONTINGENCY_NAO_CREDENTIALS", file);
+        }
+        let out = command.output().unwrap();
+        let (stdout, stderr) = text(&out);
+        assert_eq!(out.status.code(), Some(2), "{robot}: {stdout}\n{stderr}");
+        assert!(
+            stderr.contains("is not ready for the session") && stderr.contains(names),
+            "{robot}: {stderr}"
+        );
+        assert!(!record.exists(), "{robot}: a record was left behind");
+    }
+}
+
+#[test]
+fn without_robot_a_session_begins_and_says_why_the_robot_was_not_there() {
+    let dir = tmp("run-without-robot");
+    let config = dir.join("study.toml");
+    std::fs::write(&config, "[robot]\nready_within_s = 0.5\n").unwrap();
+    let record = dir.join("session");
+    let robot = format!("tcp://127.0.0.1:{}", closed_port());
+    let out = contingency()
+        .arg("run")
+        .args(SHORT)
+        .args(["--robot", &robot, "--without-robot", "--config"])
+        .arg(&config)
+        .arg("--out")
+        .arg(&record)
+        .output()
+        .unwrap();
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    let info = std::fs::read_to_string(record.join("session.toml")).unwrap();
+    assert!(info.contains("started without it"), "{info}");
+    let events = std::fs::read_to_string(record.join("events.jsonl")).unwrap();
+    assert!(events.contains("robot_down"), "{events}");
+}

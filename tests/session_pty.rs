@@ -5,6 +5,7 @@
 use contingency::session::config::SessionConfig;
 use contingency::session::live::{RunRequest, run};
 use contingency::session::replay::{ReplayRequest, replay};
+use contingency::session::setup::SessionSummary;
 use contingency_model::engagement::EngagementModel;
 use contingency_model::profile::Profile;
 use hw_sim::devices::ImuSetup;
@@ -92,6 +93,7 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
         speed: Some(SPEED),
         seed: 3,
         status: false,
+        without_robot: false,
     };
     let summary = run(&request, &AtomicBool::new(false)).unwrap();
     assert_eq!(summary.ended, "completed");
@@ -257,9 +259,10 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
     );
 }
 
-#[test]
-fn a_session_rides_out_an_unplugged_access_point_and_a_dropped_robot_link() {
-    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("session-faults");
+/// A session of `config()` on the simulator's devices while `script` (a fault script, in
+/// simulated seconds from the start) runs; returns the record's directory and the summary.
+fn faulty_session(name: &str, script: &str, seed: u64) -> (PathBuf, SessionSummary) {
+    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     let _ = std::fs::remove_dir_all(&tmp);
     let world = SimWorld::start(
         &tmp.join("devices"),
@@ -277,13 +280,7 @@ fn a_session_rides_out_an_unplugged_access_point_and_a_dropped_robot_link() {
             format!("serial:{}", w.nao.path().display()),
         )
     };
-    // In simulated seconds from now: the access point away 4 s into the contingency phase,
-    // the robot's link 10 s into it (the baseline is 8 s, the demonstration about 9 s).
-    let script = hw_sim::script::FaultScript::parse(
-        "[[fault]]\nkind = \"unplug-imu\"\nat = 21.0\nseconds = 2.0\n\
-         [[fault]]\nkind = \"unplug-robot\"\nat = 27.0\nseconds = 3.0\n",
-    )
-    .unwrap();
+    let script = hw_sim::script::FaultScript::parse(script).unwrap();
     let faults = {
         let world = std::sync::Arc::clone(&world);
         std::thread::spawn(move || {
@@ -301,11 +298,26 @@ fn a_session_rides_out_an_unplugged_access_point_and_a_dropped_robot_link() {
         policy: None,
         out: Some(dir.clone()),
         speed: Some(SPEED),
-        seed: 4,
+        seed,
         status: false,
+        without_robot: false,
     };
     let summary = run(&request, &AtomicBool::new(false)).unwrap();
     faults.join().unwrap();
+    (dir, summary)
+}
+
+#[test]
+fn a_session_rides_out_an_unplugged_access_point_and_a_dropped_robot_link() {
+    // In simulated seconds from now: the access point away 4 s into the contingency phase,
+    // the robot's link 10 s into it (the baseline is 8 s, the demonstration about 9 s).
+    let (dir, summary) = faulty_session(
+        "session-faults",
+        "[[fault]]\nkind = \"unplug-imu\"\nat = 21.0\nseconds = 2.0\n\
+         [[fault]]\nkind = \"unplug-robot\"\nat = 27.0\nseconds = 3.0\n",
+        4,
+    );
+    let tmp = dir.parent().unwrap().to_owned();
     assert_eq!(summary.ended, "completed");
     assert_eq!(summary.totals.reconnects, 1, "{:?}", summary.totals);
     assert!(
@@ -331,4 +343,34 @@ fn a_session_rides_out_an_unplugged_access_point_and_a_dropped_robot_link() {
     // The capture holds both connections; the replay decodes it as the driver did.
     assert_replays_identically(&dir, &tmp.join("replay"));
     eprintln!("{:?}", summary.totals);
+}
+
+#[test]
+fn a_robot_that_stops_answering_is_an_event_and_does_not_hold_the_gate_for_long() {
+    // The robot hangs for 6 simulated seconds, 8 s into the contingency phase.
+    let (dir, summary) = faulty_session(
+        "session-stall",
+        "[[fault]]\nkind = \"stall-robot\"\nat = 25.0\nseconds = 6.0\n",
+        4,
+    );
+    assert_eq!(summary.ended, "completed");
+    let events = std::fs::read_to_string(dir.join("events.jsonl")).unwrap();
+    let stalled = events
+        .find("robot_stalled")
+        .expect("no robot_stalled event");
+    assert!(
+        events[stalled..].contains("robot_ready"),
+        "no robot_ready after the stall:\n{events}"
+    );
+    let kicks = rows(&dir.join("rewards.csv"));
+    let timed_out: Vec<_> = kicks
+        .iter()
+        .filter(|k| k["result"].contains("no answer within"))
+        .collect();
+    assert!(!timed_out.is_empty(), "no kick timed out");
+    for k in timed_out {
+        // The kick (1.2 s) and the 3 s margin, in sensor time: not tens of seconds.
+        let held = num(k, "end_us") - num(k, "trigger_us");
+        assert!(held < 6e6, "the gate was held {held} µs");
+    }
 }

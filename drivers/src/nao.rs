@@ -46,6 +46,25 @@ impl Default for KickTrajectory {
     }
 }
 
+impl NaoError {
+    /// Whether trying again cannot mend it: a kick the limits forbid, a kick that is no
+    /// trajectory, an address that is none, unusable credentials.
+    pub fn is_permanent(&self) -> bool {
+        match self {
+            NaoError::OutOfLimits { .. } | NaoError::Trajectory(_) => true,
+            NaoError::Connect { reason, .. } => matches!(
+                reason,
+                ConnectError::Address(_) | ConnectError::File | ConnectError::ReadOnly
+            ),
+            NaoError::Session(e) => matches!(
+                e,
+                SessionError::CredentialsRead { .. } | SessionError::CredentialsFormat { .. }
+            ),
+            NaoError::Call(_) | NaoError::Limits { .. } => false,
+        }
+    }
+}
+
 impl KickTrajectory {
     /// When the last joint arrives, s.
     pub fn duration_s(&self) -> f32 {
@@ -142,6 +161,9 @@ pub struct Timeouts {
     pub call: Duration,
     /// Added to a motion's own duration for a call that blocks until it ends.
     pub motion_margin: Duration,
+    /// The robot's motions, and the margin, take this many times less wall time: the
+    /// simulator's speed (1 for a robot).
+    pub time_scale: f64,
 }
 
 impl Default for Timeouts {
@@ -150,7 +172,22 @@ impl Default for Timeouts {
             connect: Duration::from_secs(3),
             call: Duration::from_secs(5),
             motion_margin: Duration::from_secs(3),
+            time_scale: 1.0,
         }
+    }
+}
+
+impl Timeouts {
+    /// How long to wait for a motion of `motion_s` seconds (robot time) to end: the motion
+    /// and the margin, scaled to wall time.
+    pub fn motion(&self, motion_s: f32) -> Duration {
+        let scale = if self.time_scale > 0.0 {
+            self.time_scale
+        } else {
+            1.0
+        };
+        let wall = (f64::from(motion_s) + self.motion_margin.as_secs_f64()) / scale;
+        Duration::try_from_secs_f64(wall).unwrap_or(Duration::MAX)
     }
 }
 
@@ -510,8 +547,7 @@ impl ReadyNao {
         )?;
         Ok(ArmedKick {
             call,
-            timeout: Duration::from_secs_f32(self.kick.duration_s())
-                + self.nao.timeouts.motion_margin,
+            timeout: self.nao.timeouts.motion(self.kick.duration_s()),
             sent: None,
         })
     }

@@ -55,8 +55,8 @@ impl RobotLink {
                     self.last_error = None;
                 }
                 Err(e) => {
-                    // A kick outside the robot's limits will not fix itself: no retrying.
-                    if matches!(e, NaoError::OutOfLimits { .. } | NaoError::Trajectory(_)) {
+                    // A kick outside the robot's limits (and the like) will not fix itself.
+                    if e.is_permanent() {
                         return Err(e);
                     }
                     self.next_attempt = Instant::now() + self.backoff;
@@ -82,8 +82,8 @@ impl RobotLink {
     }
 
     /// Tries until the robot is prepared, `timeout` passes or `give_up()` says so (checked
-    /// at least every 20 ms). A kick the robot's limits forbid ends the wait at once: no
-    /// retry mends it.
+    /// at least every 20 ms). A permanent error ([`NaoError::is_permanent`]: a kick the
+    /// robot's limits forbid, an address that is none) ends the wait at once.
     pub fn wait_ready_unless(
         &mut self,
         timeout: Duration,
@@ -93,8 +93,9 @@ impl RobotLink {
         loop {
             match self.ensure() {
                 Ok(_) => break,
-                Err(e @ (NaoError::OutOfLimits { .. } | NaoError::Trajectory(_))) => return Err(e),
-                Err(e) if Instant::now() >= deadline || give_up() => return Err(e),
+                Err(e) if e.is_permanent() || Instant::now() >= deadline || give_up() => {
+                    return Err(e);
+                }
                 Err(_) => {
                     let wake = self
                         .next_attempt

@@ -79,6 +79,11 @@ pub struct RunArgs {
     /// No live status line.
     #[arg(long)]
     pub quiet: bool,
+    /// Begin even if the robot is not ready by the baseline (config `robot.ready_within_s`,
+    /// default 10 s): `session.toml` records why, rewards fail until the robot is ready. A
+    /// kick the robot's limits forbid, or an address that is none, still fails the run.
+    #[arg(long)]
+    pub without_robot: bool,
 }
 
 impl RunArgs {
@@ -142,6 +147,7 @@ pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCo
         speed: args.speed,
         seed: args.seed.unwrap_or(1),
         status: !args.quiet,
+        without_robot: args.without_robot,
     };
     let summary = live::run(&request, &stop)?;
     let _ = write_summary(out, &summary);

@@ -28,6 +28,7 @@
 //!
 //! [robot]
 //! extra_pause_ms = 0.0        # quiet time after a reward kick ends
+//! ready_within_s = 10.0       # the robot ready before the baseline, or the run fails
 //! # [[robot.kick.joints]]     # the reward kick; default: right knee to 1.2 rad and back
 //! ```
 
@@ -137,13 +138,26 @@ impl Default for Quality {
 }
 
 /// The robot's part.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct RobotConfig {
     /// Quiet time after a reward kick ends, ms.
     pub extra_pause_ms: f64,
+    /// How long the robot may take to be ready (connected, limits read, the kick checked)
+    /// before the baseline, s of wall time; a robot not ready by then fails the run.
+    pub ready_within_s: f64,
     /// The reward kick.
     pub kick: KickTrajectory,
+}
+
+impl Default for RobotConfig {
+    fn default() -> RobotConfig {
+        RobotConfig {
+            extra_pause_ms: 0.0,
+            ready_within_s: 10.0,
+            kick: KickTrajectory::default(),
+        }
+    }
 }
 
 /// Every setting of a session.
@@ -261,6 +275,7 @@ impl SessionConfig {
             ("phases.extinction_s", p.extinction_s),
             ("detector.min_pause_ms", self.detector.min_pause_ms / 1000.0),
             ("robot.extra_pause_ms", self.robot.extra_pause_ms / 1000.0),
+            ("robot.ready_within_s", self.robot.ready_within_s),
         ] {
             if !(0.0..=86_400.0).contains(&seconds) {
                 return bad(key, &seconds, "is not a duration from 0 to a day (s)");

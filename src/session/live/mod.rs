@@ -62,6 +62,9 @@ pub struct RunRequest {
     pub seed: u64,
     /// Show the live status line.
     pub status: bool,
+    /// Begin even if the robot is not ready by the baseline (recorded in `session.toml`; a
+    /// kick the robot's limits forbid, or an address that is none, still fails the run).
+    pub without_robot: bool,
 }
 
 /// Why a session could not run (or its record could not be kept).
@@ -101,8 +104,8 @@ pub enum RunError {
         /// The last thing it said, or that it said nothing.
         reason: String,
     },
-    /// The robot cannot kick as configured (refused before any motion).
-    #[error("the robot at {address} cannot take part: {source}")]
+    /// The robot is not ready, or cannot kick as configured (refused before any motion).
+    #[error("the robot at {address} is not ready for the session: {source}")]
     Robot {
         /// Its address.
         address: String,
@@ -116,6 +119,7 @@ pub(crate) enum DeviceEvent {
     Imu(ApEvent),
     RobotReady,
     RobotDown(String),
+    RobotStalled(String),
 }
 
 /// Runs a session until its protocol ends or `stop` is set.
@@ -139,7 +143,7 @@ pub fn run(request: &RunRequest, stop: &AtomicBool) -> Result<SessionSummary, Ru
         .unwrap_or_else(|| default_dir(&plan.profile.infant));
     crate::files::create_private_dir(&dir).map_err(RecordError::at(&dir))?;
     tracing::info!(imu = %devices.imu, robot = %devices.robot, dir = %dir.display(), "session starting");
-    let outcome = run_on(&plan, &devices, &dir, request.status, stop);
+    let outcome = run_on(request, &plan, &devices, &dir, stop);
     drop(devices);
     if outcome.is_err() && !dir.join("session.toml").exists() {
         discard_unstarted(&dir);
@@ -156,26 +160,43 @@ fn discard_unstarted(dir: &Path) {
 
 /// The session proper, once the record's directory and the devices are known.
 fn run_on(
+    request: &RunRequest,
     plan: &SessionPlan,
     devices: &LiveDevices,
     dir: &Path,
-    show_status: bool,
     stop: &AtomicBool,
 ) -> Result<SessionSummary, RunError> {
     let started = Instant::now();
     // Two channels, so that waiting for the access point loses none of the robot's events.
     let (imu_tx, imu_events) = mpsc::channel::<DeviceEvent>();
     let (robot_tx, robot_events) = mpsc::channel::<DeviceEvent>();
-    let kick = plan.config.robot.kick.clone();
-    let mut robot = RobotSide::spawn(&devices.robot, kick, robot_tx).map_err(RunError::Thread)?;
+    let r = &plan.config.robot;
+    let ready_within = Duration::try_from_secs_f64(r.ready_within_s).unwrap_or(Duration::ZERO);
+    let mut robot = RobotSide::spawn(
+        &devices.robot,
+        r.kick.clone(),
+        ready_within,
+        devices.speed,
+        robot_tx,
+    )
+    .map_err(RunError::Thread)?;
     let mut imu = ImuSide::open(&devices.imu, dir, imu_tx)?;
     let sensors = imu.wait_streaming(&imu_events, stop)?;
-    robot.preflight().map_err(|source| RunError::Robot {
-        address: devices.robot.clone(),
-        source: Box::new(source),
-    })?;
+    let mut described = devices.described();
+    match robot.preflight() {
+        Ok(()) => {}
+        Err(e) if request.without_robot && !e.is_permanent() => {
+            described.robot = format!("{} (started without it: {e})", described.robot);
+        }
+        Err(source) => {
+            return Err(RunError::Robot {
+                address: devices.robot.clone(),
+                source: Box::new(source),
+            });
+        }
+    }
     let streams = Streams::choose(sensors, plan.config.detector.target_sensor, imu.rate_hz)?;
-    let mut session = plan.begin(dir, streams, devices.described())?;
+    let mut session = plan.begin(dir, streams, described)?;
     let detail = serde_json::json!({"address": devices.imu, "sensors": session.info.sensors});
     session.core.event("imu_streaming", detail);
     let events = [imu_events, robot_events];
@@ -186,7 +207,7 @@ fn run_on(
         robot_state: RobotState::Connecting,
         samples: 0,
     };
-    let ended = live.process(&mut session.core, show_status, stop);
+    let ended = live.process(&mut session.core, request.status, stop);
     live.let_kick_end(&mut session.core, plan, devices.speed);
     let samples = live.samples;
     drop(robot);
@@ -390,6 +411,11 @@ fn note_event(core: &mut SessionCore, event: DeviceEvent, robot: &mut RobotState
             *robot = RobotState::Down;
             tracing::warn!(%reason, "robot link down");
             ("robot_down", serde_json::json!({"reason": reason}))
+        }
+        DeviceEvent::RobotStalled(reason) => {
+            *robot = RobotState::Stalled;
+            tracing::warn!(%reason, "robot stalled");
+            ("robot_stalled", serde_json::json!({"reason": reason}))
         }
     };
     core.event(name, detail);

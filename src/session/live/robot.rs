@@ -16,16 +16,13 @@ use super::DeviceEvent;
 use crate::session::kicks::{KickEnd, KickOrder, KickWall, RobotPort};
 use crate::session::record::unix_us;
 use contingency_drivers::nao::{ArmedKick, KickTiming, KickTrajectory, NaoError, Timeouts};
-use contingency_drivers::qi::connection::SendProgress;
+use contingency_drivers::qi::connection::{CallError, SendProgress};
 use contingency_drivers::supervisor::RobotLink;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::Duration;
-
-/// How long the robot may take to be ready before the session starts without it.
-const ROBOT_START: Duration = Duration::from_secs(10);
 
 /// A kick ordered by the processing thread, with how far its armed Call got.
 struct Fired {
@@ -87,10 +84,14 @@ pub struct RobotSide {
 
 impl RobotSide {
     /// Starts the robot thread on `address` for `kick`: it connects, prepares the robot
-    /// (limits read, kick checked) and keeps it ready; its connection changes go to `events`.
+    /// (limits read, kick checked) within `ready_within`, then keeps it ready; its
+    /// connection changes go to `events`. Motions take `time_scale` times less wall time
+    /// than robot time (the simulator's speed), and so do their timeouts.
     pub fn spawn(
         address: &str,
         kick: KickTrajectory,
+        ready_within: Duration,
+        time_scale: f64,
         events: mpsc::Sender<DeviceEvent>,
     ) -> std::io::Result<RobotSide> {
         let (armed_tx, armed) = rtrb::RingBuffer::<ArmedKick>::new(4);
@@ -102,9 +103,13 @@ impl RobotSide {
         let thread = std::thread::Builder::new()
             .name("robot".into())
             .spawn(move || {
-                let mut link = RobotLink::new(&address, kick, Timeouts::default());
+                let timeouts = Timeouts {
+                    time_scale,
+                    ..Timeouts::default()
+                };
+                let mut link = RobotLink::new(&address, kick, timeouts);
                 let stopped = || thread_stop.load(Ordering::SeqCst);
-                let ready = link.wait_ready_unless(ROBOT_START, stopped).map(drop);
+                let ready = link.wait_ready_unless(ready_within, stopped).map(drop);
                 let _ = first_tx.send(ready.clone());
                 let rings = RobotRings {
                     armed: armed_tx,
@@ -126,15 +131,12 @@ impl RobotSide {
         })
     }
 
-    /// Waits until the robot is ready or [`ROBOT_START`] passes. A kick the robot's limits
-    /// forbid (or that is no trajectory) fails here, before any motion and before the session
-    /// begins; a robot that is only not reachable yet is retried in the background (events
-    /// say so).
+    /// Waits until the robot is ready, or why it is not: not reachable within the time
+    /// given, an address that is none, unusable credentials, a kick its limits forbid. The
+    /// session's preflight, before any motion and before the baseline; a robot that is not
+    /// ready keeps being tried in the background (events say when it is).
     pub fn preflight(&self) -> Result<(), NaoError> {
-        match self.first.recv() {
-            Ok(Err(e @ (NaoError::OutOfLimits { .. } | NaoError::Trajectory(_)))) => Err(e),
-            _ => Ok(()),
-        }
+        self.first.recv().unwrap_or(Ok(()))
     }
 }
 
@@ -155,9 +157,11 @@ struct RobotRings {
     ends: rtrb::Producer<KickEnd>,
 }
 
-/// Tells the processing thread when the link's readiness changes.
+/// Tells the processing thread when the link's readiness changes: ready, down (the link
+/// lost), stalled (connected, but a kick had no answer in time).
 struct Readiness<'a> {
     ready: bool,
+    stalled: bool,
     events: &'a mpsc::Sender<DeviceEvent>,
 }
 
@@ -165,12 +169,29 @@ impl Readiness<'_> {
     fn report(&mut self, link: &RobotLink, why: Option<String>) {
         if link.is_ready() != self.ready {
             self.ready = link.is_ready();
+            self.stalled = false;
             let _ = self.events.send(if self.ready {
                 DeviceEvent::RobotReady
             } else {
                 DeviceEvent::RobotDown(why.unwrap_or_default())
             });
         }
+    }
+
+    /// How a kick ended: a timeout on a live link is a stall; the next kick that ends well
+    /// after one says the robot is ready again.
+    fn kick_ended(&mut self, link: &RobotLink, end: &KickEnd, timed_out: bool) {
+        if timed_out && link.is_ready() && !self.stalled {
+            self.stalled = true;
+            let _ = self
+                .events
+                .send(DeviceEvent::RobotStalled(end.result.clone()));
+        } else if end.result == "ok" && self.stalled {
+            self.stalled = false;
+            let _ = self.events.send(DeviceEvent::RobotReady);
+        }
+        let why = (end.result != "ok").then(|| end.result.clone());
+        self.report(link, why);
     }
 }
 
@@ -188,7 +209,11 @@ fn robot_loop(
         Ok(()) => DeviceEvent::RobotReady,
         Err(e) => DeviceEvent::RobotDown(e.to_string()),
     });
-    let mut readiness = Readiness { ready, events };
+    let mut readiness = Readiness {
+        ready,
+        stalled: false,
+        events,
+    };
     // Whether the processing thread holds a kick armed on the current connection.
     let mut armed_out = false;
     while !stop.load(Ordering::SeqCst) {
@@ -211,21 +236,19 @@ fn robot_loop(
             continue;
         };
         armed_out &= fired.sent.is_none();
-        let end = carry_out(&mut link, fired);
+        let (end, timed_out) = carry_out(&mut link, fired);
         if end.result != "ok" {
             tracing::warn!(kick = end.index, error = %end.result, "kick failed");
-            readiness.report(&link, Some(end.result.clone()));
-        } else {
-            readiness.report(&link, None);
         }
+        readiness.kick_ended(&link, &end, timed_out);
         let _ = rings.ends.push(end);
     }
     let _ = link.rest();
 }
 
 /// Finishes a fired kick: the rest of its Call sent, its end awaited (or the whole kick done
-/// here when none was armed).
-fn carry_out(link: &mut RobotLink, fired: Fired) -> KickEnd {
+/// here when none was armed). Returns its end and whether it timed out.
+fn carry_out(link: &mut RobotLink, fired: Fired) -> (KickEnd, bool) {
     let index = fired.order.index;
     let (result, sent_unix_us, latency_us) = match fired.sent {
         Some((mut kick, progress)) => {
@@ -246,7 +269,8 @@ fn carry_out(link: &mut RobotLink, fired: Fired) -> KickEnd {
             (link.reward_kick(), at, latency.as_micros() as u64)
         }
     };
-    KickEnd {
+    let timed_out = matches!(result, Err(NaoError::Call(CallError::Timeout { .. })));
+    let end = KickEnd {
         index,
         wall: Some(KickWall {
             sent_unix_us,
@@ -254,7 +278,8 @@ fn carry_out(link: &mut RobotLink, fired: Fired) -> KickEnd {
             latency_us,
         }),
         result: result_text(&result),
-    }
+    };
+    (end, timed_out)
 }
 
 fn result_text(result: &Result<KickTiming, NaoError>) -> String {

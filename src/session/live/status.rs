@@ -15,6 +15,8 @@ pub enum RobotState {
     Ready,
     /// The link is down (reconnecting).
     Down,
+    /// Connected, but a kick had no answer in time.
+    Stalled,
 }
 
 /// The status line on standard output: redrawn in place on a terminal, a line every 10 s
@@ -83,6 +85,7 @@ fn format_status(s: &Status, robot: RobotState) -> String {
         RobotState::Connecting => "connecting",
         RobotState::Ready => "ready",
         RobotState::Down => "DOWN",
+        RobotState::Stalled => "STALLED",
     };
     format!(
         "{:>7.1} s {}{segment}{left}{level} | movements {} rewards {} last peak {peak} | robot {robot}",
