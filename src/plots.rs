@@ -45,9 +45,10 @@ pub enum PlotError {
     },
 }
 
-/// Registers the font once per process. The bytes are kept for the life of the process, as
-/// the font registry requires.
-fn font() -> Result<(), PlotError> {
+/// Registers the font once per process (the bytes are kept for the life of the process, as
+/// the font registry requires); an error when there is none. A command calls it before it
+/// writes anything, so a missing font leaves no partial output.
+pub fn font() -> Result<(), PlotError> {
     static REGISTERED: OnceLock<Result<(), PlotError>> = OnceLock::new();
     REGISTERED
         .get_or_init(|| {

@@ -106,9 +106,29 @@ fn pty() -> io::Result<(TTYPort, String)> {
     Ok((master, path))
 }
 
-/// Points `link` at `target`, replacing what was there.
+/// Removes the device link at `path`, and nothing that is not a link.
+fn remove_link(path: &Path) {
+    if std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink()) {
+        let _ = std::fs::remove_file(path);
+    }
+}
+
+/// Points `link` at `target`, replacing an earlier link; anything else at that path (a
+/// regular file, a directory) is left alone and refused.
 fn symlink(target: &str, link: &Path) -> io::Result<()> {
-    let _ = std::fs::remove_file(link);
+    match std::fs::symlink_metadata(link) {
+        Ok(m) if m.file_type().is_symlink() => std::fs::remove_file(link)?,
+        Ok(_) => {
+            return Err(io::Error::new(
+                io::ErrorKind::AlreadyExists,
+                format!(
+                    "{} exists and is not a device link: not replacing it",
+                    link.display()
+                ),
+            ));
+        }
+        Err(_) => {}
+    }
     std::os::unix::fs::symlink(target, link)
 }
 
@@ -134,7 +154,7 @@ impl PtyLink {
             stop.store(true, Ordering::SeqCst);
             let _ = thread.join();
         }
-        let _ = std::fs::remove_file(&self.path);
+        remove_link(&self.path);
     }
 
     /// A new pty linked at the path, its master side served by `serve` (until the flag it
@@ -559,7 +579,7 @@ impl Drop for ReplayDevice {
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
-        let _ = std::fs::remove_file(&self.path);
+        remove_link(&self.path);
     }
 }
 

@@ -12,10 +12,10 @@ use hw_sim::script::FaultScript;
 use hw_sim::world::SimWorld;
 use std::fs::File;
 use std::io::{self, Write};
-use std::os::unix::fs::OpenOptionsExt;
+use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
 
 /// Simulated hardware of the contingency study, speaking the same bytes as the real devices.
@@ -316,9 +316,36 @@ struct Plan {
     kick_log: Option<PathBuf>,
 }
 
-/// `hw-sim devices`: the fake access point and the fake NAO on ptys until stopped.
+/// Opens the kick log (owner-only, appended to) before anything starts, so a log that cannot
+/// be written stops the simulator at once.
+fn open_kick_log(path: &Path) -> io::Result<File> {
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .mode(0o600)
+        .open(path)?;
+    file.set_permissions(std::fs::Permissions::from_mode(0o600))?;
+    Ok(file)
+}
+
+/// `hw-sim devices`: the fake access point and the fake NAO on ptys until stopped (SIGINT,
+/// SIGTERM or SIGHUP: the links are removed).
 fn devices(dir: &Path, setup: hw_sim::devices::ImuSetup, plan: Plan) -> ExitCode {
     let speed = setup.speed;
+    let kick_log = match plan.kick_log.as_deref().map(|p| (p, open_kick_log(p))) {
+        None => None,
+        Some((path, Ok(file))) => Some((path.to_owned(), file)),
+        Some((path, Err(e))) => {
+            eprintln!("error: cannot open the kick log {}: {e}", path.display());
+            return ExitCode::from(2);
+        }
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)) {
+        eprintln!("error: cannot handle signals: {e}");
+        return ExitCode::from(2);
+    }
     let world = match SimWorld::start(dir, setup) {
         Ok(w) => Arc::new(Mutex::new(w)),
         Err(e) => {
@@ -331,9 +358,9 @@ fn devices(dir: &Path, setup: hw_sim::devices::ImuSetup, plan: Plan) -> ExitCode
         report(&format!("imu0 {}", w.imu.path().display()));
         report(&format!("nao0 {}", w.nao.path().display()));
     }
-    if let Some(path) = plan.kick_log {
+    if let Some((path, file)) = kick_log {
         let w = Arc::clone(&world);
-        std::thread::spawn(move || log_kicks(&path, &w));
+        std::thread::spawn(move || log_kicks(&path, file, &w));
     }
     if !plan.script.faults.is_empty() {
         let w = Arc::clone(&world);
@@ -349,20 +376,41 @@ fn devices(dir: &Path, setup: hw_sim::devices::ImuSetup, plan: Plan) -> ExitCode
             });
         });
     }
-    let Some((every, away)) = plan.unplug.filter(|(e, a)| *e > 0.0 && *a >= 0.0) else {
-        loop {
-            std::thread::park();
+    let unplug = plan.unplug.filter(|(e, a)| *e > 0.0 && *a >= 0.0);
+    let code = serve_until_stopped(&world, unplug, &stop);
+    // The devices' links go with them.
+    drop(world);
+    code
+}
+
+/// Waits for a stop signal, unplugging the access point every `every` s for `away` s if
+/// asked.
+fn serve_until_stopped(
+    world: &Mutex<SimWorld>,
+    unplug: Option<(f64, f64)>,
+    stop: &AtomicBool,
+) -> ExitCode {
+    let wait = |seconds: f64| {
+        let until = std::time::Instant::now() + std::time::Duration::from_secs_f64(seconds);
+        while std::time::Instant::now() < until && !stop.load(Ordering::SeqCst) {
+            std::thread::sleep(std::time::Duration::from_millis(20));
         }
+        !stop.load(Ordering::SeqCst)
     };
-    loop {
-        std::thread::sleep(std::time::Duration::from_secs_f64(every));
+    let Some((every, away)) = unplug else {
+        while wait(3600.0) {}
+        return ExitCode::SUCCESS;
+    };
+    while wait(every) {
         world
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
             .imu
             .unplug();
         report("imu0 unplugged");
-        std::thread::sleep(std::time::Duration::from_secs_f64(away));
+        if !wait(away) {
+            break;
+        }
         if let Err(e) = world
             .lock()
             .unwrap_or_else(PoisonError::into_inner)
@@ -374,6 +422,7 @@ fn devices(dir: &Path, setup: hw_sim::devices::ImuSetup, plan: Plan) -> ExitCode
         }
         report("imu0 plugged in");
     }
+    ExitCode::SUCCESS
 }
 
 /// `hw-sim robot`: serves a fake NAO until stopped, printing its commands.
@@ -461,7 +510,15 @@ fn write_capture(
     corrupt: f64,
     mut infant: Option<KickingInfant>,
 ) -> io::Result<(u64, u64)> {
-    let mut file = io::BufWriter::new(File::create(out)?);
+    // Owner-only whatever the umask: a capture of a simulated infant is shaped like a real one.
+    let file = std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(true)
+        .mode(0o600)
+        .open(out)?;
+    file.set_permissions(std::fs::Permissions::from_mode(0o600))?;
+    let mut file = io::BufWriter::new(file);
     let mut ap = AccessPoint::new(ids, rate, START_US, seed);
     let mut corruptor = ByteCorruptor::new(corrupt, seed ^ 0xFA17);
     let mut bytes = Vec::new();
@@ -482,19 +539,8 @@ fn write_capture(
 
 /// Appends each kick of the simulated infant to `path` once its outcome is known, checking
 /// twice a second; runs until the process ends.
-fn log_kicks(path: &Path, world: &Mutex<SimWorld>) {
-    let file = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .mode(0o600)
-        .open(path);
-    let mut file = match file {
-        Ok(f) => io::BufWriter::new(f),
-        Err(e) => {
-            eprintln!("error: cannot open the kick log {}: {e}", path.display());
-            return;
-        }
-    };
+fn log_kicks(path: &Path, file: File, world: &Mutex<SimWorld>) {
+    let mut file = io::BufWriter::new(file);
     let _ = writeln!(file, "sensor,start_us,peak_us,end_us,peak_mps2,rewarded");
     let mut written = 0;
     loop {

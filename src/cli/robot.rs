@@ -33,6 +33,7 @@ pub enum RobotCommand {
 
 /// `contingency robot`: the exit status, the error on standard error.
 pub fn exec(command: &RobotCommand) -> std::process::ExitCode {
+    crate::logging::init_logging();
     let RobotCommand::Check { robot, dry_run } = command;
     let result = check(robot, *dry_run, &mut io::stdout().lock());
     super::exit(result, |e| match e {

@@ -320,6 +320,9 @@ fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimE
     if request.seeds == 0 {
         return Err(SimError::NoSeeds);
     }
+    if !request.no_plots {
+        crate::plots::font()?;
+    }
     let profiles = profiles(request)?;
     let results: Vec<InfantResult> = profiles.iter().map(|p| evaluate(p, request)).collect();
     let write_error = |path: &Path| {
@@ -338,7 +341,13 @@ fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimE
     files.push(sweep_path);
     if !request.no_plots {
         for (profile, result) in profiles.iter().zip(&results) {
-            files.extend(draw(profile, result, request)?);
+            for figure in draw(profile, result, request)? {
+                // Owner-only, as every output of the evaluation.
+                use std::os::unix::fs::PermissionsExt;
+                let private = std::fs::Permissions::from_mode(0o600);
+                std::fs::set_permissions(&figure, private).map_err(write_error(&figure))?;
+                files.push(figure);
+            }
         }
     }
     // Names within the directory, so that the summary does not depend on where it lies.

@@ -40,6 +40,7 @@ impl Credentials {
             return Ok(None);
         };
         let path = std::path::PathBuf::from(path);
+        warn_if_shared(&path);
         let text = std::fs::read_to_string(&path).map_err(|e| SessionError::CredentialsRead {
             path: path.clone(),
             source: std::sync::Arc::new(e),
@@ -54,6 +55,20 @@ impl Credentials {
             }
             _ => Err(SessionError::CredentialsFormat { path }),
         }
+    }
+}
+
+/// Warns (without the file's content) when the credentials file can be read by others.
+fn warn_if_shared(path: &std::path::Path) {
+    use std::os::unix::fs::PermissionsExt;
+    if let Ok(m) = std::fs::metadata(path)
+        && m.permissions().mode() & 0o077 != 0
+    {
+        tracing::warn!(
+            "the credentials file {} can be read by others (mode {:o}): chmod 600 it",
+            path.display(),
+            m.permissions().mode() & 0o777
+        );
     }
 }
 

@@ -141,21 +141,25 @@ pub fn run(request: &RunRequest, stop: &AtomicBool) -> Result<SessionSummary, Ru
         .out
         .clone()
         .unwrap_or_else(|| default_dir(&plan.profile.infant));
+    let made_here = !dir.exists();
     crate::files::create_private_dir(&dir).map_err(RecordError::at(&dir))?;
     tracing::info!(imu = %devices.imu, robot = %devices.robot, dir = %dir.display(), "session starting");
     let outcome = run_on(request, &plan, &devices, &dir, stop);
     drop(devices);
     if outcome.is_err() && !dir.join("session.toml").exists() {
-        discard_unstarted(&dir);
+        discard_unstarted(&dir, made_here);
     }
     outcome
 }
 
-/// A session that never began (no access point, a robot that cannot kick) leaves no record
-/// behind: its directory was made for it and holds at most an empty capture.
-fn discard_unstarted(dir: &Path) {
+/// A session that never began (no access point, a robot that is not ready) leaves no record
+/// behind: its directory holds at most an empty capture, removed, and the directory too if
+/// the session made it (a user's empty `--out` stays).
+fn discard_unstarted(dir: &Path, made_here: bool) {
     let _ = std::fs::remove_file(dir.join("imu.pcapng"));
-    let _ = std::fs::remove_dir(dir);
+    if made_here {
+        let _ = std::fs::remove_dir(dir);
+    }
 }
 
 /// The session proper, once the record's directory and the devices are known.

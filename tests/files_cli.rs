@@ -1,0 +1,158 @@
+//! Research data stay with their owner: every output is owner-only whatever the umask, an
+//! output directory is made owner-only, a failed start leaves a user's directory alone, a
+//! credentials file others can read is warned about, and a figure that cannot be drawn
+//! leaves nothing half-written.
+
+use std::os::unix::fs::PermissionsExt;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("files")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// `contingency ARGS` under umask 000 (every file would be world-writable by default).
+fn under_umask_000(args: &[&str], env: &[(&str, &Path)]) -> Output {
+    let mut command = Command::new("sh");
+    command
+        .arg("-c")
+        .arg("umask 000; exec \"$0\" \"$@\"")
+        .arg(env!("CARGO_BIN_EXE_contingency"))
+        .args(args);
+    for (k, v) in env {
+        command.env(k, v);
+    }
+    command.output().unwrap()
+}
+
+fn mode(path: &Path) -> u32 {
+    std::fs::metadata(path).unwrap().permissions().mode() & 0o777
+}
+
+fn ok(out: &Output) -> String {
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{stderr}");
+    stderr
+}
+
+#[test]
+fn fit_train_and_sim_write_owner_only_under_any_umask() {
+    let dir = tmp("umask");
+    let profile = dir.join("U99.toml");
+    let p = profile.to_str().unwrap();
+    ok(&under_umask_000(
+        &[
+            "fit",
+            "--infant",
+            "U99",
+            "--summary",
+            "311,5.95,4.2,3.1,3.6,4.38,6.44,38.11",
+            "--out",
+            p,
+        ],
+        &[],
+    ));
+    assert_eq!(mode(&profile), 0o600);
+    ok(&under_umask_000(
+        &["train", "--profile", p, "--out", dir.to_str().unwrap()],
+        &[],
+    ));
+    assert_eq!(mode(&dir.join("qtable.csv")), 0o600);
+    // An existing empty directory, 0755, reached through a symlink.
+    let sim = dir.join("sim");
+    std::fs::create_dir(&sim).unwrap();
+    std::fs::set_permissions(&sim, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let link = dir.join("sim-link");
+    std::os::unix::fs::symlink(&sim, &link).unwrap();
+    let profiles = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants");
+    ok(&under_umask_000(
+        &[
+            "sim",
+            "--profiles",
+            profiles.to_str().unwrap(),
+            "--seeds",
+            "2",
+            "--out",
+            link.to_str().unwrap(),
+        ],
+        &[],
+    ));
+    assert_eq!(mode(&sim), 0o700);
+    for entry in std::fs::read_dir(&sim).unwrap() {
+        let path = entry.unwrap().path();
+        assert_eq!(mode(&path), 0o600, "{}", path.display());
+    }
+}
+
+#[test]
+fn sim_without_a_font_leaves_no_partial_output() {
+    let dir = tmp("font");
+    let out = dir.join("sim");
+    let font = dir.join("no-such-font.ttf");
+    let run = under_umask_000(
+        &["sim", "--seeds", "1", "--out", out.to_str().unwrap()],
+        &[("CONTINGENCY_FONT", &font)],
+    );
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("no font for the figures"), "{stderr}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_failed_start_leaves_a_users_empty_directory_and_a_readable_credentials_file_is_warned_of() {
+    let dir = tmp("start");
+    let out = dir.join("mine");
+    std::fs::create_dir(&out).unwrap();
+    let run = under_umask_000(
+        &[
+            "run",
+            "--robot",
+            "garbage",
+            "--baseline-s",
+            "1",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_eq!(run.status.code(), Some(2));
+    assert!(out.is_dir(), "the user's directory was removed");
+    assert_eq!(std::fs::read_dir(&out).unwrap().count(), 0);
+
+    let credentials = dir.join("credentials");
+    std::fs::write(&credentials, "nao\nsecret-token\n").unwrap();
+    std::fs::set_permissions(&credentials, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let record = dir.join("record");
+    let args = [
+        "run",
+        "--baseline-s",
+        "1",
+        "--demonstration-kicks",
+        "0",
+        "--segments",
+        "1",
+        "--segment-s",
+        "1",
+        "--no-extinction",
+        "--speed",
+        "10",
+        "--out",
+        record.to_str().unwrap(),
+    ];
+    let stderr = ok(&under_umask_000(
+        &args,
+        &[("CONTINGENCY_NAO_CREDENTIALS", &credentials)],
+    ));
+    assert!(
+        stderr.contains("can be read by others (mode 644)"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("secret-token"));
+    assert_eq!(mode(&record), 0o700);
+}
