@@ -22,7 +22,9 @@ pub struct FitArgs {
     /// A CSV with a `peak_mps2` column, or a session directory (its `movements.csv`).
     #[arg(long, conflicts_with = "summary", required_unless_present = "summary")]
     pub peaks: Option<PathBuf>,
-    /// `N,mean,sd,min,Q1,median,Q3,max` as in the paper's Table 1.
+    /// `N,mean,sd,min,Q1,median,Q3,max` as in the paper's Table 1. N is a whole number from 5
+    /// to 100 000 (the fit samples N quantiles); peaks are 0 to 2000 m/s², sd above 0,
+    /// min ≤ Q1 ≤ median ≤ Q3 ≤ max.
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub summary: Option<Vec<f64>>,
     /// Pseudonymous infant id (never a name).
