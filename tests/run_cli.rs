@@ -81,9 +81,10 @@ fn a_short_simulated_session_runs_and_its_replay_decides_the_same() {
     assert!(text(&out).1.contains("not empty"), "{:?}", text(&out));
 }
 
-#[test]
-fn ctrl_c_ends_the_session_cleanly_with_the_open_segment_closed() {
-    let dir = tmp("run-ctrl-c");
+/// Runs a session and sends it `signal` partway into its third segment; checks that it ended
+/// cleanly and that its replay makes the same decisions.
+fn interrupted_by(signal: &str) {
+    let dir = tmp(&format!("run-{signal}"));
     let record = dir.join("session");
     let child = contingency()
         .args([
@@ -112,14 +113,25 @@ fn ctrl_c_ends_the_session_cleanly_with_the_open_segment_closed() {
     }
     std::thread::sleep(Duration::from_millis(150));
     let killed = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
+        .args([&format!("-{signal}"), &child.id().to_string()])
         .status()
         .unwrap();
     assert!(killed.success());
+    let pid = child.id();
     let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "{:?}", text(&out));
+    assert!(out.status.success(), "{signal}: {:?}", text(&out));
+    // The simulator's private directory went with it.
+    let left: Vec<_> = std::fs::read_dir(std::env::temp_dir())
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            name.starts_with(&format!("contingency-sim-{pid}-"))
+        })
+        .collect();
+    assert!(left.is_empty(), "{signal}: {left:?} left behind");
     let info = std::fs::read_to_string(record.join("session.toml")).unwrap();
-    assert!(info.contains("ended = \"interrupted\""), "{info}");
+    assert!(info.contains("ended = \"interrupted\""), "{signal}: {info}");
     let segments = std::fs::read_to_string(record.join("segments.csv")).unwrap();
     let rows: Vec<&str> = segments.lines().skip(1).collect();
     assert!(rows.len() >= 2, "{segments}");
@@ -129,6 +141,34 @@ fn ctrl_c_ends_the_session_cleanly_with_the_open_segment_closed() {
     assert!(end - start < 2_000_000, "{last:?}");
     assert_eq!(last[10], "", "{last:?}");
     assert!(record.join("qtable.csv").exists());
+    // The replay stops where processing stopped: the same decisions, byte for byte.
+    let replayed = dir.join("replay");
+    let out = contingency()
+        .arg("replay")
+        .arg(&record)
+        .arg("--out")
+        .arg(&replayed)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{:?}", text(&out));
+    for f in ["movements.csv", "segments.csv"] {
+        assert_eq!(
+            std::fs::read_to_string(record.join(f)).unwrap(),
+            std::fs::read_to_string(replayed.join(f)).unwrap(),
+            "{signal}: {f} differs in the replay"
+        );
+    }
+}
+
+#[test]
+fn ctrl_c_ends_the_session_cleanly_with_the_open_segment_closed() {
+    interrupted_by("INT");
+}
+
+#[test]
+fn sigterm_and_sighup_end_the_session_as_ctrl_c_does() {
+    interrupted_by("TERM");
+    interrupted_by("HUP");
 }
 
 #[test]

@@ -173,6 +173,9 @@ struct Replayed {
     streams: Streams,
     recorded: HashMap<u32, RewardRow>,
     devices: Devices,
+    /// How many of the capture's samples the live session processed (a capture goes on a
+    /// little after a session is stopped); all when unknown.
+    processed: usize,
 }
 
 /// A recorded session's plan, sensors and robot timeline (`rewards.csv`: when each kick
@@ -209,11 +212,17 @@ fn of_session(
         simulated: info.simulated,
         speed: 0.0,
     };
+    // A record that counted no sample (one cut off before it closed) replays them all.
+    let processed = match info.totals.samples {
+        0 => usize::MAX,
+        n => usize::try_from(n).unwrap_or(usize::MAX),
+    };
     Ok(Replayed {
         plan,
         streams,
         recorded,
         devices,
+        processed,
     })
 }
 
@@ -256,6 +265,7 @@ fn of_capture(
         streams,
         recorded: HashMap::new(),
         devices,
+        processed: usize::MAX,
     })
 }
 
@@ -354,7 +364,10 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
     let mut session = replayed
         .plan
         .begin(&dir, replayed.streams, replayed.devices)?;
-    for s in &samples {
+    // The samples the live session processed, in the order it did: an interrupted
+    // session's capture holds some read after it stopped.
+    let processed = &samples[..samples.len().min(replayed.processed)];
+    for s in processed {
         session.core.on_sample(s, &mut robot);
     }
     while let Some(end) = robot.take_end(u64::MAX) {
@@ -362,7 +375,7 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
     }
     let status = session.core.status();
     let totals = Totals {
-        samples: samples.len() as u64,
+        samples: processed.len() as u64,
         movements: status.movements,
         kicks: session.core.kicks_ordered(),
         gaps: session.core.gaps().records,
