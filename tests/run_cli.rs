@@ -354,3 +354,63 @@ fn without_robot_a_session_begins_and_says_why_the_robot_was_not_there() {
     let events = std::fs::read_to_string(record.join("events.jsonl")).unwrap();
     assert!(events.contains("robot_down"), "{events}");
 }
+
+#[test]
+fn killed_at_any_moment_a_record_keeps_its_headers_and_what_was_synced() {
+    // Killed (SIGKILL: nothing runs after it) early in the baseline, and later, deeper into
+    // the session: every CSV file parses, with its header, and events.jsonl is whole lines.
+    for (name, after) in [("early", 150u64), ("late", 2500)] {
+        let dir = tmp(&format!("run-kill-{name}"));
+        let record = dir.join("session");
+        let mut child = contingency()
+            .args([
+                "run",
+                "--quiet",
+                "--baseline-s",
+                "20",
+                "--segment-s",
+                "5",
+                "--speed",
+                "10",
+            ])
+            .arg("--out")
+            .arg(&record)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let deadline = std::time::Instant::now() + Duration::from_secs(30);
+        while !record.join("events.jsonl").exists() && std::time::Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        std::thread::sleep(Duration::from_millis(after));
+        child.kill().unwrap();
+        child.wait().unwrap();
+        for (file, header) in [
+            ("movements.csv", "t_peak_us,sensor,peak_mps2"),
+            ("segments.csv", "segment,start_us,end_us"),
+            ("rewards.csv", "kick,kind,trigger_us"),
+        ] {
+            let text = std::fs::read_to_string(record.join(file)).unwrap();
+            assert!(text.starts_with(header), "{name}: {file} is {text:?}");
+            let mut reader = csv::Reader::from_reader(text.as_bytes());
+            let complete = text.ends_with('\n');
+            let rows: Vec<_> = reader.records().collect();
+            let torn = usize::from(!complete);
+            assert!(
+                rows.iter().rev().skip(torn).all(Result::is_ok),
+                "{name}: {file} has a damaged row"
+            );
+        }
+        let events = std::fs::read_to_string(record.join("events.jsonl")).unwrap();
+        assert!(
+            events.contains("\"phase\":\"baseline\""),
+            "{name}: {events}"
+        );
+        if name == "late" {
+            // 2.5 s of wall time at 10×: 25 s of sensor time, past the first periodic sync
+            // (10 s) and the baseline's end (20 s).
+            assert!(events.contains("\"phase\":\"demonstration\""), "{events}");
+        }
+    }
+}

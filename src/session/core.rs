@@ -15,7 +15,7 @@
 use super::config::SessionConfig;
 use super::kicks::{KickEnd, KickKind, Kicks, RobotPort};
 use super::phases::{Next, Phase, PhaseClock};
-use super::record::{RecordError, SessionRecord};
+use super::record::{RecordError, SYNC_EVERY_US, SessionRecord};
 use super::rows::{MovementRow, SegmentRow};
 use crate::adaptation::agent::Action;
 use crate::adaptation::live::AdaptivePolicy;
@@ -129,6 +129,8 @@ impl Output {
 #[derive(Debug)]
 struct Parts {
     target: u16,
+    /// Sensor time of the last sync of the record, µs.
+    synced_us: u64,
     clock: PhaseClock,
     kicks: Kicks,
     levels: Levels,
@@ -216,6 +218,7 @@ impl SessionCore {
             },
             parts: Parts {
                 target: streams.target,
+                synced_us: 0,
                 clock: PhaseClock::new(config.phases.clone()),
                 kicks: Kicks::new(),
                 levels: Levels {
@@ -299,6 +302,7 @@ impl SessionCore {
             }
             self.advance_phase(sample.t_us, robot);
             self.parts.clock.sample(sample.t_us);
+            self.sync_if_due(sample.t_us);
         }
         if self.phase() == Phase::Waiting {
             return;
@@ -347,12 +351,28 @@ impl SessionCore {
         }
     }
 
-    /// Writes the phase event of a phase entered.
+    /// Writes the phase event of a phase entered, and pushes the record to disk.
     fn note(&mut self, next: Next) {
         if let Next::Entered(phase, at_us) = next {
             let detail = serde_json::json!({"phase": phase.name()});
             self.parts.out.event(at_us, "phase", detail);
+            self.sync(at_us);
         }
+    }
+
+    /// Outside the contingency phase (its segment ends sync), the record goes to disk at
+    /// least every [`SYNC_EVERY_US`] of sensor time.
+    fn sync_if_due(&mut self, t_us: u64) {
+        let due = t_us.saturating_sub(self.parts.synced_us) >= SYNC_EVERY_US;
+        if due && self.phase() != Phase::Contingency {
+            self.sync(t_us);
+        }
+    }
+
+    fn sync(&mut self, t_us: u64) {
+        self.parts.synced_us = t_us;
+        let synced = self.parts.out.record.sync();
+        self.parts.out.keep(synced);
     }
 
     /// Takes in a kick's end at the last sample before now.
@@ -402,6 +422,7 @@ impl SessionCore {
         self.parts.levels.closed.clear();
         let written = self.parts.out.record.checkpoint(self.agent.policy.table());
         self.parts.out.keep(written);
+        self.parts.synced_us = self.parts.clock.last_us();
     }
 
     /// Ends the session now (interrupted, or the stream ended): the open segment is closed

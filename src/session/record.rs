@@ -12,7 +12,11 @@
 //! | `events.jsonl` | connects, disconnects, gaps, phases: one JSON object a line |
 //! | `imu.pcapng` | the raw IMU bytes with their arrival times (live sessions) |
 //!
-//! Every CSV file has its header from the start; rows are the [`rows`](super::rows) structs.
+//! Every CSV file has its header on disk from the start; rows are the [`rows`](super::rows)
+//! structs. What a crash may lose: rows are pushed to disk at every segment's end, at every
+//! phase change and at least every [`SYNC_EVERY_US`] of sensor time outside the contingency
+//! phase; `qtable.csv` is replaced whole (written aside, then renamed). A row torn by a crash
+//! is dropped when the file is read ([`read_rows`](super::rows::read_rows)).
 
 use super::rows::{MovementRow, RewardRow, Row, SegmentRow};
 use crate::adaptation::agent::QTable;
@@ -23,6 +27,10 @@ use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
+
+/// Outside the contingency phase (whose segment ends sync), rows are synced at least this
+/// often, µs of sensor time.
+pub const SYNC_EVERY_US: u64 = 10_000_000;
 
 /// A file of the record that could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -107,7 +115,7 @@ impl SessionRecord {
     pub fn create(dir: &Path, gamma: [f64; LEVELS]) -> Result<Self, RecordError> {
         let events = dir.join("events.jsonl");
         let file = create_owner_only(&events).map_err(RecordError::at(&events))?;
-        Ok(SessionRecord {
+        let mut record = SessionRecord {
             qtable: dir.join("qtable.csv"),
             movements: Table::create(dir)?,
             segments: Table::create(dir)?,
@@ -117,7 +125,11 @@ impl SessionRecord {
                 out: BufWriter::with_capacity(64 * 1024, file),
             },
             gamma,
-        })
+        };
+        // Every file with its header on disk from the start: a crash in the first second
+        // leaves files a reader takes.
+        record.sync()?;
+        Ok(record)
     }
 
     /// Appends a row to `movements.csv`.

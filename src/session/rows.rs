@@ -179,14 +179,22 @@ pub enum RowsError {
     },
 }
 
-/// Reads every row of `R`'s file in `dir`, checking the header.
+/// Reads every row of `R`'s file in `dir`, checking the header. A last row without its line
+/// end (torn by a crash while it was written) is dropped, with a warning.
 pub fn read_rows<R: Row>(dir: &Path) -> Result<Vec<R>, RowsError> {
     let path = dir.join(R::FILE);
     let read = |source| RowsError::Read {
         path: path.clone(),
         source,
     };
-    let mut reader = csv::Reader::from_path(&path).map_err(read)?;
+    let mut bytes = std::fs::read(&path).map_err(|e| read(e.into()))?;
+    if let Some(last_end) = bytes.iter().rposition(|b| *b == b'\n')
+        && last_end + 1 < bytes.len()
+    {
+        tracing::warn!(file = %path.display(), "a torn last row is dropped");
+        bytes.truncate(last_end + 1);
+    }
+    let mut reader = csv::Reader::from_reader(bytes.as_slice());
     let header = reader.headers().map_err(read)?;
     if !header.iter().eq(R::columns().iter().copied()) {
         return Err(RowsError::Header {
@@ -265,6 +273,24 @@ mod tests {
             result: "ok".into(),
         };
         assert_eq!(header_of(&r), RewardRow::columns());
+    }
+
+    #[test]
+    fn a_row_torn_by_a_crash_is_dropped_on_reading() {
+        let dir = std::env::temp_dir().join(format!("rows-torn-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let text = "kick,kind,trigger_us,end_us,sent_unix_us,ended_unix_us,latency_us,result\n\
+                    0,reward,1,2,,,,ok\n1,rew";
+        std::fs::write(dir.join(RewardRow::FILE), text).unwrap();
+        let rows = read_rows::<RewardRow>(&dir).unwrap();
+        assert_eq!(rows.len(), 1);
+        assert_eq!(rows[0].result, "ok");
+        std::fs::write(dir.join(RewardRow::FILE), "").unwrap();
+        assert!(matches!(
+            read_rows::<RewardRow>(&dir),
+            Err(RowsError::Header { .. })
+        ));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
