@@ -113,3 +113,31 @@ fn the_golden_fixtures_are_what_the_spec_encoder_writes() {
         );
     }
 }
+
+#[test]
+fn a_capture_cut_mid_block_decodes_up_to_the_cut_and_says_where() {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("decode-cut");
+    std::fs::create_dir_all(&dir).unwrap();
+    let whole = std::fs::read(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("fixtures/sessions/format1-U07/imu.pcapng"),
+    )
+    .unwrap();
+    let cut = dir.join("cut.pcapng");
+    // Cut an arbitrary byte into a block, as a killed process leaves it.
+    std::fs::write(&cut, &whole[..whole.len() * 2 / 3 + 13]).unwrap();
+    for command in [vec!["decode", "imu"], vec!["replay"]] {
+        let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_contingency"));
+        c.args(&command).arg(&cut);
+        if command[0] == "replay" {
+            c.arg("--out").arg(dir.join("replay"));
+        }
+        let out = c.output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{command:?}: {stderr}");
+        assert!(
+            stderr.contains("the capture is cut at byte"),
+            "{command:?}: {stderr}"
+        );
+    }
+}

@@ -9,10 +9,10 @@ use pcap_file::pcapng::blocks::enhanced_packet::EnhancedPacketBlock;
 use pcap_file::pcapng::blocks::interface_description::{
     InterfaceDescriptionBlock, InterfaceDescriptionOption,
 };
-use pcap_file::pcapng::{Block, PcapNgReader, PcapNgWriter};
+use pcap_file::pcapng::{Block, PcapNgParser, PcapNgWriter};
 use std::borrow::Cow;
 use std::fs::File;
-use std::io::{self, BufWriter, Read, Write};
+use std::io::{self, BufWriter, Write};
 use std::path::Path;
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
@@ -84,33 +84,104 @@ pub struct Chunk {
     pub bytes: Vec<u8>,
 }
 
-/// Reads a capture, pcapng or raw, as its chunks (a raw capture is one chunk).
-pub fn read_capture(path: &Path) -> io::Result<Vec<Chunk>> {
-    let mut file = File::open(path)?;
-    let mut all = Vec::new();
-    file.read_to_end(&mut all)?;
-    if !all.starts_with(&PCAPNG_MAGIC) {
-        return Ok(vec![Chunk {
-            arrival: None,
-            bytes: all,
-        }]);
-    }
-    let mut reader = PcapNgReader::new(&all[..]).map_err(pcap_error)?;
-    let mut chunks = Vec::new();
-    while let Some(block) = reader.next_block() {
-        if let Block::EnhancedPacket(p) = block.map_err(pcap_error)? {
-            chunks.push(Chunk {
-                arrival: Some(p.timestamp),
-                bytes: p.data.into_owned(),
-            });
+/// What was wrong with a capture that was read anyway.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum CaptureDamage {
+    /// The file ends inside a block (the recording process was killed): everything before
+    /// the block was read.
+    #[error("the capture is cut at byte {offset}: read up to there")]
+    Cut {
+        /// Where the cut block begins.
+        offset: u64,
+    },
+    /// A damaged block was skipped up to the next block that reads.
+    #[error("a damaged block at byte {offset} was skipped ({bytes} bytes)")]
+    Skipped {
+        /// Where the damage begins.
+        offset: u64,
+        /// Bytes skipped.
+        bytes: u64,
+    },
+}
+
+/// A capture as read: its chunks, and what was wrong with it.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Capture {
+    /// Its reads, in order (a raw capture is one chunk).
+    pub chunks: Vec<Chunk>,
+    /// Damage passed over, in order.
+    pub damage: Vec<CaptureDamage>,
+}
+
+/// Reads a capture, pcapng or raw. A pcapng file cut inside a block is read up to the cut; a
+/// damaged block is skipped up to the next Enhanced Packet Block that reads; both are
+/// reported in [`Capture::damage`]. A file that starts with the pcapng magic but has no
+/// valid section header is raw bytes.
+pub fn read_capture(path: &Path) -> io::Result<Capture> {
+    let all = std::fs::read(path)?;
+    let parsed = all
+        .starts_with(&PCAPNG_MAGIC)
+        .then(|| PcapNgParser::new(&all).ok())
+        .flatten();
+    let Some((rem, mut parser)) = parsed else {
+        return Ok(Capture {
+            chunks: vec![Chunk {
+                arrival: None,
+                bytes: all,
+            }],
+            damage: Vec::new(),
+        });
+    };
+    let mut capture = Capture::default();
+    let mut rem = rem;
+    while !rem.is_empty() {
+        let offset = (all.len() - rem.len()) as u64;
+        match parser.next_block(rem) {
+            Ok((next, block)) => {
+                if let Block::EnhancedPacket(p) = block {
+                    capture.chunks.push(Chunk {
+                        arrival: Some(p.timestamp),
+                        bytes: p.data.into_owned(),
+                    });
+                }
+                rem = next;
+            }
+            Err(_) => match next_packet_block(&mut parser, rem) {
+                Some(skip) => {
+                    capture.damage.push(CaptureDamage::Skipped {
+                        offset,
+                        bytes: skip as u64,
+                    });
+                    rem = &rem[skip..];
+                }
+                None => {
+                    capture.damage.push(CaptureDamage::Cut { offset });
+                    break;
+                }
+            },
         }
     }
-    Ok(chunks)
+    Ok(capture)
+}
+
+/// The offset in `rem` (a multiple of 4, blocks being aligned) of the next Enhanced Packet
+/// Block that parses whole, if any.
+fn next_packet_block(parser: &mut PcapNgParser, rem: &[u8]) -> Option<usize> {
+    (4..rem.len()).step_by(4).find(|&k| {
+        let type_ = rem.get(k..k + 4);
+        let packet = type_ == Some(&[6, 0, 0, 0]) || type_ == Some(&[0, 0, 0, 6]);
+        packet
+            && matches!(
+                parser.next_block(&rem[k..]),
+                Ok((_, Block::EnhancedPacket(_)))
+            )
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::PathBuf;
 
     #[test]
     fn a_capture_reads_back_chunk_by_chunk_with_its_times() {
@@ -123,7 +194,7 @@ mod tests {
         w.write(t0 + Duration::from_micros(7812), b"").unwrap();
         w.write(t0 + Duration::from_millis(20), b"de").unwrap();
         w.flush().unwrap();
-        let chunks = read_capture(&path).unwrap();
+        let chunks = read_capture(&path).unwrap().chunks;
         assert_eq!(chunks.len(), 3);
         assert_eq!(chunks[0].bytes, b"\xa7\x4f abc");
         assert_eq!(
@@ -139,10 +210,88 @@ mod tests {
         }
         std::fs::write(&path, b"raw bytes").unwrap();
         assert_eq!(
-            read_capture(&path).unwrap(),
+            read_capture(&path).unwrap().chunks,
             [Chunk {
                 arrival: None,
                 bytes: b"raw bytes".to_vec()
+            }]
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A capture of `n` reads of `len` bytes each, and its bytes.
+    fn written(dir: &Path, n: u8, len: usize) -> (PathBuf, Vec<u8>) {
+        std::fs::create_dir_all(dir).unwrap();
+        let path = dir.join("imu.pcapng");
+        let mut w = CaptureWriter::create(&path, "imu0").unwrap();
+        for i in 0..n {
+            w.write(UNIX_EPOCH, &vec![i; len]).unwrap();
+        }
+        w.flush().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        (path, bytes)
+    }
+
+    #[test]
+    fn a_capture_cut_at_any_byte_reads_up_to_the_cut() {
+        let dir = std::env::temp_dir().join(format!("capture-cut-{}", std::process::id()));
+        let (path, bytes) = written(&dir, 5, 30);
+        let whole = read_capture(&path).unwrap();
+        assert_eq!((whole.chunks.len(), whole.damage.len()), (5, 0));
+        let header = bytes.len() - 5 * (32 + 32);
+        for cut in header..bytes.len() {
+            std::fs::write(&path, &bytes[..cut]).unwrap();
+            let c = read_capture(&path).unwrap();
+            let complete = (cut - header) / 64;
+            assert_eq!(c.chunks.len(), complete, "cut at {cut}");
+            assert!(
+                c.chunks
+                    .iter()
+                    .enumerate()
+                    .all(|(i, k)| k.bytes == vec![i as u8; 30])
+            );
+            let cut_inside = (cut - header) % 64 != 0;
+            assert_eq!(
+                c.damage,
+                if cut_inside {
+                    vec![CaptureDamage::Cut {
+                        offset: (header + complete * 64) as u64,
+                    }]
+                } else {
+                    vec![]
+                },
+                "cut at {cut}"
+            );
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_damaged_block_is_skipped_and_a_raw_capture_with_the_magic_stays_raw() {
+        let dir = std::env::temp_dir().join(format!("capture-damaged-{}", std::process::id()));
+        let (path, mut bytes) = written(&dir, 4, 30);
+        let header = bytes.len() - 4 * 64;
+        // The second block's length field spoiled.
+        bytes[header + 64 + 4] ^= 0x55;
+        std::fs::write(&path, &bytes).unwrap();
+        let c = read_capture(&path).unwrap();
+        let kept: Vec<u8> = c.chunks.iter().map(|k| k.bytes[0]).collect();
+        assert_eq!(kept, vec![0, 2, 3]);
+        assert_eq!(
+            c.damage,
+            vec![CaptureDamage::Skipped {
+                offset: (header + 64) as u64,
+                bytes: 64
+            }]
+        );
+        let raw = [&PCAPNG_MAGIC[..], b"\xa7\x4f raw imu bytes"].concat();
+        std::fs::write(&path, &raw).unwrap();
+        let c = read_capture(&path).unwrap();
+        assert_eq!(
+            c.chunks,
+            vec![Chunk {
+                arrival: None,
+                bytes: raw
             }]
         );
         std::fs::remove_dir_all(&dir).unwrap();

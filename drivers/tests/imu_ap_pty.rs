@@ -149,7 +149,9 @@ fn a_recorded_capture_replayed_into_a_pty_yields_the_live_runs_samples() {
     drop(dev);
     assert!(live.len() > 300, "{} samples", live.len());
     // The capture decodes to the same samples.
-    let chunks = contingency_drivers::capture::read_capture(&capture).unwrap();
+    let chunks = contingency_drivers::capture::read_capture(&capture)
+        .unwrap()
+        .chunks;
     assert!(chunks.iter().all(|c| c.arrival.is_some()));
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("imu-replay");
     std::fs::create_dir_all(&dir).unwrap();

@@ -537,8 +537,11 @@ fn replay_part(chunks: &[Chunk]) -> (Vec<Chunk>, Vec<u16>) {
 impl ReplayDevice {
     /// Links `path` to a new pty and serves the capture at `capture` on it.
     pub fn start(path: &Path, capture: &Path, speed: f64) -> io::Result<ReplayDevice> {
-        let chunks = read_capture(capture)?;
-        let (play, sensors) = replay_part(&chunks);
+        let read = read_capture(capture)?;
+        for damage in &read.damage {
+            eprintln!("warning: {}: {damage}", capture.display());
+        }
+        let (play, sensors) = replay_part(&read.chunks);
         if sensors.is_empty() {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidData,

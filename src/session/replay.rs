@@ -300,12 +300,15 @@ fn output_rate(samples: &[ImuSample], sensor: u16) -> f32 {
 /// device, as a driver of `rule` handed them on.
 fn read_samples(path: &Path, rule: AckRead) -> Result<(Address, Vec<ImuSample>), ReplayError> {
     let address: Address = format!("file:{}", path.display()).parse()?;
-    let chunks = read_capture(path).map_err(|source| ReplayError::Capture {
+    let capture = read_capture(path).map_err(|source| ReplayError::Capture {
         path: path.to_owned(),
         source,
     })?;
+    for damage in &capture.damage {
+        tracing::warn!(capture = %path.display(), "{damage}");
+    }
     let mut samples = Vec::new();
-    capture_samples(&chunks, rule, |s| samples.push(s));
+    capture_samples(&capture.chunks, rule, |s| samples.push(s));
     if samples.is_empty() {
         return Err(ReplayError::NoSamples {
             path: path.to_owned(),

@@ -24,7 +24,11 @@ pub fn decode_file(
         source,
     };
     // A pcapng capture (what the driver records) or the raw bytes.
-    let chunks = read_capture(path).map_err(read_error)?;
+    let capture = read_capture(path).map_err(read_error)?;
+    for damage in &capture.damage {
+        writeln!(diagnostics, "warning: {}: {damage}", path.display())?;
+    }
+    let chunks = capture.chunks;
     let mut decoder = Decoder::new();
     let mut printer = Printer {
         format,
