@@ -414,3 +414,38 @@ fn killed_at_any_moment_a_record_keeps_its_headers_and_what_was_synced() {
         }
     }
 }
+
+#[test]
+fn a_session_at_300x_ends_and_the_process_exits() {
+    // At high speeds the simulator's access point used to block writing to a pty no one
+    // read any more, and the process never exited after its session.
+    let dir = tmp("run-300x");
+    let mut child = contingency()
+        .args([
+            "run",
+            "--quiet",
+            "--speed",
+            "300",
+            "--baseline-s",
+            "10",
+            "--segments",
+            "3",
+        ])
+        .args(["--segment-s", "10", "--extinction-s", "10", "--out"])
+        .arg(dir.join("session"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let deadline = std::time::Instant::now() + Duration::from_secs(60);
+    while child.try_wait().unwrap().is_none() {
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("the process did not exit after its session");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(child.wait().unwrap().success());
+    let info = std::fs::read_to_string(dir.join("session/session.toml")).unwrap();
+    assert!(info.contains("ended = \"completed\""), "{info}");
+}

@@ -304,6 +304,10 @@ fn pace(
     let (mut damaged, mut touched) = (Vec::new(), Vec::new());
     let mut backlog: Vec<u8> = Vec::new();
     let _ = master.set_timeout(Duration::from_millis(2));
+    // Writes that never block: a host that stopped reading (a session over, at a high
+    // speed) must not keep this thread from seeing `stop`; what does not fit waits in the
+    // backlog.
+    let _ = nonblocking(&master);
     let mut buf = [0u8; 4096];
     while !stop.load(Ordering::SeqCst) {
         let sim_us = (powered.elapsed().as_secs_f64() * setup.speed * 1e6) as u64;
@@ -360,7 +364,11 @@ fn pace(
             Ok(n) => {
                 backlog.drain(..n);
             }
-            Err(e) if e.kind() == io::ErrorKind::TimedOut => {}
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock
+                ) => {}
             // No one has the slave side open: the bytes are lost, as on a real line.
             Err(_) => {
                 backlog.clear();
@@ -368,6 +376,16 @@ fn pace(
             }
         }
     }
+}
+
+/// Puts the pty master's file into non-blocking mode.
+fn nonblocking(master: &TTYPort) -> io::Result<()> {
+    use nix::fcntl::{FcntlArg, OFlag, fcntl};
+    use std::os::unix::io::AsRawFd;
+    let fd = master.as_raw_fd();
+    let flags = OFlag::from_bits_truncate(fcntl(fd, FcntlArg::F_GETFL)?);
+    fcntl(fd, FcntlArg::F_SETFL(flags | OFlag::O_NONBLOCK))?;
+    Ok(())
 }
 
 /// What the fake access point holds for a host that does not read: about a second of four
