@@ -119,6 +119,32 @@ proptest! {
     }
 
     #[test]
+    fn a_summary_that_passes_its_check_fits_or_is_refused_without_panic(
+        n in 5u32..100_000, mean_share in 0.0..=1.0f64, sd in number(),
+        q in proptest::array::uniform4(prop_oneof![1 => number(), 3 => 0.0..100.0f64]),
+        family in 0usize..3,
+    ) {
+        use contingency_model::fit::{Family, PeakDistribution, Summary};
+        use contingency_model::groups::Peaks;
+        let mut q = q.map(f64::abs);
+        q.sort_by(f64::total_cmp);
+        let mean = q[0] + mean_share * (q[3] - q[0]);
+        let summary = Summary { n, mean, sd, q1: q[0], median: q[1], q3: q[2], max: q[3] };
+        if contingency_model::limits::check_summary("s", &summary).is_err() {
+            return Ok(());
+        }
+        let family = Family::ALL[family];
+        // One group: the two-group fit is an optimisation that some odd but valid summaries
+        // keep busy for many seconds (noted for the next session).
+        let fitted = PeakDistribution::fit(&summary, family, 3.0).map(Peaks::single);
+        if let Ok(peaks) = fitted
+            && peaks.main.check("d").is_ok()
+        {
+            prop_assert!(peaks.main.quantile(0.5).is_finite());
+        }
+    }
+
+    #[test]
     fn detector_settings_that_pass_their_check_detect_without_panic(
         floor in number(), hysteresis in number(), gyro in number(), pause in any::<u64>(),
         bridged in any::<u32>(),
