@@ -359,7 +359,7 @@ fn without_robot_a_session_begins_and_says_why_the_robot_was_not_there() {
 fn killed_at_any_moment_a_record_keeps_its_headers_and_what_was_synced() {
     // Killed (SIGKILL: nothing runs after it) early in the baseline, and later, deeper into
     // the session: every CSV file parses, with its header, and events.jsonl is whole lines.
-    for (name, after) in [("early", 150u64), ("late", 2500)] {
+    for (name, after) in [("early", 150u64), ("late", 3000)] {
         let dir = tmp(&format!("run-kill-{name}"));
         let record = dir.join("session");
         let mut child = contingency()
@@ -408,7 +408,7 @@ fn killed_at_any_moment_a_record_keeps_its_headers_and_what_was_synced() {
             "{name}: {events}"
         );
         if name == "late" {
-            // 2.5 s of wall time at 10×: 25 s of sensor time, past the first periodic sync
+            // 3 s of wall time at 10×: 30 s of sensor time, past the first periodic sync
             // (10 s) and the baseline's end (20 s).
             assert!(events.contains("\"phase\":\"demonstration\""), "{events}");
         }

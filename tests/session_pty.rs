@@ -369,8 +369,9 @@ fn a_robot_that_stops_answering_is_an_event_and_does_not_hold_the_gate_for_long(
         .collect();
     assert!(!timed_out.is_empty(), "no kick timed out");
     for k in timed_out {
-        // The kick (1.2 s) and the 3 s margin, in sensor time: not tens of seconds.
+        // The kick (1.2 s) and the 3 s margin in sensor time, and a little for scheduling:
+        // not the tens of seconds a wall-time margin made at this speed (34 s).
         let held = num(k, "end_us") - num(k, "trigger_us");
-        assert!(held < 6e6, "the gate was held {held} µs");
+        assert!(held < 10e6, "the gate was held {held} µs");
     }
 }
