@@ -117,6 +117,7 @@ fn the_golden_fixtures_are_what_the_spec_encoder_writes() {
 #[test]
 fn a_capture_cut_mid_block_decodes_up_to_the_cut_and_says_where() {
     let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("decode-cut");
+    let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let whole = std::fs::read(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
