@@ -47,7 +47,7 @@ fn bench(c: &mut Criterion) {
                 ..PipelineConfig::default()
             };
             let mut pipeline = Pipeline::new(config, &[0, 1, 2, 3]);
-            pipeline.start_contingency(0, 12, 7.0);
+            pipeline.start_contingency(0, 0, 12, 7.0);
             let (mut tx, mut rx) = sample_ring(4096);
             let mut robot = Robot::default();
             let mut policy = 7.0f32;

@@ -49,7 +49,7 @@ fn measure(with_pipeline: bool) -> Vec<Duration> {
         let config = PipelineConfig::default();
         let mut pipeline = Pipeline::new(config, &[0]);
         // Segments enough for every kick: the gate must stay open to the end.
-        pipeline.start_contingency(0, u32::MAX, 5.0);
+        pipeline.start_contingency(0, 0, u32::MAX, 5.0);
         let mut sink = ToRobot {
             tx: reward_tx,
             fired: false,

@@ -16,6 +16,7 @@ struct Record {
     movements: Vec<(Movement, Option<Outcome>, Option<u32>)>,
     rewards: Vec<RewardCommand>,
     segments: Vec<SegmentRecord>,
+    interrupted: Vec<SegmentRecord>,
     gaps: Vec<(u16, u64, u32, bool)>,
 }
 
@@ -28,6 +29,9 @@ impl PipelineSink for Record {
     }
     fn segment(&mut self, record: &SegmentRecord) {
         self.segments.push(*record);
+    }
+    fn interrupted(&mut self, record: &SegmentRecord) {
+        self.interrupted.push(*record);
     }
     fn gap(&mut self, gap: &Gap) {
         self.gaps
@@ -107,7 +111,7 @@ fn a_kick_exactly_at_the_threshold_is_not_rewarded_and_one_just_above_is() {
     leg.kick(kick(1.0, 0.25, 8.0)).kick(kick(4.0, 0.25, 8.5));
     let theta = leg.sampled_peak(&leg.kicks()[0]);
     let mut pipeline = Pipeline::new(config(), &[LEG]);
-    pipeline.start_contingency(0, 1, theta);
+    pipeline.start_contingency(0, 0, 1, theta);
     let record = run(&mut leg, 8, &mut pipeline, &mut theta.clone(), |_, _, _| {});
     let outcomes: Vec<_> = record.movements.iter().map(|m| m.1).collect();
     assert_eq!(
@@ -123,7 +127,7 @@ fn the_gate_fires_at_the_first_crossing_not_at_the_peak() {
     let mut leg = SyntheticLeg::new(LEG, RATE, [0.0, 1.0, 0.0], 0.0, 2);
     leg.kick(kick(2.0, 0.3, 20.0));
     let mut pipeline = Pipeline::new(config(), &[LEG]);
-    pipeline.start_contingency(0, 1, 5.0);
+    pipeline.start_contingency(0, 0, 1, 5.0);
     let record = run(&mut leg, 4, &mut pipeline, &mut 5.0f32, |_, _, _| {});
     assert_eq!(record.rewards.len(), 1);
     let fire = record.rewards[0];
@@ -142,7 +146,7 @@ fn back_to_back_kicks_are_two_movements_and_the_second_waits_for_the_robot() {
         .kick(kick(1.45, 0.25, 12.0))
         .kick(kick(4.5, 0.25, 9.0));
     let mut pipeline = Pipeline::new(config(), &[LEG]);
-    pipeline.start_contingency(0, 1, 5.0);
+    pipeline.start_contingency(0, 0, 1, 5.0);
     // The robot reports its kick done 1.2 s after each reward.
     let record = run(&mut leg, 8, &mut pipeline, &mut 5.0f32, |p, s, r| {
         if let Some(last) = r.rewards.last()
@@ -179,7 +183,7 @@ fn an_extra_pause_after_the_robot_keeps_the_gate_shut() {
         .kick(kick(2.5, 0.25, 10.0))
         .kick(kick(4.0, 0.25, 10.0));
     let mut pipeline = Pipeline::new(cfg, &[LEG]);
-    pipeline.start_contingency(0, 1, 5.0);
+    pipeline.start_contingency(0, 0, 1, 5.0);
     let record = run(&mut leg, 6, &mut pipeline, &mut 5.0f32, |p, s, _| {
         if s.t_us == leg_time_after(1_300_000, 0) {
             p.robot_done(s.t_us); // quiet until 2.3 s: the kick at 2.5 s is rewarded
@@ -194,7 +198,7 @@ fn an_extra_pause_after_the_robot_keeps_the_gate_shut() {
     let mut leg = SyntheticLeg::new(LEG, RATE, [0.0, 0.0, 1.0], 0.0, 4);
     leg.kick(kick(1.0, 0.25, 10.0)).kick(kick(2.0, 0.25, 10.0));
     let mut pipeline = Pipeline::new(cfg, &[LEG]);
-    pipeline.start_contingency(0, 1, 5.0);
+    pipeline.start_contingency(0, 0, 1, 5.0);
     let record = run(&mut leg, 4, &mut pipeline, &mut 5.0f32, |p, s, _| {
         if s.t_us == leg_time_after(1_300_000, 0) {
             p.robot_done(s.t_us); // quiet until 2.3 s: the kick at 2.0 s is not rewarded
@@ -216,7 +220,7 @@ fn a_kick_across_a_segment_boundary_belongs_to_the_segment_of_its_peak() {
     // though it starts in segment 1).
     leg.kick(kick(1.7, 0.3, 10.0)).kick(kick(3.9, 0.3, 6.0));
     let mut pipeline = Pipeline::new(cfg, &[LEG]);
-    pipeline.start_contingency(0, 3, 5.0);
+    pipeline.start_contingency(0, 0, 3, 5.0);
     let record = run(&mut leg, 7, &mut pipeline, &mut 5.0f32, |_, _, _| {});
     let segments: Vec<_> = record.movements.iter().map(|m| m.2).collect();
     assert_eq!(segments, vec![Some(0), Some(2)]);
@@ -225,6 +229,51 @@ fn a_kick_across_a_segment_boundary_belongs_to_the_segment_of_its_peak() {
     assert!(record.segments.iter().all(|s| s.disengaged));
     assert_eq!(record.segments[0].end_us, 2_000_000);
     assert_eq!(record.segments[2].start_us, 4_000_000);
+}
+
+#[test]
+fn a_pause_cuts_the_segment_short_holds_rewards_and_the_phase_still_has_its_complete_segments() {
+    let mut cfg = config();
+    cfg.segment_us = 2_000_000;
+    let mut leg = SyntheticLeg::new(LEG, RATE, [0.0, 0.0, 1.0], 0.0, 5);
+    // Rewarded at 0.5 s; paused from 1.0 s to 3.0 s (a kick at 2 s is `paused`); then two
+    // complete segments from 3.0 s (a kick at 3.5 s rewarded).
+    leg.kick(kick(0.5, 0.3, 10.0))
+        .kick(kick(2.0, 0.3, 10.0))
+        .kick(kick(3.5, 0.3, 10.0));
+    let mut pipeline = Pipeline::new(cfg, &[LEG]);
+    pipeline.start_contingency(0, 0, 2, 6.0);
+    let mut record = Record::default();
+    for counter in 0..9 * RATE {
+        let s = leg.sample(counter);
+        if s.t_us == 1_000_000 {
+            pipeline.robot_done(s.t_us);
+            pipeline.pause(s.t_us, &mut record);
+        }
+        if s.t_us == 3_000_000 {
+            pipeline.resume(s.t_us);
+        }
+        pipeline.on_sample(&s, &mut 6.0f32, &mut record);
+    }
+    let outcomes: Vec<_> = record.movements.iter().map(|m| (m.1, m.2)).collect();
+    assert_eq!(
+        outcomes,
+        vec![
+            (Some(Outcome::Rewarded), Some(0)),
+            (Some(Outcome::Paused), None),
+            (Some(Outcome::Rewarded), Some(1)),
+        ]
+    );
+    assert_eq!(record.rewards.len(), 2);
+    let cut = &record.interrupted;
+    assert_eq!((cut.len(), cut[0].index, cut[0].end_us), (1, 0, 1_000_000));
+    let complete: Vec<_> = record
+        .segments
+        .iter()
+        .map(|s| (s.index, s.start_us))
+        .collect();
+    assert_eq!(complete, vec![(1, 3_000_000), (2, 5_000_000)]);
+    assert!(!pipeline.in_contingency());
 }
 
 #[test]
@@ -273,7 +322,7 @@ fn other_sensors_are_detected_and_recorded_but_not_gated() {
     left.kick(kick(1.0, 0.3, 15.0));
     right.kick(kick(2.0, 0.3, 15.0));
     let mut pipeline = Pipeline::new(config(), &[LEG, 8]);
-    pipeline.start_contingency(0, 1, 5.0);
+    pipeline.start_contingency(0, 0, 1, 5.0);
     let mut record = Record::default();
     for c in 0..4 * RATE {
         pipeline.on_sample(&left.sample(c), &mut 5.0f32, &mut record);
@@ -326,7 +375,7 @@ proptest! {
         let mut cfg = config();
         cfg.segment_us = 5_000_000;
         let mut pipeline = Pipeline::new(cfg, &[LEG]);
-        pipeline.start_contingency(1_000_000, 10, 4.0);
+        pipeline.start_contingency(1_000_000, 0, 10, 4.0);
         let record = run(&mut leg, 58, &mut pipeline, &mut Staircase(2.5), |p, s, r| {
             if let Some(last) = r.rewards.last()
                 && s.t_us == leg_time_after(last.trigger_us, 1_200_000)
@@ -384,14 +433,14 @@ proptest! {
         let samples: Vec<ImuSample> = (0..56 * RATE).map(|c| leg.sample(c)).collect();
         let one_by_one = {
             let mut p = Pipeline::new(config(), &[LEG]);
-            p.start_contingency(0, 5, 6.0);
+            p.start_contingency(0, 0, 5, 6.0);
             let mut r = Record::default();
             for s in &samples { p.on_sample(s, &mut 6.0f32, &mut r); }
             r
         };
         let (mut tx, mut rx) = sample_ring(256);
         let mut p = Pipeline::new(config(), &[LEG]);
-        p.start_contingency(0, 5, 6.0);
+        p.start_contingency(0, 0, 5, 6.0);
         let mut r = Record::default();
         let mut at = 0;
         let mut turn = 0;
@@ -451,7 +500,7 @@ fn a_demonstration_kick_keeps_the_gate_shut_until_the_robot_is_done() {
     let mut leg = SyntheticLeg::new(LEG, RATE, [0.0, 0.0, 1.0], 0.0, 12);
     leg.kick(kick(1.0, 0.25, 10.0)).kick(kick(3.0, 0.25, 10.0));
     let mut pipeline = Pipeline::new(config(), &[LEG]);
-    pipeline.start_contingency(0, 1, 5.0);
+    pipeline.start_contingency(0, 0, 1, 5.0);
     pipeline.robot_busy(); // a demonstration kick is playing
     let record = run(&mut leg, 5, &mut pipeline, &mut 5.0f32, |p, s, _| {
         if s.t_us == leg_time_after(2_000_000, 0) {

@@ -88,7 +88,7 @@ fn the_steady_state_path_allocates_nothing_per_sample() {
     let (mut tx, mut rx) = sample_ring(1024);
     let mut sink = Tally::default();
     let mut policy = 7.0f32;
-    pipeline.start_contingency(0, 12, 7.0);
+    pipeline.start_contingency(0, 0, 12, 7.0);
 
     let before = allocations();
     let mut robot_done_at = None;

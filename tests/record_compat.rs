@@ -32,22 +32,21 @@ fn a_format_1_record_replays_to_its_own_movements_and_segments() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert_eq!(
-        std::fs::read_to_string(record.join("segments.csv")).unwrap(),
-        std::fs::read_to_string(again.join("segments.csv")).unwrap(),
-        "segments.csv differs in the replay"
-    );
-    let (recorded, replayed) = (
-        lines(&record.join("movements.csv")),
-        lines(&again.join("movements.csv")),
-    );
-    assert_eq!(recorded.len(), replayed.len());
-    assert_eq!(replayed[0], format!("{},missing_records", recorded[0]));
+    same_with_new_column(&record, &again, "segments.csv", "interrupted", "false");
+    same_with_new_column(&record, &again, "movements.csv", "missing_records", "0");
+}
+
+/// The replay's `file` is the recorded one with a column `name` added last, `value` in every
+/// row.
+fn same_with_new_column(record: &Path, again: &Path, file: &str, name: &str, value: &str) {
+    let (recorded, replayed) = (lines(&record.join(file)), lines(&again.join(file)));
+    assert_eq!(recorded.len(), replayed.len(), "{file}: rows");
+    assert_eq!(replayed[0], format!("{},{name}", recorded[0]));
     for (old, new) in recorded.iter().zip(&replayed).skip(1) {
         assert_eq!(
-            &format!("{old},0"),
+            &format!("{old},{value}"),
             new,
-            "movements.csv differs in the replay"
+            "{file} differs in the replay"
         );
     }
 }

@@ -2,6 +2,7 @@
 //! and an `exec` that calls the library and turns the outcome into an exit status. `main.rs`
 //! only parses and dispatches; nothing outside this module depends on it.
 
+pub mod ctl;
 pub mod decode;
 pub mod detect;
 pub mod fit;
@@ -41,6 +42,8 @@ pub enum Command {
     Run(run::RunArgs),
     /// Replay a session directory or a capture through the same pipeline at full speed.
     Replay(replay::ReplayArgs),
+    /// Pause, resume, mark, rest the robot or end the session running in a directory.
+    Ctl(ctl::CtlArgs),
     /// Decode a byte capture of a wire protocol into readable frames or JSON lines.
     #[command(subcommand)]
     Decode(decode::DecodeCommand),
@@ -67,6 +70,7 @@ impl Command {
         match self {
             Command::Run(args) => run::exec(args),
             Command::Replay(args) => replay::exec(args),
+            Command::Ctl(args) => ctl::exec(args),
             Command::Decode(command) => decode::exec(command),
             Command::Fit(args) => fit::exec(args),
             Command::Train(args) => train::exec(args),

@@ -45,8 +45,11 @@ pub trait PipelineSink {
     fn movement(&mut self, movement: &Movement, outcome: Option<Outcome>, segment: Option<u32>);
     /// A reward is due: send it to the robot now.
     fn reward(&mut self, command: &RewardCommand);
-    /// A contingency segment closed.
+    /// A contingency segment closed after its full length (the agent learns from it).
     fn segment(&mut self, record: &SegmentRecord);
+    /// A contingency segment was cut short (a pause, or the session's end): it is not
+    /// learned from.
+    fn interrupted(&mut self, _record: &SegmentRecord) {}
     /// Records of a sensor are missing (by its counter).
     fn gap(&mut self, gap: &Gap);
 }
@@ -86,19 +89,18 @@ struct SensorState {
     detector: MovementDetector,
 }
 
-/// The segment clock of a running contingency phase.
+/// The segment clock of a running contingency phase. Segments are numbered in the order
+/// they begin, interrupted ones too; the phase ends after `segments` complete ones.
 #[derive(Debug, Clone, Copy)]
 struct Contingency {
-    start_us: u64,
+    /// Start of the open segment, µs; `None` while paused.
+    open: Option<u64>,
+    /// The open segment's number (while paused, the next one's).
     index: u32,
+    /// Segments closed after their full length.
+    complete: u32,
     segments: u32,
     tally: SegmentTally,
-}
-
-impl Contingency {
-    fn segment_start(&self, segment_us: u64) -> u64 {
-        self.start_us + u64::from(self.index) * segment_us
-    }
 }
 
 /// The whole per-sample path. Allocates only in [`Pipeline::new`].
@@ -109,6 +111,8 @@ pub struct Pipeline {
     target: usize,
     gate: ContingencyGate,
     contingency: Option<Contingency>,
+    /// The experimenter paused the session: no rewards, movements are `paused`.
+    paused: bool,
 }
 
 impl Pipeline {
@@ -137,34 +141,78 @@ impl Pipeline {
             sensors,
             target,
             contingency: None,
+            paused: false,
         }
     }
 
-    /// The segment being counted, if the contingency phase runs.
+    /// The segment being counted, if the contingency phase runs and is not paused.
     pub fn segment(&self) -> Option<u32> {
-        self.contingency.map(|c| c.index)
+        self.contingency
+            .and_then(|c| c.open.is_some().then_some(c.index))
     }
 
-    /// Starts the contingency phase at sensor time `t_us` with `segments` segments, the first
-    /// with threshold `threshold`.
-    pub fn start_contingency(&mut self, t_us: u64, segments: u32, threshold: f32) {
+    /// Whether the contingency phase runs (paused or not).
+    pub fn in_contingency(&self) -> bool {
+        self.contingency.is_some()
+    }
+
+    /// Starts the contingency phase at sensor time `t_us`: `segments` complete segments
+    /// numbered from `first_index`, the first with threshold `threshold`.
+    pub fn start_contingency(
+        &mut self,
+        t_us: u64,
+        first_index: u32,
+        segments: u32,
+        threshold: f32,
+    ) {
         self.gate.set_threshold(threshold);
-        self.gate.set_active(segments > 0);
+        self.gate.set_active(segments > 0 && !self.paused);
         self.contingency = (segments > 0).then_some(Contingency {
-            start_us: t_us,
-            index: 0,
+            open: (!self.paused).then_some(t_us),
+            index: first_index,
+            complete: 0,
             segments,
             tally: SegmentTally::new(threshold),
         });
     }
 
-    /// Ends the contingency phase early at `t_us`, closing the open segment there.
+    /// Ends the contingency phase early at `t_us`, closing the open segment there (cut
+    /// short: [`PipelineSink::interrupted`]).
     pub fn stop_contingency(&mut self, t_us: u64, sink: &mut impl PipelineSink) {
-        if let Some(c) = self.contingency.take() {
-            let start = c.segment_start(self.config.segment_us);
-            sink.segment(&c.tally.close(c.index, start, t_us.max(start)));
-        }
+        self.interrupt(t_us, sink);
+        self.contingency = None;
         self.gate.set_active(false);
+    }
+
+    /// Pauses at `t_us`: the gate closes, the open segment is cut short there, and movements
+    /// of the rewarded leg are `paused` until [`Pipeline::resume`].
+    pub fn pause(&mut self, t_us: u64, sink: &mut impl PipelineSink) {
+        self.interrupt(t_us, sink);
+        self.gate.set_active(false);
+        self.paused = true;
+    }
+
+    /// Resumes at `t_us`: in the contingency phase a new segment begins there at the
+    /// threshold the interrupted one had.
+    pub fn resume(&mut self, t_us: u64) {
+        self.paused = false;
+        if let Some(c) = &mut self.contingency {
+            c.open = Some(t_us);
+            c.tally = SegmentTally::new(c.tally.threshold());
+            self.gate.set_active(true);
+        }
+    }
+
+    /// Closes the open segment at `t_us` as cut short; the next one gets the next number.
+    fn interrupt(&mut self, t_us: u64, sink: &mut impl PipelineSink) {
+        let segment_us = self.config.segment_us;
+        if let Some(c) = &mut self.contingency
+            && let Some(start) = c.open.take()
+        {
+            let end = t_us.clamp(start, start + segment_us);
+            sink.interrupted(&c.tally.close(c.index, start, end));
+            c.index += 1;
+        }
     }
 
     /// The robot reports its kick ended at sensor time `t_us`.
@@ -256,7 +304,7 @@ impl Pipeline {
         let segment_us = self.config.segment_us;
         let open_peak = self.sensors[self.target].detector.open_peak();
         while let Some(c) = &mut self.contingency {
-            let start = c.segment_start(segment_us);
+            let Some(start) = c.open else { return };
             let end = start + segment_us;
             if t_us < end || open_peak.is_some_and(|(peak_us, _)| peak_us < end) {
                 return;
@@ -264,11 +312,13 @@ impl Pipeline {
             let record = c.tally.close(c.index, start, end);
             sink.segment(&record);
             c.index += 1;
-            if c.index == c.segments {
+            c.complete += 1;
+            if c.complete == c.segments {
                 self.contingency = None;
                 self.gate.set_active(false);
                 return;
             }
+            c.open = Some(end);
             let next = policy.next_threshold(&record);
             c.tally = SegmentTally::new(next);
             self.gate.set_threshold(next);
@@ -282,13 +332,17 @@ impl Pipeline {
         }
         let segment_us = self.config.segment_us;
         let segment = self.contingency.as_mut().and_then(|c| {
-            let start = c.segment_start(segment_us);
+            let start = c.open?;
             (m.peak_us >= start && m.peak_us < start + segment_us).then(|| {
                 c.tally.add(m.peak_mps2);
                 c.index
             })
         });
-        let outcome = self.gate.movement_outcome(segment.is_some());
+        let outcome = match self.gate.movement_outcome(segment.is_some()) {
+            Outcome::Rewarded => Outcome::Rewarded,
+            _ if self.paused => Outcome::Paused,
+            outcome => outcome,
+        };
         sink.movement(m, Some(outcome), segment);
     }
 }

@@ -34,6 +34,8 @@ pub enum Outcome {
     RobotBusy,
     /// It happened outside the contingency phase.
     OutsideContingency,
+    /// It happened while the experimenter had paused the session.
+    Paused,
 }
 
 impl Outcome {
@@ -44,6 +46,7 @@ impl Outcome {
             Outcome::BelowThreshold => "below_threshold",
             Outcome::RobotBusy => "robot_busy",
             Outcome::OutsideContingency => "outside_contingency",
+            Outcome::Paused => "paused",
         }
     }
 }

@@ -13,6 +13,7 @@
 //! sample.
 
 use super::config::SessionConfig;
+use super::control::{Command, Refused};
 use super::kicks::{KickEnd, KickKind, Kicks, RobotPort};
 use super::phases::{Next, Phase, PhaseClock};
 use super::record::{RecordError, SYNC_EVERY_US, SessionRecord};
@@ -24,6 +25,7 @@ use crate::pipeline::{
 };
 use contingency_model::LEVELS;
 use contingency_model::segment::SegmentRecord;
+use std::collections::VecDeque;
 
 /// The live status, for the terminal.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,34 +46,37 @@ pub struct Status {
     pub last_peak: Option<f32>,
     /// Sensor time since the first sample, s.
     pub elapsed_s: f64,
+    /// The experimenter paused the session.
+    pub paused: bool,
 }
 
 /// The agent as the core sees it: each decision kept for the segment's row.
 #[derive(Debug)]
 struct Deciding {
     policy: AdaptivePolicy,
-    /// (action, level chosen) after each closed segment, by segment.
-    decisions: Vec<(Action, usize)>,
+    /// (action, level chosen) after complete segments whose rows are not written yet, oldest
+    /// first.
+    decisions: VecDeque<(Action, usize)>,
 }
 
 impl ThresholdPolicy for Deciding {
     fn next_threshold(&mut self, closed: &SegmentRecord) -> f32 {
         let theta = self.policy.next_threshold(closed);
         if let Some((_, action)) = self.policy.last_decision() {
-            self.decisions.push((action, self.policy.level()));
+            self.decisions.push_back((action, self.policy.level()));
         }
         theta
     }
 }
 
 /// θ and level of each contingency segment begun, and the segments closed but not yet
-/// written.
+/// written (with whether each was cut short).
 #[derive(Debug)]
 struct Levels {
     gamma: [f32; LEVELS],
     thresholds: Vec<f32>,
     levels: Vec<usize>,
-    closed: Vec<SegmentRecord>,
+    closed: Vec<(SegmentRecord, bool)>,
 }
 
 impl Levels {
@@ -171,7 +176,11 @@ impl<R: RobotPort> PipelineSink for Sink<'_, R> {
     }
 
     fn segment(&mut self, record: &SegmentRecord) {
-        self.parts.levels.closed.push(*record);
+        self.parts.levels.closed.push((*record, false));
+    }
+
+    fn interrupted(&mut self, record: &SegmentRecord) {
+        self.parts.levels.closed.push((*record, true));
     }
 
     /// Counts every gap; one that closed a movement (or a restarted stream) is an event.
@@ -214,7 +223,7 @@ impl SessionCore {
             pipeline,
             agent: Deciding {
                 policy,
-                decisions: Vec::new(),
+                decisions: VecDeque::with_capacity(8),
             },
             parts: Parts {
                 target: streams.target,
@@ -288,7 +297,68 @@ impl SessionCore {
             rewards: p.kicks.rewards(),
             last_peak: p.out.last_peak,
             elapsed_s: p.clock.elapsed_s(),
+            paused: p.clock.paused(),
         }
+    }
+
+    /// Carries out the experimenter's `command` now, at the rewarded leg's last sample, and
+    /// records it (a mark with its text). `rest` and `end` are only recorded here: the robot
+    /// and the session's loop act on them.
+    pub fn control(&mut self, command: &Command) -> Result<(), Refused> {
+        let steers = matches!(command, Command::Pause | Command::Resume);
+        match self.phase() {
+            Phase::Waiting if steers => return Err(Refused::NotStarted),
+            Phase::Done if steers => return Err(Refused::Over),
+            _ => {}
+        }
+        let at = self.parts.clock.last_us();
+        let mut detail = serde_json::json!({"phase": self.phase().name()});
+        // The segment a pause cut short, or the one a resume began.
+        let before = self.pipeline.segment();
+        match command {
+            Command::Pause => self.pause(at)?,
+            Command::Resume => self.resume(at)?,
+            Command::Mark(text) => detail["text"] = text.as_str().into(),
+            Command::Rest | Command::End => {}
+        }
+        if let Some(segment) = before.or(self.pipeline.segment()) {
+            detail["segment"] = segment.into();
+        }
+        self.parts.out.event(at, command.event(), detail);
+        self.sync(at);
+        Ok(())
+    }
+
+    /// Pauses at `at_us`: the phase's time stands still, the open segment is cut short and
+    /// written, movements are `paused`.
+    fn pause(&mut self, at_us: u64) -> Result<(), Refused> {
+        if self.parts.clock.paused() {
+            return Err(Refused::AlreadyPaused);
+        }
+        self.parts.clock.pause(at_us);
+        let mut sink = Sink {
+            parts: &mut self.parts,
+            robot: &mut NoRobot,
+        };
+        self.pipeline.pause(at_us, &mut sink);
+        if !self.parts.levels.closed.is_empty() {
+            self.write_closed_segments();
+        }
+        Ok(())
+    }
+
+    /// Resumes at `at_us`: in the contingency phase a new segment begins, at the level of
+    /// the one the pause cut short.
+    fn resume(&mut self, at_us: u64) -> Result<(), Refused> {
+        if !self.parts.clock.paused() {
+            return Err(Refused::NotPaused);
+        }
+        self.parts.clock.resume(at_us);
+        if self.pipeline.in_contingency() {
+            self.parts.levels.begin(self.agent.policy.level());
+        }
+        self.pipeline.resume(at_us);
+        Ok(())
     }
 
     /// Processes one sample.
@@ -315,8 +385,9 @@ impl SessionCore {
         if !self.parts.levels.closed.is_empty() {
             self.write_closed_segments();
         }
-        if self.phase() == Phase::Contingency && self.pipeline.segment().is_none() {
-            let next = self.parts.clock.contingency_over();
+        if self.phase() == Phase::Contingency && !self.pipeline.in_contingency() {
+            let last_end = self.parts.out.segments.last().map(|row| row.end_us);
+            let next = self.parts.clock.contingency_over(last_end);
             self.note(next);
         }
     }
@@ -343,7 +414,7 @@ impl SessionCore {
                 Next::StartContingency => {
                     let segments = self.parts.clock.segments();
                     let theta = self.parts.levels.begin(self.agent.policy.level());
-                    self.pipeline.start_contingency(t_us, segments, theta);
+                    self.pipeline.start_contingency(t_us, 0, segments, theta);
                     let entered = self.parts.clock.start_contingency(t_us);
                     self.note(entered);
                 }
@@ -389,12 +460,16 @@ impl SessionCore {
         self.parts.out.keep(written);
     }
 
-    /// Writes the closed segments' rows, with the decision the agent made after each, and
-    /// checkpoints the record.
+    /// Writes the closed segments' rows, with the decision the agent made after each
+    /// complete one, and checkpoints the record.
     fn write_closed_segments(&mut self) {
         let closed = std::mem::take(&mut self.parts.levels.closed);
-        for record in &closed {
-            let decision = self.agent.decisions.get(record.index as usize).copied();
+        for &(record, interrupted) in &closed {
+            let decision = if interrupted {
+                None
+            } else {
+                self.agent.decisions.pop_front()
+            };
             if let Some((_, next)) = decision {
                 self.parts.levels.begin(next);
             }
@@ -412,6 +487,7 @@ impl SessionCore {
                 disengaged: record.disengaged,
                 action: decision.map(|(a, _)| a),
                 next_level: decision.map(|(_, n)| n),
+                interrupted,
             };
             let written = self.parts.out.record.segment(&row);
             self.parts.out.keep(written);

@@ -7,11 +7,13 @@
 //!   beginning and closing it; the same for live and replay.
 //! - [`core`]: the processing thread's session: [`phases`] (the phase clock), [`kicks`] (the
 //!   robot's kicks in flight), the pipeline and the agent, the record's rows.
+//! - [`control`]: the experimenter's commands (pause, resume, mark, rest, end).
 //! - [`record`], [`rows`], [`info`]: the session directory, its CSV rows, `session.toml`.
 //! - [`live`]: the threads of a live session: IMU reader, processing, robot, status.
 //! - [`replay`]: the same core over a capture, with the recorded robot timeline.
 
 pub mod config;
+pub mod control;
 pub mod core;
 pub mod info;
 pub mod kicks;

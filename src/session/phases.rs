@@ -67,6 +67,8 @@ pub struct PhaseClock {
     demo_ordered: u32,
     demo_ended: u32,
     demo_due: u64,
+    /// Since when the experimenter paused, sensor µs.
+    paused_since: Option<u64>,
 }
 
 impl PhaseClock {
@@ -82,6 +84,28 @@ impl PhaseClock {
             demo_ordered: 0,
             demo_ended: 0,
             demo_due: 0,
+            paused_since: None,
+        }
+    }
+
+    /// Whether the experimenter paused the session.
+    pub fn paused(&self) -> bool {
+        self.paused_since.is_some()
+    }
+
+    /// Pauses at `at_us`: the phase's time stands still (a baseline or extinction is made
+    /// longer by the pause, no demonstration kick is due) until [`PhaseClock::resume`].
+    pub fn pause(&mut self, at_us: u64) {
+        self.paused_since.get_or_insert(at_us);
+    }
+
+    /// Resumes at `at_us`: the phase's end and the next demonstration kick move on by the
+    /// time paused.
+    pub fn resume(&mut self, at_us: u64) {
+        if let Some(since) = self.paused_since.take() {
+            let paused = at_us.saturating_sub(since);
+            self.end = self.end.map(|e| e + paused);
+            self.demo_due += paused;
         }
     }
 
@@ -129,6 +153,9 @@ impl PhaseClock {
     /// What is due at the rewarded leg's sample `t_us`, with `robot_idle` whether no kick is
     /// in flight. Phases that end by time alone are entered here.
     pub fn next(&mut self, t_us: u64, robot_idle: bool) -> Next {
+        if self.paused() && self.phase != Phase::Waiting {
+            return Next::Wait;
+        }
         let ended = self.end.is_some_and(|e| t_us >= e);
         let at = self.end.unwrap_or(t_us);
         match self.phase {
@@ -171,16 +198,16 @@ impl PhaseClock {
         self.enter(Phase::Contingency, t_us)
     }
 
-    /// The last segment closed: extinction (or done) from where the segments end.
-    pub fn contingency_over(&mut self) -> Next {
-        let end = self
+    /// The last segment closed at `last_end_us` (none: the phase had no segment):
+    /// extinction (or done) from there.
+    pub fn contingency_over(&mut self, last_end_us: Option<u64>) -> Next {
+        let start = self
             .starts
             .iter()
+            .rev()
             .find(|(_, p)| *p == Phase::Contingency)
-            .map_or(self.last_us, |(start, _)| {
-                start + u64::from(self.phases.segments) * micros(self.phases.segment_s)
-            });
-        self.after_contingency(end)
+            .map_or(self.last_us, |(start, _)| *start);
+        self.after_contingency(last_end_us.unwrap_or(start))
     }
 
     fn after_contingency(&mut self, at_us: u64) -> Next {

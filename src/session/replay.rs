@@ -15,6 +15,7 @@
 //! reads to go by, streams from the acknowledgement on.
 
 use super::config::{SessionConfig, micros};
+use super::control::Command;
 use super::info::{SessionInfo, Totals};
 use super::kicks::{KickEnd, KickOrder, RobotPort};
 use super::record::RecordError;
@@ -79,6 +80,36 @@ pub enum ReplayError {
     /// The replay's record could not be made.
     #[error(transparent)]
     Record(#[from] RecordError),
+    /// The session's `events.jsonl` could not be read.
+    #[error("cannot read {path}: {source}")]
+    Events {
+        /// The file.
+        path: PathBuf,
+        /// What the reader said.
+        source: std::io::Error,
+    },
+}
+
+/// The experimenter's commands in a session's `events.jsonl`, at the sensor time each took
+/// effect, in order. A line that is no JSON object (one torn by a crash) is skipped; a
+/// record without the file has none.
+fn read_controls(dir: &Path) -> Result<VecDeque<(u64, Command)>, ReplayError> {
+    let path = dir.join("events.jsonl");
+    let text = match std::fs::read_to_string(&path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(VecDeque::new()),
+        Err(source) => return Err(ReplayError::Events { path, source }),
+    };
+    let controls = text
+        .lines()
+        .filter_map(|line| serde_json::from_str::<serde_json::Value>(line).ok())
+        .filter_map(|event| {
+            let at = event.get("sensor_us")?.as_u64()?;
+            let text = event.get("text").and_then(serde_json::Value::as_str);
+            Some((at, Command::of_event(event.get("event")?.as_str()?, text)?))
+        })
+        .collect();
+    Ok(controls)
 }
 
 /// The robot of a replay: a recorded kick ends when it ended live; one the record does not
@@ -176,6 +207,8 @@ struct Replayed {
     /// How many of the capture's samples the live session processed (a capture goes on a
     /// little after a session is stopped); all when unknown.
     processed: usize,
+    /// The experimenter's commands, at the sensor time each took effect.
+    controls: VecDeque<(u64, Command)>,
 }
 
 /// A recorded session's plan, sensors and robot timeline (`rewards.csv`: when each kick
@@ -223,6 +256,7 @@ fn of_session(
         recorded,
         devices,
         processed,
+        controls: read_controls(dir)?,
     })
 }
 
@@ -266,6 +300,7 @@ fn of_capture(
         recorded: HashMap::new(),
         devices,
         processed: usize::MAX,
+        controls: VecDeque::new(),
     })
 }
 
@@ -370,8 +405,18 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
     // The samples the live session processed, in the order it did: an interrupted
     // session's capture holds some read after it stopped.
     let processed = &samples[..samples.len().min(replayed.processed)];
+    let mut controls = replayed.controls;
+    let target = session.info.target_sensor;
     for s in processed {
+        // A command took effect live after the rewarded leg's sample at its time, so before
+        // the next one (and before kick ends taken there).
+        while s.sensor_id == target && controls.front().is_some_and(|(at, _)| *at < s.t_us) {
+            let _ = controls.pop_front().map(|(_, c)| session.core.control(&c));
+        }
         session.core.on_sample(s, &mut robot);
+    }
+    for (_, command) in controls {
+        let _ = session.core.control(&command);
     }
     while let Some(end) = robot.take_end(u64::MAX) {
         session.core.take_late_end(end);

@@ -70,6 +70,10 @@ pub struct SegmentRow {
     pub action: Option<Action>,
     /// The level it chose for the next segment.
     pub next_level: Option<usize>,
+    /// Cut short by a pause or the session's end, so not learned from (absent, so false, in
+    /// format 1).
+    #[serde(default)]
+    pub interrupted: bool,
 }
 
 /// One kick of the robot: `rewards.csv`.
@@ -260,6 +264,7 @@ mod tests {
             disengaged: true,
             action: Some(Action::Up),
             next_level: Some(1),
+            interrupted: false,
         };
         assert_eq!(header_of(&s), SegmentRow::columns());
         let r = RewardRow {

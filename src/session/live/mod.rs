@@ -12,10 +12,13 @@
 //! open the access point, start the robot (a kick its limits forbid fails here, before the
 //! baseline), process until the protocol ends or a stop is asked for, shut down.
 
+mod control;
 mod devices;
+mod keys;
 mod robot;
 mod status;
 
+pub use control::SOCKET as CONTROL_SOCKET;
 pub use devices::{DEFAULT_SIM_SPEED, LiveDevices};
 
 use super::config::SessionConfig;
@@ -26,9 +29,11 @@ use super::phases::Phase;
 use super::record::{RecordError, unix_us};
 use super::setup::{Session, SessionPlan, SessionSummary, SetupError, Streams};
 use crate::pipeline::{ImuSample, SampleConsumer, sample_ring};
+use crate::session::control::Command;
 use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent, SampleSink, StartError};
 use contingency_drivers::nao::NaoError;
 use contingency_drivers::transport::AddressError;
+use control::{ControlSocket, Request};
 use robot::RobotSide;
 use status::{RobotState, StatusLine};
 use std::path::{Path, PathBuf};
@@ -85,6 +90,14 @@ pub enum RunError {
     /// A thread of the session could not be started.
     #[error("cannot start a session thread: {0}")]
     Thread(#[source] std::io::Error),
+    /// The control socket could not be opened.
+    #[error("cannot open the control socket in {dir}: {source}")]
+    Control {
+        /// The session directory.
+        dir: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
     /// A build without the simulator, and a device not named.
     #[error(
         "this contingency is built without the simulator: name the devices with --imu and --robot"
@@ -120,6 +133,7 @@ pub(crate) enum DeviceEvent {
     RobotReady,
     RobotDown(String),
     RobotStalled(String),
+    RobotRested,
 }
 
 /// Runs a session until its protocol ends or `stop` is set.
@@ -203,15 +217,26 @@ fn run_on(
     let mut session = plan.begin(dir, streams, described)?;
     let detail = serde_json::json!({"address": devices.imu, "sensors": session.info.sensors});
     session.core.event("imu_streaming", detail);
+    let (control_tx, controls) = mpsc::channel();
+    let processing = std::thread::current();
+    let keys = keys::listen(request.status, control_tx.clone(), processing.clone());
+    let _socket =
+        ControlSocket::open(dir, control_tx, processing).map_err(|source| RunError::Control {
+            dir: dir.to_owned(),
+            source,
+        })?;
     let events = [imu_events, robot_events];
     let mut live = Live {
         imu: &mut imu,
         robot: &mut robot,
         events: &events,
+        controls: &controls,
         robot_state: RobotState::Connecting,
         samples: 0,
     };
-    let ended = live.process(&mut session.core, request.status, stop);
+    let status = StatusLine::new(request.status, keys.is_some());
+    let ended = live.process(&mut session.core, status, stop);
+    drop(keys);
     live.let_kick_end(&mut session.core, plan, devices.speed);
     let samples = live.samples;
     drop(robot);
@@ -255,6 +280,7 @@ struct Live<'a> {
     imu: &'a mut ImuSide,
     robot: &'a mut RobotSide,
     events: &'a [mpsc::Receiver<DeviceEvent>],
+    controls: &'a mpsc::Receiver<Request>,
     robot_state: RobotState,
     samples: u64,
 }
@@ -262,8 +288,12 @@ struct Live<'a> {
 impl Live<'_> {
     /// Processes samples and device events until the protocol ends, a record write fails or
     /// `stop` is set; returns how it ended.
-    fn process(&mut self, core: &mut SessionCore, show_status: bool, stop: &AtomicBool) -> String {
-        let mut status = StatusLine::new(show_status);
+    fn process(
+        &mut self,
+        core: &mut SessionCore,
+        mut status: StatusLine,
+        stop: &AtomicBool,
+    ) -> String {
         let ended = loop {
             while let Some(sample) = self.imu.samples.pop() {
                 core.on_sample(&sample, &mut self.robot.port);
@@ -271,6 +301,10 @@ impl Live<'_> {
             }
             for event in self.events.iter().flat_map(mpsc::Receiver::try_iter) {
                 note_event(core, event, &mut self.robot_state);
+            }
+            let end_requested = self.controls.try_iter().any(|r| self.act(core, r));
+            if end_requested {
+                break "interrupted".to_owned();
             }
             if let Some(e) = core.take_error() {
                 break format!("record write failed: {e}");
@@ -287,6 +321,30 @@ impl Live<'_> {
         status.clear();
         tracing::info!(%ended, "session ending");
         ended
+    }
+
+    /// Carries out the experimenter's request and answers it; whether it ends the session.
+    fn act(&mut self, core: &mut SessionCore, request: Request) -> bool {
+        let command = request.command.clone();
+        if let Err(refused) = core.control(&command) {
+            request.answer(Err(refused.to_string()));
+            return false;
+        }
+        tracing::info!(%command, "experimenter");
+        match command {
+            Command::Rest => self.robot.rest(),
+            Command::Resume => self.robot.wake(),
+            _ => {}
+        }
+        let s = core.status();
+        let done = format!(
+            "{} at {:.1} s of sensor time, {}",
+            command.event(),
+            s.elapsed_s,
+            s.phase.name()
+        );
+        request.answer(Ok(done));
+        command == Command::End
     }
 
     /// Lets a kick in flight end (it is the infant's reward) before the robot rests.
@@ -415,6 +473,11 @@ fn note_event(core: &mut SessionCore, event: DeviceEvent, robot: &mut RobotState
             *robot = RobotState::Down;
             tracing::warn!(%reason, "robot link down");
             ("robot_down", serde_json::json!({"reason": reason}))
+        }
+        DeviceEvent::RobotRested => {
+            *robot = RobotState::Resting;
+            tracing::info!("robot resting");
+            ("robot_rested", serde_json::json!({}))
         }
         DeviceEvent::RobotStalled(reason) => {
             *robot = RobotState::Stalled;

@@ -19,7 +19,7 @@ use contingency_drivers::nao::{ArmedKick, KickTiming, KickTrajectory, NaoError, 
 use contingency_drivers::qi::connection::{CallError, SendProgress};
 use contingency_drivers::supervisor::RobotLink;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::Duration;
@@ -35,11 +35,23 @@ struct Fired {
 
 /// The processing thread's side: a [`RobotPort`].
 pub struct LiveRobot {
-    /// Kicks the robot thread armed on the prepared robot, newest last.
-    armed: rtrb::Consumer<ArmedKick>,
+    /// Kicks the robot thread armed on the prepared robot, newest last, each with the
+    /// connection's generation.
+    armed: rtrb::Consumer<(u64, ArmedKick)>,
     fired: rtrb::Producer<Fired>,
     ends: rtrb::Consumer<KickEnd>,
     thread: std::thread::Thread,
+    shared: Arc<Shared>,
+}
+
+/// What the processing thread and the robot thread both see.
+#[derive(Debug, Default)]
+struct Shared {
+    stop: AtomicBool,
+    /// The experimenter asked the robot to rest (until the next kick or `wake`).
+    rest: AtomicBool,
+    /// Bumped when the robot rests: a kick armed before belongs to a closed connection.
+    generation: AtomicU64,
 }
 
 impl RobotPort for LiveRobot {
@@ -53,6 +65,11 @@ impl RobotPort for LiveRobot {
         while let Ok(kick) = self.armed.pop() {
             armed = Some(kick);
         }
+        let generation = self.shared.generation.load(Ordering::Acquire);
+        let resting = self.shared.rest.load(Ordering::Acquire);
+        let armed = armed
+            .filter(|(g, _)| *g == generation && !resting)
+            .map(|(_, kick)| kick);
         let sent = armed.map(|mut kick| {
             let progress = kick.try_send();
             (kick, progress)
@@ -78,7 +95,6 @@ pub struct RobotSide {
     /// The processing thread's port.
     pub port: LiveRobot,
     first: mpsc::Receiver<Result<(), NaoError>>,
-    stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
 }
 
@@ -94,12 +110,12 @@ impl RobotSide {
         time_scale: f64,
         events: mpsc::Sender<DeviceEvent>,
     ) -> std::io::Result<RobotSide> {
-        let (armed_tx, armed) = rtrb::RingBuffer::<ArmedKick>::new(4);
+        let (armed_tx, armed) = rtrb::RingBuffer::<(u64, ArmedKick)>::new(4);
         let (fired, fired_rx) = rtrb::RingBuffer::<Fired>::new(16);
         let (ends_tx, ends) = rtrb::RingBuffer::<KickEnd>::new(16);
         let (first_tx, first) = mpsc::channel();
-        let stop = Arc::new(AtomicBool::new(false));
-        let (address, thread_stop) = (address.to_owned(), Arc::clone(&stop));
+        let shared = Arc::new(Shared::default());
+        let (address, thread_shared) = (address.to_owned(), Arc::clone(&shared));
         let thread = std::thread::Builder::new()
             .name("robot".into())
             .spawn(move || {
@@ -108,7 +124,7 @@ impl RobotSide {
                     ..Timeouts::default()
                 };
                 let mut link = RobotLink::new(&address, kick, timeouts);
-                let stopped = || thread_stop.load(Ordering::SeqCst);
+                let stopped = || thread_shared.stop.load(Ordering::SeqCst);
                 let ready = link.wait_ready_unless(ready_within, stopped).map(drop);
                 let _ = first_tx.send(ready.clone());
                 let rings = RobotRings {
@@ -116,7 +132,7 @@ impl RobotSide {
                     fired: fired_rx,
                     ends: ends_tx,
                 };
-                robot_loop(link, ready, rings, &thread_stop, &events);
+                robot_loop(link, ready, rings, &thread_shared, &events);
             })?;
         Ok(RobotSide {
             port: LiveRobot {
@@ -124,11 +140,24 @@ impl RobotSide {
                 fired,
                 ends,
                 thread: thread.thread().clone(),
+                shared,
             },
             first,
-            stop,
             thread: Some(thread),
         })
+    }
+
+    /// Rests the robot as soon as no kick is in flight; it wakes for the next kick, or at
+    /// [`RobotSide::wake`].
+    pub fn rest(&self) {
+        self.port.shared.rest.store(true, Ordering::Release);
+        self.port.thread.unpark();
+    }
+
+    /// Wakes a rested robot (prepared again, ready for the next kick).
+    pub fn wake(&self) {
+        self.port.shared.rest.store(false, Ordering::Release);
+        self.port.thread.unpark();
     }
 
     /// Waits until the robot is ready, or why it is not: not reachable within the time
@@ -142,7 +171,7 @@ impl RobotSide {
 
 impl Drop for RobotSide {
     fn drop(&mut self) {
-        self.stop.store(true, Ordering::SeqCst);
+        self.port.shared.stop.store(true, Ordering::SeqCst);
         self.port.thread.unpark();
         if let Some(thread) = self.thread.take() {
             let _ = thread.join();
@@ -152,7 +181,7 @@ impl Drop for RobotSide {
 
 /// The robot thread's ends of the rings.
 struct RobotRings {
-    armed: rtrb::Producer<ArmedKick>,
+    armed: rtrb::Producer<(u64, ArmedKick)>,
     fired: rtrb::Consumer<Fired>,
     ends: rtrb::Producer<KickEnd>,
 }
@@ -196,12 +225,13 @@ impl Readiness<'_> {
 }
 
 /// Keeps the link up and a kick armed for the processing thread, waits for each kick's end
-/// and reports it, until `stop`; then rests the robot.
+/// and reports it, until `stop`; then rests the robot. Asked to rest, it rests the robot
+/// between kicks and leaves the link down until a kick or a wake.
 fn robot_loop(
     mut link: RobotLink,
     first: Result<(), NaoError>,
     mut rings: RobotRings,
-    stop: &AtomicBool,
+    shared: &Shared,
     events: &mpsc::Sender<DeviceEvent>,
 ) {
     let ready = first.is_ok();
@@ -216,16 +246,28 @@ fn robot_loop(
     };
     // Whether the processing thread holds a kick armed on the current connection.
     let mut armed_out = false;
-    while !stop.load(Ordering::SeqCst) {
+    let mut rested = false;
+    while !shared.stop.load(Ordering::SeqCst) {
+        let want_rest = shared.rest.load(Ordering::Acquire);
+        if want_rest && !rested {
+            shared.generation.fetch_add(1, Ordering::AcqRel);
+            let _ = link.rest();
+            (rested, armed_out) = (true, false);
+            // Prepared again later (a wake or a kick), it is reported ready.
+            readiness.ready = false;
+            let _ = events.send(DeviceEvent::RobotRested);
+        }
+        rested &= want_rest;
         if link.is_ready() && !armed_out {
+            let generation = shared.generation.load(Ordering::Acquire);
             match link.arm_kick() {
-                Ok(kick) => armed_out = rings.armed.push(kick).is_ok(),
+                Ok(kick) => armed_out = rings.armed.push((generation, kick)).is_ok(),
                 Err(e) => readiness.report(&link, Some(e.to_string())),
             }
         }
         let Ok(fired) = rings.fired.pop() else {
             // Orders unpark this thread; the timeout paces reconnection attempts.
-            if link.is_ready() {
+            if link.is_ready() || rested {
                 std::thread::park_timeout(Duration::from_millis(500));
             } else {
                 armed_out = false;
@@ -236,6 +278,9 @@ fn robot_loop(
             continue;
         };
         armed_out &= fired.sent.is_none();
+        // A kick wakes a rested robot (the kick prepares it again).
+        shared.rest.store(false, Ordering::Release);
+        rested = false;
         let (end, timed_out) = carry_out(&mut link, fired);
         if end.result != "ok" {
             tracing::warn!(kick = end.index, error = %end.result, "kick failed");

@@ -4,6 +4,7 @@
 use crate::session::core::Status;
 use contingency_model::LEVEL_NAMES;
 use std::io::{self, IsTerminal, Write};
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 /// The robot's connection, for the status line.
@@ -17,6 +18,8 @@ pub enum RobotState {
     Down,
     /// Connected, but a kick had no answer in time.
     Stalled,
+    /// Rested at the experimenter's word (it wakes for the next kick).
+    Resting,
 }
 
 /// The status line on standard output: redrawn in place on a terminal, a line every 10 s
@@ -24,15 +27,18 @@ pub enum RobotState {
 pub struct StatusLine {
     on: bool,
     tty: bool,
+    /// The terminal's keys are read (listed in the line).
+    keys: bool,
     last: Option<Instant>,
 }
 
 impl StatusLine {
-    /// A status line, shown if `on`.
-    pub fn new(on: bool) -> StatusLine {
+    /// A status line, shown if `on`, listing the keys if `keys`.
+    pub fn new(on: bool, keys: bool) -> StatusLine {
         StatusLine {
             on,
             tty: io::stdout().is_terminal(),
+            keys,
             last: None,
         }
     }
@@ -44,11 +50,15 @@ impl StatusLine {
         } else {
             Duration::from_secs(10)
         };
-        if !self.on || self.last.is_some_and(|l| l.elapsed() < every) {
+        let typing = super::keys::TYPING.load(Ordering::SeqCst);
+        if !self.on || typing || self.last.is_some_and(|l| l.elapsed() < every) {
             return;
         }
         self.last = Some(Instant::now());
-        let line = format_status(s, robot);
+        let mut line = format_status(s, robot);
+        if self.keys {
+            line = format!("{line} | {}", super::keys::KEYS);
+        }
         let mut out = io::stdout().lock();
         let _ = if self.tty {
             write!(out, "\r\x1b[2K{line}")
@@ -86,9 +96,11 @@ fn format_status(s: &Status, robot: RobotState) -> String {
         RobotState::Ready => "ready",
         RobotState::Down => "DOWN",
         RobotState::Stalled => "STALLED",
+        RobotState::Resting => "resting",
     };
+    let paused = if s.paused { " PAUSED" } else { "" };
     format!(
-        "{:>7.1} s {}{segment}{left}{level} | movements {} rewards {} last peak {peak} | robot {robot}",
+        "{:>7.1} s {}{paused}{segment}{left}{level} | movements {} rewards {} last peak {peak} | robot {robot}",
         s.elapsed_s,
         s.phase.name(),
         s.movements,

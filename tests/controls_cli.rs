@@ -1,0 +1,161 @@
+//! `contingency ctl` against a simulated session: pause, mark and resume during the
+//! contingency phase, what the record makes of them, and the replay of a paused session.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn contingency() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_contingency"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn ctl(dir: &Path, command: &[&str]) -> Output {
+    contingency()
+        .arg("ctl")
+        .arg(dir)
+        .args(command)
+        .output()
+        .unwrap()
+}
+
+fn said(out: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// The events of `dir` named `name`, as JSON.
+fn events(dir: &Path, name: &str) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("events.jsonl"))
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|e| e["event"] == name)
+        .collect()
+}
+
+fn wait_for(what: &str, mut done: impl FnMut() -> bool) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !done() {
+        assert!(Instant::now() < deadline, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn csv_rows(path: &Path) -> Vec<Vec<String>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(str::to_owned).collect())
+        .collect()
+}
+
+#[test]
+fn pause_mark_resume_through_ctl_hold_rewards_and_keep_the_complete_segments() {
+    let dir = tmp("ctl-session");
+    let record = dir.join("session");
+    let mut child = contingency()
+        .args([
+            "run",
+            "--quiet",
+            "--baseline-s",
+            "1",
+            "--demonstration-kicks",
+            "0",
+        ])
+        .args(["--segments", "3", "--segment-s", "4", "--extinction-s", "1"])
+        .args(["--speed", "5", "--out"])
+        .arg(&record)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let in_contingency = || {
+        events(&record, "phase")
+            .iter()
+            .any(|e| e["phase"] == "contingency")
+    };
+    wait_for("the contingency phase", in_contingency);
+    std::thread::sleep(Duration::from_millis(300));
+    let out = ctl(&record, &["pause"]);
+    assert!(out.status.success(), "{}", said(&out));
+    assert!(said(&out).starts_with("ok: pause"), "{}", said(&out));
+    let again = ctl(&record, &["pause"]);
+    assert_eq!(again.status.code(), Some(1), "{}", said(&again));
+    assert!(said(&again).contains("already paused"), "{}", said(&again));
+    let out = ctl(&record, &["mark", "infant", "fed"]);
+    assert!(out.status.success(), "{}", said(&out));
+    std::thread::sleep(Duration::from_millis(600));
+    let out = ctl(&record, &["resume"]);
+    assert!(out.status.success(), "{}", said(&out));
+    assert!(child.wait().unwrap().success());
+
+    assert!(
+        !record.join("control.sock").exists(),
+        "the socket is removed"
+    );
+    let gone = ctl(&record, &["pause"]);
+    assert_eq!(gone.status.code(), Some(2));
+    assert!(said(&gone).contains("no session runs"), "{}", said(&gone));
+
+    let at = |name: &str| events(&record, name)[0]["sensor_us"].as_u64().unwrap();
+    let (paused, resumed) = (at("pause"), at("resume"));
+    assert!(resumed > paused);
+    assert_eq!(events(&record, "mark")[0]["text"], "infant fed");
+    let rewards = csv_rows(&record.join("rewards.csv"));
+    let triggers: Vec<u64> = rewards.iter().map(|r| r[2].parse().unwrap()).collect();
+    assert!(
+        triggers.iter().all(|t| *t <= paused || *t > resumed),
+        "no reward while paused ({paused}..{resumed}): {triggers:?}"
+    );
+    let segments = csv_rows(&record.join("segments.csv"));
+    let interrupted = segments.iter().filter(|r| r[12] == "true").count();
+    assert_eq!(segments.len() - interrupted, 3, "{segments:?}");
+    assert!(interrupted >= 1, "{segments:?}");
+    let movements = csv_rows(&record.join("movements.csv"));
+    assert!(movements.iter().any(|r| r[6] == "paused"));
+
+    let replayed = dir.join("replay");
+    let out = contingency()
+        .arg("replay")
+        .arg(&record)
+        .arg("--out")
+        .arg(&replayed)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", said(&out));
+    for f in ["movements.csv", "segments.csv"] {
+        assert_eq!(
+            std::fs::read_to_string(record.join(f)).unwrap(),
+            std::fs::read_to_string(replayed.join(f)).unwrap(),
+            "{f} differs in the replay of a paused session"
+        );
+    }
+}
+
+#[test]
+fn ctl_refuses_what_is_no_command_and_a_directory_without_a_session() {
+    let dir = tmp("ctl-none");
+    let out = ctl(&dir, &["pause"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(said(&out).contains("no session runs in"), "{}", said(&out));
+    let out = ctl(&dir, &["jump"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        said(&out).contains("unknown command \"jump\""),
+        "{}",
+        said(&out)
+    );
+    let out = ctl(&dir, &["mark"]);
+    assert!(said(&out).contains("mark needs a note"), "{}", said(&out));
+}
