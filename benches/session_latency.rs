@@ -194,6 +194,7 @@ fn main() {
         seed: 1,
         status: false,
         without_robot: false,
+        resume: None,
     };
     let stop = Arc::new(AtomicBool::new(false));
     let s = Arc::clone(&stop);

@@ -43,3 +43,13 @@ pub fn write_owner_only(path: &Path, text: &str) -> io::Result<()> {
     f.write_all(text.as_bytes())?;
     f.sync_data()
 }
+
+/// Replaces `path` whole with `text`, owner-only: written and synced aside, then renamed over
+/// it, so a crash leaves the old file or the new one, never a torn one.
+pub fn replace_owner_only(path: &Path, text: &str) -> io::Result<()> {
+    let mut aside = path.as_os_str().to_owned();
+    aside.push(".new");
+    let aside = std::path::PathBuf::from(aside);
+    write_owner_only(&aside, text)?;
+    std::fs::rename(&aside, path)
+}

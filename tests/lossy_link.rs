@@ -49,6 +49,7 @@ fn lossy_session(name: &str, damage: f64, config: SessionConfig) -> (PathBuf, Ve
         seed: 1,
         status: false,
         without_robot: false,
+        resume: None,
     };
     let summary = run(&request, &AtomicBool::new(false)).unwrap();
     assert_eq!(summary.ended, "completed");

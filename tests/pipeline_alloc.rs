@@ -166,11 +166,12 @@ fn the_session_core_allocates_nothing_per_sample_between_segment_ends() {
 
     let (mut steady, mut allocated) = (0u64, 0u64);
     for s in &samples {
-        let before = (core.phase(), core.status().segment);
+        let before = (core.phase(), core.status().segment, core.synced_us());
         let count = allocations();
         core.on_sample(s, &mut robot);
-        let after = (core.phase(), core.status().segment);
-        // Phase changes and segment ends write events and checkpoints: they may allocate.
+        let after = (core.phase(), core.status().segment, core.synced_us());
+        // Phase changes, segment ends and the periodic syncs write events and checkpoints:
+        // they may allocate.
         if before == after {
             allocated += allocations() - count;
             steady += 1;

@@ -94,6 +94,7 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
         seed: 3,
         status: false,
         without_robot: false,
+        resume: None,
     };
     let summary = run(&request, &AtomicBool::new(false)).unwrap();
     assert_eq!(summary.ended, "completed");
@@ -301,6 +302,7 @@ fn faulty_session(name: &str, script: &str, seed: u64) -> (PathBuf, SessionSumma
         seed,
         status: false,
         without_robot: false,
+        resume: None,
     };
     let summary = run(&request, &AtomicBool::new(false)).unwrap();
     faults.join().unwrap();

@@ -466,7 +466,6 @@ impl Reader<'_> {
     /// Reads until the device vanishes (returns why) or the driver stops (`None`: the device
     /// is told to stop, best effort, so the next host finds it idle).
     fn until_lost(&mut self, link: &mut Link, decoder: &mut Decoder) -> Option<LinkLost> {
-        let mut last_flush = Instant::now();
         let mut buf = [0u8; 4096];
         let mut last_sample = Instant::now();
         let mut seen = (0u64, 0u64);
@@ -488,12 +487,6 @@ impl Reader<'_> {
                 Ok(None) => continue,
                 Err(lost) => return Some(lost),
             };
-            if last_flush.elapsed() > Duration::from_secs(1) {
-                if let Some(c) = self.capture.as_mut() {
-                    let _ = c.flush();
-                }
-                last_flush = Instant::now();
-            }
             if self.hand_on(decoder, &buf[..n]) {
                 last_sample = Instant::now();
             }
@@ -542,11 +535,15 @@ fn read_recorded(
     match link.reader.read(buf) {
         Ok(0) => Err(LinkLost::EndOfStream),
         Ok(n) => {
-            // A capture that cannot be written must not stop the session: it is dropped.
-            if capture
-                .as_mut()
-                .is_some_and(|c| c.write(std::time::SystemTime::now(), &buf[..n]).is_err())
-            {
+            // In the file before its samples are handed on: a session killed at any moment
+            // has every sample it processed in its capture. A capture that cannot be
+            // written must not stop the session: it is dropped.
+            let arrival = std::time::SystemTime::now();
+            if capture.as_mut().is_some_and(|c| {
+                c.write(arrival, &buf[..n])
+                    .and_then(|()| c.flush())
+                    .is_err()
+            }) {
                 *capture = None;
             }
             Ok(Some(n))

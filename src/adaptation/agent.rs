@@ -58,7 +58,7 @@ impl Action {
 }
 
 /// A state of the decision problem.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub struct State {
     /// ξ = 1: fewer than two movements in the last segment.
     pub disengaged: bool,
@@ -89,7 +89,7 @@ impl State {
 }
 
 /// Learning parameters.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct QLearningConfig {
     /// Learning rate α.
     pub alpha: f64,
@@ -110,7 +110,7 @@ pub struct QLearningConfig {
 }
 
 /// The Q-table with its visit counts.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct QTable {
     /// Q[state][action column]; 0 for an action that is not available.
     pub q: [[f64; 3]; STATES],
@@ -158,8 +158,9 @@ impl QTable {
 }
 
 /// The ε-greedy tabular Q-learning agent. Its randomness is one named, seeded ChaCha8 stream,
-/// so the same seed and the same experience give the same table.
-#[derive(Debug, Clone)]
+/// so the same seed and the same experience give the same table. Serialized whole (the
+/// stream's position too), so a resumed session's agent goes on exactly where it was.
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Agent {
     config: QLearningConfig,
     epsilon: f64,

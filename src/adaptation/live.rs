@@ -12,8 +12,8 @@ use crate::pipeline::ThresholdPolicy;
 use contingency_model::LEVELS;
 use contingency_model::segment::SegmentRecord;
 
-/// The adaptive threshold of a live session.
-#[derive(Debug, Clone)]
+/// The adaptive threshold of a live session (serialized whole in a session's checkpoint).
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct AdaptivePolicy {
     agent: Agent,
     thresholds: [f32; LEVELS],

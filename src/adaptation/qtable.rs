@@ -117,11 +117,7 @@ pub enum QTableFileError {
 /// whole: written beside it and renamed over it, so a crash leaves the old table or the new
 /// one, never part of one.
 pub fn write(path: &Path, table: &QTable, gamma: &[f64; LEVELS]) -> io::Result<()> {
-    let mut aside = path.as_os_str().to_owned();
-    aside.push(".new");
-    let aside = PathBuf::from(aside);
-    crate::files::write_owner_only(&aside, &to_csv(table, gamma))?;
-    std::fs::rename(&aside, path)
+    crate::files::replace_owner_only(path, &to_csv(table, gamma))
 }
 
 /// Reads a `qtable.csv`: rows S0..S9 in order, each consistent with its name, finite values,

@@ -84,6 +84,17 @@ pub struct RunArgs {
     /// kick the robot's limits forbid, or an address that is none, still fails the run.
     #[arg(long)]
     pub without_robot: bool,
+    /// Go on with the session in SESSION_DIR that stopped without ending (killed, the
+    /// power lost): its own config, profile, policy and seed; the Q-table, level and the
+    /// agent's random stream as at its last sync; the phase it stopped in (a baseline or
+    /// extinction cut short runs the time it had left, the contingency phase its remaining
+    /// complete segments). Its files are cut to what was synced and appended to, and this
+    /// run records a new capture (imu-2.pcapng, ...) beside the first.
+    #[arg(long, value_name = "SESSION_DIR", conflicts_with_all = [
+        "config", "profile", "policy", "out", "seed", "baseline_s", "demonstration_kicks",
+        "segments", "segment_s", "extinction_s", "no_extinction", "offline",
+    ])]
+    pub resume: Option<PathBuf>,
 }
 
 impl RunArgs {
@@ -148,6 +159,7 @@ pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCo
         seed: args.seed.unwrap_or(1),
         status: !args.quiet,
         without_robot: args.without_robot,
+        resume: args.resume.clone(),
     };
     let summary = live::run(&request, &stop)?;
     let _ = write_summary(out, &summary);

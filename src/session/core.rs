@@ -12,11 +12,12 @@
 //! applies each recorded end before the first sample later than it, which is the same
 //! sample.
 
+use super::checkpoint::Checkpoint;
 use super::config::SessionConfig;
 use super::control::{Command, Refused};
 use super::kicks::{KickEnd, KickKind, Kicks, RobotPort};
 use super::phases::{Next, Phase, PhaseClock};
-use super::record::{RecordError, SYNC_EVERY_US, SessionRecord};
+use super::record::{RecordError, SYNC_EVERY_US, SessionRecord, unix_us};
 use super::rows::{MovementRow, SegmentRow};
 use crate::adaptation::agent::Action;
 use crate::adaptation::live::AdaptivePolicy;
@@ -74,27 +75,24 @@ impl ThresholdPolicy for Deciding {
 #[derive(Debug)]
 struct Levels {
     gamma: [f32; LEVELS],
-    thresholds: Vec<f32>,
-    levels: Vec<usize>,
+    /// (segment, level, θ) of each segment begun.
+    begun: Vec<(u32, usize, f32)>,
     closed: Vec<(SegmentRecord, bool)>,
 }
 
 impl Levels {
-    fn begin(&mut self, level: usize) -> f32 {
-        let theta = self.gamma[level];
-        self.levels.push(level);
-        self.thresholds.push(theta);
-        theta
+    fn begin(&mut self, segment: u32, level: usize) {
+        self.begun.push((segment, level, self.gamma[level]));
     }
 
     fn of(&self, segment: u32) -> Option<(usize, f32)> {
-        let s = segment as usize;
-        Some((*self.levels.get(s)?, *self.thresholds.get(s)?))
+        let &(_, level, theta) = self.begun.iter().rev().find(|(s, ..)| *s == segment)?;
+        Some((level, theta))
     }
 }
 
 /// The gaps the pipeline met, over every sensor.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct GapCounts {
     /// Gaps bridged (short: a movement went on across them).
     pub bridged: u64,
@@ -134,8 +132,12 @@ impl Output {
 #[derive(Debug)]
 struct Parts {
     target: u16,
+    /// Samples processed in this run.
+    samples: u64,
     /// Sensor time of the last sync of the record, µs.
     synced_us: u64,
+    /// A sync is due once the sample being processed has had all its effects.
+    sync_due: bool,
     clock: PhaseClock,
     kicks: Kicks,
     levels: Levels,
@@ -197,12 +199,25 @@ impl<R: RobotPort> PipelineSink for Sink<'_, R> {
     }
 }
 
+/// Which run of a session this is: its capture, and the samples of earlier runs (a resumed
+/// session's).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Run {
+    /// The capture's file in the session directory.
+    pub capture: String,
+    /// Samples processed by the runs before this one.
+    pub earlier_samples: u64,
+}
+
 /// The session on the processing thread.
 #[derive(Debug)]
 pub struct SessionCore {
     pipeline: Pipeline,
     agent: Deciding,
     parts: Parts,
+    run: Run,
+    /// A resumed session that was paused starts paused.
+    start_paused: bool,
 }
 
 impl SessionCore {
@@ -214,6 +229,7 @@ impl SessionCore {
         gamma: [f32; LEVELS],
         policy: AdaptivePolicy,
         record: SessionRecord,
+        run: Run,
     ) -> SessionCore {
         let pipeline = Pipeline::new(
             config.pipeline(streams.rate_hz, streams.target),
@@ -225,16 +241,19 @@ impl SessionCore {
                 policy,
                 decisions: VecDeque::with_capacity(8),
             },
+            run,
+            start_paused: false,
             parts: Parts {
                 target: streams.target,
+                samples: 0,
                 synced_us: 0,
+                sync_due: false,
                 clock: PhaseClock::new(config.phases.clone()),
                 kicks: Kicks::new(),
                 levels: Levels {
                     gamma,
-                    thresholds: Vec::new(),
-                    levels: Vec::new(),
-                    closed: Vec::new(),
+                    begun: Vec::new(),
+                    closed: Vec::with_capacity(4),
                 },
                 out: Output {
                     record,
@@ -246,6 +265,103 @@ impl SessionCore {
                 },
             },
         }
+    }
+
+    /// A session going on from `from` (its agent, counters and phase) in a new run, with
+    /// the rows of the segments written before, `segments`; the pipeline starts afresh.
+    pub fn resumed(
+        config: &SessionConfig,
+        streams: &super::setup::Streams,
+        gamma: [f32; LEVELS],
+        record: SessionRecord,
+        from: &Checkpoint,
+        segments: Vec<SegmentRow>,
+    ) -> SessionCore {
+        let run = Run {
+            capture: String::new(),
+            earlier_samples: from.earlier_samples + from.samples,
+        };
+        let policy = from.policy.clone();
+        let mut core = SessionCore::new(config, streams, gamma, policy, record, run);
+        let complete = segments.iter().filter(|r| !r.interrupted).count() as u32;
+        let p = &mut core.parts;
+        p.clock = PhaseClock::resumed(config.phases.clone(), from.course, complete);
+        p.kicks = Kicks::continuing(from.next_kick, from.rewards);
+        p.out.movements = from.movements;
+        p.out.gaps = from.gaps;
+        p.out.segments = segments;
+        core.start_paused = from.course.paused;
+        core
+    }
+
+    /// The record and the segments' rows, for the core of the run that goes on (a replay of
+    /// a resumed session).
+    pub fn into_record(self) -> (SessionRecord, Vec<SegmentRow>) {
+        (self.parts.out.record, self.parts.out.segments)
+    }
+
+    /// Syncs the live run's capture at `path` with the record (see
+    /// [`SessionRecord::sync_capture`]).
+    pub fn sync_capture(&mut self, path: &std::path::Path) -> Result<(), RecordError> {
+        self.parts.out.record.sync_capture(path)
+    }
+
+    /// Names this run's capture (a resumed run's is chosen once the core is made).
+    pub fn set_capture(&mut self, capture: &str) {
+        self.run.capture = capture.to_owned();
+    }
+
+    /// Sensor time of the record's last sync, µs (syncs write files: they may allocate).
+    pub fn synced_us(&self) -> u64 {
+        self.parts.synced_us
+    }
+
+    /// The rewarded leg's sensor.
+    pub fn target(&self) -> u16 {
+        self.parts.target
+    }
+
+    /// Samples processed by this run and the earlier ones.
+    pub fn samples(&self) -> u64 {
+        self.run.earlier_samples + self.parts.samples
+    }
+
+    /// The record's files synced and the checkpoint written now.
+    pub fn sync_now(&mut self) -> Result<(), RecordError> {
+        self.parts.sync_due = true;
+        self.flush_if_due();
+        self.take_error().map_or(Ok(()), Err)
+    }
+
+    /// The state a resume would go on from, now.
+    fn checkpoint(&self) -> Result<Checkpoint, RecordError> {
+        let p = &self.parts;
+        Ok(Checkpoint {
+            unix_us: unix_us(),
+            capture: self.run.capture.clone(),
+            samples: p.samples,
+            earlier_samples: self.run.earlier_samples,
+            at_us: p.clock.last_us(),
+            course: p.clock.course(),
+            policy: self.agent.policy.clone(),
+            next_kick: p.kicks.next_index(),
+            rewards: p.kicks.rewards(),
+            movements: p.out.movements,
+            gaps: p.out.gaps,
+            lengths: p.out.record.lengths()?,
+        })
+    }
+
+    /// Syncs the record and writes the checkpoint, if a sync is due.
+    fn flush_if_due(&mut self) {
+        if !std::mem::take(&mut self.parts.sync_due) {
+            return;
+        }
+        let synced = self.parts.out.record.sync();
+        let checkpointed = synced
+            .and_then(|()| self.checkpoint())
+            .and_then(|c| self.parts.out.record.write_checkpoint(&c));
+        self.parts.out.keep(checkpointed);
     }
 
     /// The phase.
@@ -326,6 +442,7 @@ impl SessionCore {
         }
         self.parts.out.event(at, command.event(), detail);
         self.sync(at);
+        self.flush_if_due();
         Ok(())
     }
 
@@ -354,17 +471,31 @@ impl SessionCore {
             return Err(Refused::NotPaused);
         }
         self.parts.clock.resume(at_us);
-        if self.pipeline.in_contingency() {
-            self.parts.levels.begin(self.agent.policy.level());
-        }
         self.pipeline.resume(at_us);
+        if let Some(segment) = self.pipeline.segment() {
+            self.parts.levels.begin(segment, self.agent.policy.level());
+        }
         Ok(())
     }
 
-    /// Processes one sample.
+    /// Processes one sample; the record is synced after it if a sync fell due.
     pub fn on_sample(&mut self, sample: &ImuSample, robot: &mut impl RobotPort) {
+        self.parts.samples += 1;
+        self.process(sample, robot);
+        self.flush_if_due();
+    }
+
+    fn process(&mut self, sample: &ImuSample, robot: &mut impl RobotPort) {
         if self.phase() == Phase::Done {
             return;
+        }
+        if std::mem::take(&mut self.start_paused) {
+            self.parts.clock.pause(sample.t_us);
+            let mut sink = Sink {
+                parts: &mut self.parts,
+                robot: &mut NoRobot,
+            };
+            self.pipeline.pause(sample.t_us, &mut sink);
         }
         if sample.sensor_id == self.parts.target {
             while let Some(end) = robot.take_end(sample.t_us) {
@@ -413,8 +544,14 @@ impl SessionCore {
                 }
                 Next::StartContingency => {
                     let segments = self.parts.clock.segments();
-                    let theta = self.parts.levels.begin(self.agent.policy.level());
-                    self.pipeline.start_contingency(t_us, 0, segments, theta);
+                    let first = self.parts.out.segments.len() as u32;
+                    let level = self.agent.policy.level();
+                    let theta = self.parts.levels.gamma[level];
+                    self.pipeline
+                        .start_contingency(t_us, first, segments, theta);
+                    if let Some(segment) = self.pipeline.segment() {
+                        self.parts.levels.begin(segment, level);
+                    }
                     let entered = self.parts.clock.start_contingency(t_us);
                     self.note(entered);
                 }
@@ -440,10 +577,10 @@ impl SessionCore {
         }
     }
 
+    /// Asks for a sync once the sample being processed has had all its effects.
     fn sync(&mut self, t_us: u64) {
         self.parts.synced_us = t_us;
-        let synced = self.parts.out.record.sync();
-        self.parts.out.keep(synced);
+        self.parts.sync_due = true;
     }
 
     /// Takes in a kick's end at the last sample before now.
@@ -471,7 +608,7 @@ impl SessionCore {
                 self.agent.decisions.pop_front()
             };
             if let Some((_, next)) = decision {
-                self.parts.levels.begin(next);
+                self.parts.levels.begin(record.index + 1, next);
             }
             let level = self.parts.levels.of(record.index).map_or(0, |(l, _)| l);
             let row = SegmentRow {
@@ -496,9 +633,13 @@ impl SessionCore {
         // Keep the vector's room for the next segment end.
         self.parts.levels.closed = closed;
         self.parts.levels.closed.clear();
-        let written = self.parts.out.record.checkpoint(self.agent.policy.table());
+        let written = self
+            .parts
+            .out
+            .record
+            .write_qtable(self.agent.policy.table());
         self.parts.out.keep(written);
-        self.parts.synced_us = self.parts.clock.last_us();
+        self.sync(self.parts.clock.last_us());
     }
 
     /// Ends the session now (interrupted, or the stream ended): the open segment is closed
@@ -513,10 +654,13 @@ impl SessionCore {
             self.pipeline.stop_contingency(at, &mut sink);
             self.write_closed_segments();
         }
-        if let Some(e) = self.parts.out.error.take() {
-            return Err(e);
-        }
-        self.parts.out.record.checkpoint(self.agent.policy.table())
+        let written = self
+            .parts
+            .out
+            .record
+            .write_qtable(self.agent.policy.table());
+        self.parts.out.keep(written);
+        self.sync_now()
     }
 }
 

@@ -83,6 +83,9 @@ pub struct SessionInfo {
     pub started_unix_us: u64,
     /// `running`, `completed`, `interrupted`, or what failed.
     pub ended: String,
+    /// Times `run --resume` went on with the session after it stopped without ending.
+    #[serde(default)]
+    pub resumes: u32,
     /// The IMU access point's address.
     pub imu: String,
     /// The robot's address.
@@ -106,6 +109,23 @@ pub struct SessionInfo {
     pub config: SessionConfig,
     /// The infant's profile.
     pub profile: Profile,
+    /// Each resume, in order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub resumed: Vec<Resumed>,
+}
+
+/// One `run --resume`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Resumed {
+    /// The capture the resumed run recorded (a new file beside the first).
+    pub capture: String,
+    /// Samples of the capture before it that the session went on from (its checkpoint's).
+    pub after_samples: u64,
+    /// The checkpoint it went on from, kept as this file.
+    pub checkpoint: String,
+    /// Wall time from that checkpoint to the resume, s.
+    pub wall_lost_s: f64,
 }
 
 fn format_1() -> u32 {
@@ -185,11 +205,12 @@ impl SessionInfo {
         Ok(info)
     }
 
-    /// Writes it as `dir/session.toml`, owner-only and synced.
+    /// Writes it as `dir/session.toml`, owner-only and synced, replaced whole (a crash
+    /// leaves the old one or the new one).
     pub fn write(&self, dir: &Path) -> Result<(), InfoError> {
         let path = dir.join("session.toml");
         let text = toml::to_string(self)?;
-        crate::files::write_owner_only(&path, &text)
+        crate::files::replace_owner_only(&path, &text)
             .map_err(super::record::RecordError::at(&path))?;
         Ok(())
     }

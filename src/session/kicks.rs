@@ -98,6 +98,21 @@ impl Kicks {
         order
     }
 
+    /// A resumed session's kicks: numbered on from `next`, `rewards` rewards ordered before
+    /// (the kicks in flight when it stopped are not awaited).
+    pub fn continuing(next: u32, rewards: u64) -> Kicks {
+        Kicks {
+            next,
+            rewards,
+            ..Kicks::new()
+        }
+    }
+
+    /// The next kick's number.
+    pub fn next_index(&self) -> u32 {
+        self.next
+    }
+
     /// Whether no kick is in flight.
     pub fn idle(&self) -> bool {
         self.in_flight.is_empty()

@@ -8,10 +8,13 @@
 //! - [`core`]: the processing thread's session: [`phases`] (the phase clock), [`kicks`] (the
 //!   robot's kicks in flight), the pipeline and the agent, the record's rows.
 //! - [`control`]: the experimenter's commands (pause, resume, mark, rest, end).
-//! - [`record`], [`rows`], [`info`]: the session directory, its CSV rows, `session.toml`.
+//! - [`record`], [`rows`], [`info`]: the session directory, its CSV rows, `session.toml`;
+//!   [`checkpoint`]: where a session stood at its last sync, what `run --resume` goes on
+//!   from.
 //! - [`live`]: the threads of a live session: IMU reader, processing, robot, status.
 //! - [`replay`]: the same core over a capture, with the recorded robot timeline.
 
+pub mod checkpoint;
 pub mod config;
 pub mod control;
 pub mod core;

@@ -5,6 +5,7 @@
 //! each `demonstration_gap_s` after the last one ended; the contingency segments from the
 //! first sample after that; extinction after the last segment's end; done.
 
+use super::checkpoint::Course;
 use super::config::{Phases, micros};
 use serde::{Deserialize, Serialize};
 
@@ -69,6 +70,8 @@ pub struct PhaseClock {
     demo_due: u64,
     /// Since when the experimenter paused, sensor µs.
     paused_since: Option<u64>,
+    /// Where a resumed session goes on from, until its first sample.
+    resume: Option<Course>,
 }
 
 impl PhaseClock {
@@ -85,6 +88,51 @@ impl PhaseClock {
             demo_ended: 0,
             demo_due: 0,
             paused_since: None,
+            resume: None,
+        }
+    }
+
+    /// A clock going on from `course` with the first sample: a baseline or extinction runs
+    /// the time it had left, a demonstration the kicks it had left, a contingency phase the
+    /// segments left after `complete` complete ones.
+    pub fn resumed(mut phases: Phases, course: Course, complete: u32) -> PhaseClock {
+        phases.segments = phases.segments.saturating_sub(complete);
+        PhaseClock {
+            resume: Some(course),
+            ..PhaseClock::new(phases)
+        }
+    }
+
+    /// Where the protocol stands, for a checkpoint.
+    pub fn course(&self) -> Course {
+        let now = self.paused_since.unwrap_or(self.last_us);
+        let timed = matches!(self.phase, Phase::Baseline | Phase::Extinction);
+        Course {
+            phase: self.phase,
+            left_us: self.end.filter(|_| timed).map(|e| e.saturating_sub(now)),
+            demonstration_kicks_ended: self.demo_ended,
+            paused: self.paused(),
+        }
+    }
+
+    /// The first sample of a resumed session, at `t_us`: the phase it stopped in again.
+    fn enter_resumed(&mut self, course: Course, t_us: u64) -> Next {
+        match course.phase {
+            Phase::Waiting => self.enter(Phase::Baseline, t_us),
+            Phase::Contingency => Next::StartContingency,
+            Phase::Demonstration => {
+                self.demo_ordered = course.demonstration_kicks_ended;
+                self.demo_ended = course.demonstration_kicks_ended;
+                self.demo_due = t_us;
+                self.enter(Phase::Demonstration, t_us)
+            }
+            phase => {
+                let entered = self.enter(phase, t_us);
+                if let Some(left) = course.left_us {
+                    self.end = Some(t_us + left);
+                }
+                entered
+            }
         }
     }
 
@@ -161,7 +209,10 @@ impl PhaseClock {
         match self.phase {
             Phase::Waiting => {
                 self.first_us = Some(t_us);
-                self.enter(Phase::Baseline, t_us)
+                match self.resume.take() {
+                    Some(course) => self.enter_resumed(course, t_us),
+                    None => self.enter(Phase::Baseline, t_us),
+                }
             }
             Phase::Baseline if ended => {
                 self.demo_due = t_us;

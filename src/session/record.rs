@@ -18,6 +18,7 @@
 //! phase; `qtable.csv` is replaced whole (written aside, then renamed). A row torn by a crash
 //! is dropped when the file is read ([`read_rows`](super::rows::read_rows)).
 
+use super::checkpoint::{self, Checkpoint};
 use super::rows::{MovementRow, RewardRow, Row, SegmentRow};
 use crate::adaptation::agent::QTable;
 use crate::adaptation::qtable;
@@ -27,6 +28,9 @@ use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
+
+/// The first run's capture in the session directory (a resumed run's is `imu-N.pcapng`).
+pub const FIRST_CAPTURE: &str = "imu.pcapng";
 
 /// Outside the contingency phase (whose segment ends sync), rows are synced at least this
 /// often, µs of sensor time.
@@ -77,6 +81,30 @@ impl<R: Row> Table<R> {
         })
     }
 
+    /// The file as a crashed session left it, cut to `len` bytes (what its last checkpoint
+    /// had on disk), rows appended after.
+    fn reopen(dir: &Path, len: u64) -> Result<Table<R>, RecordError> {
+        let path = dir.join(R::FILE);
+        let file = reopen_at(&path, len)?;
+        let out = csv::WriterBuilder::new()
+            .has_headers(false)
+            .buffer_capacity(64 * 1024)
+            .from_writer(file);
+        Ok(Table {
+            path,
+            out,
+            row: PhantomData,
+        })
+    }
+
+    /// Bytes on disk (after a sync).
+    fn len(&self) -> Result<u64, RecordError> {
+        let file = self.out.get_ref();
+        file.metadata()
+            .map(|m| m.len())
+            .map_err(RecordError::at(&self.path))
+    }
+
     fn append(&mut self, row: &R) -> Result<(), RecordError> {
         self.out
             .serialize(row)
@@ -101,6 +129,10 @@ struct Events {
 /// The open record of a running session.
 #[derive(Debug)]
 pub struct SessionRecord {
+    dir: PathBuf,
+    /// The live run's capture (written by the driver's thread), synced with the rows: a
+    /// checkpoint's samples are on disk in it.
+    capture: Option<(PathBuf, File)>,
     qtable: PathBuf,
     movements: Table<MovementRow>,
     segments: Table<SegmentRow>,
@@ -116,6 +148,8 @@ impl SessionRecord {
         let events = dir.join("events.jsonl");
         let file = create_owner_only(&events).map_err(RecordError::at(&events))?;
         let mut record = SessionRecord {
+            dir: dir.to_owned(),
+            capture: None,
             qtable: dir.join("qtable.csv"),
             movements: Table::create(dir)?,
             segments: Table::create(dir)?,
@@ -130,6 +164,43 @@ impl SessionRecord {
         // leaves files a reader takes.
         record.sync()?;
         Ok(record)
+    }
+
+    /// Reopens the record a crashed session left in `dir`, each file cut to its length in
+    /// `lengths` (the last checkpoint's), to go on appending.
+    pub fn reopen(
+        dir: &Path,
+        gamma: [f64; LEVELS],
+        lengths: &FileLengths,
+    ) -> Result<Self, RecordError> {
+        let events = dir.join("events.jsonl");
+        let file = reopen_at(&events, lengths.events)?;
+        Ok(SessionRecord {
+            dir: dir.to_owned(),
+            capture: None,
+            qtable: dir.join("qtable.csv"),
+            movements: Table::reopen(dir, lengths.movements)?,
+            segments: Table::reopen(dir, lengths.segments)?,
+            rewards: Table::reopen(dir, lengths.rewards)?,
+            events: Events {
+                path: events,
+                out: BufWriter::with_capacity(64 * 1024, file),
+            },
+            gamma,
+        })
+    }
+
+    /// The files' lengths on disk: call after [`SessionRecord::sync`].
+    pub fn lengths(&self) -> Result<FileLengths, RecordError> {
+        let events = self.events.out.get_ref().metadata();
+        Ok(FileLengths {
+            movements: self.movements.len()?,
+            segments: self.segments.len()?,
+            rewards: self.rewards.len()?,
+            events: events
+                .map(|m| m.len())
+                .map_err(RecordError::at(&self.events.path))?,
+        })
     }
 
     /// Appends a row to `movements.csv`.
@@ -166,14 +237,31 @@ impl SessionRecord {
         writeln!(self.events.out, "{line}").map_err(RecordError::at(&self.events.path))
     }
 
-    /// Writes `qtable.csv` and pushes every file to disk: what a crash may not lose.
-    pub fn checkpoint(&mut self, table: &QTable) -> Result<(), RecordError> {
-        qtable::write(&self.qtable, table, &self.gamma).map_err(RecordError::at(&self.qtable))?;
-        self.sync()
+    /// Replaces `qtable.csv` with `table`.
+    pub fn write_qtable(&mut self, table: &QTable) -> Result<(), RecordError> {
+        qtable::write(&self.qtable, table, &self.gamma).map_err(RecordError::at(&self.qtable))
+    }
+
+    /// Replaces `checkpoint.json` (after a [`SessionRecord::sync`]: it gives the lengths
+    /// synced).
+    pub fn write_checkpoint(&self, checkpoint: &Checkpoint) -> Result<(), RecordError> {
+        let path = self.dir.join(checkpoint::FILE);
+        checkpoint.write_as(&path).map_err(RecordError::at(&path))
+    }
+
+    /// Syncs the capture at `path` with the rows from now on (the driver writes it; a sync
+    /// of any descriptor of a file pushes its data to disk).
+    pub fn sync_capture(&mut self, path: &Path) -> Result<(), RecordError> {
+        let file = File::open(path).map_err(RecordError::at(path))?;
+        self.capture = Some((path.to_owned(), file));
+        Ok(())
     }
 
     /// Pushes every file to disk.
     pub fn sync(&mut self) -> Result<(), RecordError> {
+        if let Some((path, file)) = &self.capture {
+            file.sync_data().map_err(RecordError::at(path))?;
+        }
         self.movements.sync()?;
         self.segments.sync()?;
         self.rewards.sync()?;
@@ -184,6 +272,41 @@ impl SessionRecord {
             .and_then(|()| events.out.get_ref().sync_data())
             .map_err(RecordError::at(&events.path))
     }
+}
+
+/// The lengths of the record's growing files at a checkpoint, bytes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct FileLengths {
+    /// `movements.csv`.
+    pub movements: u64,
+    /// `segments.csv`.
+    pub segments: u64,
+    /// `rewards.csv`.
+    pub rewards: u64,
+    /// `events.jsonl`.
+    pub events: u64,
+}
+
+/// `path` opened for appending, cut to `len` bytes first (it must be at least that long:
+/// a shorter file is not the one the checkpoint describes).
+fn reopen_at(path: &Path, len: u64) -> Result<File, RecordError> {
+    let at = RecordError::at(path);
+    let mut file = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(path)
+        .map_err(RecordError::at(path))?;
+    let on_disk = file.metadata().map_err(RecordError::at(path))?.len();
+    if on_disk < len {
+        return Err(at(io::Error::new(
+            io::ErrorKind::InvalidData,
+            format!("{on_disk} bytes, shorter than the {len} its checkpoint says were synced"),
+        )));
+    }
+    file.set_len(len)
+        .and_then(|()| io::Seek::seek(&mut file, io::SeekFrom::End(0)).map(drop))
+        .map_err(RecordError::at(path))?;
+    Ok(file)
 }
 
 /// Wall-clock time, µs since the Unix epoch.

@@ -14,13 +14,16 @@
 //! driver reopened a vanished device) starts a handshake again. A raw capture, which has no
 //! reads to go by, streams from the acknowledgement on.
 
+use super::checkpoint::Checkpoint;
 use super::config::{SessionConfig, micros};
 use super::control::Command;
+use super::core::SessionCore;
 use super::info::{SessionInfo, Totals};
 use super::kicks::{KickEnd, KickOrder, RobotPort};
+use super::record::FIRST_CAPTURE;
 use super::record::RecordError;
 use super::rows::{RewardRow, read_rows};
-use super::setup::{Devices, SessionPlan, SessionSummary, SetupError, Streams};
+use super::setup::{Devices, Session, SessionPlan, SessionSummary, SetupError, Streams};
 use crate::pipeline::ImuSample;
 use contingency_drivers::capture::{Chunk, read_capture};
 use contingency_drivers::transport::{Address, AddressError};
@@ -91,25 +94,78 @@ pub enum ReplayError {
 }
 
 /// The experimenter's commands in a session's `events.jsonl`, at the sensor time each took
-/// effect, in order. A line that is no JSON object (one torn by a crash) is skipped; a
-/// record without the file has none.
-fn read_controls(dir: &Path) -> Result<VecDeque<(u64, Command)>, ReplayError> {
+/// effect, in order, one list per run (a `resumed` event begins the next). A line that is
+/// no JSON object (one torn by a crash) is skipped; a record without the file has none.
+fn read_controls(dir: &Path) -> Result<Vec<Controls>, ReplayError> {
     let path = dir.join("events.jsonl");
     let text = match std::fs::read_to_string(&path) {
         Ok(text) => text,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(VecDeque::new()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(vec![Controls::new()]),
         Err(source) => return Err(ReplayError::Events { path, source }),
     };
-    let controls = text
+    let mut runs = vec![Controls::new()];
+    for event in text
         .lines()
         .filter_map(|line| serde_json::from_str::<serde_json::Value>(line).ok())
-        .filter_map(|event| {
-            let at = event.get("sensor_us")?.as_u64()?;
-            let text = event.get("text").and_then(serde_json::Value::as_str);
-            Some((at, Command::of_event(event.get("event")?.as_str()?, text)?))
-        })
-        .collect();
-    Ok(controls)
+    {
+        let name = event.get("event").and_then(serde_json::Value::as_str);
+        if name == Some("resumed") {
+            runs.push(Controls::new());
+        }
+        let at = event.get("sensor_us").and_then(serde_json::Value::as_u64);
+        let text = event.get("text").and_then(serde_json::Value::as_str);
+        if let (Some(at), Some(command)) = (at, name.and_then(|n| Command::of_event(n, text)))
+            && let Some(run) = runs.last_mut()
+        {
+            run.push_back((at, command));
+        }
+    }
+    Ok(runs)
+}
+
+/// The commands of one run, at the sensor time each took effect.
+type Controls = VecDeque<(u64, Command)>;
+
+/// One capture of a session, as its run processed it.
+#[derive(Debug)]
+struct Part {
+    capture: PathBuf,
+    /// Samples its run processed (all when unknown).
+    samples: usize,
+    /// The checkpoint its run went on from (a resumed run's).
+    from: Option<Checkpoint>,
+    controls: Controls,
+}
+
+/// The captures of a recorded session, each with how many of its samples were processed
+/// and, after the first, the checkpoint its run went on from.
+fn session_parts(dir: &Path, info: &SessionInfo) -> Result<Vec<Part>, ReplayError> {
+    let mut controls = read_controls(dir)?.into_iter();
+    let earlier: u64 = info.resumed.iter().map(|r| r.after_samples).sum();
+    // A record that counted no sample (one cut off before it closed) replays them all.
+    let last = match info.totals.samples.checked_sub(earlier) {
+        None | Some(0) => usize::MAX,
+        Some(n) => usize::try_from(n).unwrap_or(usize::MAX),
+    };
+    let mut parts = vec![Part {
+        capture: dir.join(FIRST_CAPTURE),
+        samples: last,
+        from: None,
+        controls: controls.next().unwrap_or_default(),
+    }];
+    for resumed in &info.resumed {
+        if let Some(before) = parts.last_mut() {
+            before.samples = usize::try_from(resumed.after_samples).unwrap_or(usize::MAX);
+        }
+        let from = Checkpoint::load(&dir.join(&resumed.checkpoint)).map_err(SetupError::from)?;
+        parts.push(Part {
+            capture: dir.join(&resumed.capture),
+            samples: last,
+            from: Some(from),
+            controls: controls.next().unwrap_or_default(),
+        });
+    }
+    Ok(parts)
 }
 
 /// The robot of a replay: a recorded kick ends when it ended live; one the record does not
@@ -204,11 +260,9 @@ struct Replayed {
     streams: Streams,
     recorded: HashMap<u32, RewardRow>,
     devices: Devices,
-    /// How many of the capture's samples the live session processed (a capture goes on a
-    /// little after a session is stopped); all when unknown.
-    processed: usize,
-    /// The experimenter's commands, at the sensor time each took effect.
-    controls: VecDeque<(u64, Command)>,
+    /// The captures in the order the session's runs recorded them, with how many samples of
+    /// each were processed (a capture goes on a little after a session is stopped).
+    parts: Vec<Part>,
 }
 
 /// A recorded session's plan, sensors and robot timeline (`rewards.csv`: when each kick
@@ -232,7 +286,7 @@ fn of_session(
         .into());
     }
     let streams = Streams {
-        sensors: info.sensors,
+        sensors: info.sensors.clone(),
         target: info.target_sensor,
         rate_hz: info.rate_hz,
     };
@@ -245,18 +299,12 @@ fn of_session(
         simulated: info.simulated,
         speed: 0.0,
     };
-    // A record that counted no sample (one cut off before it closed) replays them all.
-    let processed = match info.totals.samples {
-        0 => usize::MAX,
-        n => usize::try_from(n).unwrap_or(usize::MAX),
-    };
     Ok(Replayed {
+        parts: session_parts(dir, &info)?,
         plan,
         streams,
         recorded,
         devices,
-        processed,
-        controls: read_controls(dir)?,
     })
 }
 
@@ -299,8 +347,12 @@ fn of_capture(
         streams,
         recorded: HashMap::new(),
         devices,
-        processed: usize::MAX,
-        controls: VecDeque::new(),
+        parts: vec![Part {
+            capture: request.source.clone(),
+            samples: usize::MAX,
+            from: None,
+            controls: Controls::new(),
+        }],
     })
 }
 
@@ -370,7 +422,7 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
         });
     }
     let capture = if from_session {
-        source.join("imu.pcapng")
+        source.join(FIRST_CAPTURE)
     } else {
         source.clone()
     };
@@ -401,29 +453,31 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
     };
     let mut session = replayed
         .plan
-        .begin(&dir, replayed.streams, replayed.devices)?;
-    // The samples the live session processed, in the order it did: an interrupted
-    // session's capture holds some read after it stopped.
-    let processed = &samples[..samples.len().min(replayed.processed)];
-    let mut controls = replayed.controls;
-    let target = session.info.target_sensor;
-    for s in processed {
-        // A command took effect live after the rewarded leg's sample at its time, so before
-        // the next one (and before kick ends taken there).
-        while s.sensor_id == target && controls.front().is_some_and(|(at, _)| *at < s.t_us) {
-            let _ = controls.pop_front().map(|(_, c)| session.core.control(&c));
+        .begin(&dir, replayed.streams.clone(), replayed.devices)?;
+    let mut first = Some(samples);
+    let mut processed = 0;
+    for part in replayed.parts {
+        let samples = match first.take() {
+            Some(samples) => samples,
+            None => later_samples(&part.capture, rule)?,
+        };
+        if let Some(from) = &part.from {
+            session = go_on(session, &replayed.plan, &replayed.streams, from);
+            // The kicks in flight when the run stopped were not awaited by the next.
+            robot.pending.clear();
         }
-        session.core.on_sample(s, &mut robot);
-    }
-    for (_, command) in controls {
-        let _ = session.core.control(&command);
+        // The samples the run processed, in the order it did: an interrupted run's capture
+        // holds some read after it stopped.
+        let run = &samples[..samples.len().min(part.samples)];
+        replay_run(&mut session.core, run, part.controls, &mut robot);
+        processed += run.len() as u64;
     }
     while let Some(end) = robot.take_end(u64::MAX) {
         session.core.take_late_end(end);
     }
     let status = session.core.status();
     let totals = Totals {
-        samples: processed.len() as u64,
+        samples: processed,
         movements: status.movements,
         kicks: session.core.kicks_ordered(),
         gaps: session.core.gaps().records,
@@ -434,4 +488,49 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
     let ended = format!("replayed ({})", session.core.phase().name());
     let wall_s = started.elapsed().as_secs_f64();
     Ok(session.close(ended, totals, wall_s)?)
+}
+
+/// The samples of a resumed run's capture (none if its run stopped before any arrived).
+fn later_samples(capture: &Path, rule: AckRead) -> Result<Vec<ImuSample>, ReplayError> {
+    match read_samples(capture, rule) {
+        Err(ReplayError::NoSamples { .. }) => Ok(Vec::new()),
+        read => read.map(|(_, samples)| samples),
+    }
+}
+
+/// The core of the run that went on from `from`, writing into the same replay record.
+fn go_on(session: Session, plan: &SessionPlan, streams: &Streams, from: &Checkpoint) -> Session {
+    let Session { dir, info, core } = session;
+    let (record, segments) = core.into_record();
+    let config = &plan.config;
+    let core = SessionCore::resumed(
+        config,
+        streams,
+        plan.profile.gamma(),
+        record,
+        from,
+        segments,
+    );
+    Session { dir, info, core }
+}
+
+/// One run's samples through the core, with the experimenter's commands where they took
+/// effect: live, a command acted after the rewarded leg's sample at its time, so before the
+/// next one (and before kick ends taken there).
+fn replay_run(
+    core: &mut SessionCore,
+    samples: &[ImuSample],
+    mut controls: Controls,
+    robot: &mut ReplayRobot,
+) {
+    let target = core.target();
+    for s in samples {
+        while s.sensor_id == target && controls.front().is_some_and(|(at, _)| *at < s.t_us) {
+            let _ = controls.pop_front().map(|(_, c)| core.control(&c));
+        }
+        core.on_sample(s, robot);
+    }
+    for (_, command) in controls {
+        let _ = core.control(&command);
+    }
 }

@@ -4,11 +4,12 @@
 //! ([`SessionPlan::begin`]). Live and replay differ only in where samples and kick ends come
 //! from.
 
+use super::checkpoint::{self, Checkpoint, CheckpointError};
 use super::config::{ConfigError, SessionConfig};
-use super::core::SessionCore;
-use super::info::{DataQuality, FORMAT, InfoError, SessionInfo, Totals, program};
-use super::record::{RecordError, SessionRecord, unix_us};
-use super::rows::RowsError;
+use super::core::{Run, SessionCore};
+use super::info::{DataQuality, FORMAT, InfoError, Resumed, SessionInfo, Totals, program};
+use super::record::{FIRST_CAPTURE, RecordError, SessionRecord, unix_us};
+use super::rows::{RowsError, SegmentRow, read_rows};
 use crate::adaptation::agent::{Agent, QTable};
 use crate::adaptation::live::AdaptivePolicy;
 use crate::adaptation::qtable::{self, QTableFileError};
@@ -48,6 +49,17 @@ pub enum SetupError {
     /// The record could not be written.
     #[error(transparent)]
     Record(#[from] RecordError),
+    /// A session to resume has no usable checkpoint.
+    #[error(transparent)]
+    Checkpoint(#[from] CheckpointError),
+    /// A session to resume that ended.
+    #[error("{dir} ended ({ended}): only a session that stopped without ending resumes")]
+    Ended {
+        /// The session directory.
+        dir: PathBuf,
+        /// How it ended.
+        ended: String,
+    },
 }
 
 /// The sensors a session processes.
@@ -194,6 +206,7 @@ impl SessionPlan {
             speed: devices.speed,
             started_unix_us: unix_us(),
             ended: "running".into(),
+            resumes: 0,
             imu: devices.imu,
             robot: devices.robot,
             simulated: devices.simulated,
@@ -205,16 +218,115 @@ impl SessionPlan {
             quality: DataQuality::default(),
             config: self.config.clone(),
             profile: self.profile.clone(),
+            resumed: Vec::new(),
         };
         info.write(dir)?;
         let record = SessionRecord::create(dir, gamma)?;
-        let core = SessionCore::new(
+        let run = Run {
+            capture: FIRST_CAPTURE.to_owned(),
+            earlier_samples: 0,
+        };
+        let mut core = SessionCore::new(
             &self.config,
             &streams,
             self.profile.gamma(),
             self.agent(),
             record,
+            run,
         );
+        // Headers and a checkpoint on disk before the first sample.
+        core.sync_now()?;
+        Ok(Session {
+            dir: dir.to_owned(),
+            info,
+            core,
+        })
+    }
+}
+
+/// A session that stopped without ending (killed, or the machine lost power), as
+/// `run --resume` finds it.
+#[derive(Debug)]
+pub struct Unfinished {
+    /// Its plan, as it ran.
+    pub plan: SessionPlan,
+    /// Its `session.toml`.
+    pub info: SessionInfo,
+    /// Where it stood at its last sync.
+    pub checkpoint: Checkpoint,
+}
+
+impl Unfinished {
+    /// The session in `dir`, if it did not end (`ended` is `running`).
+    pub fn find(dir: &Path) -> Result<Unfinished, SetupError> {
+        let (plan, info) = SessionPlan::of_record(dir)?;
+        if info.ended != "running" {
+            return Err(SetupError::Ended {
+                dir: dir.to_owned(),
+                ended: info.ended,
+            });
+        }
+        let checkpoint = Checkpoint::load(&dir.join(checkpoint::FILE))?;
+        Ok(Unfinished {
+            plan,
+            info,
+            checkpoint,
+        })
+    }
+
+    /// The capture file the next run records.
+    pub fn next_capture(&self) -> String {
+        format!("imu-{}.pcapng", self.info.resumed.len() + 2)
+    }
+
+    /// The sensors as the session first recorded them.
+    pub fn streams(&self) -> Streams {
+        Streams {
+            sensors: self.info.sensors.clone(),
+            target: self.info.target_sensor,
+            rate_hz: self.info.rate_hz,
+        }
+    }
+
+    /// Goes on with the session in `dir` in a new run recording [`Unfinished::next_capture`]:
+    /// the record's files cut to what the checkpoint says was synced (a torn row with the
+    /// rest), the checkpoint kept as `resume-N.json`, `session.toml` counting the resume,
+    /// and a core that continues from the checkpoint.
+    pub fn resume(self, dir: &Path) -> Result<Session, SetupError> {
+        let (capture, streams) = (self.next_capture(), self.streams());
+        let (plan, mut info, from) = (self.plan, self.info, self.checkpoint);
+        let n = info.resumed.len() + 1;
+        let kept = format!("resume-{n}.json");
+        let kept_path = dir.join(&kept);
+        from.write_as(&kept_path)
+            .map_err(RecordError::at(&kept_path))?;
+        let gamma = plan.profile.thresholds.values;
+        let record = SessionRecord::reopen(dir, gamma, &from.lengths)?;
+        let segments = read_rows::<SegmentRow>(dir)?;
+        let mut core = SessionCore::resumed(
+            &plan.config,
+            &streams,
+            plan.profile.gamma(),
+            record,
+            &from,
+            segments,
+        );
+        core.set_capture(&capture);
+        let wall_lost_s = unix_us().saturating_sub(from.unix_us) as f64 * 1e-6;
+        info.resumes = n as u32;
+        info.resumed.push(Resumed {
+            capture: capture.clone(),
+            after_samples: from.samples,
+            checkpoint: kept,
+            wall_lost_s,
+        });
+        info.write(dir)?;
+        let detail = serde_json::json!({
+            "resume": n, "capture": capture, "phase": from.course.phase.name(),
+            "paused": from.course.paused, "wall_lost_s": wall_lost_s,
+        });
+        core.event("resumed", detail);
+        core.sync_now()?;
         Ok(Session {
             dir: dir.to_owned(),
             info,

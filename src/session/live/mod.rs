@@ -26,8 +26,11 @@ use super::core::SessionCore;
 use super::info::Totals;
 use super::kicks::RobotPort;
 use super::phases::Phase;
+use super::record::FIRST_CAPTURE;
 use super::record::{RecordError, unix_us};
-use super::setup::{Session, SessionPlan, SessionSummary, SetupError, Streams};
+use super::setup::{
+    Devices, Session, SessionPlan, SessionSummary, SetupError, Streams, Unfinished,
+};
 use crate::pipeline::{ImuSample, SampleConsumer, sample_ring};
 use crate::session::control::Command;
 use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent, SampleSink, StartError};
@@ -70,6 +73,54 @@ pub struct RunRequest {
     /// Begin even if the robot is not ready by the baseline (recorded in `session.toml`; a
     /// kick the robot's limits forbid, or an address that is none, still fails the run).
     pub without_robot: bool,
+    /// Go on with the session in this directory, which stopped without ending (its own
+    /// config, profile, policy and seed; `config`, `profile`, `policy`, `out` and `seed`
+    /// are not used).
+    pub resume: Option<PathBuf>,
+}
+
+/// A new session, or one that goes on.
+enum Start {
+    New(Box<SessionPlan>),
+    Resume(Box<Unfinished>),
+}
+
+impl Start {
+    fn plan(&self) -> &SessionPlan {
+        match self {
+            Start::New(plan) => plan,
+            Start::Resume(unfinished) => &unfinished.plan,
+        }
+    }
+
+    /// The capture this run records, in the session directory.
+    fn capture(&self) -> String {
+        match self {
+            Start::New(_) => FIRST_CAPTURE.to_owned(),
+            Start::Resume(unfinished) => unfinished.next_capture(),
+        }
+    }
+
+    /// The sensors processed: those streaming now, or those a resumed session recorded.
+    fn streams(&self, sensors: Vec<u16>, rate_hz: f32) -> Result<Streams, SetupError> {
+        match self {
+            Start::New(plan) => {
+                Streams::choose(sensors, plan.config.detector.target_sensor, rate_hz)
+            }
+            Start::Resume(unfinished) => {
+                let streams = unfinished.streams();
+                Streams::choose(sensors, streams.target, rate_hz)?;
+                Ok(streams)
+            }
+        }
+    }
+
+    fn begin(self, dir: &Path, streams: Streams, devices: Devices) -> Result<Session, SetupError> {
+        match self {
+            Start::New(plan) => plan.begin(dir, streams, devices),
+            Start::Resume(unfinished) => unfinished.resume(dir),
+        }
+    }
 }
 
 /// Why a session could not run (or its record could not be kept).
@@ -138,30 +189,41 @@ pub(crate) enum DeviceEvent {
 
 /// Runs a session until its protocol ends or `stop` is set.
 pub fn run(request: &RunRequest, stop: &AtomicBool) -> Result<SessionSummary, RunError> {
-    let plan = SessionPlan::new(
-        request.config.clone(),
-        request.profile.as_deref(),
-        request.policy.as_deref(),
-        request.seed,
-    )?;
+    let start = match &request.resume {
+        Some(dir) => Start::Resume(Box::new(Unfinished::find(dir)?)),
+        None => Start::New(Box::new(SessionPlan::new(
+            request.config.clone(),
+            request.profile.as_deref(),
+            request.policy.as_deref(),
+            request.seed,
+        )?)),
+    };
+    let plan = start.plan();
     let devices = LiveDevices::open(
         request.imu.as_deref(),
         request.robot.as_deref(),
         request.speed,
         &plan.profile,
-        request.seed,
+        plan.seed,
     )?;
-    let dir = request
-        .out
-        .clone()
-        .unwrap_or_else(|| default_dir(&plan.profile.infant));
-    let made_here = !dir.exists();
-    crate::files::create_private_dir(&dir).map_err(RecordError::at(&dir))?;
+    let (dir, made_here) = match &request.resume {
+        Some(dir) => (dir.clone(), false),
+        None => {
+            let dir = request
+                .out
+                .clone()
+                .unwrap_or_else(|| default_dir(&plan.profile.infant));
+            let made_here = !dir.exists();
+            crate::files::create_private_dir(&dir).map_err(RecordError::at(&dir))?;
+            (dir, made_here)
+        }
+    };
     tracing::info!(imu = %devices.imu, robot = %devices.robot, dir = %dir.display(), "session starting");
-    let outcome = run_on(request, &plan, &devices, &dir, stop);
+    let capture = start.capture();
+    let outcome = run_on(request, start, &devices, &dir, stop);
     drop(devices);
-    if outcome.is_err() && !dir.join("session.toml").exists() {
-        discard_unstarted(&dir, made_here);
+    if outcome.is_err() && request.resume.is_none() && !dir.join("session.toml").exists() {
+        discard_unstarted(&dir, &capture, made_here);
     }
     outcome
 }
@@ -169,8 +231,8 @@ pub fn run(request: &RunRequest, stop: &AtomicBool) -> Result<SessionSummary, Ru
 /// A session that never began (no access point, a robot that is not ready) leaves no record
 /// behind: its directory holds at most an empty capture, removed, and the directory too if
 /// the session made it (a user's empty `--out` stays).
-fn discard_unstarted(dir: &Path, made_here: bool) {
-    let _ = std::fs::remove_file(dir.join("imu.pcapng"));
+fn discard_unstarted(dir: &Path, capture: &str, made_here: bool) {
+    let _ = std::fs::remove_file(dir.join(capture));
     if made_here {
         let _ = std::fs::remove_dir(dir);
     }
@@ -179,11 +241,13 @@ fn discard_unstarted(dir: &Path, made_here: bool) {
 /// The session proper, once the record's directory and the devices are known.
 fn run_on(
     request: &RunRequest,
-    plan: &SessionPlan,
+    start: Start,
     devices: &LiveDevices,
     dir: &Path,
     stop: &AtomicBool,
 ) -> Result<SessionSummary, RunError> {
+    let plan = start.plan().clone();
+    let plan = &plan;
     let started = Instant::now();
     // Two channels, so that waiting for the access point loses none of the robot's events.
     let (imu_tx, imu_events) = mpsc::channel::<DeviceEvent>();
@@ -198,7 +262,8 @@ fn run_on(
         robot_tx,
     )
     .map_err(RunError::Thread)?;
-    let mut imu = ImuSide::open(&devices.imu, dir, imu_tx)?;
+    let capture = dir.join(start.capture());
+    let mut imu = ImuSide::open(&devices.imu, &capture, imu_tx)?;
     let sensors = imu.wait_streaming(&imu_events, stop)?;
     let mut described = devices.described();
     match robot.preflight() {
@@ -213,8 +278,9 @@ fn run_on(
             });
         }
     }
-    let streams = Streams::choose(sensors, plan.config.detector.target_sensor, imu.rate_hz)?;
-    let mut session = plan.begin(dir, streams, described)?;
+    let streams = start.streams(sensors, imu.rate_hz)?;
+    let mut session = start.begin(dir, streams, described)?;
+    session.core.sync_capture(&capture)?;
     let detail = serde_json::json!({"address": devices.imu, "sensors": session.info.sensors});
     session.core.event("imu_streaming", detail);
     let (control_tx, controls) = mpsc::channel();
@@ -232,15 +298,13 @@ fn run_on(
         events: &events,
         controls: &controls,
         robot_state: RobotState::Connecting,
-        samples: 0,
     };
     let status = StatusLine::new(request.status, keys.is_some());
     let ended = live.process(&mut session.core, status, stop);
     drop(keys);
     live.let_kick_end(&mut session.core, plan, devices.speed);
-    let samples = live.samples;
     drop(robot);
-    close(session, imu, &events, ended, samples, started)
+    close(session, imu, &events, ended, started)
 }
 
 /// Closes the session: the device events that came last recorded, the totals counted,
@@ -250,7 +314,6 @@ fn close(
     imu: ImuSide,
     events: &[mpsc::Receiver<DeviceEvent>],
     ended: String,
-    samples: u64,
     started: Instant,
 ) -> Result<SessionSummary, RunError> {
     let ring_dropped = imu.samples.dropped();
@@ -262,7 +325,7 @@ fn close(
     }
     let status = session.core.status();
     let totals = Totals {
-        samples,
+        samples: session.core.samples(),
         movements: status.movements,
         kicks: session.core.kicks_ordered(),
         ring_dropped,
@@ -282,7 +345,6 @@ struct Live<'a> {
     events: &'a [mpsc::Receiver<DeviceEvent>],
     controls: &'a mpsc::Receiver<Request>,
     robot_state: RobotState,
-    samples: u64,
 }
 
 impl Live<'_> {
@@ -297,7 +359,6 @@ impl Live<'_> {
         let ended = loop {
             while let Some(sample) = self.imu.samples.pop() {
                 core.on_sample(&sample, &mut self.robot.port);
-                self.samples += 1;
             }
             for event in self.events.iter().flat_map(mpsc::Receiver::try_iter) {
                 note_event(core, event, &mut self.robot_state);
@@ -389,16 +450,16 @@ impl SampleSink for ToRing {
 }
 
 impl ImuSide {
-    /// Starts the driver on `address`, recording into `dir/imu.pcapng`; its connection events
-    /// go to `events`.
+    /// Starts the driver on `address`, recording into `capture`; its connection events go
+    /// to `events`.
     fn open(
         address: &str,
-        dir: &Path,
+        capture: &Path,
         events: mpsc::Sender<DeviceEvent>,
     ) -> Result<ImuSide, RunError> {
         let (producer, samples) = sample_ring(1 << 14);
         let config = ApConfig {
-            capture: Some(dir.join("imu.pcapng")),
+            capture: Some(capture.to_owned()),
             ..ApConfig::default()
         };
         let rate_hz = f32::from(config.rate.hz());

@@ -1,0 +1,104 @@
+//! `checkpoint.json`: where a session stood the last time its rows went to disk, replaced
+//! whole at every sync (written aside, then renamed). `run --resume` goes on from it: the
+//! record's files are cut to the lengths it gives (what was synced; anything after is the
+//! loss a crash may cause), and the agent, the counters and the phase continue from it.
+//!
+//! A checkpoint is taken between two samples, after everything the last one caused was
+//! written, so the samples it counts reproduce the rows on disk exactly: a replay of a
+//! resumed session processes that many samples of the first capture, then goes on from the
+//! same checkpoint with the next.
+
+use super::core::GapCounts;
+use super::phases::Phase;
+use super::record::FileLengths;
+use crate::adaptation::live::AdaptivePolicy;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// The file in the session directory.
+pub const FILE: &str = "checkpoint.json";
+
+/// Where the study's protocol stood.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Course {
+    /// The phase (`waiting`: no sample yet).
+    pub phase: Phase,
+    /// Sensor time left in a baseline or extinction, µs.
+    pub left_us: Option<u64>,
+    /// Demonstration kicks that ended.
+    pub demonstration_kicks_ended: u32,
+    /// Whether the experimenter had paused the session.
+    pub paused: bool,
+}
+
+/// A session's state at its last sync.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// Wall clock when it was taken, µs since the Unix epoch.
+    pub unix_us: u64,
+    /// The capture the samples came from, a file in the session directory.
+    pub capture: String,
+    /// Samples of that capture processed.
+    pub samples: u64,
+    /// Samples the session's earlier runs processed (before the resumes that led here).
+    pub earlier_samples: u64,
+    /// Sensor time of the rewarded leg's last sample processed, µs: the record is complete
+    /// up to here.
+    pub at_us: u64,
+    /// The protocol.
+    pub course: Course,
+    /// The agent, whole: table, visit counts, ε, its random stream's position, the level
+    /// and the decision that chose the running segment.
+    pub policy: AdaptivePolicy,
+    /// The next kick's number.
+    pub next_kick: u32,
+    /// Reward kicks ordered.
+    pub rewards: u64,
+    /// Movements of the rewarded leg.
+    pub movements: u64,
+    /// Gaps met.
+    pub gaps: GapCounts,
+    /// The record's growing files, bytes.
+    pub lengths: FileLengths,
+}
+
+/// A checkpoint that could not be read or written.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    /// The file.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// Not a checkpoint of this program.
+    #[error("{path}: not a checkpoint: {source}")]
+    Syntax {
+        /// The file.
+        path: PathBuf,
+        /// What the parser said (it names the key).
+        source: serde_json::Error,
+    },
+}
+
+impl Checkpoint {
+    /// Writes it at `path` (owner-only, replaced whole).
+    pub fn write_as(&self, path: &Path) -> std::io::Result<()> {
+        let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
+        crate::files::replace_owner_only(path, &text)
+    }
+
+    /// Reads the checkpoint at `path`.
+    pub fn load(path: &Path) -> Result<Checkpoint, CheckpointError> {
+        let text = std::fs::read_to_string(path).map_err(|source| CheckpointError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+        serde_json::from_str(&text).map_err(|source| CheckpointError::Syntax {
+            path: path.to_owned(),
+            source,
+        })
+    }
+}

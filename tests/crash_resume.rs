@@ -1,0 +1,233 @@
+//! kill -9 at points spread over a whole simulated session: after each, every file of the
+//! record parses with its header and at most the last few seconds are lost; `run --resume`
+//! then completes the session, and its replay reproduces movements.csv and segments.csv.
+
+use contingency::session::rows::{MovementRow, RewardRow, SegmentRow, read_rows};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+const SEGMENTS: usize = 3;
+/// The most sensor time a crash may lose: the periodic sync's 10 s (segments are shorter).
+const MAX_LOSS_US: u64 = 10_000_000;
+/// A movement's row is written when it ends: its peak may be this much before a sync.
+const MOVEMENT_US: u64 = 3_000_000;
+
+fn contingency() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_contingency"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn said(out: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+fn start(record: &Path) -> Child {
+    contingency()
+        .args([
+            "run",
+            "--quiet",
+            "--baseline-s",
+            "3",
+            "--demonstration-kicks",
+            "2",
+        ])
+        .args(["--segments", &SEGMENTS.to_string(), "--segment-s", "3"])
+        .args(["--extinction-s", "3", "--speed", "5", "--out"])
+        .arg(record)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
+/// What the record shows so far.
+#[derive(Debug, Clone, Copy)]
+enum Sign {
+    Phase(&'static str),
+    Segments(usize),
+    Resumed,
+}
+
+fn shows(record: &Path, sign: Sign) -> bool {
+    let events = std::fs::read_to_string(record.join("events.jsonl")).unwrap_or_default();
+    match sign {
+        Sign::Phase(p) => events.contains(&format!("\"phase\",\"phase\":\"{p}\"")),
+        Sign::Resumed => events.contains("\"event\":\"resumed\""),
+        Sign::Segments(n) => std::fs::read_to_string(record.join("segments.csv"))
+            .is_ok_and(|s| s.lines().count() > n),
+    }
+}
+
+/// Kills `child` with SIGKILL `after_ms` after the record shows `sign`.
+fn kill_at(mut child: Child, record: &Path, sign: Sign, after_ms: u64) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !shows(record, sign) {
+        assert!(Instant::now() < deadline, "{sign:?} never came");
+        assert!(child.try_wait().unwrap().is_none(), "ended before {sign:?}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(after_ms));
+    child.kill().unwrap();
+    child.wait().unwrap();
+}
+
+fn replay(record: &Path, out: &Path) {
+    let done = contingency()
+        .arg("replay")
+        .arg(record)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(done.status.success(), "{}", said(&done));
+}
+
+fn checkpoint_at_us(dir: &Path) -> u64 {
+    let text = std::fs::read_to_string(dir.join("checkpoint.json")).unwrap();
+    let checkpoint: serde_json::Value = serde_json::from_str(&text).unwrap();
+    checkpoint["at_us"].as_u64().unwrap()
+}
+
+/// Every file of a killed record parses, with its header; what it lost is at most the last
+/// [`MAX_LOSS_US`] of the capture, and what it kept is what a replay of the capture makes.
+fn check_killed(record: &Path, scratch: &Path, name: &str) {
+    let movements = read_rows::<MovementRow>(record).unwrap();
+    read_rows::<SegmentRow>(record).unwrap();
+    read_rows::<RewardRow>(record).unwrap();
+    let events = std::fs::read_to_string(record.join("events.jsonl")).unwrap();
+    let whole = events
+        .lines()
+        .take_while(|l| serde_json::from_str::<serde_json::Value>(l).is_ok());
+    assert!(
+        whole.count() + 1 >= events.lines().count(),
+        "{name}: damaged events"
+    );
+    let full = scratch.join(format!("{name}-capture"));
+    replay(record, &full);
+    let synced_us = checkpoint_at_us(record);
+    let end_us = checkpoint_at_us(&full);
+    assert!(
+        end_us.saturating_sub(synced_us) <= MAX_LOSS_US,
+        "{name}: synced to {synced_us}, the capture goes on to {end_us}"
+    );
+    let replayed = read_rows::<MovementRow>(&full).unwrap();
+    assert!(replayed.len() >= movements.len(), "{name}");
+    assert_eq!(
+        replayed[..movements.len()],
+        movements[..],
+        "{name}: kept rows differ"
+    );
+    for lost in &replayed[movements.len()..] {
+        assert!(
+            lost.t_peak_us + MOVEMENT_US >= synced_us,
+            "{name}: a movement at {} lost, though synced to {synced_us}",
+            lost.t_peak_us
+        );
+    }
+}
+
+fn resume(record: &Path, name: &str) -> Child {
+    let child = contingency()
+        .args(["run", "--quiet", "--speed", "5", "--resume"])
+        .arg(record)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    assert!(record.exists(), "{name}");
+    child
+}
+
+/// The resumed session completed its protocol, and its replay makes its rows.
+fn check_completed(record: &Path, scratch: &Path, name: &str, resumes: u32) {
+    let info = std::fs::read_to_string(record.join("session.toml")).unwrap();
+    assert!(info.contains("ended = \"completed\""), "{name}: {info}");
+    assert!(info.contains(&format!("resumes = {resumes}")), "{name}");
+    let segments = read_rows::<SegmentRow>(record).unwrap();
+    let complete = segments.iter().filter(|s| !s.interrupted).count();
+    assert_eq!(complete, SEGMENTS, "{name}: {segments:?}");
+    assert!(shows(record, Sign::Phase("done")), "{name}");
+    let again = scratch.join(format!("{name}-replay"));
+    replay(record, &again);
+    for f in ["movements.csv", "segments.csv"] {
+        assert_eq!(
+            std::fs::read_to_string(record.join(f)).unwrap(),
+            std::fs::read_to_string(again.join(f)).unwrap(),
+            "{name}: {f} differs in the replay of the resumed session"
+        );
+    }
+}
+
+#[test]
+fn killed_at_ten_points_a_session_keeps_its_record_resumes_and_replays_the_same() {
+    let points = [
+        ("baseline-early", Sign::Phase("baseline"), 30),
+        ("baseline-late", Sign::Phase("baseline"), 450),
+        ("demonstration", Sign::Phase("demonstration"), 150),
+        ("contingency-start", Sign::Phase("contingency"), 0),
+        ("segment-0-mid", Sign::Phase("contingency"), 300),
+        ("after-boundary-1", Sign::Segments(1), 0),
+        ("segment-1-mid", Sign::Segments(1), 300),
+        ("after-boundary-2", Sign::Segments(2), 0),
+        ("after-last-segment", Sign::Segments(3), 0),
+        ("extinction-mid", Sign::Phase("extinction"), 300),
+    ];
+    let scratch = tmp("crash-resume");
+    for (name, sign, after_ms) in points {
+        let record = scratch.join(name);
+        kill_at(start(&record), &record, sign, after_ms);
+        check_killed(&record, &scratch, name);
+        let out = resume(&record, name).wait_with_output().unwrap();
+        assert!(out.status.success(), "{name}: {}", said(&out));
+        check_completed(&record, &scratch, name, 1);
+    }
+}
+
+#[test]
+fn a_resumed_session_killed_again_resumes_again() {
+    let scratch = tmp("crash-twice");
+    let record = scratch.join("twice");
+    kill_at(start(&record), &record, Sign::Segments(1), 100);
+    kill_at(resume(&record, "first"), &record, Sign::Resumed, 500);
+    check_killed(&record, &scratch, "twice");
+    let out = resume(&record, "second").wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", said(&out));
+    check_completed(&record, &scratch, "twice", 2);
+}
+
+#[test]
+fn only_a_session_that_did_not_end_resumes() {
+    let scratch = tmp("crash-ended");
+    let record = scratch.join("ended");
+    let out = start(&record).wait_with_output().unwrap();
+    assert!(out.status.success());
+    let again = contingency()
+        .args(["run", "--resume"])
+        .arg(&record)
+        .output()
+        .unwrap();
+    assert!(!again.status.success());
+    assert!(said(&again).contains("only a session that stopped without ending resumes"));
+    let mixed = contingency()
+        .args(["run", "--segments", "2", "--resume"])
+        .arg(&record)
+        .output()
+        .unwrap();
+    assert!(!mixed.status.success());
+    assert!(
+        said(&mixed).contains("cannot be used with"),
+        "{}",
+        said(&mixed)
+    );
+}
