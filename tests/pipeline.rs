@@ -482,17 +482,33 @@ fn with_a_gyro_onset_a_knock_without_rotation_is_no_movement() {
 }
 
 #[test]
-fn a_restarted_or_repeated_counter_is_a_gap_of_unknown_size_not_a_panic() {
+fn a_restarted_or_repeated_counter_is_a_closing_gap_sized_by_the_sync_clock_not_a_panic() {
     let mut pipeline = Pipeline::new(config(), &[LEG]);
     let mut record = Record::default();
     let mut leg = SyntheticLeg::new(LEG, RATE, [0.0, 0.0, 1.0], 0.0, 10);
-    for c in [0u32, 1, 2, 2, 0, 1, u32::MAX, 0] {
-        pipeline.on_sample(&leg.sample(c), &mut 5.0f32, &mut record);
+    // (counter, record tick of the sync time): the stream restarts its counters (as at each
+    // `start`) while the sync clock runs on.
+    let records = [
+        (0u32, 0u32),
+        (1, 1),
+        (2, 2),
+        (2, 3),
+        (0, 10),
+        (1, 11),
+        (u32::MAX, 12),
+    ];
+    for (counter, tick) in records.into_iter().chain([(0, 13)]) {
+        let s = ImuSample {
+            counter,
+            ..leg.sample(tick)
+        };
+        pipeline.on_sample(&s, &mut 5.0f32, &mut record);
     }
     // 2 → 2 repeats, 2 → 0 goes back, 1 → u32::MAX is a step back modulo 2³² (the driver's
-    // rule, `CounterStep`): three restarts; u32::MAX → 0 is the wrap, no gap.
+    // rule, `CounterStep`): three restarts, the records lost counted by the sync clock;
+    // u32::MAX → 0 is the wrap, no gap.
     let lost: Vec<(u32, bool)> = record.gaps.iter().map(|g| (g.2, g.3)).collect();
-    assert_eq!(lost, vec![(0, false), (0, false), (0, false)]);
+    assert_eq!(lost, vec![(0, false), (6, false), (0, false)]);
 }
 
 #[test]

@@ -219,6 +219,7 @@ pub struct SensorCounters {
     frames: AtomicU64,
     gaps: AtomicU64,
     last_counter: AtomicU64,
+    last_us: AtomicU64,
 }
 
 /// The reader's counters, shared with the caller.
@@ -228,6 +229,8 @@ pub struct Counters {
     corrupt: AtomicU64,
     skipped_bytes: AtomicU64,
     reconnects: AtomicU64,
+    /// The configured output rate (a restart's loss is counted from the sync times).
+    rate_hz: u16,
 }
 
 /// One sensor's totals.
@@ -258,8 +261,9 @@ pub struct Totals {
 const NO_COUNTER: u64 = 0;
 
 impl Counters {
-    fn new() -> Counters {
+    fn new(rate_hz: u16) -> Counters {
         Counters {
+            rate_hz,
             sensors: std::array::from_fn(|_| SensorCounters::default()),
             corrupt: AtomicU64::new(0),
             skipped_bytes: AtomicU64::new(0),
@@ -296,9 +300,15 @@ impl Counters {
             .swap(u64::from(s.counter) + 1, Ordering::Relaxed);
         if last != NO_COUNTER {
             let previous = (last - 1) as u32;
-            let lost = CounterStep::between(previous, s.counter).lost();
+            let previous_us = slot.last_us.load(Ordering::Relaxed);
+            let lost = CounterStep::between(previous, s.counter).lost_at(
+                previous_us,
+                s.timestamp_us,
+                self.rate_hz,
+            );
             slot.gaps.fetch_add(u64::from(lost), Ordering::Relaxed);
         }
+        slot.last_us.store(s.timestamp_us, Ordering::Relaxed);
     }
 
     /// The counters now.
@@ -357,7 +367,7 @@ impl AccessPointDriver {
             )?),
             None => None,
         };
-        let counters = Arc::new(Counters::new());
+        let counters = Arc::new(Counters::new(config.rate.hz()));
         let stop = Arc::new(AtomicBool::new(false));
         let (c, s) = (Arc::clone(&counters), Arc::clone(&stop));
         let thread = std::thread::Builder::new()

@@ -30,6 +30,8 @@ pub struct AccessPoint {
     rate: OutputRate,
     t0_us: u64,
     tick: u64,
+    /// The tick at `start`: record counters count from it, from 0.
+    start_tick: u64,
     next_status_us: u64,
     rng: ChaCha8Rng,
     accel_noise: Normal<f32>,
@@ -51,8 +53,9 @@ impl AccessPoint {
         AccessPoint::resumed(ids, rate, t0_us, seed, 0)
     }
 
-    /// The same access point `first_tick` record ticks after its start: clock and record
-    /// counters go on from there (a device that stayed powered while its link was away).
+    /// The same access point started `first_tick` record ticks after its power-on: its
+    /// clock (and the infant) go on from there, its record counters begin at 0, as they do
+    /// at every `start` (a device that stayed powered while its link was away).
     pub fn resumed(
         ids: &[u16],
         rate: OutputRate,
@@ -78,6 +81,7 @@ impl AccessPoint {
             rate,
             t0_us,
             tick: first_tick,
+            start_tick: first_tick,
             next_status_us: t0_us + first_tick * 1_000_000 / u64::from(rate.hz()),
             rng,
             accel_noise: Normal::new(0.0, ACCEL_NOISE_SD).expect("valid sd"),
@@ -151,7 +155,7 @@ impl AccessPoint {
             );
             self.next_status_us += 1_000_000;
         }
-        let counter = u32::try_from(self.tick % (1 << 32)).unwrap_or_default();
+        let counter = u32::try_from((self.tick - self.start_tick) % (1 << 32)).unwrap_or_default();
         let powered_us = t - self.t0_us;
         for i in 0..self.sensors.len() {
             let s = &self.sensors[i];

@@ -93,8 +93,9 @@ impl ApDevice {
     }
 
     /// Sets how long the device has been powered, µs of simulated time: a stream started
-    /// now begins at that record tick, so clock and counters go on across a lost link (a
-    /// host that reconnects sees the records it missed as a gap).
+    /// now begins at that record tick, so its sync clock goes on across a lost link (a host
+    /// that reconnects sees the records it missed as a gap in the sync times; the counters
+    /// begin at 0 at every `start`).
     pub fn set_powered_us(&mut self, us: u64) {
         self.powered_us = us;
     }
@@ -318,5 +319,25 @@ mod tests {
             sensors: List::Items(&[1201]),
         })));
         assert!(answers(&mut slow)[0].contains("UnsupportedRate"));
+    }
+
+    #[test]
+    fn counters_begin_at_0_at_start_while_the_sync_clock_runs_from_power_on() {
+        let mut ap = ApDevice::new(&[1201], 1_000_000, 1);
+        let ids = [1201u16];
+        let mut bytes = frame(&Repr::Configure(ConfigureRepr {
+            seq: 1,
+            rate: OutputRate::Hz128,
+            sensors: List::Items(&ids),
+        }));
+        bytes.extend(frame(&Repr::Start { seq: 2 }));
+        // The host's handshake took 30 ms of the device's powered time: streaming begins with
+        // its clock's tick then (the fourth, at 23.4 ms), counted 0.
+        ap.set_powered_us(30_000);
+        ap.receive(&bytes);
+        let _ = answers(&mut ap);
+        assert_eq!(ap.tick(), Some(1_000_000 + 23_437));
+        let first = answers(&mut ap);
+        assert!(first.iter().any(|f| f.contains("counter: 0,")), "{first:?}");
     }
 }

@@ -61,7 +61,7 @@ pub struct Gap {
     pub sensor_id: u16,
     /// Sensor time of the last record before the gap, µs.
     pub after_us: u64,
-    /// Records lost (0 when the stream restarted: how many is not known).
+    /// Records lost (across a restarted stream, estimated from the sync times).
     pub lost: u32,
     /// Whether the detector bridged it (a short gap) or it closed an open movement.
     pub bridged: bool,
@@ -241,7 +241,7 @@ impl Pipeline {
         if let Some(last) = self.sensors[i].last_counter {
             let step = CounterStep::between(last, sample.counter);
             if step != CounterStep::Next {
-                self.on_gap(i, step, sink);
+                self.on_gap(i, step, sample.t_us, sink);
             }
         }
         self.sensors[i].last_counter = Some(sample.counter);
@@ -271,15 +271,17 @@ impl Pipeline {
         }
     }
 
-    /// A gap before the sample of sensor `i`: bridged when short, else the open movement is
-    /// closed where the samples stopped and the filter starts afresh.
-    fn on_gap(&mut self, i: usize, step: CounterStep, sink: &mut impl PipelineSink) {
+    /// A gap before the sample of sensor `i` at `t_us`: bridged when short, else the open
+    /// movement is closed where the samples stopped and the filter starts afresh.
+    fn on_gap(&mut self, i: usize, step: CounterStep, t_us: u64, sink: &mut impl PipelineSink) {
         let max = self.config.detector.max_bridged_records;
+        let rate_hz = self.config.rate_hz as u16;
         let state = &mut self.sensors[i];
+        let after_us = state.detector.last_t_us();
         let gap = Gap {
             sensor_id: state.id,
-            after_us: state.detector.last_t_us(),
-            lost: step.lost(),
+            after_us,
+            lost: step.lost_at(after_us, t_us, rate_hz),
             bridged: matches!(step, CounterStep::Lost(n) if n <= max),
         };
         sink.gap(&gap);

@@ -26,11 +26,25 @@ impl CounterStep {
         }
     }
 
-    /// Records lost (0 for a restart, whose loss is unknown).
+    /// Records lost (0 for a restart, whose loss the counters do not tell).
     pub fn lost(self) -> u32 {
         match self {
             CounterStep::Lost(n) => n,
             CounterStep::Next | CounterStep::Restarted => 0,
+        }
+    }
+
+    /// Records lost between a record at sync time `previous_us` and one at `now_us`, at
+    /// `rate_hz`: by the counters, or, across a restart (counters begin at 0 again on each
+    /// `start`), by the record ticks the sync clock passed.
+    pub fn lost_at(self, previous_us: u64, now_us: u64, rate_hz: u16) -> u32 {
+        match self {
+            CounterStep::Restarted => {
+                let ticks = now_us.saturating_sub(previous_us) as f64 * f64::from(rate_hz) / 1e6;
+                // `as` saturates: no link loses 2³² records.
+                (ticks.round() as u32).saturating_sub(1)
+            }
+            step => step.lost(),
         }
     }
 }
@@ -50,5 +64,15 @@ mod tests {
         assert_eq!(CounterStep::between(3, 0), Restarted);
         assert_eq!(Lost(3).lost(), 3);
         assert_eq!(Restarted.lost(), 0);
+    }
+
+    #[test]
+    fn a_restart_loses_the_record_ticks_its_sync_clock_passed() {
+        // 128 Hz: records 7 812.5 µs apart; 1 s away is 127 records lost.
+        assert_eq!(Restarted.lost_at(1_000_000, 2_000_000, 128), 127);
+        assert_eq!(Restarted.lost_at(1_000_000, 1_007_812, 128), 0);
+        assert_eq!(Restarted.lost_at(2_000_000, 1_000_000, 128), 0);
+        assert_eq!(Restarted.lost_at(0, u64::MAX, 128), u32::MAX - 1);
+        assert_eq!(Lost(3).lost_at(0, 10, 128), 3);
     }
 }
