@@ -207,6 +207,31 @@ fn a_resumed_session_killed_again_resumes_again() {
 }
 
 #[test]
+fn a_session_that_still_runs_is_not_resumed_beside_itself() {
+    let scratch = tmp("crash-running");
+    let record = scratch.join("running");
+    let mut child = start(&record);
+    let deadline = Instant::now() + Duration::from_secs(30);
+    while !record.join("control.sock").exists() {
+        assert!(Instant::now() < deadline, "no control socket");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let again = contingency()
+        .args(["run", "--resume"])
+        .arg(&record)
+        .output()
+        .unwrap();
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!again.status.success());
+    assert!(
+        said(&again).contains("a session still runs in"),
+        "{}",
+        said(&again)
+    );
+}
+
+#[test]
 fn only_a_session_that_did_not_end_resumes() {
     let scratch = tmp("crash-ended");
     let record = scratch.join("ended");

@@ -568,11 +568,11 @@ impl SessionCore {
         }
     }
 
-    /// Outside the contingency phase (its segment ends sync), the record goes to disk at
-    /// least every [`SYNC_EVERY_US`] of sensor time.
+    /// Outside the contingency phase (its segment ends sync) and while it is paused, the
+    /// record goes to disk at least every [`SYNC_EVERY_US`] of sensor time.
     fn sync_if_due(&mut self, t_us: u64) {
         let due = t_us.saturating_sub(self.parts.synced_us) >= SYNC_EVERY_US;
-        if due && self.phase() != Phase::Contingency {
+        if due && (self.phase() != Phase::Contingency || self.parts.clock.paused()) {
             self.sync(t_us);
         }
     }

@@ -1,22 +1,26 @@
 //! The session record: a directory per session, owner-only, written as the session goes and
-//! pushed to disk at every segment end, so a crash loses at most the current segment.
+//! synced so that a crash loses at most the last few seconds (docs/session.md,
+//! "Durability").
 //!
 //! | file | what |
 //! |---|---|
-//! | `session.toml` | format, config, profile, policy, program version, seed, devices, how it ended ([`SessionInfo`](super::info::SessionInfo)) |
+//! | `session.toml` | format, config, profile, policy, program version, seed, devices, how it ended, resumes ([`SessionInfo`](super::info::SessionInfo)) |
 //! | `policy.csv` | the Q-table the session started from (the Q-table file's layout) |
 //! | `movements.csv` | [`MovementRow`]s |
 //! | `segments.csv` | [`SegmentRow`]s |
 //! | `rewards.csv` | [`RewardRow`]s |
 //! | `qtable.csv` | the Q-table after the last closed segment |
-//! | `events.jsonl` | connects, disconnects, gaps, phases: one JSON object a line |
-//! | `imu.pcapng` | the raw IMU bytes with their arrival times (live sessions) |
+//! | `events.jsonl` | connects, disconnects, gaps, phases, the experimenter's commands: one JSON object a line |
+//! | `checkpoint.json` | where the session stood at its last sync ([`Checkpoint`]) |
+//! | `imu.pcapng` | the raw IMU bytes with their arrival times (live sessions; a resumed run's `imu-N.pcapng`) |
 //!
 //! Every CSV file has its header on disk from the start; rows are the [`rows`](super::rows)
-//! structs. What a crash may lose: rows are pushed to disk at every segment's end, at every
-//! phase change and at least every [`SYNC_EVERY_US`] of sensor time outside the contingency
-//! phase; `qtable.csv` is replaced whole (written aside, then renamed). A row torn by a crash
-//! is dropped when the file is read ([`read_rows`](super::rows::read_rows)).
+//! structs. Rows are pushed to disk (with the live capture) at every segment's end, at every
+//! phase change, at every command and at least every [`SYNC_EVERY_US`] of sensor time outside
+//! the contingency phase or while it is paused, and then the checkpoint is replaced;
+//! `qtable.csv`, `session.toml` and the checkpoint are replaced whole (written aside, then
+//! renamed). A row torn by a crash is dropped when the file is read
+//! ([`read_rows`](super::rows::read_rows)).
 
 use super::checkpoint::{self, Checkpoint};
 use super::rows::{MovementRow, RewardRow, Row, SegmentRow};

@@ -52,6 +52,12 @@ pub enum SetupError {
     /// A session to resume has no usable checkpoint.
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
+    /// A session to resume that still runs (its control socket answers).
+    #[error("a session still runs in {dir}: end it first (contingency ctl {dir} end)")]
+    Running {
+        /// The session directory.
+        dir: PathBuf,
+    },
     /// A session to resume that ended.
     #[error("{dir} ended ({ended}): only a session that stopped without ending resumes")]
     Ended {
@@ -259,6 +265,12 @@ pub struct Unfinished {
 impl Unfinished {
     /// The session in `dir`, if it did not end (`ended` is `running`).
     pub fn find(dir: &Path) -> Result<Unfinished, SetupError> {
+        let socket = dir.join(crate::session::live::CONTROL_SOCKET);
+        if std::os::unix::net::UnixStream::connect(socket).is_ok() {
+            return Err(SetupError::Running {
+                dir: dir.to_owned(),
+            });
+        }
         let (plan, info) = SessionPlan::of_record(dir)?;
         if info.ended != "running" {
             return Err(SetupError::Ended {
