@@ -1,20 +1,12 @@
 //! `contingency ctl` against a simulated session: pause, mark and resume during the
 //! contingency phase, what the record makes of them, and the replay of a paused session.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+mod common;
+
+use common::{contingency, replays_the_same, said, tmp};
+use std::path::Path;
+use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn contingency() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_contingency"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 fn ctl(dir: &Path, command: &[&str]) -> Output {
     contingency()
@@ -23,14 +15,6 @@ fn ctl(dir: &Path, command: &[&str]) -> Output {
         .args(command)
         .output()
         .unwrap()
-}
-
-fn said(out: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
 }
 
 /// The events of `dir` named `name`, as JSON.
@@ -125,22 +109,7 @@ fn pause_mark_resume_through_ctl_hold_rewards_and_keep_the_complete_segments() {
     let movements = csv_rows(&record.join("movements.csv"));
     assert!(movements.iter().any(|r| r[6] == "paused"));
 
-    let replayed = dir.join("replay");
-    let out = contingency()
-        .arg("replay")
-        .arg(&record)
-        .arg("--out")
-        .arg(&replayed)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{}", said(&out));
-    for f in ["movements.csv", "segments.csv"] {
-        assert_eq!(
-            std::fs::read_to_string(record.join(f)).unwrap(),
-            std::fs::read_to_string(replayed.join(f)).unwrap(),
-            "{f} differs in the replay of a paused session"
-        );
-    }
+    replays_the_same(&record, &dir.join("replay"), "a paused session");
 }
 
 #[test]

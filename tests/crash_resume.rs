@@ -3,8 +3,11 @@
 //! then completes the session, and its replay reproduces movements.csv and segments.csv.
 
 use contingency::session::rows::{MovementRow, RewardRow, SegmentRow, read_rows};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+mod common;
+
+use common::{contingency, replay, replays_the_same, said, tmp};
+use std::path::Path;
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
 const SEGMENTS: usize = 3;
@@ -12,25 +15,6 @@ const SEGMENTS: usize = 3;
 const MAX_LOSS_US: u64 = 10_000_000;
 /// A movement's row is written when it ends: its peak may be this much before a sync.
 const MOVEMENT_US: u64 = 3_000_000;
-
-fn contingency() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_contingency"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn said(out: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    )
-}
 
 fn start(record: &Path) -> Child {
     contingency()
@@ -80,17 +64,6 @@ fn kill_at(mut child: Child, record: &Path, sign: Sign, after_ms: u64) {
     std::thread::sleep(Duration::from_millis(after_ms));
     child.kill().unwrap();
     child.wait().unwrap();
-}
-
-fn replay(record: &Path, out: &Path) {
-    let done = contingency()
-        .arg("replay")
-        .arg(record)
-        .arg("--out")
-        .arg(out)
-        .output()
-        .unwrap();
-    assert!(done.status.success(), "{}", said(&done));
 }
 
 fn checkpoint_at_us(dir: &Path) -> u64 {
@@ -158,15 +131,7 @@ fn check_completed(record: &Path, scratch: &Path, name: &str, resumes: u32) {
     let complete = segments.iter().filter(|s| !s.interrupted).count();
     assert_eq!(complete, SEGMENTS, "{name}: {segments:?}");
     assert!(shows(record, Sign::Phase("done")), "{name}");
-    let again = scratch.join(format!("{name}-replay"));
-    replay(record, &again);
-    for f in ["movements.csv", "segments.csv"] {
-        assert_eq!(
-            std::fs::read_to_string(record.join(f)).unwrap(),
-            std::fs::read_to_string(again.join(f)).unwrap(),
-            "{name}: {f} differs in the replay of the resumed session"
-        );
-    }
+    replays_the_same(record, &scratch.join(format!("{name}-replay")), name);
 }
 
 #[test]

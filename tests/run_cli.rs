@@ -1,20 +1,12 @@
 //! `contingency run` and `contingency replay` from the command line: a short simulated
 //! session and its replay, Ctrl-C, and the errors a user meets first.
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::{contingency, replays_the_same, tmp};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
-
-fn contingency() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_contingency"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 fn text(out: &Output) -> (String, String) {
     (
@@ -53,22 +45,7 @@ fn a_short_simulated_session_runs_and_its_replay_decides_the_same() {
     assert!(stdout.contains("seg"), "the summary table: {stdout}");
     let info = std::fs::read_to_string(record.join("session.toml")).unwrap();
     assert!(info.contains("ended = \"completed\"") && info.contains("simulated = true"));
-    let replayed = dir.join("replay");
-    let out = contingency()
-        .arg("replay")
-        .arg(&record)
-        .arg("--out")
-        .arg(&replayed)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{:?}", text(&out));
-    for f in ["movements.csv", "segments.csv"] {
-        assert_eq!(
-            std::fs::read(record.join(f)).unwrap(),
-            std::fs::read(replayed.join(f)).unwrap(),
-            "{f}"
-        );
-    }
+    replays_the_same(&record, &dir.join("replay"), "a short session");
     // A record is never written into another.
     let out = contingency()
         .arg("run")
@@ -142,22 +119,7 @@ fn interrupted_by(signal: &str) {
     assert_eq!(last[10], "", "{last:?}");
     assert!(record.join("qtable.csv").exists());
     // The replay stops where processing stopped: the same decisions, byte for byte.
-    let replayed = dir.join("replay");
-    let out = contingency()
-        .arg("replay")
-        .arg(&record)
-        .arg("--out")
-        .arg(&replayed)
-        .output()
-        .unwrap();
-    assert!(out.status.success(), "{:?}", text(&out));
-    for f in ["movements.csv", "segments.csv"] {
-        assert_eq!(
-            std::fs::read_to_string(record.join(f)).unwrap(),
-            std::fs::read_to_string(replayed.join(f)).unwrap(),
-            "{signal}: {f} differs in the replay"
-        );
-    }
+    replays_the_same(&record, &dir.join("replay"), signal);
 }
 
 #[test]

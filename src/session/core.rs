@@ -453,11 +453,7 @@ impl SessionCore {
             return Err(Refused::AlreadyPaused);
         }
         self.parts.clock.pause(at_us);
-        let mut sink = Sink {
-            parts: &mut self.parts,
-            robot: &mut NoRobot,
-        };
-        self.pipeline.pause(at_us, &mut sink);
+        self.without_robot(|pipeline, sink| pipeline.pause(at_us, sink));
         if !self.parts.levels.closed.is_empty() {
             self.write_closed_segments();
         }
@@ -491,11 +487,7 @@ impl SessionCore {
         }
         if std::mem::take(&mut self.start_paused) {
             self.parts.clock.pause(sample.t_us);
-            let mut sink = Sink {
-                parts: &mut self.parts,
-                robot: &mut NoRobot,
-            };
-            self.pipeline.pause(sample.t_us, &mut sink);
+            self.without_robot(|pipeline, sink| pipeline.pause(sample.t_us, sink));
         }
         if sample.sensor_id == self.parts.target {
             while let Some(end) = robot.take_end(sample.t_us) {
@@ -647,20 +639,19 @@ impl SessionCore {
     pub fn finish(&mut self) -> Result<(), RecordError> {
         if self.phase() == Phase::Contingency {
             let at = self.parts.clock.last_us();
-            let mut sink = Sink {
-                parts: &mut self.parts,
-                robot: &mut NoRobot,
-            };
-            self.pipeline.stop_contingency(at, &mut sink);
-            self.write_closed_segments();
+            self.without_robot(|pipeline, sink| pipeline.stop_contingency(at, sink));
         }
-        let written = self
-            .parts
-            .out
-            .record
-            .write_qtable(self.agent.policy.table());
-        self.parts.out.keep(written);
+        self.write_closed_segments();
         self.sync_now()
+    }
+
+    /// Runs `act` on the pipeline with a sink that orders no kick (pausing, closing).
+    fn without_robot(&mut self, act: impl FnOnce(&mut Pipeline, &mut Sink<'_, NoRobot>)) {
+        let mut sink = Sink {
+            parts: &mut self.parts,
+            robot: &mut NoRobot,
+        };
+        act(&mut self.pipeline, &mut sink);
     }
 }
 

@@ -1,0 +1,54 @@
+//! What the command-line tests share: the binary, a fresh scratch directory, a replay of a
+//! record and the check that it made the same rows.
+// Each test binary uses its own part of this module.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The `contingency` binary.
+pub fn contingency() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_contingency"))
+}
+
+/// A new empty directory `name` under the test's scratch space.
+pub fn tmp(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// What a command printed, standard output then standard error.
+pub fn said(out: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// Replays the session in `record` into `out`, which must succeed.
+pub fn replay(record: &Path, out: &Path) {
+    let done = contingency()
+        .arg("replay")
+        .arg(record)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(done.status.success(), "{}", said(&done));
+}
+
+/// Replays `record` into `out` and checks that it wrote the same movements.csv and
+/// segments.csv, byte for byte.
+pub fn replays_the_same(record: &Path, out: &Path, what: &str) {
+    replay(record, out);
+    for f in ["movements.csv", "segments.csv"] {
+        assert_eq!(
+            std::fs::read_to_string(record.join(f)).unwrap(),
+            std::fs::read_to_string(out.join(f)).unwrap(),
+            "{what}: {f} differs in the replay"
+        );
+    }
+}
