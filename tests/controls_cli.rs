@@ -128,3 +128,47 @@ fn ctl_refuses_what_is_no_command_and_a_directory_without_a_session() {
     let out = ctl(&dir, &["mark"]);
     assert!(said(&out).contains("mark needs a note"), "{}", said(&out));
 }
+
+#[test]
+fn single_keys_on_the_run_terminal_pause_mark_and_resume() {
+    use nix::fcntl::OFlag;
+    use nix::pty::{grantpt, posix_openpt, ptsname_r, unlockpt};
+    use std::io::Write;
+
+    let dir = tmp("ctl-keys");
+    let record = dir.join("session");
+    let mut terminal = posix_openpt(OFlag::O_RDWR | OFlag::O_NOCTTY).unwrap();
+    grantpt(&terminal).unwrap();
+    unlockpt(&terminal).unwrap();
+    let keyboard = std::fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .open(ptsname_r(&terminal).unwrap())
+        .unwrap();
+    let mut child = contingency()
+        .args(["run", "--baseline-s", "1", "--demonstration-kicks", "0"])
+        .args(["--segments", "3", "--segment-s", "4", "--extinction-s", "1"])
+        .args(["--speed", "5", "--out"])
+        .arg(&record)
+        .stdin(keyboard)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let in_contingency = || {
+        events(&record, "phase")
+            .iter()
+            .any(|e| e["phase"] == "contingency")
+    };
+    wait_for("the contingency phase", in_contingency);
+    terminal.write_all(b"p").unwrap();
+    wait_for("the pause", || !events(&record, "pause").is_empty());
+    terminal.write_all(b"mcrying\n").unwrap();
+    wait_for("the mark", || !events(&record, "mark").is_empty());
+    terminal.write_all(b"r").unwrap();
+    assert!(child.wait().unwrap().success());
+    assert_eq!(events(&record, "mark")[0]["text"], "crying");
+    assert_eq!(events(&record, "resume").len(), 1);
+    let segments = csv_rows(&record.join("segments.csv"));
+    assert_eq!(segments.iter().filter(|r| r[12] == "false").count(), 3);
+}
