@@ -30,7 +30,10 @@ fn config() -> SessionConfig {
 }
 
 /// A CSV file as rows of named fields.
-fn rows(path: &Path) -> Vec<BTreeMap<String, String>> {
+/// A CSV row by column name.
+type Row = BTreeMap<String, String>;
+
+fn rows(path: &Path) -> Vec<Row> {
     let mut reader = csv::Reader::from_path(path).unwrap();
     let header: Vec<String> = reader.headers().unwrap().iter().map(String::from).collect();
     reader
@@ -99,10 +102,42 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
     let summary = run(&request, &AtomicBool::new(false)).unwrap();
     assert_eq!(summary.ended, "completed");
 
-    // Owner-only.
+    check_owner_only(&dir);
+
+    let movements = rows(&dir.join("movements.csv"));
+    let segments = rows(&dir.join("segments.csv"));
+    let kicks = rows(&dir.join("rewards.csv"));
+    let target: Vec<_> = movements.iter().filter(|m| m["sensor"] == "1201").collect();
+
+    let phase_start = phase_starts(&dir);
+    let (c0, x0) = (phase_start["contingency"], phase_start["extinction"]);
+    assert_eq!(x0 - c0, 8 * 5_000_000, "eight segments of 5 s");
+    assert!(phase_start.contains_key("done"));
+
+    let rewards = check_kicks(&kicks, c0, x0);
+    check_outcomes(&movements, &target, rewards);
+
+    check_segments(&segments, &target, &gamma);
+
+    check_robot_log(&world, kicks.len());
+    drop(world);
+
+    // The replay of the record makes the same decisions.
+    assert_replays_identically(&dir, &tmp.join("replay"));
+    eprintln!(
+        "{} movements, {} kicks ({} rewards), {} segments; replay identical",
+        target.len(),
+        kicks.len(),
+        rewards,
+        segments.len()
+    );
+}
+
+/// The record's directory and files are owner-only.
+fn check_owner_only(dir: &Path) {
     use std::os::unix::fs::PermissionsExt;
     assert_eq!(
-        std::fs::metadata(&dir).unwrap().permissions().mode() & 0o777,
+        std::fs::metadata(dir).unwrap().permissions().mode() & 0o777,
         0o700
     );
     for f in [
@@ -118,13 +153,11 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
         let mode = std::fs::metadata(dir.join(f)).unwrap().permissions().mode();
         assert_eq!(mode & 0o077, 0, "{f} is readable by others");
     }
+}
 
-    let movements = rows(&dir.join("movements.csv"));
-    let segments = rows(&dir.join("segments.csv"));
-    let kicks = rows(&dir.join("rewards.csv"));
-    let target: Vec<_> = movements.iter().filter(|m| m["sensor"] == "1201").collect();
-
-    // Phases from the events; the robot, prepared before the baseline, said so.
+/// The sensor time each phase began, from the events; the robot, prepared before the
+/// baseline, said so.
+fn phase_starts(dir: &Path) -> BTreeMap<String, u64> {
     let mut phase_start = BTreeMap::new();
     let events = std::fs::read_to_string(dir.join("events.jsonl")).unwrap();
     let names: Vec<String> = events
@@ -142,11 +175,12 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
             );
         }
     }
-    let (c0, x0) = (phase_start["contingency"], phase_start["extinction"]);
-    assert_eq!(x0 - c0, 8 * 5_000_000, "eight segments of 5 s");
-    assert!(phase_start.contains_key("done"));
+    phase_start
+}
 
-    // Exactly 3 demonstration kicks, before the contingency; rewards only inside it.
+/// Exactly 3 demonstration kicks, before the contingency phase (from `c0`); rewards only
+/// inside it (to `x0`), never while the robot was busy; returns the rewards.
+fn check_kicks(kicks: &[Row], c0: u64, x0: u64) -> usize {
     let demos: Vec<_> = kicks
         .iter()
         .filter(|k| k["kind"] == "demonstration")
@@ -170,7 +204,12 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
             "{pair:?}"
         );
     }
-    for m in &movements {
+    rewards.len()
+}
+
+/// Each movement's outcome agrees with its peak and θ; one reward per rewarded movement.
+fn check_outcomes(movements: &[Row], target: &[&Row], rewards: usize) {
+    for m in movements {
         let outcome = m["outcome"].as_str();
         if m["phase"] != "contingency" || m["sensor"] != "1201" {
             assert_eq!(outcome, "outside_contingency", "{m:?}");
@@ -184,13 +223,15 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
         }
     }
     let rewarded = target.iter().filter(|m| m["outcome"] == "rewarded").count();
-    assert_eq!(rewarded, rewards.len(), "one reward per rewarded movement");
+    assert_eq!(rewarded, rewards, "one reward per rewarded movement");
+}
 
-    // θ always in Γ, one level at most per segment, as the agent chose; Eq. 1 and Eq. 3
-    // recomputed from the movements.
+/// θ always in Γ, one level at most per segment, as the agent chose; Eq. 1 and Eq. 3
+/// recomputed from the movements.
+fn check_segments(segments: &[Row], target: &[&Row], gamma: &[f32]) {
     assert_eq!(segments.len(), 8);
     let mut expected_level = 0usize;
-    for s in &segments {
+    for s in segments {
         let level = num(s, "level") as usize;
         assert_eq!(level, expected_level, "{s:?}");
         assert_eq!(num(s, "threshold") as f32, gamma[level]);
@@ -234,8 +275,11 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
         );
         assert_eq!(s["disengaged"] == "true", mine.len() < 2, "{s:?}");
     }
+}
 
-    // Every robot command within the joint limits: the fake NAO refuses any that is not.
+/// Every robot command within the joint limits (the fake NAO refuses any that is not), one
+/// motion per kick.
+fn check_robot_log(world: &SimWorld, kicks: usize) {
     let log = world.nao.robot().lock().unwrap().log().to_vec();
     assert!(
         log.iter().all(|c| c.accepted),
@@ -246,18 +290,7 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
         .iter()
         .filter(|c| c.call.starts_with("ALMotion.angleInterpolation"))
         .count();
-    assert_eq!(motions, kicks.len());
-    drop(world);
-
-    // The replay of the record makes the same decisions.
-    assert_replays_identically(&dir, &tmp.join("replay"));
-    eprintln!(
-        "{} movements, {} kicks ({} rewards), {} segments; replay identical",
-        target.len(),
-        kicks.len(),
-        rewards.len(),
-        segments.len()
-    );
+    assert_eq!(motions, kicks);
 }
 
 /// A session of `config()` on the simulator's devices while `script` (a fault script, in
