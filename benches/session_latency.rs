@@ -8,7 +8,7 @@
 //! `cargo bench --bench session_latency` (KICKS=N to change the 1000 kicks)
 
 use contingency::session::config::SessionConfig;
-use contingency::session::live::{RunRequest, run};
+use contingency::session::live::{RunError, RunRequest, run};
 use contingency_protocol::imu::{MAX_FRAME_LEN, Repr, SampleRepr, SampleStatus};
 use hw_sim::ap_device::{ApDevice, ApMode};
 use hw_sim::nao::{MotionWatcher, Robot, serve_stream};
@@ -133,16 +133,10 @@ fn floor(kicks: usize) -> Vec<Duration> {
     out
 }
 
-fn main() {
-    let kicks: usize = std::env::var("KICKS")
-        .ok()
-        .and_then(|k| k.parse().ok())
-        .unwrap_or(1000);
-    contingency::logging::init_logging();
-    let base = Instant::now();
-
-    // The robot: the fake NAO on a pty, 100× faster than a real one (a 12 ms kick), its
-    // reader noting when the Call's first bytes arrive.
+/// The robot: the fake NAO on a pty, 100× faster than a real one (a 12 ms kick), its reader
+/// noting when the Call's first bytes arrive (ns since `base`); returns its pty, that time,
+/// and a channel that gets it at each motion.
+fn spawn_fake_nao(base: Instant) -> (String, Arc<AtomicU64>, mpsc::Receiver<u64>) {
     let (mut nao_master, nao_path) = pty();
     let _ = nao_master.set_timeout(Duration::from_millis(20));
     let robot = Arc::new(Mutex::new(Robot::new(&nao_path, 100.0)));
@@ -171,10 +165,17 @@ fn main() {
             &AtomicBool::new(false),
         )
     });
+    (nao_path, first_ns, seen_rx)
+}
 
-    // The access point: this thread answers the handshake, then writes the samples itself.
-    let (mut imu_master, imu_path) = pty();
-    let _ = imu_master.set_timeout(Duration::from_millis(5));
+/// The session under test on the two ptys, in its own thread, until the flag is set.
+fn spawn_session(
+    imu_path: &str,
+    nao_path: &str,
+) -> (
+    Arc<AtomicBool>,
+    std::thread::JoinHandle<Result<(), RunError>>,
+) {
     let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("session-latency");
     let _ = std::fs::remove_dir_all(&dir);
     let config = SessionConfig::parse(
@@ -205,6 +206,22 @@ fn main() {
         }
         result
     });
+    (stop, session)
+}
+
+fn main() {
+    let kicks: usize = std::env::var("KICKS")
+        .ok()
+        .and_then(|k| k.parse().ok())
+        .unwrap_or(1000);
+    contingency::logging::init_logging();
+    let base = Instant::now();
+
+    let (nao_path, first_ns, seen_rx) = spawn_fake_nao(base);
+    // The access point: this thread answers the handshake, then writes the samples itself.
+    let (mut imu_master, imu_path) = pty();
+    let _ = imu_master.set_timeout(Duration::from_millis(5));
+    let (stop, session) = spawn_session(&imu_path, &nao_path);
 
     let mut ap = ApDevice::new(&SENSORS, 0, 1);
     let mut buf = [0u8; 1024];
