@@ -221,3 +221,22 @@ fn only_a_session_that_did_not_end_resumes() {
         said(&mixed)
     );
 }
+
+#[test]
+fn a_resume_cut_off_before_its_first_checkpoint_is_done_again() {
+    let scratch = tmp("crash-cut-resume");
+    let record = scratch.join("cut");
+    kill_at(start(&record), &record, Sign::Segments(1), 100);
+    // As a resume killed between listing itself in session.toml and its first checkpoint
+    // leaves the record.
+    std::fs::copy(record.join("checkpoint.json"), record.join("resume-1.json")).unwrap();
+    let mut info = std::fs::read_to_string(record.join("session.toml")).unwrap();
+    info.push_str(
+        "\n[[resumed]]\ncapture = \"imu-2.pcapng\"\nafter_samples = 1\n\
+         checkpoint = \"resume-1.json\"\nwall_lost_s = 0.1\n",
+    );
+    std::fs::write(record.join("session.toml"), info).unwrap();
+    let out = resume(&record, "again").wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", said(&out));
+    check_completed(&record, &scratch, "cut", 1);
+}
