@@ -9,13 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
 
-/// Tell the session running in SESSION_DIR what to do: `pause` (no reward kicks; the open
-/// segment is cut short and not learned from), `resume` (a new segment at the same level),
-/// `mark TEXT` (a note in events.jsonl), `rest` (the robot rests; it wakes for the next
-/// kick), `end` (ends the session as Ctrl-C does).
-///
-/// Exits 0 once the session has acted, printing what it did; 1 with the reason when it
-/// refused (say, `resume` when not paused); 2 when no session runs there.
+/// `contingency ctl`'s arguments (its help is the command's doc in `cli/mod.rs`).
 #[derive(Debug, Clone, clap::Args)]
 pub struct CtlArgs {
     /// The running session's record directory.

@@ -43,6 +43,16 @@ pub enum Command {
     /// Replay a session directory or a capture through the same pipeline at full speed.
     Replay(replay::ReplayArgs),
     /// Pause, resume, mark, rest the robot or end the session running in a directory.
+    ///
+    /// `pause`: no reward kicks; the open segment is cut short (`interrupted`) and not
+    /// learned from; movements are recorded as `paused`; the phase's time stands still.
+    /// `resume`: a new segment at the same level. `mark TEXT`: a note in events.jsonl at this
+    /// moment. `rest`: the robot rests now (it wakes for the next kick). `end`: ends the
+    /// session as Ctrl-C does. The same commands are single keys (p r m s q) on the terminal
+    /// running `run`.
+    ///
+    /// Exits 0 once the session has acted, printing what it did; 1 with the reason when it
+    /// refused (say, `resume` when not paused); 2 when no session runs there.
     Ctl(ctl::CtlArgs),
     /// Decode a byte capture of a wire protocol into readable frames or JSON lines.
     #[command(subcommand)]
