@@ -2,18 +2,27 @@
 //! frame written into the access point's pty to the first byte of the robot's
 //! `angleInterpolation` Call read on the robot's side, through the whole live session
 //! (driver reader thread, ring, session core, ring, robot thread, qi client). Measured in the
-//! same run: a bare pty-to-pty relay (one thread reading one pty and writing another), the
-//! floor. Prints p50, p99 and max of both.
+//! same run and over the same bytes, its peers: a bare pty-to-pty relay thread in Rust (the
+//! floor), the same relay in C (`benches/peers/relay.c`, compiled here with the system's C
+//! compiler), and the whole job as a lab would write it in Python (`benches/peers/
+//! lab_loop.py`: the access point's handshake, `struct` parsing, CRC-32C with the `crc32c`
+//! package, installed into `target/peers/py`). A peer that cannot run is skipped with a
+//! message. Prints p50, p99 and max of each, then one JSON line.
 //!
-//! `cargo bench --bench session_latency` (KICKS=N to change the 1000 kicks)
+//! `cargo bench --bench session_latency` (KICKS=N to change the 1000 kicks); the last line is
+//! JSON: `{"kicks", "p50_us", "p99_us", "max_us", "floor_p99_us", "c_relay_p99_us",
+//! "python_peer_p50_us", "python_peer_p99_us"}` (a skipped peer's figures null).
 
 use contingency::session::config::SessionConfig;
 use contingency::session::live::{RunError, RunRequest, run};
 use contingency_protocol::imu::{MAX_FRAME_LEN, Repr, SampleRepr, SampleStatus};
+use contingency_protocol::qi::{HEADER_LEN, Header};
 use hw_sim::ap_device::{ApDevice, ApMode};
 use hw_sim::nao::{MotionWatcher, Robot, serve_stream};
 use serialport::{SerialPort, TTYPort};
 use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
@@ -46,11 +55,13 @@ fn frame(sensor_id: u16, counter: u32, lift: f32) -> Vec<u8> {
 }
 
 /// The robot side's reader: notes when the first bytes arrive after `first_ns` was cleared,
+/// keeps a copy of the bytes while `copy` holds a buffer (the Call, for the Python peer),
 /// and waits through the errors of a pty whose other side is not open (yet).
 struct Stamping<R> {
     inner: R,
     base: Instant,
     first_ns: Arc<AtomicU64>,
+    copy: Arc<Mutex<Option<Vec<u8>>>>,
 }
 
 impl<R: Read> Read for Stamping<R> {
@@ -68,6 +79,9 @@ impl<R: Read> Read for Stamping<R> {
             let _ = self
                 .first_ns
                 .compare_exchange(0, now, Ordering::SeqCst, Ordering::SeqCst);
+            if let Some(copy) = self.copy.lock().unwrap().as_mut() {
+                copy.extend_from_slice(&buf[..n]);
+            }
         }
         Ok(n)
     }
@@ -87,56 +101,10 @@ fn percentiles(name: &str, mut d: Vec<Duration>) -> (Duration, Duration, Duratio
     (p50, p99, max)
 }
 
-/// The bare relay: a frame written into one pty, read by a thread from its other side and
-/// written into a second pty, read back here.
-fn floor(kicks: usize) -> Vec<Duration> {
-    let (mut a_master, a_path) = pty();
-    let (mut b_master, b_path) = pty();
-    let stop = Arc::new(AtomicBool::new(false));
-    let s = Arc::clone(&stop);
-    let relay = std::thread::spawn(move || {
-        let mut from = serialport::new(&a_path, 115_200)
-            .timeout(Duration::from_millis(50))
-            .open_native()
-            .expect("relay input");
-        let mut to = serialport::new(&b_path, 115_200)
-            .timeout(Duration::from_millis(50))
-            .open_native()
-            .expect("relay output");
-        let mut buf = [0u8; 4096];
-        while !s.load(Ordering::SeqCst) {
-            if let Ok(n) = from.read(&mut buf)
-                && n > 0
-            {
-                let _ = to.write_all(&buf[..n]);
-            }
-        }
-    });
-    std::thread::sleep(Duration::from_millis(200));
-    let _ = b_master.set_timeout(Duration::from_secs(1));
-    let bytes = frame(1201, 0, 50.0);
-    let mut buf = [0u8; 4096];
-    let mut out = Vec::with_capacity(kicks);
-    for _ in 0..kicks {
-        a_master.write_all(&bytes).expect("write");
-        let t0 = Instant::now();
-        let mut got = b_master.read(&mut buf).expect("relayed bytes");
-        out.push(t0.elapsed());
-        // Drain the rest of the frame.
-        while got < bytes.len() {
-            got += b_master.read(&mut buf).unwrap_or(0);
-        }
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    stop.store(true, Ordering::SeqCst);
-    let _ = relay.join();
-    out
-}
-
 /// The robot: the fake NAO on a pty, 100× faster than a real one (a 12 ms kick), its reader
 /// noting when the Call's first bytes arrive (ns since `base`); returns its pty, that time,
-/// and a channel that gets it at each motion.
-fn spawn_fake_nao(base: Instant) -> (String, Arc<AtomicU64>, mpsc::Receiver<u64>) {
+/// a channel that gets it at each motion, and the copy of what it reads.
+fn spawn_fake_nao(base: Instant) -> (String, Arc<AtomicU64>, mpsc::Receiver<u64>, Copy) {
     let (mut nao_master, nao_path) = pty();
     let _ = nao_master.set_timeout(Duration::from_millis(20));
     let robot = Arc::new(Mutex::new(Robot::new(&nao_path, 100.0)));
@@ -151,10 +119,12 @@ fn spawn_fake_nao(base: Instant) -> (String, Arc<AtomicU64>, mpsc::Receiver<u64>
                 let _ = seen_tx.send(first.load(Ordering::SeqCst));
             }));
     }
+    let copy: Copy = Arc::new(Mutex::new(None));
     let reader = Stamping {
         inner: nao_master.try_clone_native().expect("a reader"),
         base,
         first_ns: Arc::clone(&first_ns),
+        copy: Arc::clone(&copy),
     };
     let served = Arc::clone(&robot);
     std::thread::spawn(move || {
@@ -165,8 +135,11 @@ fn spawn_fake_nao(base: Instant) -> (String, Arc<AtomicU64>, mpsc::Receiver<u64>
             &AtomicBool::new(false),
         )
     });
-    (nao_path, first_ns, seen_rx)
+    (nao_path, first_ns, seen_rx, copy)
 }
+
+/// The bytes the robot's side read, kept while it holds a buffer.
+type Copy = Arc<Mutex<Option<Vec<u8>>>>;
 
 /// The session under test on the two ptys, in its own thread, until the flag is set.
 fn spawn_session(
@@ -209,6 +182,277 @@ fn spawn_session(
     (stop, session)
 }
 
+/// The access point's side as the bench plays it: the handshake answered by the simulator's
+/// device, then sample frames written by this thread.
+struct Feed {
+    master: TTYPort,
+    counter: u32,
+}
+
+impl Feed {
+    /// Answers the handshake of whoever opened the other side, until it started streaming.
+    fn handshake(master: TTYPort) -> Feed {
+        let mut feed = Feed { master, counter: 0 };
+        let _ = feed.master.set_timeout(Duration::from_millis(5));
+        let mut ap = ApDevice::new(&SENSORS, 0, 1);
+        let mut buf = [0u8; 1024];
+        while ap.mode() != ApMode::Streaming {
+            if let Ok(n) = feed.master.read(&mut buf) {
+                ap.receive(&buf[..n]);
+            }
+            let answers = ap.take_output();
+            feed.master.write_all(&answers).expect("handshake answers");
+        }
+        feed
+    }
+
+    /// One record tick: a resting frame of each sensor (of all but the rewarded one's if
+    /// `skip_first`, which then carries the crossing).
+    fn tick(&mut self, skip_first: bool) {
+        let mut bytes = Vec::new();
+        for (i, id) in SENSORS.iter().enumerate() {
+            if !(skip_first && i == 0) {
+                bytes.extend(frame(*id, self.counter, 0.0));
+            }
+        }
+        if let Err(e) = self.master.write_all(&bytes) {
+            std::thread::sleep(Duration::from_secs(2));
+            panic!("samples: {e} (the reader has stopped reading)");
+        }
+        self.counter += 1;
+    }
+
+    /// `ticks` resting ticks 2 ms apart.
+    fn rest(&mut self, ticks: usize) {
+        for _ in 0..ticks {
+            self.tick(false);
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    /// `kicks` times: resting ticks, a crossing frame, and the time until `answered` (given
+    /// the ns since `base` the frame was written) says the robot's side heard it; returns
+    /// the latencies and the kicks never answered.
+    fn kicks(
+        &mut self,
+        kicks: usize,
+        base: Instant,
+        mut answered: impl FnMut(u64) -> Option<Duration>,
+    ) -> (Vec<Duration>, usize) {
+        let mut latencies = Vec::with_capacity(kicks);
+        let mut missed = 0;
+        for _ in 0..kicks {
+            for _ in 0..20 {
+                self.tick(false);
+            }
+            std::thread::sleep(Duration::from_millis(3));
+            let crossing = frame(SENSORS[0], self.counter, 50.0);
+            self.master.write_all(&crossing).expect("crossing frame");
+            let t0 = base.elapsed().as_nanos() as u64;
+            match answered(t0) {
+                Some(latency) => latencies.push(latency),
+                None => missed += 1,
+            }
+            self.tick(true);
+            // The movement ends, the 12 ms kick ends and its end reaches the gate.
+            for _ in 0..20 {
+                self.tick(false);
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        (latencies, missed)
+    }
+}
+
+/// A relay's latency: a frame written into pty `a`, the first of its bytes read back from pty
+/// `b`, `kicks` times.
+fn relayed(kicks: usize, a: &mut TTYPort, b: &mut TTYPort) -> Vec<Duration> {
+    let _ = b.set_timeout(Duration::from_secs(1));
+    let bytes = frame(1201, 0, 50.0);
+    let mut buf = [0u8; 4096];
+    let mut out = Vec::with_capacity(kicks);
+    for _ in 0..kicks {
+        a.write_all(&bytes).expect("write");
+        let t0 = Instant::now();
+        let mut got = b.read(&mut buf).expect("relayed bytes");
+        out.push(t0.elapsed());
+        // Drain the rest of the frame.
+        while got < bytes.len() {
+            got += b.read(&mut buf).unwrap_or(0);
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    out
+}
+
+/// The floor: a Rust thread reading one pty and writing another.
+fn floor(kicks: usize) -> Vec<Duration> {
+    let (mut a_master, a_path) = pty();
+    let (mut b_master, b_path) = pty();
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = Arc::clone(&stop);
+    let relay = std::thread::spawn(move || {
+        let open = |path: &str| {
+            serialport::new(path, 115_200)
+                .timeout(Duration::from_millis(50))
+                .open_native()
+                .expect("relay pty")
+        };
+        let (mut from, mut to) = (open(&a_path), open(&b_path));
+        let mut buf = [0u8; 4096];
+        while !s.load(Ordering::SeqCst) {
+            if let Ok(n) = from.read(&mut buf)
+                && n > 0
+            {
+                let _ = to.write_all(&buf[..n]);
+            }
+        }
+    });
+    std::thread::sleep(Duration::from_millis(200));
+    let out = relayed(kicks, &mut a_master, &mut b_master);
+    stop.store(true, Ordering::SeqCst);
+    let _ = relay.join();
+    out
+}
+
+/// Where the peers are built and installed.
+fn peers_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("target/peers")
+}
+
+fn source(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("benches/peers")
+        .join(name)
+}
+
+/// A peer process, killed when dropped.
+struct Peer(Child);
+
+impl Drop for Peer {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// The C relay over the same bytes, or why it cannot run.
+fn c_relay(kicks: usize) -> Result<Vec<Duration>, String> {
+    let dir = peers_dir();
+    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    let binary = dir.join("relay");
+    let built = Command::new("cc")
+        .args(["-O2", "-o"])
+        .arg(&binary)
+        .arg(source("relay.c"))
+        .status()
+        .map_err(|e| format!("no C compiler (cc): {e}"))?;
+    if !built.success() {
+        return Err("cc failed on benches/peers/relay.c".into());
+    }
+    let (mut a_master, a_path) = pty();
+    let (mut b_master, b_path) = pty();
+    let child = Command::new(&binary)
+        .args([&a_path, &b_path])
+        .spawn()
+        .map_err(|e| e.to_string())?;
+    let _relay = Peer(child);
+    std::thread::sleep(Duration::from_millis(200));
+    Ok(relayed(kicks, &mut a_master, &mut b_master))
+}
+
+/// `crc32c` from PyPI in `target/peers/py` (once), for the Python peer.
+fn python_packages() -> Result<PathBuf, String> {
+    let target = peers_dir().join("py");
+    if target.join("crc32c").exists() {
+        return Ok(target);
+    }
+    let installed = Command::new("python3")
+        .args([
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--disable-pip-version-check",
+        ])
+        .arg("--target")
+        .arg(&target)
+        .arg("crc32c")
+        .status()
+        .map_err(|e| format!("cannot run python3 -m pip: {e}"))?;
+    if !installed.success() {
+        return Err("pip install crc32c failed (no network to PyPI?)".into());
+    }
+    Ok(target)
+}
+
+/// The Python peer doing the whole job with the program's Call bytes, or why it cannot run.
+fn python_peer(kicks: usize, call: &[u8]) -> Result<Vec<Duration>, String> {
+    let packages = python_packages()?;
+    let call_file = peers_dir().join("call.bin");
+    std::fs::write(&call_file, call).map_err(|e| e.to_string())?;
+    let (imu_master, imu_path) = pty();
+    let (mut robot_master, robot_path) = pty();
+    let mut child = Command::new("python3")
+        .arg(source("lab_loop.py"))
+        .args([&imu_path, &robot_path])
+        .arg(&call_file)
+        .args(["3.41", "1201"])
+        .env("PYTHONPATH", &packages)
+        .stdout(Stdio::piped())
+        .spawn()
+        .map_err(|e| format!("cannot run python3: {e}"))?;
+    let streaming = child.stdout.take();
+    let _peer = Peer(child);
+    let mut feed = Feed::handshake(imu_master);
+    let mut said = String::new();
+    if let Some(out) = streaming {
+        let _ = std::io::BufRead::read_line(&mut std::io::BufReader::new(out), &mut said);
+    }
+    if said.trim() != "streaming" {
+        return Err("the Python peer did not start streaming".into());
+    }
+    feed.rest(200);
+    let _ = robot_master.set_timeout(Duration::from_millis(500));
+    let base = Instant::now();
+    let mut buf = vec![0u8; call.len().max(4096)];
+    let (latencies, missed) = feed.kicks(kicks, base, |t0| {
+        let mut got = robot_master.read(&mut buf).ok()?;
+        let t1 = base.elapsed().as_nanos() as u64;
+        while got < call.len() {
+            got += robot_master.read(&mut buf).unwrap_or(0).max(1);
+        }
+        Some(Duration::from_nanos(t1.saturating_sub(t0)))
+    });
+    println!("python peer: missed kicks: {missed}");
+    Ok(latencies)
+}
+
+/// The first whole qi message of `bytes` (the Call the program wrote).
+fn first_message(bytes: &[u8]) -> Option<Vec<u8>> {
+    let header = Header::new_checked(bytes.get(..HEADER_LEN)?).ok()?;
+    let len = HEADER_LEN + header.size() as usize;
+    bytes.get(..len).map(<[u8]>::to_vec)
+}
+
+/// p50, p99 and max of a peer, or its skip message.
+fn peer_figures(name: &str, run: Result<Vec<Duration>, String>) -> Option<(f64, f64)> {
+    match run {
+        Ok(d) if !d.is_empty() => {
+            let (p50, p99, _) = percentiles(name, d);
+            Some((p50.as_secs_f64() * 1e6, p99.as_secs_f64() * 1e6))
+        }
+        Ok(_) => {
+            println!("{name}: no answer");
+            None
+        }
+        Err(why) => {
+            println!("{name}: skipped: {why}");
+            None
+        }
+    }
+}
+
 fn main() {
     let kicks: usize = std::env::var("KICKS")
         .ok()
@@ -217,69 +461,49 @@ fn main() {
     contingency::logging::init_logging();
     let base = Instant::now();
 
-    let (nao_path, first_ns, seen_rx) = spawn_fake_nao(base);
-    // The access point: this thread answers the handshake, then writes the samples itself.
-    let (mut imu_master, imu_path) = pty();
-    let _ = imu_master.set_timeout(Duration::from_millis(5));
+    let (nao_path, first_ns, seen_rx, copy) = spawn_fake_nao(base);
+    let (imu_master, imu_path) = pty();
     let (stop, session) = spawn_session(&imu_path, &nao_path);
-
-    let mut ap = ApDevice::new(&SENSORS, 0, 1);
-    let mut buf = [0u8; 1024];
-    while ap.mode() != ApMode::Streaming {
-        if let Ok(n) = imu_master.read(&mut buf) {
-            ap.receive(&buf[..n]);
-        }
-        let answers = ap.take_output();
-        imu_master.write_all(&answers).expect("handshake answers");
-    }
-    let mut counter = 0u32;
-    let tick = |master: &mut TTYPort, counter: &mut u32, skip_first: bool| {
-        let mut bytes = Vec::new();
-        for (i, id) in SENSORS.iter().enumerate() {
-            if !(skip_first && i == 0) {
-                bytes.extend(frame(*id, *counter, 0.0));
-            }
-        }
-        if let Err(e) = master.write_all(&bytes) {
-            std::thread::sleep(Duration::from_secs(2));
-            panic!("samples: {e} (the session has stopped reading)");
-        }
-        *counter += 1;
-    };
+    let mut feed = Feed::handshake(imu_master);
     // Past the baseline, and the robot ready (it prepares while the baseline runs).
-    for _ in 0..1000 {
-        tick(&mut imu_master, &mut counter, false);
-        std::thread::sleep(Duration::from_millis(2));
-    }
-    let mut latencies = Vec::with_capacity(kicks);
-    let mut missed = 0;
-    for _ in 0..kicks {
-        for _ in 0..20 {
-            tick(&mut imu_master, &mut counter, false);
-        }
-        std::thread::sleep(Duration::from_millis(3));
+    feed.rest(1000);
+    *copy.lock().unwrap() = Some(Vec::new());
+    let (latencies, missed) = feed.kicks(kicks, base, |t0| {
         first_ns.store(0, Ordering::SeqCst);
-        let crossing = frame(SENSORS[0], counter, 50.0);
-        imu_master.write_all(&crossing).expect("crossing frame");
-        let t0 = base.elapsed().as_nanos() as u64;
-        match seen_rx.recv_timeout(Duration::from_millis(500)) {
-            Ok(t1) if t1 > t0 => latencies.push(Duration::from_nanos(t1 - t0)),
-            _ => missed += 1,
-        }
-        tick(&mut imu_master, &mut counter, true);
-        // The movement ends, the 12 ms kick ends and its end reaches the gate.
-        for _ in 0..20 {
-            tick(&mut imu_master, &mut counter, false);
-        }
-        std::thread::sleep(Duration::from_millis(20));
-    }
+        let t1 = seen_rx.recv_timeout(Duration::from_millis(500)).ok()?;
+        (t1 > t0).then(|| Duration::from_nanos(t1 - t0))
+    });
     stop.store(true, Ordering::SeqCst);
     let _ = session.join();
+    let call = copy.lock().unwrap().take().and_then(|b| first_message(&b));
     println!("missed kicks: {missed}");
-    let (_, p99, _) = percentiles("session: crossing frame -> robot Call", latencies);
+    let (p50, p99, max) = percentiles("session: crossing frame -> robot Call", latencies);
     let (_, floor_p99, _) = percentiles("floor: pty -> thread -> pty relay", floor(kicks));
+    let c = peer_figures("C relay: pty -> process -> pty", c_relay(kicks));
+    let python = match call {
+        Some(call) => peer_figures("Python peer: the whole job", python_peer(kicks, &call)),
+        None => peer_figures("Python peer", Err("no Call was captured".into())),
+    };
     println!(
         "p99 ratio session/floor: {:.2}",
         p99.as_secs_f64() / floor_p99.as_secs_f64()
     );
+    if let Some((_, py99)) = python {
+        println!(
+            "p99 ratio session/python peer: {:.2}",
+            p99.as_secs_f64() * 1e6 / py99
+        );
+    }
+    let us = |d: Duration| d.as_secs_f64() * 1e6;
+    let line = serde_json::json!({
+        "kicks": kicks,
+        "p50_us": us(p50),
+        "p99_us": us(p99),
+        "max_us": us(max),
+        "floor_p99_us": us(floor_p99),
+        "c_relay_p99_us": c.map(|(_, p)| p),
+        "python_peer_p50_us": python.map(|(p, _)| p),
+        "python_peer_p99_us": python.map(|(_, p)| p),
+    });
+    println!("{line}");
 }

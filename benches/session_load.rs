@@ -2,7 +2,8 @@
 //! sensors at 128 Hz (the simulator's devices in this process, the program in its own, read
 //! from /proc), and the speed of `replay` on a 12-minute 4-sensor capture.
 //!
-//! `cargo bench --bench session_load` (SESSION_SECONDS=N for the real-time part, default 60)
+//! `cargo bench --bench session_load` (SESSION_SECONDS=N for the real-time part, default 60);
+//! the last line is JSON: `{"cpu_percent", "rss_mib", "replay_x_realtime"}`.
 
 use contingency::session::replay::{ReplayRequest, replay};
 use contingency_model::engagement::EngagementModel;
@@ -52,7 +53,8 @@ fn peak_rss_mib(pid: u32) -> f64 {
         .map_or(0.0, |kb| kb / 1024.0)
 }
 
-fn real_time(seconds: u64, tmp: &Path) {
+/// CPU share (% of a core) and peak RSS (MiB) of a real-time session.
+fn real_time(seconds: u64, tmp: &Path) -> (f64, f64) {
     let world = SimWorld::start(
         &tmp.join("devices"),
         ImuSetup::new(vec![1201, 1202, 1203, 1204], 1.0, 1)
@@ -80,11 +82,12 @@ fn real_time(seconds: u64, tmp: &Path) {
         .args(["-INT", &child.id().to_string()])
         .status();
     let _ = child.wait();
+    let cpu_percent = (cpu1 - cpu0) / wall * 100.0;
     println!(
-        "real-time session, 4 sensors at 128 Hz: CPU {:.2} % of a core over {wall:.0} s \
-         (start-up {cpu0:.2} CPU s), peak RSS {rss:.1} MiB",
-        (cpu1 - cpu0) / wall * 100.0
+        "real-time session, 4 sensors at 128 Hz: CPU {cpu_percent:.2} % of a core over \
+         {wall:.0} s (start-up {cpu0:.2} CPU s), peak RSS {rss:.1} MiB",
     );
+    (cpu_percent, rss)
 }
 
 /// A 12-minute capture of 4 sensors at 128 Hz with U05 kicking, as raw bytes.
@@ -110,7 +113,8 @@ fn capture(path: &Path) -> f64 {
     seconds as f64
 }
 
-fn replay_speed(tmp: &Path) {
+/// How many times real time a replay runs.
+fn replay_speed(tmp: &Path) -> f64 {
     let path = tmp.join("twelve-minutes.bin");
     let seconds = capture(&path);
     let size = std::fs::metadata(&path).map_or(0, |m| m.len());
@@ -135,6 +139,7 @@ fn replay_speed(tmp: &Path) {
         median * 1e3,
         seconds / median
     );
+    seconds / median
 }
 
 fn main() {
@@ -145,6 +150,12 @@ fn main() {
     let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("session-load");
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).expect("tmp");
-    replay_speed(&tmp);
-    real_time(seconds, &tmp);
+    let replay_x_realtime = replay_speed(&tmp);
+    let (cpu_percent, rss_mib) = real_time(seconds, &tmp);
+    let line = serde_json::json!({
+        "cpu_percent": cpu_percent,
+        "rss_mib": rss_mib,
+        "replay_x_realtime": replay_x_realtime,
+    });
+    println!("{line}");
 }
