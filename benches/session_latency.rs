@@ -230,37 +230,30 @@ impl Feed {
         }
     }
 
-    /// `kicks` times: resting ticks, a crossing frame, and the time until `answered` (given
-    /// the ns since `base` the frame was written) says the robot's side heard it; returns
-    /// the latencies and the kicks never answered.
-    fn kicks(
+    /// One kick: resting ticks, `arm()`, a crossing frame, and the time until `answered`
+    /// (given the ns since `base` the frame was written) says the robot's side heard it
+    /// (`None`: it never did); then the movement ends.
+    fn kick(
         &mut self,
-        kicks: usize,
         base: Instant,
-        mut answered: impl FnMut(u64) -> Option<Duration>,
-    ) -> (Vec<Duration>, usize) {
-        let mut latencies = Vec::with_capacity(kicks);
-        let mut missed = 0;
-        for _ in 0..kicks {
-            for _ in 0..20 {
-                self.tick(false);
-            }
-            std::thread::sleep(Duration::from_millis(3));
-            let crossing = frame(SENSORS[0], self.counter, 50.0);
-            self.master.write_all(&crossing).expect("crossing frame");
-            let t0 = base.elapsed().as_nanos() as u64;
-            match answered(t0) {
-                Some(latency) => latencies.push(latency),
-                None => missed += 1,
-            }
-            self.tick(true);
-            // The movement ends, the 12 ms kick ends and its end reaches the gate.
-            for _ in 0..20 {
-                self.tick(false);
-            }
-            std::thread::sleep(Duration::from_millis(20));
+        arm: impl FnOnce(),
+        answered: impl FnOnce(u64) -> Option<Duration>,
+    ) -> Option<Duration> {
+        for _ in 0..20 {
+            self.tick(false);
         }
-        (latencies, missed)
+        std::thread::sleep(Duration::from_millis(3));
+        arm();
+        let crossing = frame(SENSORS[0], self.counter, 50.0);
+        self.master.write_all(&crossing).expect("crossing frame");
+        let latency = answered(base.elapsed().as_nanos() as u64);
+        self.tick(true);
+        // The movement ends, the 12 ms kick ends and its end reaches the gate.
+        for _ in 0..20 {
+            self.tick(false);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+        latency
     }
 }
 
@@ -386,46 +379,68 @@ fn python_packages() -> Result<PathBuf, String> {
     Ok(target)
 }
 
-/// The Python peer doing the whole job with the program's Call bytes, or why it cannot run.
-fn python_peer(kicks: usize, call: &[u8]) -> Result<Vec<Duration>, String> {
-    let packages = python_packages()?;
-    let call_file = peers_dir().join("call.bin");
-    std::fs::write(&call_file, call).map_err(|e| e.to_string())?;
-    let (imu_master, imu_path) = pty();
-    let (mut robot_master, robot_path) = pty();
-    let mut child = Command::new("python3")
-        .arg(source("lab_loop.py"))
-        .args([&imu_path, &robot_path])
-        .arg(&call_file)
-        .args(["3.41", "1201"])
-        .env("PYTHONPATH", &packages)
-        .stdout(Stdio::piped())
-        .spawn()
-        .map_err(|e| format!("cannot run python3: {e}"))?;
-    let streaming = child.stdout.take();
-    let _peer = Peer(child);
-    let mut feed = Feed::handshake(imu_master);
-    let mut said = String::new();
-    if let Some(out) = streaming {
-        let _ = std::io::BufRead::read_line(&mut std::io::BufReader::new(out), &mut said);
-    }
-    if said.trim() != "streaming" {
-        return Err("the Python peer did not start streaming".into());
-    }
-    feed.rest(200);
-    let _ = robot_master.set_timeout(Duration::from_millis(500));
-    let base = Instant::now();
-    let mut buf = vec![0u8; call.len().max(4096)];
-    let (latencies, missed) = feed.kicks(kicks, base, |t0| {
-        let mut got = robot_master.read(&mut buf).ok()?;
-        let t1 = base.elapsed().as_nanos() as u64;
-        while got < call.len() {
-            got += robot_master.read(&mut buf).unwrap_or(0).max(1);
+/// The Python peer, streaming from its own access point and writing to its own robot pty.
+struct PythonPeer {
+    feed: Feed,
+    robot: TTYPort,
+    call_len: usize,
+    _process: Peer,
+}
+
+impl PythonPeer {
+    /// Starts the peer with the program's Call bytes, or says why it cannot run.
+    fn start(call: &[u8]) -> Result<PythonPeer, String> {
+        let packages = python_packages()?;
+        let call_file = peers_dir().join("call.bin");
+        std::fs::write(&call_file, call).map_err(|e| e.to_string())?;
+        let (imu_master, imu_path) = pty();
+        let (mut robot, robot_path) = pty();
+        let mut child = Command::new("python3")
+            .arg(source("lab_loop.py"))
+            .args([&imu_path, &robot_path])
+            .arg(&call_file)
+            .args(["3.41", "1201"])
+            .env("PYTHONPATH", &packages)
+            .stdout(Stdio::piped())
+            .spawn()
+            .map_err(|e| format!("cannot run python3: {e}"))?;
+        let streaming = child.stdout.take();
+        let process = Peer(child);
+        let mut feed = Feed::handshake(imu_master);
+        let mut said = String::new();
+        if let Some(out) = streaming {
+            let _ = std::io::BufRead::read_line(&mut std::io::BufReader::new(out), &mut said);
         }
-        Some(Duration::from_nanos(t1.saturating_sub(t0)))
-    });
-    println!("python peer: missed kicks: {missed}");
-    Ok(latencies)
+        if said.trim() != "streaming" {
+            return Err("the Python peer did not start streaming".into());
+        }
+        feed.rest(200);
+        let _ = robot.set_timeout(Duration::from_millis(500));
+        Ok(PythonPeer {
+            feed,
+            robot,
+            call_len: call.len(),
+            _process: process,
+        })
+    }
+
+    /// One kick through the peer.
+    fn kick(&mut self, base: Instant) -> Option<Duration> {
+        let (robot, call_len) = (&mut self.robot, self.call_len);
+        self.feed.kick(
+            base,
+            || {},
+            |t0| {
+                let mut buf = [0u8; 4096];
+                let mut got = robot.read(&mut buf).ok()?;
+                let t1 = base.elapsed().as_nanos() as u64;
+                while got < call_len {
+                    got += robot.read(&mut buf).unwrap_or(0).max(1);
+                }
+                Some(Duration::from_nanos(t1.saturating_sub(t0)))
+            },
+        )
+    }
 }
 
 /// The first whole qi message of `bytes` (the Call the program wrote).
@@ -453,6 +468,59 @@ fn peer_figures(name: &str, run: Result<Vec<Duration>, String>) -> Option<(f64, 
     }
 }
 
+/// Latencies of kicks through the program and, alternating with them (the same machine,
+/// the same moment), through the Python peer, if it runs.
+struct Kicks {
+    program: Vec<Duration>,
+    missed: usize,
+    python: Result<Vec<Duration>, String>,
+}
+
+/// `kicks` kicks through the session on the fake NAO, alternating with the Python peer's.
+fn measure(kicks: usize, base: Instant) -> Kicks {
+    let (nao_path, first_ns, seen_rx, copy) = spawn_fake_nao(base);
+    let (imu_master, imu_path) = pty();
+    let (stop, session) = spawn_session(&imu_path, &nao_path);
+    let mut feed = Feed::handshake(imu_master);
+    // Past the baseline, and the robot ready (it prepares while the baseline runs).
+    feed.rest(1000);
+    let program_kick = |feed: &mut Feed| {
+        let arm = || first_ns.store(0, Ordering::SeqCst);
+        feed.kick(base, arm, |t0| {
+            let t1 = seen_rx.recv_timeout(Duration::from_millis(500)).ok()?;
+            (t1 > t0).then(|| Duration::from_nanos(t1 - t0))
+        })
+    };
+    // The first kick's Call, for the Python peer.
+    *copy.lock().unwrap() = Some(Vec::new());
+    let first = program_kick(&mut feed);
+    let call = copy.lock().unwrap().take().and_then(|b| first_message(&b));
+    let mut python = match call {
+        Some(call) => PythonPeer::start(&call),
+        None => Err("no Call was captured".into()),
+    };
+    let mut out = Kicks {
+        program: first.into_iter().collect(),
+        missed: usize::from(first.is_none()),
+        python: Ok(Vec::with_capacity(kicks)),
+    };
+    for _ in 1..kicks {
+        match program_kick(&mut feed) {
+            Some(latency) => out.program.push(latency),
+            None => out.missed += 1,
+        }
+        if let (Ok(peer), Ok(latencies)) = (&mut python, &mut out.python) {
+            latencies.extend(peer.kick(base));
+        }
+    }
+    if let Err(why) = python {
+        out.python = Err(why);
+    }
+    stop.store(true, Ordering::SeqCst);
+    let _ = session.join();
+    out
+}
+
 fn main() {
     let kicks: usize = std::env::var("KICKS")
         .ok()
@@ -461,29 +529,12 @@ fn main() {
     contingency::logging::init_logging();
     let base = Instant::now();
 
-    let (nao_path, first_ns, seen_rx, copy) = spawn_fake_nao(base);
-    let (imu_master, imu_path) = pty();
-    let (stop, session) = spawn_session(&imu_path, &nao_path);
-    let mut feed = Feed::handshake(imu_master);
-    // Past the baseline, and the robot ready (it prepares while the baseline runs).
-    feed.rest(1000);
-    *copy.lock().unwrap() = Some(Vec::new());
-    let (latencies, missed) = feed.kicks(kicks, base, |t0| {
-        first_ns.store(0, Ordering::SeqCst);
-        let t1 = seen_rx.recv_timeout(Duration::from_millis(500)).ok()?;
-        (t1 > t0).then(|| Duration::from_nanos(t1 - t0))
-    });
-    stop.store(true, Ordering::SeqCst);
-    let _ = session.join();
-    let call = copy.lock().unwrap().take().and_then(|b| first_message(&b));
-    println!("missed kicks: {missed}");
-    let (p50, p99, max) = percentiles("session: crossing frame -> robot Call", latencies);
+    let measured = measure(kicks, base);
+    println!("missed kicks: {}", measured.missed);
+    let (p50, p99, max) = percentiles("session: crossing frame -> robot Call", measured.program);
+    let python = peer_figures("Python peer: the whole job, alternating", measured.python);
     let (_, floor_p99, _) = percentiles("floor: pty -> thread -> pty relay", floor(kicks));
     let c = peer_figures("C relay: pty -> process -> pty", c_relay(kicks));
-    let python = match call {
-        Some(call) => peer_figures("Python peer: the whole job", python_peer(kicks, &call)),
-        None => peer_figures("Python peer", Err("no Call was captured".into())),
-    };
     println!(
         "p99 ratio session/floor: {:.2}",
         p99.as_secs_f64() / floor_p99.as_secs_f64()

@@ -21,15 +21,9 @@ fn profile() -> Profile {
         .expect("U05")
 }
 
-/// CPU seconds (user + system) of a process, from /proc.
-fn cpu_s(pid: u32) -> f64 {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).unwrap_or_default();
-    // Fields after the command's closing parenthesis: utime and stime are the 12th and 13th.
-    let rest = stat.rsplit(')').next().unwrap_or("");
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = f.get(11).and_then(|u| u.parse().ok()).unwrap_or(0.0)
-        + f.get(12).and_then(|s| s.parse::<f64>().ok()).unwrap_or(0.0);
-    let hz = std::process::Command::new("getconf")
+/// Clock ticks a second, for /proc's times.
+fn clock_ticks() -> f64 {
+    std::process::Command::new("getconf")
         .arg("CLK_TCK")
         .output()
         .ok()
@@ -39,8 +33,56 @@ fn cpu_s(pid: u32) -> f64 {
                 .parse::<f64>()
                 .ok()
         })
-        .unwrap_or(100.0);
-    ticks / hz
+        .unwrap_or(100.0)
+}
+
+/// CPU seconds in user and in kernel mode of a process or thread, from its `stat` file.
+fn times(stat: &Path) -> (f64, f64) {
+    let stat = std::fs::read_to_string(stat).unwrap_or_default();
+    // Fields after the command's closing parenthesis: utime and stime are the 12th and 13th.
+    let rest = stat.rsplit(')').next().unwrap_or("");
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let field = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    let hz = clock_ticks();
+    (field(11) / hz, field(12) / hz)
+}
+
+/// CPU seconds (user + system) of a process.
+fn cpu_s(pid: u32) -> f64 {
+    let (user, system) = times(Path::new(&format!("/proc/{pid}/stat")));
+    user + system
+}
+
+/// Each thread of a process: its name, CPU seconds in user and in kernel mode.
+fn threads(pid: u32) -> Vec<(String, f64, f64)> {
+    let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+        return Vec::new();
+    };
+    let mut out: Vec<(String, f64, f64)> = tasks
+        .filter_map(Result::ok)
+        .map(|task| {
+            let name = std::fs::read_to_string(task.path().join("comm")).unwrap_or_default();
+            let (user, system) = times(&task.path().join("stat"));
+            (name.trim().to_owned(), user, system)
+        })
+        .collect();
+    out.sort_by(|a, b| a.0.cmp(&b.0));
+    out
+}
+
+/// Prints each thread's share of a core over `wall` seconds, user and kernel apart.
+fn print_threads(before: &[(String, f64, f64)], after: &[(String, f64, f64)], wall: f64) {
+    for (name, user, system) in after {
+        let (u0, s0) = before
+            .iter()
+            .find(|(n, ..)| n == name)
+            .map_or((0.0, 0.0), |(_, u, s)| (*u, *s));
+        println!(
+            "  thread {name:<16} user {:.2} %  kernel {:.2} %",
+            (user - u0) / wall * 100.0,
+            (system - s0) / wall * 100.0
+        );
+    }
 }
 
 /// Peak resident memory of a process, MiB.
@@ -74,9 +116,10 @@ fn real_time(seconds: u64, tmp: &Path) -> (f64, f64) {
         .expect("contingency run");
     // The first seconds are start-up (training the policy, the handshakes): measured apart.
     std::thread::sleep(Duration::from_secs(5));
-    let (cpu0, t0) = (cpu_s(child.id()), Instant::now());
+    let (cpu0, threads0, t0) = (cpu_s(child.id()), threads(child.id()), Instant::now());
     std::thread::sleep(Duration::from_secs(seconds));
     let (cpu1, wall) = (cpu_s(child.id()), t0.elapsed().as_secs_f64());
+    let threads1 = threads(child.id());
     let rss = peak_rss_mib(child.id());
     let _ = std::process::Command::new("kill")
         .args(["-INT", &child.id().to_string()])
@@ -87,6 +130,7 @@ fn real_time(seconds: u64, tmp: &Path) -> (f64, f64) {
         "real-time session, 4 sensors at 128 Hz: CPU {cpu_percent:.2} % of a core over \
          {wall:.0} s (start-up {cpu0:.2} CPU s), peak RSS {rss:.1} MiB",
     );
+    print_threads(&threads0, &threads1, wall);
     (cpu_percent, rss)
 }
 

@@ -231,6 +231,11 @@ pub struct Counters {
     reconnects: AtomicU64,
     /// The configured output rate (a restart's loss is counted from the sync times).
     rate_hz: u16,
+    /// Samples handed on.
+    handed: AtomicU64,
+    /// Samples handed on whose bytes the capture has passed to the system (all of them,
+    /// `u64::MAX`, without a capture).
+    captured: Arc<AtomicU64>,
 }
 
 /// One sensor's totals.
@@ -261,9 +266,11 @@ pub struct Totals {
 const NO_COUNTER: u64 = 0;
 
 impl Counters {
-    fn new(rate_hz: u16) -> Counters {
+    fn new(rate_hz: u16, capturing: bool) -> Counters {
         Counters {
             rate_hz,
+            handed: AtomicU64::new(0),
+            captured: Arc::new(AtomicU64::new(if capturing { 0 } else { u64::MAX })),
             sensors: std::array::from_fn(|_| SensorCounters::default()),
             corrupt: AtomicU64::new(0),
             skipped_bytes: AtomicU64::new(0),
@@ -291,6 +298,7 @@ impl Counters {
     }
 
     fn sample(&self, s: &SampleRepr) {
+        self.handed.fetch_add(1, Ordering::Relaxed);
         let Some(slot) = self.slot(s.sensor_id) else {
             return;
         };
@@ -309,6 +317,24 @@ impl Counters {
             slot.gaps.fetch_add(u64::from(lost), Ordering::Relaxed);
         }
         slot.last_us.store(s.timestamp_us, Ordering::Relaxed);
+    }
+
+    /// Passes what the capture holds to the system, after the samples were handed on (the
+    /// flush is off the sample's way), and says up to which sample it holds them. A capture
+    /// that cannot be written is dropped: the session goes on without it.
+    fn flush_capture(&self, capture: &mut Option<CaptureWriter>) {
+        let handed = self.handed.load(Ordering::Relaxed);
+        let Some(writer) = capture.as_mut() else {
+            return;
+        };
+        let held = match writer.flush() {
+            Ok(()) => handed,
+            Err(_) => {
+                *capture = None;
+                u64::MAX
+            }
+        };
+        self.captured.store(held, Ordering::Release);
     }
 
     /// The counters now.
@@ -367,7 +393,7 @@ impl AccessPointDriver {
             )?),
             None => None,
         };
-        let counters = Arc::new(Counters::new(config.rate.hz()));
+        let counters = Arc::new(Counters::new(config.rate.hz(), config.capture.is_some()));
         let stop = Arc::new(AtomicBool::new(false));
         let (c, s) = (Arc::clone(&counters), Arc::clone(&stop));
         let thread = std::thread::Builder::new()
@@ -394,6 +420,13 @@ impl AccessPointDriver {
     /// The counters now.
     pub fn totals(&self) -> Totals {
         self.counters.totals()
+    }
+
+    /// How many of the samples handed on the capture has passed to the system (updated after
+    /// each read; `u64::MAX` without a capture): a record may count a sample processed in a
+    /// checkpoint once it is there.
+    pub fn captured(&self) -> Arc<AtomicU64> {
+        Arc::clone(&self.counters.captured)
     }
 }
 
@@ -450,10 +483,9 @@ impl Reader<'_> {
                     if !early.is_empty() {
                         self.on_sample.end_of_read();
                     }
+                    self.counters.flush_capture(self.capture);
                     let lost = self.until_lost(&mut link, &mut decoder);
-                    if let Some(c) = self.capture.as_mut() {
-                        let _ = c.flush();
-                    }
+                    self.counters.flush_capture(self.capture);
                     match lost {
                         Some(reason) => on_event(ApEvent::Lost { reason }),
                         None => return,
@@ -500,6 +532,7 @@ impl Reader<'_> {
             if self.hand_on(decoder, &buf[..n]) {
                 last_sample = Instant::now();
             }
+            self.counters.flush_capture(self.capture);
             let stats = decoder.stats();
             let counters = self.counters;
             counters
@@ -545,15 +578,12 @@ fn read_recorded(
     match link.reader.read(buf) {
         Ok(0) => Err(LinkLost::EndOfStream),
         Ok(n) => {
-            // In the file before its samples are handed on: a session killed at any moment
-            // has every sample it processed in its capture. A capture that cannot be
-            // written must not stop the session: it is dropped.
+            // A capture that cannot be written must not stop the session: it is dropped.
             let arrival = std::time::SystemTime::now();
-            if capture.as_mut().is_some_and(|c| {
-                c.write(arrival, &buf[..n])
-                    .and_then(|()| c.flush())
-                    .is_err()
-            }) {
+            if capture
+                .as_mut()
+                .is_some_and(|c| c.write(arrival, &buf[..n]).is_err())
+            {
                 *capture = None;
             }
             Ok(Some(n))

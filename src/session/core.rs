@@ -302,8 +302,12 @@ impl SessionCore {
 
     /// Syncs the live run's capture at `path` with the record (see
     /// [`SessionRecord::sync_capture`]).
-    pub fn sync_capture(&mut self, path: &std::path::Path) -> Result<(), RecordError> {
-        self.parts.out.record.sync_capture(path)
+    pub fn sync_capture(
+        &mut self,
+        path: &std::path::Path,
+        captured: std::sync::Arc<std::sync::atomic::AtomicU64>,
+    ) -> Result<(), RecordError> {
+        self.parts.out.record.sync_capture(path, captured)
     }
 
     /// Names this run's capture (a resumed run's is chosen once the core is made).
@@ -326,11 +330,19 @@ impl SessionCore {
         self.run.earlier_samples + self.parts.samples
     }
 
-    /// The record's files synced and the checkpoint written now.
+    /// The record's files synced and the checkpoint written now (the session ends, or has
+    /// no sample yet: the capture holds what there is).
     pub fn sync_now(&mut self) -> Result<(), RecordError> {
         self.parts.sync_due = true;
-        self.flush_if_due();
+        self.flush(true);
         self.take_error().map_or(Ok(()), Err)
+    }
+
+    /// A sync that fell due, once the capture holds the samples it would count (the reader
+    /// passes a read's bytes to it just after handing its samples on); the live loop asks
+    /// between reads.
+    pub fn sync_if_pending(&mut self) {
+        self.flush_if_due();
     }
 
     /// The state a resume would go on from, now.
@@ -352,9 +364,17 @@ impl SessionCore {
         })
     }
 
-    /// Syncs the record and writes the checkpoint, if a sync is due.
+    /// Syncs the record and writes the checkpoint, if a sync is due and the capture holds
+    /// every sample processed.
     fn flush_if_due(&mut self) {
-        if !std::mem::take(&mut self.parts.sync_due) {
+        self.flush(false);
+    }
+
+    /// Syncs the record and writes the checkpoint if a sync is due, and the capture holds
+    /// every sample processed or `force`.
+    fn flush(&mut self, force: bool) {
+        let held = force || self.parts.out.record.capture_holds(self.parts.samples);
+        if !held || !std::mem::take(&mut self.parts.sync_due) {
             return;
         }
         let synced = self.parts.out.record.sync();

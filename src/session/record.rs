@@ -32,6 +32,8 @@ use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The first run's capture in the session directory (a resumed run's is `imu-N.pcapng`).
 pub const FIRST_CAPTURE: &str = "imu.pcapng";
@@ -134,9 +136,9 @@ struct Events {
 #[derive(Debug)]
 pub struct SessionRecord {
     dir: PathBuf,
-    /// The live run's capture (written by the driver's thread), synced with the rows: a
-    /// checkpoint's samples are on disk in it.
-    capture: Option<(PathBuf, File)>,
+    /// The live run's capture (written by the driver's thread), synced with the rows, and
+    /// how many samples it holds: a checkpoint's samples are on disk in it.
+    capture: Option<LiveCapture>,
     qtable: PathBuf,
     movements: Table<MovementRow>,
     segments: Table<SegmentRow>,
@@ -254,17 +256,34 @@ impl SessionRecord {
     }
 
     /// Syncs the capture at `path` with the rows from now on (the driver writes it; a sync
-    /// of any descriptor of a file pushes its data to disk).
-    pub fn sync_capture(&mut self, path: &Path) -> Result<(), RecordError> {
+    /// of any descriptor of a file pushes its data to disk); `captured` says how many
+    /// samples the driver has passed to it.
+    pub fn sync_capture(
+        &mut self,
+        path: &Path,
+        captured: Arc<AtomicU64>,
+    ) -> Result<(), RecordError> {
         let file = File::open(path).map_err(RecordError::at(path))?;
-        self.capture = Some((path.to_owned(), file));
+        self.capture = Some(LiveCapture {
+            path: path.to_owned(),
+            file,
+            captured,
+        });
         Ok(())
+    }
+
+    /// Whether the capture holds the first `samples` samples of this run (always, without a
+    /// live capture): a checkpoint counting them may be written.
+    pub fn capture_holds(&self, samples: u64) -> bool {
+        self.capture
+            .as_ref()
+            .is_none_or(|c| c.captured.load(Ordering::Acquire) >= samples)
     }
 
     /// Pushes every file to disk.
     pub fn sync(&mut self) -> Result<(), RecordError> {
-        if let Some((path, file)) = &self.capture {
-            file.sync_data().map_err(RecordError::at(path))?;
+        if let Some(c) = &self.capture {
+            c.file.sync_data().map_err(RecordError::at(&c.path))?;
         }
         self.movements.sync()?;
         self.segments.sync()?;
@@ -276,6 +295,15 @@ impl SessionRecord {
             .and_then(|()| events.out.get_ref().sync_data())
             .map_err(RecordError::at(&events.path))
     }
+}
+
+/// A live run's capture, as the record syncs it.
+#[derive(Debug)]
+struct LiveCapture {
+    path: PathBuf,
+    file: File,
+    /// Samples the driver has passed to it.
+    captured: Arc<AtomicU64>,
 }
 
 /// The lengths of the record's growing files at a checkpoint, bytes.

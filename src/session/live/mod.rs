@@ -280,7 +280,7 @@ fn run_on(
     }
     let streams = start.streams(sensors, imu.rate_hz)?;
     let mut session = start.begin(dir, streams, described)?;
-    session.core.sync_capture(&capture)?;
+    session.core.sync_capture(&capture, imu.driver.captured())?;
     let detail = serde_json::json!({"address": devices.imu, "sensors": session.info.sensors});
     session.core.event("imu_streaming", detail);
     let (control_tx, controls) = mpsc::channel();
@@ -360,6 +360,7 @@ impl Live<'_> {
             while let Some(sample) = self.imu.samples.pop() {
                 core.on_sample(&sample, &mut self.robot.port);
             }
+            core.sync_if_pending();
             for event in self.events.iter().flat_map(mpsc::Receiver::try_iter) {
                 note_event(core, event, &mut self.robot_state);
             }
