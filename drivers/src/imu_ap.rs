@@ -233,9 +233,31 @@ pub struct Counters {
     rate_hz: u16,
     /// Samples handed on.
     handed: AtomicU64,
-    /// Samples handed on whose bytes the capture has passed to the system (all of them,
-    /// `u64::MAX`, without a capture).
-    captured: Arc<AtomicU64>,
+    /// How much of the stream the capture holds.
+    captured: Arc<CaptureProgress>,
+}
+
+/// How much of what the reader handed on its capture has passed to the system, shared with
+/// the session: a checkpoint may count a sample once it is there. The reader passes its
+/// capture on every second, and after the next read whenever a checkpoint asks.
+#[derive(Debug)]
+pub struct CaptureProgress {
+    /// Samples handed on whose bytes are in the file (`u64::MAX` without a capture).
+    held: AtomicU64,
+    /// A checkpoint waits for the capture.
+    wanted: AtomicBool,
+}
+
+impl CaptureProgress {
+    /// Whether the capture holds the first `samples` samples handed on; if not, the reader
+    /// is asked to pass it on after its next read.
+    pub fn holds(&self, samples: u64) -> bool {
+        let held = self.held.load(Ordering::Acquire) >= samples;
+        if !held {
+            self.wanted.store(true, Ordering::Release);
+        }
+        held
+    }
 }
 
 /// One sensor's totals.
@@ -262,6 +284,9 @@ pub struct Totals {
     pub reconnects: u64,
 }
 
+/// The capture passes its bytes to the system at least this often.
+const CAPTURE_FLUSH_EVERY: Duration = Duration::from_secs(1);
+
 /// `last_counter` holds counter + 1, so 0 means "none yet".
 const NO_COUNTER: u64 = 0;
 
@@ -270,7 +295,10 @@ impl Counters {
         Counters {
             rate_hz,
             handed: AtomicU64::new(0),
-            captured: Arc::new(AtomicU64::new(if capturing { 0 } else { u64::MAX })),
+            captured: Arc::new(CaptureProgress {
+                held: AtomicU64::new(if capturing { 0 } else { u64::MAX }),
+                wanted: AtomicBool::new(false),
+            }),
             sensors: std::array::from_fn(|_| SensorCounters::default()),
             corrupt: AtomicU64::new(0),
             skipped_bytes: AtomicU64::new(0),
@@ -334,7 +362,7 @@ impl Counters {
                 u64::MAX
             }
         };
-        self.captured.store(held, Ordering::Release);
+        self.captured.held.store(held, Ordering::Release);
     }
 
     /// The counters now.
@@ -422,10 +450,8 @@ impl AccessPointDriver {
         self.counters.totals()
     }
 
-    /// How many of the samples handed on the capture has passed to the system (updated after
-    /// each read; `u64::MAX` without a capture): a record may count a sample processed in a
-    /// checkpoint once it is there.
-    pub fn captured(&self) -> Arc<AtomicU64> {
+    /// How much of what was handed on the capture holds ([`CaptureProgress`]).
+    pub fn captured(&self) -> Arc<CaptureProgress> {
         Arc::clone(&self.counters.captured)
     }
 }
@@ -510,6 +536,7 @@ impl Reader<'_> {
     fn until_lost(&mut self, link: &mut Link, decoder: &mut Decoder) -> Option<LinkLost> {
         let mut buf = [0u8; 4096];
         let mut last_sample = Instant::now();
+        let mut last_flush = Instant::now();
         let mut seen = (0u64, 0u64);
         loop {
             if self.stopped() {
@@ -532,7 +559,13 @@ impl Reader<'_> {
             if self.hand_on(decoder, &buf[..n]) {
                 last_sample = Instant::now();
             }
-            self.counters.flush_capture(self.capture);
+            // After the samples went on, off the reward's way; a write per read would cost a
+            // fifth of the session's CPU (BENCHMARKS.md).
+            let wanted = self.counters.captured.wanted.swap(false, Ordering::AcqRel);
+            if wanted || last_flush.elapsed() > CAPTURE_FLUSH_EVERY {
+                self.counters.flush_capture(self.capture);
+                last_flush = Instant::now();
+            }
             let stats = decoder.stats();
             let counters = self.counters;
             counters

@@ -305,7 +305,7 @@ impl SessionCore {
     pub fn sync_capture(
         &mut self,
         path: &std::path::Path,
-        captured: std::sync::Arc<std::sync::atomic::AtomicU64>,
+        captured: std::sync::Arc<contingency_drivers::imu_ap::CaptureProgress>,
     ) -> Result<(), RecordError> {
         self.parts.out.record.sync_capture(path, captured)
     }

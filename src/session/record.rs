@@ -27,13 +27,13 @@ use super::rows::{MovementRow, RewardRow, Row, SegmentRow};
 use crate::adaptation::agent::QTable;
 use crate::adaptation::qtable;
 use crate::files::create_owner_only;
+use contingency_drivers::imu_ap::CaptureProgress;
 use contingency_model::LEVELS;
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The first run's capture in the session directory (a resumed run's is `imu-N.pcapng`).
 pub const FIRST_CAPTURE: &str = "imu.pcapng";
@@ -261,7 +261,7 @@ impl SessionRecord {
     pub fn sync_capture(
         &mut self,
         path: &Path,
-        captured: Arc<AtomicU64>,
+        captured: Arc<CaptureProgress>,
     ) -> Result<(), RecordError> {
         let file = File::open(path).map_err(RecordError::at(path))?;
         self.capture = Some(LiveCapture {
@@ -273,11 +273,12 @@ impl SessionRecord {
     }
 
     /// Whether the capture holds the first `samples` samples of this run (always, without a
-    /// live capture): a checkpoint counting them may be written.
+    /// live capture): a checkpoint counting them may be written. If not, the driver is asked
+    /// to pass its capture on.
     pub fn capture_holds(&self, samples: u64) -> bool {
         self.capture
             .as_ref()
-            .is_none_or(|c| c.captured.load(Ordering::Acquire) >= samples)
+            .is_none_or(|c| c.captured.holds(samples))
     }
 
     /// Pushes every file to disk.
@@ -302,8 +303,8 @@ impl SessionRecord {
 struct LiveCapture {
     path: PathBuf,
     file: File,
-    /// Samples the driver has passed to it.
-    captured: Arc<AtomicU64>,
+    /// What the driver has passed to it.
+    captured: Arc<CaptureProgress>,
 }
 
 /// The lengths of the record's growing files at a checkpoint, bytes.
