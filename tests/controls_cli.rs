@@ -27,6 +27,13 @@ fn events(dir: &Path, name: &str) -> Vec<serde_json::Value> {
         .collect()
 }
 
+/// Whether the session in `dir` has entered its contingency phase.
+fn in_contingency(dir: &Path) -> bool {
+    events(dir, "phase")
+        .iter()
+        .any(|e| e["phase"] == "contingency")
+}
+
 fn wait_for(what: &str, mut done: impl FnMut() -> bool) {
     let deadline = Instant::now() + Duration::from_secs(60);
     while !done() {
@@ -64,12 +71,7 @@ fn pause_mark_resume_through_ctl_hold_rewards_and_keep_the_complete_segments() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let in_contingency = || {
-        events(&record, "phase")
-            .iter()
-            .any(|e| e["phase"] == "contingency")
-    };
-    wait_for("the contingency phase", in_contingency);
+    wait_for("the contingency phase", || in_contingency(&record));
     std::thread::sleep(Duration::from_millis(300));
     let out = ctl(&record, &["pause"]);
     assert!(out.status.success(), "{}", said(&out));
@@ -155,12 +157,7 @@ fn single_keys_on_the_run_terminal_pause_mark_and_resume() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let in_contingency = || {
-        events(&record, "phase")
-            .iter()
-            .any(|e| e["phase"] == "contingency")
-    };
-    wait_for("the contingency phase", in_contingency);
+    wait_for("the contingency phase", || in_contingency(&record));
     terminal.write_all(b"p").unwrap();
     wait_for("the pause", || !events(&record, "pause").is_empty());
     terminal.write_all(b"mcrying\n").unwrap();
