@@ -373,10 +373,13 @@ impl SessionCore {
     /// Syncs the record and writes the checkpoint if a sync is due, and the capture holds
     /// every sample processed or `force`.
     fn flush(&mut self, force: bool) {
-        let held = force || self.parts.out.record.capture_holds(self.parts.samples);
-        if !held || !std::mem::take(&mut self.parts.sync_due) {
+        // Only a due sync asks the capture (asking makes the reader flush it).
+        if !self.parts.sync_due
+            || !(force || self.parts.out.record.capture_holds(self.parts.samples))
+        {
             return;
         }
+        self.parts.sync_due = false;
         let synced = self.parts.out.record.sync();
         let checkpointed = synced
             .and_then(|()| self.checkpoint())
