@@ -110,16 +110,15 @@ fn check_killed(record: &Path, scratch: &Path, name: &str) {
     }
 }
 
-fn resume(record: &Path, name: &str) -> Child {
-    let child = contingency()
+/// `run --resume` on `record`.
+fn resume(record: &Path) -> Child {
+    contingency()
         .args(["run", "--quiet", "--speed", "5", "--resume"])
         .arg(record)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .unwrap();
-    assert!(record.exists(), "{name}");
-    child
+        .unwrap()
 }
 
 /// The resumed session completed its protocol, and its replay makes its rows.
@@ -153,7 +152,7 @@ fn killed_at_ten_points_a_session_keeps_its_record_resumes_and_replays_the_same(
         let record = scratch.join(name);
         kill_at(start(&record), &record, sign, after_ms);
         check_killed(&record, &scratch, name);
-        let out = resume(&record, name).wait_with_output().unwrap();
+        let out = resume(&record).wait_with_output().unwrap();
         assert!(out.status.success(), "{name}: {}", said(&out));
         check_completed(&record, &scratch, name, 1);
     }
@@ -164,9 +163,9 @@ fn a_resumed_session_killed_again_resumes_again() {
     let scratch = tmp("crash-twice");
     let record = scratch.join("twice");
     kill_at(start(&record), &record, Sign::Segments(1), 100);
-    kill_at(resume(&record, "first"), &record, Sign::Resumed, 500);
+    kill_at(resume(&record), &record, Sign::Resumed, 500);
     check_killed(&record, &scratch, "twice");
-    let out = resume(&record, "second").wait_with_output().unwrap();
+    let out = resume(&record).wait_with_output().unwrap();
     assert!(out.status.success(), "{}", said(&out));
     check_completed(&record, &scratch, "twice", 2);
 }
@@ -236,7 +235,7 @@ fn a_resume_cut_off_before_its_first_checkpoint_is_done_again() {
          checkpoint = \"resume-1.json\"\nwall_lost_s = 0.1\n",
     );
     std::fs::write(record.join("session.toml"), info).unwrap();
-    let out = resume(&record, "again").wait_with_output().unwrap();
+    let out = resume(&record).wait_with_output().unwrap();
     assert!(out.status.success(), "{}", said(&out));
     check_completed(&record, &scratch, "cut", 1);
 }

@@ -559,8 +559,8 @@ impl Reader<'_> {
             if self.hand_on(decoder, &buf[..n]) {
                 last_sample = Instant::now();
             }
-            // After the samples went on, off the reward's way; a write per read would cost a
-            // fifth of the session's CPU (BENCHMARKS.md).
+            // After the samples went on, off the reward's way; not after every read (a write
+            // per read is a system call a read more, for nothing a checkpoint needs).
             let wanted = self.counters.captured.wanted.swap(false, Ordering::AcqRel);
             if wanted || last_flush.elapsed() > CAPTURE_FLUSH_EVERY {
                 self.counters.flush_capture(self.capture);
