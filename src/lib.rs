@@ -13,6 +13,7 @@ pub mod adaptation;
 pub mod cli;
 pub mod decimal;
 pub mod files;
+pub mod import;
 pub mod logging;
 pub mod pipeline;
 pub mod plots;

@@ -240,7 +240,7 @@ pub fn read_samples(path: &Path) -> Result<Vec<ImuSample>, DetectError> {
 }
 
 /// The sample period, from the median step between timestamps, µs.
-fn period_us(samples: &[ImuSample]) -> u64 {
+pub fn period_us(samples: &[ImuSample]) -> u64 {
     let mut steps: Vec<u64> = samples.windows(2).map(|w| w[1].t_us - w[0].t_us).collect();
     steps.sort_unstable();
     steps[steps.len() / 2].max(1)
@@ -248,7 +248,7 @@ fn period_us(samples: &[ImuSample]) -> u64 {
 
 /// Gives samples the record counters their times imply, so a missing stretch of samples is
 /// seen as a gap, as a live session sees a jump of the sample counter.
-fn number_by_time(samples: &mut [ImuSample]) {
+pub fn number_by_time(samples: &mut [ImuSample]) {
     let period = period_us(samples) as f64;
     let t0 = samples[0].t_us;
     for s in samples {

@@ -6,6 +6,7 @@ pub mod ctl;
 pub mod decode;
 pub mod detect;
 pub mod fit;
+pub mod import;
 pub mod monitor;
 pub mod ports;
 pub mod replay;
@@ -72,6 +73,9 @@ pub enum Command {
     Sim(sim::SimArgs),
     /// Detect leg movements in a CSV of raw samples of one sensor.
     Detect(detect::DetectArgs),
+    /// Read a lab's past recordings (APDM Opal HDF5) into peaks for `fit --peaks`.
+    #[command(subcommand)]
+    Import(import::ImportCommand),
 }
 
 impl Command {
@@ -89,6 +93,7 @@ impl Command {
             Command::Robot(command) => robot::exec(command),
             Command::Sim(args) => sim::exec(args),
             Command::Detect(args) => detect::exec(args),
+            Command::Import(command) => import::exec(command),
         }
     }
 }

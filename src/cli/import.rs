@@ -1,0 +1,280 @@
+//! `contingency import apdm`: past Opal recordings (APDM HDF5 files) into the peaks file
+//! `fit --peaks` takes, through the program's own movement detector.
+//!
+//! Each file is read whole, the chosen sensor's samples go through [`detect`] as one sensor
+//! (a stretch of missing samples is a gap that closes a movement, as live), and the peaks of
+//! all files go into one `peaks.csv`, in the order the files were given.
+
+use super::detect::{self, DetectOptions, MovementLine};
+use super::fit::summarise;
+use crate::pipeline::{DetectorConfig, ImuSample};
+use contingency_model::fit::Summary;
+use serde::Serialize;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+
+/// The recordings a lab already has.
+#[derive(Debug, clap::Subcommand)]
+pub enum ImportCommand {
+    /// APDM Opal recordings (HDF5, as the APDM software writes them) into `DIR/peaks.csv`
+    /// for `fit --peaks`, and a summary.
+    ///
+    /// The sensor is chosen by `--sensor`: its case id (the group under /Sensors) or its
+    /// `Label 0` ("Right Foot"; case ignored). A file with one sensor needs none; otherwise
+    /// the error lists what the file has. The chosen sensor's accelerometer and gyroscope go
+    /// through the same movement detector as a live session, at the file's rate; several
+    /// files (past sessions of one infant) go into one peaks file. Needs a build with the
+    /// `apdm` feature (the HDF5 library, Debian's libhdf5-dev).
+    Apdm(ApdmArgs),
+}
+
+/// `import apdm`'s arguments.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ApdmArgs {
+    /// The recordings (`.h5`).
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// The sensor of the rewarded leg: case id or label.
+    #[arg(long)]
+    pub sensor: Option<String>,
+    /// Where `peaks.csv` and `import.json` go (made owner-only if missing).
+    #[arg(long, default_value = "apdm-import")]
+    pub out: PathBuf,
+}
+
+/// `contingency import`: the exit status, the error on standard error.
+pub fn exec(command: &ImportCommand) -> std::process::ExitCode {
+    match command {
+        ImportCommand::Apdm(args) => super::exit(import_apdm(args), |e| match e {
+            ImportError::Write(e) => Some(e),
+            _ => None,
+        }),
+    }
+}
+
+/// Why an import stopped; nothing is written for an import that fails.
+#[derive(Debug, thiserror::Error)]
+pub enum ImportError {
+    /// A recording could not be read.
+    #[cfg(feature = "apdm")]
+    #[error(transparent)]
+    Apdm(#[from] crate::import::apdm::ApdmError),
+    /// This build cannot read HDF5.
+    #[error(
+        "this build reads no HDF5: build with `--features apdm` (needs the HDF5 library, Debian's libhdf5-dev)"
+    )]
+    NoHdf5,
+    /// A recording with fewer than two samples of the sensor.
+    #[error("{path}: sensor {sensor} has {found} samples; at least 2 are needed")]
+    TooFewSamples {
+        /// The file.
+        path: PathBuf,
+        /// The sensor.
+        sensor: String,
+        /// Samples found.
+        found: usize,
+    },
+    /// No movement in any file: nothing to fit.
+    #[error("no movement above the floor in {0} file(s): nothing to fit")]
+    NoMovements(usize),
+    /// The output could not be written.
+    #[error("cannot write {path}: {source}")]
+    Output {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        source: io::Error,
+    },
+    /// Standard output could not be written.
+    #[error("cannot write output: {0}")]
+    Write(#[from] io::Error),
+}
+
+/// One row of `peaks.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PeakRow {
+    /// Sensor time of the peak, µs since the Unix epoch.
+    pub t_peak_us: u64,
+    /// The sensor's case id.
+    pub sensor: String,
+    /// Peak of |a| − g, m/s².
+    pub peak_mps2: f32,
+    /// The movement's first sample above the floor, µs.
+    pub start_us: u64,
+    /// Its end, µs.
+    pub end_us: u64,
+    /// The recording it came from (file name).
+    pub file: String,
+}
+
+/// What one recording gave.
+#[derive(Debug, Clone, Serialize)]
+pub struct FileSummary {
+    /// The file.
+    pub file: PathBuf,
+    /// The sensor's case id.
+    pub sensor: String,
+    /// Its label.
+    pub label: String,
+    /// Samples read.
+    pub samples: usize,
+    /// Sample rate from the time steps, Hz.
+    pub rate_hz: f64,
+    /// From first to last sample, s.
+    pub seconds: f64,
+    /// Movements found.
+    pub movements: usize,
+    /// Movements per minute.
+    pub per_min: f64,
+}
+
+/// `import.json`: every file and the peaks' Table-1-style statistics.
+#[derive(Debug, Clone, Serialize)]
+pub struct ImportSummary {
+    /// Per file, in order.
+    pub files: Vec<FileSummary>,
+    /// Of all peaks (n, mean, sd, quartiles, max), m/s².
+    pub peaks: Summary,
+}
+
+/// One recording's samples of the chosen sensor.
+struct Recorded {
+    path: PathBuf,
+    sensor: String,
+    label: String,
+    samples: Vec<ImuSample>,
+}
+
+#[cfg(feature = "apdm")]
+fn read_apdm(path: &Path, sensor: Option<&str>) -> Result<Recorded, ImportError> {
+    let recording = crate::import::apdm::Recording::open(path)?;
+    let chosen = recording.choose(sensor)?;
+    let samples = recording.samples(&chosen)?;
+    Ok(Recorded {
+        path: path.to_owned(),
+        sensor: chosen.case_id,
+        label: chosen.label,
+        samples,
+    })
+}
+
+#[cfg(not(feature = "apdm"))]
+fn read_apdm(_: &Path, _: Option<&str>) -> Result<Recorded, ImportError> {
+    Err(ImportError::NoHdf5)
+}
+
+fn import_apdm(args: &ApdmArgs) -> Result<(), ImportError> {
+    let recorded = args
+        .files
+        .iter()
+        .map(|f| read_apdm(f, args.sensor.as_deref()))
+        .collect::<Result<Vec<_>, _>>()?;
+    let (rows, summary) = import(recorded)?;
+    write_outputs(&args.out, &rows, &summary)?;
+    let mut out = io::stdout().lock();
+    print_summary(&mut out, &summary)?;
+    writeln!(out, "peaks: {}", args.out.join("peaks.csv").display())?;
+    Ok(())
+}
+
+/// Detects the movements of every recording with the live detector's defaults.
+fn import(recorded: Vec<Recorded>) -> Result<(Vec<PeakRow>, ImportSummary), ImportError> {
+    let options = DetectOptions {
+        detector: DetectorConfig::default(),
+        lowpass_hz: None,
+        json: false,
+    };
+    let (mut rows, mut files) = (Vec::new(), Vec::new());
+    for mut r in recorded {
+        if r.samples.len() < 2 {
+            return Err(ImportError::TooFewSamples {
+                path: r.path,
+                sensor: r.sensor,
+                found: r.samples.len(),
+            });
+        }
+        detect::number_by_time(&mut r.samples);
+        let movements = detect::detect(&r.samples, &options);
+        let name = r
+            .path
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into());
+        rows.extend(movements.iter().map(|m| peak_row(m, &r.sensor, &name)));
+        files.push(file_summary(&r, movements.len()));
+    }
+    if rows.is_empty() {
+        return Err(ImportError::NoMovements(files.len()));
+    }
+    let peaks: Vec<f64> = rows.iter().map(|r| f64::from(r.peak_mps2)).collect();
+    let peaks = summarise(&peaks);
+    Ok((rows, ImportSummary { files, peaks }))
+}
+
+fn peak_row(m: &MovementLine, sensor: &str, file: &str) -> PeakRow {
+    PeakRow {
+        t_peak_us: m.peak_us,
+        sensor: sensor.to_owned(),
+        peak_mps2: m.peak_mps2,
+        start_us: m.start_us,
+        end_us: m.end_us,
+        file: file.to_owned(),
+    }
+}
+
+fn file_summary(r: &Recorded, movements: usize) -> FileSummary {
+    let first = r.samples[0].t_us;
+    let last = r.samples[r.samples.len() - 1].t_us;
+    let seconds = (last - first) as f64 / 1e6;
+    FileSummary {
+        file: r.path.clone(),
+        sensor: r.sensor.clone(),
+        label: r.label.clone(),
+        samples: r.samples.len(),
+        rate_hz: 1e6 / detect::period_us(&r.samples) as f64,
+        seconds,
+        movements,
+        per_min: movements as f64 / (seconds / 60.0).max(1e-9),
+    }
+}
+
+/// `DIR/peaks.csv` and `DIR/import.json`, owner-only.
+fn write_outputs(dir: &Path, rows: &[PeakRow], summary: &ImportSummary) -> Result<(), ImportError> {
+    let failed = |path: PathBuf| move |source| ImportError::Output { path, source };
+    if !dir.exists() {
+        crate::files::create_private_dir(dir).map_err(failed(dir.to_owned()))?;
+    }
+    let peaks = dir.join("peaks.csv");
+    let file = crate::files::create_owner_only(&peaks).map_err(failed(peaks.clone()))?;
+    let mut w = csv::Writer::from_writer(file);
+    for row in rows {
+        w.serialize(row)
+            .map_err(|e| failed(peaks.clone())(e.into()))?;
+    }
+    w.flush().map_err(failed(peaks.clone()))?;
+    let json = dir.join("import.json");
+    let text = serde_json::to_string_pretty(summary).map_err(io::Error::from)?;
+    crate::files::write_owner_only(&json, &text).map_err(failed(json))
+}
+
+fn print_summary(out: &mut impl Write, s: &ImportSummary) -> io::Result<()> {
+    for f in &s.files {
+        writeln!(
+            out,
+            "{}: sensor {} ({:?}), {} samples at {:.0} Hz over {:.1} s: {} movements, {:.1} per minute",
+            f.file.display(),
+            f.sensor,
+            f.label,
+            f.samples,
+            f.rate_hz,
+            f.seconds,
+            f.movements,
+            f.per_min
+        )?;
+    }
+    let p = &s.peaks;
+    writeln!(
+        out,
+        "peaks (m/s²): n {}, mean {:.2}, sd {:.2}, q1 {:.2}, median {:.2}, q3 {:.2}, max {:.2}",
+        p.n, p.mean, p.sd, p.q1, p.median, p.q3, p.max
+    )
+}
