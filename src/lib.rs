@@ -17,4 +17,5 @@ pub mod import;
 pub mod logging;
 pub mod pipeline;
 pub mod plots;
+pub mod report;
 pub mod session;

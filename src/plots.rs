@@ -25,7 +25,7 @@ const FONT_CANDIDATES: [&str; 3] = [
 ];
 
 /// The family name the figures ask for.
-const FAMILY: &str = "sans-serif";
+pub(crate) const FAMILY: &str = "sans-serif";
 
 /// Why a figure was not written.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -77,7 +77,7 @@ pub fn font() -> Result<(), PlotError> {
 }
 
 /// A figure that can be drawn on any backend.
-trait Figure {
+pub(crate) trait Figure {
     /// Size in pixels.
     const SIZE: (u32, u32);
     /// Draws the figure on `root`.
@@ -85,7 +85,7 @@ trait Figure {
 }
 
 /// Draws `figure` into `stem.png` and `stem.svg`; returns both paths.
-fn both_formats<F: Figure>(stem: &Path, figure: &F) -> Result<[PathBuf; 2], PlotError> {
+pub(crate) fn both_formats<F: Figure>(stem: &Path, figure: &F) -> Result<[PathBuf; 2], PlotError> {
     fn one<DB: DrawingBackend, F: Figure>(
         root: DrawingArea<DB, Shift>,
         figure: &F,
@@ -115,7 +115,7 @@ fn both_formats<F: Figure>(stem: &Path, figure: &F) -> Result<[PathBuf; 2], Plot
 }
 
 /// Colour of k-means cluster `i` (low to high).
-fn cluster_colour(i: usize) -> RGBColor {
+pub(crate) fn cluster_colour(i: usize) -> RGBColor {
     const COLOURS: [RGBColor; LEVELS] = [
         RGBColor(0x4c, 0x72, 0xb0),
         RGBColor(0x55, 0xa8, 0x68),

@@ -38,6 +38,35 @@ pub struct Summary {
     pub max: f64,
 }
 
+impl Summary {
+    /// The summary statistics of `peaks` (quartiles by linear interpolation); none of no
+    /// peaks.
+    pub fn of(peaks: &[f64]) -> Option<Summary> {
+        let mut x = peaks.to_vec();
+        x.sort_by(f64::total_cmp);
+        let n = x.len();
+        if n == 0 {
+            return None;
+        }
+        let q = |p: f64| {
+            let pos = p * (n.saturating_sub(1)) as f64;
+            let (lo, frac) = (pos.floor() as usize, pos.fract());
+            x[lo] + frac * (x[(lo + 1).min(n - 1)] - x[lo])
+        };
+        let mean = x.iter().sum::<f64>() / n as f64;
+        let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n.max(2) - 1) as f64;
+        Some(Summary {
+            n: n as u32,
+            mean,
+            sd: var.sqrt(),
+            q1: q(0.25),
+            median: q(0.5),
+            q3: q(0.75),
+            max: x[n - 1],
+        })
+    }
+}
+
 /// A family of right-skewed distributions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Family {

@@ -286,29 +286,6 @@ pub fn read_peaks(path: &Path) -> Result<Vec<f64>, FitToolError> {
     Ok(peaks)
 }
 
-/// The summary statistics of `peaks` (quartiles by linear interpolation).
-pub fn summarise(peaks: &[f64]) -> Summary {
-    let mut x = peaks.to_vec();
-    x.sort_by(f64::total_cmp);
-    let n = x.len();
-    let q = |p: f64| {
-        let pos = p * (n.saturating_sub(1)) as f64;
-        let (lo, frac) = (pos.floor() as usize, pos.fract());
-        x[lo] + frac * (x[(lo + 1).min(n - 1)] - x[lo])
-    };
-    let mean = x.iter().sum::<f64>() / n as f64;
-    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n.max(2) - 1) as f64;
-    Summary {
-        n: n as u32,
-        mean,
-        sd: var.sqrt(),
-        q1: q(0.25),
-        median: q(0.5),
-        q3: q(0.75),
-        max: x[n - 1],
-    }
-}
-
 /// Shares and SSE of `peaks` around fixed thresholds: each peak goes to the nearest one.
 fn around(peaks: &[f64], thresholds: &[f64; LEVELS]) -> ([f64; LEVELS], f64) {
     let mut counts = [0usize; LEVELS];
@@ -351,7 +328,11 @@ pub fn fit(request: &FitRequest) -> Result<(Profile, FitReport), FitToolError> {
             let peaks = read_peaks(path)?;
             // Checked first so that too few peaks is reported as such, with the counts.
             kmeans_1d(&peaks, LEVELS)?;
-            let summary = summarise(&peaks);
+            let summary = Summary::of(&peaks).ok_or(KMeansError::TooFewDistinct {
+                k: LEVELS,
+                distinct: 0,
+                n: 0,
+            })?;
             let distribution = fit_summary(&summary)?;
             (
                 peaks,

@@ -6,7 +6,6 @@
 //! all files go into one `peaks.csv`, in the order the files were given.
 
 use super::detect::{self, DetectOptions, MovementLine};
-use super::fit::summarise;
 use crate::pipeline::{DetectorConfig, ImuSample};
 use contingency_model::fit::Summary;
 use serde::Serialize;
@@ -202,11 +201,8 @@ fn import(recorded: Vec<Recorded>) -> Result<(Vec<PeakRow>, ImportSummary), Impo
         rows.extend(movements.iter().map(|m| peak_row(m, &r.sensor, &name)));
         files.push(file_summary(&r, movements.len()));
     }
-    if rows.is_empty() {
-        return Err(ImportError::NoMovements(files.len()));
-    }
     let peaks: Vec<f64> = rows.iter().map(|r| f64::from(r.peak_mps2)).collect();
-    let peaks = summarise(&peaks);
+    let peaks = Summary::of(&peaks).ok_or(ImportError::NoMovements(files.len()))?;
     Ok((rows, ImportSummary { files, peaks }))
 }
 

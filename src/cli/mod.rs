@@ -10,6 +10,7 @@ pub mod import;
 pub mod monitor;
 pub mod ports;
 pub mod replay;
+pub mod report;
 pub mod robot;
 pub mod run;
 pub mod sim;
@@ -73,6 +74,8 @@ pub enum Command {
     Sim(sim::SimArgs),
     /// Detect leg movements in a CSV of raw samples of one sensor.
     Detect(detect::DetectArgs),
+    /// Report on session records: learning ratio, segments, peaks, reward timing, quality.
+    Report(report::ReportArgs),
     /// Read a lab's past recordings (APDM Opal HDF5) into peaks for `fit --peaks`.
     #[command(subcommand)]
     Import(import::ImportCommand),
@@ -94,6 +97,7 @@ impl Command {
             Command::Sim(args) => sim::exec(args),
             Command::Detect(args) => detect::exec(args),
             Command::Import(command) => import::exec(command),
+            Command::Report(args) => report::exec(args),
         }
     }
 }

@@ -1,0 +1,195 @@
+//! `contingency report`: a session's record turned into the answers a researcher asks for
+//! (src/report/), as a self-contained `report.html`, figures, a table on stdout or JSON.
+
+use crate::plots::PlotError;
+use crate::report::figures;
+use crate::report::outcome::{InfantSummary, SessionReport, by_infant, session_report};
+use crate::report::page::{SessionPage, html};
+use crate::report::record::{Record, RecordReadError};
+use crate::report::timeline::Timeline;
+use serde::Serialize;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+
+/// Report on session records: did the infant learn the contingency, how did difficulty move,
+/// were the data clean, how fast was the reward.
+///
+/// For each SESSION_DIR (a record of `run`, also a resumed or interrupted one), from the
+/// record alone: per phase of the rewarded leg its unpaused length, movements and rate; the
+/// learning ratio (contingency rate ÷ baseline rate) against a criterion; extinction against
+/// both; every segment; peak distributions per phase against the profile; reward timing;
+/// data quality. Writes DIR/report.html (one page, figures inline, readable offline) and each
+/// session's figures as PNG and SVG. Several sessions of one infant get a longitudinal
+/// section in date order; several infants a row each.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ReportArgs {
+    /// Session directories.
+    #[arg(required = true, value_name = "SESSION_DIR")]
+    pub sessions: Vec<PathBuf>,
+    /// Where report.html and the figures go (made owner-only if missing).
+    #[arg(long, default_value = "report")]
+    pub out: PathBuf,
+    /// Print every number as one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// The learning ratio a lab takes for "learned".
+    #[arg(long, default_value_t = 1.5)]
+    pub learned_ratio: f64,
+}
+
+/// Why a report was not made.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// A record too broken to report.
+    #[error(transparent)]
+    Record(#[from] RecordReadError),
+    /// The criterion is no ratio.
+    #[error("--learned-ratio {0} is not a ratio above 0")]
+    Criterion(f64),
+    /// A figure.
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    /// An output file.
+    #[error("cannot write {path}: {source}")]
+    Output {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        source: io::Error,
+    },
+    /// Standard output.
+    #[error("cannot write output: {0}")]
+    Write(#[from] io::Error),
+}
+
+/// `--json`'s object.
+#[derive(Debug, Serialize)]
+pub struct ReportJson<'a> {
+    /// Each session, in the order given.
+    pub sessions: &'a [SessionReport],
+    /// The sessions by infant, each in date order.
+    pub infants: &'a [InfantSummary],
+    /// The page.
+    pub html: String,
+}
+
+/// `contingency report`: the exit status, the error on standard error.
+pub fn exec(args: &ReportArgs) -> std::process::ExitCode {
+    super::exit(run(args), |e| match e {
+        ReportError::Write(e) => Some(e),
+        _ => None,
+    })
+}
+
+fn run(args: &ReportArgs) -> Result<(), ReportError> {
+    if !(args.learned_ratio.is_finite() && args.learned_ratio > 0.0) {
+        return Err(ReportError::Criterion(args.learned_ratio));
+    }
+    crate::plots::font()?;
+    let records = args
+        .sessions
+        .iter()
+        .map(|d| Record::load(d))
+        .collect::<Result<Vec<_>, _>>()?;
+    let failed = |path: &Path| {
+        let path = path.to_owned();
+        move |source| ReportError::Output { path, source }
+    };
+    if !args.out.exists() {
+        crate::files::create_private_dir(&args.out).map_err(failed(&args.out))?;
+    }
+    let mut reports = Vec::new();
+    let mut figures = Vec::new();
+    for (i, record) in records.iter().enumerate() {
+        let timeline = Timeline::of(record);
+        let report = session_report(record, &timeline, args.learned_ratio);
+        let stem = args.out.join(figure_stem(i, record));
+        let svgs = figures::draw_all(&stem, record, &timeline, &report)?;
+        let texts = svgs
+            .iter()
+            .map(|p| std::fs::read_to_string(p).map_err(failed(p)))
+            .collect::<Result<Vec<_>, _>>()?;
+        reports.push(report);
+        figures.push(texts);
+    }
+    let infants = by_infant(&reports);
+    let pages: Vec<SessionPage<'_>> = reports
+        .iter()
+        .zip(figures)
+        .map(|(report, figures)| SessionPage { report, figures })
+        .collect();
+    let page = args.out.join("report.html");
+    crate::files::write_owner_only(&page, &html(&pages, &infants)).map_err(failed(&page))?;
+    let mut out = io::stdout().lock();
+    if args.json {
+        let json = ReportJson {
+            sessions: &reports,
+            infants: &infants,
+            html: page.display().to_string(),
+        };
+        serde_json::to_writer_pretty(&mut out, &json).map_err(io::Error::from)?;
+        writeln!(out)?;
+    } else {
+        print_table(&mut out, &reports)?;
+        writeln!(out, "report: {}", page.display())?;
+    }
+    out.flush()?;
+    Ok(())
+}
+
+/// `N-INFANT-DIRNAME`: figures of different sessions never share a name.
+fn figure_stem(i: usize, record: &Record) -> String {
+    let dir = record
+        .dir
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    let safe = |s: &str| {
+        s.chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect::<String>()
+    };
+    format!("{}-{}-{}", i + 1, safe(&record.info.infant), safe(&dir))
+}
+
+fn print_table(out: &mut impl Write, reports: &[SessionReport]) -> io::Result<()> {
+    let rate = |p: &crate::report::outcome::PhaseOutcome| format!("{:.2}", p.per_min);
+    writeln!(
+        out,
+        "{:<8} {:>10} {:>10} {:>10} {:>8} {:>8} {:>9} {:>9}  record",
+        "infant",
+        "baseline",
+        "contingency",
+        "extinction",
+        "ratio",
+        "learned",
+        "p99 µs",
+        "lost %"
+    )?;
+    for r in reports {
+        writeln!(
+            out,
+            "{:<8} {:>10} {:>10} {:>10} {:>8} {:>8} {:>9} {:>9.2}  {}{}",
+            r.infant,
+            rate(&r.phases.baseline),
+            rate(&r.phases.contingency),
+            rate(&r.phases.extinction),
+            r.learning_ratio.map_or("-".into(), |v| format!("{v:.2}")),
+            r.learned.map_or("-", |l| if l { "yes" } else { "no" }),
+            r.latency_us.p99,
+            r.quality.lost_share * 100.0,
+            r.dir,
+            if r.completed {
+                String::new()
+            } else {
+                format!(" (ended early: {})", r.ended)
+            }
+        )?;
+    }
+    writeln!(out, "(rates in movements per minute of the rewarded leg)")
+}
