@@ -10,6 +10,7 @@
 //! infants) are the `contingency-model` crate.
 
 pub mod adaptation;
+pub mod civil;
 pub mod cli;
 pub mod decimal;
 pub mod files;

@@ -3,19 +3,10 @@
 
 mod common;
 
-use common::{contingency, replays_the_same, said, tmp};
+use common::{contingency, ctl, replays_the_same, said, tmp, wait_for};
 use std::path::Path;
-use std::process::{Output, Stdio};
-use std::time::{Duration, Instant};
-
-fn ctl(dir: &Path, command: &[&str]) -> Output {
-    contingency()
-        .arg("ctl")
-        .arg(dir)
-        .args(command)
-        .output()
-        .unwrap()
-}
+use std::process::Stdio;
+use std::time::Duration;
 
 /// The events of `dir` named `name`, as JSON.
 fn events(dir: &Path, name: &str) -> Vec<serde_json::Value> {
@@ -32,14 +23,6 @@ fn in_contingency(dir: &Path) -> bool {
     events(dir, "phase")
         .iter()
         .any(|e| e["phase"] == "contingency")
-}
-
-fn wait_for(what: &str, mut done: impl FnMut() -> bool) {
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while !done() {
-        assert!(Instant::now() < deadline, "timed out waiting for {what}");
-        std::thread::sleep(Duration::from_millis(20));
-    }
 }
 
 fn csv_rows(path: &Path) -> Vec<Vec<String>> {

@@ -8,20 +8,11 @@
 
 mod common;
 
-use common::{contingency, said, tmp};
+use common::{contingency, ctl, said, tmp, wait_for};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::time::{Duration, Instant};
-
-fn ctl(dir: &Path, command: &[&str]) -> Output {
-    contingency()
-        .arg("ctl")
-        .arg(dir)
-        .args(command)
-        .output()
-        .unwrap()
-}
+use std::process::{Command, Stdio};
+use std::time::Duration;
 
 fn events(dir: &Path) -> Vec<Value> {
     std::fs::read_to_string(dir.join("events.jsonl"))
@@ -37,14 +28,6 @@ fn phase_at(events: &[Value], phase: &str) -> Option<u64> {
         .iter()
         .find(|e| e["event"] == "phase" && e["phase"] == phase)
         .and_then(|e| e["sensor_us"].as_u64())
-}
-
-fn wait_for(what: &str, mut done: impl FnMut() -> bool) {
-    let deadline = Instant::now() + Duration::from_secs(60);
-    while !done() {
-        assert!(Instant::now() < deadline, "timed out waiting for {what}");
-        std::thread::sleep(Duration::from_millis(20));
-    }
 }
 
 /// A session with a pause and a mark in its contingency phase, ended during its extinction.
@@ -281,6 +264,13 @@ fn screenshot_holds_the_figures(page: &Path, dir: &Path) {
     );
 }
 
+/// `contingency report RECORD --out OUT`.
+fn report(record: &Path, out: &Path) -> std::process::Output {
+    let mut command = contingency();
+    command.arg("report").arg(record).arg("--out").arg(out);
+    command.output().unwrap()
+}
+
 #[test]
 fn a_record_too_broken_to_report_is_refused_naming_the_file_and_line() {
     let dir = tmp("report-broken");
@@ -317,24 +307,12 @@ fn a_record_too_broken_to_report_is_refused_naming_the_file_and_line() {
     fields[2] = "not-a-peak";
     lines[2] = fields.join(",");
     std::fs::write(&movements, lines.join("\n") + "\n").unwrap();
-    let out = contingency()
-        .arg("report")
-        .arg(&record)
-        .arg("--out")
-        .arg(dir.join("r"))
-        .output()
-        .unwrap();
+    let out = report(&record, &dir.join("r"));
     assert_eq!(out.status.code(), Some(2));
     assert!(said(&out).contains("movements.csv:3"), "{}", said(&out));
 
     std::fs::remove_file(record.join("session.toml")).unwrap();
-    let out = contingency()
-        .arg("report")
-        .arg(&record)
-        .arg("--out")
-        .arg(dir.join("r"))
-        .output()
-        .unwrap();
+    let out = report(&record, &dir.join("r"));
     assert_eq!(out.status.code(), Some(2));
     assert!(said(&out).contains("session.toml"), "{}", said(&out));
 }

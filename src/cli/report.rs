@@ -162,14 +162,7 @@ fn print_table(out: &mut impl Write, reports: &[SessionReport]) -> io::Result<()
     writeln!(
         out,
         "{:<8} {:>10} {:>10} {:>10} {:>8} {:>8} {:>9} {:>9}  record",
-        "infant",
-        "baseline",
-        "contingency",
-        "extinction",
-        "ratio",
-        "learned",
-        "p99 µs",
-        "lost %"
+        "infant", "baseline", "contingency", "extinction", "ratio", "learned", "p99 µs", "lost %"
     )?;
     for r in reports {
         writeln!(

@@ -5,6 +5,7 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use std::time::{Duration, Instant};
 
 /// The `contingency` binary.
 pub fn contingency() -> Command {
@@ -50,5 +51,24 @@ pub fn replays_the_same(record: &Path, out: &Path, what: &str) {
             std::fs::read_to_string(out.join(f)).unwrap(),
             "{what}: {f} differs in the replay"
         );
+    }
+}
+
+/// `contingency ctl DIR COMMAND…`.
+pub fn ctl(dir: &Path, command: &[&str]) -> Output {
+    contingency()
+        .arg("ctl")
+        .arg(dir)
+        .args(command)
+        .output()
+        .unwrap()
+}
+
+/// Waits up to a minute for `done`, failing the test with `what` after that.
+pub fn wait_for(what: &str, mut done: impl FnMut() -> bool) {
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !done() {
+        assert!(Instant::now() < deadline, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(20));
     }
 }
