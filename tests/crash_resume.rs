@@ -168,6 +168,43 @@ fn a_resumed_session_killed_again_resumes_again() {
     let out = resume(&record).wait_with_output().unwrap();
     assert!(out.status.success(), "{}", said(&out));
     check_completed(&record, &scratch, "twice", 2);
+    check_report(&record, &scratch.join("twice-report"));
+}
+
+/// The report of a twice-resumed session lays its runs end to end: the baseline and the
+/// extinction keep their configured lengths, the contingency phase its segments', and every
+/// movement is counted in its phase.
+fn check_report(record: &Path, out: &Path) {
+    let done = contingency()
+        .arg("report")
+        .arg(record)
+        .arg("--json")
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    assert!(done.status.success(), "{}", said(&done));
+    let json: serde_json::Value = serde_json::from_slice(&done.stdout).unwrap();
+    let report = &json["sessions"][0];
+    assert_eq!(report["resumes"], 2);
+    assert_eq!(report["completed"], true);
+    let phases = &report["phases"];
+    let seconds = |p: &str| phases[p]["seconds"].as_f64().unwrap();
+    for p in ["baseline", "extinction"] {
+        assert!((seconds(p) - 3.0).abs() < 0.1, "{p}: {} s", seconds(p));
+    }
+    let segments = read_rows::<SegmentRow>(record).unwrap();
+    let lengths: u64 = segments.iter().map(|s| s.end_us - s.start_us).sum();
+    assert!((seconds("contingency") - lengths as f64 / 1e6).abs() < 1e-9);
+    let movements = read_rows::<MovementRow>(record).unwrap();
+    for p in ["baseline", "contingency", "extinction"] {
+        let rows = movements.iter().filter(|m| m.phase.name() == p).count();
+        assert_eq!(
+            phases[p]["movements"].as_u64().unwrap() as usize,
+            rows,
+            "{p}"
+        );
+    }
 }
 
 #[test]

@@ -50,3 +50,41 @@ fn same_with_new_column(record: &Path, again: &Path, file: &str, name: &str, val
         );
     }
 }
+
+/// A format-1 record is reported too: its rows read with the later columns' defaults, and
+/// the report says what the replay of it says.
+#[test]
+fn a_format_1_record_is_reported() {
+    let record = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sessions/format1-U07");
+    let out_dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("format1-report");
+    let _ = std::fs::remove_dir_all(&out_dir);
+    let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
+        .arg("report")
+        .arg(&record)
+        .arg("--json")
+        .arg("--out")
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let session = &json["sessions"][0];
+    assert_eq!(session["infant"], "U07");
+    let segments = lines(&record.join("segments.csv")).len() - 1;
+    assert_eq!(session["segments"].as_array().unwrap().len(), segments);
+    let movements = lines(&record.join("movements.csv")).len() - 1;
+    let phases = &session["phases"];
+    let counted: u64 = ["baseline", "contingency", "extinction"]
+        .iter()
+        .map(|p| phases[p]["movements"].as_u64().unwrap())
+        .sum();
+    assert!(
+        counted as usize <= movements && counted > 0,
+        "{counted} of {movements}"
+    );
+    assert!(out_dir.join("report.html").exists());
+}

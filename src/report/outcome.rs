@@ -136,6 +136,8 @@ pub struct SessionReport {
     pub thresholds: Vec<f64>,
     /// Peak statistics per phase, m/s² (none for a phase without movements).
     pub peaks: PeakStats,
+    /// The statistics of the data the profile was fitted to (Table 1), when it has them.
+    pub profile_peaks: Option<Summary>,
     /// Trigger → Call written, µs (live sessions).
     pub latency_us: Percentiles,
     /// Trigger → motion end in sensor time, µs.
@@ -197,6 +199,7 @@ pub fn session_report(record: &Record, timeline: &Timeline, criterion: f64) -> S
             contingency: Summary::of(&peaks_of(record, "contingency")),
             extinction: Summary::of(&peaks_of(record, "extinction")),
         },
+        profile_peaks: info.profile.summary,
         latency_us: Percentiles::of(record.rewards.iter().filter_map(|r| r.latency_us).collect()),
         motion_us: Percentiles::of(
             record
@@ -244,6 +247,9 @@ fn phases(record: &Record, timeline: &Timeline) -> Phases {
     }
 }
 
+/// The longest phase whose minutes are listed, s.
+const MAX_LISTED_S: f64 = 86_400.0;
+
 /// One phase: its unpaused time (contingency: the segments'), its movements and their
 /// per-minute counts over that time.
 fn phase(record: &Record, timeline: &Timeline, name: &str) -> PhaseOutcome {
@@ -258,7 +264,12 @@ fn phase(record: &Record, timeline: &Timeline, name: &str) -> PhaseOutcome {
         total_s(&pieces)
     };
     let active = total_s(&pieces);
-    let minutes = (active / 60.0).ceil() as usize;
+    // A phase longer than a day is no session's: its minutes are not listed.
+    let minutes = if active <= MAX_LISTED_S {
+        (active / 60.0).ceil() as usize
+    } else {
+        0
+    };
     let mut counts = vec![0.0; minutes];
     let mut movements = 0;
     for (i, m) in record.movements.iter().enumerate() {
@@ -275,7 +286,7 @@ fn phase(record: &Record, timeline: &Timeline, name: &str) -> PhaseOutcome {
         }
     }
     if let Some(last) = counts.last_mut() {
-        let part = active - 60.0 * (minutes - 1) as f64;
+        let part = active - 60.0 * minutes.saturating_sub(1) as f64;
         if part > 1.0 {
             *last *= 60.0 / part;
         }

@@ -130,7 +130,11 @@ fn session(page: &SessionPage<'_>) -> String {
         let _ = writeln!(out, "<figure>{svg}</figure>");
     }
     out.push_str(&segment_table(r));
-    out.push_str(&peak_table(&r.peaks, &r.thresholds));
+    out.push_str(&peak_table(
+        &r.peaks,
+        r.profile_peaks.as_ref(),
+        &r.thresholds,
+    ));
     out.push_str(&timing_and_quality(r));
     if !r.marks.is_empty() {
         out.push_str("<h3>Marks</h3><ul>");
@@ -204,7 +208,7 @@ fn segment_table(r: &SessionReport) -> String {
     out
 }
 
-fn peak_table(p: &PeakStats, thresholds: &[f64]) -> String {
+fn peak_table(p: &PeakStats, profile: Option<&Summary>, thresholds: &[f64]) -> String {
     let row = |name: &str, s: &Option<Summary>| match s {
         Some(s) => format!(
             "<tr><td class=l>{name}</td><td>{}</td><td>{:.2}</td><td>{:.2}</td><td>{:.2}</td><td>{:.2}</td><td>{:.2}</td><td>{:.2}</td></tr>\n",
@@ -214,7 +218,8 @@ fn peak_table(p: &PeakStats, thresholds: &[f64]) -> String {
     };
     let levels: Vec<String> = thresholds.iter().map(|t| format!("{t:.2}")).collect();
     format!(
-        "<h3>Peak accelerations, m/s²</h3><table><tr><th class=l>phase</th><th>n</th><th>mean</th><th>sd</th><th>q1</th><th>median</th><th>q3</th><th>max</th></tr>\n{}{}{}</table>\n<p>The profile's levels Γ: {}.</p>\n",
+        "<h3>Peak accelerations, m/s²</h3><table><tr><th class=l>phase</th><th>n</th><th>mean</th><th>sd</th><th>q1</th><th>median</th><th>q3</th><th>max</th></tr>\n{}{}{}{}</table>\n<p>The profile's levels Γ: {}.</p>\n",
+        row("the profile's data", &profile.copied()),
         row("baseline", &p.baseline),
         row("contingency", &p.contingency),
         row("extinction", &p.extinction),

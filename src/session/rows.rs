@@ -102,6 +102,10 @@ pub trait Row: Serialize + serde::de::DeserializeOwned {
     /// The file in the session directory.
     const FILE: &'static str;
 
+    /// The last columns, added after format 1 (each with a serde default): a format-1 file
+    /// lacks them.
+    const ADDED: &'static [&'static str] = &[];
+
     /// Column names, in order: the struct's field names, as serde's derive lists them (the
     /// header is defined by the struct alone).
     fn columns() -> &'static [&'static str] {
@@ -113,10 +117,12 @@ pub trait Row: Serialize + serde::de::DeserializeOwned {
 
 impl Row for MovementRow {
     const FILE: &'static str = "movements.csv";
+    const ADDED: &'static [&'static str] = &["missing_records"];
 }
 
 impl Row for SegmentRow {
     const FILE: &'static str = "segments.csv";
+    const ADDED: &'static [&'static str] = &["interrupted"];
 }
 
 impl Row for RewardRow {
@@ -200,7 +206,9 @@ pub fn read_rows<R: Row>(dir: &Path) -> Result<Vec<R>, RowsError> {
     }
     let mut reader = csv::Reader::from_reader(bytes.as_slice());
     let header = reader.headers().map_err(read)?;
-    if !header.iter().eq(R::columns().iter().copied()) {
+    let columns = R::columns();
+    let format_1 = &columns[..columns.len() - R::ADDED.len()];
+    if !header.iter().eq(columns.iter().copied()) && !header.iter().eq(format_1.iter().copied()) {
         return Err(RowsError::Header {
             path: path.clone(),
             found: header.iter().map(str::to_owned).collect(),
