@@ -169,6 +169,7 @@ fn spawn_session(
         status: false,
         without_robot: false,
         resume: None,
+        dashboard: None,
     };
     let stop = Arc::new(AtomicBool::new(false));
     let s = Arc::clone(&stop);

@@ -12,6 +12,7 @@
 pub mod adaptation;
 pub mod civil;
 pub mod cli;
+pub mod dashboard;
 pub mod decimal;
 pub mod files;
 pub mod import;

@@ -11,7 +11,7 @@ use crate::capture::CaptureWriter;
 use crate::transport::{Address, Link};
 use contingency_protocol::imu::{
     ConfigureRepr, CounterStep, Decoder, Event, FrameError, IdentityRepr, Kind, List,
-    MAX_FRAME_LEN, MAX_SENSORS, OutputRate, ReplyCode, Repr, SampleRepr,
+    MAX_FRAME_LEN, MAX_SENSORS, OutputRate, ReplyCode, Repr, SampleRepr, SensorInfo,
 };
 use std::io::{self, Read, Write};
 use std::sync::Arc;
@@ -220,6 +220,9 @@ pub struct SensorCounters {
     gaps: AtomicU64,
     last_counter: AtomicU64,
     last_us: AtomicU64,
+    /// Battery and signal from the access point's last sensor list: bit 16 set when known,
+    /// battery percent in bits 8..16, RSSI (i8 as u8) in bits 0..8.
+    link: AtomicU32,
 }
 
 /// The reader's counters, shared with the caller.
@@ -269,6 +272,10 @@ pub struct SensorTotals {
     pub frames: u64,
     /// Records missing by the counter (lost in the link or while the device was away).
     pub gaps: u64,
+    /// Battery, percent, as the access point's sensor list gave it at the last handshake.
+    pub battery_pct: Option<u8>,
+    /// Signal strength at the access point then, dBm.
+    pub rssi_dbm: Option<i8>,
 }
 
 /// A snapshot of the counters.
@@ -325,6 +332,18 @@ impl Counters {
         None
     }
 
+    /// Keeps what the access point's sensor list says of each sensor's battery and signal.
+    fn note_link(&self, paired: &[SensorInfo]) {
+        for info in paired {
+            if let Some(slot) = self.slot(info.sensor_id) {
+                let link = 1 << 16
+                    | u32::from(info.battery_pct) << 8
+                    | u32::from(info.rssi_dbm.to_le_bytes()[0]);
+                slot.link.store(link, Ordering::Relaxed);
+            }
+        }
+    }
+
     fn sample(&self, s: &SampleRepr) {
         self.handed.fetch_add(1, Ordering::Relaxed);
         let Some(slot) = self.slot(s.sensor_id) else {
@@ -373,10 +392,14 @@ impl Counters {
                 .iter()
                 .filter_map(|s| {
                     let id = s.id.load(Ordering::Relaxed);
+                    let link = s.link.load(Ordering::Relaxed);
+                    let known = link & (1 << 16) != 0;
                     (id != 0).then(|| SensorTotals {
                         id: (id - 1) as u16,
                         frames: s.frames.load(Ordering::Relaxed),
                         gaps: s.gaps.load(Ordering::Relaxed),
+                        battery_pct: known.then_some((link >> 8) as u8),
+                        rssi_dbm: known.then_some(link as u8 as i8),
                     })
                 })
                 .collect(),
@@ -490,9 +513,11 @@ impl Reader<'_> {
                     mut link,
                     identity,
                     sensors,
+                    paired,
                     mut decoder,
                     early,
                 }) => {
+                    self.counters.note_link(&paired);
                     if reopened {
                         self.counters.reconnects.fetch_add(1, Ordering::Relaxed);
                     }
@@ -659,6 +684,8 @@ struct Streaming {
     link: Link,
     identity: IdentityRepr,
     sensors: Vec<u16>,
+    /// What the access point's sensor list said of each paired sensor.
+    paired: Vec<SensorInfo>,
     decoder: Decoder,
     early: Vec<SampleRepr>,
 }
@@ -695,10 +722,11 @@ fn handshake(
         });
     }
     let paired = match h.exchange(&Repr::ListSensors { seq: 2 }, 2)? {
-        Answer::Sensors(ids) => ids,
+        Answer::Sensors(infos) => infos,
         other => return Err(h.wrong(Kind::ListSensors, other)),
     };
-    let sensors = config.sensors.clone().unwrap_or(paired);
+    let ids = paired.iter().map(|s| s.sensor_id).collect();
+    let sensors = config.sensors.clone().unwrap_or(ids);
     let configure = Repr::Configure(ConfigureRepr {
         seq: 4,
         rate: config.rate,
@@ -718,6 +746,7 @@ fn handshake(
         link: h.link,
         identity,
         sensors,
+        paired,
         decoder: h.decoder,
         early: h.early,
     })
@@ -819,7 +848,7 @@ impl Handshake<'_> {
 
 enum Answer {
     Identity(IdentityRepr),
-    Sensors(Vec<u16>),
+    Sensors(Vec<SensorInfo>),
     Reply(ReplyCode),
 }
 
@@ -828,9 +857,9 @@ impl Answer {
     fn of(repr: &Repr<'_>, seq: u16, kind: Kind) -> Option<Answer> {
         match (repr, kind) {
             (Repr::Identity(i), Kind::Identify) if i.seq == seq => Some(Answer::Identity(*i)),
-            (Repr::DeviceList(d), Kind::ListSensors) if d.seq == seq => Some(Answer::Sensors(
-                d.sensors.iter().map(|s| s.sensor_id).collect(),
-            )),
+            (Repr::DeviceList(d), Kind::ListSensors) if d.seq == seq => {
+                Some(Answer::Sensors(d.sensors.iter().collect()))
+            }
             (Repr::Reply(r), _) if r.seq == seq && r.command == kind => {
                 // A nack to identify or list_sensors is a reply too.
                 if matches!(kind, Kind::Identify | Kind::ListSensors) && r.code == ReplyCode::Ack {

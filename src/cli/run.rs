@@ -55,6 +55,16 @@ pub struct RunArgs {
     /// Seed of the agent's exploration and of the simulated world (default 1).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Serve the live dashboard (a page for the experimenter's browser: the leg's signal
+    /// against θ, movements, kicks, phase, levels, the agent's table, sensors, robot,
+    /// controls) on ADDR, default 127.0.0.1 on a free port. Its address with a fresh token
+    /// is printed on standard output before the session starts; requests without the token
+    /// get 401. Without this option nothing listens on the network.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:0")]
+    pub dashboard: Option<std::net::SocketAddr>,
+    /// Let the dashboard listen on an address other than loopback (a warning is printed).
+    #[arg(long, requires = "dashboard")]
+    pub dashboard_allow_remote: bool,
     /// Baseline length, s (overrides the config).
     #[arg(long)]
     pub baseline_s: Option<f64>,
@@ -160,6 +170,10 @@ pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCo
         status: !args.quiet,
         without_robot: args.without_robot,
         resume: args.resume.clone(),
+        dashboard: args.dashboard.map(|addr| live::DashboardAt {
+            addr,
+            allow_remote: args.dashboard_allow_remote,
+        }),
     };
     let summary = live::run(&request, &stop)?;
     let _ = write_summary(out, &summary);

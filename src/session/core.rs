@@ -21,6 +21,7 @@ use super::record::{RecordError, SYNC_EVERY_US, SessionRecord, unix_us};
 use super::rows::{MovementRow, SegmentRow};
 use crate::adaptation::agent::Action;
 use crate::adaptation::live::AdaptivePolicy;
+use crate::dashboard::feed::{Item, Tap};
 use crate::pipeline::{
     Gap, ImuSample, Movement, Outcome, Pipeline, PipelineSink, RewardCommand, ThresholdPolicy,
 };
@@ -113,9 +114,20 @@ struct Output {
     gaps: GapCounts,
     movements: u64,
     last_peak: Option<f32>,
+    /// The dashboard's feed, when one is open.
+    tap: Option<Tap>,
+    /// Sensor time of the last status handed to the tap, µs.
+    tapped_status_us: u64,
 }
 
 impl Output {
+    /// Hands `item` to the dashboard, if one is open (wait-free, never allocates).
+    fn publish(&mut self, item: impl FnOnce() -> Item) {
+        if let Some(tap) = &mut self.tap {
+            tap.push(item());
+        }
+    }
+
     fn keep(&mut self, written: Result<(), RecordError>) {
         if let Err(e) = written {
             self.error.get_or_insert(e);
@@ -156,6 +168,11 @@ impl<R: RobotPort> PipelineSink for Sink<'_, R> {
         if m.sensor_id == p.target {
             p.out.movements += 1;
             p.out.last_peak = Some(m.peak_mps2);
+            p.out.publish(|| Item::Movement {
+                t_us: m.peak_us,
+                peak_mps2: m.peak_mps2,
+                outcome: outcome.unwrap_or(Outcome::OutsideContingency),
+            });
         }
         let in_segment = segment.and_then(|s| Some((s, p.levels.of(s)?.1)));
         let row = MovementRow {
@@ -175,6 +192,8 @@ impl<R: RobotPort> PipelineSink for Sink<'_, R> {
     fn reward(&mut self, command: &RewardCommand) {
         let order = self.parts.kicks.order(KickKind::Reward, command.trigger_us);
         self.robot.kick(order);
+        let t_us = command.trigger_us;
+        self.parts.out.publish(|| Item::Kick { t_us });
     }
 
     fn segment(&mut self, record: &SegmentRecord) {
@@ -262,6 +281,8 @@ impl SessionCore {
                     gaps: GapCounts::default(),
                     movements: 0,
                     last_peak: None,
+                    tap: None,
+                    tapped_status_us: 0,
                 },
             },
         }
@@ -501,7 +522,39 @@ impl SessionCore {
     pub fn on_sample(&mut self, sample: &ImuSample, robot: &mut impl RobotPort) {
         self.parts.samples += 1;
         self.process(sample, robot);
+        if self.parts.out.tap.is_some() && sample.sensor_id == self.parts.target {
+            self.tap_sample(sample);
+        }
         self.flush_if_due();
+    }
+
+    /// Opens the dashboard's feed: from now on the rewarded leg's signal, its movements,
+    /// the kicks, the segments and the status (every 100 ms of sensor time) go to `tap`.
+    pub fn set_tap(&mut self, tap: Tap) {
+        self.parts.out.tap = Some(tap);
+    }
+
+    /// Whether a dashboard's feed is open.
+    pub fn has_tap(&self) -> bool {
+        self.parts.out.tap.is_some()
+    }
+
+    /// Hands `item` to the dashboard, if one is open.
+    pub fn publish(&mut self, item: Item) {
+        self.parts.out.publish(|| item);
+    }
+
+    /// The rewarded leg's |a| − g, and the status when 100 ms have passed.
+    fn tap_sample(&mut self, sample: &ImuSample) {
+        let [x, y, z] = sample.accel;
+        let mps2 = (x * x + y * y + z * z).sqrt() - contingency_model::STANDARD_GRAVITY;
+        let t_us = sample.t_us;
+        self.parts.out.publish(|| Item::Signal { t_us, mps2 });
+        if t_us.saturating_sub(self.parts.out.tapped_status_us) >= 100_000 {
+            self.parts.out.tapped_status_us = t_us;
+            let status = self.status();
+            self.parts.out.publish(|| Item::Status(status));
+        }
     }
 
     fn process(&mut self, sample: &ImuSample, robot: &mut impl RobotPort) {
@@ -643,6 +696,14 @@ impl SessionCore {
             };
             let written = self.parts.out.record.segment(&row);
             self.parts.out.keep(written);
+            let q = self.agent.policy.table().q;
+            self.parts.out.publish(|| Item::Segment {
+                segment: row.segment,
+                level: row.level,
+                threshold: row.threshold,
+                interrupted,
+                q,
+            });
             self.parts.out.segments.push(row);
         }
         // Keep the vector's room for the next segment end.

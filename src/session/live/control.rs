@@ -126,8 +126,9 @@ fn serve(stream: UnixStream, requests: &mpsc::Sender<Request>, processing: &std:
     let _ = (&stream).write_all(reply.as_bytes());
 }
 
-/// Hands `command` to the processing thread and waits for its answer.
-fn ask(
+/// Hands `command` to the processing thread and waits for its answer (the socket's and the
+/// dashboard's way in).
+pub fn ask(
     command: Command,
     requests: &mpsc::Sender<Request>,
     processing: &std::thread::Thread,

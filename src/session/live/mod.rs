@@ -12,11 +12,11 @@
 //! open the access point, start the robot (a kick its limits forbid fails here, before the
 //! baseline), process until the protocol ends or a stop is asked for, shut down.
 
-mod control;
+pub mod control;
 mod devices;
 mod keys;
 mod robot;
-mod status;
+pub mod status;
 
 pub use control::SOCKET as CONTROL_SOCKET;
 pub use devices::{DEFAULT_SIM_SPEED, LiveDevices};
@@ -31,6 +31,8 @@ use super::record::{RecordError, unix_us};
 use super::setup::{
     Devices, Session, SessionPlan, SessionSummary, SetupError, Streams, Unfinished,
 };
+use crate::dashboard::feed::{Item, MAX_SENSORS, SensorStat, Tap};
+use crate::dashboard::server::{Controls, Dashboard};
 use crate::pipeline::{ImuSample, SampleConsumer, sample_ring};
 use crate::session::control::Command;
 use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent, SampleSink, StartError};
@@ -39,6 +41,7 @@ use contingency_drivers::transport::AddressError;
 use control::{ControlSocket, Request};
 use robot::RobotSide;
 use status::{RobotState, StatusLine};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -77,6 +80,41 @@ pub struct RunRequest {
     /// config, profile, policy and seed; `config`, `profile`, `policy`, `out` and `seed`
     /// are not used).
     pub resume: Option<PathBuf>,
+    /// Serve the live dashboard here (`run --dashboard`).
+    pub dashboard: Option<DashboardAt>,
+}
+
+/// Where the dashboard listens.
+#[derive(Debug, Clone, Copy)]
+pub struct DashboardAt {
+    /// The address (port 0: any free one).
+    pub addr: std::net::SocketAddr,
+    /// A non-loopback address is allowed.
+    pub allow_remote: bool,
+}
+
+/// Opens the dashboard, if asked for, and prints its address (with the token) on standard
+/// output: the one line the experimenter needs to open it.
+fn open_dashboard(
+    at: Option<&DashboardAt>,
+    controls: Controls,
+) -> Result<Option<(Dashboard, Tap)>, RunError> {
+    let Some(at) = at else {
+        return Ok(None);
+    };
+    if !at.addr.ip().is_loopback() && at.allow_remote {
+        eprintln!(
+            "warning: the dashboard listens on {}: anyone on the network who has its address with the token sees the session",
+            at.addr
+        );
+    }
+    let (tap, feed) = crate::dashboard::feed::feed(1 << 13);
+    let dashboard =
+        crate::dashboard::server::start(at.addr, at.allow_remote, feed, Some(controls))?;
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "dashboard: {}", dashboard.url);
+    let _ = out.flush();
+    Ok(Some((dashboard, tap)))
 }
 
 /// A new session, or one that goes on.
@@ -141,6 +179,9 @@ pub enum RunError {
     /// A thread of the session could not be started.
     #[error("cannot start a session thread: {0}")]
     Thread(#[source] std::io::Error),
+    /// The dashboard could not start.
+    #[error(transparent)]
+    Dashboard(#[from] crate::dashboard::server::DashboardError),
     /// The control socket could not be opened.
     #[error("cannot open the control socket in {dir}: {source}")]
     Control {
@@ -249,6 +290,13 @@ fn run_on(
     let plan = start.plan().clone();
     let plan = &plan;
     let started = Instant::now();
+    let (control_tx, controls) = mpsc::channel();
+    let processing = std::thread::current();
+    let controls_of = Controls {
+        requests: control_tx.clone(),
+        processing: processing.clone(),
+    };
+    let dashboard = open_dashboard(request.dashboard.as_ref(), controls_of)?;
     // Two channels, so that waiting for the access point loses none of the robot's events.
     let (imu_tx, imu_events) = mpsc::channel::<DeviceEvent>();
     let (robot_tx, robot_events) = mpsc::channel::<DeviceEvent>();
@@ -283,8 +331,10 @@ fn run_on(
     session.core.sync_capture(&capture, imu.driver.captured())?;
     let detail = serde_json::json!({"address": devices.imu, "sensors": session.info.sensors});
     session.core.event("imu_streaming", detail);
-    let (control_tx, controls) = mpsc::channel();
-    let processing = std::thread::current();
+    let _dashboard = dashboard.map(|(server, tap)| {
+        session.core.set_tap(tap);
+        server
+    });
     let keys = keys::listen(request.status, control_tx.clone(), processing.clone());
     let _socket =
         ControlSocket::open(dir, control_tx, processing).map_err(|source| RunError::Control {
@@ -298,6 +348,7 @@ fn run_on(
         events: &events,
         controls: &controls,
         robot_state: RobotState::Connecting,
+        links: Links::new(),
     };
     let status = StatusLine::new(request.status, keys.is_some());
     let ended = live.process(&mut session.core, status, stop);
@@ -345,6 +396,63 @@ struct Live<'a> {
     events: &'a [mpsc::Receiver<DeviceEvent>],
     controls: &'a mpsc::Receiver<Request>,
     robot_state: RobotState,
+    /// What the dashboard was last told of the links.
+    links: Links,
+}
+
+/// The links as the dashboard was last told of them.
+struct Links {
+    at: Instant,
+    frames: [u64; MAX_SENSORS],
+    robot: Option<(RobotState, bool)>,
+}
+
+impl Links {
+    fn new() -> Links {
+        Links {
+            at: Instant::now(),
+            frames: [0; MAX_SENSORS],
+            robot: None,
+        }
+    }
+
+    /// Tells the dashboard of the robot's state when it changed, and of the sensors' links
+    /// once a second (outside the sample path: the totals are a snapshot of the reader's
+    /// counters).
+    fn publish(&mut self, core: &mut SessionCore, imu: &ImuSide, robot: RobotState) {
+        if !core.has_tap() {
+            return;
+        }
+        let now = (robot, core.kick_in_flight());
+        if self.robot != Some(now) {
+            self.robot = Some(now);
+            core.publish(Item::Robot {
+                state: robot,
+                kicking: now.1,
+            });
+        }
+        let elapsed = self.at.elapsed().as_secs_f64();
+        if elapsed < 1.0 {
+            return;
+        }
+        self.at = Instant::now();
+        let totals = imu.driver.totals();
+        let mut stats = [SensorStat::default(); MAX_SENSORS];
+        let n = totals.sensors.len().min(MAX_SENSORS);
+        for (i, t) in totals.sensors.iter().take(n).enumerate() {
+            let sent = (t.frames + t.gaps).max(1);
+            stats[i] = SensorStat {
+                id: t.id,
+                rate_hz: t.frames.saturating_sub(self.frames[i]) as f64 / elapsed,
+                gaps: t.gaps,
+                loss_share: t.gaps as f64 / sent as f64,
+                battery_pct: t.battery_pct,
+                rssi_dbm: t.rssi_dbm,
+            };
+            self.frames[i] = t.frames;
+        }
+        core.publish(Item::Sensors { n, stats });
+    }
 }
 
 impl Live<'_> {
@@ -364,6 +472,7 @@ impl Live<'_> {
             for event in self.events.iter().flat_map(mpsc::Receiver::try_iter) {
                 note_event(core, event, &mut self.robot_state);
             }
+            self.links.publish(core, self.imu, self.robot_state);
             let end_requested = self.controls.try_iter().any(|r| self.act(core, r));
             if end_requested {
                 break "interrupted".to_owned();

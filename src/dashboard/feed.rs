@@ -1,0 +1,307 @@
+//! What the session hands the dashboard, and the dashboard's picture of the session.
+//!
+//! The session's side is a [`Tap`]: a wait-free SPSC ring of fixed-size [`Item`]s (no lock,
+//! no allocation; a full ring drops the item and counts it), fed by the session core from
+//! the processing thread. The server's side drains it into a [`State`], which `/api/state`
+//! and the event stream serve as JSON. So a stalled dashboard loses updates, never samples.
+
+use crate::pipeline::Outcome;
+use crate::session::core::Status;
+use crate::session::live::status::RobotState;
+use serde::Serialize;
+use std::collections::VecDeque;
+
+/// Sensors a sensors item holds.
+pub const MAX_SENSORS: usize = 8;
+/// The signal window the page draws, µs.
+pub const WINDOW_US: u64 = 10_000_000;
+
+/// One sensor's link, for the dashboard.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct SensorStat {
+    /// Sensor id.
+    pub id: u16,
+    /// Samples per second received, over the last second.
+    pub rate_hz: f64,
+    /// Records missing by the counters so far.
+    pub gaps: u64,
+    /// Records lost ÷ records sent so far.
+    pub loss_share: f64,
+    /// Battery, percent (from the access point's sensor list).
+    pub battery_pct: Option<u8>,
+    /// Signal strength at the access point, dBm.
+    pub rssi_dbm: Option<i8>,
+}
+
+/// One thing the session tells the dashboard.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Item {
+    /// A sample of the rewarded leg: |a| − g, m/s².
+    Signal {
+        /// Sensor time, µs.
+        t_us: u64,
+        /// |a| − g, m/s².
+        mps2: f32,
+    },
+    /// A movement of the rewarded leg.
+    Movement {
+        /// Its peak's sensor time, µs.
+        t_us: u64,
+        /// Its peak, m/s².
+        peak_mps2: f32,
+        /// What the gate made of it.
+        outcome: Outcome,
+    },
+    /// A reward kick ordered.
+    Kick {
+        /// The trigger's sensor time, µs.
+        t_us: u64,
+    },
+    /// The session's status.
+    Status(Status),
+    /// A contingency segment closed, with the agent's table after it.
+    Segment {
+        /// The segment.
+        segment: u32,
+        /// Its level.
+        level: usize,
+        /// Its θ, m/s².
+        threshold: f32,
+        /// Cut short by a pause or the end.
+        interrupted: bool,
+        /// Q[state][up, stay, down] after it.
+        q: [[f64; 3]; crate::adaptation::agent::STATES],
+    },
+    /// The robot's state changed.
+    Robot {
+        /// Its link.
+        state: RobotState,
+        /// A kick is in flight.
+        kicking: bool,
+    },
+    /// The sensors' links.
+    Sensors {
+        /// How many of `stats` are filled.
+        n: usize,
+        /// Per sensor.
+        stats: [SensorStat; MAX_SENSORS],
+    },
+}
+
+/// The session's end of the feed: never blocks, never allocates.
+pub struct Tap {
+    items: rtrb::Producer<Item>,
+    /// Items dropped because the ring was full.
+    dropped: u64,
+}
+
+impl std::fmt::Debug for Tap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Tap")
+            .field("dropped", &self.dropped)
+            .finish()
+    }
+}
+
+impl Tap {
+    /// Hands `item` on; a full ring drops it.
+    pub fn push(&mut self, item: Item) {
+        if self.items.push(item).is_err() {
+            self.dropped += 1;
+        }
+    }
+}
+
+/// The server's end of the feed.
+pub struct Feed {
+    items: rtrb::Consumer<Item>,
+}
+
+/// A feed of `capacity` items.
+pub fn feed(capacity: usize) -> (Tap, Feed) {
+    let (items, consumer) = rtrb::RingBuffer::new(capacity);
+    (Tap { items, dropped: 0 }, Feed { items: consumer })
+}
+
+/// A segment as the page lists it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SegmentState {
+    /// The segment.
+    pub segment: u32,
+    /// Its level.
+    pub level: usize,
+    /// θ, m/s².
+    pub threshold_mps2: f32,
+    /// Cut short.
+    pub interrupted: bool,
+}
+
+/// A movement as the page draws it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MovementState {
+    /// Peak time, s of sensor time since the first sample.
+    pub t_s: f64,
+    /// Peak, m/s².
+    pub peak_mps2: f32,
+    /// Outcome (`rewarded`, `below_threshold`, ...).
+    pub outcome: &'static str,
+}
+
+/// The dashboard's picture of the session: `/api/state`.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct State {
+    /// The phase's name.
+    pub phase: &'static str,
+    /// Sensor time left in it, s.
+    pub left_s: Option<f64>,
+    /// The contingency segment.
+    pub segment: Option<u32>,
+    /// Its level.
+    pub level: Option<usize>,
+    /// Its θ, m/s².
+    pub threshold_mps2: Option<f32>,
+    /// Movements of the rewarded leg.
+    pub movements: u64,
+    /// Reward kicks ordered.
+    pub rewards: u64,
+    /// Movements rewarded (seen by the dashboard).
+    pub rewarded: u64,
+    /// Paused by the experimenter.
+    pub paused: bool,
+    /// Sensor time since the first sample, s.
+    pub elapsed_s: f64,
+    /// The sensors.
+    pub sensors: Vec<SensorStat>,
+    /// The robot: `connecting`, `ready`, `kicking`, `down`, `stalled`, `resting`.
+    pub robot: &'static str,
+    /// Closed segments.
+    pub levels: Vec<SegmentState>,
+    /// The agent's Q-table after the last segment.
+    pub q: Option<Vec<[f64; 3]>>,
+    /// The rewarded leg's |a| − g over the last 10 s: (s, m/s²).
+    pub signal: VecDeque<(f64, f32)>,
+    /// Movements of the last 10 s.
+    pub recent: VecDeque<MovementState>,
+    /// Reward kicks of the last 10 s, s.
+    pub kicks: VecDeque<f64>,
+    /// Sensor time of the first timed item, µs (the page's times count from it).
+    #[serde(skip)]
+    origin_us: Option<u64>,
+}
+
+impl Feed {
+    /// Takes every item waiting into `state`; whether there were any.
+    pub fn drain_into(&mut self, state: &mut State) -> bool {
+        let mut any = false;
+        while let Ok(item) = self.items.pop() {
+            state.apply(item);
+            any = true;
+        }
+        any
+    }
+}
+
+/// The name the page shows for a robot state.
+pub fn robot_name(state: RobotState) -> &'static str {
+    match state {
+        RobotState::Connecting => "connecting",
+        RobotState::Ready => "ready",
+        RobotState::Down => "down",
+        RobotState::Stalled => "stalled",
+        RobotState::Resting => "resting",
+    }
+}
+
+impl State {
+    /// A state before the first item.
+    pub fn new() -> State {
+        State {
+            phase: "waiting",
+            robot: "connecting",
+            ..State::default()
+        }
+    }
+
+    /// Seconds from the first timed item to `t_us`.
+    fn seconds(&mut self, t_us: u64) -> f64 {
+        let origin = *self.origin_us.get_or_insert(t_us);
+        t_us.saturating_sub(origin) as f64 / 1e6
+    }
+
+    fn apply(&mut self, item: Item) {
+        match item {
+            Item::Signal { t_us, mps2 } => {
+                let t = self.seconds(t_us);
+                self.signal.push_back((t, mps2));
+                self.trim(t);
+            }
+            Item::Movement {
+                t_us,
+                peak_mps2,
+                outcome,
+            } => {
+                self.rewarded += u64::from(outcome == Outcome::Rewarded);
+                let t_s = self.seconds(t_us);
+                let outcome = outcome.name();
+                self.recent.push_back(MovementState {
+                    t_s,
+                    peak_mps2,
+                    outcome,
+                });
+            }
+            Item::Kick { t_us } => {
+                let t = self.seconds(t_us);
+                self.kicks.push_back(t);
+            }
+            Item::Status(s) => self.status(&s),
+            Item::Segment {
+                segment,
+                level,
+                threshold,
+                interrupted,
+                q,
+            } => {
+                self.levels.push(SegmentState {
+                    segment,
+                    level,
+                    threshold_mps2: threshold,
+                    interrupted,
+                });
+                self.q = Some(q.to_vec());
+            }
+            Item::Robot { state, kicking } => {
+                self.robot = match state {
+                    RobotState::Ready if kicking => "kicking",
+                    other => robot_name(other),
+                }
+            }
+            Item::Sensors { n, stats } => self.sensors = stats[..n.min(MAX_SENSORS)].to_vec(),
+        }
+    }
+
+    fn status(&mut self, s: &Status) {
+        self.phase = s.phase.name();
+        self.left_s = s.left_s;
+        self.segment = s.segment;
+        self.level = s.level.map(|(level, _)| level);
+        self.threshold_mps2 = s.level.map(|(_, theta)| theta);
+        self.movements = s.movements;
+        self.rewards = s.rewards;
+        self.paused = s.paused;
+        self.elapsed_s = s.elapsed_s;
+    }
+
+    /// Keeps the last [`WINDOW_US`] before `now_s`.
+    fn trim(&mut self, now_s: f64) {
+        let from = now_s - WINDOW_US as f64 / 1e6;
+        while self.signal.front().is_some_and(|(t, _)| *t < from) {
+            self.signal.pop_front();
+        }
+        while self.recent.front().is_some_and(|m| m.t_s < from) {
+            self.recent.pop_front();
+        }
+        while self.kicks.front().is_some_and(|t| *t < from) {
+            self.kicks.pop_front();
+        }
+    }
+}
