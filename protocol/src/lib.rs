@@ -15,5 +15,7 @@
 //! buffer of `buffer_len()` bytes; given a shorter one it returns an error. The streaming
 //! decoders never panic on any input, use bounded memory, and always make progress.
 
+#[cfg(feature = "tokio")]
+pub mod codec;
 pub mod imu;
 pub mod qi;
