@@ -415,3 +415,63 @@ fn chromium_shows_the_live_session_and_pauses_it() {
         browser.text("#paused") == "PAUSED"
     });
 }
+
+#[test]
+fn a_recorded_session_replays_on_the_dashboard_which_takes_no_commands() {
+    let dir = tmp("dashboard-replay");
+    let record = dir.join("session");
+    let out = contingency()
+        .args([
+            "run",
+            "--quiet",
+            "--baseline-s",
+            "2",
+            "--demonstration-kicks",
+            "0",
+        ])
+        .args([
+            "--segments",
+            "2",
+            "--segment-s",
+            "4",
+            "--extinction-s",
+            "2",
+            "--speed",
+            "20",
+        ])
+        .arg("--out")
+        .arg(&record)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let mut child = contingency()
+        .arg("replay")
+        .arg(&record)
+        .args(["--dashboard", "--speed", "2", "--out"])
+        .arg(dir.join("replay"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let url = line
+        .strip_prefix("dashboard: ")
+        .expect(&line)
+        .trim()
+        .to_owned();
+    let run = Running {
+        child,
+        url,
+        record: dir.join("replay"),
+    };
+    wait_for("the replay's contingency phase", || {
+        state(&run)["phase"] == "contingency"
+    });
+    let token = run.token().to_owned();
+    let (status, answer) = control(&run, &token, json!({"command": "pause"}));
+    assert_eq!(status, 409, "{answer}");
+    assert!(answer.contains("a replay takes no commands"), "{answer}");
+}

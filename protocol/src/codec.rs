@@ -111,7 +111,9 @@ impl Encoder<&Repr<'_>> for ImuCodec {
     fn encode(&mut self, repr: &Repr<'_>, dst: &mut BytesMut) -> Result<(), std::io::Error> {
         let start = dst.len();
         dst.resize(start + repr.buffer_len(), 0);
-        let n = repr.emit(&mut dst[start..]).map_err(std::io::Error::other)?;
+        let n = repr
+            .emit(&mut dst[start..])
+            .map_err(std::io::Error::other)?;
         dst.truncate(start + n);
         Ok(())
     }

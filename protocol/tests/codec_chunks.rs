@@ -11,7 +11,9 @@ use tokio_stream::StreamExt;
 use tokio_util::codec::{Decoder, FramedRead};
 
 fn fixture(name: &str) -> Vec<u8> {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../fixtures").join(name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../fixtures")
+        .join(name);
     std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
@@ -25,7 +27,9 @@ where
     for c in chunks {
         mock.read(c);
     }
-    let runtime = tokio::runtime::Builder::new_current_thread().build().unwrap();
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .build()
+        .unwrap();
     runtime.block_on(async {
         let mut framed = FramedRead::new(mock.build(), codec);
         let mut items = Vec::new();
@@ -38,7 +42,9 @@ where
 
 /// Every chunking of `bytes` a test tries.
 fn chunkings(bytes: &[u8]) -> Vec<Vec<&[u8]>> {
-    let mut all: Vec<Vec<&[u8]>> = (1..bytes.len()).map(|cut| vec![&bytes[..cut], &bytes[cut..]]).collect();
+    let mut all: Vec<Vec<&[u8]>> = (1..bytes.len())
+        .map(|cut| vec![&bytes[..cut], &bytes[cut..]])
+        .collect();
     for size in [1, 2, 3, 7, 64] {
         all.push(bytes.chunks(size).collect());
     }
@@ -56,7 +62,10 @@ fn imu_expected(bytes: &[u8]) -> Vec<ImuItem> {
                     let mut buf = vec![0; repr.buffer_len()];
                     let n = repr.emit(&mut buf).unwrap();
                     buf.truncate(n);
-                    ImuItem::Frame { offset, bytes: buf.into() }
+                    ImuItem::Frame {
+                        offset,
+                        bytes: buf.into(),
+                    }
                 }
                 imu::Event::Corrupt { offset, error } => ImuItem::Corrupt { offset, error },
                 imu::Event::Skipped { offset, len } => ImuItem::Skipped { offset, len },
@@ -79,9 +88,17 @@ fn the_imu_codec_yields_the_decoders_events_in_every_chunking() {
         let mut bytes = vec![0xAB, 0x55];
         bytes.extend(fixture(name));
         let expected = imu_expected(&bytes);
-        assert!(expected.iter().any(|i| i.repr().is_some()), "{name} has frames");
+        assert!(
+            expected.iter().any(|i| i.repr().is_some()),
+            "{name} has frames"
+        );
         for chunks in chunkings(&bytes) {
-            assert_eq!(read_all(&chunks, ImuCodec::new()), expected, "{name} in {} reads", chunks.len());
+            assert_eq!(
+                read_all(&chunks, ImuCodec::new()),
+                expected,
+                "{name} in {} reads",
+                chunks.len()
+            );
         }
     }
 }
@@ -93,7 +110,15 @@ fn qi_expected(bytes: &[u8]) -> Vec<QiItem> {
     let mut items = Vec::new();
     while let Some(e) = decoder.next_event() {
         items.push(match e {
-            qi::Event::Message { offset, header, payload } => QiItem::Message { offset, header, payload: payload.to_vec().into() },
+            qi::Event::Message {
+                offset,
+                header,
+                payload,
+            } => QiItem::Message {
+                offset,
+                header,
+                payload: payload.to_vec().into(),
+            },
             qi::Event::Corrupt { offset, error } => QiItem::Corrupt { offset, error },
             qi::Event::Skipped { offset, len } => QiItem::Skipped { offset, len },
         });
@@ -108,9 +133,16 @@ fn the_qi_codec_yields_the_decoders_events_in_every_chunking() {
         // Only the first kilobytes: every cut of the whole capture would take long.
         bytes.extend(fixture(name).into_iter().take(2048));
         let expected = qi_expected(&bytes);
-        assert!(expected.iter().any(|i| matches!(i, QiItem::Message { .. })), "{name}");
+        assert!(
+            expected.iter().any(|i| matches!(i, QiItem::Message { .. })),
+            "{name}"
+        );
         for chunks in chunkings(&bytes) {
-            assert_eq!(read_all(&chunks, QiCodec::new(qi::DEFAULT_MAX_PAYLOAD)), expected, "{name}");
+            assert_eq!(
+                read_all(&chunks, QiCodec::new(qi::DEFAULT_MAX_PAYLOAD)),
+                expected,
+                "{name}"
+            );
         }
     }
 }
@@ -119,7 +151,10 @@ fn the_qi_codec_yields_the_decoders_events_in_every_chunking() {
 fn encoded_frames_decode_to_themselves() {
     use tokio_util::codec::Encoder;
     let bytes = fixture("imu/all_kinds.bin");
-    let frames: Vec<ImuItem> = imu_expected(&bytes).into_iter().filter(|i| i.repr().is_some()).collect();
+    let frames: Vec<ImuItem> = imu_expected(&bytes)
+        .into_iter()
+        .filter(|i| i.repr().is_some())
+        .collect();
     let mut codec = ImuCodec::new();
     let mut out = bytes::BytesMut::new();
     for f in &frames {

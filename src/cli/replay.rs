@@ -28,6 +28,17 @@ pub struct ReplayArgs {
     /// Where to write the replay's record (must be new or empty).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Show the replay on the live dashboard (as `run --dashboard`; its controls answer
+    /// that a replay takes no commands), paced at `--speed` × sensor time, to review a
+    /// recorded session.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:0")]
+    pub dashboard: Option<std::net::SocketAddr>,
+    /// Let the dashboard listen on an address other than loopback.
+    #[arg(long, requires = "dashboard")]
+    pub dashboard_allow_remote: bool,
+    /// The dashboard replay's pace: sensor time × this (default 1, real time).
+    #[arg(long, requires = "dashboard", default_value_t = 1.0)]
+    pub speed: f64,
 }
 
 /// Why `replay` stopped.
@@ -60,6 +71,13 @@ pub fn run(args: &ReplayArgs, out: &mut impl Write) -> Result<(), ReplayCommandE
         policy: args.policy.clone(),
         seed: args.seed,
         out: args.out.clone(),
+        dashboard: args.dashboard.map(|addr| {
+            let at = crate::session::live::DashboardAt {
+                addr,
+                allow_remote: args.dashboard_allow_remote,
+            };
+            (at, args.speed)
+        }),
     };
     let s = replay::replay(&request)?;
     write_summary(out, &s)?;

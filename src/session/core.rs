@@ -534,6 +534,11 @@ impl SessionCore {
         self.parts.out.tap = Some(tap);
     }
 
+    /// The dashboard's feed, taken out (for the core of the run that goes on).
+    pub fn take_tap(&mut self) -> Option<Tap> {
+        self.parts.out.tap.take()
+    }
+
     /// Whether a dashboard's feed is open.
     pub fn has_tap(&self) -> bool {
         self.parts.out.tap.is_some()

@@ -46,6 +46,27 @@ pub struct ReplayRequest {
     pub seed: Option<u64>,
     /// Where to write the replay's record.
     pub out: Option<PathBuf>,
+    /// Show the replay on the live dashboard, paced at `speed` × sensor time (a review of a
+    /// recorded session).
+    pub dashboard: Option<(super::live::DashboardAt, f64)>,
+}
+
+/// Paces a replay shown on the dashboard: sample by sample, at `speed` × sensor time.
+struct Pace {
+    speed: f64,
+    start: Option<(u64, std::time::Instant)>,
+}
+
+impl Pace {
+    /// Waits until `t_us` is due.
+    fn wait(&mut self, t_us: u64) {
+        let (t0, wall0) = *self.start.get_or_insert((t_us, std::time::Instant::now()));
+        let due =
+            std::time::Duration::from_secs_f64(t_us.saturating_sub(t0) as f64 / 1e6 / self.speed);
+        if let Some(left) = due.checked_sub(wall0.elapsed()) {
+            std::thread::sleep(left);
+        }
+    }
 }
 
 /// Why a replay could not run.
@@ -54,6 +75,12 @@ pub enum ReplayError {
     /// The session's record, or the settings for a capture.
     #[error(transparent)]
     Setup(#[from] SetupError),
+    /// The dashboard could not start.
+    #[error(transparent)]
+    Dashboard(#[from] crate::dashboard::server::DashboardError),
+    /// A pace outside (0, 1000].
+    #[error("--speed {0} is not from 0 to 1000")]
+    Speed(f64),
     /// An option for a bare capture given with a session directory, which replays with its
     /// own settings.
     #[error("{option} is for a bare capture: {dir} replays with the settings it recorded")]
@@ -454,6 +481,17 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
     let mut session = replayed
         .plan
         .begin(&dir, replayed.streams.clone(), replayed.devices)?;
+    let (mut _dashboard, mut pace) = (None, None);
+    if let Some((at, speed)) = request.dashboard {
+        if !(speed.is_finite() && speed > 0.0 && speed <= 1000.0) {
+            return Err(ReplayError::Speed(speed));
+        }
+        if let Some((server, tap)) = super::live::open_dashboard(Some(&at), None)? {
+            session.core.set_tap(tap);
+            _dashboard = Some(server);
+            pace = Some(Pace { speed, start: None });
+        }
+    }
     let mut first = Some(samples);
     let mut processed = 0;
     for part in replayed.parts {
@@ -469,7 +507,13 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
         // The samples the run processed, in the order it did: an interrupted run's capture
         // holds some read after it stopped.
         let run = &samples[..samples.len().min(part.samples)];
-        replay_run(&mut session.core, run, part.controls, &mut robot);
+        replay_run(
+            &mut session.core,
+            run,
+            part.controls,
+            &mut robot,
+            pace.as_mut(),
+        );
         processed += run.len() as u64;
     }
     while let Some(end) = robot.take_end(u64::MAX) {
@@ -500,7 +544,12 @@ fn later_samples(capture: &Path, rule: AckRead) -> Result<Vec<ImuSample>, Replay
 
 /// The core of the run that went on from `from`, writing into the same replay record.
 fn go_on(session: Session, plan: &SessionPlan, streams: &Streams, from: &Checkpoint) -> Session {
-    let Session { dir, info, core } = session;
+    let Session {
+        dir,
+        info,
+        mut core,
+    } = session;
+    let tap = core.take_tap();
     let (record, segments) = core.into_record();
     let config = &plan.config;
     let core = SessionCore::resumed(
@@ -511,6 +560,10 @@ fn go_on(session: Session, plan: &SessionPlan, streams: &Streams, from: &Checkpo
         from,
         segments,
     );
+    let mut core = core;
+    if let Some(tap) = tap {
+        core.set_tap(tap);
+    }
     Session { dir, info, core }
 }
 
@@ -522,9 +575,13 @@ fn replay_run(
     samples: &[ImuSample],
     mut controls: Controls,
     robot: &mut ReplayRobot,
+    mut pace: Option<&mut Pace>,
 ) {
     let target = core.target();
     for s in samples {
+        if let Some(pace) = pace.as_deref_mut() {
+            pace.wait(s.t_us);
+        }
         while s.sensor_id == target && controls.front().is_some_and(|(at, _)| *at < s.t_us) {
             let _ = controls.pop_front().map(|(_, c)| core.control(&c));
         }

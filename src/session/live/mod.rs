@@ -95,10 +95,10 @@ pub struct DashboardAt {
 
 /// Opens the dashboard, if asked for, and prints its address (with the token) on standard
 /// output: the one line the experimenter needs to open it.
-fn open_dashboard(
+pub fn open_dashboard(
     at: Option<&DashboardAt>,
-    controls: Controls,
-) -> Result<Option<(Dashboard, Tap)>, RunError> {
+    controls: Option<Controls>,
+) -> Result<Option<(Dashboard, Tap)>, crate::dashboard::server::DashboardError> {
     let Some(at) = at else {
         return Ok(None);
     };
@@ -109,8 +109,7 @@ fn open_dashboard(
         );
     }
     let (tap, feed) = crate::dashboard::feed::feed(1 << 13);
-    let dashboard =
-        crate::dashboard::server::start(at.addr, at.allow_remote, feed, Some(controls))?;
+    let dashboard = crate::dashboard::server::start(at.addr, at.allow_remote, feed, controls)?;
     let mut out = std::io::stdout().lock();
     let _ = writeln!(out, "dashboard: {}", dashboard.url);
     let _ = out.flush();
@@ -296,7 +295,7 @@ fn run_on(
         requests: control_tx.clone(),
         processing: processing.clone(),
     };
-    let dashboard = open_dashboard(request.dashboard.as_ref(), controls_of)?;
+    let dashboard = open_dashboard(request.dashboard.as_ref(), Some(controls_of))?;
     // Two channels, so that waiting for the access point loses none of the robot's events.
     let (imu_tx, imu_events) = mpsc::channel::<DeviceEvent>();
     let (robot_tx, robot_events) = mpsc::channel::<DeviceEvent>();
