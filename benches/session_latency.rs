@@ -9,9 +9,13 @@
 //! package, installed into `target/peers/py`). A peer that cannot run is skipped with a
 //! message. Prints p50, p99 and max of each, then one JSON line.
 //!
-//! `cargo bench --bench session_latency` (KICKS=N to change the 1000 kicks); the last line is
-//! JSON: `{"kicks", "p50_us", "p99_us", "max_us", "floor_p99_us", "c_relay_p99_us",
+//! `cargo bench --bench session_latency` (KICKS=N to change the 1000 kicks;
+//! LATENCY_DASHBOARD=1 to run the session with `--dashboard` and a client reading its event
+//! stream); the last line is JSON: `{"kicks", "dashboard", "p50_us", "p99_us", "max_us", "floor_p99_us", "c_relay_p99_us",
 //! "python_peer_p50_us", "python_peer_p99_us"}` (a skipped peer's figures null).
+
+#[path = "common/sse.rs"]
+mod sse;
 
 use contingency::session::config::SessionConfig;
 use contingency::session::live::{RunError, RunRequest, run};
@@ -145,6 +149,7 @@ type Copy = Arc<Mutex<Option<Vec<u8>>>>;
 fn spawn_session(
     imu_path: &str,
     nao_path: &str,
+    dashboard: Option<mpsc::Sender<String>>,
 ) -> (
     Arc<AtomicBool>,
     std::thread::JoinHandle<Result<(), RunError>>,
@@ -169,7 +174,11 @@ fn spawn_session(
         status: false,
         without_robot: false,
         resume: None,
-        dashboard: None,
+        dashboard: dashboard.map(|announce| contingency::session::live::DashboardAt {
+            addr: "127.0.0.1:0".parse().expect("an address"),
+            allow_remote: false,
+            announce: Some(announce),
+        }),
     };
     let stop = Arc::new(AtomicBool::new(false));
     let s = Arc::clone(&stop);
@@ -477,12 +486,20 @@ struct Kicks {
     python: Result<Vec<Duration>, String>,
 }
 
-/// `kicks` kicks through the session on the fake NAO, alternating with the Python peer's.
-fn measure(kicks: usize, base: Instant) -> Kicks {
+/// `kicks` kicks through the session on the fake NAO, alternating with the Python peer's;
+/// with `dashboard`, the session serves its dashboard and a client reads its event stream.
+fn measure(kicks: usize, base: Instant, dashboard: bool) -> Kicks {
     let (nao_path, first_ns, seen_rx, copy) = spawn_fake_nao(base);
     let (imu_master, imu_path) = pty();
-    let (stop, session) = spawn_session(&imu_path, &nao_path);
+    let (announce, announced) = mpsc::channel();
+    let (stop, session) = spawn_session(&imu_path, &nao_path, dashboard.then_some(announce));
     let mut feed = Feed::handshake(imu_master);
+    let _browser = dashboard.then(|| {
+        let url = announced
+            .recv_timeout(Duration::from_secs(10))
+            .expect("the dashboard");
+        sse::read_events(&url)
+    });
     // Past the baseline, and the robot ready (it prepares while the baseline runs).
     feed.rest(1000);
     let program_kick = |feed: &mut Feed| {
@@ -530,9 +547,16 @@ fn main() {
     contingency::logging::init_logging();
     let base = Instant::now();
 
-    let measured = measure(kicks, base);
+    // With the dashboard (a client reading its stream) when LATENCY_DASHBOARD=1.
+    let dashboard = std::env::var("LATENCY_DASHBOARD").is_ok_and(|v| v == "1");
+    let measured = measure(kicks, base, dashboard);
     println!("missed kicks: {}", measured.missed);
-    let (p50, p99, max) = percentiles("session: crossing frame -> robot Call", measured.program);
+    let name = if dashboard {
+        "session with the dashboard and a client: crossing frame -> robot Call"
+    } else {
+        "session: crossing frame -> robot Call"
+    };
+    let (p50, p99, max) = percentiles(name, measured.program);
     let python = peer_figures("Python peer: the whole job, alternating", measured.python);
     let (_, floor_p99, _) = percentiles("floor: pty -> thread -> pty relay", floor(kicks));
     let c = peer_figures("C relay: pty -> process -> pty", c_relay(kicks));
@@ -549,6 +573,7 @@ fn main() {
     let us = |d: Duration| d.as_secs_f64() * 1e6;
     let line = serde_json::json!({
         "kicks": kicks,
+        "dashboard": dashboard,
         "p50_us": us(p50),
         "p99_us": us(p99),
         "max_us": us(max),

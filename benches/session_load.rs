@@ -2,8 +2,15 @@
 //! sensors at 128 Hz (the simulator's devices in this process, the program in its own, read
 //! from /proc), and the speed of `replay` on a 12-minute 4-sensor capture.
 //!
+//! The real-time session runs without and with `--dashboard` (a client reading its event
+//! stream throughout), in alternation, DASHBOARD_ROUNDS times (default 1).
+//!
 //! `cargo bench --bench session_load` (SESSION_SECONDS=N for the real-time part, default 60);
-//! the last line is JSON: `{"cpu_percent", "rss_mib", "replay_x_realtime"}`.
+//! the last line is JSON: `{"cpu_percent", "cpu_percent_dashboard",
+//! "dashboard_extra_percent", "rss_mib", "replay_x_realtime"}` (medians over the rounds).
+
+#[path = "common/sse.rs"]
+mod sse;
 
 use contingency::session::replay::{ReplayRequest, replay};
 use contingency_model::engagement::EngagementModel;
@@ -95,8 +102,11 @@ fn peak_rss_mib(pid: u32) -> f64 {
         .map_or(0.0, |kb| kb / 1024.0)
 }
 
-/// CPU share (% of a core) and peak RSS (MiB) of a real-time session.
-fn real_time(seconds: u64, tmp: &Path) -> (f64, f64) {
+/// CPU share (% of a core) and peak RSS (MiB) of a real-time session; with `dashboard`, the
+/// session serves its dashboard and a client reads the event stream throughout.
+fn real_time(seconds: u64, tmp: &Path, dashboard: bool) -> (f64, f64) {
+    let _ = std::fs::remove_dir_all(tmp.join("devices"));
+    let _ = std::fs::remove_dir_all(tmp.join("record"));
     let world = SimWorld::start(
         &tmp.join("devices"),
         ImuSetup::new(vec![1201, 1202, 1203, 1204], 1.0, 1)
@@ -111,9 +121,21 @@ fn real_time(seconds: u64, tmp: &Path) -> (f64, f64) {
         .arg(format!("serial:{}", world.nao.path().display()))
         .arg("--out")
         .arg(tmp.join("record"))
-        .stdout(std::process::Stdio::null())
+        .args(dashboard.then_some("--dashboard"))
+        .stdout(std::process::Stdio::piped())
         .spawn()
         .expect("contingency run");
+    let mut out = std::io::BufReader::new(child.stdout.take().expect("stdout"));
+    let reader = dashboard.then(|| {
+        let mut line = String::new();
+        std::io::BufRead::read_line(&mut out, &mut line).expect("the dashboard's line");
+        browser(
+            line.trim()
+                .strip_prefix("dashboard: ")
+                .expect("dashboard: URL"),
+        )
+    });
+    let drain = std::thread::spawn(move || std::io::copy(&mut out, &mut std::io::sink()));
     // The first seconds are start-up (training the policy, the handshakes): measured apart.
     std::thread::sleep(Duration::from_secs(5));
     let (cpu0, threads0, t0) = (cpu_s(child.id()), threads(child.id()), Instant::now());
@@ -125,9 +147,19 @@ fn real_time(seconds: u64, tmp: &Path) -> (f64, f64) {
         .args(["-INT", &child.id().to_string()])
         .status();
     let _ = child.wait();
+    let _ = drain.join();
+    let streamed = reader.map_or(0, |r| r.join().unwrap_or(0));
     let cpu_percent = (cpu1 - cpu0) / wall * 100.0;
+    let with = if dashboard {
+        format!(
+            ", dashboard with a client reading {:.0} KiB/s",
+            streamed as f64 / 1024.0 / wall
+        )
+    } else {
+        String::new()
+    };
     println!(
-        "real-time session, 4 sensors at 128 Hz: CPU {cpu_percent:.2} % of a core over \
+        "real-time session, 4 sensors at 128 Hz{with}: CPU {cpu_percent:.2} % of a core over \
          {wall:.0} s (start-up {cpu0:.2} CPU s), peak RSS {rss:.1} MiB",
     );
     print_threads(&threads0, &threads1, wall);
@@ -195,9 +227,28 @@ fn main() {
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp).expect("tmp");
     let replay_x_realtime = replay_speed(&tmp);
-    let (cpu_percent, rss_mib) = real_time(seconds, &tmp);
+    // Without and with the dashboard in alternation, so the machine's drift falls on both.
+    let rounds: usize = std::env::var("DASHBOARD_ROUNDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1);
+    let (mut without, mut with) = (Vec::new(), Vec::new());
+    let mut rss_mib = 0.0;
+    for _ in 0..rounds {
+        let (cpu, rss) = real_time(seconds, &tmp, false);
+        without.push(cpu);
+        rss_mib = rss;
+        with.push(real_time(seconds, &tmp, true).0);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (cpu_percent, cpu_dashboard) = (median(&mut without), median(&mut with));
     let line = serde_json::json!({
         "cpu_percent": cpu_percent,
+        "cpu_percent_dashboard": cpu_dashboard,
+        "dashboard_extra_percent": cpu_dashboard - cpu_percent,
         "rss_mib": rss_mib,
         "replay_x_realtime": replay_x_realtime,
     });

@@ -67,3 +67,33 @@ fn garbage_is_counted_and_corrupt_candidates_go_to_standard_error() {
     assert_eq!(summary["skipped_bytes"], 19);
     assert!(stderr.contains("offset 5: corrupt candidate"), "{stderr}");
 }
+
+/// `-` reads standard input as it arrives, through the async codec: a capture piped in slowly
+/// in small pieces decodes to what the file does.
+#[test]
+fn a_stream_on_standard_input_decodes_as_the_file_does() {
+    use std::io::Write;
+    let file = fixture("libqi_server.bin");
+    let (from_file, _) = decode(&file);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_contingency"))
+        .args(["decode", "qi", "--json", "-"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    for chunk in std::fs::read(&file).unwrap().chunks(97) {
+        stdin.write_all(chunk).unwrap();
+        stdin.flush().unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(2));
+    }
+    drop(stdin);
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let from_stdin: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(from_stdin, from_file);
+}

@@ -147,6 +147,31 @@ pub enum QiItem {
     },
 }
 
+impl QiItem {
+    /// The decoder's event this item owns.
+    pub fn as_event(&self) -> qi::Event<'_> {
+        match self {
+            QiItem::Message {
+                offset,
+                header,
+                payload,
+            } => qi::Event::Message {
+                offset: *offset,
+                header: *header,
+                payload,
+            },
+            QiItem::Corrupt { offset, error } => qi::Event::Corrupt {
+                offset: *offset,
+                error: *error,
+            },
+            QiItem::Skipped { offset, len } => qi::Event::Skipped {
+                offset: *offset,
+                len: *len,
+            },
+        }
+    }
+}
+
 /// qi messages (the NAO's protocol) over an async byte stream.
 #[derive(Debug)]
 pub struct QiCodec {
@@ -159,6 +184,11 @@ impl QiCodec {
         QiCodec {
             decoder: qi::MessageDecoder::new(max_payload),
         }
+    }
+
+    /// The decoder's totals.
+    pub fn stats(&self) -> qi::DecodeStats {
+        self.decoder.stats()
     }
 
     fn next(&mut self) -> Option<QiItem> {

@@ -75,6 +75,7 @@ pub fn run(args: &ReplayArgs, out: &mut impl Write) -> Result<(), ReplayCommandE
             let at = crate::session::live::DashboardAt {
                 addr,
                 allow_remote: args.dashboard_allow_remote,
+                announce: None,
             };
             (at, args.speed)
         }),

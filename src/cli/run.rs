@@ -173,6 +173,7 @@ pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCo
         dashboard: args.dashboard.map(|addr| live::DashboardAt {
             addr,
             allow_remote: args.dashboard_allow_remote,
+            announce: None,
         }),
     };
     let summary = live::run(&request, &stop)?;

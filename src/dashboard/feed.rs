@@ -187,6 +187,57 @@ pub struct State {
     /// Sensor time of the first timed item, µs (the page's times count from it).
     #[serde(skip)]
     origin_us: Option<u64>,
+    /// Signal points taken in so far (the stream sends those the last update did not).
+    #[serde(skip)]
+    signal_total: u64,
+}
+
+/// One message of the event stream: the state, with only the signal points that came since
+/// the last message (`signal` then holds just those; the page keeps the window).
+#[derive(Debug, Serialize)]
+pub struct Update<'a> {
+    /// The state's fields, its `signal` left out.
+    #[serde(flatten)]
+    pub state: StateView<'a>,
+    /// The new signal points: (s, m/s²).
+    pub signal: Vec<(f64, f32)>,
+}
+
+/// The state without its signal window.
+#[derive(Debug, Serialize)]
+pub struct StateView<'a> {
+    /// The phase.
+    pub phase: &'static str,
+    /// Time left in it, s.
+    pub left_s: Option<f64>,
+    /// The segment.
+    pub segment: Option<u32>,
+    /// Its level.
+    pub level: Option<usize>,
+    /// Its θ.
+    pub threshold_mps2: Option<f32>,
+    /// Movements.
+    pub movements: u64,
+    /// Reward kicks.
+    pub rewards: u64,
+    /// Movements rewarded.
+    pub rewarded: u64,
+    /// Paused.
+    pub paused: bool,
+    /// Sensor time since the first sample, s.
+    pub elapsed_s: f64,
+    /// The sensors.
+    pub sensors: &'a [SensorStat],
+    /// The robot.
+    pub robot: &'static str,
+    /// Closed segments.
+    pub levels: &'a [SegmentState],
+    /// The Q-table.
+    pub q: Option<&'a [[f64; 3]]>,
+    /// Movements of the last 10 s.
+    pub recent: &'a VecDeque<MovementState>,
+    /// Kicks of the last 10 s.
+    pub kicks: &'a VecDeque<f64>,
 }
 
 impl Feed {
@@ -222,6 +273,41 @@ impl State {
         }
     }
 
+    /// Signal points taken in so far.
+    pub fn signal_total(&self) -> u64 {
+        self.signal_total
+    }
+
+    /// The stream's message: the state, with the signal points after the first `sent`.
+    pub fn update(&self, sent: u64) -> Update<'_> {
+        let new = (self.signal_total.saturating_sub(sent) as usize).min(self.signal.len());
+        let signal = self
+            .signal
+            .iter()
+            .skip(self.signal.len() - new)
+            .copied()
+            .collect();
+        let state = StateView {
+            phase: self.phase,
+            left_s: self.left_s,
+            segment: self.segment,
+            level: self.level,
+            threshold_mps2: self.threshold_mps2,
+            movements: self.movements,
+            rewards: self.rewards,
+            rewarded: self.rewarded,
+            paused: self.paused,
+            elapsed_s: self.elapsed_s,
+            sensors: &self.sensors,
+            robot: self.robot,
+            levels: &self.levels,
+            q: self.q.as_deref(),
+            recent: &self.recent,
+            kicks: &self.kicks,
+        };
+        Update { state, signal }
+    }
+
     /// Seconds from the first timed item to `t_us`.
     fn seconds(&mut self, t_us: u64) -> f64 {
         let origin = *self.origin_us.get_or_insert(t_us);
@@ -233,6 +319,7 @@ impl State {
             Item::Signal { t_us, mps2 } => {
                 let t = self.seconds(t_us);
                 self.signal.push_back((t, mps2));
+                self.signal_total += 1;
                 self.trim(t);
             }
             Item::Movement {

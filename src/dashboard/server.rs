@@ -6,7 +6,7 @@
 //! |---|---|
 //! | `GET /` | the page (embedded; no CDN) |
 //! | `GET /api/state` | the [`State`] as JSON |
-//! | `GET /api/events` | server-sent events: the state, whenever it changed, at most every 100 ms |
+//! | `GET /api/events` | server-sent events: the state, whenever it changed, at most every 100 ms, its `signal` holding only the points since the last message |
 //! | `POST /api/control` | `{"command": "pause"｜"resume"｜"mark"｜"rest"｜"end", "text": …}`: the session's answer, 200 when it acted, 409 when it refused |
 
 use super::feed::{Feed, State};
@@ -163,6 +163,7 @@ fn serve(
 /// Drains the feed into the state every [`PUMP_EVERY`] and sends it to the streams.
 async fn pump(inner: Arc<Inner>, mut feed: Feed) {
     let mut every = tokio::time::interval(PUMP_EVERY);
+    let mut sent = 0;
     loop {
         every.tick().await;
         let json = {
@@ -170,8 +171,10 @@ async fn pump(inner: Arc<Inner>, mut feed: Feed) {
                 return;
             };
             let changed = feed.drain_into(&mut state);
-            (changed && inner.updates.receiver_count() > 0)
-                .then(|| serde_json::to_string(&*state).unwrap_or_default())
+            let update = (changed && inner.updates.receiver_count() > 0)
+                .then(|| serde_json::to_string(&state.update(sent)).unwrap_or_default());
+            sent = state.signal_total();
+            update
         };
         if let Some(json) = json {
             let _ = inner.updates.send(json.into());

@@ -482,11 +482,12 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
         .plan
         .begin(&dir, replayed.streams.clone(), replayed.devices)?;
     let (mut _dashboard, mut pace) = (None, None);
-    if let Some((at, speed)) = request.dashboard {
+    if let Some((at, speed)) = &request.dashboard {
+        let speed = *speed;
         if !(speed.is_finite() && speed > 0.0 && speed <= 1000.0) {
             return Err(ReplayError::Speed(speed));
         }
-        if let Some((server, tap)) = super::live::open_dashboard(Some(&at), None)? {
+        if let Some((server, tap)) = super::live::open_dashboard(Some(at), None)? {
             session.core.set_tap(tap);
             _dashboard = Some(server);
             pace = Some(Pace { speed, start: None });

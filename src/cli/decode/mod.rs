@@ -31,7 +31,8 @@ pub enum DecodeCommand {
     /// decode: candidates that begin with the magic but have a bad header are reported with
     /// their byte offset, bytes in no message are counted, and decoding resumes one byte on.
     Qi {
-        /// The capture file.
+        /// The capture file, or `-` for standard input (a stream piped in is decoded as it
+        /// arrives).
         file: PathBuf,
         /// Print one JSON object per message per line (`offset`, `id`, `type` as its
         /// lower-case name, `flags`, `service`, `object`, `action`, `size`, and for Error

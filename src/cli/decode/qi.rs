@@ -1,17 +1,21 @@
 //! `contingency decode qi`: decode a capture of qi messaging (the NAO's protocol) bytes.
 //!
-//! The capture is fed through the protocol crate's streaming decoder, the same one the robot
-//! client uses. For an Error message the payload (a dynamic value holding the message) is
+//! The capture (a file, or `-`: standard input, such as a live stream piped in) is read
+//! asynchronously through the protocol crate's qi codec, a shell over the streaming decoder
+//! the robot client uses. For an Error message the payload (a dynamic value holding the message) is
 //! decoded and its text shown.
 
 use super::{DecodeError, Format};
+use contingency_protocol::codec::QiCodec;
 use contingency_protocol::qi::{
-    DEFAULT_MAX_PAYLOAD, DecodeStats, Event, HeaderRepr, MessageDecoder, MessageType, error_message,
+    DEFAULT_MAX_PAYLOAD, DecodeStats, Event, HeaderRepr, MessageType, error_message,
 };
 use serde::Serialize;
-use std::fs::File;
-use std::io::{self, Read, Write};
+use std::io::{self, Write};
 use std::path::Path;
+use tokio::io::AsyncRead;
+use tokio_stream::StreamExt;
+use tokio_util::codec::FramedRead;
 
 /// One message as `--json` prints it.
 #[derive(Debug, Serialize)]
@@ -41,8 +45,10 @@ pub fn decode_file(
         path: path.to_owned(),
         source,
     };
-    let mut file = File::open(path).map_err(read_error)?;
-    let mut decoder = MessageDecoder::new(DEFAULT_MAX_PAYLOAD);
+    let file = match path == Path::new("-") {
+        true => None,
+        false => Some(std::fs::File::open(path).map_err(read_error)?),
+    };
     if format == Format::Table {
         writeln!(
             out,
@@ -50,23 +56,22 @@ pub fn decode_file(
             "offset", "id", "type", "flags", "service.obj.act", "size"
         )?;
     }
-    let mut chunk = vec![0u8; 64 * 1024];
-    let mut done = false;
-    while !done {
-        match file.read(&mut chunk) {
-            Ok(0) => {
-                decoder.finish();
-                done = true;
-            }
-            Ok(n) => decoder.push(&chunk[..n]),
-            Err(e) if e.kind() == io::ErrorKind::Interrupted => continue,
-            Err(e) => return Err(read_error(e)),
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .build()
+        .map_err(read_error)?;
+    let stats = runtime.block_on(async {
+        let input: Box<dyn AsyncRead + Unpin> = match file {
+            None => Box::new(tokio::io::stdin()),
+            Some(file) => Box::new(tokio::fs::File::from_std(file)),
+        };
+        let codec = QiCodec::new(DEFAULT_MAX_PAYLOAD);
+        let mut messages = FramedRead::with_capacity(input, codec, 64 * 1024);
+        while let Some(item) = messages.next().await {
+            let item = item.map_err(read_error)?;
+            print_event(format, item.as_event(), out, diagnostics)?;
         }
-        while let Some(event) = decoder.next_event() {
-            print_event(format, event, out, diagnostics)?;
-        }
-    }
-    let stats = decoder.stats();
+        Ok::<_, DecodeError>(messages.decoder().stats())
+    })?;
     match format {
         Format::Json => {
             let line = serde_json::json!({"summary": {

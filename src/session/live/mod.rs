@@ -85,12 +85,15 @@ pub struct RunRequest {
 }
 
 /// Where the dashboard listens.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub struct DashboardAt {
     /// The address (port 0: any free one).
     pub addr: std::net::SocketAddr,
     /// A non-loopback address is allowed.
     pub allow_remote: bool,
+    /// Also hand the address with its token here (a program running the session in its own
+    /// process, such as the latency bench, cannot read it from standard output).
+    pub announce: Option<mpsc::Sender<String>>,
 }
 
 /// Opens the dashboard, if asked for, and prints its address (with the token) on standard
@@ -113,6 +116,9 @@ pub fn open_dashboard(
     let mut out = std::io::stdout().lock();
     let _ = writeln!(out, "dashboard: {}", dashboard.url);
     let _ = out.flush();
+    if let Some(announce) = &at.announce {
+        let _ = announce.send(dashboard.url.clone());
+    }
     Ok(Some((dashboard, tap)))
 }
 
