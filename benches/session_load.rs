@@ -129,7 +129,7 @@ fn real_time(seconds: u64, tmp: &Path, dashboard: bool) -> (f64, f64) {
     let reader = dashboard.then(|| {
         let mut line = String::new();
         std::io::BufRead::read_line(&mut out, &mut line).expect("the dashboard's line");
-        browser(
+        sse::read_events(
             line.trim()
                 .strip_prefix("dashboard: ")
                 .expect("dashboard: URL"),
