@@ -47,7 +47,7 @@ struct Inner {
     token: String,
     state: Mutex<State>,
     updates: broadcast::Sender<Arc<str>>,
-    controls: Option<Mutex<Controls>>,
+    controls: Option<Controls>,
 }
 
 /// Why the dashboard could not start.
@@ -112,7 +112,7 @@ pub fn start(
         token: new_token(),
         state: Mutex::new(State::new()),
         updates: broadcast::channel(4).0,
-        controls: controls.map(Mutex::new),
+        controls,
     });
     let url = format!("http://{local}/?token={}", inner.token);
     let (stop, stopped) = oneshot::channel();
@@ -242,11 +242,7 @@ async fn control(Shared(inner): Shared<Arc<Inner>>, Json(body): Json<ControlBody
         Ok(command) => command,
         Err(e) => return (StatusCode::BAD_REQUEST, format!("error: {e}\n")).into_response(),
     };
-    let Some(controls) = inner
-        .controls
-        .as_ref()
-        .and_then(|c| c.lock().ok().map(|c| c.clone()))
-    else {
+    let Some(controls) = inner.controls.clone() else {
         let why = "error: a replay takes no commands\n";
         return (StatusCode::CONFLICT, why).into_response();
     };

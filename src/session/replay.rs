@@ -24,6 +24,7 @@ use super::record::FIRST_CAPTURE;
 use super::record::RecordError;
 use super::rows::{RewardRow, read_rows};
 use super::setup::{Devices, Session, SessionPlan, SessionSummary, SetupError, Streams};
+use crate::dashboard::server::Dashboard;
 use crate::pipeline::ImuSample;
 use contingency_drivers::capture::{Chunk, read_capture};
 use contingency_drivers::transport::{Address, AddressError};
@@ -49,6 +50,25 @@ pub struct ReplayRequest {
     /// Show the replay on the live dashboard, paced at `speed` × sensor time (a review of a
     /// recorded session).
     pub dashboard: Option<(super::live::DashboardAt, f64)>,
+}
+
+/// The dashboard a review asks for, fed by `session`, and the pace of its samples.
+fn open_review(
+    request: &ReplayRequest,
+    session: &mut Session,
+) -> Result<(Option<Dashboard>, Option<Pace>), ReplayError> {
+    let Some((at, speed)) = &request.dashboard else {
+        return Ok((None, None));
+    };
+    let speed = *speed;
+    if !(speed.is_finite() && speed > 0.0 && speed <= 1000.0) {
+        return Err(ReplayError::Speed(speed));
+    }
+    let Some((server, tap)) = super::live::open_dashboard(Some(at), None)? else {
+        return Ok((None, None));
+    };
+    session.core.set_tap(tap);
+    Ok((Some(server), Some(Pace { speed, start: None })))
 }
 
 /// Paces a replay shown on the dashboard: sample by sample, at `speed` × sensor time.
@@ -481,18 +501,7 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
     let mut session = replayed
         .plan
         .begin(&dir, replayed.streams.clone(), replayed.devices)?;
-    let (mut _dashboard, mut pace) = (None, None);
-    if let Some((at, speed)) = &request.dashboard {
-        let speed = *speed;
-        if !(speed.is_finite() && speed > 0.0 && speed <= 1000.0) {
-            return Err(ReplayError::Speed(speed));
-        }
-        if let Some((server, tap)) = super::live::open_dashboard(Some(at), None)? {
-            session.core.set_tap(tap);
-            _dashboard = Some(server);
-            pace = Some(Pace { speed, start: None });
-        }
-    }
+    let (_dashboard, mut pace) = open_review(request, &mut session)?;
     let mut first = Some(samples);
     let mut processed = 0;
     for part in replayed.parts {
