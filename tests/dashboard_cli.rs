@@ -33,7 +33,7 @@ impl Drop for Running {
 
 impl Running {
     fn start(record: &Path, extra: &[&str], speed: &str) -> Running {
-        let mut child = contingency()
+        let child = contingency()
             .args([
                 "run",
                 "--quiet",
@@ -57,6 +57,11 @@ impl Running {
             .stderr(Stdio::null())
             .spawn()
             .unwrap();
+        Running::of(child, record)
+    }
+
+    /// `child`, once it printed its dashboard's address; its record in `record`.
+    fn of(mut child: Child, record: &Path) -> Running {
         let mut line = String::new();
         BufReader::new(child.stdout.take().unwrap())
             .read_line(&mut line)
@@ -444,7 +449,7 @@ fn a_recorded_session_replays_on_the_dashboard_which_takes_no_commands() {
         .output()
         .unwrap();
     assert!(out.status.success());
-    let mut child = contingency()
+    let child = contingency()
         .arg("replay")
         .arg(&record)
         .args(["--dashboard", "--speed", "2", "--out"])
@@ -453,20 +458,7 @@ fn a_recorded_session_replays_on_the_dashboard_which_takes_no_commands() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let url = line
-        .strip_prefix("dashboard: ")
-        .expect(&line)
-        .trim()
-        .to_owned();
-    let run = Running {
-        child,
-        url,
-        record: dir.join("replay"),
-    };
+    let run = Running::of(child, &dir.join("replay"));
     wait_for("the replay's contingency phase", || {
         state(&run)["phase"] == "contingency"
     });

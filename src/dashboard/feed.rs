@@ -147,9 +147,9 @@ pub struct MovementState {
     pub outcome: &'static str,
 }
 
-/// The dashboard's picture of the session: `/api/state`.
+/// All the dashboard shows but the signal window.
 #[derive(Debug, Clone, Default, Serialize)]
-pub struct State {
+pub struct Picture {
     /// The phase's name.
     pub phase: &'static str,
     /// Sensor time left in it, s.
@@ -178,12 +178,20 @@ pub struct State {
     pub levels: Vec<SegmentState>,
     /// The agent's Q-table after the last segment.
     pub q: Option<Vec<[f64; 3]>>,
-    /// The rewarded leg's |a| − g over the last 10 s: (s, m/s²).
-    pub signal: VecDeque<(f64, f32)>,
     /// Movements of the last 10 s.
     pub recent: VecDeque<MovementState>,
     /// Reward kicks of the last 10 s, s.
     pub kicks: VecDeque<f64>,
+}
+
+/// The dashboard's picture of the session with the signal window: `/api/state`.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct State {
+    /// All but the signal.
+    #[serde(flatten)]
+    pub picture: Picture,
+    /// The rewarded leg's |a| − g over the last 10 s: (s, m/s²).
+    pub signal: VecDeque<(f64, f32)>,
     /// Sensor time of the first timed item, µs (the page's times count from it).
     #[serde(skip)]
     origin_us: Option<u64>,
@@ -193,51 +201,14 @@ pub struct State {
 }
 
 /// One message of the event stream: the state, with only the signal points that came since
-/// the last message (`signal` then holds just those; the page keeps the window).
+/// the last message (the page keeps the window).
 #[derive(Debug, Serialize)]
 pub struct Update<'a> {
-    /// The state's fields, its `signal` left out.
+    /// All but the signal.
     #[serde(flatten)]
-    pub state: StateView<'a>,
+    pub picture: &'a Picture,
     /// The new signal points: (s, m/s²).
     pub signal: Vec<(f64, f32)>,
-}
-
-/// The state without its signal window.
-#[derive(Debug, Serialize)]
-pub struct StateView<'a> {
-    /// The phase.
-    pub phase: &'static str,
-    /// Time left in it, s.
-    pub left_s: Option<f64>,
-    /// The segment.
-    pub segment: Option<u32>,
-    /// Its level.
-    pub level: Option<usize>,
-    /// Its θ.
-    pub threshold_mps2: Option<f32>,
-    /// Movements.
-    pub movements: u64,
-    /// Reward kicks.
-    pub rewards: u64,
-    /// Movements rewarded.
-    pub rewarded: u64,
-    /// Paused.
-    pub paused: bool,
-    /// Sensor time since the first sample, s.
-    pub elapsed_s: f64,
-    /// The sensors.
-    pub sensors: &'a [SensorStat],
-    /// The robot.
-    pub robot: &'static str,
-    /// Closed segments.
-    pub levels: &'a [SegmentState],
-    /// The Q-table.
-    pub q: Option<&'a [[f64; 3]]>,
-    /// Movements of the last 10 s.
-    pub recent: &'a VecDeque<MovementState>,
-    /// Kicks of the last 10 s.
-    pub kicks: &'a VecDeque<f64>,
 }
 
 impl Feed {
@@ -267,8 +238,11 @@ impl State {
     /// A state before the first item.
     pub fn new() -> State {
         State {
-            phase: "waiting",
-            robot: "connecting",
+            picture: Picture {
+                phase: "waiting",
+                robot: "connecting",
+                ..Picture::default()
+            },
             ..State::default()
         }
     }
@@ -287,25 +261,10 @@ impl State {
             .skip(self.signal.len() - new)
             .copied()
             .collect();
-        let state = StateView {
-            phase: self.phase,
-            left_s: self.left_s,
-            segment: self.segment,
-            level: self.level,
-            threshold_mps2: self.threshold_mps2,
-            movements: self.movements,
-            rewards: self.rewards,
-            rewarded: self.rewarded,
-            paused: self.paused,
-            elapsed_s: self.elapsed_s,
-            sensors: &self.sensors,
-            robot: self.robot,
-            levels: &self.levels,
-            q: self.q.as_deref(),
-            recent: &self.recent,
-            kicks: &self.kicks,
-        };
-        Update { state, signal }
+        Update {
+            picture: &self.picture,
+            signal,
+        }
     }
 
     /// Seconds from the first timed item to `t_us`.
@@ -327,10 +286,10 @@ impl State {
                 peak_mps2,
                 outcome,
             } => {
-                self.rewarded += u64::from(outcome == Outcome::Rewarded);
+                self.picture.rewarded += u64::from(outcome == Outcome::Rewarded);
                 let t_s = self.seconds(t_us);
                 let outcome = outcome.name();
-                self.recent.push_back(MovementState {
+                self.picture.recent.push_back(MovementState {
                     t_s,
                     peak_mps2,
                     outcome,
@@ -338,7 +297,7 @@ impl State {
             }
             Item::Kick { t_us } => {
                 let t = self.seconds(t_us);
-                self.kicks.push_back(t);
+                self.picture.kicks.push_back(t);
             }
             Item::Status(s) => self.status(&s),
             Item::Segment {
@@ -348,34 +307,36 @@ impl State {
                 interrupted,
                 q,
             } => {
-                self.levels.push(SegmentState {
+                self.picture.levels.push(SegmentState {
                     segment,
                     level,
                     threshold_mps2: threshold,
                     interrupted,
                 });
-                self.q = Some(q.to_vec());
+                self.picture.q = Some(q.to_vec());
             }
             Item::Robot { state, kicking } => {
-                self.robot = match state {
+                self.picture.robot = match state {
                     RobotState::Ready if kicking => "kicking",
                     other => robot_name(other),
                 }
             }
-            Item::Sensors { n, stats } => self.sensors = stats[..n.min(MAX_SENSORS)].to_vec(),
+            Item::Sensors { n, stats } => {
+                self.picture.sensors = stats[..n.min(MAX_SENSORS)].to_vec()
+            }
         }
     }
 
     fn status(&mut self, s: &Status) {
-        self.phase = s.phase.name();
-        self.left_s = s.left_s;
-        self.segment = s.segment;
-        self.level = s.level.map(|(level, _)| level);
-        self.threshold_mps2 = s.level.map(|(_, theta)| theta);
-        self.movements = s.movements;
-        self.rewards = s.rewards;
-        self.paused = s.paused;
-        self.elapsed_s = s.elapsed_s;
+        self.picture.phase = s.phase.name();
+        self.picture.left_s = s.left_s;
+        self.picture.segment = s.segment;
+        self.picture.level = s.level.map(|(level, _)| level);
+        self.picture.threshold_mps2 = s.level.map(|(_, theta)| theta);
+        self.picture.movements = s.movements;
+        self.picture.rewards = s.rewards;
+        self.picture.paused = s.paused;
+        self.picture.elapsed_s = s.elapsed_s;
     }
 
     /// Keeps the last [`WINDOW_US`] before `now_s`.
@@ -384,11 +345,11 @@ impl State {
         while self.signal.front().is_some_and(|(t, _)| *t < from) {
             self.signal.pop_front();
         }
-        while self.recent.front().is_some_and(|m| m.t_s < from) {
-            self.recent.pop_front();
+        while self.picture.recent.front().is_some_and(|m| m.t_s < from) {
+            self.picture.recent.pop_front();
         }
-        while self.kicks.front().is_some_and(|t| *t < from) {
-            self.kicks.pop_front();
+        while self.picture.kicks.front().is_some_and(|t| *t < from) {
+            self.picture.kicks.pop_front();
         }
     }
 }
