@@ -10,8 +10,9 @@
 //! message. Prints p50, p99 and max of each, then one JSON line.
 //!
 //! `cargo bench --bench session_latency` (KICKS=N to change the 1000 kicks;
-//! LATENCY_DASHBOARD=1 to run the session with `--dashboard` and a client reading its event
-//! stream); the last line is JSON: `{"kicks", "dashboard", "p50_us", "p99_us", "max_us", "floor_p99_us", "c_relay_p99_us",
+//! LATENCY_DASHBOARD=1 to measure the session a second time in the same run, serving its
+//! dashboard with a client reading the event stream); the last line is JSON: `{"kicks",
+//! "dashboard_p50_us", "dashboard_p99_us", "p50_us", "p99_us", "max_us", "floor_p99_us", "c_relay_p99_us",
 //! "python_peer_p50_us", "python_peer_p99_us"}` (a skipped peer's figures null).
 
 #[path = "common/sse.rs"]
@@ -547,16 +548,19 @@ fn main() {
     contingency::logging::init_logging();
     let base = Instant::now();
 
-    // With the dashboard (a client reading its stream) when LATENCY_DASHBOARD=1.
-    let dashboard = std::env::var("LATENCY_DASHBOARD").is_ok_and(|v| v == "1");
-    let measured = measure(kicks, base, dashboard);
+    let measured = measure(kicks, base, false);
     println!("missed kicks: {}", measured.missed);
-    let name = if dashboard {
-        "session with the dashboard and a client: crossing frame -> robot Call"
-    } else {
-        "session: crossing frame -> robot Call"
-    };
-    let (p50, p99, max) = percentiles(name, measured.program);
+    let (p50, p99, max) = percentiles("session: crossing frame -> robot Call", measured.program);
+    // In the same run, when LATENCY_DASHBOARD=1: the session again, serving its dashboard
+    // with a client reading the event stream.
+    let with_dashboard = std::env::var("LATENCY_DASHBOARD")
+        .is_ok_and(|v| v == "1")
+        .then(|| {
+            let again = measure(kicks, base, true);
+            println!("missed kicks with the dashboard: {}", again.missed);
+            let name = "session with the dashboard and a client: crossing frame -> robot Call";
+            percentiles(name, again.program)
+        });
     let python = peer_figures("Python peer: the whole job, alternating", measured.python);
     let (_, floor_p99, _) = percentiles("floor: pty -> thread -> pty relay", floor(kicks));
     let c = peer_figures("C relay: pty -> process -> pty", c_relay(kicks));
@@ -573,7 +577,8 @@ fn main() {
     let us = |d: Duration| d.as_secs_f64() * 1e6;
     let line = serde_json::json!({
         "kicks": kicks,
-        "dashboard": dashboard,
+        "dashboard_p50_us": with_dashboard.map(|(p50, _, _)| us(p50)),
+        "dashboard_p99_us": with_dashboard.map(|(_, p99, _)| us(p99)),
         "p50_us": us(p50),
         "p99_us": us(p99),
         "max_us": us(max),

@@ -47,6 +47,10 @@ fn events(data: &[u8], chunked: bool) -> (Vec<Seen>, u64, u64) {
 
 fuzz_target!(|data: &[u8]| {
     let whole = events(data, false);
-    assert_eq!(whole.1 + whole.2, data.len() as u64, "bytes unaccounted for");
+    assert_eq!(
+        whole.1 + whole.2,
+        data.len() as u64,
+        "bytes unaccounted for"
+    );
     assert_eq!(events(data, true), whole, "chunking changed the events");
 });

@@ -11,7 +11,10 @@ fn events(stream: &[u8], chunk: usize) -> Vec<String> {
     let mut seen = Vec::new();
     let drain = |decoder: &mut MessageDecoder, seen: &mut Vec<String>| {
         while let Some(event) = decoder.next_event() {
-            if let Event::Message { header, payload, .. } = event {
+            if let Event::Message {
+                header, payload, ..
+            } = event
+            {
                 assert_eq!(payload.len(), header.size as usize);
             }
             seen.push(format!("{event:?}"));
@@ -24,7 +27,10 @@ fn events(stream: &[u8], chunk: usize) -> Vec<String> {
     decoder.finish();
     drain(&mut decoder, &mut seen);
     let stats = decoder.stats();
-    assert_eq!(stats.message_bytes + stats.skipped_bytes, stream.len() as u64);
+    assert_eq!(
+        stats.message_bytes + stats.skipped_bytes,
+        stream.len() as u64
+    );
     seen
 }
 
@@ -32,5 +38,8 @@ fuzz_target!(|data: &[u8]| {
     let Some((&chunk, stream)) = data.split_first() else {
         return;
     };
-    assert_eq!(events(stream, stream.len()), events(stream, usize::from(chunk)));
+    assert_eq!(
+        events(stream, stream.len()),
+        events(stream, usize::from(chunk))
+    );
 });

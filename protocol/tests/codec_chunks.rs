@@ -163,3 +163,33 @@ fn encoded_frames_decode_to_themselves() {
     let again: Vec<ImuItem> = read_all(&[&out[..]], ImuCodec::new());
     assert_eq!(again, frames);
 }
+
+proptest::proptest! {
+    /// Noise and golden frames mixed, cut anywhere: the codecs yield the decoders' events.
+    #[test]
+    fn any_bytes_in_any_chunks_give_the_decoders_events(
+        noise in proptest::collection::vec(proptest::num::u8::ANY, 0..200),
+        at in 0usize..200,
+        cuts in proptest::collection::vec(1usize..300, 1..8),
+    ) {
+        let mut bytes = noise;
+        let at = at.min(bytes.len());
+        let golden = fixture("imu/all_kinds.bin");
+        bytes.splice(at..at, golden.iter().copied());
+        let mut chunks = Vec::new();
+        let mut rest = &bytes[..];
+        for cut in cuts.iter().cycle() {
+            if rest.is_empty() {
+                break;
+            }
+            let (head, tail) = rest.split_at((*cut).min(rest.len()));
+            chunks.push(head);
+            rest = tail;
+        }
+        proptest::prop_assert_eq!(read_all(&chunks, ImuCodec::new()), imu_expected(&bytes));
+        proptest::prop_assert_eq!(
+            read_all(&chunks, QiCodec::new(qi::DEFAULT_MAX_PAYLOAD)),
+            qi_expected(&bytes)
+        );
+    }
+}
