@@ -1,7 +1,7 @@
 //! What the session hands the dashboard, and the dashboard's picture of the session.
 //!
 //! The session's side is a [`Tap`]: a wait-free SPSC ring of fixed-size [`Item`]s (no lock,
-//! no allocation; a full ring drops the item and counts it), fed by the session core from
+//! no allocation; a full ring drops the item), fed by the session core from
 //! the processing thread. The server's side drains it into a [`State`], which `/api/state`
 //! and the event stream serve as JSON. So a stalled dashboard loses updates, never samples.
 
@@ -91,24 +91,18 @@ pub enum Item {
 /// The session's end of the feed: never blocks, never allocates.
 pub struct Tap {
     items: rtrb::Producer<Item>,
-    /// Items dropped because the ring was full.
-    dropped: u64,
 }
 
 impl std::fmt::Debug for Tap {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Tap")
-            .field("dropped", &self.dropped)
-            .finish()
+        f.debug_struct("Tap").finish_non_exhaustive()
     }
 }
 
 impl Tap {
-    /// Hands `item` on; a full ring drops it.
+    /// Hands `item` on; a full ring (a dashboard that stopped draining) drops it.
     pub fn push(&mut self, item: Item) {
-        if self.items.push(item).is_err() {
-            self.dropped += 1;
-        }
+        let _ = self.items.push(item);
     }
 }
 
@@ -120,7 +114,7 @@ pub struct Feed {
 /// A feed of `capacity` items.
 pub fn feed(capacity: usize) -> (Tap, Feed) {
     let (items, consumer) = rtrb::RingBuffer::new(capacity);
-    (Tap { items, dropped: 0 }, Feed { items: consumer })
+    (Tap { items }, Feed { items: consumer })
 }
 
 /// A segment as the page lists it.
