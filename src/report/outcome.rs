@@ -22,8 +22,9 @@ pub struct PhaseOutcome {
     pub movements: usize,
     /// Movements per minute.
     pub per_min: f64,
-    /// Movements in each minute of the phase's unpaused time (a last part minute scaled to a
-    /// minute), so a reader sees the trend.
+    /// Movements in each minute of the phase's unpaused time (a last part of at least 30 s
+    /// scaled to a minute, a shorter one joined to the minute before), so a reader sees the
+    /// trend.
     pub per_minute: Vec<f64>,
 }
 
@@ -247,6 +248,22 @@ fn phases(record: &Record, timeline: &Timeline) -> Phases {
     }
 }
 
+/// Makes the last bin of `counts`, which covers `part` s, a rate per minute: scaled when it
+/// covers at least half a minute; a shorter one joins the minute before (a few seconds'
+/// count scaled to a minute would say little).
+fn scale_last_minute(counts: &mut Vec<f64>, part: f64) {
+    if counts.len() > 1 && part < 30.0 {
+        let last = counts.pop().unwrap_or(0.0);
+        if let Some(before) = counts.last_mut() {
+            *before = (*before + last) * 60.0 / (60.0 + part);
+        }
+    } else if let Some(last) = counts.last_mut()
+        && part > 0.0
+    {
+        *last *= 60.0 / part;
+    }
+}
+
 /// The longest phase whose minutes are listed, s.
 const MAX_LISTED_S: f64 = 86_400.0;
 
@@ -285,12 +302,10 @@ fn phase(record: &Record, timeline: &Timeline, name: &str) -> PhaseOutcome {
             }
         }
     }
-    if let Some(last) = counts.last_mut() {
-        let part = active - 60.0 * minutes.saturating_sub(1) as f64;
-        if part > 1.0 {
-            *last *= 60.0 / part;
-        }
-    }
+    scale_last_minute(
+        &mut counts,
+        active - 60.0 * minutes.saturating_sub(1) as f64,
+    );
     PhaseOutcome {
         seconds,
         movements,
@@ -381,4 +396,23 @@ pub fn by_infant(reports: &[SessionReport]) -> Vec<InfantSummary> {
             .count();
     }
     infants
+}
+
+#[cfg(test)]
+mod tests {
+    use super::scale_last_minute;
+
+    #[test]
+    fn a_last_part_minute_is_a_rate_or_joins_the_minute_before() {
+        let mut counts = vec![20.0, 10.0];
+        scale_last_minute(&mut counts, 30.0);
+        assert_eq!(counts, [20.0, 20.0]);
+        let mut counts = vec![20.0, 1.0];
+        scale_last_minute(&mut counts, 2.0);
+        assert_eq!(counts.len(), 1);
+        assert!((counts[0] - 21.0 * 60.0 / 62.0).abs() < 1e-12);
+        let mut one = vec![3.0];
+        scale_last_minute(&mut one, 20.0);
+        assert_eq!(one, [9.0]);
+    }
 }
