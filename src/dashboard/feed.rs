@@ -36,7 +36,7 @@ pub struct SensorStat {
 /// One thing the session tells the dashboard.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Item {
-    /// A sample of the rewarded leg: |a| − g, m/s².
+    /// A sample of the rewarded leg: its movement signal as the detector saw it, m/s².
     Signal {
         /// Sensor time, µs.
         t_us: u64,

@@ -52,6 +52,10 @@ pub trait PipelineSink {
     fn interrupted(&mut self, _record: &SegmentRecord) {}
     /// Records of a sensor are missing (by its counter).
     fn gap(&mut self, gap: &Gap);
+    /// The target sensor's movement signal at `t_us` (|a| − g, filtered as configured), as
+    /// the detector and the gate saw it: for a live view of what θ is compared with.
+    #[inline]
+    fn signal(&mut self, _t_us: u64, _mps2: f32) {}
 }
 
 /// Records missing from a sensor's stream.
@@ -259,6 +263,7 @@ impl Pipeline {
             }
             return;
         }
+        sink.signal(sample.t_us, signal);
         match step {
             Step::Started => self.gate.movement_started(),
             Step::Ended(m) => return self.finish_movement(&m, true, sink),

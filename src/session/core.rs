@@ -204,6 +204,11 @@ impl<R: RobotPort> PipelineSink for Sink<'_, R> {
         self.parts.levels.closed.push((*record, true));
     }
 
+    /// The rewarded leg's movement signal, for the dashboard.
+    fn signal(&mut self, t_us: u64, mps2: f32) {
+        self.parts.out.publish(|| Item::Signal { t_us, mps2 });
+    }
+
     /// Counts every gap; one that closed a movement (or a restarted stream) is an event.
     fn gap(&mut self, gap: &Gap) {
         let counts = &mut self.parts.out.gaps;
@@ -523,7 +528,7 @@ impl SessionCore {
         self.parts.samples += 1;
         self.process(sample, robot);
         if self.parts.out.tap.is_some() && sample.sensor_id == self.parts.target {
-            self.tap_sample(sample);
+            self.tap_status(sample.t_us);
         }
         self.flush_if_due();
     }
@@ -549,12 +554,8 @@ impl SessionCore {
         self.parts.out.publish(|| item);
     }
 
-    /// The rewarded leg's |a| − g, and the status when 100 ms have passed.
-    fn tap_sample(&mut self, sample: &ImuSample) {
-        let [x, y, z] = sample.accel;
-        let mps2 = (x * x + y * y + z * z).sqrt() - contingency_model::STANDARD_GRAVITY;
-        let t_us = sample.t_us;
-        self.parts.out.publish(|| Item::Signal { t_us, mps2 });
+    /// The status, when 100 ms of sensor time have passed since the last one handed on.
+    fn tap_status(&mut self, t_us: u64) {
         if t_us.saturating_sub(self.parts.out.tapped_status_us) >= 100_000 {
             self.parts.out.tapped_status_us = t_us;
             let status = self.status();
