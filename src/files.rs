@@ -6,6 +6,19 @@ use std::io::{self, Write};
 use std::os::unix::fs::{DirBuilderExt, OpenOptionsExt, PermissionsExt};
 use std::path::Path;
 
+/// `text` as a part of a file name: ASCII letters, digits and `-` kept, anything else `_`.
+pub fn safe_name(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
 /// Creates `dir` (and missing parents) owner-only; fails if it exists and is not empty, so a
 /// record is never mixed with another. An existing empty directory is made owner-only.
 pub fn create_private_dir(dir: &Path) -> io::Result<()> {

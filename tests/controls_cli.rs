@@ -10,12 +10,9 @@ use std::time::Duration;
 
 /// The events of `dir` named `name`, as JSON.
 fn events(dir: &Path, name: &str) -> Vec<serde_json::Value> {
-    std::fs::read_to_string(dir.join("events.jsonl"))
-        .unwrap_or_default()
-        .lines()
-        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-        .filter(|e| e["event"] == name)
-        .collect()
+    let mut all = common::events(dir);
+    all.retain(|e| e["event"] == name);
+    all
 }
 
 /// Whether the session in `dir` has entered its contingency phase.

@@ -404,7 +404,11 @@ fn chromium_shows_the_live_session_and_pauses_it() {
         segment.parse::<u32>().is_ok(),
         "the segment shows: {segment:?}"
     );
-    assert!(!browser.text("#robot").is_empty(), "the robot state shows");
+    let robot = browser.text("#robot");
+    assert!(
+        ["ready", "kicking"].contains(&robot.as_str()),
+        "the robot's state shows: {robot:?}"
+    );
     let shot = browser.call("GET", "/screenshot", None);
     let png = base64::engine::general_purpose::STANDARD
         .decode(shot.as_str().unwrap())

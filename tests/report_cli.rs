@@ -8,19 +8,11 @@
 
 mod common;
 
-use common::{contingency, ctl, said, tmp, wait_for};
+use common::{contingency, ctl, events, said, tmp, wait_for};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::Duration;
-
-fn events(dir: &Path) -> Vec<Value> {
-    std::fs::read_to_string(dir.join("events.jsonl"))
-        .unwrap_or_default()
-        .lines()
-        .filter_map(|l| serde_json::from_str(l).ok())
-        .collect()
-}
 
 /// Sensor time of the `phase` event of `phase`, µs.
 fn phase_at(events: &[Value], phase: &str) -> Option<u64> {

@@ -59,6 +59,7 @@ pub enum ImportError {
     #[error(transparent)]
     Apdm(#[from] crate::import::apdm::ApdmError),
     /// This build cannot read HDF5.
+    #[cfg(not(feature = "apdm"))]
     #[error(
         "this build reads no HDF5: build with `--features apdm` (needs the HDF5 library, Debian's libhdf5-dev)"
     )]

@@ -143,17 +143,7 @@ fn figure_stem(i: usize, record: &Record) -> String {
         .dir
         .file_name()
         .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    let safe = |s: &str| {
-        s.chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || c == '-' {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect::<String>()
-    };
+    let safe = crate::files::safe_name;
     format!("{}-{}-{}", i + 1, safe(&record.info.infant), safe(&dir))
 }
 

@@ -666,16 +666,7 @@ fn note_event(core: &mut SessionCore, event: DeviceEvent, robot: &mut RobotState
 
 /// A new directory name under `sessions/`: UTC date and time and the infant's id.
 pub fn default_dir(infant: &str) -> PathBuf {
-    let safe: String = infant
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
+    let safe = crate::files::safe_name(infant);
     PathBuf::from("sessions").join(format!("{}-{safe}", utc_stamp(unix_us() / 1_000_000)))
 }
 
