@@ -175,6 +175,7 @@ fn spawn_session(
         status: false,
         without_robot: false,
         resume: None,
+        markers: None,
         dashboard: dashboard.map(|announce| contingency::session::live::DashboardAt {
             addr: "127.0.0.1:0".parse().expect("an address"),
             allow_remote: false,

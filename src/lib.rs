@@ -17,6 +17,7 @@ pub mod decimal;
 pub mod files;
 pub mod import;
 pub mod logging;
+pub mod markers;
 pub mod pipeline;
 pub mod plots;
 pub mod report;

@@ -51,6 +51,7 @@ fn lossy_session(name: &str, damage: f64, config: SessionConfig) -> (PathBuf, Ve
         without_robot: false,
         resume: None,
         dashboard: None,
+        markers: None,
     };
     let summary = run(&request, &AtomicBool::new(false)).unwrap();
     assert_eq!(summary.ended, "completed");

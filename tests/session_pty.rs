@@ -99,6 +99,7 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
         without_robot: false,
         resume: None,
         dashboard: None,
+        markers: None,
     };
     let summary = run(&request, &AtomicBool::new(false)).unwrap();
     assert_eq!(summary.ended, "completed");
@@ -338,6 +339,7 @@ fn faulty_session(name: &str, script: &str, seed: u64) -> (PathBuf, SessionSumma
         without_robot: false,
         resume: None,
         dashboard: None,
+        markers: None,
     };
     let summary = run(&request, &AtomicBool::new(false)).unwrap();
     faults.join().unwrap();

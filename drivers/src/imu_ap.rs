@@ -517,7 +517,10 @@ impl Reader<'_> {
                     mut decoder,
                     early,
                 }) => {
-                    self.counters.note_link(&paired);
+                    // LSL streams tell nothing of batteries or radio.
+                    if !matches!(self.address, Address::Lsl(_)) {
+                        self.counters.note_link(&paired);
+                    }
                     if reopened {
                         self.counters.reconnects.fetch_add(1, Ordering::Relaxed);
                     }

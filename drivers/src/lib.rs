@@ -15,9 +15,11 @@
 //!   path for hardware and simulation.
 //! - [`imu_ap`]: the IMU access-point driver: handshake, a reader thread, per-sensor counts,
 //!   reopening a vanished device.
+//! - [`lsl`]: Lab Streaming Layer streams read as an access point's sensors (`lsl:NAME`).
 
 pub mod capture;
 pub mod imu_ap;
+pub mod lsl;
 pub mod nao;
 pub mod qi;
 pub mod supervisor;

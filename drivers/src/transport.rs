@@ -1,6 +1,7 @@
 //! Transports named by address strings, one code path for hardware and simulation:
 //! `serial:PATH[:BAUD]` (a USB serial port or the simulator's pty: raw 8N1, exclusive),
-//! `tcp://HOST:PORT`, and `file:PATH` (a recorded capture, read only).
+//! `tcp://HOST:PORT`, `file:PATH` (a recorded capture, read only), and `lsl:NAME` (Lab
+//! Streaming Layer streams, read as an access point's sensors: [`crate::lsl`]).
 
 use std::io::{self, Read, Write};
 use std::net::{Shutdown, TcpStream, ToSocketAddrs};
@@ -29,6 +30,8 @@ pub enum Address {
     Tcp(String),
     /// A capture file.
     File(PathBuf),
+    /// Lab Streaming Layer streams.
+    Lsl(crate::lsl::LslSource),
 }
 
 impl std::fmt::Display for Address {
@@ -37,6 +40,7 @@ impl std::fmt::Display for Address {
             Address::Serial { path, baud } => write!(f, "serial:{path}:{baud}"),
             Address::Tcp(hp) => write!(f, "tcp://{hp}"),
             Address::File(p) => write!(f, "file:{}", p.display()),
+            Address::Lsl(source) => write!(f, "{source}"),
         }
     }
 }
@@ -44,7 +48,7 @@ impl std::fmt::Display for Address {
 /// An address that is not one.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "{address:?} is not an address: use serial:PATH[:BAUD], tcp://HOST:PORT or file:PATH ({why})"
+    "{address:?} is not an address: use serial:PATH[:BAUD], tcp://HOST:PORT, file:PATH or lsl:NAME ({why})"
 )]
 pub struct AddressError {
     /// What was given.
@@ -89,6 +93,11 @@ impl std::str::FromStr for Address {
                 return Err(bad("no path"));
             }
             return Ok(Address::File(PathBuf::from(path)));
+        }
+        if let Some(rest) = text.strip_prefix("lsl:") {
+            return crate::lsl::LslSource::parse(rest)
+                .map(Address::Lsl)
+                .map_err(bad);
         }
         Err(bad("unknown scheme"))
     }
@@ -185,6 +194,7 @@ impl Address {
                 writer: None,
                 close: Box::new(|| {}),
             }),
+            Address::Lsl(source) => crate::lsl::ap::open(source, connect_timeout),
         }
     }
 }

@@ -7,6 +7,7 @@ pub mod decode;
 pub mod detect;
 pub mod fit;
 pub mod import;
+pub mod imu;
 pub mod monitor;
 pub mod ports;
 pub mod replay;

@@ -48,6 +48,12 @@ pub enum MonitorError {
     /// The address is not one.
     #[error(transparent)]
     Address(#[from] AddressError),
+    /// The IMU options.
+    #[error(transparent)]
+    Imu(#[from] super::imu::ImuArgsError),
+    /// No `--imu`.
+    #[error("monitor needs the device: --imu ADDRESS")]
+    NoImu,
     /// Nothing streamed in the time given.
     #[error("no sample from {address} in {seconds} s")]
     NoSamples {
@@ -73,10 +79,11 @@ pub enum MonitorError {
 /// that vanishes is reopened with back-off until it returns.
 #[derive(Debug, Clone, clap::Args)]
 pub struct MonitorArgs {
-    /// The access point: serial:PATH[:BAUD] (`hw-sim devices` makes DIR/imu0) or
-    /// tcp://HOST:PORT. A capture is not a device: `decode imu` or `replay` reads it.
-    #[arg(long)]
-    pub imu: String,
+    /// The IMU: serial:PATH[:BAUD] (`hw-sim devices` makes DIR/imu0), tcp://HOST:PORT, or
+    /// LSL streams lsl:NAME (see `run --help`). A capture is not a device: `decode imu` or
+    /// `replay` reads it.
+    #[command(flatten)]
+    pub imu: super::imu::ImuArgs,
     /// How long to stream, seconds of wall time (above 0, at most a day).
     #[arg(long, allow_negative_numbers = true, default_value_t = 10.0, value_parser = parse_seconds)]
     pub seconds: f64,
@@ -101,8 +108,10 @@ pub fn exec(args: &MonitorArgs) -> std::process::ExitCode {
     let mut stdout = io::stdout().lock();
     let result = args
         .imu
-        .parse::<Address>()
+        .address()
         .map_err(MonitorError::from)
+        .and_then(|a| a.ok_or(MonitorError::NoImu))
+        .and_then(|a| a.parse::<Address>().map_err(MonitorError::from))
         .and_then(|address| run(address, args.seconds, args.json, &mut stdout));
     super::exit(result, |e| match e {
         MonitorError::Output(e) => Some(e),

@@ -26,10 +26,9 @@ pub struct RunArgs {
     /// Protocol settings (TOML; see `docs/session.md`); options below override it.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// The IMU access point: `serial:PATH[:BAUD]`. Without it the built-in simulator's access
-    /// point, worn by a simulated infant of the profile, runs in this process.
-    #[arg(long)]
-    pub imu: Option<String>,
+    /// The IMU (see below).
+    #[command(flatten)]
+    pub imu: super::imu::ImuArgs,
     /// The robot: `tcp://HOST:9559` or `serial:PATH`. Without it the simulator's fake NAO.
     /// Credentials, if the robot asks, come from CONTINGENCY_NAO_USER/CONTINGENCY_NAO_TOKEN
     /// or the file named by CONTINGENCY_NAO_CREDENTIALS, never from the command line.
@@ -65,6 +64,12 @@ pub struct RunArgs {
     /// Let the dashboard listen on an address other than loopback (a warning is printed).
     #[arg(long, requires = "dashboard")]
     pub dashboard_allow_remote: bool,
+    /// Publish every decision as a marker on the Lab Streaming Layer: `lsl` (stream
+    /// `contingency-markers`) or `lsl:NAME`; type `Markers`, one string channel, each marker
+    /// a JSON object with an `event` key, stamped with the LSL time of the sample that caused
+    /// it (docs/lsl.md). A recorder such as LabRecorder lines them up with video and EEG.
+    #[arg(long, value_name = "lsl[:NAME]", value_parser = parse_markers)]
+    pub markers: Option<String>,
     /// Baseline length, s (overrides the config).
     #[arg(long)]
     pub baseline_s: Option<f64>,
@@ -107,6 +112,15 @@ pub struct RunArgs {
     pub resume: Option<PathBuf>,
 }
 
+/// The marker stream's name of `--markers lsl[:NAME]`.
+fn parse_markers(text: &str) -> Result<String, String> {
+    match text.split_once(':') {
+        None if text == "lsl" => Ok(crate::markers::DEFAULT_STREAM.to_owned()),
+        Some(("lsl", name)) if !name.is_empty() && !name.contains('\0') => Ok(name.to_owned()),
+        _ => Err(format!("`{text}` is not lsl or lsl:NAME")),
+    }
+}
+
 impl RunArgs {
     /// The config file with the command line's overrides.
     pub fn config(&self) -> Result<SessionConfig, ConfigError> {
@@ -142,6 +156,9 @@ pub enum RunCommandError {
     /// The session.
     #[error(transparent)]
     Run(#[from] RunError),
+    /// The IMU options.
+    #[error(transparent)]
+    Imu(#[from] super::imu::ImuArgsError),
 }
 
 /// `contingency run`: the exit status, the error on standard error.
@@ -160,7 +177,7 @@ pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCo
     let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
     let request = RunRequest {
         config,
-        imu: args.imu.clone(),
+        imu: args.imu.address()?,
         robot: args.robot.clone(),
         profile: args.profile.clone(),
         policy: args.policy.clone(),
@@ -170,6 +187,7 @@ pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCo
         status: !args.quiet,
         without_robot: args.without_robot,
         resume: args.resume.clone(),
+        markers: args.markers.clone(),
         dashboard: args.dashboard.map(|addr| live::DashboardAt {
             addr,
             allow_remote: args.dashboard_allow_remote,

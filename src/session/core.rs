@@ -22,6 +22,7 @@ use super::rows::{MovementRow, SegmentRow};
 use crate::adaptation::agent::Action;
 use crate::adaptation::live::AdaptivePolicy;
 use crate::dashboard::feed::{Item, Tap};
+use crate::markers::{Marker, MarkerTap};
 use crate::pipeline::{
     Gap, ImuSample, Movement, Outcome, Pipeline, PipelineSink, RewardCommand, ThresholdPolicy,
 };
@@ -118,6 +119,8 @@ struct Output {
     tap: Option<Tap>,
     /// Sensor time of the last status handed to the tap, µs.
     tapped_status_us: u64,
+    /// The LSL marker stream's ring (`run --markers`).
+    markers: Option<MarkerTap>,
 }
 
 impl Output {
@@ -128,6 +131,13 @@ impl Output {
         }
     }
 
+    /// Hands a marker to the LSL marker stream, if one is open (wait-free).
+    fn mark(&mut self, marker: impl FnOnce() -> Marker) {
+        if let Some(markers) = &mut self.markers {
+            markers.push(marker());
+        }
+    }
+
     fn keep(&mut self, written: Result<(), RecordError>) {
         if let Err(e) = written {
             self.error.get_or_insert(e);
@@ -135,6 +145,11 @@ impl Output {
     }
 
     fn event(&mut self, at_us: u64, name: &str, detail: serde_json::Value) {
+        self.mark(|| Marker::Event {
+            at_us,
+            name: name.to_owned(),
+            detail: detail.clone(),
+        });
         let written = self.record.event(at_us, name, detail);
         self.keep(written);
     }
@@ -187,11 +202,13 @@ impl<R: RobotPort> PipelineSink for Sink<'_, R> {
         };
         let written = p.out.record.movement(&row);
         p.out.keep(written);
+        p.out.mark(|| Marker::Movement(row));
     }
 
     fn reward(&mut self, command: &RewardCommand) {
         let order = self.parts.kicks.order(KickKind::Reward, command.trigger_us);
         self.robot.kick(order);
+        self.parts.out.mark(|| Marker::Kick(order));
         let t_us = command.trigger_us;
         self.parts.out.publish(|| Item::Kick { t_us });
     }
@@ -288,6 +305,7 @@ impl SessionCore {
                     last_peak: None,
                     tap: None,
                     tapped_status_us: 0,
+                    markers: None,
                 },
             },
         }
@@ -544,6 +562,11 @@ impl SessionCore {
         self.parts.out.tap.take()
     }
 
+    /// Hands every decision from now on to the LSL marker stream (`run --markers`).
+    pub fn set_markers(&mut self, markers: MarkerTap) {
+        self.parts.out.markers = Some(markers);
+    }
+
     /// Whether a dashboard's feed is open.
     pub fn has_tap(&self) -> bool {
         self.parts.out.tap.is_some()
@@ -612,6 +635,7 @@ impl SessionCore {
                 Next::Demonstrate => {
                     let order = self.parts.kicks.order(KickKind::Demonstration, t_us);
                     robot.kick(order);
+                    self.parts.out.mark(|| Marker::Kick(order));
                     self.parts.clock.demonstration_ordered();
                     self.pipeline.robot_busy();
                     return;
@@ -625,6 +649,12 @@ impl SessionCore {
                         .start_contingency(t_us, first, segments, theta);
                     if let Some(segment) = self.pipeline.segment() {
                         self.parts.levels.begin(segment, level);
+                        self.parts.out.mark(|| Marker::Threshold {
+                            at_us: t_us,
+                            segment,
+                            level,
+                            threshold_mps2: theta,
+                        });
                     }
                     let entered = self.parts.clock.start_contingency(t_us);
                     self.note(entered);
@@ -669,6 +699,7 @@ impl SessionCore {
         }
         let written = self.parts.out.record.reward(&row);
         self.parts.out.keep(written);
+        self.parts.out.mark(|| Marker::KickEnded(row));
     }
 
     /// Writes the closed segments' rows, with the decision the agent made after each
@@ -683,6 +714,14 @@ impl SessionCore {
             };
             if let Some((_, next)) = decision {
                 self.parts.levels.begin(record.index + 1, next);
+                if let Some((level, threshold_mps2)) = self.parts.levels.of(record.index + 1) {
+                    self.parts.out.mark(|| Marker::Threshold {
+                        at_us: record.end_us,
+                        segment: record.index + 1,
+                        level,
+                        threshold_mps2,
+                    });
+                }
             }
             let level = self.parts.levels.of(record.index).map_or(0, |(l, _)| l);
             let row = SegmentRow {
@@ -702,6 +741,7 @@ impl SessionCore {
             };
             let written = self.parts.out.record.segment(&row);
             self.parts.out.keep(written);
+            self.parts.out.mark(|| Marker::Segment(row.clone()));
             let q = self.agent.policy.table().q;
             self.parts.out.publish(|| Item::Segment {
                 segment: row.segment,

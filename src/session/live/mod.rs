@@ -33,11 +33,13 @@ use super::setup::{
 };
 use crate::dashboard::feed::{Item, MAX_SENSORS, SensorStat, Tap};
 use crate::dashboard::server::{Controls, Dashboard};
+use crate::markers::{Clock, MarkerOutlet, MarkerTap};
 use crate::pipeline::{ImuSample, SampleConsumer, sample_ring};
 use crate::session::control::Command;
 use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent, SampleSink, StartError};
 use contingency_drivers::nao::NaoError;
-use contingency_drivers::transport::AddressError;
+use contingency_drivers::transport::{Address, AddressError};
+use contingency_protocol::imu::OutputRate;
 use control::{ControlSocket, Request};
 use robot::RobotSide;
 use status::{RobotState, StatusLine};
@@ -82,6 +84,8 @@ pub struct RunRequest {
     pub resume: Option<PathBuf>,
     /// Serve the live dashboard here (`run --dashboard`).
     pub dashboard: Option<DashboardAt>,
+    /// Publish the decisions as LSL markers on the stream of this name (`run --markers`).
+    pub markers: Option<String>,
 }
 
 /// Where the dashboard listens.
@@ -120,6 +124,27 @@ pub fn open_dashboard(
         let _ = announce.send(dashboard.url.clone());
     }
     Ok(Some((dashboard, tap)))
+}
+
+/// Opens the LSL marker stream `name`, if asked for, on the clock `imu`'s samples give.
+fn open_markers(
+    name: Option<&str>,
+    imu: &str,
+) -> Result<Option<(MarkerTap, MarkerOutlet)>, RunError> {
+    let Some(name) = name else {
+        return Ok(None);
+    };
+    let clock = if imu.starts_with("lsl:") {
+        Clock::Lsl
+    } else {
+        Clock::Sensor
+    };
+    crate::markers::open(name, clock)
+        .map(Some)
+        .map_err(|source| RunError::Markers {
+            name: name.to_owned(),
+            source,
+        })
 }
 
 /// A new session, or one that goes on.
@@ -206,6 +231,22 @@ pub enum RunError {
     /// The access-point driver could not start.
     #[error(transparent)]
     ImuStart(#[from] StartError),
+    /// The LSL marker stream could not be opened.
+    #[error("cannot open the LSL marker stream {name:?}: {source}")]
+    Markers {
+        /// Its name.
+        name: String,
+        /// Why.
+        source: contingency_lsl::LslError,
+    },
+    /// The LSL streams named could not be read.
+    #[error("cannot read the LSL streams {address}: {source}")]
+    Lsl {
+        /// Their address.
+        address: String,
+        /// Why.
+        source: std::io::Error,
+    },
     /// The access point did not stream in time.
     #[error("the IMU access point at {address} did not start streaming: {reason}")]
     ImuSilent {
@@ -302,6 +343,7 @@ fn run_on(
         processing: processing.clone(),
     };
     let dashboard = open_dashboard(request.dashboard.as_ref(), Some(controls_of))?;
+    let markers = open_markers(request.markers.as_deref(), &devices.imu)?;
     // Two channels, so that waiting for the access point loses none of the robot's events.
     let (imu_tx, imu_events) = mpsc::channel::<DeviceEvent>();
     let (robot_tx, robot_events) = mpsc::channel::<DeviceEvent>();
@@ -335,6 +377,10 @@ fn run_on(
     let mut session = start.begin(dir, streams, described)?;
     session.core.sync_capture(&capture, imu.driver.captured())?;
     let detail = serde_json::json!({"address": devices.imu, "sensors": session.info.sensors});
+    let _markers = markers.map(|(tap, outlet)| {
+        session.core.set_markers(tap);
+        outlet
+    });
     session.core.event("imu_streaming", detail);
     let _dashboard = dashboard.map(|(server, tap)| {
         session.core.set_tap(tap);
@@ -573,20 +619,32 @@ impl ImuSide {
         events: mpsc::Sender<DeviceEvent>,
     ) -> Result<ImuSide, RunError> {
         let (producer, samples) = sample_ring(1 << 14);
-        let config = ApConfig {
+        let address: Address = address.parse()?;
+        let mut config = ApConfig {
             capture: Some(capture.to_owned()),
             ..ApConfig::default()
         };
-        let rate_hz = f32::from(config.rate.hz());
+        let mut rate_hz = f32::from(config.rate.hz());
+        if let Address::Lsl(source) = &address {
+            let nominal = contingency_drivers::lsl::ap::nominal_rate(source, IMU_START).map_err(
+                |source| RunError::Lsl {
+                    address: address.to_string(),
+                    source,
+                },
+            )?;
+            rate_hz = nominal as f32;
+            config.rate = nearest_rate(nominal);
+        }
         let sink = ToRing {
             producer,
             processing: std::thread::current(),
         };
-        let driver = AccessPointDriver::start(address.parse()?, config, sink, move |e| {
+        let name = address.to_string();
+        let driver = AccessPointDriver::start(address, config, sink, move |e| {
             let _ = events.send(DeviceEvent::Imu(e));
         })?;
         Ok(ImuSide {
-            address: address.to_owned(),
+            address: name,
             driver,
             samples,
             rate_hz,
@@ -616,6 +674,18 @@ impl ImuSide {
             reason: last,
         })
     }
+}
+
+/// The access-point rate nearest to an LSL stream's nominal rate (what the driver asks the
+/// streams for; they stream at their own rate whatever it is).
+fn nearest_rate(hz: f64) -> OutputRate {
+    OutputRate::ALL
+        .into_iter()
+        .min_by(|a, b| {
+            let off = |r: &OutputRate| (f64::from(r.hz()) - hz).abs();
+            off(a).total_cmp(&off(b))
+        })
+        .unwrap_or(OutputRate::Hz128)
 }
 
 /// Records a device event and logs it.

@@ -1,0 +1,401 @@
+//! LSL streams as an access point: a link that answers the access-point protocol's commands
+//! and streams sample frames made from what the LSL inlets deliver.
+//!
+//! So an LSL sensor goes through everything a serial one does, unchanged: the driver's
+//! handshake, its counters and gap counts, silence and reopening, the capture (which then
+//! holds exactly the frames the session read: `replay` reads an LSL session as any other),
+//! the ring, the detector and the gate.
+//!
+//! Each sample frame is one LSL sample: its timestamp plus the inlet's time correction (so on
+//! this machine's LSL clock), in µs; the acceleration (and angular velocity) channels mapped
+//! and scaled ([`super::channels`]); a counter that steps by the samples the nominal rate
+//! says passed since the one before, so a gap in the stream is a jump in the counter as on
+//! the radio; and the latency from that time to the frame's making.
+
+use super::address::{LslSource, Query};
+use super::channels::{ChannelMeta, Mapping, mapping};
+use crate::transport::{Link, LinkWriter, READ_TIMEOUT};
+use contingency_lsl::{Element, Inlet, LslError, StreamInfo};
+use contingency_protocol::imu::{
+    Decoder, DeviceListRepr, Event, IdentityRepr, Kind, List, ReplyCode, ReplyRepr, Repr,
+    SampleRepr, SampleStatus, SensorFlags, SensorInfo,
+};
+use std::collections::VecDeque;
+use std::io::{self, Read, Write};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+/// Seconds of samples an inlet keeps when the session falls behind.
+const INLET_BUFFER_S: u32 = 60;
+/// The time correction is asked for again this often (liblsl refreshes it in the background).
+const CORRECTION_EVERY: Duration = Duration::from_secs(1);
+/// Channels a stream may have (the sample buffer's size).
+const MAX_CHANNELS: usize = 256;
+
+/// One stream, open.
+struct Stream {
+    inlet: Inlet,
+    mapping: Mapping,
+    /// Channels per sample.
+    channels: usize,
+    /// Samples per second it declares.
+    rate_hz: f64,
+    /// Added to its timestamps to put them on this machine's LSL clock, s.
+    correction_s: f64,
+    corrected_at: Instant,
+    /// The counter and time of its last sample.
+    last: Option<(u32, f64)>,
+}
+
+impl Stream {
+    /// Resolves `query` within `timeout`, opens an inlet and reads the channel meta-data.
+    fn open(
+        query: &Query,
+        source: &LslSource,
+        timeout: Duration,
+    ) -> io::Result<(Stream, StreamInfo)> {
+        let wait = timeout.as_secs_f64();
+        let found = contingency_lsl::resolve(query.property.key(), &query.value, wait)
+            .map_err(|e| lsl_io(query, e))?;
+        let Some(first) = found.into_iter().next() else {
+            return Err(io::Error::new(
+                io::ErrorKind::NotFound,
+                format!("no LSL stream {query} on the network (scope: lsl_api.cfg's ResolveScope)"),
+            ));
+        };
+        let mut inlet = Inlet::new(&first, INLET_BUFFER_S, false).map_err(|e| lsl_io(query, e))?;
+        let mut info = inlet.full_info(wait).map_err(|e| lsl_io(query, e))?;
+        let count = info.channel_count() as usize;
+        let rate_hz = info.nominal_srate();
+        let invalid =
+            |why: String| io::Error::new(io::ErrorKind::InvalidData, format!("{query}: {why}"));
+        if !info.channel_format().is_numeric() || count > MAX_CHANNELS {
+            return Err(invalid(format!(
+                "{:?} channels are not an IMU's",
+                info.channel_format()
+            )));
+        }
+        if !(rate_hz.is_finite() && rate_hz > 0.0) {
+            return Err(invalid(
+                "an irregular stream (no nominal rate) is not an IMU's".into(),
+            ));
+        }
+        let meta = channel_meta(info.desc());
+        let mapping = mapping(count, &meta, source.channels, source.units)
+            .map_err(|e| invalid(e.to_string()))?;
+        inlet.open(wait).map_err(|e| lsl_io(query, e))?;
+        let correction_s = inlet.time_correction(wait).map_err(|e| lsl_io(query, e))?;
+        let stream = Stream {
+            inlet,
+            mapping,
+            channels: count,
+            rate_hz,
+            correction_s,
+            corrected_at: Instant::now(),
+            last: None,
+        };
+        Ok((stream, info))
+    }
+
+    /// The next sample as a frame's fields, waiting up to `timeout_s`.
+    fn next(
+        &mut self,
+        sensor_id: u16,
+        values: &mut [f64],
+        timeout_s: f64,
+    ) -> io::Result<Option<SampleRepr>> {
+        let values = &mut values[..self.channels];
+        let t = match self.inlet.pull(values, timeout_s) {
+            Ok(Some(t)) => t,
+            Ok(None) => return Ok(None),
+            Err(LslError::Lost) => {
+                return Err(io::Error::new(
+                    io::ErrorKind::ConnectionAborted,
+                    "the LSL outlet went away",
+                ));
+            }
+            Err(e) => return Err(io::Error::other(e.to_string())),
+        };
+        if self.corrected_at.elapsed() >= CORRECTION_EVERY {
+            self.corrected_at = Instant::now();
+            if let Ok(c) = self.inlet.time_correction(0.0) {
+                self.correction_s = c;
+            }
+        }
+        let local_s = t + self.correction_s;
+        let counter = match self.last {
+            None => 0,
+            Some((counter, before)) => {
+                let steps = ((local_s - before) * self.rate_hz).round().max(1.0);
+                counter.wrapping_add(steps.min(f64::from(u32::MAX)) as u32)
+            }
+        };
+        self.last = Some((counter, local_s));
+        let (accel, gyro) = self.mapping.apply(values);
+        let now = contingency_lsl::local_clock().unwrap_or(local_s);
+        Ok(Some(SampleRepr {
+            sensor_id,
+            status: SampleStatus::empty(),
+            counter,
+            timestamp_us: (local_s.max(0.0) * 1e6).round() as u64,
+            accel,
+            gyro,
+            mag: [0.0; 3],
+            temperature_cdeg: 0,
+            latency_us: ((now - local_s).max(0.0) * 1e6).min(f64::from(u32::MAX)) as u32,
+        }))
+    }
+}
+
+fn lsl_io(query: &Query, e: LslError) -> io::Error {
+    let kind = match e {
+        LslError::Timeout => io::ErrorKind::TimedOut,
+        LslError::Load(_) => io::ErrorKind::Unsupported,
+        _ => io::ErrorKind::Other,
+    };
+    io::Error::new(kind, format!("{query}: {e}"))
+}
+
+/// `desc/channels/channel` of a stream's meta-data.
+fn channel_meta(desc: Element<'_>) -> Vec<ChannelMeta> {
+    desc.child("channels")
+        .children("channel")
+        .iter()
+        .map(|c| ChannelMeta {
+            label: c.child_value("label"),
+            unit: c.child_value("unit"),
+            kind: c.child_value("type"),
+        })
+        .collect()
+}
+
+/// The nominal rate the streams of `source` share, resolving them within `timeout`.
+pub fn nominal_rate(source: &LslSource, timeout: Duration) -> io::Result<f64> {
+    let mut rate = None;
+    for query in &source.streams {
+        let (stream, _) = Stream::open(query, source, timeout)?;
+        match rate {
+            Some(r) if r != stream.rate_hz => {
+                return Err(io::Error::new(
+                    io::ErrorKind::InvalidData,
+                    format!(
+                        "{query} streams at {} Hz, the stream before at {r} Hz: one session reads one rate",
+                        stream.rate_hz
+                    ),
+                ));
+            }
+            _ => rate = Some(stream.rate_hz),
+        }
+    }
+    rate.ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "no LSL stream named"))
+}
+
+/// A command the driver wrote, as the reading half answers it.
+#[derive(Debug)]
+enum Command {
+    Identify(u16),
+    ListSensors(u16),
+    Configure { seq: u16, sensors: Vec<u16> },
+    Start(u16),
+    Stop(u16),
+    TimeSync(u16),
+}
+
+/// Opens the streams of `source` as an access point's link.
+pub fn open(source: &LslSource, timeout: Duration) -> io::Result<Link> {
+    let mut streams = Vec::new();
+    let mut serial = 0u32;
+    for query in &source.streams {
+        let (stream, info) = Stream::open(query, source, timeout)?;
+        serial =
+            contingency_protocol::imu::crc32c(format!("{serial}{}", info.source_id()).as_bytes());
+        streams.push(stream);
+    }
+    let (commands, heard) = mpsc::channel();
+    let reader = Reader {
+        streams,
+        heard,
+        out: VecDeque::with_capacity(1 << 12),
+        streaming: false,
+        values: vec![0.0; MAX_CHANNELS],
+        serial,
+    };
+    Ok(Link {
+        reader: Box::new(reader),
+        writer: Some(Box::new(Writer {
+            decoder: Decoder::new(),
+            commands,
+        })),
+        close: Box::new(|| {}),
+    })
+}
+
+/// The writing half: decodes the driver's commands and hands them to the reading half.
+struct Writer {
+    decoder: Decoder,
+    commands: mpsc::Sender<Command>,
+}
+
+impl Write for Writer {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let commands = &self.commands;
+        self.decoder.feed(buf, |event| {
+            let Event::Frame { repr, .. } = event else {
+                return;
+            };
+            let command = match repr {
+                Repr::Identify { seq } => Command::Identify(seq),
+                Repr::ListSensors { seq } => Command::ListSensors(seq),
+                Repr::Configure(c) => Command::Configure {
+                    seq: c.seq,
+                    sensors: c.sensors.iter().collect(),
+                },
+                Repr::Start { seq } => Command::Start(seq),
+                Repr::Stop { seq } => Command::Stop(seq),
+                Repr::TimeSync { seq, .. } => Command::TimeSync(seq),
+                _ => return,
+            };
+            let _ = commands.send(command);
+        });
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl LinkWriter for Writer {
+    fn try_write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.write(buf)
+    }
+}
+
+/// The reading half: answers, then the streams' samples as frames.
+struct Reader {
+    streams: Vec<Stream>,
+    heard: mpsc::Receiver<Command>,
+    /// Bytes made and not yet read.
+    out: VecDeque<u8>,
+    streaming: bool,
+    values: Vec<f64>,
+    serial: u32,
+}
+
+impl Read for Reader {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        if self.out.is_empty() {
+            self.answer();
+        }
+        if self.out.is_empty() && self.streaming {
+            self.pull(buf.len())?;
+        } else if self.out.is_empty() {
+            match self.heard.recv_timeout(READ_TIMEOUT) {
+                Ok(command) => self.reply(command),
+                Err(_) => return Err(io::ErrorKind::TimedOut.into()),
+            }
+        }
+        if self.out.is_empty() {
+            return Err(io::ErrorKind::TimedOut.into());
+        }
+        let n = buf.len().min(self.out.len());
+        for (slot, byte) in buf.iter_mut().zip(self.out.drain(..n)) {
+            *slot = byte;
+        }
+        Ok(n)
+    }
+}
+
+impl Reader {
+    fn answer(&mut self) {
+        while let Ok(command) = self.heard.try_recv() {
+            self.reply(command);
+        }
+    }
+
+    fn emit(&mut self, repr: &Repr<'_>) {
+        let mut frame = [0u8; 512];
+        if let Ok(n) = repr.emit(&mut frame) {
+            self.out.extend(&frame[..n]);
+        }
+    }
+
+    fn reply(&mut self, command: Command) {
+        let n = self.streams.len();
+        let ack = |seq, command, code| Repr::Reply(ReplyRepr { seq, command, code });
+        let repr = match command {
+            Command::Identify(seq) => Repr::Identity(IdentityRepr {
+                seq,
+                protocol_version: 1,
+                firmware: [0, 0, 0],
+                serial_number: self.serial,
+                max_sensors: u8::try_from(n).unwrap_or(u8::MAX),
+            }),
+            Command::ListSensors(seq) => {
+                let sensors: Vec<SensorInfo> = (1..=n)
+                    .map(|id| SensorInfo {
+                        sensor_id: id as u16,
+                        flags: SensorFlags::ONLINE,
+                        battery_pct: 0,
+                        rssi_dbm: 0,
+                    })
+                    .collect();
+                let list = Repr::DeviceList(DeviceListRepr {
+                    seq,
+                    sensors: List::Items(&sensors),
+                });
+                self.emit(&list);
+                return;
+            }
+            Command::Configure { seq, sensors } => {
+                let known = sensors.iter().all(|&id| (1..=n).contains(&usize::from(id)));
+                let code = if known {
+                    ReplyCode::Ack
+                } else {
+                    ReplyCode::UnknownSensor
+                };
+                ack(seq, Kind::Configure, code)
+            }
+            Command::Start(seq) => {
+                self.streaming = true;
+                ack(seq, Kind::Start, ReplyCode::Ack)
+            }
+            Command::Stop(seq) => {
+                self.streaming = false;
+                ack(seq, Kind::Stop, ReplyCode::Ack)
+            }
+            Command::TimeSync(seq) => ack(seq, Kind::TimeSync, ReplyCode::Ack),
+        };
+        self.emit(&repr);
+    }
+
+    /// Samples as frames, at most about `room` bytes: waits up to the read timeout for the
+    /// first (one stream: in liblsl; several: polled every millisecond).
+    fn pull(&mut self, room: usize) -> io::Result<()> {
+        let deadline = Instant::now() + READ_TIMEOUT;
+        let wait_s = if self.streams.len() == 1 {
+            READ_TIMEOUT.as_secs_f64()
+        } else {
+            0.0
+        };
+        loop {
+            for i in 0..self.streams.len() {
+                let mut timeout = if self.out.is_empty() { wait_s } else { 0.0 };
+                while self.out.len() + 128 <= room {
+                    let id = (i + 1) as u16;
+                    let Some(sample) = self.streams[i].next(id, &mut self.values, timeout)? else {
+                        break;
+                    };
+                    self.emit(&Repr::Sample(sample));
+                    timeout = 0.0;
+                }
+            }
+            if !self.out.is_empty() || Instant::now() >= deadline {
+                return Ok(());
+            }
+            if self.streams.len() > 1 {
+                std::thread::sleep(Duration::from_millis(1));
+            }
+        }
+    }
+}
