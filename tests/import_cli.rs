@@ -20,35 +20,7 @@ fn h5py() -> &'static (PathBuf, Option<PathBuf>) {
         if let Some(python) = std::env::var_os("CONTINGENCY_H5PY_PYTHON") {
             return (python.into(), None);
         }
-        let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("h5py");
-        let imports = |dir: &Path| {
-            Command::new("python3")
-                .args(["-c", "import h5py"])
-                .env("PYTHONPATH", dir)
-                .stderr(std::process::Stdio::null())
-                .status()
-                .is_ok_and(|s| s.success())
-        };
-        if !imports(&dir) {
-            let out = Command::new("python3")
-                .args([
-                    "-m",
-                    "pip",
-                    "install",
-                    "--quiet",
-                    "--disable-pip-version-check",
-                ])
-                .arg("--target")
-                .arg(&dir)
-                .arg("h5py==3.16.0")
-                .output()
-                .expect("python3 -m pip runs");
-            assert!(
-                out.status.success() && imports(&dir),
-                "pip install h5py failed: {}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-        }
+        let dir = common::pip_package("h5py", "h5py", "h5py==3.16.0");
         ("python3".into(), Some(dir))
     })
 }

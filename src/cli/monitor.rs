@@ -51,6 +51,14 @@ pub enum MonitorError {
     /// The IMU options.
     #[error(transparent)]
     Imu(#[from] super::imu::ImuArgsError),
+    /// LSL streams that cannot be read.
+    #[error("cannot read the LSL streams {address}: {source}")]
+    Lsl {
+        /// Their address.
+        address: String,
+        /// Why.
+        source: io::Error,
+    },
     /// No `--imu`.
     #[error("monitor needs the device: --imu ADDRESS")]
     NoImu,
@@ -224,12 +232,24 @@ pub fn run(
     json: bool,
     out: &mut dyn Write,
 ) -> Result<MonitorSummary, MonitorError> {
+    let mut config = ApConfig::default();
+    if let Address::Lsl(source) = &address {
+        // A stream that is not there, or not an IMU's, is said now, not retried.
+        let wait = Duration::try_from_secs_f64(seconds.min(10.0)).unwrap_or(Duration::ZERO);
+        let rate = contingency_drivers::lsl::ap::nominal_rate(source, wait).map_err(|source| {
+            MonitorError::Lsl {
+                address: address.to_string(),
+                source,
+            }
+        })?;
+        config.rate = contingency_drivers::lsl::ap::nearest_rate(rate);
+    }
     let name = address.to_string();
     let watched = Arc::new(Watched::default());
     let (on_sample, on_event) = (Arc::clone(&watched), Arc::clone(&watched));
     let driver = AccessPointDriver::start(
         address,
-        ApConfig::default(),
+        config,
         move |sample: &SampleRepr| on_sample.note(sample),
         move |event| {
             let mut events = on_event

@@ -82,3 +82,38 @@ pub fn events(dir: &Path) -> Vec<serde_json::Value> {
         .filter_map(|l| serde_json::from_str(l).ok())
         .collect()
 }
+
+/// A directory for PYTHONPATH where python3 imports `module`: `requirement` installed there
+/// with pip (once; CARGO_TARGET_TMPDIR/`name` keeps it for later runs).
+pub fn pip_package(name: &str, module: &str, requirement: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let imports = |dir: &Path| {
+        Command::new("python3")
+            .args(["-c", &format!("import {module}")])
+            .env("PYTHONPATH", dir)
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success())
+    };
+    if !imports(&dir) {
+        let out = Command::new("python3")
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+            ])
+            .arg("--target")
+            .arg(&dir)
+            .arg(requirement)
+            .output()
+            .expect("python3 -m pip runs");
+        assert!(
+            out.status.success() && imports(&dir),
+            "pip install {requirement} failed: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    dir
+}

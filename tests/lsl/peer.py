@@ -3,6 +3,8 @@
 outlet:  streams an IMU at a nominal rate in real time, the leg at rest (gravity on z)
          with half-sine kicks of known peaks added on z, so that |a| - g is the kick
          exactly; writes what it pushed (the LSL time of every kick's samples) as JSON.
+         It can leave out samples (--gap-at-s) or go away and come back (--away-at-s:
+         the outlet is destroyed and made again, with the same source id).
 markers: subscribes to a marker stream and writes every marker with its LSL timestamp.
 
 Both run inside the test's network namespace (unshare -n, only lo up, ResolveScope =
@@ -63,8 +65,17 @@ def outlet(args):
     gap = None
     if args.gap_at_s is not None:
         gap = (int(args.gap_at_s * args.rate), int((args.gap_at_s + args.gap_s) * args.rate))
+    away = None
+    if args.away_at_s is not None:
+        away = (int(args.away_at_s * args.rate), int((args.away_at_s + args.away_s) * args.rate))
     k = 0
     for i in range(n):
+        if away and i == away[0]:
+            del out
+            time.sleep(max(0.0, start + away[1] / args.rate - pylsl.local_clock() - 0.02))
+            out = pylsl.StreamOutlet(info_of(args))
+        if away and away[0] <= i < away[1]:
+            continue
         t = i / args.rate
         stamp = start + t
         delay = stamp - pylsl.local_clock()
@@ -129,6 +140,8 @@ def main():
     o.add_argument("--no-meta", action="store_true")
     o.add_argument("--gap-at-s", type=float)
     o.add_argument("--gap-s", type=float, default=0.5)
+    o.add_argument("--away-at-s", type=float)
+    o.add_argument("--away-s", type=float, default=3.0)
     o.add_argument("--wait-consumer-s", type=float, default=0.0)
     o.add_argument("--linger-s", type=float, default=0.5)
     o.add_argument("--out", required=True)

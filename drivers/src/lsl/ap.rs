@@ -17,8 +17,8 @@ use super::channels::{ChannelMeta, Mapping, mapping};
 use crate::transport::{Link, LinkWriter, READ_TIMEOUT};
 use contingency_lsl::{Element, Inlet, LslError, StreamInfo};
 use contingency_protocol::imu::{
-    Decoder, DeviceListRepr, Event, IdentityRepr, Kind, List, ReplyCode, ReplyRepr, Repr,
-    SampleRepr, SampleStatus, SensorFlags, SensorInfo,
+    Decoder, DeviceListRepr, Event, IdentityRepr, Kind, List, OutputRate, ReplyCode, ReplyRepr,
+    Repr, SampleRepr, SampleStatus, SensorFlags, SensorInfo,
 };
 use std::collections::VecDeque;
 use std::io::{self, Read, Write};
@@ -48,41 +48,21 @@ struct Stream {
 }
 
 impl Stream {
-    /// Resolves `query` within `timeout`, opens an inlet and reads the channel meta-data.
+    /// Resolves `query` within `timeout`, opens an inlet, reads the channel meta-data and
+    /// subscribes (waiting for the first time correction, so that every sample is on this
+    /// machine's clock from the first).
     fn open(
         query: &Query,
         source: &LslSource,
         timeout: Duration,
     ) -> io::Result<(Stream, StreamInfo)> {
         let wait = timeout.as_secs_f64();
-        let found = contingency_lsl::resolve(query.property.key(), &query.value, wait)
-            .map_err(|e| lsl_io(query, e))?;
-        let Some(first) = found.into_iter().next() else {
-            return Err(io::Error::new(
-                io::ErrorKind::NotFound,
-                format!("no LSL stream {query} on the network (scope: lsl_api.cfg's ResolveScope)"),
-            ));
-        };
-        let mut inlet = Inlet::new(&first, INLET_BUFFER_S, false).map_err(|e| lsl_io(query, e))?;
-        let mut info = inlet.full_info(wait).map_err(|e| lsl_io(query, e))?;
+        let (mut inlet, mut info) = described(query, wait)?;
         let count = info.channel_count() as usize;
         let rate_hz = info.nominal_srate();
-        let invalid =
-            |why: String| io::Error::new(io::ErrorKind::InvalidData, format!("{query}: {why}"));
-        if !info.channel_format().is_numeric() || count > MAX_CHANNELS {
-            return Err(invalid(format!(
-                "{:?} channels are not an IMU's",
-                info.channel_format()
-            )));
-        }
-        if !(rate_hz.is_finite() && rate_hz > 0.0) {
-            return Err(invalid(
-                "an irregular stream (no nominal rate) is not an IMU's".into(),
-            ));
-        }
         let meta = channel_meta(info.desc());
         let mapping = mapping(count, &meta, source.channels, source.units)
-            .map_err(|e| invalid(e.to_string()))?;
+            .map_err(|e| invalid(query, e.to_string()))?;
         inlet.open(wait).map_err(|e| lsl_io(query, e))?;
         let correction_s = inlet.time_correction(wait).map_err(|e| lsl_io(query, e))?;
         let stream = Stream {
@@ -147,6 +127,40 @@ impl Stream {
     }
 }
 
+/// The stream `query` names, resolved within `wait_s`: an inlet on it (not yet subscribed)
+/// and its full description, checked to be a numeric stream at a regular rate.
+fn described(query: &Query, wait_s: f64) -> io::Result<(Inlet, StreamInfo)> {
+    let found = contingency_lsl::resolve(query.property.key(), &query.value, wait_s)
+        .map_err(|e| lsl_io(query, e))?;
+    let Some(first) = found.into_iter().next() else {
+        return Err(io::Error::new(
+            io::ErrorKind::NotFound,
+            format!("no LSL stream {query} on the network (scope: lsl_api.cfg's ResolveScope)"),
+        ));
+    };
+    let mut inlet = Inlet::new(&first, INLET_BUFFER_S, false).map_err(|e| lsl_io(query, e))?;
+    let info = inlet.full_info(wait_s).map_err(|e| lsl_io(query, e))?;
+    let format = info.channel_format();
+    if !format.is_numeric() || info.channel_count() as usize > MAX_CHANNELS {
+        return Err(invalid(
+            query,
+            format!("{format:?} channels are not an IMU's"),
+        ));
+    }
+    let rate = info.nominal_srate();
+    if !(rate.is_finite() && rate > 0.0) {
+        return Err(invalid(
+            query,
+            "an irregular stream (no nominal rate) is not an IMU's".into(),
+        ));
+    }
+    Ok((inlet, info))
+}
+
+fn invalid(query: &Query, why: String) -> io::Error {
+    io::Error::new(io::ErrorKind::InvalidData, format!("{query}: {why}"))
+}
+
 fn lsl_io(query: &Query, e: LslError) -> io::Error {
     let kind = match e {
         LslError::Timeout => io::ErrorKind::TimedOut,
@@ -169,25 +183,45 @@ fn channel_meta(desc: Element<'_>) -> Vec<ChannelMeta> {
         .collect()
 }
 
-/// The nominal rate the streams of `source` share, resolving them within `timeout`.
+/// The nominal rate the streams of `source` share, resolving them within `timeout` and
+/// checking that their channels can be read (so that a stream that is not an IMU's is said
+/// at once, not retried).
 pub fn nominal_rate(source: &LslSource, timeout: Duration) -> io::Result<f64> {
-    let mut rate = None;
+    let mut rate: Option<f64> = None;
     for query in &source.streams {
-        let (stream, _) = Stream::open(query, source, timeout)?;
-        match rate {
-            Some(r) if r != stream.rate_hz => {
-                return Err(io::Error::new(
-                    io::ErrorKind::InvalidData,
-                    format!(
-                        "{query} streams at {} Hz, the stream before at {r} Hz: one session reads one rate",
-                        stream.rate_hz
-                    ),
-                ));
-            }
-            _ => rate = Some(stream.rate_hz),
+        let (_, mut info) = described(query, timeout.as_secs_f64())?;
+        let meta = channel_meta(info.desc());
+        mapping(
+            info.channel_count() as usize,
+            &meta,
+            source.channels,
+            source.units,
+        )
+        .map_err(|e| invalid(query, e.to_string()))?;
+        let hz = info.nominal_srate();
+        if let Some(r) = rate.filter(|r| *r != hz) {
+            return Err(invalid(
+                query,
+                format!(
+                    "it streams at {hz} Hz, the stream before at {r} Hz: one session reads one rate"
+                ),
+            ));
         }
+        rate = Some(hz);
     }
     rate.ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "no LSL stream named"))
+}
+
+/// The access-point rate nearest to a stream's nominal rate: what to configure (the streams
+/// stream at their own rate whatever is configured; the session is told that rate).
+pub fn nearest_rate(hz: f64) -> OutputRate {
+    OutputRate::ALL
+        .into_iter()
+        .min_by(|a, b| {
+            let off = |r: &OutputRate| (f64::from(r.hz()) - hz).abs();
+            off(a).total_cmp(&off(b))
+        })
+        .unwrap_or(OutputRate::Hz128)
 }
 
 /// A command the driver wrote, as the reading half answers it.

@@ -39,7 +39,6 @@ use crate::session::control::Command;
 use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent, SampleSink, StartError};
 use contingency_drivers::nao::NaoError;
 use contingency_drivers::transport::{Address, AddressError};
-use contingency_protocol::imu::OutputRate;
 use control::{ControlSocket, Request};
 use robot::RobotSide;
 use status::{RobotState, StatusLine};
@@ -633,7 +632,7 @@ impl ImuSide {
                 },
             )?;
             rate_hz = nominal as f32;
-            config.rate = nearest_rate(nominal);
+            config.rate = contingency_drivers::lsl::ap::nearest_rate(nominal);
         }
         let sink = ToRing {
             producer,
@@ -674,18 +673,6 @@ impl ImuSide {
             reason: last,
         })
     }
-}
-
-/// The access-point rate nearest to an LSL stream's nominal rate (what the driver asks the
-/// streams for; they stream at their own rate whatever it is).
-fn nearest_rate(hz: f64) -> OutputRate {
-    OutputRate::ALL
-        .into_iter()
-        .min_by(|a, b| {
-            let off = |r: &OutputRate| (f64::from(r.hz()) - hz).abs();
-            off(a).total_cmp(&off(b))
-        })
-        .unwrap_or(OutputRate::Hz128)
 }
 
 /// Records a device event and logs it.

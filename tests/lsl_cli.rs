@@ -1,0 +1,263 @@
+//! Sessions over the Lab Streaming Layer against pylsl (PyPI; its wheel ships liblsl, which
+//! the program then loads too): a pylsl outlet's IMU drives `monitor` and `run`, and a pylsl
+//! inlet receives `run --markers lsl`.
+//!
+//! Every test runs inside a network namespace of its own with only loopback up (`unshare
+//! -n`, `ip link set lo up`) and an `lsl_api.cfg` with `ResolveScope = machine` (LSLAPICFG):
+//! LSL's multicast and broadcast discovery cannot reach any other machine, and the tests
+//! cannot see each other's streams. pylsl is installed with pip into `target/tmp/pylsl`.
+
+mod common;
+
+use common::{contingency, replays_the_same, said, tmp};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const PEER: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/lsl/peer.py");
+
+/// pylsl's directory (for PYTHONPATH) and the liblsl it ships.
+fn pylsl() -> (PathBuf, PathBuf) {
+    let dir = common::pip_package("pylsl", "pylsl", "pylsl==1.18.6");
+    let lib = dir.join("pylsl/lib/liblsl.so");
+    assert!(lib.exists(), "{} is not there", lib.display());
+    (dir, lib)
+}
+
+/// Runs the shell `script` in a new network namespace with only loopback, LSL scoped to this
+/// machine, pylsl importable and the program's liblsl set; `$PEER` and `$BIN` name the
+/// pylsl peer and the program.
+fn in_namespace(dir: &Path, script: &str) -> Output {
+    let (pythonpath, lib) = pylsl();
+    let config = dir.join("lsl_api.cfg");
+    std::fs::write(&config, "[multicast]\nResolveScope = machine\n").unwrap();
+    let out = Command::new("unshare")
+        .args(["-n", "sh", "-c"])
+        .arg(format!(
+            "ip link set lo up && cd {} && {{ {script} ; }}",
+            dir.display()
+        ))
+        .env("LSLAPICFG", &config)
+        .env("PYTHONPATH", pythonpath)
+        .env("CONTINGENCY_LIBLSL", lib)
+        .env("PEER", PEER)
+        .env("BIN", env!("CARGO_BIN_EXE_contingency"))
+        .output()
+        .expect("unshare runs (util-linux; CI runs as root)");
+    assert!(out.status.success(), "{}", said(&out));
+    out
+}
+
+/// What the pylsl outlet pushed.
+#[derive(Debug, Deserialize)]
+struct Pushed {
+    kicks: Vec<Kick>,
+}
+
+#[derive(Debug, Deserialize)]
+struct Kick {
+    t_start: f64,
+    peak: f64,
+    /// Its samples: LSL time, |a| − g.
+    samples: Vec<(f64, f64)>,
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> T {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+/// `monitor --json`'s one sensor: its rate, frames and gaps, and the reconnects.
+fn monitored(out: &Output) -> (f64, u64, u64, u64) {
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("{\"sensors\""))
+        .unwrap_or_else(|| panic!("no summary in {}", said(out)));
+    let v: serde_json::Value = serde_json::from_str(line).unwrap();
+    let s = &v["sensors"][0];
+    (
+        s["rate_hz"].as_f64().unwrap(),
+        s["frames"].as_u64().unwrap(),
+        s["gaps"].as_u64().unwrap(),
+        v["reconnects"].as_u64().unwrap(),
+    )
+}
+
+#[test]
+fn monitor_reads_a_pylsl_imu_at_its_rate_by_its_meta_data_or_the_channels_named() {
+    let dir = tmp("lsl-monitor");
+    let out = in_namespace(
+        &dir,
+        "python3 $PEER outlet --name legs --seconds 15 --out a.json 2>/dev/null & A=$!; \
+         python3 $PEER outlet --name bare --source-id bare-1 --no-meta --units g --seconds 15 --out b.json 2>/dev/null & B=$!; \
+         sleep 0.3; \
+         $BIN monitor --imu lsl:source_id=bare-1 --seconds 1 --json 2>&1; \
+         $BIN monitor --imu lsl:legs --seconds 4 --json; \
+         $BIN monitor --imu lsl:source_id=bare-1 --lsl-channels 0,1,2 --lsl-units g --seconds 2 --json; \
+         kill $A $B; wait",
+    );
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    let (rate, frames, gaps, reconnects) = monitored(&out);
+    assert!((rate - 128.0).abs() <= 128.0 * 0.02, "{rate} Hz: {text}");
+    assert!(frames >= 400 && gaps == 0 && reconnects == 0, "{text}");
+    let lines: Vec<&str> = text.lines().collect();
+    let bare = lines
+        .iter()
+        .filter(|l| l.starts_with("{\"sensors\""))
+        .nth(1);
+    assert!(bare.is_some_and(|l| l.contains("\"gaps\":0")), "{text}");
+    assert!(
+        text.contains("hold no acceleration x, y, z") && text.contains("--lsl-channels"),
+        "a stream without labels names the option: {text}"
+    );
+}
+
+#[test]
+fn monitor_counts_an_lsl_gap_and_survives_the_outlet_going_away_and_coming_back() {
+    let dir = tmp("lsl-away");
+    let out = in_namespace(
+        &dir,
+        "python3 $PEER outlet --name legs --seconds 10 --gap-at-s 1.5 --gap-s 0.25 --away-at-s 3 --away-s 3 --out a.json 2>/dev/null & \
+         sleep 0.3; $BIN monitor --imu lsl:legs --seconds 9 --json; wait",
+    );
+    let (_, frames, gaps, reconnects) = monitored(&out);
+    let text = said(&out);
+    assert_eq!(reconnects, 1, "{text}");
+    // 32 records in the gap, 384 while away, and those pushed before the inlet came back.
+    assert!((416..=416 + 128).contains(&gaps), "{gaps} gaps: {text}");
+    assert!(frames > 550, "{text}");
+}
+
+#[test]
+fn a_run_over_lsl_rewards_each_kick_as_a_marker_on_the_samples_clock_and_replays_the_same() {
+    let dir = tmp("lsl-run");
+    let record = dir.join("session");
+    let out = in_namespace(
+        &dir,
+        &format!(
+            "python3 $PEER outlet --name legs --seconds 24 --peaks 12,20,30 --every-s 2 --out pushed.json 2>/dev/null & \
+             python3 $PEER markers --seconds 40 --out markers.json 2>/dev/null & \
+             sleep 0.3; \
+             $BIN run --imu lsl:legs --markers lsl --quiet --out {} --baseline-s 3 \
+               --demonstration-kicks 1 --segments 2 --segment-s 6 --extinction-s 3; wait",
+            record.display()
+        ),
+    );
+    assert!(said(&out).contains("completed"), "{}", said(&out));
+    let pushed: Pushed = read_json(&dir.join("pushed.json"));
+    let movements = rows(&record.join("movements.csv"));
+    assert!(movements.len() >= 8, "{movements:?}");
+    for m in &movements {
+        let t = m.t_peak_us as f64 / 1e6;
+        let kick = pushed
+            .kicks
+            .iter()
+            .find(|k| (k.t_start..k.t_start + 0.31).contains(&t))
+            .unwrap_or_else(|| panic!("a movement at {t} s is no kick pushed"));
+        assert!(
+            (f64::from(m.peak_mps2) - kick.peak).abs() <= kick.peak * 0.02,
+            "peak {} of a {} m/s² kick",
+            m.peak_mps2,
+            kick.peak
+        );
+    }
+    check_markers(&dir, &movements, &pushed);
+    replays_the_same(&record, &dir.join("replay"), "an LSL session");
+}
+
+/// One reward marker per rewarded movement, each stamped within 10 ms of the LSL time of the
+/// pushed sample that crossed the movement's θ.
+fn check_markers(dir: &Path, movements: &[Movement], pushed: &Pushed) {
+    #[derive(Deserialize)]
+    struct Got {
+        #[serde(rename = "type")]
+        kind: String,
+        channels: u32,
+        markers: Vec<(f64, String)>,
+    }
+    let got: Got = read_json(&dir.join("markers.json"));
+    assert_eq!((got.kind.as_str(), got.channels), ("Markers", 1));
+    let markers: Vec<(f64, serde_json::Value)> = got
+        .markers
+        .iter()
+        .map(|(t, text)| (*t, serde_json::from_str(text).expect("a marker is JSON")))
+        .collect();
+    let rewards: Vec<f64> = markers
+        .iter()
+        .filter(|(_, m)| m["event"] == "reward")
+        .inspect(|(_, m)| assert_eq!(m["kind"], "reward"))
+        .map(|(t, _)| *t)
+        .collect();
+    let rewarded: Vec<&Movement> = movements
+        .iter()
+        .filter(|m| m.outcome == "rewarded")
+        .collect();
+    assert!(rewarded.len() >= 4, "{movements:?}");
+    assert_eq!(rewards.len(), rewarded.len(), "{:?}", got.markers);
+    for (stamp, m) in rewards.iter().zip(&rewarded) {
+        let theta = m.threshold.expect("a rewarded movement has its θ");
+        let t = m.t_peak_us as f64 / 1e6;
+        let kick = pushed
+            .kicks
+            .iter()
+            .find(|k| (k.t_start..k.t_start + 0.31).contains(&t))
+            .unwrap();
+        let crossed = kick
+            .samples
+            .iter()
+            .find(|(_, z)| *z >= f64::from(theta))
+            .map(|(t, _)| *t)
+            .unwrap();
+        assert!(
+            (stamp - crossed).abs() <= 0.010,
+            "reward stamped {stamp}, θ crossed at {crossed}"
+        );
+    }
+    let names: Vec<&str> = markers
+        .iter()
+        .filter_map(|(_, m)| m["event"].as_str())
+        .collect();
+    for name in [
+        "phase",
+        "movement",
+        "demonstration",
+        "kick_sent",
+        "kick_ended",
+        "threshold",
+        "segment",
+    ] {
+        assert!(names.contains(&name), "no {name} marker in {names:?}");
+    }
+}
+
+#[derive(Debug, Deserialize)]
+struct Movement {
+    t_peak_us: u64,
+    peak_mps2: f32,
+    threshold: Option<f32>,
+    outcome: String,
+}
+
+fn rows(path: &Path) -> Vec<Movement> {
+    csv::Reader::from_path(path)
+        .unwrap()
+        .deserialize()
+        .map(Result::unwrap)
+        .collect()
+}
+
+#[test]
+fn without_liblsl_an_lsl_address_says_how_to_get_it() {
+    let out = contingency()
+        .args(["monitor", "--imu", "lsl:legs", "--seconds", "1"])
+        .env("CONTINGENCY_LIBLSL", "/nonexistent/liblsl.so")
+        .output()
+        .unwrap();
+    let text = said(&out);
+    assert!(!out.status.success());
+    assert!(
+        text.contains("cannot load liblsl") && text.contains("CONTINGENCY_LIBLSL"),
+        "{text}"
+    );
+}
