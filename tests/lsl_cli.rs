@@ -261,3 +261,56 @@ fn without_liblsl_an_lsl_address_says_how_to_get_it() {
         "{text}"
     );
 }
+
+/// The `hw-sim` binary beside the program's (built by `cargo test --workspace`; built here
+/// when this test binary runs alone).
+fn hw_sim() -> PathBuf {
+    let path = Path::new(env!("CARGO_BIN_EXE_contingency")).with_file_name("hw-sim");
+    if !path.exists() {
+        let built = Command::new(env!("CARGO"))
+            .args(["build", "-p", "hw-sim", "--bin", "hw-sim"])
+            .status()
+            .expect("cargo runs");
+        assert!(
+            built.success() && path.exists(),
+            "cannot build {}",
+            path.display()
+        );
+    }
+    path
+}
+
+#[test]
+fn hw_sim_publishes_an_infant_over_lsl_who_hears_the_fake_naos_rewards() {
+    let dir = tmp("lsl-hw-sim");
+    let record = dir.join("session");
+    let out = in_namespace(
+        &dir,
+        &format!(
+            "{} lsl --name sim-leg --dir nao --profile {}/fixtures/infants/U05.toml --seed 3 > hw.out 2>&1 & H=$!; \
+             sleep 0.5; \
+             $BIN run --imu lsl:sim-leg --robot serial:nao/nao0 --quiet --out {} --baseline-s 3 \
+               --demonstration-kicks 1 --segments 2 --segment-s 8 --extinction-s 2; \
+             kill $H; wait",
+            hw_sim().display(),
+            env!("CARGO_MANIFEST_DIR"),
+            record.display()
+        ),
+    );
+    let text = said(&out);
+    assert!(text.contains("completed"), "{text}");
+    let kicks = std::fs::read_to_string(record.join("rewards.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    let heard = std::fs::read_to_string(dir.join("hw.out")).unwrap();
+    assert!(heard.contains("lsl sim-leg"), "{heard}");
+    let moved = heard.lines().filter(|l| l.ends_with("robot moved")).count();
+    assert!(
+        kicks >= 2 && moved == kicks,
+        "{kicks} kicks, the infant saw {moved}: {heard}"
+    );
+    let info = std::fs::read_to_string(record.join("session.toml")).unwrap();
+    assert!(info.contains("imu = \"lsl:sim-leg\""), "{info}");
+}

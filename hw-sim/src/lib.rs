@@ -5,6 +5,7 @@
 //! - [`nao`]: a fake NAO speaking qi messaging (ServiceDirectory and ALMotion).
 //! - [`infant`]: the simulated infant whose kicks the access point's sensors carry.
 //! - [`devices`], [`world`]: the devices on ptys, wired together; [`script`]: timed faults.
+//! - [`lsl`]: the infant's leg as a Lab Streaming Layer IMU outlet.
 //!
 //! All randomness comes from seeded ChaCha8 streams, so the same seed gives the same bytes.
 
@@ -13,6 +14,7 @@ pub mod ap_device;
 pub mod devices;
 pub mod faults;
 pub mod infant;
+pub mod lsl;
 pub mod nao;
 pub mod script;
 pub mod world;

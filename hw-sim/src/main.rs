@@ -120,6 +120,36 @@ enum Command {
         #[arg(long)]
         faults: Option<PathBuf>,
     },
+    /// Publish a simulated infant's kicking leg as a Lab Streaming Layer IMU, with the fake
+    /// NAO on DIR/nao0 whose reward kicks the infant answers.
+    ///
+    /// The stream NAME (type IMU, source id hw-sim-NAME) has six float channels labelled
+    /// AccX..AccZ (m/s^2) and GyrX..GyrZ (rad/s) at `--rate`, stamped on the LSL clock and
+    /// pushed in real time; `contingency run --imu lsl:NAME --robot serial:DIR/nao0` reads
+    /// it. Discovery follows liblsl's configuration (LSLAPICFG, docs/lsl.md); liblsl is
+    /// loaded from CONTINGENCY_LIBLSL or the system's. Prints the robot's path and the
+    /// stream's name, then one line per robot motion the infant sees; runs until stopped.
+    Lsl {
+        /// The stream's name.
+        #[arg(long)]
+        name: String,
+        /// Directory for the `nao0` link (created owner-only if missing).
+        #[arg(long)]
+        dir: PathBuf,
+        /// Samples per second.
+        #[arg(long, default_value_t = 128, value_parser = parse_rate)]
+        rate: u16,
+        /// Seed of the sensor's orientation, its noise and the infant.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// The simulated infant's profile (e.g. fixtures/infants/U05.toml); without one the
+        /// leg lies still.
+        #[arg(long)]
+        profile: Option<PathBuf>,
+        /// How the infant answers rewards (as for `devices`).
+        #[arg(long, default_value_t = EngagementModel::Learning)]
+        engagement: EngagementModel,
+    },
     /// Play a recorded IMU capture into DIR/imu0 as a fake access point.
     ///
     /// The host's handshake is answered for the capture's sensors; once the host starts
@@ -281,7 +311,77 @@ fn main() -> ExitCode {
             dir,
             speed,
         } => replay(&capture, &dir, speed),
+        Command::Lsl {
+            name,
+            dir,
+            rate,
+            seed,
+            profile,
+            engagement,
+        } => {
+            let infant = match profile.as_deref().map(Profile::load).transpose() {
+                Ok(p) => p.map(|profile| InfantSetup {
+                    profile,
+                    engagement,
+                }),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::from(2);
+                }
+            };
+            let setup = hw_sim::lsl::LegSetup {
+                name,
+                rate: OutputRate::from_hz(rate).expect("checked by the argument parser"),
+                seed,
+                infant,
+            };
+            lsl(&dir, setup)
+        }
     }
+}
+
+/// `hw-sim lsl`: the leg's outlet and the fake NAO until stopped.
+fn lsl(dir: &Path, setup: hw_sim::lsl::LegSetup) -> ExitCode {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)) {
+        eprintln!("error: cannot handle signals: {e}");
+        return ExitCode::from(2);
+    }
+    let mut builder = std::fs::DirBuilder::new();
+    std::os::unix::fs::DirBuilderExt::mode(builder.recursive(true), 0o700);
+    let name = setup.name.clone();
+    let nao = builder
+        .create(dir)
+        .and_then(|()| hw_sim::devices::NaoDevice::start(&dir.join("nao0"), 1.0));
+    let nao = match nao {
+        Ok(nao) => nao,
+        Err(e) => {
+            eprintln!("error: cannot start the fake NAO in {}: {e}", dir.display());
+            return ExitCode::from(2);
+        }
+    };
+    let leg = match hw_sim::lsl::LslLeg::start(setup) {
+        Ok(leg) => leg,
+        Err(e) => {
+            eprintln!("error: cannot publish the LSL stream {name:?}: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if let Some(watcher) = leg.reward_watcher(|at_s| report(&format!("{at_s:.3} s robot moved"))) {
+        nao.robot()
+            .lock()
+            .unwrap_or_else(PoisonError::into_inner)
+            .watch_motions(watcher);
+    }
+    report(&format!("nao0 {}", nao.path().display()));
+    report(&format!("lsl {name}"));
+    while !stop.load(Ordering::SeqCst) {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    drop(leg);
+    drop(nao);
+    ExitCode::SUCCESS
 }
 
 /// `hw-sim replay`: plays a capture into DIR/imu0 until all of it has been played.
