@@ -15,32 +15,28 @@
 //! "dashboard_p50_us", "dashboard_p99_us", "p50_us", "p99_us", "max_us", "floor_p99_us", "c_relay_p99_us",
 //! "python_peer_p50_us", "python_peer_p99_us"}` (a skipped peer's figures null).
 
+#[path = "common/nao.rs"]
+mod nao;
 #[path = "common/sse.rs"]
 mod sse;
+
+use nao::{percentiles, pty, spawn_fake_nao};
 
 use contingency::session::config::SessionConfig;
 use contingency::session::live::{RunError, RunRequest, run};
 use contingency_protocol::imu::{MAX_FRAME_LEN, Repr, SampleRepr, SampleStatus};
 use contingency_protocol::qi::{HEADER_LEN, Header};
 use hw_sim::ap_device::{ApDevice, ApMode};
-use hw_sim::nao::{MotionWatcher, Robot, serve_stream};
 use serialport::{SerialPort, TTYPort};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, mpsc};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
 const SENSORS: [u16; 4] = [1201, 1202, 1203, 1204];
 const TICK_US: u64 = 7_812;
-
-fn pty() -> (TTYPort, String) {
-    let (master, slave) = TTYPort::pair().expect("a pty pair");
-    let path = slave.name().expect("a pty path");
-    drop(slave);
-    (master, path)
-}
 
 fn frame(sensor_id: u16, counter: u32, lift: f32) -> Vec<u8> {
     let repr = Repr::Sample(SampleRepr {
@@ -58,93 +54,6 @@ fn frame(sensor_id: u16, counter: u32, lift: f32) -> Vec<u8> {
     let n = repr.emit(&mut buf).expect("a valid sample");
     buf[..n].to_vec()
 }
-
-/// The robot side's reader: notes when the first bytes arrive after `first_ns` was cleared,
-/// keeps a copy of the bytes while `copy` holds a buffer (the Call, for the Python peer),
-/// and waits through the errors of a pty whose other side is not open (yet).
-struct Stamping<R> {
-    inner: R,
-    base: Instant,
-    first_ns: Arc<AtomicU64>,
-    copy: Arc<Mutex<Option<Vec<u8>>>>,
-}
-
-impl<R: Read> Read for Stamping<R> {
-    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        let n = match self.inner.read(buf) {
-            Ok(n) => n,
-            Err(e) if e.kind() == std::io::ErrorKind::TimedOut => return Err(e),
-            Err(_) => {
-                std::thread::sleep(Duration::from_millis(5));
-                return Err(std::io::ErrorKind::TimedOut.into());
-            }
-        };
-        if n > 0 {
-            let now = self.base.elapsed().as_nanos() as u64;
-            let _ = self
-                .first_ns
-                .compare_exchange(0, now, Ordering::SeqCst, Ordering::SeqCst);
-            if let Some(copy) = self.copy.lock().unwrap().as_mut() {
-                copy.extend_from_slice(&buf[..n]);
-            }
-        }
-        Ok(n)
-    }
-}
-
-fn percentiles(name: &str, mut d: Vec<Duration>) -> (Duration, Duration, Duration) {
-    d.sort();
-    let at = |q: f64| d[((d.len() as f64 * q) as usize).min(d.len() - 1)];
-    let (p50, p99, max) = (at(0.5), at(0.99), d[d.len() - 1]);
-    println!(
-        "{name:<44} n={:<5} p50 {:>8.1} µs  p99 {:>8.1} µs  max {:>8.1} µs",
-        d.len(),
-        p50.as_secs_f64() * 1e6,
-        p99.as_secs_f64() * 1e6,
-        max.as_secs_f64() * 1e6
-    );
-    (p50, p99, max)
-}
-
-/// The robot: the fake NAO on a pty, 100× faster than a real one (a 12 ms kick), its reader
-/// noting when the Call's first bytes arrive (ns since `base`); returns its pty, that time,
-/// a channel that gets it at each motion, and the copy of what it reads.
-fn spawn_fake_nao(base: Instant) -> (String, Arc<AtomicU64>, mpsc::Receiver<u64>, Copy) {
-    let (mut nao_master, nao_path) = pty();
-    let _ = nao_master.set_timeout(Duration::from_millis(20));
-    let robot = Arc::new(Mutex::new(Robot::new(&nao_path, 100.0)));
-    let first_ns = Arc::new(AtomicU64::new(0));
-    let (seen_tx, seen_rx) = mpsc::channel::<u64>();
-    {
-        let first = Arc::clone(&first_ns);
-        robot
-            .lock()
-            .unwrap()
-            .watch_motions(MotionWatcher::new(move || {
-                let _ = seen_tx.send(first.load(Ordering::SeqCst));
-            }));
-    }
-    let copy: Copy = Arc::new(Mutex::new(None));
-    let reader = Stamping {
-        inner: nao_master.try_clone_native().expect("a reader"),
-        base,
-        first_ns: Arc::clone(&first_ns),
-        copy: Arc::clone(&copy),
-    };
-    let served = Arc::clone(&robot);
-    std::thread::spawn(move || {
-        serve_stream(
-            Box::new(reader),
-            Box::new(nao_master),
-            &served,
-            &AtomicBool::new(false),
-        )
-    });
-    (nao_path, first_ns, seen_rx, copy)
-}
-
-/// The bytes the robot's side read, kept while it holds a buffer.
-type Copy = Arc<Mutex<Option<Vec<u8>>>>;
 
 /// The session under test on the two ptys, in its own thread, until the flag is set.
 fn spawn_session(
