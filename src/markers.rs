@@ -11,6 +11,7 @@
 //! sensor time is put on the LSL clock by one offset measured at the first marker (good to
 //! the link's latency and the clocks' drift).
 
+use crate::pipeline::RewardCommand;
 use crate::session::kicks::{KickKind, KickOrder};
 use crate::session::rows::{MovementRow, RewardRow, SegmentRow};
 use contingency_lsl::{ChannelFormat, IRREGULAR_RATE, LslError, Outlet, StreamInfo};
@@ -35,8 +36,13 @@ const LINGER: Duration = Duration::from_millis(500);
 pub enum Marker {
     /// A movement of any sensor, with what the gate made of it.
     Movement(MovementRow),
-    /// A kick ordered: a reward (the gate fired) or a demonstration.
-    Kick(KickOrder),
+    /// A kick ordered: a reward (the gate fired at `crossing`) or a demonstration.
+    Kick {
+        /// The order.
+        order: KickOrder,
+        /// The crossing that earned a reward kick.
+        crossing: Option<RewardCommand>,
+    },
     /// A kick ended (it was sent, then the robot finished or failed).
     KickEnded(RewardRow),
     /// A contingency segment closed.
@@ -70,10 +76,15 @@ impl Marker {
         let one = |t_us: u64, event: &str, fields: Value| vec![(t_us, text(event, fields))];
         match self {
             Marker::Movement(row) => one(row.t_peak_us, "movement", to_value(row)),
-            Marker::Kick(order) => {
+            Marker::Kick { order, crossing } => {
                 let event = kind_name(order.kind);
-                let fields =
+                let mut fields =
                     json!({"kind": event, "kick": order.index, "trigger_us": order.trigger_us});
+                if let Some(c) = crossing {
+                    fields["sensor"] = c.sensor_id.into();
+                    fields["signal_mps2"] = f64::from(c.signal_mps2).into();
+                    fields["threshold_mps2"] = f64::from(c.threshold_mps2).into();
+                }
                 one(order.trigger_us, event, fields)
             }
             Marker::KickEnded(row) => kick_ended(row),
@@ -280,7 +291,17 @@ mod tests {
             trigger_us: 1_500_000,
             ordered: Instant::now(),
         };
-        let texts = Marker::Kick(order).texts();
+        let crossing = RewardCommand {
+            trigger_us: 1_500_000,
+            sensor_id: 1,
+            signal_mps2: 4.0,
+            threshold_mps2: 3.5,
+        };
+        let texts = Marker::Kick {
+            order,
+            crossing: Some(crossing),
+        }
+        .texts();
         assert_eq!(texts.len(), 1);
         assert_eq!(texts[0].0, 1_500_000);
         let v: Value = serde_json::from_str(&texts[0].1).unwrap();
@@ -289,6 +310,7 @@ mod tests {
             (Some("reward"), Some("reward"), Some(3))
         );
         assert!(texts[0].1.starts_with(r#"{"event":"reward""#));
+        assert_eq!(v["threshold_mps2"].as_f64(), Some(3.5));
         let row = RewardRow {
             kick: 3,
             kind: KickKind::Reward,

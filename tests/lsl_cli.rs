@@ -167,7 +167,7 @@ fn a_run_over_lsl_rewards_each_kick_as_a_marker_on_the_samples_clock_and_replays
 }
 
 /// One reward marker per rewarded movement, each stamped within 10 ms of the LSL time of the
-/// pushed sample that crossed the movement's θ.
+/// pushed sample that crossed the θ it names (in the contingency phase).
 fn check_markers(dir: &Path, movements: &[Movement], pushed: &Pushed) {
     #[derive(Deserialize)]
     struct Got {
@@ -183,30 +183,35 @@ fn check_markers(dir: &Path, movements: &[Movement], pushed: &Pushed) {
         .iter()
         .map(|(t, text)| (*t, serde_json::from_str(text).expect("a marker is JSON")))
         .collect();
-    let rewards: Vec<f64> = markers
+    let rewards: Vec<(f64, &serde_json::Value)> = markers
         .iter()
         .filter(|(_, m)| m["event"] == "reward")
-        .inspect(|(_, m)| assert_eq!(m["kind"], "reward"))
-        .map(|(t, _)| *t)
+        .map(|(t, m)| (*t, m))
         .collect();
-    let rewarded: Vec<&Movement> = movements
+    let rewarded = movements.iter().filter(|m| m.outcome == "rewarded").count();
+    assert!(rewarded >= 4, "{movements:?}");
+    assert_eq!(rewards.len(), rewarded, "{:?}", got.markers);
+    // A movement still above θ when the contingency phase begins is rewarded at the phase's
+    // first sample: its crossing is the first sample above θ in the phase.
+    let contingency = markers
         .iter()
-        .filter(|m| m.outcome == "rewarded")
-        .collect();
-    assert!(rewarded.len() >= 4, "{movements:?}");
-    assert_eq!(rewards.len(), rewarded.len(), "{:?}", got.markers);
-    for (stamp, m) in rewards.iter().zip(&rewarded) {
-        let theta = m.threshold.expect("a rewarded movement has its θ");
-        let t = m.t_peak_us as f64 / 1e6;
+        .find(|(_, m)| m["event"] == "phase" && m["phase"] == "contingency")
+        .map(|(t, _)| *t)
+        .expect("a contingency phase marker");
+    for (stamp, reward) in rewards {
+        assert_eq!(reward["kind"], "reward");
+        let theta = reward["threshold_mps2"]
+            .as_f64()
+            .expect("a reward marker names its θ");
         let kick = pushed
             .kicks
             .iter()
-            .find(|k| (k.t_start..k.t_start + 0.31).contains(&t))
-            .unwrap();
+            .find(|k| (k.t_start - 0.01..k.t_start + 0.31).contains(&stamp))
+            .unwrap_or_else(|| panic!("a reward at {stamp} is in no kick pushed"));
         let crossed = kick
             .samples
             .iter()
-            .find(|(_, z)| *z >= f64::from(theta))
+            .find(|(t, z)| *z >= theta && *t >= contingency - 1e-6)
             .map(|(t, _)| *t)
             .unwrap();
         assert!(
@@ -235,7 +240,6 @@ fn check_markers(dir: &Path, movements: &[Movement], pushed: &Pushed) {
 struct Movement {
     t_peak_us: u64,
     peak_mps2: f32,
-    threshold: Option<f32>,
     outcome: String,
 }
 

@@ -208,7 +208,8 @@ impl<R: RobotPort> PipelineSink for Sink<'_, R> {
     fn reward(&mut self, command: &RewardCommand) {
         let order = self.parts.kicks.order(KickKind::Reward, command.trigger_us);
         self.robot.kick(order);
-        self.parts.out.mark(|| Marker::Kick(order));
+        let crossing = Some(*command);
+        self.parts.out.mark(|| Marker::Kick { order, crossing });
         let t_us = command.trigger_us;
         self.parts.out.publish(|| Item::Kick { t_us });
     }
@@ -635,7 +636,10 @@ impl SessionCore {
                 Next::Demonstrate => {
                     let order = self.parts.kicks.order(KickKind::Demonstration, t_us);
                     robot.kick(order);
-                    self.parts.out.mark(|| Marker::Kick(order));
+                    self.parts.out.mark(|| Marker::Kick {
+                        order,
+                        crossing: None,
+                    });
                     self.parts.clock.demonstration_ordered();
                     self.pipeline.robot_busy();
                     return;

@@ -42,7 +42,7 @@ pub struct Query {
 impl std::fmt::Display for Query {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self.property {
-            Property::Name => write!(f, "lsl:{}", self.value),
+            Property::Name if !self.value.contains('=') => write!(f, "lsl:{}", self.value),
             p => write!(f, "lsl:{}={}", p.key(), self.value),
         }
     }
@@ -159,5 +159,18 @@ mod tests {
         assert!(LslSource::parse("a?channels=0,1").is_err());
         assert!(LslSource::parse("a?units=furlongs").is_err());
         assert!(LslSource::parse("hostname=x").is_err());
+    }
+
+    proptest::proptest! {
+        /// Any text is an address or a reason, never a panic; an address prints as text
+        /// that parses back to it.
+        #[test]
+        fn any_text_parses_or_says_why_and_addresses_round_trip(text in "\\PC{0,40}") {
+            if let Ok(source) = LslSource::parse(&text) {
+                let printed = source.to_string();
+                let again = LslSource::parse(printed.strip_prefix("lsl:").unwrap());
+                proptest::prop_assert_eq!(again, Ok(source));
+            }
+        }
     }
 }
