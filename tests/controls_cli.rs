@@ -61,7 +61,8 @@ fn pause_mark_resume_through_ctl_hold_rewards_and_keep_the_complete_segments() {
     assert!(said(&again).contains("already paused"), "{}", said(&again));
     let out = ctl(&record, &["mark", "infant", "fed"]);
     assert!(out.status.success(), "{}", said(&out));
-    std::thread::sleep(Duration::from_millis(600));
+    // 7.5 s of the simulated infant's time: long enough that it moves while paused.
+    std::thread::sleep(Duration::from_millis(1500));
     let out = ctl(&record, &["resume"]);
     assert!(out.status.success(), "{}", said(&out));
     assert!(child.wait().unwrap().success());

@@ -85,32 +85,55 @@ fn monitored(out: &Output) -> (f64, u64, u64, u64) {
 }
 
 #[test]
-fn monitor_reads_a_pylsl_imu_at_its_rate_by_its_meta_data_or_the_channels_named() {
+fn monitor_reads_pylsl_imus_at_their_rate_by_their_meta_data_or_the_channels_named() {
     let dir = tmp("lsl-monitor");
     let out = in_namespace(
         &dir,
-        "python3 $PEER outlet --name legs --seconds 15 --out a.json 2>/dev/null & A=$!; \
-         python3 $PEER outlet --name bare --source-id bare-1 --no-meta --units g --seconds 15 --out b.json 2>/dev/null & B=$!; \
+        "python3 $PEER outlet --name legs --seconds 16 --out a.json 2>/dev/null & A=$!; \
+         python3 $PEER outlet --name legs2 --source-id test-imu-2 --seconds 16 --out c.json 2>/dev/null & C=$!; \
+         python3 $PEER outlet --name bare --source-id bare-1 --no-meta --units g --seconds 16 --out b.json 2>/dev/null & B=$!; \
          sleep 0.3; \
          $BIN monitor --imu lsl:source_id=bare-1 --seconds 1 --json 2>&1; \
          $BIN monitor --imu lsl:legs --seconds 4 --json; \
          $BIN monitor --imu lsl:source_id=bare-1 --lsl-channels 0,1,2 --lsl-units g --seconds 2 --json; \
-         kill $A $B; wait",
+         $BIN monitor --imu lsl:legs --imu lsl:legs2 --seconds 2 --json; \
+         kill $A $B $C; wait",
     );
     let text = String::from_utf8_lossy(&out.stdout).into_owned();
-    let (rate, frames, gaps, reconnects) = monitored(&out);
-    assert!((rate - 128.0).abs() <= 128.0 * 0.02, "{rate} Hz: {text}");
-    assert!(frames >= 400 && gaps == 0 && reconnects == 0, "{text}");
-    let lines: Vec<&str> = text.lines().collect();
-    let bare = lines
-        .iter()
-        .filter(|l| l.starts_with("{\"sensors\""))
-        .nth(1);
-    assert!(bare.is_some_and(|l| l.contains("\"gaps\":0")), "{text}");
     assert!(
         text.contains("hold no acceleration x, y, z") && text.contains("--lsl-channels"),
         "a stream without labels names the option: {text}"
     );
+    let summaries: Vec<serde_json::Value> = text
+        .lines()
+        .filter(|l| l.starts_with("{\"sensors\""))
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(summaries.len(), 3, "{text}");
+    let sensor = |summary: usize, i: usize| -> (f64, u64, u64) {
+        let s = &summaries[summary]["sensors"][i];
+        let rate = s["rate_hz"].as_f64().unwrap();
+        (
+            rate,
+            s["frames"].as_u64().unwrap(),
+            s["gaps"].as_u64().unwrap(),
+        )
+    };
+    let (rate, frames, gaps) = sensor(0, 0);
+    assert!((rate - 128.0).abs() <= 128.0 * 0.02, "{rate} Hz: {text}");
+    assert!(frames >= 400 && gaps == 0, "{text}");
+    assert_eq!(summaries[0]["reconnects"], 0, "{text}");
+    assert_eq!(
+        sensor(1, 0).2,
+        0,
+        "the stream named by its channels: {text}"
+    );
+    // Two streams, two sensors (1 and 2), each at its rate.
+    for i in 0..2 {
+        let (rate, _, gaps) = sensor(2, i);
+        assert!((rate - 128.0).abs() <= 128.0 * 0.02 && gaps == 0, "{text}");
+        assert_eq!(summaries[2]["sensors"][i]["id"], i + 1, "{text}");
+    }
 }
 
 #[test]
