@@ -13,17 +13,16 @@
 //! `cargo bench --bench lsl_latency` (KICKS=N to change the 1000 kicks); prints p50, p99 and
 //! max, then one JSON line `{"kicks", "missed", "p50_us", "p99_us", "max_us"}`.
 
-#[path = "common/nao.rs"]
-mod nao;
+#[path = "../tests/common/mod.rs"]
+mod common;
+#[path = "common/latency.rs"]
+mod latency;
 
-use contingency::session::config::SessionConfig;
-use contingency::session::live::{RunRequest, run};
 use contingency_lsl::{ChannelFormat, Outlet, StreamInfo};
-use nao::{percentiles, spawn_fake_nao};
-use std::path::{Path, PathBuf};
+use latency::{percentiles, spawn_fake_nao, spawn_session};
+use std::path::PathBuf;
 use std::process::Command;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 const STREAM: &str = "bench-leg";
@@ -31,37 +30,18 @@ const RATE_HZ: f64 = 128.0;
 /// Set inside the namespace.
 const INSIDE: &str = "CONTINGENCY_LSL_BENCH_INSIDE";
 
-/// Scratch space under `target/`.
+/// Scratch space under `target/` (the tests' too: pylsl is installed there once).
 fn scratch() -> PathBuf {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/tmp");
-    std::fs::create_dir_all(&dir).expect("target/tmp");
-    dir
+    PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
 }
 
-/// The liblsl to load: CONTINGENCY_LIBLSL's, else pylsl's (installed with pip if missing).
+/// The liblsl to load: CONTINGENCY_LIBLSL's, else pylsl's (installed with pip if missing,
+/// where the tests install it).
 fn liblsl() -> PathBuf {
     if let Some(path) = std::env::var_os(contingency_lsl::LIBRARY_ENV) {
         return path.into();
     }
-    let dir = scratch().join("pylsl");
-    let lib = dir.join("pylsl/lib/liblsl.so");
-    if !lib.exists() {
-        let ok = Command::new("python3")
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "--quiet",
-                "--disable-pip-version-check",
-                "--target",
-            ])
-            .arg(&dir)
-            .arg("pylsl==1.18.6")
-            .status()
-            .is_ok_and(|s| s.success());
-        assert!(ok && lib.exists(), "pip install pylsl failed");
-    }
-    lib
+    common::pip_package("pylsl", "pylsl", "pylsl==1.18.6").join("pylsl/lib/liblsl.so")
 }
 
 /// Runs this bench again inside a loopback-only network namespace; its exit status.
@@ -126,49 +106,11 @@ impl Pusher {
     }
 }
 
-/// The session on the LSL stream and the fake NAO's pty, until the flag is set.
-fn spawn_session(nao_path: &str) -> (Arc<AtomicBool>, std::thread::JoinHandle<()>) {
-    let dir = scratch().join("lsl_latency_session");
-    let _ = std::fs::remove_dir_all(&dir);
-    let config = SessionConfig::parse(
-        "[phases]\nbaseline_s = 0.5\ndemonstration_kicks = 0\nsegments = 1000\n\
-         segment_s = 40.0\nextinction = false\n",
-        "lsl_latency.rs",
-    )
-    .expect("config");
-    let request = RunRequest {
-        config,
-        imu: Some(format!("lsl:{STREAM}")),
-        robot: Some(format!("serial:{nao_path}")),
-        profile: None,
-        policy: None,
-        out: Some(dir),
-        speed: None,
-        seed: 1,
-        status: false,
-        without_robot: false,
-        resume: None,
-        dashboard: None,
-        markers: None,
-    };
-    let stop = Arc::new(AtomicBool::new(false));
-    let s = Arc::clone(&stop);
-    let session = std::thread::spawn(move || {
-        if let Err(e) = run(&request, &s) {
-            eprintln!("session failed: {e}");
-        }
-    });
-    (stop, session)
-}
-
 fn main() {
     if std::env::var_os(INSIDE).is_none() {
         std::process::exit(reexec_in_namespace());
     }
-    let kicks: usize = std::env::var("KICKS")
-        .ok()
-        .and_then(|k| k.parse().ok())
-        .unwrap_or(1000);
+    let kicks = latency::kicks();
     contingency::logging::init_logging();
     let base = Instant::now();
     let (nao_path, first_ns, seen_rx, _copy) = spawn_fake_nao(base);
@@ -178,7 +120,7 @@ fn main() {
         t0,
         n: 0,
     };
-    let (stop, session) = spawn_session(&nao_path);
+    let (stop, session) = spawn_session(format!("lsl:{STREAM}"), &nao_path, None, "lsl-latency");
     // The session resolves the stream, then the baseline passes and the robot gets ready.
     pusher.rest(1500);
     let mut latencies = Vec::with_capacity(kicks);

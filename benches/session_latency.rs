@@ -15,15 +15,13 @@
 //! "dashboard_p50_us", "dashboard_p99_us", "p50_us", "p99_us", "max_us", "floor_p99_us", "c_relay_p99_us",
 //! "python_peer_p50_us", "python_peer_p99_us"}` (a skipped peer's figures null).
 
-#[path = "common/nao.rs"]
-mod nao;
+#[path = "common/latency.rs"]
+mod latency;
 #[path = "common/sse.rs"]
 mod sse;
 
-use nao::{percentiles, pty, spawn_fake_nao};
+use latency::{percentiles, pty, spawn_fake_nao, spawn_session};
 
-use contingency::session::config::SessionConfig;
-use contingency::session::live::{RunError, RunRequest, run};
 use contingency_protocol::imu::{MAX_FRAME_LEN, Repr, SampleRepr, SampleStatus};
 use contingency_protocol::qi::{HEADER_LEN, Header};
 use hw_sim::ap_device::{ApDevice, ApMode};
@@ -53,54 +51,6 @@ fn frame(sensor_id: u16, counter: u32, lift: f32) -> Vec<u8> {
     let mut buf = [0u8; MAX_FRAME_LEN];
     let n = repr.emit(&mut buf).expect("a valid sample");
     buf[..n].to_vec()
-}
-
-/// The session under test on the two ptys, in its own thread, until the flag is set.
-fn spawn_session(
-    imu_path: &str,
-    nao_path: &str,
-    dashboard: Option<mpsc::Sender<String>>,
-) -> (
-    Arc<AtomicBool>,
-    std::thread::JoinHandle<Result<(), RunError>>,
-) {
-    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("session-latency");
-    let _ = std::fs::remove_dir_all(&dir);
-    let config = SessionConfig::parse(
-        "[phases]\nbaseline_s = 0.5\ndemonstration_kicks = 0\nsegments = 1000\n\
-         segment_s = 40.0\nextinction = false\n",
-        "session_latency.rs",
-    )
-    .expect("config");
-    let request = RunRequest {
-        config,
-        imu: Some(format!("serial:{imu_path}")),
-        robot: Some(format!("serial:{nao_path}")),
-        profile: None,
-        policy: None,
-        out: Some(dir),
-        speed: None,
-        seed: 1,
-        status: false,
-        without_robot: false,
-        resume: None,
-        markers: None,
-        dashboard: dashboard.map(|announce| contingency::session::live::DashboardAt {
-            addr: "127.0.0.1:0".parse().expect("an address"),
-            allow_remote: false,
-            announce: Some(announce),
-        }),
-    };
-    let stop = Arc::new(AtomicBool::new(false));
-    let s = Arc::clone(&stop);
-    let session = std::thread::spawn(move || {
-        let result = run(&request, &s).map(|_| ());
-        if let Err(e) = &result {
-            eprintln!("session failed: {e}");
-        }
-        result
-    });
-    (stop, session)
 }
 
 /// The access point's side as the bench plays it: the handshake answered by the simulator's
@@ -403,7 +353,12 @@ fn measure(kicks: usize, base: Instant, dashboard: bool) -> Kicks {
     let (nao_path, first_ns, seen_rx, copy) = spawn_fake_nao(base);
     let (imu_master, imu_path) = pty();
     let (announce, announced) = mpsc::channel();
-    let (stop, session) = spawn_session(&imu_path, &nao_path, dashboard.then_some(announce));
+    let (stop, session) = spawn_session(
+        format!("serial:{imu_path}"),
+        &nao_path,
+        dashboard.then_some(announce),
+        "session-latency",
+    );
     let mut feed = Feed::handshake(imu_master);
     let _browser = dashboard.then(|| {
         let url = announced
@@ -451,10 +406,7 @@ fn measure(kicks: usize, base: Instant, dashboard: bool) -> Kicks {
 }
 
 fn main() {
-    let kicks: usize = std::env::var("KICKS")
-        .ok()
-        .and_then(|k| k.parse().ok())
-        .unwrap_or(1000);
+    let kicks = latency::kicks();
     contingency::logging::init_logging();
     let base = Instant::now();
 

@@ -129,10 +129,10 @@ fn monitor_reads_pylsl_imus_at_their_rate_by_their_meta_data_or_the_channels_nam
         "the stream named by its channels: {text}"
     );
     // Two streams, two sensors (1 and 2), each at its rate.
-    for i in 0..2 {
+    for (i, id) in [(0, 1), (1, 2)] {
         let (rate, _, gaps) = sensor(2, i);
         assert!((rate - 128.0).abs() <= 128.0 * 0.02 && gaps == 0, "{text}");
-        assert_eq!(summaries[2]["sensors"][i]["id"], i + 1, "{text}");
+        assert_eq!(summaries[2]["sensors"][i]["id"], id, "{text}");
     }
 }
 

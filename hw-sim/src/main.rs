@@ -234,22 +234,13 @@ fn main() -> ExitCode {
             seed,
             corrupt,
             profile,
-        } => {
-            let infant = match profile.as_deref().map(Profile::load).transpose() {
-                Ok(p) => p.map(|profile| {
-                    let setup = InfantSetup {
-                        profile,
-                        engagement: EngagementModel::None,
-                    };
-                    KickingInfant::new(&setup, 1201, seed ^ 0x1AF0)
-                }),
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(2);
-                }
-            };
-            capture(&out, sensors, rate, seconds, seed, corrupt, infant)
-        }
+        } => match infant_of(profile.as_deref(), EngagementModel::None) {
+            Ok(infant) => {
+                let infant = infant.map(|i| KickingInfant::new(&i, 1201, seed ^ 0x1AF0));
+                capture(&out, sensors, rate, seconds, seed, corrupt, infant)
+            }
+            Err(code) => code,
+        },
         Command::Robot {
             listen,
             speed,
@@ -271,15 +262,9 @@ fn main() -> ExitCode {
             kick_log,
             faults,
         } => {
-            let infant = match profile.as_deref().map(Profile::load).transpose() {
-                Ok(p) => p.map(|profile| InfantSetup {
-                    profile,
-                    engagement,
-                }),
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(2);
-                }
+            let infant = match infant_of(profile.as_deref(), engagement) {
+                Ok(infant) => infant,
+                Err(code) => return code,
             };
             let script = match faults.as_deref().map(FaultScript::load).transpose() {
                 Ok(s) => s.unwrap_or_default(),
@@ -318,24 +303,38 @@ fn main() -> ExitCode {
             seed,
             profile,
             engagement,
-        } => {
-            let infant = match profile.as_deref().map(Profile::load).transpose() {
-                Ok(p) => p.map(|profile| InfantSetup {
-                    profile,
-                    engagement,
-                }),
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(2);
-                }
-            };
-            let setup = hw_sim::lsl::LegSetup {
-                name,
-                rate: OutputRate::from_hz(rate).expect("checked by the argument parser"),
-                seed,
-                infant,
-            };
-            lsl(&dir, setup)
+        } => match infant_of(profile.as_deref(), engagement) {
+            Ok(infant) => {
+                let rate = OutputRate::from_hz(rate).expect("checked by the argument parser");
+                lsl(
+                    &dir,
+                    hw_sim::lsl::LegSetup {
+                        name,
+                        rate,
+                        seed,
+                        infant,
+                    },
+                )
+            }
+            Err(code) => code,
+        },
+    }
+}
+
+/// The infant of `--profile` and `--engagement` (none without a profile), or the exit status
+/// of a profile that cannot be read, said on standard error.
+fn infant_of(
+    profile: Option<&Path>,
+    engagement: EngagementModel,
+) -> Result<Option<InfantSetup>, ExitCode> {
+    match profile.map(Profile::load).transpose() {
+        Ok(p) => Ok(p.map(|profile| InfantSetup {
+            profile,
+            engagement,
+        })),
+        Err(e) => {
+            eprintln!("error: {e}");
+            Err(ExitCode::from(2))
         }
     }
 }

@@ -1,14 +1,24 @@
 //! What the latency benches share: ptys, the fake NAO on a pty whose reader stamps when a
-//! Call's first bytes arrive, and percentiles.
+//! Call's first bytes arrive, the session under test in a thread, and percentiles.
 // Each bench uses its own part of this module.
 #![allow(dead_code)]
 
+use contingency::session::config::SessionConfig;
+use contingency::session::live::{DashboardAt, RunError, RunRequest, run};
 use hw_sim::nao::{MotionWatcher, Robot, serve_stream};
 use serialport::{SerialPort, TTYPort};
 use std::io::Read;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
+
+/// Kicks to measure: KICKS, default 1000.
+pub fn kicks() -> usize {
+    std::env::var("KICKS")
+        .ok()
+        .and_then(|k| k.parse().ok())
+        .unwrap_or(1000)
+}
 
 /// A pty pair: the master, and the slave's path (the slave closed).
 pub fn pty() -> (TTYPort, String) {
@@ -104,3 +114,54 @@ pub fn spawn_fake_nao(base: Instant) -> (String, Arc<AtomicU64>, mpsc::Receiver<
 
 /// The bytes the robot's side read, kept while it holds a buffer.
 pub type Copy = Arc<Mutex<Option<Vec<u8>>>>;
+
+/// The session under test on the IMU `imu` and the fake NAO's pty, in its own thread, until
+/// the flag is set: a 0.5 s baseline, then contingency segments without end; its record in
+/// `CARGO_TARGET_TMPDIR/name`; serving its dashboard when `dashboard` wants the address.
+pub fn spawn_session(
+    imu: String,
+    nao_path: &str,
+    dashboard: Option<mpsc::Sender<String>>,
+    name: &str,
+) -> (
+    Arc<AtomicBool>,
+    std::thread::JoinHandle<Result<(), RunError>>,
+) {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    let config = SessionConfig::parse(
+        "[phases]\nbaseline_s = 0.5\ndemonstration_kicks = 0\nsegments = 1000\n\
+         segment_s = 40.0\nextinction = false\n",
+        "benches/common/latency.rs",
+    )
+    .expect("config");
+    let request = RunRequest {
+        config,
+        imu: Some(imu),
+        robot: Some(format!("serial:{nao_path}")),
+        profile: None,
+        policy: None,
+        out: Some(dir),
+        speed: None,
+        seed: 1,
+        status: false,
+        without_robot: false,
+        resume: None,
+        markers: None,
+        dashboard: dashboard.map(|announce| DashboardAt {
+            addr: "127.0.0.1:0".parse().expect("an address"),
+            allow_remote: false,
+            announce: Some(announce),
+        }),
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = Arc::clone(&stop);
+    let session = std::thread::spawn(move || {
+        let result = run(&request, &s).map(|_| ());
+        if let Err(e) = &result {
+            eprintln!("session failed: {e}");
+        }
+        result
+    });
+    (stop, session)
+}
