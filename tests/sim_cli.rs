@@ -135,3 +135,69 @@ fn bad_options_fail_clearly() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("/nonexistent/profiles/U05.toml"), "{err}");
 }
+
+#[test]
+fn the_optimum_by_value_iteration_is_stay_low_for_an_infant_that_does_not_react() {
+    // Eq. 3 pays E[peak · 1(peak > θ)] per movement, which falls as θ rises: for an infant
+    // whose movements do not answer reward (`none`) the best policy lowers θ to the low
+    // level and stays there, from every state.
+    let json = ok(&sim(
+        &tmp("sim-optimal-none"),
+        &[
+            "--no-plots",
+            "--json",
+            "--optimal",
+            "--optimal-sessions",
+            "2000",
+            "--engagement",
+            "none",
+            "--seeds",
+            "10",
+        ],
+    ));
+    let report: serde_json::Value = serde_json::from_str(&json).unwrap();
+    for infant in report["infants"].as_array().unwrap() {
+        let o = &infant["optimal"];
+        let policy: Vec<&str> = o["policy"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_str().unwrap())
+            .collect();
+        let expected = ["stay", "down", "down", "down", "down"].repeat(2);
+        assert_eq!(policy, expected, "{}", infant["infant"]);
+        let v: Vec<f64> = o["v_star"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(v.len(), 10);
+        // From mid-low the first segment is already played low: V*(S1) = V*(S0), up to the
+        // Monte Carlo noise; above, each level costs a segment at a higher θ.
+        assert!((v[0] - v[1]).abs() < 0.01 * v[0], "{v:?}");
+        assert!(v[1] > v[2] && v[2] > v[3] && v[3] > v[4], "{v:?}");
+        assert_eq!(o["segments"], 2000 * 20);
+        let c = &infant["q_learning_vs_optimal"];
+        let share = c["policy_match_share"].as_f64().unwrap();
+        let [lo, hi] = [
+            c["ci95"][0].as_f64().unwrap(),
+            c["ci95"][1].as_f64().unwrap(),
+        ];
+        assert!(lo <= share && share <= hi && hi - lo > 0.0, "{c}");
+        assert_eq!(c["seeds"], 10);
+        assert!(c["regret_mean"].as_f64().unwrap() >= -1e-6, "{c}");
+    }
+}
+
+#[test]
+fn the_optimum_is_left_out_unless_asked_for() {
+    let json = ok(&sim(
+        &tmp("sim-no-optimal"),
+        &["--no-plots", "--json", "--seeds", "1"],
+    ));
+    let report: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert!(report["infants"][0].get("optimal").is_none());
+    let out = sim(&tmp("sim-bad-optimal"), &["--optimal-sessions", "5"]);
+    assert!(!out.status.success());
+}

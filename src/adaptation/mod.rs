@@ -6,12 +6,15 @@
 //!   [`settings`]: the calibrated training settings.
 //! - [`qtable`]: the Q-table file (`qtable.csv`, `policy.csv`).
 //! - [`live`]: the trained policy choosing θ in a live session.
-//! - [`sweep`]: the seed sweep of the paper's findings.
+//! - [`sweep`]: the seed sweep of the paper's findings; [`optimal`]: the optimum by value
+//!   iteration on the simulated infant's estimated MDP.
 //!
 //! Profiles, peak distributions, k-means and simulated infants are `contingency_model`'s.
 
 pub mod agent;
+pub mod interval;
 pub mod live;
+pub mod optimal;
 pub mod qtable;
 pub mod settings;
 pub mod sweep;

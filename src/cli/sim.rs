@@ -7,6 +7,7 @@
 
 use super::train::{TrainError, TrainOptions, q_cell};
 use crate::adaptation::agent::{Action, QTable, STATES, State};
+use crate::adaptation::optimal::{Comparison, OptimalReport, greedy_policy, optimum};
 use crate::adaptation::qtable::{self, TableReport};
 use crate::adaptation::settings::TrainSettings;
 use crate::adaptation::sweep::{Frequencies, SeedOutcome, paper_q};
@@ -57,6 +58,16 @@ pub struct SimArgs {
     /// Print the whole report as one JSON object instead of tables.
     #[arg(long)]
     pub json: bool,
+    /// Also find each infant's optimal policy and V* by value iteration on the MDP its
+    /// simulated infant defines (estimated by Monte Carlo: `--optimal-sessions` exploring
+    /// sessions of `--steps` segments, checked against twice as many), and compare the
+    /// sweep's Q-learning policies with it: the share of states where the greedy action is
+    /// optimal, with its Wilson 95 % interval, and the regret V* − V^π from the start state.
+    #[arg(long)]
+    pub optimal: bool,
+    /// Exploring sessions behind each optimum.
+    #[arg(long, default_value_t = 10_000, requires = "optimal", value_parser = clap::value_parser!(u32).range(10..=100_000))]
+    pub optimal_sessions: u32,
     /// Training options (the seed is the first of the sweep and that of the shown tables).
     #[command(flatten)]
     pub train: TrainOptions,
@@ -71,6 +82,8 @@ struct SimRequest {
     out: PathBuf,
     no_plots: bool,
     train: TrainSettings,
+    /// Exploring sessions behind each optimum, when asked for.
+    optimal: Option<u32>,
 }
 
 /// `contingency sim`: the exit status, the error on standard error.
@@ -88,6 +101,7 @@ pub fn exec(args: &SimArgs) -> std::process::ExitCode {
                 out: args.out.clone(),
                 no_plots: args.no_plots,
                 train,
+                optimal: args.optimal.then_some(args.optimal_sessions),
             };
             run(&request, args.json, &mut stdout)
         });
@@ -160,6 +174,12 @@ pub struct InfantResult {
     pub frequencies: Frequencies,
     /// The paper's best-Q range for S0–S2, when it gives one.
     pub paper_q: Option<(f64, f64)>,
+    /// The optimum by value iteration (`--optimal`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub optimal: Option<OptimalReport>,
+    /// The sweep's greedy policies against it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub q_learning_vs_optimal: Option<Comparison>,
 }
 
 /// The `--json` output.
@@ -227,6 +247,7 @@ fn evaluate(profile: &Profile, request: &SimRequest) -> InfantResult {
     let first = request.train.seed;
     let paper = paper_q(&profile.infant);
     let mut qtable = None;
+    let mut policies = Vec::new();
     let sweep: Vec<SeedOutcome> = (0..u64::from(request.seeds))
         .map(|i| {
             let seed = first.wrapping_add(i);
@@ -236,11 +257,21 @@ fn evaluate(profile: &Profile, request: &SimRequest) -> InfantResult {
             };
             let agent = one.train(profile, |_| {});
             qtable.get_or_insert_with(|| agent.table().clone());
+            policies.push(greedy_policy(agent.table()));
             SeedOutcome::of(&agent, seed)
         })
         .collect();
     let qtable = qtable.unwrap_or_default();
+    let optimum = request
+        .optimal
+        .map(|sessions| optimum(&request.train, profile, sessions));
+    let start = State {
+        disengaged: false,
+        level: request.train.start_level,
+    };
     InfantResult {
+        optimal: optimum.as_ref().map(|o| o.report(request.train.steps)),
+        q_learning_vs_optimal: optimum.as_ref().map(|o| o.compare(&policies, start)),
         infant: profile.infant.clone(),
         thresholds: profile.thresholds.values,
         table: qtable::report(&qtable, &profile.thresholds.values),
@@ -412,7 +443,64 @@ fn print_report(out: &mut dyn Write, sim: &SimReport) -> io::Result<()> {
     writeln!(out)?;
     print_findings(out, sim)?;
     writeln!(out)?;
-    print_values(out, sim)
+    print_values(out, sim)?;
+    print_optimal(out, sim)
+}
+
+/// Each infant's optimum beside the sweep's Q-learning (`--optimal`).
+fn print_optimal(out: &mut dyn Write, sim: &SimReport) -> io::Result<()> {
+    for r in &sim.infants {
+        let (Some(o), Some(c)) = (&r.optimal, &r.q_learning_vs_optimal) else {
+            continue;
+        };
+        writeln!(out)?;
+        writeln!(
+            out,
+            "{}: optimal policy by value iteration ({} exploring sessions, {} segments; {}{})",
+            r.infant,
+            o.sessions,
+            o.segments,
+            if o.stable {
+                "the same from twice as many"
+            } else {
+                "NOT the same from twice as many: raise --optimal-sessions"
+            },
+            if o.untried > 0 {
+                format!("; {} moves never tried", o.untried)
+            } else {
+                String::new()
+            },
+        )?;
+        for (i, (action, v)) in o.policy.iter().zip(&o.v_star).enumerate() {
+            let s = State::from_index(i);
+            let engagement = if s.disengaged {
+                "disengaged"
+            } else {
+                "engaged"
+            };
+            let greedy = r.table.policy.get(i).copied().unwrap_or_default();
+            writeln!(
+                out,
+                "  S{i} {engagement:<10} {:<8}  π* {action:<4}  V* {v:>8.2}   Q-learning (seed {}) {greedy}",
+                LEVEL_NAMES[s.level], sim.seeds.0
+            )?;
+        }
+        writeln!(
+            out,
+            "  Q-learning's greedy action is optimal in {:.1} % of states (95 % CI {:.1}–{:.1} %) over {} seeds; the whole policy in {:.1} % ({:.1}–{:.1} %); regret from the start {:.2} (95 % CI {:.2}–{:.2})",
+            100.0 * c.policy_match_share,
+            100.0 * c.ci95[0],
+            100.0 * c.ci95[1],
+            c.seeds,
+            100.0 * c.whole_policy_share,
+            100.0 * c.whole_policy_ci95[0],
+            100.0 * c.whole_policy_ci95[1],
+            c.regret_mean,
+            c.regret_ci95[0],
+            c.regret_ci95[1],
+        )?;
+    }
+    Ok(())
 }
 
 /// The Q-tables of up to two infants side by side, with the greedy path from low.
