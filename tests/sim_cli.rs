@@ -201,3 +201,60 @@ fn the_optimum_is_left_out_unless_asked_for() {
     let out = sim(&tmp("sim-bad-optimal"), &["--optimal-sessions", "5"]);
     assert!(!out.status.success());
 }
+
+#[test]
+fn evaluation_seeds_are_held_out_and_every_share_has_its_interval() {
+    let json = ok(&sim(
+        &tmp("sim-eval-seeds"),
+        &["--no-plots", "--json", "--eval-seeds", "1001..1010"],
+    ));
+    let report: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(report["seeds"], serde_json::json!([1001, 1010]));
+    assert_eq!(report["held_out"], true);
+    assert_eq!(
+        report["calibration_seeds"],
+        serde_json::json!([[1, 20], [1, 600]])
+    );
+    for infant in report["infants"].as_array().unwrap() {
+        let f = &infant["frequencies"];
+        assert_eq!(f["seeds"], 10);
+        for share in [
+            "settles_low",
+            "climbs_to_mid_low_or_mid",
+            "disengaged_only_high",
+            "q_near_paper",
+        ] {
+            let p = f[share].as_f64().unwrap() / 10.0;
+            let (lo, hi) = (
+                f["ci95"][share][0].as_f64().unwrap(),
+                f["ci95"][share][1].as_f64().unwrap(),
+            );
+            assert!(
+                lo <= p && p <= hi && lo < hi,
+                "{share}: {p} not in {lo}..{hi}"
+            );
+        }
+        assert_eq!(f["disengaged_seeds_per_level"].as_array().unwrap().len(), 5);
+        // The untrained table's prior already sits in the paper's best-Q range: that check
+        // cannot tell a trained table from an untrained one, and the report says so.
+        assert_eq!(
+            infant["untrained"]["near_paper"], true,
+            "{}",
+            infant["infant"]
+        );
+    }
+    let calibration = ok(&sim(
+        &tmp("sim-eval-calibration"),
+        &["--no-plots", "--json", "--seeds", "2"],
+    ));
+    let report: serde_json::Value = serde_json::from_str(&calibration).unwrap();
+    assert_eq!(report["held_out"], false);
+    for bad in [
+        vec!["--eval-seeds", "9..3"],
+        vec!["--eval-seeds", "1..5", "--seeds", "3"],
+        vec!["--eval-seeds", "0..20000"],
+    ] {
+        let out = sim(&tmp("sim-eval-bad"), &bad);
+        assert!(!out.status.success(), "{bad:?}");
+    }
+}

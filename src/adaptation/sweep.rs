@@ -11,6 +11,7 @@
 //!   (within [`Q_TOLERANCE`] of its range).
 
 use super::agent::{Agent, State};
+use super::interval::wilson95;
 use super::train::greedy_path;
 use contingency_model::LEVELS;
 
@@ -31,6 +32,17 @@ pub const Q_TOLERANCE: f64 = 0.1;
 /// The first level counted as a high threshold (mid-high).
 pub const FIRST_HIGH_LEVEL: usize = 3;
 
+/// The seeds the calibrated defaults were chosen on (docs/adaptation.md): the first 20 and
+/// the first 600. A report meant to test the calibration sweeps others (`--eval-seeds`).
+pub const CALIBRATION_SEEDS: [(u64, u64); 2] = [(1, 20), (1, 600)];
+
+/// Whether the seeds `first..=last` avoid every calibration seed.
+pub fn held_out(first: u64, last: u64) -> bool {
+    CALIBRATION_SEEDS
+        .iter()
+        .all(|&(lo, hi)| last < lo || first > hi)
+}
+
 /// What one trained agent shows.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct SeedOutcome {
@@ -42,6 +54,8 @@ pub struct SeedOutcome {
     pub settles: bool,
     /// Levels whose disengaged state was updated at least once.
     pub disengaged_levels: Vec<usize>,
+    /// Updates of the disengaged state at each level (low..high).
+    pub disengaged_visits: [u64; LEVELS],
     /// Best-action Q of the engaged states S0, S1, S2.
     pub best_q_low_to_mid: [f64; 3],
 }
@@ -67,11 +81,19 @@ impl SeedOutcome {
                     > 0
             })
             .collect();
+        let disengaged_visits = std::array::from_fn(|level| {
+            table.visits[State {
+                disengaged: true,
+                level,
+            }
+            .index()]
+        });
         SeedOutcome {
             seed,
             path_from_low: path,
             settles,
             disengaged_levels,
+            disengaged_visits,
             best_q_low_to_mid: [0, 1, 2].map(|l| table.best_value(engaged(l))),
         }
     }
@@ -117,6 +139,26 @@ pub struct Frequencies {
     pub q_near_paper: Option<u32>,
     /// Mean over the seeds of the best Q of S0, S1, S2.
     pub mean_best_q: [f64; 3],
+    /// Seeds whose training visited the disengaged state at each level (low..high), at least
+    /// once: the pattern behind `disengaged_only_high`.
+    pub disengaged_seeds_per_level: [u32; LEVELS],
+    /// Mean updates of the disengaged state at each level, per seed.
+    pub mean_disengaged_visits: [f64; LEVELS],
+    /// Wilson 95 % intervals of the shares.
+    pub ci95: ShareIntervals,
+}
+
+/// The Wilson 95 % interval of each share of [`Frequencies`].
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct ShareIntervals {
+    /// Of `settles_low / seeds`.
+    pub settles_low: [f64; 2],
+    /// Of `climbs_to_mid_low_or_mid / seeds`.
+    pub climbs_to_mid_low_or_mid: [f64; 2],
+    /// Of `disengaged_only_high / seeds`.
+    pub disengaged_only_high: [f64; 2],
+    /// Of `q_near_paper / seeds`.
+    pub q_near_paper: Option<[f64; 2]>,
 }
 
 impl Frequencies {
@@ -131,13 +173,37 @@ impl Frequencies {
                 *m += q / n;
             }
         }
+        let at = |level: usize| count(&|o| o.disengaged_visits[level] > 0);
+        let mean_visits = |level: usize| {
+            outcomes
+                .iter()
+                .map(|o| o.disengaged_visits[level] as f64)
+                .sum::<f64>()
+                / n
+        };
+        let seeds = outcomes.len() as u32;
+        let share = |k: u32| wilson95(u64::from(k), u64::from(seeds));
+        let (settles_low, climbs) = (
+            count(&SeedOutcome::settles_low),
+            count(&SeedOutcome::climbs_to_mid_low_or_mid),
+        );
+        let only_high = count(&SeedOutcome::disengaged_only_high);
+        let q_near_paper = q_range.map(|r| count(&|o| o.q_near(r)));
         Frequencies {
-            seeds: outcomes.len() as u32,
-            settles_low: count(&SeedOutcome::settles_low),
-            climbs_to_mid_low_or_mid: count(&SeedOutcome::climbs_to_mid_low_or_mid),
-            disengaged_only_high: count(&SeedOutcome::disengaged_only_high),
-            q_near_paper: q_range.map(|r| count(&|o| o.q_near(r))),
+            seeds,
+            settles_low,
+            climbs_to_mid_low_or_mid: climbs,
+            disengaged_only_high: only_high,
+            q_near_paper,
             mean_best_q,
+            disengaged_seeds_per_level: std::array::from_fn(at),
+            mean_disengaged_visits: std::array::from_fn(mean_visits),
+            ci95: ShareIntervals {
+                settles_low: share(settles_low),
+                climbs_to_mid_low_or_mid: share(climbs),
+                disengaged_only_high: share(only_high),
+                q_near_paper: q_near_paper.map(share),
+            },
         }
     }
 }
@@ -152,6 +218,7 @@ mod tests {
             path_from_low: path.to_vec(),
             settles: true,
             disengaged_levels: disengaged.to_vec(),
+            disengaged_visits: std::array::from_fn(|l| u64::from(disengaged.contains(&l))),
             best_q_low_to_mid: q,
         }
     }
@@ -186,6 +253,9 @@ mod tests {
         );
         assert_eq!((f.disengaged_only_high, f.q_near_paper), (1, Some(1)));
         assert_eq!(f.mean_best_q, [90.0, 85.0, 80.0]);
+        assert_eq!(f.disengaged_seeds_per_level, [0, 1, 0, 0, 1]);
+        assert_eq!(f.ci95.settles_low, wilson95(1, 2));
+        assert!(held_out(1001, 1600) && !held_out(500, 700) && !held_out(1, 1));
         assert_eq!(Frequencies::of(&outcomes, None).q_near_paper, None);
     }
 }

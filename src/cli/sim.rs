@@ -10,7 +10,7 @@ use crate::adaptation::agent::{Action, QTable, STATES, State};
 use crate::adaptation::optimal::{Comparison, OptimalReport, greedy_policy, optimum};
 use crate::adaptation::qtable::{self, TableReport};
 use crate::adaptation::settings::TrainSettings;
-use crate::adaptation::sweep::{Frequencies, SeedOutcome, paper_q};
+use crate::adaptation::sweep::{CALIBRATION_SEEDS, Frequencies, SeedOutcome, held_out, paper_q};
 use crate::plots::{PeakFigure, PlotError, QFigure, peak_histogram, qtable_heatmap};
 use contingency_model::kmeans::{KMeansError, kmeans_1d};
 use contingency_model::profile::{Profile, ProfileError};
@@ -49,6 +49,11 @@ pub struct SimArgs {
     /// Seeds in the sweep, starting at `--seed`: 1 to 10 000 (each trains once per infant).
     #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub seeds: u32,
+    /// Sweep these seeds instead (inclusive, at most 10 000): evaluation seeds apart from the
+    /// ones the defaults were calibrated on (1..20 and 1..600), e.g. `1001..1600`; the
+    /// summary says whether the sweep is held out.
+    #[arg(long, value_name = "FIRST..LAST", value_parser = parse_seed_range, conflicts_with_all = ["seeds", "seed"])]
+    pub eval_seeds: Option<(u64, u64)>,
     /// Directory for the tables, the sweep and the figures.
     #[arg(long, default_value = "sim")]
     pub out: PathBuf,
@@ -86,6 +91,18 @@ struct SimRequest {
     optimal: Option<u32>,
 }
 
+/// `FIRST..LAST` (or `FIRST..=LAST`), inclusive, at most 10 000 seeds.
+fn parse_seed_range(text: &str) -> Result<(u64, u64), String> {
+    let bad = || format!("`{text}` is not FIRST..LAST with FIRST ≤ LAST and at most 10000 seeds");
+    let (a, b) = text.split_once("..").ok_or_else(bad)?;
+    let b = b.strip_prefix('=').unwrap_or(b);
+    let (first, last): (u64, u64) = (a.parse().map_err(|_| bad())?, b.parse().map_err(|_| bad())?);
+    if first > last || last - first >= 10_000 {
+        return Err(bad());
+    }
+    Ok((first, last))
+}
+
 /// `contingency sim`: the exit status, the error on standard error.
 pub fn exec(args: &SimArgs) -> std::process::ExitCode {
     let mut stdout = io::BufWriter::new(io::stdout().lock());
@@ -93,11 +110,16 @@ pub fn exec(args: &SimArgs) -> std::process::ExitCode {
         .train
         .settings()
         .map_err(SimError::from)
-        .and_then(|train| {
+        .and_then(|mut train| {
+            let mut seeds = args.seeds;
+            if let Some((first, last)) = args.eval_seeds {
+                train.seed = first;
+                seeds = (last - first + 1) as u32;
+            }
             let request = SimRequest {
                 profiles: args.profiles.clone(),
                 all: args.all,
-                seeds: args.seeds,
+                seeds,
                 out: args.out.clone(),
                 no_plots: args.no_plots,
                 train,
@@ -174,12 +196,33 @@ pub struct InfantResult {
     pub frequencies: Frequencies,
     /// The paper's best-Q range for S0–S2, when it gives one.
     pub paper_q: Option<(f64, f64)>,
+    /// The table before training (the optimistic prior), as the best-Q check reads it.
+    pub untrained: Untrained,
     /// The optimum by value iteration (`--optimal`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub optimal: Option<OptimalReport>,
     /// The sweep's greedy policies against it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub q_learning_vs_optimal: Option<Comparison>,
+}
+
+/// What the best-Q check makes of the table before any training.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Untrained {
+    /// Its best-action Q of S0, S1, S2 (the prior).
+    pub best_q_low_to_mid: [f64; 3],
+    /// Whether they lie near the paper's range (none without one).
+    pub near_paper: Option<bool>,
+}
+
+/// The untrained table of `profile` under `train`, against the paper's range `paper`.
+fn untrained(profile: &Profile, train: &TrainSettings, paper: Option<(f64, f64)>) -> Untrained {
+    let agent = crate::adaptation::agent::Agent::new(train.learning(profile), train.seed);
+    let outcome = SeedOutcome::of(&agent, train.seed);
+    Untrained {
+        best_q_low_to_mid: outcome.best_q_low_to_mid,
+        near_paper: paper.map(|r| outcome.q_near(r)),
+    }
 }
 
 /// The `--json` output.
@@ -193,6 +236,10 @@ pub struct SimReport {
     pub gamma: f64,
     /// First and last seed of the sweep.
     pub seeds: (u64, u64),
+    /// The seeds the defaults were calibrated on (docs/adaptation.md).
+    pub calibration_seeds: [(u64, u64); 2],
+    /// Whether the sweep avoids them (`--eval-seeds 1001..1600`, say): a report that can fail.
+    pub held_out: bool,
     /// Per infant.
     pub infants: Vec<InfantResult>,
     /// Files written into the output directory (names within it).
@@ -278,6 +325,7 @@ fn evaluate(profile: &Profile, request: &SimRequest) -> InfantResult {
         qtable,
         stay_rewards: request.train.stay_rewards(profile, STAY_SEGMENTS),
         frequencies: Frequencies::of(&sweep, paper),
+        untrained: untrained(profile, &request.train, paper),
         sweep,
         paper_q: paper,
     }
@@ -387,11 +435,14 @@ fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimE
         .map(|f| f.strip_prefix(&request.out).unwrap_or(f).to_owned())
         .collect();
     let first = request.train.seed;
+    let last = first.wrapping_add(u64::from(request.seeds) - 1);
     let sim = SimReport {
         episodes: request.train.episodes,
         steps: request.train.steps,
         gamma: request.train.gamma,
-        seeds: (first, first.wrapping_add(u64::from(request.seeds) - 1)),
+        seeds: (first, last),
+        calibration_seeds: CALIBRATION_SEEDS,
+        held_out: held_out(first, last),
         infants: results,
         files: names,
     };
@@ -588,6 +639,50 @@ fn print_findings(out: &mut dyn Write, sim: &SimReport) -> io::Result<()> {
             write!(out, " {cell:>8}")?;
         }
         writeln!(out)?;
+    }
+    print_intervals(out, sim)
+}
+
+/// Per infant, each share's Wilson 95 % interval, the disengaged visits per level, and the
+/// untrained table's best Q against the paper's.
+fn print_intervals(out: &mut dyn Write, sim: &SimReport) -> io::Result<()> {
+    let pct = |[lo, hi]: [f64; 2]| format!("{:.1}–{:.1} %", 100.0 * lo, 100.0 * hi);
+    for r in &sim.infants {
+        let (f, ci) = (&r.frequencies, &r.frequencies.ci95);
+        write!(
+            out,
+            "{}: 95 % intervals: settles low {}, climbs {}, disengaged only high {}",
+            r.infant,
+            pct(ci.settles_low),
+            pct(ci.climbs_to_mid_low_or_mid),
+            pct(ci.disengaged_only_high)
+        )?;
+        if let Some(q) = ci.q_near_paper {
+            write!(out, ", Q near the paper {}", pct(q))?;
+        }
+        writeln!(out)?;
+        let levels: Vec<String> = f
+            .disengaged_seeds_per_level
+            .iter()
+            .zip(&f.mean_disengaged_visits)
+            .zip(LEVEL_NAMES)
+            .map(|((k, v), name)| format!("{name} {k} ({v:.1})"))
+            .collect();
+        writeln!(
+            out,
+            "    seeds that visited a disengaged state, per level (mean visits): {}",
+            levels.join(", ")
+        )?;
+        let near = match r.untrained.near_paper {
+            Some(true) => ", near the paper's: learning is not needed to meet that check",
+            Some(false) => ", not near the paper's",
+            None => "",
+        };
+        writeln!(
+            out,
+            "    untrained table's best Q of S0–S2: {:.1}{near}",
+            r.untrained.best_q_low_to_mid[0]
+        )?;
     }
     Ok(())
 }
