@@ -403,7 +403,20 @@ fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimE
         crate::plots::font()?;
     }
     let profiles = profiles(request)?;
-    let results: Vec<InfantResult> = profiles.iter().map(|p| evaluate(p, request)).collect();
+    // Each infant's evaluation is seeded on its own: one thread each, the same results.
+    let results: Vec<InfantResult> = std::thread::scope(|scope| {
+        let running: Vec<_> = profiles
+            .iter()
+            .map(|p| scope.spawn(move || evaluate(p, request)))
+            .collect();
+        running
+            .into_iter()
+            .map(|t| {
+                t.join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            })
+            .collect()
+    });
     let write_error = |path: &Path| {
         let path = path.to_owned();
         move |source| SimError::Write { path, source }
