@@ -102,7 +102,11 @@ impl Stream {
                 self.correction_s = c;
             }
         }
-        let local_s = t + self.correction_s;
+        // A new time correction may move the clock back a little: sensor time never does.
+        let local_s = match self.last {
+            Some((_, before)) => (t + self.correction_s).max(before + 1e-6),
+            None => t + self.correction_s,
+        };
         let counter = match self.last {
             None => 0,
             Some((counter, before)) => {
@@ -415,7 +419,7 @@ impl Reader {
         loop {
             for i in 0..self.streams.len() {
                 let mut timeout = if self.out.is_empty() { wait_s } else { 0.0 };
-                while self.out.len() + 128 <= room {
+                while self.out.is_empty() || self.out.len() + 128 <= room {
                     let id = (i + 1) as u16;
                     let Some(sample) = self.streams[i].next(id, &mut self.values, timeout)? else {
                         break;
