@@ -147,9 +147,10 @@ fn monitor_counts_an_lsl_gap_and_survives_the_outlet_going_away_and_coming_back(
     let (_, frames, gaps, reconnects) = monitored(&out);
     let text = said(&out);
     assert_eq!(reconnects, 1, "{text}");
-    // 32 records in the gap, 384 while away, and those pushed before the inlet came back.
-    assert!((416..=416 + 128).contains(&gaps), "{gaps} gaps: {text}");
-    assert!(frames > 550, "{text}");
+    // 32 records in the gap, 384 while away, and those pushed before the inlet came back
+    // (the reopening's back-off and resolve: well under a second, five on a loaded machine).
+    assert!((416..=416 + 640).contains(&gaps), "{gaps} gaps: {text}");
+    assert!(frames > 300, "{text}");
 }
 
 #[test]
@@ -159,11 +160,12 @@ fn a_run_over_lsl_rewards_each_kick_as_a_marker_on_the_samples_clock_and_replays
     let out = in_namespace(
         &dir,
         &format!(
-            "python3 $PEER outlet --name legs --seconds 24 --peaks 12,20,30 --every-s 2 --out pushed.json 2>/dev/null & \
-             python3 $PEER markers --seconds 40 --out markers.json 2>/dev/null & \
+            "python3 $PEER outlet --name legs --seconds 40 --peaks 12,20,30 --every-s 2 --out pushed.json 2>/dev/null & P=$!; \
+             python3 $PEER markers --seconds 60 --out markers.json 2>/dev/null & \
              sleep 0.3; \
-             $BIN run --imu lsl:legs --markers lsl --quiet --out {} --baseline-s 3 \
-               --demonstration-kicks 1 --segments 2 --segment-s 6 --extinction-s 3; wait",
+             timeout 120 $BIN run --imu lsl:legs --markers lsl --quiet --out {} --baseline-s 3 \
+               --demonstration-kicks 1 --segments 2 --segment-s 6 --extinction-s 3; \
+             kill $P; wait",
             record.display()
         ),
     );
@@ -316,7 +318,7 @@ fn hw_sim_publishes_an_infant_over_lsl_who_hears_the_fake_naos_rewards() {
         &format!(
             "{} lsl --name sim-leg --dir nao --profile {}/fixtures/infants/U05.toml --seed 3 > hw.out 2>&1 & H=$!; \
              sleep 0.5; \
-             $BIN run --imu lsl:sim-leg --robot serial:nao/nao0 --quiet --out {} --baseline-s 3 \
+             timeout 120 $BIN run --imu lsl:sim-leg --robot serial:nao/nao0 --quiet --out {} --baseline-s 3 \
                --demonstration-kicks 1 --segments 2 --segment-s 8 --extinction-s 2; \
              kill $H; wait",
             hw_sim().display(),

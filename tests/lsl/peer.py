@@ -4,7 +4,8 @@ outlet:  streams an IMU at a nominal rate in real time, the leg at rest (gravity
          with half-sine kicks of known peaks added on z, so that |a| - g is the kick
          exactly; writes what it pushed (the LSL time of every kick's samples) as JSON.
          It can leave out samples (--gap-at-s) or go away and come back (--away-at-s:
-         the outlet is destroyed and made again, with the same source id).
+         the outlet is destroyed and made again, with the same source id). SIGTERM
+         writes what was pushed so far and ends it.
 markers: subscribes to a marker stream and writes every marker with its LSL timestamp.
 
 Both run inside the test's network namespace (unshare -n, only lo up, ResolveScope =
@@ -14,6 +15,8 @@ machine), so nothing leaves the machine.
 import argparse
 import json
 import math
+import signal
+import sys
 import time
 
 import pylsl
@@ -62,6 +65,13 @@ def outlet(args):
     pushed = {"rate": args.rate, "start": start, "kicks": [], "samples": 0}
     for t_kick, peak in kicks:
         pushed["kicks"].append({"t_start": start + t_kick, "peak": peak, "samples": []})
+    def write_and_exit(*_):
+        with open(args.out, "w") as f:
+            json.dump(pushed, f)
+        sys.exit(0)
+
+    # Stopped early (the test is done with it): what was pushed so far.
+    signal.signal(signal.SIGTERM, write_and_exit)
     gap = None
     if args.gap_at_s is not None:
         gap = (int(args.gap_at_s * args.rate), int((args.gap_at_s + args.gap_s) * args.rate))
