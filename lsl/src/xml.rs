@@ -36,32 +36,29 @@ impl<'a> Element<'a> {
 
     /// The first child named `name` (empty if none).
     pub fn child(&self, name: &str) -> Element<'a> {
-        let Ok(name) = c_string(name) else {
-            return Element::new(std::ptr::null_mut(), self.api);
-        };
-        if self.ptr.is_null() {
-            return *self;
-        }
-        // SAFETY: a node of a live info; the name lives across the call.
-        Element::new(
-            unsafe { (self.api.child)(self.ptr, name.as_ptr()) },
-            self.api,
-        )
+        self.by_name(name, self.api.child)
     }
 
     /// The next sibling named `name` (empty if none).
     pub fn next_named(&self, name: &str) -> Element<'a> {
+        self.by_name(name, self.api.next_sibling_n)
+    }
+
+    /// The element liblsl's `find` gives for `name` from this one (empty if none).
+    fn by_name(
+        &self,
+        name: &str,
+        find: unsafe extern "C" fn(ffi::XmlPtr, *const std::ffi::c_char) -> ffi::XmlPtr,
+    ) -> Element<'a> {
         let Ok(name) = c_string(name) else {
             return Element::new(std::ptr::null_mut(), self.api);
         };
         if self.ptr.is_null() {
             return *self;
         }
-        // SAFETY: a node of a live info; the name lives across the call.
-        Element::new(
-            unsafe { (self.api.next_sibling_n)(self.ptr, name.as_ptr()) },
-            self.api,
-        )
+        // SAFETY: `find` is one of liblsl's lookups by name on a node of a live info; the
+        // name lives across the call.
+        Element::new(unsafe { find(self.ptr, name.as_ptr()) }, self.api)
     }
 
     /// The children named `name`, in order.
