@@ -89,14 +89,14 @@ fn monitor_reads_pylsl_imus_at_their_rate_by_their_meta_data_or_the_channels_nam
     let dir = tmp("lsl-monitor");
     let out = in_namespace(
         &dir,
-        "python3 $PEER outlet --name legs --seconds 16 --out a.json 2>/dev/null & A=$!; \
-         python3 $PEER outlet --name legs2 --source-id test-imu-2 --seconds 16 --out c.json 2>/dev/null & C=$!; \
-         python3 $PEER outlet --name bare --source-id bare-1 --no-meta --units g --seconds 16 --out b.json 2>/dev/null & B=$!; \
+        "python3 $PEER outlet --name legs --seconds 60 --out a.json 2>/dev/null & A=$!; \
+         python3 $PEER outlet --name legs2 --source-id test-imu-2 --seconds 60 --out c.json 2>/dev/null & C=$!; \
+         python3 $PEER outlet --name bare --source-id bare-1 --no-meta --units g --seconds 60 --out b.json 2>/dev/null & B=$!; \
          sleep 0.3; \
          $BIN monitor --imu lsl:source_id=bare-1 --seconds 1 --json 2>&1; \
-         $BIN monitor --imu lsl:legs --seconds 4 --json; \
-         $BIN monitor --imu lsl:source_id=bare-1 --lsl-channels 0,1,2 --lsl-units g --seconds 2 --json; \
-         $BIN monitor --imu lsl:legs --imu lsl:legs2 --seconds 2 --json; \
+         $BIN monitor --imu lsl:legs --seconds 4 --json 2>&1; \
+         $BIN monitor --imu lsl:source_id=bare-1 --lsl-channels 0,1,2 --lsl-units g --seconds 3 --json 2>&1; \
+         $BIN monitor --imu lsl:legs --imu lsl:legs2 --seconds 4 --json 2>&1; \
          kill $A $B $C; wait",
     );
     let text = String::from_utf8_lossy(&out.stdout).into_owned();
