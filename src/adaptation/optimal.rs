@@ -60,8 +60,9 @@ pub fn estimate(settings: &TrainSettings, profile: &Profile, sessions: u32, seed
             level: settings.start_level,
         };
         for _ in 0..settings.steps {
-            let available: Vec<Action> = state.actions().collect();
-            let action = available[rng.random_range(0..available.len())];
+            let choices = state.actions().count();
+            let pick = rng.random_range(0..choices);
+            let action = state.actions().nth(pick).unwrap_or(Action::Stay);
             let level = action.apply(state.level).unwrap_or(state.level);
             let record = infant.segment(gamma_levels[level]);
             let next = State {
@@ -76,6 +77,15 @@ pub fn estimate(settings: &TrainSettings, profile: &Profile, sessions: u32, seed
         }
     }
     from_counts(&sum, &to, draws, settings.gamma)
+}
+
+/// The same level with the other engagement, whose estimate an untried move borrows.
+fn twin(state: State) -> usize {
+    State {
+        disengaged: !state.disengaged,
+        ..state
+    }
+    .index()
 }
 
 /// The estimates from the sums, each untried state–action from the same move of the other
@@ -94,11 +104,7 @@ fn from_counts(
     };
     for s in 0..STATES {
         let state = State::from_index(s);
-        let twin = State {
-            disengaged: !state.disengaged,
-            ..state
-        }
-        .index();
+        let twin = twin(state);
         for a in state.actions().map(Action::index) {
             let from = if draws[s][a] > 0 { s } else { twin };
             let n = draws[from][a];
@@ -177,21 +183,15 @@ impl Mdp {
 
     /// State–actions available but tried in neither engagement state.
     pub fn untried(&self) -> usize {
-        (0..STATES)
-            .flat_map(|s| {
-                let state = State::from_index(s);
-                let twin = State {
-                    disengaged: !state.disengaged,
-                    ..state
-                }
-                .index();
-                state
-                    .actions()
-                    .map(move |a| (s, twin, a.index()))
-                    .collect::<Vec<_>>()
-            })
-            .filter(|&(s, twin, a)| self.draws[s][a] == 0 && self.draws[twin][a] == 0)
-            .count()
+        let mut untried = 0;
+        for s in 0..STATES {
+            let state = State::from_index(s);
+            let twin = twin(state);
+            for a in state.actions().map(Action::index) {
+                untried += usize::from(self.draws[s][a] == 0 && self.draws[twin][a] == 0);
+            }
+        }
+        untried
     }
 }
 
