@@ -67,20 +67,22 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> T {
     serde_json::from_str(&text).unwrap()
 }
 
-/// `monitor --json`'s one sensor: its rate, frames and gaps, and the reconnects.
-fn monitored(out: &Output) -> (f64, u64, u64, u64) {
-    let text = String::from_utf8_lossy(&out.stdout);
-    let line = text
+/// The `monitor --json` summaries a script printed, in order.
+fn summaries(out: &Output) -> Vec<serde_json::Value> {
+    String::from_utf8_lossy(&out.stdout)
         .lines()
-        .find(|l| l.starts_with("{\"sensors\""))
-        .unwrap_or_else(|| panic!("no summary in {}", said(out)));
-    let v: serde_json::Value = serde_json::from_str(line).unwrap();
-    let s = &v["sensors"][0];
+        .filter(|l| l.starts_with("{\"sensors\""))
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+/// Sensor `i` of a summary: its rate, frames and gaps.
+fn sensor(summary: &serde_json::Value, i: usize) -> (f64, u64, u64) {
+    let s = &summary["sensors"][i];
     (
         s["rate_hz"].as_f64().unwrap(),
         s["frames"].as_u64().unwrap(),
         s["gaps"].as_u64().unwrap(),
-        v["reconnects"].as_u64().unwrap(),
     )
 }
 
@@ -104,33 +106,20 @@ fn monitor_reads_pylsl_imus_at_their_rate_by_their_meta_data_or_the_channels_nam
         text.contains("hold no acceleration x, y, z") && text.contains("--lsl-channels"),
         "a stream without labels names the option: {text}"
     );
-    let summaries: Vec<serde_json::Value> = text
-        .lines()
-        .filter(|l| l.starts_with("{\"sensors\""))
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
+    let summaries = summaries(&out);
     assert_eq!(summaries.len(), 3, "{text}");
-    let sensor = |summary: usize, i: usize| -> (f64, u64, u64) {
-        let s = &summaries[summary]["sensors"][i];
-        let rate = s["rate_hz"].as_f64().unwrap();
-        (
-            rate,
-            s["frames"].as_u64().unwrap(),
-            s["gaps"].as_u64().unwrap(),
-        )
-    };
-    let (rate, frames, gaps) = sensor(0, 0);
+    let (rate, frames, gaps) = sensor(&summaries[0], 0);
     assert!((rate - 128.0).abs() <= 128.0 * 0.02, "{rate} Hz: {text}");
     assert!(frames >= 400 && gaps == 0, "{text}");
     assert_eq!(summaries[0]["reconnects"], 0, "{text}");
     assert_eq!(
-        sensor(1, 0).2,
+        sensor(&summaries[1], 0).2,
         0,
         "the stream named by its channels: {text}"
     );
     // Two streams, two sensors (1 and 2), each at its rate.
     for (i, id) in [(0, 1), (1, 2)] {
-        let (rate, _, gaps) = sensor(2, i);
+        let (rate, _, gaps) = sensor(&summaries[2], i);
         assert!((rate - 128.0).abs() <= 128.0 * 0.02 && gaps == 0, "{text}");
         assert_eq!(summaries[2]["sensors"][i]["id"], id, "{text}");
     }
@@ -144,7 +133,11 @@ fn monitor_counts_an_lsl_gap_and_survives_the_outlet_going_away_and_coming_back(
         "python3 $PEER outlet --name legs --seconds 10 --gap-at-s 1.5 --gap-s 0.25 --away-at-s 3 --away-s 3 --out a.json 2>/dev/null & \
          sleep 0.3; $BIN monitor --imu lsl:legs --seconds 9 --json; wait",
     );
-    let (_, frames, gaps, reconnects) = monitored(&out);
+    let summary = summaries(&out)
+        .pop()
+        .unwrap_or_else(|| panic!("no summary in {}", said(&out)));
+    let (_, frames, gaps) = sensor(&summary, 0);
+    let reconnects = summary["reconnects"].as_u64().unwrap();
     let text = said(&out);
     assert_eq!(reconnects, 1, "{text}");
     // 32 records in the gap, 384 while away, and those pushed before the inlet came back
