@@ -236,13 +236,12 @@ pub fn run(
     if let Address::Lsl(source) = &address {
         // A stream that is not there, or not an IMU's, is said now, not retried.
         let wait = Duration::try_from_secs_f64(seconds.min(10.0)).unwrap_or(Duration::ZERO);
-        let rate = contingency_drivers::lsl::ap::nominal_rate(source, wait).map_err(|source| {
+        contingency_drivers::lsl::ap::configure(source, wait, &mut config).map_err(|source| {
             MonitorError::Lsl {
                 address: address.to_string(),
                 source,
             }
         })?;
-        config.rate = contingency_drivers::lsl::ap::nearest_rate(rate);
     }
     let name = address.to_string();
     let watched = Arc::new(Watched::default());

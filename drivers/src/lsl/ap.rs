@@ -14,6 +14,7 @@
 
 use super::address::{LslSource, Query};
 use super::channels::{ChannelMeta, Mapping, mapping};
+use crate::imu_ap::ApConfig;
 use crate::transport::{Link, LinkWriter, READ_TIMEOUT};
 use contingency_lsl::{Element, Inlet, LslError, StreamInfo};
 use contingency_protocol::imu::{
@@ -216,16 +217,20 @@ pub fn nominal_rate(source: &LslSource, timeout: Duration) -> io::Result<f64> {
     rate.ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "no LSL stream named"))
 }
 
-/// The access-point rate nearest to a stream's nominal rate: what to configure (the streams
-/// stream at their own rate whatever is configured; the session is told that rate).
-pub fn nearest_rate(hz: f64) -> OutputRate {
-    OutputRate::ALL
+/// Sets `config` for the streams of `source` (checked within `timeout`, see
+/// [`nominal_rate`]) and returns their nominal rate. The driver is asked for the access-point
+/// rate nearest to it; the streams stream at their own rate whatever is configured, and the
+/// session is told that rate.
+pub fn configure(source: &LslSource, timeout: Duration, config: &mut ApConfig) -> io::Result<f64> {
+    let hz = nominal_rate(source, timeout)?;
+    config.rate = OutputRate::ALL
         .into_iter()
         .min_by(|a, b| {
             let off = |r: &OutputRate| (f64::from(r.hz()) - hz).abs();
             off(a).total_cmp(&off(b))
         })
-        .unwrap_or(OutputRate::Hz128)
+        .unwrap_or(OutputRate::Hz128);
+    Ok(hz)
 }
 
 /// A command the driver wrote, as the reading half answers it.

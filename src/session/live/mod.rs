@@ -625,14 +625,12 @@ impl ImuSide {
         };
         let mut rate_hz = f32::from(config.rate.hz());
         if let Address::Lsl(source) = &address {
-            let nominal = contingency_drivers::lsl::ap::nominal_rate(source, IMU_START).map_err(
-                |source| RunError::Lsl {
-                    address: address.to_string(),
-                    source,
-                },
-            )?;
+            let nominal = contingency_drivers::lsl::ap::configure(source, IMU_START, &mut config)
+                .map_err(|source| RunError::Lsl {
+                address: address.to_string(),
+                source,
+            })?;
             rate_hz = nominal as f32;
-            config.rate = contingency_drivers::lsl::ap::nearest_rate(nominal);
         }
         let sink = ToRing {
             producer,
