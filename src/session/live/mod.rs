@@ -133,10 +133,9 @@ fn open_markers(
     let Some(name) = name else {
         return Ok(None);
     };
-    let clock = if imu.starts_with("lsl:") {
-        Clock::Lsl
-    } else {
-        Clock::Sensor
+    let clock = match imu.parse() {
+        Ok(Address::Lsl(_)) => Clock::Lsl,
+        _ => Clock::Sensor,
     };
     crate::markers::open(name, clock)
         .map(Some)
