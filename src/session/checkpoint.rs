@@ -84,10 +84,14 @@ pub enum CheckpointError {
 }
 
 impl Checkpoint {
+    /// Its file's text (the record's syncer replaces the file with it).
+    pub fn to_text(&self) -> std::io::Result<String> {
+        serde_json::to_string_pretty(self).map_err(std::io::Error::other)
+    }
+
     /// Writes it at `path` (owner-only, replaced whole).
     pub fn write_as(&self, path: &Path) -> std::io::Result<()> {
-        let text = serde_json::to_string_pretty(self).map_err(std::io::Error::other)?;
-        crate::files::replace_owner_only(path, &text)
+        crate::files::replace_owner_only(path, &self.to_text()?)
     }
 
     /// Reads the checkpoint at `path`.

@@ -416,7 +416,8 @@ impl SessionCore {
     }
 
     /// Syncs the record and writes the checkpoint if a sync is due, and the capture holds
-    /// every sample processed or `force`.
+    /// every sample processed or `force` (which also waits until they are on the disk); takes
+    /// in a failure of an earlier sync.
     fn flush(&mut self, force: bool) {
         // Only a due sync asks the capture (asking makes the reader flush it).
         if !self.parts.sync_due
@@ -424,11 +425,12 @@ impl SessionCore {
         {
             return;
         }
+        self.take_sync_failure();
         self.parts.sync_due = false;
-        let synced = self.parts.out.record.sync();
-        let checkpointed = synced
+        let flushed = self.parts.out.record.flush();
+        let checkpointed = flushed
             .and_then(|()| self.checkpoint())
-            .and_then(|c| self.parts.out.record.write_checkpoint(&c));
+            .and_then(|c| self.parts.out.record.sync(Some(&c), force));
         self.parts.out.keep(checkpointed);
     }
 
@@ -445,7 +447,15 @@ impl SessionCore {
 
     /// The first write error, if any (the session should end: its record is incomplete).
     pub fn take_error(&mut self) -> Option<RecordError> {
+        self.take_sync_failure();
         self.parts.out.error.take()
+    }
+
+    /// Takes in the failure of a sync handed to the syncing thread without waiting.
+    fn take_sync_failure(&mut self) {
+        if let Some(failed) = self.parts.out.record.sync_failure() {
+            self.parts.out.keep(Err(failed));
+        }
     }
 
     /// Whether a kick is still in flight.
@@ -759,12 +769,8 @@ impl SessionCore {
         // Keep the vector's room for the next segment end.
         self.parts.levels.closed = closed;
         self.parts.levels.closed.clear();
-        let written = self
-            .parts
-            .out
-            .record
-            .write_qtable(self.agent.policy.table());
-        self.parts.out.keep(written);
+        let table = self.agent.policy.table();
+        self.parts.out.record.write_qtable(table);
         self.sync(self.parts.clock.last_us());
     }
 

@@ -10,7 +10,7 @@
 //! - [`control`]: the experimenter's commands (pause, resume, mark, rest, end).
 //! - [`record`], [`rows`], [`info`]: the session directory, its CSV rows, `session.toml`;
 //!   [`checkpoint`]: where a session stood at its last sync, what `run --resume` goes on
-//!   from.
+//!   from; [`syncer`]: the record's trips to the disk, off the processing thread.
 //! - [`live`]: the threads of a live session: IMU reader, processing, robot, status.
 //! - [`replay`]: the same core over a capture, with the recorded robot timeline.
 
@@ -26,3 +26,4 @@ pub mod record;
 pub mod replay;
 pub mod rows;
 pub mod setup;
+pub mod syncer;

@@ -24,6 +24,7 @@
 
 use super::checkpoint::{self, Checkpoint};
 use super::rows::{MovementRow, RewardRow, Row, SegmentRow};
+use super::syncer::Syncer;
 use crate::adaptation::agent::QTable;
 use crate::adaptation::qtable;
 use crate::files::create_owner_only;
@@ -117,11 +118,12 @@ impl<R: Row> Table<R> {
             .map_err(|e| RecordError::at(&self.path)(e.into()))
     }
 
-    fn sync(&mut self) -> Result<(), RecordError> {
-        self.out
-            .flush()
-            .and_then(|()| self.out.get_ref().sync_data())
-            .map_err(RecordError::at(&self.path))
+    fn flush(&mut self) -> Result<(), RecordError> {
+        self.out.flush().map_err(RecordError::at(&self.path))
+    }
+
+    fn watch(&self, syncer: &Syncer) -> Result<(), RecordError> {
+        syncer.watch(self.path.clone(), self.out.get_ref())
     }
 }
 
@@ -145,6 +147,10 @@ pub struct SessionRecord {
     rewards: Table<RewardRow>,
     events: Events,
     gamma: [f64; LEVELS],
+    /// `qtable.csv`'s text since the last segment's end, replaced at the next sync.
+    qtable_text: Option<String>,
+    /// Where the syncs go (the disk's waits are off the processing thread).
+    syncer: Syncer,
 }
 
 impl SessionRecord {
@@ -165,10 +171,14 @@ impl SessionRecord {
                 out: BufWriter::with_capacity(64 * 1024, file),
             },
             gamma,
+            qtable_text: None,
+            syncer: Syncer::spawn().map_err(RecordError::at(dir))?,
         };
+        record.watch_files()?;
         // Every file with its header on disk from the start: a crash in the first second
         // leaves files a reader takes.
-        record.sync()?;
+        record.flush()?;
+        record.sync(None, true)?;
         Ok(record)
     }
 
@@ -181,7 +191,7 @@ impl SessionRecord {
     ) -> Result<Self, RecordError> {
         let events = dir.join("events.jsonl");
         let file = reopen_at(&events, lengths.events)?;
-        Ok(SessionRecord {
+        let record = SessionRecord {
             dir: dir.to_owned(),
             capture: None,
             qtable: dir.join("qtable.csv"),
@@ -193,10 +203,23 @@ impl SessionRecord {
                 out: BufWriter::with_capacity(64 * 1024, file),
             },
             gamma,
-        })
+            qtable_text: None,
+            syncer: Syncer::spawn().map_err(RecordError::at(dir))?,
+        };
+        record.watch_files()?;
+        Ok(record)
     }
 
-    /// The files' lengths on disk: call after [`SessionRecord::sync`].
+    /// Every sync pushes the growing files to the disk.
+    fn watch_files(&self) -> Result<(), RecordError> {
+        self.movements.watch(&self.syncer)?;
+        self.segments.watch(&self.syncer)?;
+        self.rewards.watch(&self.syncer)?;
+        let events = &self.events;
+        self.syncer.watch(events.path.clone(), events.out.get_ref())
+    }
+
+    /// The files' lengths on disk: call after [`SessionRecord::flush`].
     pub fn lengths(&self) -> Result<FileLengths, RecordError> {
         let events = self.events.out.get_ref().metadata();
         Ok(FileLengths {
@@ -244,15 +267,9 @@ impl SessionRecord {
     }
 
     /// Replaces `qtable.csv` with `table`.
-    pub fn write_qtable(&mut self, table: &QTable) -> Result<(), RecordError> {
-        qtable::write(&self.qtable, table, &self.gamma).map_err(RecordError::at(&self.qtable))
-    }
-
-    /// Replaces `checkpoint.json` (after a [`SessionRecord::sync`]: it gives the lengths
-    /// synced).
-    pub fn write_checkpoint(&self, checkpoint: &Checkpoint) -> Result<(), RecordError> {
-        let path = self.dir.join(checkpoint::FILE);
-        checkpoint.write_as(&path).map_err(RecordError::at(&path))
+    /// `qtable.csv` becomes `table` at the next sync.
+    pub fn write_qtable(&mut self, table: &QTable) {
+        self.qtable_text = Some(qtable::to_csv(table, &self.gamma));
     }
 
     /// Syncs the capture at `path` with the rows from now on (the driver writes it; a sync
@@ -264,11 +281,8 @@ impl SessionRecord {
         captured: Arc<CaptureProgress>,
     ) -> Result<(), RecordError> {
         let file = File::open(path).map_err(RecordError::at(path))?;
-        self.capture = Some(LiveCapture {
-            path: path.to_owned(),
-            file,
-            captured,
-        });
+        self.syncer.watch(path.to_owned(), &file)?;
+        self.capture = Some(LiveCapture { captured });
         Ok(())
     }
 
@@ -281,28 +295,42 @@ impl SessionRecord {
             .is_none_or(|c| c.captured.holds(samples))
     }
 
-    /// Pushes every file to disk.
-    pub fn sync(&mut self) -> Result<(), RecordError> {
-        if let Some(c) = &self.capture {
-            c.file.sync_data().map_err(RecordError::at(&c.path))?;
-        }
-        self.movements.sync()?;
-        self.segments.sync()?;
-        self.rewards.sync()?;
+    /// Hands the buffered rows to the system: [`SessionRecord::lengths`] then gives what a
+    /// checkpoint may count once [`SessionRecord::sync`] has pushed them to the disk.
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        self.movements.flush()?;
+        self.segments.flush()?;
+        self.rewards.flush()?;
         let events = &mut self.events;
-        events
-            .out
-            .flush()
-            .and_then(|()| events.out.get_ref().sync_data())
-            .map_err(RecordError::at(&events.path))
+        events.out.flush().map_err(RecordError::at(&events.path))
+    }
+
+    /// Pushes every file (the capture's too) to the disk on the syncing thread, then replaces
+    /// `qtable.csv` if a segment ended and, last, `checkpoint.json` with `checkpoint`. With
+    /// `wait`, returns once that is on the disk; otherwise at once, and a failure comes from
+    /// [`SessionRecord::sync_failure`]. Call after [`SessionRecord::flush`].
+    pub fn sync(&mut self, checkpoint: Option<&Checkpoint>, wait: bool) -> Result<(), RecordError> {
+        let mut replace = Vec::with_capacity(2);
+        if let Some(text) = self.qtable_text.take() {
+            replace.push((self.qtable.clone(), text));
+        }
+        if let Some(c) = checkpoint {
+            let path = self.dir.join(checkpoint::FILE);
+            let text = c.to_text().map_err(RecordError::at(&path))?;
+            replace.push((path, text));
+        }
+        self.syncer.sync(replace, wait)
+    }
+
+    /// A sync handed over without waiting that failed, if any.
+    pub fn sync_failure(&self) -> Option<RecordError> {
+        self.syncer.failure()
     }
 }
 
-/// A live run's capture, as the record syncs it.
+/// A live run's capture, as the record syncs it (the syncer pushes its data).
 #[derive(Debug)]
 struct LiveCapture {
-    path: PathBuf,
-    file: File,
     /// What the driver has passed to it.
     captured: Arc<CaptureProgress>,
 }

@@ -1,0 +1,186 @@
+//! The record's trips to the disk, on a thread of their own.
+//!
+//! A sync pushes five files' data to the disk and replaces the Q-table and the checkpoint
+//! (each written aside, synced and renamed): some milliseconds of waiting on the disk. Done
+//! on the processing thread, a movement that crossed the threshold meanwhile waited for them:
+//! the slowest rewards of the latency bench were exactly the ones that met a segment's end
+//! (BENCHMARKS.md, issue 19). The processing thread now only flushes its buffers (the rows
+//! are then the system's, and their lengths known) and hands the rest here. The order that
+//! makes a checkpoint true is kept: the files' data first, then the replaced files, the
+//! checkpoint last; a crash before it leaves the previous checkpoint, whose lengths the
+//! files still hold. A sync that must be on disk before the session answers (an
+//! experimenter's command, the end) waits for its turn ([`Syncer::sync`] with `wait`).
+
+use super::record::RecordError;
+use std::fs::File;
+use std::path::PathBuf;
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+
+/// A file replaced whole at a sync, with its new text.
+pub type Replaced = (PathBuf, String);
+
+enum Job {
+    /// A file whose data every later sync pushes to the disk (a copy of its descriptor).
+    Watch(PathBuf, File),
+    /// Push the watched files' data, then replace these files in order.
+    Sync {
+        replace: Vec<Replaced>,
+        done: Option<mpsc::Sender<Result<(), RecordError>>>,
+    },
+}
+
+/// The syncing thread and the way to it.
+#[derive(Debug)]
+pub struct Syncer {
+    jobs: Option<mpsc::Sender<Job>>,
+    failed: mpsc::Receiver<RecordError>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Syncer {
+    /// Starts the thread.
+    pub fn spawn() -> std::io::Result<Syncer> {
+        let (jobs, todo) = mpsc::channel();
+        let (fail, failed) = mpsc::channel();
+        let thread = std::thread::Builder::new()
+            .name("record-sync".into())
+            .spawn(move || run(&todo, &fail))?;
+        Ok(Syncer {
+            jobs: Some(jobs),
+            failed,
+            thread: Some(thread),
+        })
+    }
+
+    /// Every later sync pushes `file`'s data to the disk.
+    pub fn watch(&self, path: PathBuf, file: &File) -> Result<(), RecordError> {
+        let copy = file.try_clone().map_err(RecordError::at(&path))?;
+        self.send(Job::Watch(path, copy));
+        Ok(())
+    }
+
+    /// Pushes the watched files to the disk and then replaces `replace`'s files in order; with
+    /// `wait`, returns once that is done (and says how it went), otherwise at once (a failure
+    /// comes from [`Syncer::failure`]).
+    pub fn sync(&self, replace: Vec<Replaced>, wait: bool) -> Result<(), RecordError> {
+        let (done, finished) = if wait {
+            let (tx, rx) = mpsc::channel();
+            (Some(tx), Some(rx))
+        } else {
+            (None, None)
+        };
+        self.send(Job::Sync { replace, done });
+        match finished.map(|rx| rx.recv()) {
+            Some(Ok(outcome)) => outcome,
+            Some(Err(_)) | None => Ok(()),
+        }
+    }
+
+    /// A sync that failed since the last call, if any (no waiting, no lock).
+    pub fn failure(&self) -> Option<RecordError> {
+        self.failed.try_recv().ok()
+    }
+
+    fn send(&self, job: Job) {
+        // The thread ends only when this sender is dropped.
+        if let Some(jobs) = &self.jobs {
+            let _ = jobs.send(job);
+        }
+    }
+}
+
+impl Drop for Syncer {
+    /// Lets every sync handed over finish.
+    fn drop(&mut self) {
+        self.jobs = None;
+        if let Some(thread) = self.thread.take() {
+            let _ = thread.join();
+        }
+    }
+}
+
+/// The thread: jobs in order until the record is dropped.
+fn run(todo: &mpsc::Receiver<Job>, fail: &mpsc::Sender<RecordError>) {
+    let mut watched: Vec<(PathBuf, File)> = Vec::new();
+    for job in todo {
+        match job {
+            Job::Watch(path, file) => watched.push((path, file)),
+            Job::Sync { replace, done } => {
+                let outcome = push(&watched, &replace);
+                match done {
+                    Some(done) => {
+                        let _ = done.send(outcome);
+                    }
+                    None => {
+                        if let Err(e) = outcome {
+                            let _ = fail.send(e);
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The watched files' data to the disk, then the replaced files.
+fn push(watched: &[(PathBuf, File)], replace: &[Replaced]) -> Result<(), RecordError> {
+    for (path, file) in watched {
+        file.sync_data().map_err(RecordError::at(path))?;
+    }
+    for (path, text) in replace {
+        crate::files::replace_owner_only(path, text).map_err(RecordError::at(path))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    /// A fresh directory of its own for a test.
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("syncer-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn a_waited_sync_has_replaced_its_files_in_order() {
+        let dir = scratch("order");
+        let data = dir.join("rows.csv");
+        let mut file = crate::files::create_owner_only(&data).unwrap();
+        let syncer = Syncer::spawn().unwrap();
+        syncer.watch(data.clone(), &file).unwrap();
+        file.write_all(b"a,b\n").unwrap();
+        let first = dir.join("qtable.csv");
+        let last = dir.join("checkpoint.json");
+        let replace = vec![(first.clone(), "q".into()), (last.clone(), "c".into())];
+        syncer.sync(replace, true).unwrap();
+        assert_eq!(std::fs::read_to_string(&first).unwrap(), "q");
+        assert_eq!(std::fs::read_to_string(&last).unwrap(), "c");
+        assert!(syncer.failure().is_none());
+    }
+
+    #[test]
+    fn a_failed_sync_is_reported_later_and_dropping_finishes_the_rest() {
+        let dir = scratch("failed");
+        let syncer = Syncer::spawn().unwrap();
+        let nowhere = dir.join("gone/checkpoint.json");
+        syncer
+            .sync(vec![(nowhere.clone(), "c".into())], false)
+            .unwrap();
+        let later = dir.join("checkpoint.json");
+        syncer
+            .sync(vec![(later.clone(), "c".into())], false)
+            .unwrap();
+        let waited = syncer.sync(Vec::new(), true);
+        assert!(waited.is_ok());
+        let failure = syncer.failure().expect("the first sync failed");
+        assert_eq!(failure.path, nowhere);
+        drop(syncer);
+        assert!(later.exists());
+    }
+}
