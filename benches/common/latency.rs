@@ -72,6 +72,17 @@ pub fn percentiles(name: &str, mut d: Vec<Duration>) -> (Duration, Duration, Dur
         p99.as_secs_f64() * 1e6,
         max.as_secs_f64() * 1e6
     );
+    // LATENCY_TAIL=1: the tail in more detail (which kicks make the p99).
+    if std::env::var("LATENCY_TAIL").is_ok_and(|v| v == "1") {
+        let us = |x: Duration| x.as_micros();
+        let top: Vec<u128> = d.iter().rev().take(12).map(|x| us(*x)).collect();
+        println!(
+            "    p90 {} µs  p95 {} µs  p98 {} µs  slowest {top:?} µs",
+            us(at(0.9)),
+            us(at(0.95)),
+            us(at(0.98))
+        );
+    }
     (p50, p99, max)
 }
 

@@ -23,6 +23,13 @@ fn pcap_error(e: pcap_file::PcapError) -> io::Error {
     io::Error::new(io::ErrorKind::InvalidData, e.to_string())
 }
 
+/// The capture's buffer: far more than the reader lets gather before it flushes (after
+/// handing on a read's samples: [`crate::imu_ap`]), so that it never passes its bytes to
+/// the system by filling up while a read waits to be handed on. With the default 8 KiB that
+/// write fell before about one read in 26 at 4 × 128 Hz, on the reward's way (BENCHMARKS.md,
+/// issue 19).
+const CAPTURE_BUFFER: usize = 256 * 1024;
+
 /// Writes a capture as the bytes arrive.
 pub struct CaptureWriter {
     writer: PcapNgWriter<BufWriter<File>>,
@@ -43,7 +50,8 @@ impl CaptureWriter {
         #[cfg(unix)]
         std::os::unix::fs::OpenOptionsExt::mode(&mut options, 0o600);
         let file = options.open(path)?;
-        let mut writer = PcapNgWriter::new(BufWriter::new(file)).map_err(pcap_error)?;
+        let buffered = BufWriter::with_capacity(CAPTURE_BUFFER, file);
+        let mut writer = PcapNgWriter::new(buffered).map_err(pcap_error)?;
         let interface = InterfaceDescriptionBlock {
             linktype: DataLink::USER0,
             snaplen: 0,
@@ -67,6 +75,11 @@ impl CaptureWriter {
         };
         self.writer.write_pcapng_block(block).map_err(pcap_error)?;
         Ok(())
+    }
+
+    /// Bytes written but not yet passed to the file.
+    pub fn buffered(&self) -> usize {
+        self.writer.get_ref().buffer().len()
     }
 
     /// Flushes what was written to the file.

@@ -14,6 +14,7 @@ use contingency_protocol::imu::{
     MAX_FRAME_LEN, MAX_SENSORS, OutputRate, ReplyCode, Repr, SampleRepr, SensorInfo,
 };
 use std::io::{self, Read, Write};
+use std::os::fd::AsFd;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::thread::JoinHandle;
@@ -32,6 +33,9 @@ pub trait SampleSink: Send + 'static {
     fn sample(&mut self, sample: &SampleRepr);
     /// The samples of one read have all been handed on.
     fn end_of_read(&mut self) {}
+    /// A link was opened and streams: bytes arriving on `ready` are what the reader will
+    /// read next (for a consumer that waits together with the reader; see [`crate::wake`]).
+    fn streaming_on(&mut self, _ready: std::os::fd::BorrowedFd<'_>) {}
 }
 
 impl<F: FnMut(&SampleRepr) + Send + 'static> SampleSink for F {
@@ -294,6 +298,11 @@ pub struct Totals {
 /// The capture passes its bytes to the system at least this often.
 const CAPTURE_FLUSH_EVERY: Duration = Duration::from_secs(1);
 
+/// ... and whenever it holds this much: a flush is a write of a few µs between reads rather
+/// than one of tens of kB that a reward arriving meanwhile would wait for (the bench's
+/// stream is 150 kB/s).
+const CAPTURE_FLUSH_BYTES: usize = 8 * 1024;
+
 /// `last_counter` holds counter + 1, so 0 means "none yet".
 const NO_COUNTER: u64 = 0;
 
@@ -530,6 +539,9 @@ impl Reader<'_> {
                         reopened,
                     });
                     backoff = FIRST_BACKOFF;
+                    if let Some(ready) = &link.ready {
+                        self.on_sample.streaming_on(ready.as_fd());
+                    }
                     for s in &early {
                         self.counters.sample(s);
                         self.on_sample.sample(s);
@@ -590,7 +602,11 @@ impl Reader<'_> {
             // After the samples went on, off the reward's way; not after every read (a write
             // per read is a system call a read more, for nothing a checkpoint needs).
             let wanted = self.counters.captured.wanted.swap(false, Ordering::AcqRel);
-            if wanted || last_flush.elapsed() > CAPTURE_FLUSH_EVERY {
+            let full = self
+                .capture
+                .as_ref()
+                .is_some_and(|c| c.buffered() >= CAPTURE_FLUSH_BYTES);
+            if wanted || full || last_flush.elapsed() > CAPTURE_FLUSH_EVERY {
                 self.counters.flush_capture(self.capture);
                 last_flush = Instant::now();
             }

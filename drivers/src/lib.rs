@@ -15,6 +15,7 @@
 //!   path for hardware and simulation.
 //! - [`imu_ap`]: the IMU access-point driver: handshake, a reader thread, per-sensor counts,
 //!   reopening a vanished device.
+//! - [`wake`]: the consumer of a reader's samples woken together with the reader.
 //! - [`lsl`]: Lab Streaming Layer streams read as an access point's sensors (`lsl:NAME`).
 
 pub mod capture;
@@ -24,3 +25,4 @@ pub mod nao;
 pub mod qi;
 pub mod supervisor;
 pub mod transport;
+pub mod wake;

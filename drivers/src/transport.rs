@@ -5,6 +5,7 @@
 
 use std::io::{self, Read, Write};
 use std::net::{Shutdown, TcpStream, ToSocketAddrs};
+use std::os::fd::{AsFd, OwnedFd};
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -146,6 +147,10 @@ pub struct Link {
     pub writer: Option<Box<dyn LinkWriter>>,
     /// Ends the link: a blocked TCP read returns at once; serial reads at their next timeout.
     pub close: Box<dyn Fn() + Send + Sync>,
+    /// A copy of the reading half's descriptor, for a consumer that waits for bytes together
+    /// with the reader ([`crate::wake::Wake::watch`]); none where readiness is not a
+    /// descriptor's (a file is always readable, LSL reads in liblsl's threads).
+    pub ready: Option<OwnedFd>,
 }
 
 impl std::fmt::Debug for Link {
@@ -163,8 +168,9 @@ impl Address {
                     .timeout(READ_TIMEOUT)
                     .open_native()
                     .map_err(io::Error::from)?;
-                let reader = port.try_clone_native().map_err(io::Error::from)?;
+                let reader = SerialReader::new(owned_fd(port.try_clone_native()?))?;
                 Ok(Link {
+                    ready: Some(reader.0.try_clone()?),
                     reader: Box::new(reader),
                     writer: Some(Box::new(port)),
                     close: Box::new(|| {}),
@@ -182,6 +188,7 @@ impl Address {
                 let reader = stream.try_clone()?;
                 let closer = stream.try_clone()?;
                 Ok(Link {
+                    ready: Some(reader.as_fd().try_clone_to_owned()?),
                     reader: Box::new(TcpReader(reader)),
                     writer: Some(Box::new(stream)),
                     close: Box::new(move || {
@@ -193,8 +200,66 @@ impl Address {
                 reader: Box::new(io::BufReader::new(std::fs::File::open(path)?)),
                 writer: None,
                 close: Box::new(|| {}),
+                ready: None,
             }),
             Address::Lsl(source) => crate::lsl::ap::open(source, connect_timeout),
+        }
+    }
+}
+
+/// A serial port's descriptor as an `OwnedFd` (`serialport` offers only the raw number).
+#[allow(unsafe_code)]
+fn owned_fd(port: serialport::TTYPort) -> OwnedFd {
+    use std::os::fd::{FromRawFd, IntoRawFd};
+    // SAFETY: `into_raw_fd` gives up the port's ownership of its open descriptor without
+    // closing it, so the new `OwnedFd` is its only owner.
+    unsafe { OwnedFd::from_raw_fd(port.into_raw_fd()) }
+}
+
+/// A serial port's reading half: one blocking `read` per read, timed out by the terminal
+/// itself (`VMIN` 0, `VTIME` [`SERIAL_READ_TIMEOUT_DS`]), where `serialport`'s reader polls
+/// first and then reads: half the system calls of the reader's 128 wake-ups a second, and
+/// the reader woken inside its `read`.
+struct SerialReader(OwnedFd);
+
+/// The serial read's timeout in the terminal's tenths of a second (the nearest to
+/// [`READ_TIMEOUT`] it can say).
+const SERIAL_READ_TIMEOUT_DS: u8 = 1;
+
+impl SerialReader {
+    fn new(fd: OwnedFd) -> io::Result<SerialReader> {
+        use rustix::termios::{OptionalActions, SpecialCodeIndex, tcgetattr, tcsetattr};
+        let mut termios = tcgetattr(&fd)?;
+        termios.special_codes[SpecialCodeIndex::VMIN] = 0;
+        termios.special_codes[SpecialCodeIndex::VTIME] = SERIAL_READ_TIMEOUT_DS;
+        tcsetattr(&fd, OptionalActions::Now, &termios)?;
+        Ok(SerialReader(fd))
+    }
+
+    /// Whether the device hung up (a read of 0 bytes is a timeout or a hang-up).
+    fn hung_up(&self) -> bool {
+        use rustix::event::{PollFd, PollFlags, Timespec, poll};
+        let mut fds = [PollFd::new(&self.0, PollFlags::IN)];
+        let now = Timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        poll(&mut fds, Some(&now)).is_ok_and(|n| {
+            n == 1
+                && fds[0]
+                    .revents()
+                    .intersects(PollFlags::HUP | PollFlags::ERR | PollFlags::NVAL)
+        })
+    }
+}
+
+impl Read for SerialReader {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        match rustix::io::read(&self.0, &mut *buf) {
+            Ok(0) if self.hung_up() => Err(io::ErrorKind::BrokenPipe.into()),
+            Ok(0) => Err(io::ErrorKind::TimedOut.into()),
+            Ok(n) => Ok(n),
+            Err(e) => Err(e.into()),
         }
     }
 }

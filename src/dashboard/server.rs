@@ -19,6 +19,7 @@ use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
+use contingency_drivers::wake::Wake;
 use std::convert::Infallible;
 use std::net::SocketAddr;
 use std::sync::{Arc, Mutex, mpsc};
@@ -39,7 +40,7 @@ pub struct Controls {
     /// The session's requests.
     pub requests: mpsc::Sender<Request>,
     /// Woken for each.
-    pub processing: std::thread::Thread,
+    pub processing: Arc<Wake>,
 }
 
 /// What the handlers share.

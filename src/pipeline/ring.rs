@@ -60,6 +60,12 @@ impl SampleConsumer {
         self.inner.pop().ok()
     }
 
+    /// Whether no sample waits (for a consumer deciding whether to sleep).
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.inner.is_empty()
+    }
+
     /// Samples dropped so far because the ring was full.
     pub fn dropped(&self) -> u64 {
         self.dropped.load(Ordering::Relaxed)

@@ -270,6 +270,7 @@ pub fn open(source: &LslSource, timeout: Duration) -> io::Result<Link> {
             commands,
         })),
         close: Box::new(|| {}),
+        ready: None,
     })
 }
 

@@ -7,6 +7,7 @@
 //! acts between two samples and answers; the sample path never waits on a client.
 
 use crate::session::control::Command;
+use contingency_drivers::wake::Wake;
 use std::io::{self, BufRead, BufReader, Read, Write};
 use std::os::unix::fs::PermissionsExt;
 use std::os::unix::net::{UnixListener, UnixStream};
@@ -59,7 +60,7 @@ impl ControlSocket {
     pub fn open(
         dir: &Path,
         requests: mpsc::Sender<Request>,
-        processing: std::thread::Thread,
+        processing: Arc<Wake>,
     ) -> io::Result<ControlSocket> {
         let path = dir.join(SOCKET);
         if UnixStream::connect(&path).is_ok() {
@@ -106,7 +107,7 @@ impl Drop for ControlSocket {
 }
 
 /// One client: its line read, the command handed on, the answer written back.
-fn serve(stream: UnixStream, requests: &mpsc::Sender<Request>, processing: &std::thread::Thread) {
+fn serve(stream: UnixStream, requests: &mpsc::Sender<Request>, processing: &Arc<Wake>) {
     let _ = stream.set_read_timeout(Some(READ_TIMEOUT));
     let _ = stream.set_write_timeout(Some(READ_TIMEOUT));
     let mut line = String::new();
@@ -131,13 +132,13 @@ fn serve(stream: UnixStream, requests: &mpsc::Sender<Request>, processing: &std:
 pub fn ask(
     command: Command,
     requests: &mpsc::Sender<Request>,
-    processing: &std::thread::Thread,
+    processing: &Arc<Wake>,
 ) -> Result<String, String> {
     let (answer, answered) = mpsc::channel();
     requests
         .send(Request::new(command, answer))
         .map_err(|_| "the session is ending".to_owned())?;
-    processing.unpark();
+    processing.wake();
     match answered.recv_timeout(ACT_TIMEOUT) {
         Ok(outcome) => outcome,
         Err(mpsc::RecvTimeoutError::Timeout) => Err("the session did not answer in 5 s".into()),

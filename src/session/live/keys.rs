@@ -5,8 +5,10 @@
 
 use super::control::Request;
 use crate::session::control::Command;
+use contingency_drivers::wake::Wake;
 use nix::sys::termios::{self, LocalFlags, SetArg, Termios};
 use std::io::{self, BufRead, IsTerminal, Read, Write};
+use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 
@@ -36,7 +38,7 @@ impl Drop for Keys {
 pub fn listen(
     status: bool,
     requests: mpsc::Sender<Request>,
-    processing: std::thread::Thread,
+    processing: Arc<Wake>,
 ) -> Option<Keys> {
     if !status || !io::stdin().is_terminal() {
         return None;
@@ -62,7 +64,7 @@ fn set_keys_mode(saved: &Termios, on: bool) -> nix::Result<()> {
     termios::tcsetattr(STDIN, SetArg::TCSANOW, &mode)
 }
 
-fn read_keys(saved: &Termios, requests: &mpsc::Sender<Request>, processing: &std::thread::Thread) {
+fn read_keys(saved: &Termios, requests: &mpsc::Sender<Request>, processing: &Arc<Wake>) {
     let mut byte = [0u8; 1];
     while io::stdin().read_exact(&mut byte).is_ok() {
         let command = match byte[0] {
@@ -84,7 +86,7 @@ fn read_keys(saved: &Termios, requests: &mpsc::Sender<Request>, processing: &std
         if requests.send(Request::new(command, answer)).is_err() {
             return;
         }
-        processing.unpark();
+        processing.wake();
         let said = match answered.recv() {
             Ok(Ok(done)) => done,
             Ok(Err(why)) => format!("not done: {why}"),

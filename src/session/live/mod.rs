@@ -5,10 +5,11 @@
 //!   (driver, capture)                 core: phases, pipeline, record, writes the kick's Call
 //! ```
 //!
-//! The reader pushes every sample into a wait-free ring and wakes the processing thread once
-//! per read; the processing thread runs the [`SessionCore`](crate::session::core::SessionCore),
+//! The reader pushes every sample into a wait-free ring; the processing thread, woken by the
+//! same arriving bytes ([`contingency_drivers::wake`]) or by the reader, runs the [`SessionCore`](crate::session::core::SessionCore),
 //! and when the gate fires it writes the armed kick's Call itself, without waiting
-//! ([`robot`]). Nothing on that path takes a lock or allocates. A session runs in four steps:
+//! ([`robot`]). Nothing on that path takes a lock or allocates; the record's waits on the
+//! disk run on a thread of their own ([`crate::session::syncer`]). A session runs in four steps:
 //! open the access point, start the robot (a kick its limits forbid fails here, before the
 //! baseline), process until the protocol ends or a stop is asked for, shut down.
 
@@ -39,13 +40,14 @@ use crate::session::control::Command;
 use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent, SampleSink, StartError};
 use contingency_drivers::nao::NaoError;
 use contingency_drivers::transport::{Address, AddressError};
+use contingency_drivers::wake::Wake;
 use control::{ControlSocket, Request};
 use robot::RobotSide;
 use status::{RobotState, StatusLine};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc;
+use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
 /// How long the access point may take to stream after the program opens it.
@@ -335,7 +337,7 @@ fn run_on(
     let plan = &plan;
     let started = Instant::now();
     let (control_tx, controls) = mpsc::channel();
-    let processing = std::thread::current();
+    let processing = Arc::new(Wake::new().map_err(RunError::Thread)?);
     let controls_of = Controls {
         requests: control_tx.clone(),
         processing: processing.clone(),
@@ -356,7 +358,7 @@ fn run_on(
     )
     .map_err(RunError::Thread)?;
     let capture = dir.join(start.capture());
-    let mut imu = ImuSide::open(&devices.imu, &capture, imu_tx)?;
+    let mut imu = ImuSide::open(&devices.imu, &capture, imu_tx, Arc::clone(&processing))?;
     let sensors = imu.wait_streaming(&imu_events, stop)?;
     let mut described = devices.described();
     match robot.preflight() {
@@ -384,6 +386,7 @@ fn run_on(
         session.core.set_tap(tap);
         server
     });
+    let waker = Arc::clone(&processing);
     let keys = keys::listen(request.status, control_tx.clone(), processing.clone());
     let _socket =
         ControlSocket::open(dir, control_tx, processing).map_err(|source| RunError::Control {
@@ -396,6 +399,7 @@ fn run_on(
         robot: &mut robot,
         events: &events,
         controls: &controls,
+        processing: &waker,
         robot_state: RobotState::Connecting,
         links: Links::new(),
     };
@@ -444,6 +448,8 @@ struct Live<'a> {
     robot: &'a mut RobotSide,
     events: &'a [mpsc::Receiver<DeviceEvent>],
     controls: &'a mpsc::Receiver<Request>,
+    /// Where the processing thread waits.
+    processing: &'a Wake,
     robot_state: RobotState,
     /// What the dashboard was last told of the links.
     links: Links,
@@ -536,7 +542,8 @@ impl Live<'_> {
                 break "interrupted".to_owned();
             }
             status.show(&core.status(), self.robot_state);
-            std::thread::park_timeout(IDLE_WAKE);
+            let samples = &self.imu.samples;
+            self.processing.wait(IDLE_WAKE, || !samples.is_empty());
         };
         status.clear();
         tracing::info!(%ended, "session ending");
@@ -589,13 +596,16 @@ struct ImuSide {
     rate_hz: f32,
 }
 
-/// The reader thread's end of the sample ring: the processing thread is woken once per read
-/// that delivered samples (not once per sample). Waking it only for samples that could cross
-/// a threshold would save a third of the session's CPU, but a thread woken from a long sleep
-/// answers slowly: the measured p99 latency tripled (BENCHMARKS.md).
+/// The reader thread's end of the sample ring. The processing thread waits on the link's
+/// descriptor as well, so arriving bytes wake it together with the reader
+/// ([`contingency_drivers::wake`]); the reader still wakes it once per read that delivered
+/// samples (not once per sample), a system call only if it went back to sleep first. Waking
+/// it only for samples that could cross a threshold would save a third of the session's CPU,
+/// but a thread woken from a long sleep answers slowly: the measured p99 latency tripled
+/// (BENCHMARKS.md).
 struct ToRing {
     producer: crate::pipeline::SampleProducer,
-    processing: std::thread::Thread,
+    processing: Arc<Wake>,
 }
 
 impl SampleSink for ToRing {
@@ -604,7 +614,13 @@ impl SampleSink for ToRing {
     }
 
     fn end_of_read(&mut self) {
-        self.processing.unpark();
+        self.processing.wake();
+    }
+
+    fn streaming_on(&mut self, ready: std::os::fd::BorrowedFd<'_>) {
+        if let Err(e) = self.processing.watch(ready) {
+            tracing::warn!(%e, "the processing thread waits for the reader alone");
+        }
     }
 }
 
@@ -615,6 +631,7 @@ impl ImuSide {
         address: &str,
         capture: &Path,
         events: mpsc::Sender<DeviceEvent>,
+        processing: Arc<Wake>,
     ) -> Result<ImuSide, RunError> {
         let (producer, samples) = sample_ring(1 << 14);
         let address: Address = address.parse()?;
@@ -633,7 +650,7 @@ impl ImuSide {
         }
         let sink = ToRing {
             producer,
-            processing: std::thread::current(),
+            processing,
         };
         let name = address.to_string();
         let driver = AccessPointDriver::start(address, config, sink, move |e| {
