@@ -10,6 +10,8 @@
 //! message. Prints p50, p99 and max of each, then one JSON line.
 //!
 //! `cargo bench --bench session_latency` (KICKS=N to change the 1000 kicks;
+//! LATENCY_STILL_TICKS=N for N resting ticks before each kick instead of 20; LATENCY_TAIL=1
+//! for the slowest kicks;
 //! LATENCY_DASHBOARD=1 to measure the session a second time in the same run, serving its
 //! dashboard with a client reading the event stream); the last line is JSON: `{"kicks",
 //! "dashboard_p50_us", "dashboard_p99_us", "p50_us", "p99_us", "max_us", "floor_p99_us", "c_relay_p99_us",
@@ -110,7 +112,7 @@ impl Feed {
         arm: impl FnOnce(),
         answered: impl FnOnce(u64) -> Option<Duration>,
     ) -> Option<Duration> {
-        for _ in 0..20 {
+        for _ in 0..still_ticks() {
             self.tick(false);
         }
         std::thread::sleep(Duration::from_millis(3));
@@ -126,6 +128,16 @@ impl Feed {
         std::thread::sleep(Duration::from_millis(20));
         latency
     }
+}
+
+/// Resting ticks before each kick: LATENCY_STILL_TICKS, default 20 (156 ms of sensor time).
+/// With 140 (1.1 s) the session has counted the legs as still before every kick, and the
+/// crossing frame is the first above the wake floor: the slow way (docs/session.md).
+fn still_ticks() -> usize {
+    std::env::var("LATENCY_STILL_TICKS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(20)
 }
 
 /// A relay's latency: a frame written into pty `a`, the first of its bytes read back from pty

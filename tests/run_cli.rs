@@ -63,6 +63,10 @@ fn a_short_simulated_session_runs_and_its_replay_decides_the_same() {
 fn interrupted_by(signal: &str) {
     let dir = tmp(&format!("run-{signal}"));
     let record = dir.join("session");
+    let started_us = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_micros();
     let child = contingency()
         .args([
             "run",
@@ -97,13 +101,18 @@ fn interrupted_by(signal: &str) {
     let pid = child.id();
     let out = child.wait_with_output().unwrap();
     assert!(out.status.success(), "{signal}: {:?}", text(&out));
-    // The simulator's private directory went with it.
+    // The simulator's private directory (`contingency-sim-PID-UNIXµs`) went with it; one of
+    // an earlier process with the same pid (killed by a crash test) is not this one's.
+    let prefix = format!("contingency-sim-{pid}-");
     let left: Vec<_> = std::fs::read_dir(std::env::temp_dir())
         .unwrap()
         .filter_map(Result::ok)
         .filter(|e| {
             let name = e.file_name().to_string_lossy().into_owned();
-            name.starts_with(&format!("contingency-sim-{pid}-"))
+            let made_us = name
+                .strip_prefix(&prefix)
+                .and_then(|t| t.parse::<u128>().ok());
+            made_us.is_some_and(|us| us >= started_us)
         })
         .collect();
     assert!(left.is_empty(), "{signal}: {left:?} left behind");

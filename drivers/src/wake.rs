@@ -13,8 +13,8 @@ use rustix::event::epoll::{self, CreateFlags, Event, EventData, EventFlags};
 use rustix::event::{EventfdFlags, Timespec, eventfd};
 use std::io;
 use std::mem::MaybeUninit;
-use std::os::fd::{AsFd, BorrowedFd, OwnedFd};
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::os::fd::{BorrowedFd, OwnedFd};
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use std::time::{Duration, Instant};
 
 /// How long the consumer waits for the reader's hand-off after the link woke it. The reader
@@ -29,12 +29,15 @@ const NOTIFIED: u8 = 2;
 const EVENTFD_KEY: u64 = 0;
 const LINK_KEY: u64 = 1;
 
-/// One consumer's wake-up: an epoll set of an eventfd and the watched links.
+/// One consumer's wake-up: an epoll set of an eventfd and the watched links, and one of the
+/// eventfd alone for while the consumer is quiet ([`Wake::set_quiet`]).
 #[derive(Debug)]
 pub struct Wake {
     epoll: OwnedFd,
+    epoll_quiet: OwnedFd,
     eventfd: OwnedFd,
     state: AtomicU8,
+    quiet: AtomicBool,
 }
 
 impl Wake {
@@ -42,12 +45,19 @@ impl Wake {
     pub fn new() -> io::Result<Wake> {
         let epoll = epoll::create(CreateFlags::CLOEXEC)?;
         let eventfd = eventfd(0, EventfdFlags::CLOEXEC | EventfdFlags::NONBLOCK)?;
+        // Edge-triggered, so that a wake is one write and no read: every write is an edge, and
+        // the counter (2^64 - 2 at most) is never read down.
         let key = EventData::new_u64(EVENTFD_KEY);
-        epoll::add(&epoll, &eventfd, key, EventFlags::IN)?;
+        let epoll_quiet = epoll::create(CreateFlags::CLOEXEC)?;
+        for set in [&epoll, &epoll_quiet] {
+            epoll::add(set, &eventfd, key, EventFlags::IN | EventFlags::ET)?;
+        }
         Ok(Wake {
             epoll,
+            epoll_quiet,
             eventfd,
             state: AtomicU8::new(RUNNING),
+            quiet: AtomicBool::new(false),
         })
     }
 
@@ -58,6 +68,18 @@ impl Wake {
         let key = EventData::new_u64(LINK_KEY);
         epoll::add(&self.epoll, link, key, EventFlags::IN | EventFlags::ET)?;
         Ok(())
+    }
+
+    /// Whether the consumer has nothing to answer quickly (for it, the legs are still): it
+    /// then sleeps through arriving bytes until its timeout or a [`Wake::wake`], and a
+    /// producer need wake it only for what must not wait.
+    pub fn set_quiet(&self, quiet: bool) {
+        self.quiet.store(quiet, Ordering::Relaxed);
+    }
+
+    /// Whether the consumer said it is quiet.
+    pub fn quiet(&self) -> bool {
+        self.quiet.load(Ordering::Relaxed)
     }
 
     /// Wakes the consumer, from any thread: a system call only if it sleeps.
@@ -90,23 +112,17 @@ impl Wake {
         }
     }
 
-    /// Sleeps in the epoll set; whether a watched link woke it. The eventfd is drained.
+    /// Sleeps in the epoll set; whether a watched link woke it.
     fn sleep(&self, timeout: Duration) -> bool {
         let timeout = Timespec::try_from(timeout).ok();
         let mut events = [MaybeUninit::<Event>::uninit(); 4];
-        let Ok((ready, _)) = epoll::wait(&self.epoll, &mut events, timeout.as_ref()) else {
-            return false;
+        let set = if self.quiet() {
+            &self.epoll_quiet
+        } else {
+            &self.epoll
         };
-        let mut link = false;
-        for event in ready.iter() {
-            if event.data.u64() == EVENTFD_KEY {
-                let mut count = [0u8; 8];
-                let _ = rustix::io::read(self.eventfd.as_fd(), &mut count);
-            } else {
-                link = true;
-            }
-        }
-        link
+        epoll::wait(set, &mut events, timeout.as_ref())
+            .is_ok_and(|(ready, _)| ready.iter().any(|e| e.data.u64() == LINK_KEY))
     }
 
     /// Yields the CPU until the reader has handed on its samples or woken the consumer.
@@ -127,6 +143,7 @@ impl Wake {
 mod tests {
     use super::*;
     use std::io::Write;
+    use std::os::fd::AsFd;
     use std::os::unix::net::UnixStream;
     use std::sync::Arc;
 
@@ -170,6 +187,13 @@ mod tests {
         let start = Instant::now();
         wake.wait(Duration::from_millis(30), || false);
         assert!(start.elapsed() >= Duration::from_millis(25));
+        // A quiet consumer sleeps through arriving bytes.
+        wake.set_quiet(true);
+        writer.write_all(b"frame").unwrap();
+        let start = Instant::now();
+        wake.wait(Duration::from_millis(30), || false);
+        assert!(start.elapsed() >= Duration::from_millis(25));
+        wake.set_quiet(false);
         // A closed link leaves the set.
         drop(reader);
         writer.write_all(b"x").ok();

@@ -18,6 +18,7 @@ mod devices;
 mod keys;
 mod robot;
 pub mod status;
+mod stillness;
 
 pub use control::SOCKET as CONTROL_SOCKET;
 pub use devices::{DEFAULT_SIM_SPEED, LiveDevices};
@@ -49,6 +50,7 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
+use stillness::{Stillness, WakeFloor};
 
 /// How long the access point may take to stream after the program opens it.
 const IMU_START: Duration = Duration::from_secs(10);
@@ -355,10 +357,18 @@ fn run_on(
         ready_within,
         devices.speed,
         robot_tx,
+        Arc::clone(&processing),
     )
     .map_err(RunError::Thread)?;
     let capture = dir.join(start.capture());
-    let mut imu = ImuSide::open(&devices.imu, &capture, imu_tx, Arc::clone(&processing))?;
+    let floor = WakeFloor::for_detector(plan.config.detector.floor_mps2);
+    let mut imu = ImuSide::open(
+        &devices.imu,
+        &capture,
+        imu_tx,
+        Arc::clone(&processing),
+        floor,
+    )?;
     let sensors = imu.wait_streaming(&imu_events, stop)?;
     let mut described = devices.described();
     match robot.preflight() {
@@ -400,6 +410,7 @@ fn run_on(
         events: &events,
         controls: &controls,
         processing: &waker,
+        stillness: Stillness::new(floor),
         robot_state: RobotState::Connecting,
         links: Links::new(),
     };
@@ -450,6 +461,8 @@ struct Live<'a> {
     controls: &'a mpsc::Receiver<Request>,
     /// Where the processing thread waits.
     processing: &'a Wake,
+    /// Whether the legs are still (the processing thread then sleeps through quiet reads).
+    stillness: Stillness,
     robot_state: RobotState,
     /// What the dashboard was last told of the links.
     links: Links,
@@ -521,8 +534,10 @@ impl Live<'_> {
     ) -> String {
         let ended = loop {
             while let Some(sample) = self.imu.samples.pop() {
+                self.stillness.note(&sample);
                 core.on_sample(&sample, &mut self.robot.port);
             }
+            self.stillness.tell(self.processing);
             core.sync_if_pending();
             for event in self.events.iter().flat_map(mpsc::Receiver::try_iter) {
                 note_event(core, event, &mut self.robot_state);
@@ -606,15 +621,23 @@ struct ImuSide {
 struct ToRing {
     producer: crate::pipeline::SampleProducer,
     processing: Arc<Wake>,
+    /// While the processing thread is quiet, only a read with a sample above this wakes it
+    /// ([`stillness`]).
+    floor: WakeFloor,
+    moving: bool,
 }
 
 impl SampleSink for ToRing {
     fn sample(&mut self, sample: &contingency_protocol::imu::SampleRepr) {
-        self.producer.push(ImuSample::from(sample));
+        let sample = ImuSample::from(sample);
+        self.moving |= self.floor.moving(&sample);
+        self.producer.push(sample);
     }
 
     fn end_of_read(&mut self) {
-        self.processing.wake();
+        if std::mem::take(&mut self.moving) || !self.processing.quiet() {
+            self.processing.wake();
+        }
     }
 
     fn streaming_on(&mut self, ready: std::os::fd::BorrowedFd<'_>) {
@@ -632,6 +655,7 @@ impl ImuSide {
         capture: &Path,
         events: mpsc::Sender<DeviceEvent>,
         processing: Arc<Wake>,
+        floor: WakeFloor,
     ) -> Result<ImuSide, RunError> {
         let (producer, samples) = sample_ring(1 << 14);
         let address: Address = address.parse()?;
@@ -651,6 +675,8 @@ impl ImuSide {
         let sink = ToRing {
             producer,
             processing,
+            floor,
+            moving: false,
         };
         let name = address.to_string();
         let driver = AccessPointDriver::start(address, config, sink, move |e| {

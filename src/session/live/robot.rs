@@ -18,6 +18,7 @@ use crate::session::record::unix_us;
 use contingency_drivers::nao::{ArmedKick, KickTiming, KickTrajectory, NaoError, Timeouts};
 use contingency_drivers::qi::connection::{CallError, SendProgress};
 use contingency_drivers::supervisor::RobotLink;
+use contingency_drivers::wake::Wake;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc;
@@ -109,6 +110,7 @@ impl RobotSide {
         ready_within: Duration,
         time_scale: f64,
         events: mpsc::Sender<DeviceEvent>,
+        processing: Arc<Wake>,
     ) -> std::io::Result<RobotSide> {
         let (armed_tx, armed) = rtrb::RingBuffer::<(u64, ArmedKick)>::new(4);
         let (fired, fired_rx) = rtrb::RingBuffer::<Fired>::new(16);
@@ -131,6 +133,7 @@ impl RobotSide {
                     armed: armed_tx,
                     fired: fired_rx,
                     ends: ends_tx,
+                    processing,
                 };
                 robot_loop(link, ready, rings, &thread_shared, &events);
             })?;
@@ -184,6 +187,8 @@ struct RobotRings {
     armed: rtrb::Producer<(u64, ArmedKick)>,
     fired: rtrb::Consumer<Fired>,
     ends: rtrb::Producer<KickEnd>,
+    /// Woken for each end (it may be sleeping through a still leg's samples).
+    processing: Arc<Wake>,
 }
 
 /// Tells the processing thread when the link's readiness changes: ready, down (the link
@@ -287,6 +292,8 @@ fn robot_loop(
         }
         readiness.kick_ended(&link, &end, timed_out);
         let _ = rings.ends.push(end);
+        // At once, not at the next read: the end is dated by the last sample processed.
+        rings.processing.wake();
     }
     let _ = link.rest();
 }
