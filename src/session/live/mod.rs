@@ -410,7 +410,6 @@ fn run_on(
         events: &events,
         controls: &controls,
         processing: &waker,
-        stillness: Stillness::new(floor),
         robot_state: RobotState::Connecting,
         links: Links::new(),
     };
@@ -461,8 +460,6 @@ struct Live<'a> {
     controls: &'a mpsc::Receiver<Request>,
     /// Where the processing thread waits.
     processing: &'a Wake,
-    /// Whether the legs are still (the processing thread then sleeps through quiet reads).
-    stillness: Stillness,
     robot_state: RobotState,
     /// What the dashboard was last told of the links.
     links: Links,
@@ -534,10 +531,8 @@ impl Live<'_> {
     ) -> String {
         let ended = loop {
             while let Some(sample) = self.imu.samples.pop() {
-                self.stillness.note(&sample);
                 core.on_sample(&sample, &mut self.robot.port);
             }
-            self.stillness.tell(self.processing);
             core.sync_if_pending();
             for event in self.events.iter().flat_map(mpsc::Receiver::try_iter) {
                 note_event(core, event, &mut self.robot_state);
@@ -621,20 +616,21 @@ struct ImuSide {
 struct ToRing {
     producer: crate::pipeline::SampleProducer,
     processing: Arc<Wake>,
-    /// While the processing thread is quiet, only a read with a sample above this wakes it
-    /// ([`stillness`]).
-    floor: WakeFloor,
+    /// Whether the legs are still: then only a read with a sample beyond the wake floor
+    /// wakes the processing thread ([`stillness`]).
+    stillness: Stillness,
     moving: bool,
 }
 
 impl SampleSink for ToRing {
     fn sample(&mut self, sample: &contingency_protocol::imu::SampleRepr) {
         let sample = ImuSample::from(sample);
-        self.moving |= self.floor.moving(&sample);
+        self.moving |= self.stillness.note(&sample);
         self.producer.push(sample);
     }
 
     fn end_of_read(&mut self) {
+        self.stillness.tell(&self.processing);
         if std::mem::take(&mut self.moving) || !self.processing.quiet() {
             self.processing.wake();
         }
@@ -675,7 +671,7 @@ impl ImuSide {
         let sink = ToRing {
             producer,
             processing,
-            floor,
+            stillness: Stillness::new(floor),
             moving: false,
         };
         let name = address.to_string();

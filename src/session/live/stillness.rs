@@ -6,10 +6,10 @@
 //! quickly: no movement can begin, so no reward can be due. So once no sample of any sensor
 //! has risen above the *wake floor* (half the detector's floor, on the raw |a| − g, which a
 //! rising kick passes before its low-passed signal reaches the detector's floor) for
-//! [`STILL_AFTER_US`] of sensor time, the processing thread says it is still
-//! ([`Wake::set_quiet`]): it then takes the samples at its idle timeout (50 ms), and the
-//! reader wakes it at once for a read with a sample above the wake floor, after which it
-//! follows the link again. The robot thread wakes it for a kick's end, and the experimenter's
+//! [`STILL_AFTER_US`] of sensor time, the reader, which sees every sample first, says the
+//! processing thread may be quiet ([`Wake::set_quiet`]): it then takes the samples at its
+//! idle timeout (50 ms), and the reader wakes it at once for a read with a sample above the
+//! wake floor, after which it follows the link again. The robot thread wakes it for a kick's end, and the experimenter's
 //! commands do too, so neither waits.
 
 use crate::pipeline::ImuSample;
@@ -52,7 +52,7 @@ impl WakeFloor {
     }
 }
 
-/// The processing thread's view: when a sample last rose above the wake floor.
+/// The reader's view, as it hands samples on: when a sample last rose above the wake floor.
 #[derive(Debug)]
 pub struct Stillness {
     floor: WakeFloor,
@@ -70,16 +70,18 @@ impl Stillness {
         }
     }
 
-    /// Takes in a sample the processing thread popped.
+    /// Takes in a sample handed on; whether it rises above the wake floor.
     #[inline]
-    pub fn note(&mut self, sample: &ImuSample) {
+    pub fn note(&mut self, sample: &ImuSample) -> bool {
         self.last_us = self.last_us.max(sample.t_us);
-        if self.floor.moving(sample) || self.last_moving_us.is_none() {
+        let moving = self.floor.moving(sample);
+        if moving || self.last_moving_us.is_none() {
             self.last_moving_us = Some(sample.t_us);
         }
+        moving
     }
 
-    /// Tells `wake` whether the legs are still now.
+    /// Tells `wake` whether the legs are still now (after the samples of a read).
     pub fn tell(&self, wake: &Wake) {
         let still = self
             .last_moving_us
@@ -119,7 +121,7 @@ mod tests {
         stillness.note(&sample(1_000_000, 0.0));
         stillness.tell(&wake);
         assert!(wake.quiet());
-        stillness.note(&sample(1_000_008, 5.0));
+        assert!(stillness.note(&sample(1_000_008, 5.0)));
         stillness.tell(&wake);
         assert!(!wake.quiet());
     }
