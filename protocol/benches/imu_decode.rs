@@ -1,11 +1,16 @@
-//! Decode throughput of the IMU stream decoder over a stream of sample frames, against the
-//! `crc` crate alone over the same bytes. Figures are recorded in `BENCHMARKS.md`.
+//! Decode throughput of the IMU stream decoder over a stream of sample frames, against a CRC
+//! alone over the same bytes: the `crc` crate's slice-by-16 table and the hardware CRC-32C the
+//! decoder uses. Figures are recorded in `BENCHMARKS.md`.
 //!
 //! `cargo bench -p contingency-protocol --bench imu_decode`
 
-use contingency_protocol::imu::{CRC, Decoder, Event, Repr, SampleRepr, SampleStatus};
+use contingency_protocol::imu::{Decoder, Event, Repr, SampleRepr, SampleStatus};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use std::hint::black_box;
+
+/// The `crc` crate's fastest software form of the same CRC-32C.
+static TABLE16: crc::Crc<u32, crc::Table<16>> =
+    crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISCSI);
 
 /// 170 000 sample frames of 68 bytes: 11.6 MB, four sensors interleaved at 128 Hz.
 const FRAMES: u32 = 170_000;
@@ -57,24 +62,33 @@ fn bench(c: &mut Criterion) {
         })
     });
     group.bench_function("crc_whole_stream", |b| {
-        b.iter(|| CRC.checksum(black_box(&stream)))
+        b.iter(|| TABLE16.checksum(black_box(&stream)))
     });
     group.bench_function("crc_per_frame", |b| {
         b.iter(|| {
             let mut acc = 0u32;
             for frame in black_box(&stream).chunks_exact(68) {
-                acc ^= CRC.checksum(&frame[..64]);
+                acc ^= TABLE16.checksum(&frame[..64]);
             }
             acc
         })
     });
-    // Why the sample payload is 58 bytes: with 56 covered bytes (a 52-byte payload) the CRC's
-    // last 8 bytes run bytewise, so the check is slower although it covers fewer bytes.
+    group.bench_function("crc_hardware_per_frame", |b| {
+        b.iter(|| {
+            let mut acc = 0u32;
+            for frame in black_box(&stream).chunks_exact(68) {
+                acc ^= contingency_protocol::imu::crc32c(&frame[..64]);
+            }
+            acc
+        })
+    });
+    // Why the sample payload is 58 bytes: with 56 covered bytes (a 52-byte payload) the
+    // table's last 8 bytes run bytewise, so the check is slower although it covers fewer bytes.
     group.bench_function("crc_per_frame_if_56_bytes", |b| {
         b.iter(|| {
             let mut acc = 0u32;
             for frame in black_box(&stream).chunks_exact(68) {
-                acc ^= CRC.checksum(&frame[..56]);
+                acc ^= TABLE16.checksum(&frame[..56]);
             }
             acc
         })

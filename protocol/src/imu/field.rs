@@ -40,8 +40,9 @@ pub mod sample {
     pub const MAG: Field = 40..52;
     pub const TEMPERATURE: Field = 52..54;
     pub const LATENCY: Field = 54..58;
-    /// 58 bytes, so that header and payload make 64 bytes: whole 16-byte blocks of the
-    /// slice-by-16 CRC, which checks them faster than 56 (see BENCHMARKS.md).
+    /// 58 bytes, so that header and payload make 64 bytes: whole 16-byte blocks of a
+    /// slice-by-16 CRC, which checks them faster than 56 (see BENCHMARKS.md), and whole
+    /// 8-byte words of the hardware CRC instruction.
     pub const LEN: usize = 58;
 }
 

@@ -8,14 +8,13 @@ use super::{HEADER_LEN, SYNC, VERSION};
 /// The frame check: CRC-32C (Castagnoli; catalogue name CRC-32/ISCSI), polynomial 0x1EDC6F41
 /// (reflected 0x82F63B78), init and xorout 0xFFFFFFFF, reflected in and out, check value
 /// 0xE3069283 over the ASCII bytes `123456789`. Chosen over the IEEE CRC-32 because it keeps
-/// Hamming distance 6 up to 5243 data bits, beyond our longest frame. The slice-by-16 table
-/// is the fastest software form the `crc` crate offers.
-pub static CRC: crc::Crc<u32, crc::Table<16>> =
-    crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISCSI);
-
-/// The CRC-32C of `bytes`.
+/// Hamming distance 6 up to 5243 data bits, beyond our longest frame, and because x86-64
+/// (SSE 4.2) and AArch64 compute it in hardware: the `crc32c` crate does so, with a software
+/// fallback. A table in software (the `crc` crate's slice-by-16, 16 KiB) is read from a cold
+/// cache at each of a session's 128 reads a second, and was 7 % of the reader thread's time
+/// (BENCHMARKS.md, issue 19).
 pub fn crc32c(bytes: &[u8]) -> u32 {
-    CRC.checksum(bytes)
+    ::crc32c::crc32c(bytes)
 }
 
 /// What a valid header says.
@@ -222,6 +221,18 @@ mod tests {
     #[test]
     fn crc_is_crc32c_with_its_catalogue_check_value() {
         assert_eq!(crc32c(b"123456789"), 0xE306_9283);
+    }
+
+    proptest::proptest! {
+        /// The hardware CRC is the catalogue's CRC-32/ISCSI as an independent implementation
+        /// (the `crc` crate's, from the catalogue's parameters) computes it, at every length
+        /// and alignment.
+        #[test]
+        fn crc_matches_the_catalogue_algorithm(bytes in proptest::collection::vec(0u8.., 0..600), skip in 0usize..8) {
+            let bytes = &bytes[skip.min(bytes.len())..];
+            let catalogue = crc::Crc::<u32>::new(&crc::CRC_32_ISCSI);
+            proptest::prop_assert_eq!(crc32c(bytes), catalogue.checksum(bytes));
+        }
     }
 
     #[test]

@@ -31,7 +31,7 @@ mod repr;
 pub use counter::CounterStep;
 pub use decoder::{DecodeStats, Decoder, Event};
 pub use error::{FieldProblem, FrameError};
-pub use frame::{CRC, Frame, Header, check_header, crc32c};
+pub use frame::{Frame, Header, check_header, crc32c};
 pub use kind::{Kind, LengthRule};
 pub use list::{List, WireEntry};
 pub use repr::{
@@ -47,6 +47,8 @@ pub const VERSION: u8 = 1;
 pub const HEADER_LEN: usize = 6;
 /// Bytes after the payload: the CRC-32C.
 pub const CRC_LEN: usize = 4;
+/// A sample frame's length (68 bytes).
+pub const SAMPLE_FRAME_LEN: usize = HEADER_LEN + field::sample::LEN + CRC_LEN;
 /// The largest payload length any frame kind may declare.
 pub const MAX_PAYLOAD_LEN: usize = 256;
 /// The largest possible frame, header and CRC included.
