@@ -1,20 +1,20 @@
 //! Captures of a device's raw bytes with their arrival times, as pcapng (so Wireshark and
-//! other standard tools open them): one interface of link type USER0 (147), µs timestamps,
+//! other standard tools open them): one interface of link type USER0 (147), ns timestamps
+//! (`if_tsresol` 9, which the `pcap-file` crate's reader assumes whatever the option says),
 //! one Enhanced Packet Block per read, holding exactly the bytes that read returned.
 //!
 //! A raw capture (the bytes alone, as `hw-sim capture` writes) is read too; it has no times.
 
-use pcap_file::DataLink;
-use pcap_file::pcapng::blocks::enhanced_packet::EnhancedPacketBlock;
 use pcap_file::pcapng::blocks::interface_description::{
     InterfaceDescriptionBlock, InterfaceDescriptionOption,
 };
 use pcap_file::pcapng::{Block, PcapNgParser, PcapNgWriter};
+use pcap_file::{DataLink, Endianness};
 use std::borrow::Cow;
 use std::fs::File;
 use std::io::{self, BufWriter, Write};
 use std::path::Path;
-use std::time::{Duration, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 /// The first four bytes of a pcapng file (its Section Header Block type).
 const PCAPNG_MAGIC: [u8; 4] = [0x0a, 0x0d, 0x0d, 0x0a];
@@ -30,9 +30,38 @@ fn pcap_error(e: pcap_file::PcapError) -> io::Error {
 /// issue 19).
 const CAPTURE_BUFFER: usize = 256 * 1024;
 
+/// The pcapng block type of an Enhanced Packet Block.
+const ENHANCED_PACKET: u32 = 6;
+
 /// Writes a capture as the bytes arrive.
 pub struct CaptureWriter {
     writer: PcapNgWriter<BufWriter<File>>,
+    clock: ArrivalClock,
+}
+
+/// Arrival times from the monotonic clock the reader reads anyway: the wall clock when the
+/// capture was opened plus the monotonic time since. One clock read a read instead of two,
+/// and a wall-clock step during a session does not tear the capture's timing.
+#[derive(Debug, Clone, Copy)]
+struct ArrivalClock {
+    opened_wall: Duration,
+    opened_at: Instant,
+}
+
+impl ArrivalClock {
+    fn now() -> ArrivalClock {
+        ArrivalClock {
+            opened_wall: SystemTime::now()
+                .duration_since(UNIX_EPOCH)
+                .unwrap_or_default(),
+            opened_at: Instant::now(),
+        }
+    }
+
+    /// `at`, as time since 1970.
+    fn since_epoch(&self, at: Instant) -> Duration {
+        self.opened_wall + at.saturating_duration_since(self.opened_at)
+    }
 }
 
 impl std::fmt::Debug for CaptureWriter {
@@ -51,30 +80,56 @@ impl CaptureWriter {
         std::os::unix::fs::OpenOptionsExt::mode(&mut options, 0o600);
         let file = options.open(path)?;
         let buffered = BufWriter::with_capacity(CAPTURE_BUFFER, file);
-        let mut writer = PcapNgWriter::new(buffered).map_err(pcap_error)?;
+        let mut writer =
+            PcapNgWriter::with_endianness(buffered, Endianness::Little).map_err(pcap_error)?;
         let interface = InterfaceDescriptionBlock {
             linktype: DataLink::USER0,
             snaplen: 0,
-            options: vec![InterfaceDescriptionOption::IfName(Cow::Owned(
-                name.to_owned(),
-            ))],
+            options: vec![
+                InterfaceDescriptionOption::IfName(Cow::Owned(name.to_owned())),
+                InterfaceDescriptionOption::IfTsResol(9),
+            ],
         };
         writer.write_pcapng_block(interface).map_err(pcap_error)?;
-        Ok(CaptureWriter { writer })
+        Ok(CaptureWriter {
+            writer,
+            clock: ArrivalClock::now(),
+        })
     }
 
-    /// Appends the bytes of one read, stamped with `arrival` (wall clock).
-    pub fn write(&mut self, arrival: SystemTime, bytes: &[u8]) -> io::Result<()> {
-        let timestamp = arrival.duration_since(UNIX_EPOCH).unwrap_or_default();
-        let block = EnhancedPacketBlock {
-            interface_id: 0,
-            timestamp,
-            original_len: u32::try_from(bytes.len()).unwrap_or(u32::MAX),
-            data: Cow::Borrowed(bytes),
-            options: Vec::new(),
-        };
-        self.writer.write_pcapng_block(block).map_err(pcap_error)?;
-        Ok(())
+    /// Appends the bytes of one read that returned at `at`.
+    pub fn write_at(&mut self, at: Instant, bytes: &[u8]) -> io::Result<()> {
+        self.write(self.clock.since_epoch(at), bytes)
+    }
+
+    /// Appends the bytes of one read, stamped with `arrival` (time since 1970). The block is
+    /// laid out here, in the section's byte order (little-endian),
+    /// in four copies into the buffer: `pcap-file`'s writer took one small write per field,
+    /// at 128 reads a second on the reward's way.
+    pub fn write(&mut self, arrival: Duration, bytes: &[u8]) -> io::Result<()> {
+        let too_long = || io::Error::new(io::ErrorKind::InvalidInput, "a read over 4 GiB");
+        let len = u32::try_from(bytes.len()).map_err(|_| too_long())?;
+        let pad = (4 - bytes.len() % 4) % 4;
+        let total = u32::try_from(32 + bytes.len() + pad).map_err(|_| too_long())?;
+        let ns = u64::try_from(arrival.as_nanos()).unwrap_or(u64::MAX);
+        let fields = [
+            ENHANCED_PACKET,
+            total,
+            0,
+            (ns >> 32) as u32,
+            ns as u32,
+            len,
+            len,
+        ];
+        let mut head = [0u8; 28];
+        for (at, field) in head.chunks_exact_mut(4).zip(fields) {
+            at.copy_from_slice(&field.to_le_bytes());
+        }
+        let out = self.writer.get_mut();
+        out.write_all(&head)?;
+        out.write_all(bytes)?;
+        out.write_all(&[0u8; 3][..pad])?;
+        out.write_all(&total.to_le_bytes())
     }
 
     /// Bytes written but not yet passed to the file.
@@ -201,7 +256,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("capture-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("imu.pcapng");
-        let t0 = UNIX_EPOCH + Duration::from_micros(1_767_225_600_123_456);
+        let t0 = Duration::from_micros(1_767_225_600_123_456);
         let mut w = CaptureWriter::create(&path, "imu0").unwrap();
         w.write(t0, b"\xa7\x4f abc").unwrap();
         w.write(t0 + Duration::from_micros(7812), b"").unwrap();
@@ -214,7 +269,13 @@ mod tests {
             chunks[1].arrival.unwrap() - chunks[0].arrival.unwrap(),
             Duration::from_micros(7812)
         );
+        assert_eq!(
+            chunks[0].arrival,
+            Some(t0),
+            "the arrival read back to the µs"
+        );
         assert_eq!(chunks[2].bytes, b"de");
+        assert_eq!(chunks[2].arrival, Some(t0 + Duration::from_millis(20)));
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;
@@ -232,13 +293,41 @@ mod tests {
         std::fs::remove_dir_all(&dir).unwrap();
     }
 
+    #[test]
+    fn the_interface_says_its_timestamps_are_nanoseconds_as_the_blocks_hold_them() {
+        let dir = std::env::temp_dir().join(format!("capture-tsresol-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("imu.pcapng");
+        let mut w = CaptureWriter::create(&path, "imu0").unwrap();
+        w.write(Duration::new(1_767_225_600, 123_456_789), b"x")
+            .unwrap();
+        w.flush().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let (mut rem, mut parser) = PcapNgParser::new(&bytes).unwrap();
+        let (next, interface) = parser.next_block(rem).unwrap();
+        let Block::InterfaceDescription(interface) = interface else {
+            panic!("{interface:?}")
+        };
+        assert!(
+            interface
+                .options
+                .contains(&InterfaceDescriptionOption::IfTsResol(9))
+        );
+        rem = next;
+        // The block's own timestamp fields, read by hand: nanoseconds since 1970.
+        let word = |i: usize| u32::from_le_bytes(rem[i..i + 4].try_into().unwrap());
+        let ns = (u64::from(word(12)) << 32) | u64::from(word(16));
+        assert_eq!(ns, 1_767_225_600_123_456_789);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
     /// A capture of `n` reads of `len` bytes each, and its bytes.
     fn written(dir: &Path, n: u8, len: usize) -> (PathBuf, Vec<u8>) {
         std::fs::create_dir_all(dir).unwrap();
         let path = dir.join("imu.pcapng");
         let mut w = CaptureWriter::create(&path, "imu0").unwrap();
         for i in 0..n {
-            w.write(UNIX_EPOCH, &vec![i; len]).unwrap();
+            w.write(Duration::ZERO, &vec![i; len]).unwrap();
         }
         w.flush().unwrap();
         let bytes = std::fs::read(&path).unwrap();

@@ -11,7 +11,8 @@ use crate::capture::CaptureWriter;
 use crate::transport::{Address, Link};
 use contingency_protocol::imu::{
     ConfigureRepr, CounterStep, Decoder, Event, FrameError, IdentityRepr, Kind, List,
-    MAX_FRAME_LEN, MAX_SENSORS, OutputRate, ReplyCode, Repr, SampleRepr, SensorInfo,
+    MAX_FRAME_LEN, MAX_SENSORS, OutputRate, ReplyCode, Repr, SAMPLE_FRAME_LEN, SampleRepr,
+    SensorInfo,
 };
 use std::io::{self, Read, Write};
 use std::os::fd::AsFd;
@@ -33,6 +34,12 @@ pub trait SampleSink: Send + 'static {
     fn sample(&mut self, sample: &SampleRepr);
     /// The samples of one read have all been handed on.
     fn end_of_read(&mut self) {}
+    /// Whether nothing the consumer must answer quickly is under way (for a session: the legs
+    /// are still), so that the reader may let a few records gather before it reads again
+    /// ([`QUIET_READ_PAUSE`]).
+    fn unhurried(&self) -> bool {
+        false
+    }
     /// A link was opened and streams: bytes arriving on `ready` are what the reader will
     /// read next (for a consumer that waits together with the reader; see [`crate::wake`]).
     fn streaming_on(&mut self, _ready: std::os::fd::BorrowedFd<'_>) {}
@@ -303,6 +310,30 @@ const CAPTURE_FLUSH_EVERY: Duration = Duration::from_secs(1);
 /// stream is 150 kB/s).
 const CAPTURE_FLUSH_BYTES: usize = 8 * 1024;
 
+/// How long the reader waits before its next read while its sink is unhurried
+/// ([`SampleSink::unhurried`]): at 4 × 128 Hz two or three records' worth of bytes then come
+/// in one read instead of one in each, and the reader, whose wake-ups were most of a
+/// session's CPU, is woken a third as often. The first record that moves after the pause
+/// is that much later, as is its reward if it crosses θ at once (BENCHMARKS.md, issue 19).
+pub const QUIET_READ_PAUSE: Duration = Duration::from_millis(20);
+
+/// The most bytes a pause lets gather: half of Linux's 4 KiB terminal read buffer, so no
+/// serial link's bytes are lost to a pause however fast it streams.
+const QUIET_PAUSE_BYTES: f64 = 2048.0;
+
+/// The pause before the next read while the sink is unhurried, for `sensors` at `rate`: at
+/// most [`QUIET_READ_PAUSE`], and short enough that the link's bytes stay under
+/// [`QUIET_PAUSE_BYTES`]; zero when the pause would be under a millisecond.
+fn quiet_pause(sensors: usize, rate: OutputRate) -> Duration {
+    let bytes_per_s = (sensors.max(1) * SAMPLE_FRAME_LEN) as f64 * f64::from(rate.hz());
+    let pause = Duration::from_secs_f64(QUIET_PAUSE_BYTES / bytes_per_s).min(QUIET_READ_PAUSE);
+    if pause < Duration::from_millis(1) {
+        Duration::ZERO
+    } else {
+        pause
+    }
+}
+
 /// `last_counter` holds counter + 1, so 0 means "none yet".
 const NO_COUNTER: u64 = 0;
 
@@ -533,6 +564,7 @@ impl Reader<'_> {
                     if reopened {
                         self.counters.reconnects.fetch_add(1, Ordering::Relaxed);
                     }
+                    let pause = quiet_pause(sensors.len(), self.config.rate);
                     on_event(ApEvent::Streaming {
                         identity,
                         sensors,
@@ -550,7 +582,7 @@ impl Reader<'_> {
                         self.on_sample.end_of_read();
                     }
                     self.counters.flush_capture(self.capture);
-                    let lost = self.until_lost(&mut link, &mut decoder);
+                    let lost = self.until_lost(&mut link, &mut decoder, pause);
                     self.counters.flush_capture(self.capture);
                     match lost {
                         Some(reason) => on_event(ApEvent::Lost { reason }),
@@ -573,10 +605,17 @@ impl Reader<'_> {
 
     /// Reads until the device vanishes (returns why) or the driver stops (`None`: the device
     /// is told to stop, best effort, so the next host finds it idle).
-    fn until_lost(&mut self, link: &mut Link, decoder: &mut Decoder) -> Option<LinkLost> {
+    fn until_lost(
+        &mut self,
+        link: &mut Link,
+        decoder: &mut Decoder,
+        pause: Duration,
+    ) -> Option<LinkLost> {
         let mut buf = [0u8; 4096];
-        let mut last_sample = Instant::now();
-        let mut last_flush = Instant::now();
+        // One clock read a read (the read's return) serves the capture, the silence and the
+        // flush: each read of the clock was a few % of the reader's time.
+        let mut now = Instant::now();
+        let (mut last_sample, mut last_flush) = (now, now);
         let mut seen = (0u64, 0u64);
         loop {
             if self.stopped() {
@@ -587,17 +626,23 @@ impl Reader<'_> {
                 (link.close)();
                 return None;
             }
-            if last_sample.elapsed() > self.config.silence {
+            if now.saturating_duration_since(last_sample) > self.config.silence {
                 (link.close)();
                 return Some(LinkLost::Silent(self.config.silence));
             }
             let n = match read_recorded(link, &mut buf, self.capture) {
-                Ok(Some(n)) => n,
-                Ok(None) => continue,
+                Ok(Some((n, at))) => {
+                    now = at;
+                    n
+                }
+                Ok(None) => {
+                    now = Instant::now();
+                    continue;
+                }
                 Err(lost) => return Some(lost),
             };
             if self.hand_on(decoder, &buf[..n]) {
-                last_sample = Instant::now();
+                last_sample = now;
             }
             // After the samples went on, off the reward's way; not after every read (a write
             // per read is a system call a read more, for nothing a checkpoint needs).
@@ -606,9 +651,9 @@ impl Reader<'_> {
                 .capture
                 .as_ref()
                 .is_some_and(|c| c.buffered() >= CAPTURE_FLUSH_BYTES);
-            if wanted || full || last_flush.elapsed() > CAPTURE_FLUSH_EVERY {
+            if wanted || full || now.saturating_duration_since(last_flush) > CAPTURE_FLUSH_EVERY {
                 self.counters.flush_capture(self.capture);
-                last_flush = Instant::now();
+                last_flush = now;
             }
             let stats = decoder.stats();
             let counters = self.counters;
@@ -619,6 +664,9 @@ impl Reader<'_> {
                 .skipped_bytes
                 .fetch_add(stats.skipped_bytes - seen.1, Ordering::Relaxed);
             seen = (stats.corrupt, stats.skipped_bytes);
+            if !pause.is_zero() && self.on_sample.unhurried() {
+                std::thread::sleep(pause);
+            }
         }
     }
 
@@ -644,26 +692,26 @@ impl Reader<'_> {
     }
 }
 
-/// One read from the device, recorded into the capture if there is one: `Ok(Some(n))` for
-/// bytes, `Ok(None)` for a read that timed out or was interrupted (try again), `Err` when the
-/// device is gone.
+/// One read from the device, recorded into the capture if there is one: `Ok(Some((n, at)))`
+/// for `n` bytes that came at `at`, `Ok(None)` for a read that timed out or was interrupted
+/// (try again), `Err` when the device is gone.
 fn read_recorded(
     link: &mut Link,
     buf: &mut [u8],
     capture: &mut Option<CaptureWriter>,
-) -> Result<Option<usize>, LinkLost> {
+) -> Result<Option<(usize, Instant)>, LinkLost> {
     match link.reader.read(buf) {
         Ok(0) => Err(LinkLost::EndOfStream),
         Ok(n) => {
+            let at = Instant::now();
             // A capture that cannot be written must not stop the session: it is dropped.
-            let arrival = std::time::SystemTime::now();
             if capture
                 .as_mut()
-                .is_some_and(|c| c.write(arrival, &buf[..n]).is_err())
+                .is_some_and(|c| c.write_at(at, &buf[..n]).is_err())
             {
                 *capture = None;
             }
-            Ok(Some(n))
+            Ok(Some((n, at)))
         }
         Err(e)
             if matches!(
@@ -821,7 +869,7 @@ impl Handshake<'_> {
         let mut buf = [0u8; 1024];
         while Instant::now() < deadline {
             let n = match read_recorded(&mut self.link, &mut buf, self.capture) {
-                Ok(Some(n)) => n,
+                Ok(Some((n, _))) => n,
                 Ok(None) => continue,
                 Err(source) => {
                     return Err(HandshakeError::Lost {
@@ -888,6 +936,33 @@ impl Answer {
                 }
             }
             _ => None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_quiet_pause_never_lets_more_than_half_the_terminal_buffer_gather() {
+        // 4 × 128 Hz: 34.8 kB/s, so the whole 20 ms (696 bytes).
+        assert_eq!(quiet_pause(4, OutputRate::Hz128), QUIET_READ_PAUSE);
+        // 32 × 128 Hz: 278.5 kB/s, 2048 bytes in 7.35 ms.
+        let pause = quiet_pause(32, OutputRate::Hz128);
+        assert!(
+            pause > Duration::from_millis(7) && pause < Duration::from_millis(8),
+            "{pause:?}"
+        );
+        // 32 × 1280 Hz: under a millisecond, so no pause at all.
+        assert_eq!(quiet_pause(32, OutputRate::Hz1280), Duration::ZERO);
+        for rate in OutputRate::ALL {
+            for sensors in 1..=MAX_SENSORS {
+                let bytes = quiet_pause(sensors, rate).as_secs_f64()
+                    * (sensors * SAMPLE_FRAME_LEN) as f64
+                    * f64::from(rate.hz());
+                assert!(bytes <= QUIET_PAUSE_BYTES + 0.01, "{sensors} at {rate:?}: {bytes}");
+            }
         }
     }
 }

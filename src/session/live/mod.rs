@@ -636,6 +636,10 @@ impl SampleSink for ToRing {
         }
     }
 
+    fn unhurried(&self) -> bool {
+        self.processing.quiet()
+    }
+
     fn streaming_on(&mut self, ready: std::os::fd::BorrowedFd<'_>) {
         if let Err(e) = self.processing.watch(ready) {
             tracing::warn!(%e, "the processing thread waits for the reader alone");
