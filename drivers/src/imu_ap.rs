@@ -311,10 +311,11 @@ const CAPTURE_FLUSH_EVERY: Duration = Duration::from_secs(1);
 const CAPTURE_FLUSH_BYTES: usize = 8 * 1024;
 
 /// How long the reader waits before its next read while its sink is unhurried
-/// ([`SampleSink::unhurried`]): at 4 × 128 Hz two or three records' worth of bytes then come
-/// in one read instead of one in each, and the reader, whose wake-ups were most of a
-/// session's CPU, is woken a third as often. The first record that moves after the pause
-/// is that much later, as is its reward if it crosses θ at once (BENCHMARKS.md, issue 19).
+/// ([`SampleSink::unhurried`]) and the last read was no backlog: at 4 × 128 Hz two or three
+/// records' worth of bytes then come in one read instead of one in each, and the reader,
+/// whose wake-ups were most of a session's CPU, is woken a third as often. The first record
+/// that moves after the still time is up to that much later, as is its reward if it crosses
+/// θ at once (BENCHMARKS.md, issue 19).
 pub const QUIET_READ_PAUSE: Duration = Duration::from_millis(20);
 
 /// The most bytes a pause lets gather: half of Linux's 4 KiB terminal read buffer, so no
@@ -664,7 +665,9 @@ impl Reader<'_> {
                 .skipped_bytes
                 .fetch_add(stats.skipped_bytes - seen.1, Ordering::Relaxed);
             seen = (stats.corrupt, stats.skipped_bytes);
-            if !pause.is_zero() && self.on_sample.unhurried() {
+            // A read of more than a pause gathers is a backlog (after a reconnect, say):
+            // read on without pausing until it is drained.
+            if !pause.is_zero() && n < QUIET_PAUSE_BYTES as usize && self.on_sample.unhurried() {
                 std::thread::sleep(pause);
             }
         }
@@ -961,7 +964,10 @@ mod tests {
                 let bytes = quiet_pause(sensors, rate).as_secs_f64()
                     * (sensors * SAMPLE_FRAME_LEN) as f64
                     * f64::from(rate.hz());
-                assert!(bytes <= QUIET_PAUSE_BYTES + 0.01, "{sensors} at {rate:?}: {bytes}");
+                assert!(
+                    bytes <= QUIET_PAUSE_BYTES + 0.01,
+                    "{sensors} at {rate:?}: {bytes}"
+                );
             }
         }
     }
