@@ -37,6 +37,22 @@ pub fn create_private_dir(dir: &Path) -> io::Result<()> {
         .create(dir)
 }
 
+/// Creates `dir` (and its parents) owner-only, or makes an existing one owner-only: for the
+/// results of a tool that refreshes its files on a second run (`sim`, `study`), unlike a
+/// session's record.
+pub fn reuse_private_dir(dir: &Path) -> io::Result<()> {
+    std::fs::DirBuilder::new()
+        .recursive(true)
+        .mode(0o700)
+        .create(dir)?;
+    std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700))
+}
+
+/// Makes a file another library wrote (a figure) owner-only.
+pub fn make_owner_only(path: &Path) -> io::Result<()> {
+    std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o600))
+}
+
 /// A new owner-only file (truncated if it exists).
 pub fn create_owner_only(path: &Path) -> io::Result<File> {
     let file = OpenOptions::new()

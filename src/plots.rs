@@ -1,5 +1,6 @@
 //! The figures of `contingency sim`, each written as PNG and as SVG: an infant's peak
-//! histogram with its fitted density and k-means clusters, and a Q-table heatmap.
+//! histogram with its fitted density and k-means clusters, and a Q-table heatmap; and those
+//! of `contingency study` ([`study`]).
 //!
 //! Text is drawn with a TrueType font read at run time (`CONTINGENCY_FONT`, or DejaVu Sans
 //! where Debian's `fonts-dejavu-core` puts it), so no system font library is needed.
@@ -13,6 +14,8 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
+
+pub mod study;
 
 /// The environment variable naming a TrueType font for the figures.
 pub const FONT_VARIABLE: &str = "CONTINGENCY_FONT";

@@ -26,6 +26,9 @@ pub struct SegmentRecord {
     pub count_succ_hits: u32,
     /// Mean peak of those above θ, m/s² (0 when none).
     pub avg_succ_acc: f64,
+    /// Mean peak of all its movements, m/s² (0 when none): how hard the infant kicks,
+    /// rewarded or not.
+    pub avg_acc: f64,
     /// r of Eq. 3.
     pub reward: f64,
     /// ξ of Eq. 1: the infant is disengaged after this segment.
@@ -39,6 +42,7 @@ pub struct SegmentTally {
     hits: u32,
     succ: u32,
     succ_sum: f64,
+    sum: f64,
 }
 
 impl SegmentTally {
@@ -49,6 +53,7 @@ impl SegmentTally {
             hits: 0,
             succ: 0,
             succ_sum: 0.0,
+            sum: 0.0,
         }
     }
 
@@ -60,6 +65,7 @@ impl SegmentTally {
     /// Counts a movement with peak `peak_mps2`; returns whether it is a successful hit.
     pub fn add(&mut self, peak_mps2: f32) -> bool {
         self.hits += 1;
+        self.sum += f64::from(peak_mps2);
         let succ = peak_mps2 > self.threshold;
         if succ {
             self.succ += 1;
@@ -75,10 +81,11 @@ impl SegmentTally {
         } else {
             self.succ_sum / f64::from(self.succ)
         };
-        let reward = if self.hits == 0 {
-            0.0
+        let (reward, avg_acc) = if self.hits == 0 {
+            (0.0, 0.0)
         } else {
-            avg_succ_acc * f64::from(self.succ) / f64::from(self.hits)
+            let hits = f64::from(self.hits);
+            (avg_succ_acc * f64::from(self.succ) / hits, self.sum / hits)
         };
         SegmentRecord {
             index,
@@ -88,8 +95,32 @@ impl SegmentTally {
             count_hits: self.hits,
             count_succ_hits: self.succ,
             avg_succ_acc,
+            avg_acc,
             reward,
             disengaged: self.hits < ENGAGED_MIN_HITS,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_segment_keeps_the_mean_of_all_its_peaks_beside_that_of_the_successful_ones() {
+        let mut tally = SegmentTally::new(5.0);
+        for peak in [4.0, 6.0, 8.0] {
+            tally.add(peak);
+        }
+        let record = tally.close(0, 0, 40_000_000);
+        assert_eq!((record.count_hits, record.count_succ_hits), (3, 2));
+        assert_eq!(record.avg_succ_acc, 7.0);
+        assert_eq!(record.avg_acc, 6.0);
+        assert!((record.reward - 7.0 * 2.0 / 3.0).abs() < 1e-12);
+        let empty = SegmentTally::new(5.0).close(1, 0, 1);
+        assert_eq!(
+            (empty.avg_acc, empty.reward, empty.disengaged),
+            (0.0, 0.0, true)
+        );
     }
 }

@@ -8,6 +8,8 @@
 //! - [`live`]: the trained policy choosing θ in a live session.
 //! - [`sweep`]: the seed sweep of the paper's findings; [`optimal`]: the optimum by value
 //!   iteration on the simulated infant's estimated MDP.
+//! - [`study`]: whole simulated sessions under each policy ([`policies`]: the staircase and
+//!   the others set against the agent), and what they did for the infant.
 //!
 //! Profiles, peak distributions, k-means and simulated infants are `contingency_model`'s.
 
@@ -15,7 +17,9 @@ pub mod agent;
 pub mod interval;
 pub mod live;
 pub mod optimal;
+pub mod policies;
 pub mod qtable;
 pub mod settings;
+pub mod study;
 pub mod sweep;
 pub mod train;

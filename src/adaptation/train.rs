@@ -162,6 +162,7 @@ mod tests {
             count_hits: 4,
             count_succ_hits: 2,
             avg_succ_acc: avg,
+            avg_acc: avg * 0.8,
             reward: avg * 0.5,
             disengaged: false,
         };

@@ -10,11 +10,13 @@ pub mod import;
 pub mod imu;
 pub mod monitor;
 pub mod ports;
+mod profiles;
 pub mod replay;
 pub mod report;
 pub mod robot;
 pub mod run;
 pub mod sim;
+pub mod study;
 mod summary;
 pub mod train;
 
@@ -73,6 +75,8 @@ pub enum Command {
     Robot(robot::RobotCommand),
     /// The paper's simulation evaluation: train U05 and U07, sweep the seeds, draw figures.
     Sim(sim::SimArgs),
+    /// Does adapting the threshold beat a fixed one? Whole simulated sessions under each policy.
+    Study(study::StudyArgs),
     /// Detect leg movements in a CSV of raw samples of one sensor.
     Detect(detect::DetectArgs),
     /// Report on session records: learning ratio, segments, peaks, reward timing, quality.
@@ -96,6 +100,7 @@ impl Command {
             Command::Monitor(args) => monitor::exec(args),
             Command::Robot(command) => robot::exec(command),
             Command::Sim(args) => sim::exec(args),
+            Command::Study(args) => study::exec(args),
             Command::Detect(args) => detect::exec(args),
             Command::Import(command) => import::exec(command),
             Command::Report(args) => report::exec(args),

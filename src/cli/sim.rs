@@ -5,6 +5,7 @@
 //! paper's findings holds ([`crate::adaptation::sweep`]), and writes the tables, the sweep and
 //! the figures into one directory.
 
+use super::profiles::ProfilesError;
 use super::train::{TrainError, TrainOptions, q_cell};
 use crate::adaptation::agent::{Action, QTable, STATES, State};
 use crate::adaptation::optimal::{Comparison, OptimalReport, greedy_policy, optimum};
@@ -13,7 +14,7 @@ use crate::adaptation::settings::TrainSettings;
 use crate::adaptation::sweep::{CALIBRATION_SEEDS, Frequencies, SeedOutcome, held_out, paper_q};
 use crate::plots::{PeakFigure, PlotError, QFigure, peak_histogram, qtable_heatmap};
 use contingency_model::kmeans::{KMeansError, kmeans_1d};
-use contingency_model::profile::{Profile, ProfileError};
+use contingency_model::profile::Profile;
 use contingency_model::{LEVEL_NAMES, LEVELS};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -139,20 +140,9 @@ pub enum SimError {
     /// A training option.
     #[error(transparent)]
     Train(#[from] TrainError),
-    /// A profile could not be loaded.
+    /// The profiles could not be loaded.
     #[error(transparent)]
-    Profile(#[from] ProfileError),
-    /// No profile in the directory.
-    #[error("no profiles (*.toml) in {0}")]
-    NoProfiles(PathBuf),
-    /// The directory of profiles could not be listed.
-    #[error("cannot list {path}: {source}")]
-    List {
-        /// The directory.
-        path: PathBuf,
-        /// What the system said.
-        source: io::Error,
-    },
+    Profiles(#[from] ProfilesError),
     /// A zero-seed sweep.
     #[error("--seeds must be at least 1")]
     NoSeeds,
@@ -247,45 +237,9 @@ pub struct SimReport {
 }
 
 /// The profiles asked for, in id order.
-fn profiles(request: &SimRequest) -> Result<Vec<Profile>, SimError> {
-    let paths: Vec<PathBuf> = if request.all {
-        let list = |source| SimError::List {
-            path: request.profiles.clone(),
-            source,
-        };
-        let mut paths = Vec::new();
-        for entry in std::fs::read_dir(&request.profiles).map_err(list)? {
-            let path = entry.map_err(list)?.path();
-            if path.extension().is_some_and(|e| e == "toml") {
-                paths.push(path);
-            }
-        }
-        paths.sort();
-        paths
-    } else {
-        PAPER_INFANTS
-            .iter()
-            .map(|id| request.profiles.join(format!("{id}.toml")))
-            .collect()
-    };
-    if paths.is_empty() {
-        return Err(SimError::NoProfiles(request.profiles.clone()));
-    }
-    paths
-        .iter()
-        .map(|p| Profile::load(p).map_err(SimError::from))
-        .collect()
-}
-
-/// Creates `dir` (and its parents) owner-only: the results describe infants. Unlike a
-/// session's record, an existing directory is reused (a second `sim` refreshes its files).
-fn create_output_dir(dir: &Path) -> io::Result<()> {
-    use std::os::unix::fs::{DirBuilderExt, PermissionsExt};
-    std::fs::DirBuilder::new()
-        .recursive(true)
-        .mode(0o700)
-        .create(dir)?;
-    std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700))
+fn profiles(request: &SimRequest) -> Result<Vec<Profile>, ProfilesError> {
+    let only = (!request.all).then_some(&PAPER_INFANTS[..]);
+    super::profiles::load(&request.profiles, only)
 }
 
 /// Trains, sweeps and measures one infant.
@@ -421,7 +375,7 @@ fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimE
         let path = path.to_owned();
         move |source| SimError::Write { path, source }
     };
-    create_output_dir(&request.out).map_err(write_error(&request.out))?;
+    crate::files::reuse_private_dir(&request.out).map_err(write_error(&request.out))?;
     let mut files = Vec::new();
     for r in &results {
         let path = request.out.join(format!("qtable-{}.csv", r.infant));
@@ -435,9 +389,7 @@ fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimE
         for (profile, result) in profiles.iter().zip(&results) {
             for figure in draw(profile, result, request)? {
                 // Owner-only, as every output of the evaluation.
-                use std::os::unix::fs::PermissionsExt;
-                let private = std::fs::Permissions::from_mode(0o600);
-                std::fs::set_permissions(&figure, private).map_err(write_error(&figure))?;
+                crate::files::make_owner_only(&figure).map_err(write_error(&figure))?;
                 files.push(figure);
             }
         }

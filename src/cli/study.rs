@@ -1,0 +1,353 @@
+//! `contingency study`: does adapting the threshold beat a fixed one, and for whom?
+//!
+//! Simulates whole sessions of every infant under each policy ([`crate::adaptation::study`]),
+//! prints a table of the outcomes with their intervals, and writes `study.json`, `study.csv`
+//! and one figure per outcome into one directory.
+
+use super::profiles::ProfilesError;
+use crate::adaptation::policies::Staircase;
+use crate::adaptation::settings::TrainSettings;
+use crate::adaptation::study::{Outcome, Policy, StudyPhases, StudyPlan, StudyRow, study};
+use crate::adaptation::sweep::held_out;
+use crate::plots::PlotError;
+use crate::plots::study::{Bar, StudyFigure, study_bars};
+use contingency_model::LEVELS;
+use contingency_model::engagement::EngagementModel;
+use serde::Serialize;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+
+/// Does adapting the threshold beat a fixed one? Whole simulated sessions under each policy.
+///
+/// For every infant profile in `--profiles` and every seed, simulates a session as the live
+/// protocol runs it (baseline with the robot inactive, contingency of 40 s segments,
+/// extinction) under each policy: `fixed-floor` (θ = 3.0 m/s² throughout, the earlier live
+/// study's rule), `fixed-level` (one of the infant's levels throughout), `staircase` (up a
+/// level after a segment with a high success share, down after a low one), `q-eq3` (the
+/// paper's agent, trained per seed with the calibrated settings, learning on in the session),
+/// `q-harder` (the same trained and paid on the harder-kicks reward) and `optimal` (the
+/// optimal policy of value iteration on the infant's estimated MDP). Every policy of a seed
+/// meets the same infant stream. Reports per infant and policy, each as a mean with its 95 %
+/// interval over the seeds: the kick rate in the contingency relative to the baseline, the
+/// mean peak, the share of segments engaged, Eq. 3's return, the level and θ at the end, and
+/// the kick rate in the extinction relative to the baseline. Writes `study.json`,
+/// `study.csv` and `study-OUTCOME` (PNG and SVG) into `--out`, created owner-only. The same
+/// seeds give the same files, byte for byte.
+#[derive(Debug, Clone, clap::Args)]
+pub struct StudyArgs {
+    /// Directory of infant profiles: every `*.toml` in it is studied.
+    #[arg(long, default_value = "fixtures/infants")]
+    pub profiles: PathBuf,
+    /// Sessions per infant and policy, one per seed: 1 to 10 000.
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub seeds: u32,
+    /// The first seed. The default lies outside the seeds the learning defaults were
+    /// calibrated on (1..600), so the study is held out.
+    #[arg(long, default_value_t = 1001)]
+    pub first_seed: u64,
+    /// The policies, comma-separated, in the order of the tables and figures.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "fixed-floor,fixed-level,staircase,q-eq3,q-harder,optimal"
+    )]
+    pub policies: Vec<Policy>,
+    /// Engagement model of the simulated infant: none, rarely-rewarded, frustration or
+    /// learning (`contingency train --help` says what each does).
+    #[arg(long, default_value_t = TrainSettings::CALIBRATED.engagement)]
+    pub engagement: EngagementModel,
+    /// θ of `fixed-floor`, m/s².
+    #[arg(long, default_value_t = 3.0)]
+    pub floor_threshold: f32,
+    /// The level of `fixed-level`: 0 (low) to 4 (high).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(0..LEVELS as i64))]
+    pub fixed_level: u8,
+    /// The staircase goes up after a segment in which at least this share of movements beat θ.
+    #[arg(long, default_value_t = Staircase::DEFAULT.up_share)]
+    pub staircase_up: f64,
+    /// The staircase goes down after a segment in which at most this share beat θ.
+    #[arg(long, default_value_t = Staircase::DEFAULT.down_share)]
+    pub staircase_down: f64,
+    /// Baseline segments (40 s each, robot inactive).
+    #[arg(long, default_value_t = StudyPhases::DEFAULT.baseline, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub baseline_segments: u32,
+    /// Contingency segments (40 s each).
+    #[arg(long, default_value_t = StudyPhases::DEFAULT.contingency, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub segments: u32,
+    /// Extinction segments (40 s each, robot inactive); 0 for none.
+    #[arg(long, default_value_t = StudyPhases::DEFAULT.extinction, value_parser = clap::value_parser!(u32).range(0..=100))]
+    pub extinction_segments: u32,
+    /// The learning agents follow their trained greedy policy in the session instead of
+    /// learning on (a session's `adaptation.online = false`).
+    #[arg(long)]
+    pub offline: bool,
+    /// Exploring sessions behind the `optimal` policy's estimate of each infant's MDP.
+    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u32).range(10..=100_000))]
+    pub optimal_sessions: u32,
+    /// Directory for `study.json`, `study.csv` and the figures.
+    #[arg(long, default_value = "study")]
+    pub out: PathBuf,
+    /// Do not draw the figures (they need a TrueType font: CONTINGENCY_FONT or DejaVu Sans).
+    #[arg(long)]
+    pub no_plots: bool,
+    /// Print the report as one JSON object (the one in `study.json`) instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Why `study` stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    /// The profiles could not be loaded.
+    #[error(transparent)]
+    Profiles(#[from] ProfilesError),
+    /// The staircase's shares.
+    #[error(
+        "--staircase-down {down} and --staircase-up {up} must be shares with down < up (0 ≤ down < up ≤ 1)"
+    )]
+    Staircase {
+        /// The down share.
+        down: f64,
+        /// The up share.
+        up: f64,
+    },
+    /// The floor threshold.
+    #[error("--floor-threshold {0} is not a threshold above 0 m/s²")]
+    FloorThreshold(f32),
+    /// A policy named twice.
+    #[error("--policies names {0} twice")]
+    Repeated(Policy),
+    /// A file could not be written.
+    #[error("cannot write {path}: {source}")]
+    Write {
+        /// The file or directory.
+        path: PathBuf,
+        /// What the system said.
+        source: io::Error,
+    },
+    /// A figure could not be drawn (`--no-plots` skips them).
+    #[error("{0} (or pass --no-plots)")]
+    Plot(#[from] PlotError),
+    /// Standard output failed.
+    #[error("cannot write output: {0}")]
+    Output(#[from] io::Error),
+}
+
+/// The report: `study.json`, and standard output with `--json`.
+#[derive(Debug, Serialize)]
+pub struct StudyReport {
+    /// The infant model.
+    pub engagement: EngagementModel,
+    /// First and last seed.
+    pub seeds: (u64, u64),
+    /// Whether the seeds avoid the ones the learning defaults were calibrated on.
+    pub held_out: bool,
+    /// Segments per phase.
+    pub phases: StudyPhases,
+    /// The policies, in order.
+    pub policies: Vec<&'static str>,
+    /// One row per infant and policy.
+    pub rows: Vec<StudyRow>,
+    /// Files written into the output directory (names within it).
+    pub files: Vec<PathBuf>,
+}
+
+/// `contingency study`: the exit status, the error on standard error.
+pub fn exec(args: &StudyArgs) -> std::process::ExitCode {
+    let mut stdout = io::BufWriter::new(io::stdout().lock());
+    let result = plan(args).and_then(|plan| run(args, &plan, &mut stdout));
+    super::exit(result, |e| match e {
+        StudyError::Output(e) => Some(e),
+        _ => None,
+    })
+}
+
+/// The plan the options give, checked.
+fn plan(args: &StudyArgs) -> Result<StudyPlan, StudyError> {
+    let (down, up) = (args.staircase_down, args.staircase_up);
+    if !(0.0 <= down && down < up && up <= 1.0) {
+        return Err(StudyError::Staircase { down, up });
+    }
+    if !(args.floor_threshold > 0.0 && args.floor_threshold.is_finite()) {
+        return Err(StudyError::FloorThreshold(args.floor_threshold));
+    }
+    for (i, p) in args.policies.iter().enumerate() {
+        if args.policies[..i].contains(p) {
+            return Err(StudyError::Repeated(*p));
+        }
+    }
+    Ok(StudyPlan {
+        train: TrainSettings {
+            engagement: args.engagement,
+            ..TrainSettings::CALIBRATED
+        },
+        first_seed: args.first_seed,
+        seeds: args.seeds,
+        policies: args.policies.clone(),
+        phases: StudyPhases {
+            baseline: args.baseline_segments,
+            contingency: args.segments,
+            extinction: args.extinction_segments,
+        },
+        floor_threshold: args.floor_threshold,
+        fixed_level: usize::from(args.fixed_level),
+        staircase: Staircase {
+            up_share: up,
+            down_share: down,
+        },
+        online: !args.offline,
+        optimal_sessions: args.optimal_sessions,
+    })
+}
+
+/// `contingency study`.
+fn run(args: &StudyArgs, plan: &StudyPlan, out: &mut dyn Write) -> Result<(), StudyError> {
+    if !args.no_plots {
+        crate::plots::font()?;
+    }
+    let profiles = super::profiles::load(&args.profiles, None)?;
+    let rows = study(plan, &profiles);
+    let write_error = |path: &Path| {
+        let path = path.to_owned();
+        move |source| StudyError::Write { path, source }
+    };
+    crate::files::reuse_private_dir(&args.out).map_err(write_error(&args.out))?;
+    let csv = args.out.join("study.csv");
+    crate::files::write_owner_only(&csv, &to_csv(&rows)).map_err(write_error(&csv))?;
+    let mut files = vec![PathBuf::from("study.csv")];
+    if !args.no_plots {
+        for figure in draw(&args.out, plan, &rows)? {
+            crate::files::make_owner_only(&figure).map_err(write_error(&figure))?;
+            files.push(figure.strip_prefix(&args.out).unwrap_or(&figure).to_owned());
+        }
+    }
+    files.push(PathBuf::from("study.json"));
+    let last = plan.first_seed.saturating_add(u64::from(plan.seeds) - 1);
+    let report = StudyReport {
+        engagement: plan.train.engagement,
+        seeds: (plan.first_seed, last),
+        held_out: held_out(plan.first_seed, last),
+        phases: plan.phases,
+        policies: plan.policies.iter().map(|p| p.name()).collect(),
+        rows,
+        files,
+    };
+    let json = serde_json::to_string_pretty(&report).expect("the report serializes");
+    let path = args.out.join("study.json");
+    crate::files::write_owner_only(&path, &(json.clone() + "\n")).map_err(write_error(&path))?;
+    if args.json {
+        writeln!(out, "{json}")?;
+    } else {
+        print_table(&report, out)?;
+    }
+    out.flush()?;
+    Ok(())
+}
+
+/// `infant,policy,outcome,mean,ci95_lo,ci95_hi,n`: one line per row and outcome defined.
+fn to_csv(rows: &[StudyRow]) -> String {
+    let mut csv = String::from("infant,policy,outcome,mean,ci95_lo,ci95_hi,n\n");
+    for row in rows {
+        for outcome in Outcome::ALL {
+            if let Some(e) = row.estimate(outcome) {
+                csv.push_str(&format!(
+                    "{},{},{},{},{},{},{}\n",
+                    row.infant,
+                    row.policy,
+                    outcome.key(),
+                    e.mean,
+                    e.ci95[0],
+                    e.ci95[1],
+                    e.n
+                ));
+            }
+        }
+    }
+    csv
+}
+
+/// One figure per outcome: `study-OUTCOME.png` and `.svg`.
+fn draw(dir: &Path, plan: &StudyPlan, rows: &[StudyRow]) -> Result<Vec<PathBuf>, StudyError> {
+    let mut infants: Vec<String> = Vec::new();
+    for row in rows {
+        if !infants.contains(&row.infant) {
+            infants.push(row.infant.clone());
+        }
+    }
+    let policies: Vec<&str> = plan.policies.iter().map(|p| p.name()).collect();
+    let mut files = Vec::new();
+    for outcome in Outcome::ALL {
+        let bars: Vec<Vec<Option<Bar>>> = infants
+            .iter()
+            .map(|infant| {
+                plan.policies
+                    .iter()
+                    .map(|&policy| {
+                        rows.iter()
+                            .find(|r| &r.infant == infant && r.policy == policy)
+                            .and_then(|r| r.estimate(outcome))
+                            .map(|e| (e.mean, e.ci95))
+                    })
+                    .collect()
+            })
+            .collect();
+        let figure = StudyFigure {
+            title: format!(
+                "{} ({} engagement, {} seeds, 95 % intervals)",
+                outcome.label(),
+                plan.train.engagement,
+                plan.seeds
+            ),
+            axis: outcome.label(),
+            infants: &infants,
+            policies: &policies,
+            bars: &bars,
+        };
+        let stem = dir.join(format!("study-{}", outcome.key()));
+        files.extend(study_bars(&stem, &figure)?);
+    }
+    Ok(files)
+}
+
+/// The table on standard output: one line per infant and policy, `mean [lo, hi]` per outcome.
+fn print_table(report: &StudyReport, out: &mut dyn Write) -> io::Result<()> {
+    let (first, last) = report.seeds;
+    writeln!(
+        out,
+        "study: {} engagement, seeds {first}..{last} ({}), phases {} + {} + {} segments of 40 s",
+        report.engagement,
+        if report.held_out {
+            "held out"
+        } else {
+            "includes calibration seeds"
+        },
+        report.phases.baseline,
+        report.phases.contingency,
+        report.phases.extinction
+    )?;
+    let heads = [
+        "rate ratio",
+        "mean peak",
+        "engaged",
+        "Eq.3 return",
+        "final level",
+        "final θ",
+        "ext. ratio",
+    ];
+    write!(out, "{:<7} {:<12}", "infant", "policy")?;
+    for head in heads {
+        write!(out, " {head:>22}")?;
+    }
+    writeln!(out)?;
+    for row in &report.rows {
+        write!(out, "{:<7} {:<12}", row.infant, row.policy.name())?;
+        for outcome in Outcome::ALL {
+            let cell = row.estimate(outcome).map_or("–".to_owned(), |e| {
+                format!("{:.2} [{:.2}, {:.2}]", e.mean, e.ci95[0], e.ci95[1])
+            });
+            write!(out, " {cell:>22}")?;
+        }
+        writeln!(out)?;
+    }
+    Ok(())
+}
