@@ -10,6 +10,7 @@ use contingency_model::groups::Peaks;
 use contingency_model::kmeans::Clustering;
 use contingency_model::{LEVEL_NAMES, LEVELS};
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 use std::path::{Path, PathBuf};
@@ -115,6 +116,20 @@ pub(crate) fn both_formats<F: Figure>(stem: &Path, figure: &F) -> Result<[PathBu
         &svg,
     )?;
     Ok([png, svg])
+}
+
+/// Draws the series' legend in the upper right corner, as every figure does.
+pub(crate) fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .label_font((FAMILY, 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|x| x.to_string())
 }
 
 /// Colour of k-means cluster `i` (low to high).
@@ -260,15 +275,7 @@ impl Figure for PeakFigure<'_> {
                 )])
                 .map_err(|x| e(&x))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FAMILY, 14))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|x| e(&x))?;
-        Ok(())
+        legend(&mut chart)
     }
 }
 

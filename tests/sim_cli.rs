@@ -1,31 +1,14 @@
 //! `contingency sim` as a user runs it: the paper's simulation evaluation, its files and
 //! figures, and the calibration that docs/adaptation.md reports.
 
+mod common;
+
+use common::{ok, tmp};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn sim(out: &Path, extra: &[&str]) -> Output {
-    let profiles = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants");
-    let _ = std::fs::remove_dir_all(out);
-    Command::new(env!("CARGO_BIN_EXE_contingency"))
-        .args(["sim", "--profiles", profiles.to_str().unwrap()])
-        .args(["--out", out.to_str().unwrap()])
-        .args(extra)
-        .output()
-        .expect("run contingency")
-}
-
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout.clone()).unwrap()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name)
+    common::on_profiles("sim", out, extra)
 }
 
 #[test]
@@ -107,7 +90,7 @@ fn figures_are_written_as_png_and_svg_for_each_infant() {
 
 #[test]
 fn a_missing_font_names_the_remedy() {
-    let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
+    let out = common::contingency()
         .args(["sim", "--seeds", "1", "--out"])
         .arg(tmp("sim-nofont"))
         .arg("--profiles")
@@ -126,7 +109,7 @@ fn bad_options_fail_clearly() {
     let out = sim(&tmp("sim-bad"), &["--seeds", "0"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--seeds"));
-    let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
+    let out = common::contingency()
         .args(["sim", "--profiles", "/nonexistent/profiles", "--out"])
         .arg(tmp("sim-missing"))
         .output()

@@ -2,31 +2,14 @@
 //! intervals, the files it writes, the same files for the same seeds, and options refused by
 //! name.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+
+use common::{ok, tmp};
+use std::path::Path;
+use std::process::Output;
 
 fn study(out: &Path, extra: &[&str]) -> Output {
-    let profiles = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants");
-    let _ = std::fs::remove_dir_all(out);
-    Command::new(env!("CARGO_BIN_EXE_contingency"))
-        .args(["study", "--profiles", profiles.to_str().unwrap()])
-        .args(["--out", out.to_str().unwrap()])
-        .args(extra)
-        .output()
-        .expect("run contingency")
-}
-
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout.clone()).unwrap()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name)
+    common::on_profiles("study", out, extra)
 }
 
 const OUTCOMES: [&str; 7] = [
@@ -146,7 +129,7 @@ fn bad_options_are_refused_by_name() {
     }
     let empty = tmp("study-no-profiles");
     std::fs::create_dir_all(&empty).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
+    let out = common::contingency()
         .args(["study", "--no-plots", "--profiles", empty.to_str().unwrap()])
         .args(["--out", dir.to_str().unwrap()])
         .output()

@@ -1,7 +1,7 @@
 //! The figure of `contingency study`: one outcome, every infant and policy, as grouped bars
 //! with their 95 % intervals.
 
-use super::{FAMILY, Figure, PlotError, both_formats};
+use super::{FAMILY, Figure, PlotError, both_formats, legend};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -113,15 +113,7 @@ impl Figure for StudyFigure<'_> {
                 });
             chart.draw_series(shapes).map_err(|x| e(&x))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FAMILY, 14))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|x| e(&x))?;
-        Ok(())
+        legend(&mut chart)
     }
 }
 

@@ -20,6 +20,29 @@ pub fn tmp(name: &str) -> PathBuf {
     dir
 }
 
+/// Runs `contingency SUBCOMMAND --profiles fixtures/infants --out OUT EXTRA…` (`sim`,
+/// `study`), `out` removed first.
+pub fn on_profiles(subcommand: &str, out: &Path, extra: &[&str]) -> Output {
+    let profiles = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants");
+    let _ = std::fs::remove_dir_all(out);
+    contingency()
+        .args([subcommand, "--profiles", profiles.to_str().unwrap()])
+        .args(["--out", out.to_str().unwrap()])
+        .args(extra)
+        .output()
+        .expect("run contingency")
+}
+
+/// Standard output of a command that must have succeeded (its standard error otherwise).
+pub fn ok(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout.clone()).unwrap()
+}
+
 /// What a command printed, standard output then standard error.
 pub fn said(out: &Output) -> String {
     format!(
