@@ -4,7 +4,7 @@
 //! `cargo bench --bench adaptation`
 
 use contingency::adaptation::settings::TrainSettings;
-use contingency_model::engagement::EngagementModel;
+use contingency_model::engagement::{EngagementModel, EngagementParams};
 use contingency_model::groups::PeakSampler;
 use contingency_model::infant::{SimulatedInfant, Steady};
 use contingency_model::profile::Profile;
@@ -46,7 +46,7 @@ fn bench(c: &mut Criterion) {
     });
     group.bench_function("u05_at_mid_low_learning", |b| {
         b.iter(|| {
-            let engagement = EngagementModel::Learning.build();
+            let engagement = EngagementModel::Learning.build(&EngagementParams::CALIBRATED);
             let mut infant = SimulatedInfant::new(
                 u05.movements_per_segment,
                 sampler.clone(),

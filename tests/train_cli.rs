@@ -126,3 +126,71 @@ fn a_profile_whose_distribution_cannot_exist_is_refused_by_key_not_a_panic() {
     );
     assert!(!dir.join("qtable.csv").exists());
 }
+
+/// Trains `profile` with `extra` options into `dir`; the table written.
+fn table_of(profile: &std::path::Path, dir: &PathBuf, extra: &[&str]) -> Vec<u8> {
+    std::fs::create_dir_all(dir).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
+        .args(["train", "--profile", profile.to_str().unwrap(), "--out"])
+        .arg(dir)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::read(dir.join("qtable.csv")).unwrap()
+}
+
+#[test]
+fn engagement_parameters_are_options_and_profile_fields_and_bad_ones_are_named() {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("train-engagement");
+    let u07 = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants/U07.toml");
+    let plain = table_of(&u07, &dir.join("plain"), &[]);
+    // The calibrated value given explicitly changes nothing; another value does.
+    assert_eq!(
+        table_of(&u07, &dir.join("same"), &["--vigour-gain", "0.6"]),
+        plain
+    );
+    let flat = table_of(&u07, &dir.join("flat"), &["--vigour-gain", "0"]);
+    assert_ne!(flat, plain);
+    // The same parameter as the profile's own field, then overridden from the command line.
+    let text = std::fs::read_to_string(&u07).unwrap();
+    let own = dir.join("U07-flat.toml");
+    std::fs::write(&own, format!("{text}\n[engagement]\nvigour_gain = 0.0\n")).unwrap();
+    assert_eq!(table_of(&own, &dir.join("own"), &[]), flat);
+    assert_eq!(
+        table_of(&own, &dir.join("over"), &["--vigour-gain", "0.6"]),
+        plain
+    );
+    for (extra, says) in [
+        (&["--patience", "0"][..], "--patience = 0"),
+        (&["--vigour-rate", "1.5"][..], "--vigour-rate = 1.5"),
+    ] {
+        let out = train(&dir.join("bad"), extra);
+        assert_eq!(out.status.code(), Some(2));
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains(says),
+            "{extra:?}"
+        );
+    }
+    for (field, says) in [
+        ("rest_s = -1.0", "engagement.rest_s = -1.0"),
+        ("patients = 3", "patients"),
+    ] {
+        let bad = dir.join("bad.toml");
+        std::fs::write(&bad, format!("{text}\n[engagement]\n{field}\n")).unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
+            .args(["train", "--profile", bad.to_str().unwrap(), "--out"])
+            .arg(dir.join("bad"))
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            out.status.code() == Some(2) && stderr.contains(says),
+            "{stderr}"
+        );
+    }
+}

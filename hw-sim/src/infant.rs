@@ -127,7 +127,7 @@ impl KickingInfant {
             floor: peaks.floor(),
             sampler: PeakSampler::new(peaks),
             rate_per_us: 1.0 / free_us,
-            engagement: setup.engagement.build(),
+            engagement: setup.engagement.build(&setup.profile.engagement()),
             rng: ChaCha8Rng::seed_from_u64(seed),
             now: 0,
             burst: None,

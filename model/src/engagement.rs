@@ -1,7 +1,8 @@
-//! The engagement models the program's tools and the simulator offer by name, with the
-//! calibrated parameters (docs/adaptation.md).
+//! The engagement models the program's tools and the simulator offer by name, and their
+//! parameters ([`EngagementParams`], calibrated in docs/adaptation.md).
 
 use crate::infant::{Engagement, Frustration, Learning, RarelyRewarded, Steady};
+use crate::limits::{OutOfRange, out_of_range};
 use serde::{Deserialize, Serialize};
 
 /// How the simulated infant's engagement responds.
@@ -10,13 +11,13 @@ use serde::{Deserialize, Serialize};
 pub enum EngagementModel {
     /// Never changes.
     None,
-    /// Gives up (a fiftieth of the rate) after 30 unrewarded movements in a row, until a
-    /// reward or a minute's rest.
+    /// Gives up (by default: a fiftieth of the rate) after 30 unrewarded movements in a row,
+    /// until a reward or a minute's rest ([`EngagementParams`]).
     RarelyRewarded,
     /// Frustration builds with unrewarded movements and eases with rewarded ones.
     Frustration,
-    /// Kicks harder when reward is selective (up to 1.6 × the excess over the floor when half
-    /// the movements are rewarded), and gives up like `rarely-rewarded`.
+    /// Kicks harder when reward is selective (by default up to 1.6 × the excess over the floor
+    /// when half the movements are rewarded), and gives up like `rarely-rewarded`.
     Learning,
 }
 
@@ -39,19 +40,126 @@ impl EngagementModel {
         }
     }
 
-    /// The model with the calibrated parameters (docs/adaptation.md).
-    pub fn build(self) -> ModelEngagement {
-        let gives_up = || RarelyRewarded::new(30, 0.02, 60.0);
+    /// The model with `params`.
+    pub fn build(self, params: &EngagementParams) -> ModelEngagement {
+        let p = params;
+        let gives_up = || RarelyRewarded::new(p.patience, p.give_up_factor, p.rest_s);
         match self {
             EngagementModel::None => ModelEngagement::None(Steady),
             EngagementModel::RarelyRewarded => ModelEngagement::RarelyRewarded(gives_up()),
-            EngagementModel::Frustration => {
-                ModelEngagement::Frustration(Frustration::new(0.08, 0.5, 0.05))
-            }
+            EngagementModel::Frustration => ModelEngagement::Frustration(Frustration::new(
+                p.frustration_build,
+                p.frustration_relief,
+                p.frustration_floor,
+            )),
             EngagementModel::Learning => {
-                ModelEngagement::Learning((Learning::new(0.6, 0.1), gives_up()))
+                ModelEngagement::Learning((Learning::new(p.vigour_gain, p.vigour_rate), gives_up()))
             }
         }
+    }
+}
+
+/// Every parameter of the engagement models: a profile's `[engagement]` table (each key
+/// optional, the calibrated value where it is left out) and the training tools' options.
+/// None is measured: each is an assumption, chosen (docs/adaptation.md, "The simulated
+/// infant") so that the paper's simulation findings are reproduced on the calibration seeds;
+/// the sensitivity table there shows what each one does to them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EngagementParams {
+    /// `rarely-rewarded`, `learning`: unrewarded movements in a row after which the infant
+    /// gives up. Assumption: rare while a fifth of movements are rewarded (0.8³⁰ ≈ 0.1 %).
+    pub patience: u32,
+    /// Rate factor while given up. Assumption: nearly stopped, so that Eq. 1's disengagement
+    /// (fewer than 2 movements in 40 s) can follow.
+    pub give_up_factor: f64,
+    /// Seconds given up before the infant tries again. Assumption.
+    pub rest_s: f64,
+    /// `learning`: extra vigour at the most selective reward (the peaks' excess over the
+    /// floor grows by this share). Assumption, set so that U07's reward peaks at mid-low.
+    pub vigour_gain: f64,
+    /// `learning`: weight of each movement in the running success share and vigour.
+    /// Assumption: vigour follows some ten movements.
+    pub vigour_rate: f64,
+    /// `frustration`: frustration added by an unrewarded movement. Assumption.
+    pub frustration_build: f64,
+    /// `frustration`: frustration removed by a rewarded movement. Assumption.
+    pub frustration_relief: f64,
+    /// `frustration`: lowest rate factor. Assumption.
+    pub frustration_floor: f64,
+}
+
+impl EngagementParams {
+    /// The calibration of docs/adaptation.md.
+    pub const CALIBRATED: EngagementParams = EngagementParams {
+        patience: 30,
+        give_up_factor: 0.02,
+        rest_s: 60.0,
+        vigour_gain: 0.6,
+        vigour_rate: 0.1,
+        frustration_build: 0.08,
+        frustration_relief: 0.5,
+        frustration_floor: 0.05,
+    };
+
+    /// Checks every parameter, naming it `PREFIX.key` (`engagement.patience` in a profile,
+    /// `--patience` on the command line with an empty prefix and `-` for `_`): patience 1 to
+    /// 10 000, rest up to a day, shares and rates in [0, 1] (the vigour rate above 0), the
+    /// vigour gain from 0 to 10.
+    pub fn check(&self, name: impl Fn(&str) -> String) -> Result<(), OutOfRange> {
+        if !(1..=10_000).contains(&self.patience) {
+            return Err(out_of_range(
+                &name("patience"),
+                self.patience,
+                "is not from 1 to 10000",
+            ));
+        }
+        let within = |key: &str, v: f64, ok: bool, rule| {
+            if ok && v.is_finite() {
+                Ok(())
+            } else {
+                Err(out_of_range(&name(key), v, rule))
+            }
+        };
+        let share = |v: f64| (0.0..=1.0).contains(&v);
+        within(
+            "give_up_factor",
+            self.give_up_factor,
+            share(self.give_up_factor),
+            "is not a factor in [0, 1]",
+        )?;
+        within(
+            "rest_s",
+            self.rest_s,
+            (0.0..=86_400.0).contains(&self.rest_s),
+            "is not from 0 to 86400 s",
+        )?;
+        within(
+            "vigour_gain",
+            self.vigour_gain,
+            (0.0..=10.0).contains(&self.vigour_gain),
+            "is not from 0 to 10",
+        )?;
+        within(
+            "vigour_rate",
+            self.vigour_rate,
+            self.vigour_rate > 0.0 && self.vigour_rate <= 1.0,
+            "is not a rate in (0, 1]",
+        )?;
+        for (key, v) in [
+            ("frustration_build", self.frustration_build),
+            ("frustration_relief", self.frustration_relief),
+            ("frustration_floor", self.frustration_floor),
+        ] {
+            within(key, v, share(v), "is not a share in [0, 1]")?;
+        }
+        Ok(())
+    }
+}
+
+impl Default for EngagementParams {
+    fn default() -> EngagementParams {
+        EngagementParams::CALIBRATED
     }
 }
 

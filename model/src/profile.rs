@@ -29,8 +29,19 @@
 //! values = [3.41, 4.97, 7.88, 12.21, 20.87]
 //! shares = [0.40, 0.27, 0.17, 0.10, 0.06]
 //! origin = "published"                # published | kmeans
+//!
+//! [engagement]                        # optional, any of its keys: this infant's simulation
+//! patience = 30                       # (EngagementParams; the calibrated values shown)
+//! give_up_factor = 0.02
+//! rest_s = 60.0
+//! vigour_gain = 0.6
+//! vigour_rate = 0.1
+//! frustration_build = 0.08
+//! frustration_relief = 0.5
+//! frustration_floor = 0.05
 //! ```
 
+use super::engagement::EngagementParams;
 use super::fit::{PeakDistribution, Summary};
 use super::groups::{HardGroup, Peaks};
 use crate::LEVELS;
@@ -101,6 +112,10 @@ pub struct Profile {
     pub hard_group: Option<HardGroup>,
     /// The difficulty levels.
     pub thresholds: Thresholds,
+    /// The simulated infant's engagement parameters, where this infant's differ from the
+    /// calibrated ones (`[engagement]`, any of its keys).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub engagement: Option<EngagementParams>,
 }
 
 impl Profile {
@@ -146,6 +161,11 @@ impl Profile {
         self.thresholds.values.map(|v| v as f32)
     }
 
+    /// The engagement parameters of this infant's simulation: its own, or the calibrated.
+    pub fn engagement(&self) -> EngagementParams {
+        self.engagement.unwrap_or_default()
+    }
+
     /// The rules a profile must meet, each named: what a loaded one must pass, and what
     /// `fit` checks before it writes one.
     pub fn check(&self) -> Result<(), String> {
@@ -176,6 +196,11 @@ impl Profile {
             }
             hard.distribution.check("hard_group.distribution")?;
         }
+        if let Some(engagement) = &self.engagement {
+            engagement
+                .check(|key| format!("engagement.{key}"))
+                .map_err(named)?;
+        }
         Ok(())
     }
 }
@@ -202,6 +227,7 @@ mod tests {
                 shares: [0.4, 0.3, 0.15, 0.1, 0.05],
                 origin: Origin::Kmeans,
             },
+            engagement: None,
         }
     }
 

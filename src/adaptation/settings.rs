@@ -6,7 +6,7 @@
 use super::agent::{Agent, QLearningConfig, State};
 use super::train::{Eq3, HarderKicks, RewardFn, TrainConfig, train};
 use contingency_model::LEVELS;
-use contingency_model::engagement::{EngagementModel, ModelEngagement};
+use contingency_model::engagement::{EngagementModel, EngagementParams, ModelEngagement};
 use contingency_model::groups::PeakSampler;
 use contingency_model::infant::SimulatedInfant;
 use contingency_model::limits::{OutOfRange, out_of_range};
@@ -87,8 +87,60 @@ pub struct TrainSettings {
     pub start_level: usize,
     /// Engagement model of the simulated infant.
     pub engagement: EngagementModel,
+    /// Its parameters set for this run, each over the profile's own (or the calibrated).
+    pub engagement_params: EngagementOverrides,
     /// What the agent is paid.
     pub reward: RewardModel,
+}
+
+/// Engagement parameters set for a run (`--patience` and the others), each over the profile's
+/// own; `None` keeps the profile's (or the calibrated value).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct EngagementOverrides {
+    /// [`EngagementParams::patience`].
+    pub patience: Option<u32>,
+    /// [`EngagementParams::give_up_factor`].
+    pub give_up_factor: Option<f64>,
+    /// [`EngagementParams::rest_s`].
+    pub rest_s: Option<f64>,
+    /// [`EngagementParams::vigour_gain`].
+    pub vigour_gain: Option<f64>,
+    /// [`EngagementParams::vigour_rate`].
+    pub vigour_rate: Option<f64>,
+    /// [`EngagementParams::frustration_build`].
+    pub frustration_build: Option<f64>,
+    /// [`EngagementParams::frustration_relief`].
+    pub frustration_relief: Option<f64>,
+    /// [`EngagementParams::frustration_floor`].
+    pub frustration_floor: Option<f64>,
+}
+
+impl EngagementOverrides {
+    /// Nothing set.
+    pub const NONE: EngagementOverrides = EngagementOverrides {
+        patience: None,
+        give_up_factor: None,
+        rest_s: None,
+        vigour_gain: None,
+        vigour_rate: None,
+        frustration_build: None,
+        frustration_relief: None,
+        frustration_floor: None,
+    };
+
+    /// `base` with what is set here in place of its own.
+    pub fn over(&self, base: EngagementParams) -> EngagementParams {
+        EngagementParams {
+            patience: self.patience.unwrap_or(base.patience),
+            give_up_factor: self.give_up_factor.unwrap_or(base.give_up_factor),
+            rest_s: self.rest_s.unwrap_or(base.rest_s),
+            vigour_gain: self.vigour_gain.unwrap_or(base.vigour_gain),
+            vigour_rate: self.vigour_rate.unwrap_or(base.vigour_rate),
+            frustration_build: self.frustration_build.unwrap_or(base.frustration_build),
+            frustration_relief: self.frustration_relief.unwrap_or(base.frustration_relief),
+            frustration_floor: self.frustration_floor.unwrap_or(base.frustration_floor),
+        }
+    }
 }
 
 /// The most segments one training may simulate (episodes × steps): about a second.
@@ -149,6 +201,9 @@ impl TrainSettings {
                 "is not from 1 to 1000000 segments",
             ));
         }
+        self.engagement_params
+            .over(EngagementParams::CALIBRATED)
+            .check(|key| format!("--{}", key.replace('_', "-")))?;
         if self.start_level >= LEVELS {
             return Err(out_of_range(
                 "--start-level",
@@ -173,6 +228,7 @@ impl TrainSettings {
         optimism: 1.2,
         start_level: 0,
         engagement: EngagementModel::Learning,
+        engagement_params: EngagementOverrides::NONE,
         reward: RewardModel::Eq3,
     };
 
@@ -191,8 +247,9 @@ impl TrainSettings {
         }
     }
 
-    /// The simulated infant of `profile`: its rate, peaks and floor, the engagement model, and
-    /// its own random stream from the seed.
+    /// The simulated infant of `profile`: its rate, peaks and floor, the engagement model with
+    /// the profile's parameters and this run's over them, and its own random stream from the
+    /// seed.
     pub fn simulated_infant(
         &self,
         profile: &Profile,
@@ -201,7 +258,8 @@ impl TrainSettings {
             profile.movements_per_segment,
             PeakSampler::new(profile.peaks()),
             profile.distribution.floor,
-            self.engagement.build(),
+            self.engagement
+                .build(&self.engagement_params.over(profile.engagement())),
             self.seed ^ 0x1A7F,
         )
     }

@@ -379,6 +379,7 @@ pub fn fit(request: &FitRequest) -> Result<(Profile, FitReport), FitToolError> {
             shares,
             origin,
         },
+        engagement: None,
     };
     let report = FitReport {
         infant: request.infant.clone(),

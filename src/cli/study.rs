@@ -5,6 +5,7 @@
 //! and one figure per outcome into one directory.
 
 use super::profiles::ProfilesError;
+use super::train::EngagementOptions;
 use crate::adaptation::policies::Staircase;
 use crate::adaptation::settings::TrainSettings;
 use crate::adaptation::study::{Outcome, Policy, StudyPhases, StudyPlan, StudyRow, study};
@@ -56,6 +57,9 @@ pub struct StudyArgs {
     /// learning (`contingency train --help` says what each does).
     #[arg(long, default_value_t = TrainSettings::CALIBRATED.engagement)]
     pub engagement: EngagementModel,
+    /// The engagement model's parameters.
+    #[command(flatten)]
+    pub engagement_params: EngagementOptions,
     /// θ of `fixed-floor`, m/s².
     #[arg(long, default_value_t = 3.0)]
     pub floor_threshold: f32,
@@ -114,6 +118,9 @@ pub enum StudyError {
     /// The floor threshold.
     #[error("--floor-threshold {0} is not a threshold above 0 m/s²")]
     FloorThreshold(f32),
+    /// An engagement parameter.
+    #[error(transparent)]
+    Range(#[from] contingency_model::limits::OutOfRange),
     /// A policy named twice.
     #[error("--policies names {0} twice")]
     Repeated(Policy),
@@ -176,11 +183,14 @@ fn plan(args: &StudyArgs) -> Result<StudyPlan, StudyError> {
             return Err(StudyError::Repeated(*p));
         }
     }
+    let train = TrainSettings {
+        engagement: args.engagement,
+        engagement_params: args.engagement_params.overrides(),
+        ..TrainSettings::CALIBRATED
+    };
+    train.check()?;
     Ok(StudyPlan {
-        train: TrainSettings {
-            engagement: args.engagement,
-            ..TrainSettings::CALIBRATED
-        },
+        train,
         first_seed: args.first_seed,
         seeds: args.seeds,
         policies: args.policies.clone(),

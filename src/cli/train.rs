@@ -2,7 +2,7 @@
 
 use crate::adaptation::agent::{Action, Agent, State};
 use crate::adaptation::qtable::{self, TableReport};
-use crate::adaptation::settings::{RewardModel, TrainSettings};
+use crate::adaptation::settings::{EngagementOverrides, RewardModel, TrainSettings};
 use crate::adaptation::train::greedy_path;
 use contingency_model::engagement::EngagementModel;
 use contingency_model::profile::{Profile, ProfileError};
@@ -75,7 +75,7 @@ pub struct TrainOptions {
     pub start_level: usize,
     /// Engagement model of the simulated infant: `none` (never changes), `rarely-rewarded`
     /// (gives up, at a fiftieth of its rate, after 30 unrewarded movements in a row, until a
-    /// reward or a minute's rest), `frustration` (builds with unrewarded movements, eases with
+    /// reward or a minute's rest; the parameters below change these), `frustration` (builds with unrewarded movements, eases with
     /// rewarded ones) or `learning` (kicks harder when reward is selective, and gives up like
     /// `rarely-rewarded`).
     #[arg(long, default_value_t = TrainSettings::CALIBRATED.engagement)]
@@ -84,6 +84,85 @@ pub struct TrainOptions {
     /// successful peak squared: pays harder kicks more).
     #[arg(long, default_value_t = TrainSettings::CALIBRATED.reward)]
     pub reward: RewardModel,
+    /// The engagement model's parameters.
+    #[command(flatten)]
+    pub engagement_params: EngagementOptions,
+}
+
+/// The engagement models' parameters, each over the profile's `[engagement]` value (or the
+/// calibrated one, shown): what each is and why it has its value is in docs/adaptation.md.
+#[derive(Debug, Clone, Copy, PartialEq, Default, clap::Args)]
+pub struct EngagementOptions {
+    /// `rarely-rewarded`, `learning`: unrewarded movements in a row after which the infant
+    /// gives up [calibrated: 30].
+    #[arg(long, help_heading = "Engagement parameters")]
+    pub patience: Option<u32>,
+    /// Rate factor while given up [0.02].
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        help_heading = "Engagement parameters"
+    )]
+    pub give_up_factor: Option<f64>,
+    /// Seconds given up before the infant tries again [60].
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        help_heading = "Engagement parameters"
+    )]
+    pub rest_s: Option<f64>,
+    /// `learning`: extra vigour at the most selective reward, as a share of the peaks' excess
+    /// over the floor [0.6].
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        help_heading = "Engagement parameters"
+    )]
+    pub vigour_gain: Option<f64>,
+    /// `learning`: weight of each movement in the running success share and vigour [0.1].
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        help_heading = "Engagement parameters"
+    )]
+    pub vigour_rate: Option<f64>,
+    /// `frustration`: frustration added by an unrewarded movement [0.08].
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        help_heading = "Engagement parameters"
+    )]
+    pub frustration_build: Option<f64>,
+    /// `frustration`: frustration removed by a rewarded movement [0.5].
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        help_heading = "Engagement parameters"
+    )]
+    pub frustration_relief: Option<f64>,
+    /// `frustration`: lowest rate factor [0.05].
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        help_heading = "Engagement parameters"
+    )]
+    pub frustration_floor: Option<f64>,
+}
+
+impl EngagementOptions {
+    /// What is set, over each profile's parameters.
+    pub fn overrides(&self) -> EngagementOverrides {
+        EngagementOverrides {
+            patience: self.patience,
+            give_up_factor: self.give_up_factor,
+            rest_s: self.rest_s,
+            vigour_gain: self.vigour_gain,
+            vigour_rate: self.vigour_rate,
+            frustration_build: self.frustration_build,
+            frustration_relief: self.frustration_relief,
+            frustration_floor: self.frustration_floor,
+        }
+    }
 }
 
 impl TrainOptions {
@@ -102,6 +181,7 @@ impl TrainOptions {
             optimism: self.optimism,
             start_level: self.start_level,
             engagement: self.engagement,
+            engagement_params: self.engagement_params.overrides(),
             reward: self.reward,
         };
         settings.check()?;
