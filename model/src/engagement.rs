@@ -1,7 +1,7 @@
 //! The engagement models the program's tools and the simulator offer by name, and their
 //! parameters ([`EngagementParams`], calibrated in docs/adaptation.md).
 
-use crate::infant::{Engagement, Frustration, Learning, RarelyRewarded, Steady};
+use crate::infant::{Contingent, Engagement, Frustration, Learning, RarelyRewarded, Steady};
 use crate::limits::{OutOfRange, out_of_range};
 use serde::{Deserialize, Serialize};
 
@@ -52,9 +52,10 @@ impl EngagementModel {
                 p.frustration_relief,
                 p.frustration_floor,
             )),
-            EngagementModel::Learning => {
-                ModelEngagement::Learning((Learning::new(p.vigour_gain, p.vigour_rate), gives_up()))
-            }
+            EngagementModel::Learning => ModelEngagement::Learning((
+                (Learning::new(p.vigour_gain, p.vigour_rate), gives_up()),
+                Contingent::new(p.rate_gain, p.rate_step, p.rate_memory_s),
+            )),
         }
     }
 }
@@ -87,6 +88,24 @@ pub struct EngagementParams {
     pub frustration_relief: f64,
     /// `frustration`: lowest rate factor. Assumption.
     pub frustration_floor: f64,
+    /// `learning`: extra movement rate at full reward memory ([`Contingent`]); 0 (off) in the
+    /// calibration, which predates it. Literature: contingent reward raises infants' kick
+    /// rate to two or three times baseline within minutes (the mobile paradigm), so 1–2.
+    pub rate_gain: f64,
+    /// `learning`: the share of the way to full reward memory one reward moves it.
+    /// Assumption.
+    pub rate_step: f64,
+    /// `learning`: time constant of the reward memory's decay, s: how gradually the rate
+    /// falls back in extinction. Literature: over minutes; the value is an assumption.
+    pub rate_memory_s: f64,
+    /// Every peak capped at the profile's largest observed peak (`summary.max`), where the
+    /// profile gives one: vigour cannot make the body kick harder than it was ever seen to.
+    /// Off in the calibration, which predates it.
+    pub ceiling_at_max: bool,
+    /// Seconds each reward kick keeps the robot busy in training: movements beating θ
+    /// meanwhile are counted, as the live gate counts them, but not rewarded. 0 (off) in the
+    /// calibration, which predates it; the earlier live study's kick took about 1.2 s.
+    pub robot_busy_s: f64,
 }
 
 impl EngagementParams {
@@ -100,6 +119,11 @@ impl EngagementParams {
         frustration_build: 0.08,
         frustration_relief: 0.5,
         frustration_floor: 0.05,
+        rate_gain: 0.0,
+        rate_step: 0.1,
+        rate_memory_s: 120.0,
+        ceiling_at_max: false,
+        robot_busy_s: 0.0,
     };
 
     /// Checks every parameter, naming it `PREFIX.key` (`engagement.patience` in a profile,
@@ -146,10 +170,29 @@ impl EngagementParams {
             self.vigour_rate > 0.0 && self.vigour_rate <= 1.0,
             "is not a rate in (0, 1]",
         )?;
+        within(
+            "rate_gain",
+            self.rate_gain,
+            (0.0..=10.0).contains(&self.rate_gain),
+            "is not from 0 to 10",
+        )?;
+        within(
+            "rate_memory_s",
+            self.rate_memory_s,
+            self.rate_memory_s > 0.0 && self.rate_memory_s <= 86_400.0,
+            "is not from above 0 to 86400 s",
+        )?;
+        within(
+            "robot_busy_s",
+            self.robot_busy_s,
+            (0.0..=60.0).contains(&self.robot_busy_s),
+            "is not from 0 to 60 s",
+        )?;
         for (key, v) in [
             ("frustration_build", self.frustration_build),
             ("frustration_relief", self.frustration_relief),
             ("frustration_floor", self.frustration_floor),
+            ("rate_step", self.rate_step),
         ] {
             within(key, v, share(v), "is not a share in [0, 1]")?;
         }
@@ -193,7 +236,7 @@ pub enum ModelEngagement {
     /// [`EngagementModel::Frustration`].
     Frustration(Frustration),
     /// [`EngagementModel::Learning`].
-    Learning((Learning, RarelyRewarded)),
+    Learning(((Learning, RarelyRewarded), Contingent)),
 }
 
 /// Runs `$body` with `$e` bound to whichever model `$self` holds.

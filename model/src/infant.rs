@@ -287,6 +287,68 @@ impl Engagement for Learning {
     }
 }
 
+/// A movement rate that rises under contingent reward and falls back, gradually, without it:
+/// the mobile paradigm's central effect (kicking climbs to two or three times its baseline
+/// rate over minutes of contingent reward, and declines over minutes in extinction).
+///
+/// Each rewarded movement moves a reward memory m towards 1 by `step`; m decays with time
+/// constant `memory_s`; the rate factor is `1 + gain · m`. Between movements the factor is
+/// held for at most a second at a time ([`Engagement::steady_for_s`]), so the decay is
+/// followed in steps of a second. With `gain` 0 the model is inert.
+#[derive(Debug, Clone, Copy)]
+pub struct Contingent {
+    /// Extra rate at full reward memory (1.5: up to 2.5 × the base rate).
+    pub gain: f64,
+    /// Share of the way to full memory one reward moves it.
+    pub step: f64,
+    /// Time constant of the memory's decay, s.
+    pub memory_s: f64,
+    memory: f64,
+}
+
+impl Contingent {
+    /// Nothing remembered yet.
+    pub fn new(gain: f64, step: f64, memory_s: f64) -> Contingent {
+        Contingent {
+            gain,
+            step,
+            memory_s,
+            memory: 0.0,
+        }
+    }
+}
+
+impl Engagement for Contingent {
+    #[inline]
+    fn rate_factor(&self) -> f64 {
+        1.0 + self.gain * self.memory
+    }
+    #[inline]
+    fn movement(&mut self, rewarded: bool) {
+        if rewarded {
+            self.memory += self.step * (1.0 - self.memory);
+        }
+    }
+    #[inline]
+    fn steady_for_s(&self) -> f64 {
+        if self.gain > 0.0 && self.memory > 1e-4 {
+            1.0
+        } else {
+            f64::INFINITY
+        }
+    }
+    #[inline]
+    fn elapsed(&mut self, seconds: f64) {
+        if self.memory > 0.0 {
+            self.memory *= (-seconds / self.memory_s.max(1e-9)).exp();
+        }
+    }
+    #[inline]
+    fn reset(&mut self) {
+        self.memory = 0.0;
+    }
+}
+
 /// A simulated infant.
 #[derive(Debug, Clone)]
 pub struct SimulatedInfant<P, E> {
@@ -298,6 +360,13 @@ pub struct SimulatedInfant<P, E> {
     rng: ChaCha8Rng,
     segment_us: u64,
     index: u32,
+    /// The largest peak the infant's body allows, m/s² (none: no cap).
+    ceiling: Option<f64>,
+    /// How long the robot's reward kick keeps it busy, s: a movement beating θ meanwhile is
+    /// counted as the live gate counts it, but not rewarded.
+    robot_busy_s: f64,
+    /// What of the robot's last kick runs into the next segment, s.
+    busy_left_s: f64,
 }
 
 impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
@@ -314,7 +383,22 @@ impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
             rng: ChaCha8Rng::seed_from_u64(seed),
             segment_us,
             index: 0,
+            ceiling: None,
+            robot_busy_s: 0.0,
+            busy_left_s: 0.0,
         }
+    }
+
+    /// Caps every peak at `ceiling` (the largest the infant was seen to make, say).
+    pub fn with_ceiling(mut self, ceiling: Option<f64>) -> Self {
+        self.ceiling = ceiling;
+        self
+    }
+
+    /// Each reward keeps the robot busy for `seconds` (its kick), as in a live session.
+    pub fn with_robot_busy(mut self, seconds: f64) -> Self {
+        self.robot_busy_s = seconds.max(0.0);
+        self
     }
 
     /// Starts a new session: engagement as new, segment numbers from 0. The random stream goes
@@ -322,6 +406,7 @@ impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
     pub fn reset(&mut self) {
         self.engagement.reset();
         self.index = 0;
+        self.busy_left_s = 0.0;
     }
 
     /// The engagement model, as it stands.
@@ -331,9 +416,21 @@ impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
 
     /// Lives one segment at threshold `threshold` and returns its record.
     pub fn segment(&mut self, threshold: f32) -> SegmentRecord {
+        self.live(threshold, true)
+    }
+
+    /// Lives one segment before any contingency (a baseline): the infant moves, but nothing
+    /// it does is an outcome to it — no reward and no failure, since it expects none yet.
+    pub fn segment_before_contingency(&mut self) -> SegmentRecord {
+        self.live(f32::INFINITY, false)
+    }
+
+    /// One segment at `threshold`; the engagement hears each movement's outcome if `told`.
+    fn live(&mut self, threshold: f32, told: bool) -> SegmentRecord {
         let mut tally = SegmentTally::new(threshold);
         let end = self.segment_us as f64 * 1e-6;
         let mut t = 0.0;
+        let mut busy_until = self.busy_left_s;
         while t < end {
             let rate = self.rate_per_s * self.engagement.rate_factor();
             // The rate holds until the model changes or the segment ends; a movement drawn
@@ -352,10 +449,20 @@ impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
             self.engagement.elapsed(gap);
             t += gap;
             let drawn = self.peaks.sample(&mut self.rng);
-            let peak = self.floor + self.engagement.vigor() * (drawn - self.floor);
-            let rewarded = tally.add(peak as f32);
-            self.engagement.movement(rewarded);
+            let mut peak = self.floor + self.engagement.vigor() * (drawn - self.floor);
+            if let Some(ceiling) = self.ceiling {
+                peak = peak.min(ceiling);
+            }
+            // Counted as the live gate counts it; rewarded only if the robot is free.
+            let rewarded = tally.add(peak as f32) && t >= busy_until;
+            if rewarded {
+                busy_until = t + self.robot_busy_s;
+            }
+            if told {
+                self.engagement.movement(rewarded);
+            }
         }
+        self.busy_left_s = (busy_until - end).max(0.0);
         let start = u64::from(self.index) * self.segment_us;
         let record = tally.close(self.index, start, start + self.segment_us);
         self.index += 1;
@@ -449,5 +556,85 @@ mod tests {
         assert!((vigor_after(2.0) - 1.0).abs() < 1e-9);
         let selective = vigor_after(9.0);
         assert!(selective > 1.3 && selective <= 1.5, "{selective}");
+    }
+
+    #[test]
+    fn contingent_reward_raises_the_rate_and_extinction_lowers_it_gradually() {
+        let model = Contingent::new(1.5, 0.1, 60.0);
+        let mut infant = SimulatedInfant::new(8.0, peaks(), 3.0, model, 5);
+        let hits = |infant: &mut SimulatedInfant<_, _>, theta: f32, n: u32| {
+            (0..n)
+                .map(|_| infant.segment(theta).count_hits)
+                .sum::<u32>() as f64
+                / f64::from(n)
+        };
+        let before = hits(&mut infant, f32::INFINITY, 50);
+        assert!((before - 8.0).abs() < 1.0, "no reward, no change: {before}");
+        infant.reset();
+        // Every kick rewarded: the memory fills and the rate heads for 2.5 × the base.
+        let rewarded = hits(&mut infant, 2.0, 20);
+        assert!(rewarded > 1.8 * before, "{rewarded} vs {before}");
+        // Extinction: the first segment still high, then back towards the base (20
+        // sessions, each rewarded for 10 segments first).
+        let (mut first, mut later) = (0.0, 0.0);
+        for _ in 0..20 {
+            infant.reset();
+            hits(&mut infant, 2.0, 10);
+            first += hits(&mut infant, f32::INFINITY, 1) / 20.0;
+            hits(&mut infant, f32::INFINITY, 10);
+            later += hits(&mut infant, f32::INFINITY, 5) / 20.0;
+        }
+        assert!(
+            first > 1.5 * before && later < 1.2 * before,
+            "{first} then {later}"
+        );
+        let inert = Contingent::new(0.0, 0.1, 60.0);
+        assert_eq!(inert.steady_for_s(), f64::INFINITY);
+    }
+
+    #[test]
+    fn peaks_stop_at_the_ceiling_and_a_busy_robot_rewards_nothing_meanwhile() {
+        let mut capped =
+            SimulatedInfant::new(30.0, peaks(), 3.0, Steady, 6).with_ceiling(Some(5.0));
+        let record = capped.segment(4.0);
+        assert!(
+            record.avg_succ_acc <= 5.0 && record.count_succ_hits > 0,
+            "{record:?}"
+        );
+        // 30 movements in 40 s, all above θ: with the robot busy 10 s after each reward, at
+        // most 4 or 5 are rewarded, but the segment counts every success as the gate does.
+        let mut rewards = 0;
+        struct Count<'a>(&'a mut u32);
+        impl Engagement for Count<'_> {
+            fn rate_factor(&self) -> f64 {
+                1.0
+            }
+            fn movement(&mut self, rewarded: bool) {
+                *self.0 += u32::from(rewarded);
+            }
+            fn reset(&mut self) {}
+        }
+        let mut busy =
+            SimulatedInfant::new(30.0, peaks(), 3.0, Count(&mut rewards), 7).with_robot_busy(10.0);
+        let record = busy.segment(2.0);
+        drop(busy);
+        assert_eq!(record.count_succ_hits, record.count_hits);
+        assert!(
+            (1..=5).contains(&rewards),
+            "{rewards} of {}",
+            record.count_hits
+        );
+    }
+
+    #[test]
+    fn a_baseline_tells_the_infant_nothing() {
+        let model = RarelyRewarded::new(3, 0.0, 1e6);
+        let mut infant = SimulatedInfant::new(20.0, peaks(), 3.0, model, 8);
+        // Unrewarded as every baseline movement is, it would give up after 3; it does not.
+        let hits: u32 = (0..5)
+            .map(|_| infant.segment_before_contingency().count_hits)
+            .sum();
+        assert!(hits > 60, "{hits}");
+        assert_eq!(infant.engagement().rate_factor(), 1.0);
     }
 }

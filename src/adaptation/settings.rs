@@ -113,6 +113,16 @@ pub struct EngagementOverrides {
     pub frustration_relief: Option<f64>,
     /// [`EngagementParams::frustration_floor`].
     pub frustration_floor: Option<f64>,
+    /// [`EngagementParams::rate_gain`].
+    pub rate_gain: Option<f64>,
+    /// [`EngagementParams::rate_step`].
+    pub rate_step: Option<f64>,
+    /// [`EngagementParams::rate_memory_s`].
+    pub rate_memory_s: Option<f64>,
+    /// [`EngagementParams::ceiling_at_max`].
+    pub ceiling_at_max: Option<bool>,
+    /// [`EngagementParams::robot_busy_s`].
+    pub robot_busy_s: Option<f64>,
 }
 
 impl EngagementOverrides {
@@ -126,6 +136,11 @@ impl EngagementOverrides {
         frustration_build: None,
         frustration_relief: None,
         frustration_floor: None,
+        rate_gain: None,
+        rate_step: None,
+        rate_memory_s: None,
+        ceiling_at_max: None,
+        robot_busy_s: None,
     };
 
     /// `base` with what is set here in place of its own.
@@ -139,6 +154,11 @@ impl EngagementOverrides {
             frustration_build: self.frustration_build.unwrap_or(base.frustration_build),
             frustration_relief: self.frustration_relief.unwrap_or(base.frustration_relief),
             frustration_floor: self.frustration_floor.unwrap_or(base.frustration_floor),
+            rate_gain: self.rate_gain.unwrap_or(base.rate_gain),
+            rate_step: self.rate_step.unwrap_or(base.rate_step),
+            rate_memory_s: self.rate_memory_s.unwrap_or(base.rate_memory_s),
+            ceiling_at_max: self.ceiling_at_max.unwrap_or(base.ceiling_at_max),
+            robot_busy_s: self.robot_busy_s.unwrap_or(base.robot_busy_s),
         }
     }
 }
@@ -254,14 +274,20 @@ impl TrainSettings {
         &self,
         profile: &Profile,
     ) -> SimulatedInfant<PeakSampler, ModelEngagement> {
+        let params = self.engagement_params.over(profile.engagement());
+        let ceiling = params
+            .ceiling_at_max
+            .then(|| profile.summary.map(|s| s.max))
+            .flatten();
         SimulatedInfant::new(
             profile.movements_per_segment,
             PeakSampler::new(profile.peaks()),
             profile.distribution.floor,
-            self.engagement
-                .build(&self.engagement_params.over(profile.engagement())),
+            self.engagement.build(&params),
             self.seed ^ 0x1A7F,
         )
+        .with_ceiling(ceiling)
+        .with_robot_busy(params.robot_busy_s)
     }
 
     /// Trains the profile's agent; `progress` hears the episodes done.

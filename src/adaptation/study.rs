@@ -2,10 +2,11 @@
 //! under each policy, and what they did for the infant.
 //!
 //! A session is the live protocol's, at the segment level of the simulated infant
-//! ([`contingency_model::infant`]): a baseline with the robot inactive (no movement
-//! rewarded), the contingency phase, in which the policy sets each segment's θ from the
+//! ([`contingency_model::infant`]): a baseline with the robot inactive (the infant expects
+//! nothing yet, so its movements are neither rewards nor failures to it), the contingency
+//! phase, in which the policy sets each segment's θ from the
 //! last one's record exactly as in a live session ([`ThresholdPolicy`]), and an extinction
-//! with the robot inactive again. The infant's engagement carries over from phase to phase;
+//! with the robot inactive again (each movement now a failure to the infant). The infant's engagement carries over from phase to phase;
 //! the demonstration kicks are left out (the simulated infant does not see the robot). Every
 //! policy of a seed meets the same infant stream (common random numbers), so differences
 //! between policies are not differences between draws. The learning policies are trained
@@ -243,14 +244,10 @@ fn session(
     gamma: &[f32; LEVELS],
 ) -> SessionOutcome {
     infant.reset();
-    let inactive = |infant: &mut Infant, segments| {
-        let mut tally = PhaseTally::default();
-        for _ in 0..segments {
-            tally.add(&infant.segment(f32::INFINITY));
-        }
-        tally
-    };
-    let baseline = inactive(infant, phases.baseline);
+    let mut baseline = PhaseTally::default();
+    for _ in 0..phases.baseline {
+        baseline.add(&infant.segment_before_contingency());
+    }
     let (mut contingency, mut theta, mut last) = (PhaseTally::default(), first_theta, None);
     for _ in 0..phases.contingency {
         let record = infant.segment(theta);
@@ -258,7 +255,12 @@ fn session(
         last = Some(theta);
         theta = policy.next_threshold(&record);
     }
-    let extinction = inactive(infant, phases.extinction);
+    // The robot inactive again: now the infant expects its answer, so each movement is a
+    // failure to it.
+    let mut extinction = PhaseTally::default();
+    for _ in 0..phases.extinction {
+        extinction.add(&infant.segment(f32::INFINITY));
+    }
     let mean_peak =
         (contingency.hits > 0).then(|| contingency.peak_sum / f64::from(contingency.hits));
     let engaged = contingency

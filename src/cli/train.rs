@@ -147,6 +147,40 @@ pub struct EngagementOptions {
         help_heading = "Engagement parameters"
     )]
     pub frustration_floor: Option<f64>,
+    /// `learning`: extra movement rate at full reward memory, so that contingent reward raises
+    /// the rate and extinction lowers it gradually [0: off].
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        help_heading = "Engagement parameters"
+    )]
+    pub rate_gain: Option<f64>,
+    /// `learning`: share of the way to full reward memory one reward moves it [0.1].
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        help_heading = "Engagement parameters"
+    )]
+    pub rate_step: Option<f64>,
+    /// `learning`: time constant of the reward memory's decay, s [120].
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        help_heading = "Engagement parameters"
+    )]
+    pub rate_memory_s: Option<f64>,
+    /// Cap every peak at the profile's largest observed one (`summary.max`): true or false
+    /// [false].
+    #[arg(long, help_heading = "Engagement parameters")]
+    pub ceiling_at_max: Option<bool>,
+    /// Seconds each reward kick keeps the robot busy (movements meanwhile are not rewarded)
+    /// [0: off; the earlier live study's kick took about 1.2 s].
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        help_heading = "Engagement parameters"
+    )]
+    pub robot_busy_s: Option<f64>,
 }
 
 impl EngagementOptions {
@@ -161,6 +195,11 @@ impl EngagementOptions {
             frustration_build: self.frustration_build,
             frustration_relief: self.frustration_relief,
             frustration_floor: self.frustration_floor,
+            rate_gain: self.rate_gain,
+            rate_step: self.rate_step,
+            rate_memory_s: self.rate_memory_s,
+            ceiling_at_max: self.ceiling_at_max,
+            robot_busy_s: self.robot_busy_s,
         }
     }
 }
