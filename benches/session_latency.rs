@@ -76,6 +76,9 @@ impl Feed {
             let answers = ap.take_output();
             feed.master.write_all(&answers).expect("handshake answers");
         }
+        // Streaming writes may wait for a reader that lets records gather while the legs are
+        // still (20 ms at most): a burst of resting ticks must not time out meanwhile.
+        let _ = feed.master.set_timeout(Duration::from_millis(500));
         feed
     }
 
