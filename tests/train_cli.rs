@@ -127,15 +127,20 @@ fn a_profile_whose_distribution_cannot_exist_is_refused_by_key_not_a_panic() {
     assert!(!dir.join("qtable.csv").exists());
 }
 
-/// Trains `profile` with `extra` options into `dir`; the table written.
-fn table_of(profile: &std::path::Path, dir: &PathBuf, extra: &[&str]) -> Vec<u8> {
+/// Trains `profile` with `extra` options into `dir`.
+fn train_profile(profile: &std::path::Path, dir: &PathBuf, extra: &[&str]) -> Output {
     std::fs::create_dir_all(dir).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
+    Command::new(env!("CARGO_BIN_EXE_contingency"))
         .args(["train", "--profile", profile.to_str().unwrap(), "--out"])
         .arg(dir)
         .args(extra)
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+/// Trains `profile` with `extra` options into `dir`; the table written.
+fn table_of(profile: &std::path::Path, dir: &PathBuf, extra: &[&str]) -> Vec<u8> {
+    let out = train_profile(profile, dir, extra);
     assert!(
         out.status.success(),
         "{}",
@@ -182,11 +187,7 @@ fn engagement_parameters_are_options_and_profile_fields_and_bad_ones_are_named()
     ] {
         let bad = dir.join("bad.toml");
         std::fs::write(&bad, format!("{text}\n[engagement]\n{field}\n")).unwrap();
-        let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
-            .args(["train", "--profile", bad.to_str().unwrap(), "--out"])
-            .arg(dir.join("bad"))
-            .output()
-            .unwrap();
+        let out = train_profile(&bad, &dir.join("bad"), &[]);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(
             out.status.code() == Some(2) && stderr.contains(says),
