@@ -49,6 +49,9 @@ impl Request {
 /// The listening socket and its thread; closed and removed when dropped.
 pub struct ControlSocket {
     path: PathBuf,
+    /// The thread's listener, shut down to wake its `accept` at the end (a connection to
+    /// `path` would not reach it once someone has removed the file).
+    listener: UnixListener,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
 }
@@ -74,6 +77,7 @@ impl ControlSocket {
         std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o600))?;
         let stop = Arc::new(AtomicBool::new(false));
         let thread_stop = Arc::clone(&stop);
+        let waker = listener.try_clone()?;
         let thread = std::thread::Builder::new()
             .name("control".into())
             .spawn(move || {
@@ -88,6 +92,7 @@ impl ControlSocket {
             })?;
         Ok(ControlSocket {
             path,
+            listener: waker,
             stop,
             thread: Some(thread),
         })
@@ -97,8 +102,9 @@ impl ControlSocket {
 impl Drop for ControlSocket {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::SeqCst);
-        // Wakes the accepting thread, which then sees `stop`.
-        let _ = UnixStream::connect(&self.path);
+        // Wakes the accepting thread, which then sees `stop`: on Linux a listening socket
+        // shut down for reading fails every `accept`, the one waiting included.
+        let _ = rustix::net::shutdown(&self.listener, rustix::net::Shutdown::Read);
         if let Some(thread) = self.thread.take() {
             let _ = thread.join();
         }
@@ -143,5 +149,46 @@ pub fn ask(
         Ok(outcome) => outcome,
         Err(mpsc::RecvTimeoutError::Timeout) => Err("the session did not answer in 5 s".into()),
         Err(mpsc::RecvTimeoutError::Disconnected) => Err("the session ended".into()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A socket in a fresh directory of its own.
+    fn open(name: &str) -> (PathBuf, ControlSocket) {
+        let dir = std::env::temp_dir().join(format!("control-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let (requests, _) = mpsc::channel();
+        let socket = ControlSocket::open(&dir, requests, Arc::new(Wake::new().unwrap())).unwrap();
+        (dir.join(SOCKET), socket)
+    }
+
+    /// Drops `socket` on a thread of its own; whether that ended within a generous bound
+    /// (a hang guard, not a timing).
+    fn dropped(socket: ControlSocket) -> bool {
+        let (done, ended) = mpsc::channel();
+        std::thread::spawn(move || {
+            drop(socket);
+            let _ = done.send(());
+        });
+        ended.recv_timeout(Duration::from_secs(20)).is_ok()
+    }
+
+    #[test]
+    fn closing_removes_the_socket() {
+        let (path, socket) = open("close");
+        assert!(UnixStream::connect(&path).is_ok());
+        assert!(dropped(socket));
+        assert!(!path.exists());
+    }
+
+    #[test]
+    fn the_session_ends_even_when_its_socket_file_was_removed() {
+        let (path, socket) = open("removed");
+        std::fs::remove_file(&path).unwrap();
+        assert!(dropped(socket), "the control thread was never woken");
     }
 }
