@@ -172,7 +172,7 @@ impl SessionRecord {
             },
             gamma,
             qtable_text: None,
-            syncer: Syncer::spawn().map_err(RecordError::at(dir))?,
+            syncer: Syncer::spawn(dir).map_err(RecordError::at(dir))?,
         };
         record.watch_files()?;
         // Every file with its header on disk from the start: a crash in the first second
@@ -204,7 +204,7 @@ impl SessionRecord {
             },
             gamma,
             qtable_text: None,
-            syncer: Syncer::spawn().map_err(RecordError::at(dir))?,
+            syncer: Syncer::spawn(dir).map_err(RecordError::at(dir))?,
         };
         record.watch_files()?;
         Ok(record)

@@ -13,7 +13,8 @@
 
 use super::record::RecordError;
 use std::fs::File;
-use std::path::PathBuf;
+use std::io;
+use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::thread::JoinHandle;
 
@@ -33,20 +34,23 @@ enum Job {
 /// The syncing thread and the way to it.
 #[derive(Debug)]
 pub struct Syncer {
+    /// The record's directory, named when the thread has stopped.
+    dir: PathBuf,
     jobs: Option<mpsc::Sender<Job>>,
     failed: mpsc::Receiver<RecordError>,
     thread: Option<JoinHandle<()>>,
 }
 
 impl Syncer {
-    /// Starts the thread.
-    pub fn spawn() -> std::io::Result<Syncer> {
+    /// Starts the thread for the record in `dir`.
+    pub fn spawn(dir: &Path) -> io::Result<Syncer> {
         let (jobs, todo) = mpsc::channel();
         let (fail, failed) = mpsc::channel();
         let thread = std::thread::Builder::new()
             .name("record-sync".into())
             .spawn(move || run(&todo, &fail))?;
         Ok(Syncer {
+            dir: dir.to_owned(),
             jobs: Some(jobs),
             failed,
             thread: Some(thread),
@@ -56,13 +60,13 @@ impl Syncer {
     /// Every later sync pushes `file`'s data to the disk.
     pub fn watch(&self, path: PathBuf, file: &File) -> Result<(), RecordError> {
         let copy = file.try_clone().map_err(RecordError::at(&path))?;
-        self.send(Job::Watch(path, copy));
-        Ok(())
+        self.send(Job::Watch(path, copy))
     }
 
     /// Pushes the watched files to the disk and then replaces `replace`'s files in order; with
     /// `wait`, returns once that is done (and says how it went), otherwise at once (a failure
-    /// comes from [`Syncer::failure`]).
+    /// comes from [`Syncer::failure`]). Fails at once if the thread has stopped (it ends only
+    /// with the syncer, so that means it panicked): nothing would reach the disk any more.
     pub fn sync(&self, replace: Vec<Replaced>, wait: bool) -> Result<(), RecordError> {
         let (done, finished) = if wait {
             let (tx, rx) = mpsc::channel();
@@ -70,22 +74,37 @@ impl Syncer {
         } else {
             (None, None)
         };
-        self.send(Job::Sync { replace, done });
+        self.send(Job::Sync { replace, done })?;
         match finished.map(|rx| rx.recv()) {
             Some(Ok(outcome)) => outcome,
-            Some(Err(_)) | None => Ok(()),
+            Some(Err(mpsc::RecvError)) => Err(self.stopped()),
+            None => Ok(()),
         }
     }
 
-    /// A sync that failed since the last call, if any (no waiting, no lock).
+    /// A sync that failed since the last call, or the thread's end, if any (no waiting, no
+    /// lock).
     pub fn failure(&self) -> Option<RecordError> {
-        self.failed.try_recv().ok()
+        match self.failed.try_recv() {
+            Ok(failed) => Some(failed),
+            Err(mpsc::TryRecvError::Empty) => None,
+            Err(mpsc::TryRecvError::Disconnected) => Some(self.stopped()),
+        }
     }
 
-    fn send(&self, job: Job) {
-        // The thread ends only when this sender is dropped.
-        if let Some(jobs) = &self.jobs {
-            let _ = jobs.send(job);
+    fn send(&self, job: Job) -> Result<(), RecordError> {
+        // The thread ends only when this sender is dropped, or when it panics.
+        match &self.jobs {
+            Some(jobs) => jobs.send(job).map_err(|_| self.stopped()),
+            None => Err(self.stopped()),
+        }
+    }
+
+    /// The error of a thread that has stopped.
+    fn stopped(&self) -> RecordError {
+        RecordError {
+            path: self.dir.clone(),
+            source: io::Error::other("the record's sync thread has stopped"),
         }
     }
 }
@@ -152,7 +171,7 @@ mod tests {
         let dir = scratch("order");
         let data = dir.join("rows.csv");
         let mut file = crate::files::create_owner_only(&data).unwrap();
-        let syncer = Syncer::spawn().unwrap();
+        let syncer = Syncer::spawn(&dir).unwrap();
         syncer.watch(data.clone(), &file).unwrap();
         file.write_all(b"a,b\n").unwrap();
         let first = dir.join("qtable.csv");
@@ -167,7 +186,7 @@ mod tests {
     #[test]
     fn a_failed_sync_is_reported_later_and_dropping_finishes_the_rest() {
         let dir = scratch("failed");
-        let syncer = Syncer::spawn().unwrap();
+        let syncer = Syncer::spawn(&dir).unwrap();
         let nowhere = dir.join("gone/checkpoint.json");
         syncer
             .sync(vec![(nowhere.clone(), "c".into())], false)
@@ -182,5 +201,26 @@ mod tests {
         assert_eq!(failure.path, nowhere);
         drop(syncer);
         assert!(later.exists());
+    }
+
+    #[test]
+    fn a_stopped_thread_fails_every_later_sync() {
+        let dir = scratch("stopped");
+        // What a panicked thread leaves: both channels' far ends gone.
+        let (jobs, _) = mpsc::channel();
+        let (_, failed) = mpsc::channel();
+        let syncer = Syncer {
+            dir: dir.clone(),
+            jobs: Some(jobs),
+            failed,
+            thread: None,
+        };
+        for wait in [true, false] {
+            let failure = syncer.sync(Vec::new(), wait).unwrap_err();
+            assert_eq!(failure.path, dir);
+        }
+        assert!(syncer.failure().is_some());
+        let file = crate::files::create_owner_only(&dir.join("rows.csv")).unwrap();
+        assert!(syncer.watch(dir.join("rows.csv"), &file).is_err());
     }
 }
