@@ -1,22 +1,13 @@
 //! `contingency train` as a user runs it.
 
+mod common;
+
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
 fn train(out: &PathBuf, extra: &[&str]) -> Output {
     let profile = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants/U05.toml");
-    std::fs::create_dir_all(out).unwrap();
-    Command::new(env!("CARGO_BIN_EXE_contingency"))
-        .args([
-            "train",
-            "--profile",
-            profile.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .args(extra)
-        .output()
-        .expect("run contingency")
+    train_profile(&profile, out, extra)
 }
 
 #[test]
@@ -79,7 +70,7 @@ fn json_lists_the_states_in_order_with_zero_for_impossible_moves() {
 fn a_missing_profile_or_bad_option_fails_clearly() {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("train-bad");
     std::fs::create_dir_all(&dir).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
+    let out = common::contingency()
         .args([
             "train",
             "--profile",
@@ -113,7 +104,7 @@ fn a_profile_whose_distribution_cannot_exist_is_refused_by_key_not_a_panic() {
         .expect("U05 has distribution.params");
     let profile = dir.join("bad.toml");
     std::fs::write(&profile, good.replacen(line, "params = [-0.66, 2.17]", 1)).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
+    let out = common::contingency()
         .args(["train", "--profile", profile.to_str().unwrap(), "--out"])
         .arg(&dir)
         .output()
@@ -130,22 +121,17 @@ fn a_profile_whose_distribution_cannot_exist_is_refused_by_key_not_a_panic() {
 /// Trains `profile` with `extra` options into `dir`.
 fn train_profile(profile: &std::path::Path, dir: &PathBuf, extra: &[&str]) -> Output {
     std::fs::create_dir_all(dir).unwrap();
-    Command::new(env!("CARGO_BIN_EXE_contingency"))
+    common::contingency()
         .args(["train", "--profile", profile.to_str().unwrap(), "--out"])
         .arg(dir)
         .args(extra)
         .output()
-        .unwrap()
+        .expect("run contingency")
 }
 
 /// Trains `profile` with `extra` options into `dir`; the table written.
 fn table_of(profile: &std::path::Path, dir: &PathBuf, extra: &[&str]) -> Vec<u8> {
-    let out = train_profile(profile, dir, extra);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    common::ok(&train_profile(profile, dir, extra));
     std::fs::read(dir.join("qtable.csv")).unwrap()
 }
 
