@@ -103,9 +103,9 @@ impl CaptureWriter {
     }
 
     /// Appends the bytes of one read, stamped with `arrival` (time since 1970). The block is
-    /// laid out here, in the section's byte order (little-endian),
-    /// in four copies into the buffer: `pcap-file`'s writer took one small write per field,
-    /// at 128 reads a second on the reward's way.
+    /// laid out here, in the section's byte order (little-endian), in four copies into the
+    /// buffer: `pcap-file`'s writer took one small write per field, at 128 reads a second on
+    /// the reward's way.
     pub fn write(&mut self, arrival: Duration, bytes: &[u8]) -> io::Result<()> {
         let too_long = || io::Error::new(io::ErrorKind::InvalidInput, "a read over 4 GiB");
         let len = u32::try_from(bytes.len()).map_err(|_| too_long())?;

@@ -320,14 +320,15 @@ pub const QUIET_READ_PAUSE: Duration = Duration::from_millis(20);
 
 /// The most bytes a pause lets gather: half of Linux's 4 KiB terminal read buffer, so no
 /// serial link's bytes are lost to a pause however fast it streams.
-const QUIET_PAUSE_BYTES: f64 = 2048.0;
+const QUIET_PAUSE_BYTES: usize = 2048;
 
 /// The pause before the next read while the sink is unhurried, for `sensors` at `rate`: at
 /// most [`QUIET_READ_PAUSE`], and short enough that the link's bytes stay under
 /// [`QUIET_PAUSE_BYTES`]; zero when the pause would be under a millisecond.
 fn quiet_pause(sensors: usize, rate: OutputRate) -> Duration {
     let bytes_per_s = (sensors.max(1) * SAMPLE_FRAME_LEN) as f64 * f64::from(rate.hz());
-    let pause = Duration::from_secs_f64(QUIET_PAUSE_BYTES / bytes_per_s).min(QUIET_READ_PAUSE);
+    let pause =
+        Duration::from_secs_f64(QUIET_PAUSE_BYTES as f64 / bytes_per_s).min(QUIET_READ_PAUSE);
     if pause < Duration::from_millis(1) {
         Duration::ZERO
     } else {
@@ -667,7 +668,7 @@ impl Reader<'_> {
             seen = (stats.corrupt, stats.skipped_bytes);
             // A read of more than a pause gathers is a backlog (after a reconnect, say):
             // read on without pausing until it is drained.
-            if !pause.is_zero() && n < QUIET_PAUSE_BYTES as usize && self.on_sample.unhurried() {
+            if !pause.is_zero() && n < QUIET_PAUSE_BYTES && self.on_sample.unhurried() {
                 std::thread::sleep(pause);
             }
         }
@@ -965,7 +966,7 @@ mod tests {
                     * (sensors * SAMPLE_FRAME_LEN) as f64
                     * f64::from(rate.hz());
                 assert!(
-                    bytes <= QUIET_PAUSE_BYTES + 0.01,
+                    bytes <= QUIET_PAUSE_BYTES as f64 + 0.01,
                     "{sensors} at {rate:?}: {bytes}"
                 );
             }

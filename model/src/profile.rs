@@ -39,6 +39,11 @@
 //! frustration_build = 0.08
 //! frustration_relief = 0.5
 //! frustration_floor = 0.05
+//! rate_gain = 0.0
+//! rate_step = 0.1
+//! rate_memory_s = 120.0
+//! ceiling_at_max = false
+//! robot_busy_s = 0.0
 //! ```
 
 use super::engagement::EngagementParams;

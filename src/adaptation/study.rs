@@ -4,14 +4,14 @@
 //! A session is the live protocol's, at the segment level of the simulated infant
 //! ([`contingency_model::infant`]): a baseline with the robot inactive (the infant expects
 //! nothing yet, so its movements are neither rewards nor failures to it), the contingency
-//! phase, in which the policy sets each segment's θ from the
-//! last one's record exactly as in a live session ([`ThresholdPolicy`]), and an extinction
-//! with the robot inactive again (each movement now a failure to the infant). The infant's engagement carries over from phase to phase;
-//! the demonstration kicks are left out (the simulated infant does not see the robot). Every
-//! policy of a seed meets the same infant stream (common random numbers), so differences
-//! between policies are not differences between draws. The learning policies are trained
-//! per seed with the calibrated settings (docs/adaptation.md) before their session, as a
-//! session that trains its starting table would be.
+//! phase, in which the policy sets each segment's θ from the last one's record exactly as in
+//! a live session ([`ThresholdPolicy`]), and an extinction with the robot inactive again
+//! (each movement now a failure to the infant). The infant's engagement carries over from
+//! phase to phase; the demonstration kicks are left out (the simulated infant does not see
+//! the robot). Every policy of a seed meets the same infant stream (common random numbers),
+//! so differences between policies are not differences between draws. The learning policies
+//! are trained per seed with the calibrated settings (docs/adaptation.md) before their
+//! session, as a session that trains its starting table would be.
 
 use super::agent::{Action, STATES};
 use super::interval::mean95;
@@ -80,9 +80,8 @@ impl std::str::FromStr for Policy {
             .into_iter()
             .find(|p| p.name() == text)
             .ok_or_else(|| {
-                format!(
-                    "`{text}` is not a policy: fixed-floor, fixed-level, staircase, q-eq3, q-harder or optimal"
-                )
+                let names = Policy::ALL.map(Policy::name).join(", ");
+                format!("`{text}` is not a policy: one of {names}")
             })
     }
 }

@@ -361,3 +361,22 @@ fn print_table(report: &StudyReport, out: &mut dyn Write) -> io::Result<()> {
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: StudyArgs,
+    }
+
+    #[test]
+    fn the_default_policies_are_every_policy_in_order() {
+        // The default is spelled out, comma-separated as a user types it, for `--help`.
+        let cli = Cli::try_parse_from(["study"]).unwrap();
+        assert_eq!(cli.args.policies, Policy::ALL);
+    }
+}

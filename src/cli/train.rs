@@ -75,9 +75,9 @@ pub struct TrainOptions {
     pub start_level: usize,
     /// Engagement model of the simulated infant: `none` (never changes), `rarely-rewarded`
     /// (gives up, at a fiftieth of its rate, after 30 unrewarded movements in a row, until a
-    /// reward or a minute's rest; the parameters below change these), `frustration` (builds with unrewarded movements, eases with
-    /// rewarded ones) or `learning` (kicks harder when reward is selective, and gives up like
-    /// `rarely-rewarded`).
+    /// reward or a minute's rest; the parameters below change these), `frustration` (builds
+    /// with unrewarded movements, eases with rewarded ones) or `learning` (kicks harder when
+    /// reward is selective, and gives up like `rarely-rewarded`).
     #[arg(long, default_value_t = TrainSettings::CALIBRATED.engagement)]
     pub engagement: EngagementModel,
     /// What the agent is paid: `eq3` (Eq. 3 of the paper) or `harder-kicks` (the mean
