@@ -8,9 +8,8 @@
 //! (medians over the rounds).
 
 use contingency::adaptation::optimal::{estimate, optimum};
-use contingency::adaptation::policies::Staircase;
 use contingency::adaptation::settings::TrainSettings;
-use contingency::adaptation::study::{Policy, StudyPhases, StudyPlan, study};
+use contingency::adaptation::study::{Policy, StudyPlan, study};
 use contingency_model::profile::Profile;
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -21,22 +20,6 @@ fn profiles() -> Vec<Profile> {
     (1..=8)
         .map(|i| Profile::load(&dir.join(format!("U0{i}.toml"))).expect("shipped profile"))
         .collect()
-}
-
-/// `contingency study`'s defaults with these policies.
-fn plan(policies: &[Policy]) -> StudyPlan {
-    StudyPlan {
-        train: TrainSettings::CALIBRATED,
-        first_seed: 1001,
-        seeds: 100,
-        policies: policies.to_vec(),
-        phases: StudyPhases::DEFAULT,
-        floor_threshold: 3.0,
-        fixed_level: 1,
-        staircase: Staircase::DEFAULT,
-        online: true,
-        optimal_sessions: 10_000,
-    }
 }
 
 /// The median of `rounds` timings of `f`, s.
@@ -59,8 +42,8 @@ fn main() {
         .unwrap_or(5)
         .max(1);
     let profiles = profiles();
-    let five = plan(&Policy::ALL[..5]);
-    let six = plan(&Policy::ALL);
+    let five = StudyPlan::new(TrainSettings::CALIBRATED, &Policy::ALL[..5]);
+    let six = StudyPlan::new(TrainSettings::CALIBRATED, &Policy::ALL);
     let study5 = median_s(rounds, || {
         black_box(study(&five, &profiles));
     });

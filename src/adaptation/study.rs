@@ -191,6 +191,27 @@ pub struct StudyPlan {
     pub optimal_sessions: u32,
 }
 
+impl StudyPlan {
+    /// `contingency study`'s defaults for `policies` under `train`: 100 held-out seeds from
+    /// 1001, the live protocol's phases, θ = 3.0 m/s² for `fixed-floor`, mid-low for
+    /// `fixed-level`, the default staircase, learning on in the session, 10 000 exploring
+    /// sessions behind `optimal`.
+    pub fn new(train: TrainSettings, policies: &[Policy]) -> StudyPlan {
+        StudyPlan {
+            train,
+            first_seed: 1001,
+            seeds: 100,
+            policies: policies.to_vec(),
+            phases: StudyPhases::DEFAULT,
+            floor_threshold: 3.0,
+            fixed_level: 1,
+            staircase: Staircase::DEFAULT,
+            online: true,
+            optimal_sessions: 10_000,
+        }
+    }
+}
+
 /// What one simulated session showed, in [`Outcome::ALL`]'s order (`None`: not defined for
 /// this session, e.g. a ratio to a baseline without movements).
 pub type SessionOutcome = [Option<f64>; Outcome::ALL.len()];
@@ -469,20 +490,14 @@ mod tests {
     }
 
     fn plan(engagement: EngagementModel, seeds: u32) -> StudyPlan {
+        let train = TrainSettings {
+            engagement,
+            ..TrainSettings::CALIBRATED
+        };
         StudyPlan {
-            train: TrainSettings {
-                engagement,
-                ..TrainSettings::CALIBRATED
-            },
-            first_seed: 1001,
             seeds,
-            policies: Policy::ALL.to_vec(),
-            phases: StudyPhases::DEFAULT,
-            floor_threshold: 3.0,
-            fixed_level: 1,
-            staircase: Staircase::DEFAULT,
-            online: true,
             optimal_sessions: 200,
+            ..StudyPlan::new(train, &Policy::ALL)
         }
     }
 

@@ -40,11 +40,11 @@ pub struct StudyArgs {
     #[arg(long, default_value = "fixtures/infants")]
     pub profiles: PathBuf,
     /// Sessions per infant and policy, one per seed: 1 to 10 000.
-    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    #[arg(long, default_value_t = defaults().seeds, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub seeds: u32,
     /// The first seed. The default lies outside the seeds the learning defaults were
     /// calibrated on (1..600), so the study is held out.
-    #[arg(long, default_value_t = 1001)]
+    #[arg(long, default_value_t = defaults().first_seed)]
     pub first_seed: u64,
     /// The policies, comma-separated, in the order of the tables and figures.
     #[arg(
@@ -61,10 +61,10 @@ pub struct StudyArgs {
     #[command(flatten)]
     pub engagement_params: EngagementOptions,
     /// θ of `fixed-floor`, m/s².
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = defaults().floor_threshold)]
     pub floor_threshold: f32,
     /// The level of `fixed-level`: 0 (low) to 4 (high).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u8).range(0..LEVELS as i64))]
+    #[arg(long, default_value_t = defaults().fixed_level as u8, value_parser = clap::value_parser!(u8).range(0..LEVELS as i64))]
     pub fixed_level: u8,
     /// The staircase goes up after a segment in which at least this share of movements beat θ.
     #[arg(long, default_value_t = Staircase::DEFAULT.up_share)]
@@ -86,7 +86,7 @@ pub struct StudyArgs {
     #[arg(long)]
     pub offline: bool,
     /// Exploring sessions behind the `optimal` policy's estimate of each infant's MDP.
-    #[arg(long, default_value_t = 10_000, value_parser = clap::value_parser!(u32).range(10..=100_000))]
+    #[arg(long, default_value_t = defaults().optimal_sessions, value_parser = clap::value_parser!(u32).range(10..=100_000))]
     pub optimal_sessions: u32,
     /// Directory for `study.json`, `study.csv` and the figures.
     #[arg(long, default_value = "study")]
@@ -97,6 +97,11 @@ pub struct StudyArgs {
     /// Print the report as one JSON object (the one in `study.json`) instead of the table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The plan's defaults, which the options show.
+fn defaults() -> StudyPlan {
+    StudyPlan::new(TrainSettings::CALIBRATED, &Policy::ALL)
 }
 
 /// Why `study` stopped.
@@ -374,9 +379,11 @@ mod tests {
     }
 
     #[test]
-    fn the_default_policies_are_every_policy_in_order() {
-        // The default is spelled out, comma-separated as a user types it, for `--help`.
+    fn no_options_give_the_default_plan_with_every_policy_in_order() {
+        // `--policies`' default is spelled out, comma-separated as a user types it, for
+        // `--help`: it must still be every policy.
         let cli = Cli::try_parse_from(["study"]).unwrap();
         assert_eq!(cli.args.policies, Policy::ALL);
+        assert_eq!(plan(&cli.args).unwrap(), defaults());
     }
 }
