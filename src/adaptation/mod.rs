@@ -17,6 +17,7 @@ pub mod agent;
 pub mod interval;
 pub mod live;
 pub mod optimal;
+pub mod per_infant;
 pub mod policies;
 pub mod qtable;
 pub mod settings;

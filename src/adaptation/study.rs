@@ -17,6 +17,7 @@ use super::agent::{Action, STATES};
 use super::interval::mean95;
 use super::live::AdaptivePolicy;
 use super::optimal::optimum;
+use super::per_infant::per_infant;
 use super::policies::{OverLevels, Repaid, Staircase};
 use super::settings::{RewardModel, TrainSettings};
 use crate::pipeline::ThresholdPolicy;
@@ -467,16 +468,10 @@ pub fn study_infant(plan: &StudyPlan, profile: &Profile) -> Vec<StudyRow> {
 
 /// Every infant's rows, one thread per infant, in the order of `profiles`.
 pub fn study(plan: &StudyPlan, profiles: &[Profile]) -> Vec<StudyRow> {
-    std::thread::scope(|scope| {
-        let running: Vec<_> = profiles
-            .iter()
-            .map(|profile| scope.spawn(move || study_infant(plan, profile)))
-            .collect();
-        running
-            .into_iter()
-            .flat_map(|t| t.join().expect("a study thread panicked"))
-            .collect()
-    })
+    per_infant(profiles, |profile| study_infant(plan, profile))
+        .into_iter()
+        .flatten()
+        .collect()
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@ use super::profiles::ProfilesError;
 use super::train::{TrainError, TrainOptions, q_cell};
 use crate::adaptation::agent::{Action, QTable, STATES, State};
 use crate::adaptation::optimal::{Comparison, OptimalReport, greedy_policy, optimum};
+use crate::adaptation::per_infant::per_infant;
 use crate::adaptation::qtable::{self, TableReport};
 use crate::adaptation::settings::TrainSettings;
 use crate::adaptation::sweep::{CALIBRATION_SEEDS, Frequencies, SeedOutcome, held_out, paper_q};
@@ -357,20 +358,7 @@ fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimE
         crate::plots::font()?;
     }
     let profiles = profiles(request)?;
-    // Each infant's evaluation is seeded on its own: one thread each, the same results.
-    let results: Vec<InfantResult> = std::thread::scope(|scope| {
-        let running: Vec<_> = profiles
-            .iter()
-            .map(|p| scope.spawn(move || evaluate(p, request)))
-            .collect();
-        running
-            .into_iter()
-            .map(|t| {
-                t.join()
-                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
-            })
-            .collect()
-    });
+    let results = per_infant(&profiles, |p| evaluate(p, request));
     let write_error = |path: &Path| {
         let path = path.to_owned();
         move |source| SimError::Write { path, source }
