@@ -12,6 +12,7 @@
 #[path = "common/sse.rs"]
 mod sse;
 
+use contingency::session::events::Observers;
 use contingency::session::replay::{ReplayRequest, replay};
 use contingency_model::engagement::EngagementModel;
 use contingency_model::profile::Profile;
@@ -199,11 +200,14 @@ fn replay_speed(tmp: &Path) -> f64 {
         let out = tmp.join(format!("replay-{run}"));
         let _ = std::fs::remove_dir_all(&out);
         let t = Instant::now();
-        replay(&ReplayRequest {
-            source: path.clone(),
-            out: Some(out),
-            ..ReplayRequest::default()
-        })
+        replay(
+            &ReplayRequest {
+                source: path.clone(),
+                out: Some(out),
+                ..ReplayRequest::default()
+            },
+            Observers::none(),
+        )
         .expect("replay");
         walls.push(t.elapsed().as_secs_f64());
     }

@@ -2,18 +2,20 @@
 //! that a recorder (LabRecorder) files them beside the lab's video, EEG and eye tracking on
 //! one clock.
 //!
-//! The session core hands each decision to a [`MarkerTap`] (a wait-free ring: no lock, and
-//! nothing allocated for a movement or a kick), and a thread of its own turns each into a
-//! JSON object text with an `event` key and pushes it, stamped with the LSL time of the
+//! A [`MarkerTap`] is one of the session's observers: it hands each decision
+//! ([`SessionEvent`]) to a wait-free ring (no lock, and nothing allocated for a movement or
+//! a kick), and a thread of its own turns each into a JSON object text with an `event` key
+//! and pushes it, stamped with the LSL time of the
 //! sample that caused it (not the time it is sent): the movement's peak, the sample that
 //! crossed θ, the segment's end. With an LSL IMU the session's sensor time is the LSL clock
 //! itself ([`contingency_drivers::lsl::ap`]), so the stamp is exact; with an access point,
 //! sensor time is put on the LSL clock by one offset measured at the first marker (good to
 //! the link's latency and the clocks' drift).
 
-use crate::pipeline::RewardCommand;
-use crate::session::kicks::{KickKind, KickOrder};
-use crate::session::rows::{MovementRow, RewardRow, SegmentRow};
+use crate::session::events::{Observer, SessionEvent};
+use crate::session::rows::KickKind;
+use crate::session::rows::RewardRow;
+use contingency_drivers::transport::Address;
 use contingency_lsl::{ChannelFormat, IRREGULAR_RATE, LslError, Outlet, StreamInfo};
 use serde_json::{Map, Value, json};
 use std::sync::Arc;
@@ -31,81 +33,57 @@ const POLL: Duration = Duration::from_millis(2);
 /// markers.
 const LINGER: Duration = Duration::from_millis(500);
 
-/// One decision of the session.
-#[derive(Debug, Clone)]
-pub enum Marker {
-    /// A movement of any sensor, with what the gate made of it.
-    Movement(MovementRow),
-    /// A kick ordered: a reward (the gate fired at `crossing`) or a demonstration.
-    Kick {
-        /// The order.
-        order: KickOrder,
-        /// The crossing that earned a reward kick.
-        crossing: Option<RewardCommand>,
-    },
-    /// A kick ended (it was sent, then the robot finished or failed).
-    KickEnded(RewardRow),
-    /// A contingency segment closed.
-    Segment(SegmentRow),
-    /// The threshold of the segment that begins.
-    Threshold {
-        /// Sensor time the segment begins, µs.
-        at_us: u64,
-        /// The segment.
-        segment: u32,
-        /// Its level.
-        level: usize,
-        /// Its θ, m/s².
-        threshold_mps2: f32,
-    },
-    /// Anything `events.jsonl` records: a phase, a pause, a resume, a mark, a gap, a device.
-    Event {
-        /// Sensor time, µs.
-        at_us: u64,
-        /// The event's name.
-        name: String,
-        /// Its detail (an object).
-        detail: Value,
-    },
+/// The markers of one event (sensor time, µs, and text): one for each decision, two for a
+/// kick's end (when its Call was sent, and when it ended), none for what only the dashboard
+/// shows (the signal, the status, the devices' links).
+fn texts(event: &SessionEvent) -> Vec<(u64, String)> {
+    let one = |t_us: u64, event: &str, fields: Value| vec![(t_us, text(event, fields))];
+    match event {
+        SessionEvent::Movement { row, .. } => one(row.t_peak_us, "movement", to_value(row)),
+        SessionEvent::KickOrdered { order, crossing } => {
+            let event = kind_name(order.kind);
+            let mut fields =
+                json!({"kind": event, "kick": order.index, "trigger_us": order.trigger_us});
+            if let Some(c) = crossing {
+                fields["sensor"] = c.sensor_id.into();
+                fields["signal_mps2"] = f64::from(c.signal_mps2).into();
+                fields["threshold_mps2"] = f64::from(c.threshold_mps2).into();
+            }
+            one(order.trigger_us, event, fields)
+        }
+        SessionEvent::KickEnded(row) => kick_ended(row),
+        SessionEvent::Segment { row, .. } => one(row.end_us, "segment", to_value(row)),
+        SessionEvent::Threshold {
+            at_us,
+            segment,
+            level,
+            threshold_mps2,
+        } => one(
+            *at_us,
+            "threshold",
+            json!({"segment": segment, "level": level, "threshold_mps2": threshold_mps2}),
+        ),
+        SessionEvent::Logged {
+            at_us,
+            name,
+            detail,
+        } => one(*at_us, name, detail.clone()),
+        SessionEvent::Signal { .. }
+        | SessionEvent::Status(_)
+        | SessionEvent::Robot { .. }
+        | SessionEvent::Sensors { .. } => Vec::new(),
+    }
 }
 
-impl Marker {
-    /// The markers' stamps (sensor time, µs) and texts: one each, but two for a kick's end
-    /// (when its Call was sent, and when it ended).
-    fn texts(&self) -> Vec<(u64, String)> {
-        let one = |t_us: u64, event: &str, fields: Value| vec![(t_us, text(event, fields))];
-        match self {
-            Marker::Movement(row) => one(row.t_peak_us, "movement", to_value(row)),
-            Marker::Kick { order, crossing } => {
-                let event = kind_name(order.kind);
-                let mut fields =
-                    json!({"kind": event, "kick": order.index, "trigger_us": order.trigger_us});
-                if let Some(c) = crossing {
-                    fields["sensor"] = c.sensor_id.into();
-                    fields["signal_mps2"] = f64::from(c.signal_mps2).into();
-                    fields["threshold_mps2"] = f64::from(c.threshold_mps2).into();
-                }
-                one(order.trigger_us, event, fields)
-            }
-            Marker::KickEnded(row) => kick_ended(row),
-            Marker::Segment(row) => one(row.end_us, "segment", to_value(row)),
-            Marker::Threshold {
-                at_us,
-                segment,
-                level,
-                threshold_mps2,
-            } => one(
-                *at_us,
-                "threshold",
-                json!({"segment": segment, "level": level, "threshold_mps2": threshold_mps2}),
-            ),
-            Marker::Event {
-                at_us,
-                name,
-                detail,
-            } => one(*at_us, name, detail.clone()),
-        }
-    }
+/// Whether `event` makes a marker (the others are not worth the ring's room).
+fn marks(event: &SessionEvent) -> bool {
+    !matches!(
+        event,
+        SessionEvent::Signal { .. }
+            | SessionEvent::Status(_)
+            | SessionEvent::Robot { .. }
+            | SessionEvent::Sensors { .. }
+    )
 }
 
 fn kind_name(kind: KickKind) -> &'static str {
@@ -124,7 +102,7 @@ fn kick_ended(row: &RewardRow) -> Vec<(u64, String)> {
         let fields = json!({"kind": kind, "kick": row.kick, "latency_us": latency});
         texts.push((row.trigger_us + latency, text("kick_sent", fields)));
     }
-    let fields = json!({"kind": kind, "kick": row.kick, "result": row.result});
+    let fields = json!({"kind": kind, "kick": row.kick, "result": row.result.to_string()});
     texts.push((row.end_us, text("kick_ended", fields)));
     texts
 }
@@ -153,9 +131,10 @@ fn text(event: &str, fields: Value) -> String {
     Value::Object(object).to_string()
 }
 
-/// The session's end of the marker ring: never blocks, never allocates.
+/// The session's end of the marker ring, an observer of the session: never blocks, and
+/// allocates only for what allocates in the record too (an event's detail).
 pub struct MarkerTap {
-    markers: rtrb::Producer<Marker>,
+    markers: rtrb::Producer<SessionEvent>,
     dropped: u64,
 }
 
@@ -165,10 +144,10 @@ impl std::fmt::Debug for MarkerTap {
     }
 }
 
-impl MarkerTap {
-    /// Hands `marker` on; a full ring drops it.
-    pub fn push(&mut self, marker: Marker) {
-        if self.markers.push(marker).is_err() {
+impl Observer for MarkerTap {
+    /// Hands a decision on; a full ring drops it.
+    fn observe(&mut self, event: &SessionEvent) {
+        if marks(event) && self.markers.push(event.clone()).is_err() {
             self.dropped += 1;
             if self.dropped.is_power_of_two() {
                 tracing::warn!(
@@ -187,6 +166,16 @@ pub enum Clock {
     Lsl,
     /// An access point's clock: shifted by the offset found at the first marker.
     Sensor,
+}
+
+impl Clock {
+    /// The clock the samples of the IMU at `imu` give (`None`: the simulator's access point).
+    pub fn of_imu(imu: Option<&str>) -> Clock {
+        match imu.map(str::parse) {
+            Some(Ok(Address::Lsl(_))) => Clock::Lsl,
+            _ => Clock::Sensor,
+        }
+    }
 }
 
 /// The marker stream, open: its thread stops, after sending what is left, when dropped.
@@ -249,12 +238,17 @@ pub fn open(name: &str, clock: Clock) -> Result<(MarkerTap, MarkerOutlet), LslEr
 }
 
 /// The marker thread: pushes each marker until told to stop, then what is left.
-fn send(mut outlet: Outlet, mut markers: rtrb::Consumer<Marker>, clock: Clock, stop: &AtomicBool) {
+fn send(
+    mut outlet: Outlet,
+    mut markers: rtrb::Consumer<SessionEvent>,
+    clock: Clock,
+    stop: &AtomicBool,
+) {
     let mut offset_s: Option<f64> = None;
     loop {
         let stopping = stop.load(Ordering::Acquire);
-        while let Ok(marker) = markers.pop() {
-            for (t_us, text) in marker.texts() {
+        while let Ok(event) = markers.pop() {
+            for (t_us, text) in texts(&event) {
                 let sensor_s = t_us as f64 / 1e6;
                 let stamp = match clock {
                     Clock::Lsl => sensor_s,
@@ -281,6 +275,10 @@ fn send(mut outlet: Outlet, mut markers: rtrb::Consumer<Marker>, clock: Clock, s
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pipeline::RewardCommand;
+    use crate::session::kicks::KickOrder;
+    use crate::session::rows::KickResult;
+    use crate::session::rows::MovementRow;
     use std::time::Instant;
 
     #[test]
@@ -297,11 +295,10 @@ mod tests {
             signal_mps2: 4.0,
             threshold_mps2: 3.5,
         };
-        let texts = Marker::Kick {
+        let texts = texts(&SessionEvent::KickOrdered {
             order,
             crossing: Some(crossing),
-        }
-        .texts();
+        });
         assert_eq!(texts.len(), 1);
         assert_eq!(texts[0].0, 1_500_000);
         let v: Value = serde_json::from_str(&texts[0].1).unwrap();
@@ -319,9 +316,9 @@ mod tests {
             sent_unix_us: Some(1),
             ended_unix_us: Some(2),
             latency_us: Some(400),
-            result: "ok".into(),
+            result: KickResult::Ok,
         };
-        let ended = Marker::KickEnded(row).texts();
+        let ended = super::texts(&SessionEvent::KickEnded(row));
         let stamps: Vec<u64> = ended.iter().map(|(t, _)| *t).collect();
         assert_eq!(stamps, [1_500_400, 2_700_000]);
         assert!(ended[0].1.contains(r#""event":"kick_sent""#));
@@ -340,7 +337,10 @@ mod tests {
             outcome: crate::pipeline::Outcome::Rewarded,
             missing_records: 0,
         };
-        let texts = Marker::Movement(row).texts();
+        let texts = texts(&SessionEvent::Movement {
+            row,
+            rewarded_leg: true,
+        });
         let v: Value = serde_json::from_str(&texts[0].1).unwrap();
         assert_eq!(texts[0].0, 7);
         assert_eq!(v["event"], "movement");
@@ -354,13 +354,13 @@ mod tests {
 
     #[test]
     fn an_event_keeps_its_name_and_detail() {
-        let marker = Marker::Event {
+        let event = SessionEvent::Logged {
             at_us: 9,
             name: "mark".into(),
             detail: json!({"text": "cried"}),
         };
         assert_eq!(
-            marker.texts(),
+            texts(&event),
             [(9, r#"{"event":"mark","text":"cried"}"#.to_owned())]
         );
     }

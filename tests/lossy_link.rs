@@ -9,7 +9,7 @@
 //! - 2 % damage loses most records: the session says its data are unreliable.
 
 use contingency::session::config::SessionConfig;
-use contingency::session::live::{RunRequest, run};
+use contingency::session::live::{Attached, RunRequest, run};
 use contingency_model::engagement::EngagementModel;
 use contingency_model::profile::Profile;
 use hw_sim::devices::ImuSetup;
@@ -50,10 +50,13 @@ fn lossy_session(name: &str, damage: f64, config: SessionConfig) -> (PathBuf, Ve
         status: false,
         without_robot: false,
         resume: None,
-        dashboard: None,
-        markers: None,
     };
-    let summary = run(&request, &AtomicBool::new(false)).unwrap();
+    let summary = run(
+        &request,
+        Attached::nothing().unwrap(),
+        &AtomicBool::new(false),
+    )
+    .unwrap();
     assert_eq!(summary.ended, "completed");
     let kicks = world.imu.kicks().iter().map(|k| k.peak_mps2).collect();
     (dir, kicks)

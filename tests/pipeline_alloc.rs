@@ -134,7 +134,7 @@ impl contingency::session::kicks::RobotPort for Echo {
         Some(contingency::session::kicks::KickEnd {
             index,
             wall: None,
-            result: String::new(),
+            result: contingency::session::rows::KickResult::Ok,
         })
     }
 }
@@ -142,7 +142,8 @@ impl contingency::session::kicks::RobotPort for Echo {
 #[test]
 fn the_session_core_allocates_nothing_per_sample_between_segment_ends() {
     use contingency::session::config::SessionConfig;
-    use contingency::session::setup::{Devices, SessionPlan, Streams};
+    use contingency::session::setup::{Devices, SessionPlan};
+    use contingency::session::streams::Streams;
 
     let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("session-alloc");
     let _ = std::fs::remove_dir_all(&dir);

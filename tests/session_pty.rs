@@ -3,7 +3,8 @@
 //! for byte.
 
 use contingency::session::config::SessionConfig;
-use contingency::session::live::{RunRequest, run};
+use contingency::session::events::Observers;
+use contingency::session::live::{Attached, RunRequest, run};
 use contingency::session::replay::{ReplayRequest, replay};
 use contingency::session::setup::SessionSummary;
 use contingency_model::engagement::EngagementModel;
@@ -58,11 +59,14 @@ fn num(row: &BTreeMap<String, String>, key: &str) -> f64 {
 /// Replays the session record `dir` into `again`: the same movements and segments, byte
 /// for byte.
 fn assert_replays_identically(dir: &Path, again: &Path) {
-    replay(&ReplayRequest {
-        source: dir.to_owned(),
-        out: Some(again.to_owned()),
-        ..ReplayRequest::default()
-    })
+    replay(
+        &ReplayRequest {
+            source: dir.to_owned(),
+            out: Some(again.to_owned()),
+            ..ReplayRequest::default()
+        },
+        Observers::none(),
+    )
     .unwrap();
     for f in ["movements.csv", "segments.csv"] {
         let (a, b) = (
@@ -98,10 +102,13 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
         status: false,
         without_robot: false,
         resume: None,
-        dashboard: None,
-        markers: None,
     };
-    let summary = run(&request, &AtomicBool::new(false)).unwrap();
+    let summary = run(
+        &request,
+        Attached::nothing().unwrap(),
+        &AtomicBool::new(false),
+    )
+    .unwrap();
     assert_eq!(summary.ended, "completed");
 
     check_owner_only(&dir);
@@ -338,10 +345,13 @@ fn faulty_session(name: &str, script: &str, seed: u64) -> (PathBuf, SessionSumma
         status: false,
         without_robot: false,
         resume: None,
-        dashboard: None,
-        markers: None,
     };
-    let summary = run(&request, &AtomicBool::new(false)).unwrap();
+    let summary = run(
+        &request,
+        Attached::nothing().unwrap(),
+        &AtomicBool::new(false),
+    )
+    .unwrap();
     faults.join().unwrap();
     (dir, summary)
 }

@@ -3,8 +3,10 @@
 // Each bench uses its own part of this module.
 #![allow(dead_code)]
 
+use contingency::cli::run::{RunCommandError, attach};
+use contingency::dashboard::DashboardAt;
 use contingency::session::config::SessionConfig;
-use contingency::session::live::{DashboardAt, RunError, RunRequest, run};
+use contingency::session::live::{RunRequest, run};
 use hw_sim::nao::{MotionWatcher, Robot, serve_stream};
 use serialport::{SerialPort, TTYPort};
 use std::io::Read;
@@ -136,7 +138,7 @@ pub fn spawn_session(
     name: &str,
 ) -> (
     Arc<AtomicBool>,
-    std::thread::JoinHandle<Result<(), RunError>>,
+    std::thread::JoinHandle<Result<(), RunCommandError>>,
 ) {
     let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     let _ = std::fs::remove_dir_all(&dir);
@@ -158,17 +160,25 @@ pub fn spawn_session(
         status: false,
         without_robot: false,
         resume: None,
-        markers: None,
-        dashboard: dashboard.map(|announce| DashboardAt {
-            addr: "127.0.0.1:0".parse().expect("an address"),
-            allow_remote: false,
-            announce: Some(announce),
-        }),
+    };
+    let at = DashboardAt {
+        addr: "127.0.0.1:0".parse().expect("an address"),
+        allow_remote: false,
     };
     let stop = Arc::new(AtomicBool::new(false));
     let s = Arc::clone(&stop);
     let session = std::thread::spawn(move || {
-        let result = run(&request, &s).map(|_| ());
+        let attachments = attach(
+            dashboard.is_some().then_some(&at),
+            None,
+            request.imu.as_deref(),
+        )?;
+        if let (Some(announce), Some(server)) = (&dashboard, &attachments.dashboard) {
+            let _ = announce.send(server.url.clone());
+        }
+        let result = run(&request, attachments.attached, &s)
+            .map(|_| ())
+            .map_err(RunCommandError::from);
         if let Err(e) = &result {
             eprintln!("session failed: {e}");
         }

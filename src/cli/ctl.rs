@@ -1,8 +1,8 @@
 //! `contingency ctl`: one command to the session running in a directory, through its
 //! control socket.
 
+use crate::session::control::CONTROL_SOCKET;
 use crate::session::control::{Command, CommandError};
-use crate::session::live::CONTROL_SOCKET;
 use std::io::{self, BufRead, BufReader, Write};
 use std::os::unix::net::UnixStream;
 use std::path::{Path, PathBuf};

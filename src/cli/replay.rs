@@ -1,6 +1,9 @@
 //! `contingency replay`: a recorded session or a bare capture through the session's core.
 
 use super::summary::write_summary;
+use crate::dashboard::DashboardAt;
+use crate::dashboard::server::DashboardError;
+use crate::session::events::Observers;
 use crate::session::replay::{self, ReplayError, ReplayRequest};
 use std::io::{self, Write};
 use std::path::PathBuf;
@@ -47,6 +50,9 @@ pub enum ReplayCommandError {
     /// The replay.
     #[error(transparent)]
     Replay(#[from] ReplayError),
+    /// The dashboard could not start.
+    #[error(transparent)]
+    Dashboard(#[from] DashboardError),
     /// Standard output failed.
     #[error("cannot write output: {0}")]
     Output(#[from] io::Error),
@@ -71,16 +77,23 @@ pub fn run(args: &ReplayArgs, out: &mut impl Write) -> Result<(), ReplayCommandE
         policy: args.policy.clone(),
         seed: args.seed,
         out: args.out.clone(),
-        dashboard: args.dashboard.map(|addr| {
-            let at = crate::session::live::DashboardAt {
+        pace: args.dashboard.map(|_| args.speed),
+    };
+    let mut observers = Observers::none();
+    // The review's dashboard takes no commands: a replay has none to take.
+    let _dashboard = match args.dashboard {
+        Some(addr) => {
+            let at = DashboardAt {
                 addr,
                 allow_remote: args.dashboard_allow_remote,
-                announce: None,
             };
-            (at, args.speed)
-        }),
+            let (server, tap) = crate::dashboard::open(&at, None)?;
+            observers.add(tap);
+            Some(server)
+        }
+        None => None,
     };
-    let s = replay::replay(&request)?;
+    let s = replay::replay(&request, observers)?;
     write_summary(out, &s)?;
     Ok(())
 }

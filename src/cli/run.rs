@@ -2,9 +2,14 @@
 //! (options, config overrides, Ctrl-C), then the summary.
 
 use super::summary::write_summary;
+use crate::dashboard::DashboardAt;
+use crate::dashboard::server::{Dashboard, DashboardError};
+use crate::markers::{Clock, MarkerOutlet};
 use crate::session::config::{ConfigError, SessionConfig};
-use crate::session::live::{self, RunError, RunRequest};
+use crate::session::events::Observers;
+use crate::session::live::{self, Attached, RunError, RunRequest};
 use crate::session::setup::SessionSummary;
+use crate::session::steering::SteeringInbox;
 use std::io::{self, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -159,6 +164,73 @@ pub enum RunCommandError {
     /// The IMU options.
     #[error(transparent)]
     Imu(#[from] super::imu::ImuArgsError),
+    /// The dashboard could not start.
+    #[error(transparent)]
+    Dashboard(#[from] DashboardError),
+    /// The LSL marker stream could not be opened.
+    #[error("cannot open the LSL marker stream {name:?}: {source}")]
+    Markers {
+        /// Its name.
+        name: String,
+        /// Why.
+        source: contingency_lsl::LslError,
+    },
+    /// The session's inbox (its wake) could not be made.
+    #[error("cannot start a session thread: {0}")]
+    Thread(#[source] io::Error),
+}
+
+/// What a session is attached to (its observers and command inbox), and what keeps them
+/// running until it ends.
+pub struct Attachments {
+    /// Handed to the session.
+    pub attached: Attached,
+    /// The dashboard, if one was asked for.
+    pub dashboard: Option<Dashboard>,
+    /// The LSL marker stream, if one was asked for.
+    pub markers: Option<MarkerOutlet>,
+}
+
+/// Opens the dashboard (`dashboard`) and the LSL marker stream (`markers`, on the clock of
+/// the IMU at `imu`) the command asks for, as the session's observers; the dashboard
+/// commands the session through its inbox.
+pub fn attach(
+    dashboard: Option<&DashboardAt>,
+    markers: Option<&str>,
+    imu: Option<&str>,
+) -> Result<Attachments, RunCommandError> {
+    let steering = SteeringInbox::new().map_err(RunCommandError::Thread)?;
+    let mut observers = Observers::none();
+    let dashboard = match dashboard {
+        Some(at) => {
+            let (server, tap) = crate::dashboard::open(at, Some(steering.handle()))?;
+            observers.add(tap);
+            Some(server)
+        }
+        None => None,
+    };
+    let markers = match markers {
+        Some(name) => {
+            let (tap, outlet) =
+                crate::markers::open(name, Clock::of_imu(imu)).map_err(|source| {
+                    RunCommandError::Markers {
+                        name: name.to_owned(),
+                        source,
+                    }
+                })?;
+            observers.add(tap);
+            Some(outlet)
+        }
+        None => None,
+    };
+    Ok(Attachments {
+        attached: Attached {
+            observers,
+            steering,
+        },
+        dashboard,
+        markers,
+    })
 }
 
 /// `contingency run`: the exit status, the error on standard error.
@@ -175,9 +247,15 @@ pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCo
     let flag = Arc::clone(&stop);
     // A second Ctrl-C while the first is being handled is the same request.
     let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    let imu = args.imu.address()?;
+    let at = args.dashboard.map(|addr| DashboardAt {
+        addr,
+        allow_remote: args.dashboard_allow_remote,
+    });
+    let attachments = attach(at.as_ref(), args.markers.as_deref(), imu.as_deref())?;
     let request = RunRequest {
         config,
-        imu: args.imu.address()?,
+        imu,
         robot: args.robot.clone(),
         profile: args.profile.clone(),
         policy: args.policy.clone(),
@@ -187,14 +265,8 @@ pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCo
         status: !args.quiet,
         without_robot: args.without_robot,
         resume: args.resume.clone(),
-        markers: args.markers.clone(),
-        dashboard: args.dashboard.map(|addr| live::DashboardAt {
-            addr,
-            allow_remote: args.dashboard_allow_remote,
-            announce: None,
-        }),
     };
-    let summary = live::run(&request, &stop)?;
+    let summary = live::run(&request, attachments.attached, &stop)?;
     let _ = write_summary(out, &summary);
     Ok(summary)
 }

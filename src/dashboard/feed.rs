@@ -1,37 +1,19 @@
 //! What the session hands the dashboard, and the dashboard's picture of the session.
 //!
-//! The session's side is a [`Tap`]: a wait-free SPSC ring of fixed-size [`Item`]s (no lock,
-//! no allocation; a full ring drops the item), fed by the session core from
-//! the processing thread. The server's side drains it into a [`State`], which `/api/state`
+//! The session's side is a [`Tap`], one of the session's observers: it turns each
+//! [`SessionEvent`] the dashboard shows into a fixed-size [`Item`] and pushes it into a
+//! wait-free SPSC ring (no lock, no allocation; a full ring drops the item), on the
+//! processing thread. The server's side drains it into a [`State`], which `/api/state`
 //! and the event stream serve as JSON. So a stalled dashboard loses updates, never samples.
 
+use crate::adaptation::agent::STATES;
 use crate::pipeline::Outcome;
-use crate::session::core::Status;
-use crate::session::live::status::RobotState;
+use crate::session::events::{MAX_SENSORS, Observer, RobotState, SensorStat, SessionEvent, Status};
+use crate::session::rows::KickKind;
 use serde::Serialize;
 use std::collections::VecDeque;
-
-/// Sensors a sensors item holds.
-pub const MAX_SENSORS: usize = 8;
 /// The signal window the page draws, µs.
 pub const WINDOW_US: u64 = 10_000_000;
-
-/// One sensor's link, for the dashboard.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
-pub struct SensorStat {
-    /// Sensor id.
-    pub id: u16,
-    /// Samples per second received, over the last second.
-    pub rate_hz: f64,
-    /// Records missing by the counters so far.
-    pub gaps: u64,
-    /// Records lost ÷ records sent so far.
-    pub loss_share: f64,
-    /// Battery, percent (from the access point's sensor list).
-    pub battery_pct: Option<u8>,
-    /// Signal strength at the access point, dBm.
-    pub rssi_dbm: Option<i8>,
-}
 
 /// One thing the session tells the dashboard.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -70,7 +52,7 @@ pub enum Item {
         /// Cut short by a pause or the end.
         interrupted: bool,
         /// Q[state][up, stay, down] after it.
-        q: [[f64; 3]; crate::adaptation::agent::STATES],
+        q: [[f64; 3]; STATES],
     },
     /// The robot's state changed.
     Robot {
@@ -101,8 +83,47 @@ impl std::fmt::Debug for Tap {
 
 impl Tap {
     /// Hands `item` on; a full ring (a dashboard that stopped draining) drops it.
-    pub fn push(&mut self, item: Item) {
+    fn push(&mut self, item: Item) {
         let _ = self.items.push(item);
+    }
+}
+
+impl Item {
+    /// What the dashboard shows of `event`: the rewarded leg's signal and movements, reward
+    /// kicks, closed segments, the status, the robot and the sensors.
+    fn of(event: &SessionEvent) -> Option<Item> {
+        Some(match event {
+            &SessionEvent::Signal { t_us, mps2 } => Item::Signal { t_us, mps2 },
+            SessionEvent::Movement { row, rewarded_leg } if *rewarded_leg => Item::Movement {
+                t_us: row.t_peak_us,
+                peak_mps2: row.peak_mps2,
+                outcome: row.outcome,
+            },
+            SessionEvent::KickOrdered { order, .. } if order.kind == KickKind::Reward => {
+                Item::Kick {
+                    t_us: order.trigger_us,
+                }
+            }
+            SessionEvent::Segment { row, q } => Item::Segment {
+                segment: row.segment,
+                level: row.level,
+                threshold: row.threshold,
+                interrupted: row.interrupted,
+                q: *q,
+            },
+            &SessionEvent::Status(status) => Item::Status(status),
+            &SessionEvent::Robot { state, kicking } => Item::Robot { state, kicking },
+            &SessionEvent::Sensors { n, stats } => Item::Sensors { n, stats },
+            _ => return None,
+        })
+    }
+}
+
+impl Observer for Tap {
+    fn observe(&mut self, event: &SessionEvent) {
+        if let Some(item) = Item::of(event) {
+            self.push(item);
+        }
     }
 }
 
@@ -217,17 +238,6 @@ impl Feed {
     }
 }
 
-/// The name the page shows for a robot state.
-pub fn robot_name(state: RobotState) -> &'static str {
-    match state {
-        RobotState::Connecting => "connecting",
-        RobotState::Ready => "ready",
-        RobotState::Down => "down",
-        RobotState::Stalled => "stalled",
-        RobotState::Resting => "resting",
-    }
-}
-
 impl State {
     /// A state before the first item.
     pub fn new() -> State {
@@ -312,7 +322,7 @@ impl State {
             Item::Robot { state, kicking } => {
                 self.picture.robot = match state {
                     RobotState::Ready if kicking => "kicking",
-                    other => robot_name(other),
+                    other => other.name(),
                 }
             }
             Item::Sensors { n, stats } => {

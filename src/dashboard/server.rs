@@ -11,7 +11,7 @@
 
 use super::feed::{Feed, State};
 use crate::session::control::Command;
-use crate::session::live::control::{Request, ask};
+use crate::session::steering::Steering;
 use axum::extract::{Request as HttpRequest, State as Shared};
 use axum::http::{StatusCode, header};
 use axum::middleware::{self, Next};
@@ -19,10 +19,9 @@ use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{Html, IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
-use contingency_drivers::wake::Wake;
 use std::convert::Infallible;
 use std::net::SocketAddr;
-use std::sync::{Arc, Mutex, mpsc};
+use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 use tokio::sync::{broadcast, oneshot};
@@ -34,21 +33,12 @@ const PAGE: &str = include_str!("page.html");
 /// How often the feed is drained and the stream updated.
 const PUMP_EVERY: Duration = Duration::from_millis(100);
 
-/// Where the experimenter's commands go: the running session's processing thread.
-#[derive(Clone)]
-pub struct Controls {
-    /// The session's requests.
-    pub requests: mpsc::Sender<Request>,
-    /// Woken for each.
-    pub processing: Arc<Wake>,
-}
-
 /// What the handlers share.
 struct Inner {
     token: String,
     state: Mutex<State>,
     updates: broadcast::Sender<Arc<str>>,
-    controls: Option<Controls>,
+    controls: Option<Steering>,
 }
 
 /// Why the dashboard could not start.
@@ -100,7 +90,7 @@ pub fn start(
     addr: SocketAddr,
     allow_remote: bool,
     feed: Feed,
-    controls: Option<Controls>,
+    controls: Option<Steering>,
 ) -> Result<Dashboard, DashboardError> {
     if !addr.ip().is_loopback() && !allow_remote {
         return Err(DashboardError::Remote(addr));
@@ -247,9 +237,7 @@ async fn control(Shared(inner): Shared<Arc<Inner>>, Json(body): Json<ControlBody
         let why = "error: a replay takes no commands\n";
         return (StatusCode::CONFLICT, why).into_response();
     };
-    let asked =
-        tokio::task::spawn_blocking(move || ask(command, &controls.requests, &controls.processing))
-            .await;
+    let asked = tokio::task::spawn_blocking(move || controls.ask(command)).await;
     match asked {
         Ok(Ok(done)) => (StatusCode::OK, format!("ok: {done}\n")).into_response(),
         Ok(Err(why)) => (StatusCode::CONFLICT, format!("error: {why}\n")).into_response(),

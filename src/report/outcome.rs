@@ -5,7 +5,7 @@
 use super::record::Record;
 use super::timeline::{RowFile, Span, Timeline, active_offset};
 use crate::pipeline::Outcome;
-use crate::session::kicks::KickKind;
+use crate::session::rows::KickKind;
 use crate::session::rows::SegmentRow;
 use contingency_model::fit::Summary;
 use serde::Serialize;
@@ -214,7 +214,7 @@ pub fn session_report(record: &Record, timeline: &Timeline, criterion: f64) -> S
             .iter()
             .filter(|r| r.kind == KickKind::Reward)
             .count(),
-        kicks_failed: record.rewards.iter().filter(|r| r.result != "ok").count(),
+        kicks_failed: record.rewards.iter().filter(|r| !r.result.is_ok()).count(),
         quality: quality(record, timeline),
         pauses: timeline.pauses.len(),
         paused_s: total_s(&timeline.pauses),

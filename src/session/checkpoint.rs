@@ -8,9 +8,7 @@
 //! resumed session processes that many samples of the first capture, then goes on from the
 //! same checkpoint with the next.
 
-use super::core::GapCounts;
-use super::phases::Phase;
-use super::record::FileLengths;
+use super::phases::Course;
 use crate::adaptation::live::AdaptivePolicy;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -18,17 +16,28 @@ use std::path::{Path, PathBuf};
 /// The file in the session directory.
 pub const FILE: &str = "checkpoint.json";
 
-/// Where the study's protocol stood.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct Course {
-    /// The phase (`waiting`: no sample yet).
-    pub phase: Phase,
-    /// Sensor time left in a baseline or extinction, µs.
-    pub left_us: Option<u64>,
-    /// Demonstration kicks that ended.
-    pub demonstration_kicks_ended: u32,
-    /// Whether the experimenter had paused the session.
-    pub paused: bool,
+/// The gaps the pipeline met, over every sensor.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct GapCounts {
+    /// Gaps bridged (short: a movement went on across them).
+    pub bridged: u64,
+    /// Gaps that closed an open movement, or a restarted stream.
+    pub closing: u64,
+    /// Records lost in all of them.
+    pub records: u64,
+}
+
+/// The lengths of the record's growing files at a checkpoint, bytes.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct FileLengths {
+    /// `movements.csv`.
+    pub movements: u64,
+    /// `segments.csv`.
+    pub segments: u64,
+    /// `rewards.csv`.
+    pub rewards: u64,
+    /// `events.jsonl`.
+    pub events: u64,
 }
 
 /// A session's state at its last sync.

@@ -6,6 +6,9 @@
 use std::fmt;
 use std::str::FromStr;
 
+/// The session's control socket in its directory (`contingency ctl` writes to it).
+pub const CONTROL_SOCKET: &str = "control.sock";
+
 /// The longest note a mark takes, in characters.
 pub const MARK_MAX_CHARS: usize = 1000;
 

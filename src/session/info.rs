@@ -172,7 +172,7 @@ pub enum InfoError {
     Serialize(#[from] toml::ser::Error),
     /// It could not be written.
     #[error(transparent)]
-    Write(#[from] super::record::RecordError),
+    Write(#[from] super::record_error::RecordError),
 }
 
 impl SessionInfo {
@@ -211,7 +211,7 @@ impl SessionInfo {
         let path = dir.join("session.toml");
         let text = toml::to_string(self)?;
         crate::files::replace_owner_only(&path, &text)
-            .map_err(super::record::RecordError::at(&path))?;
+            .map_err(super::record_error::RecordError::at(&path))?;
         Ok(())
     }
 }

@@ -1,19 +1,8 @@
 //! The robot's kicks as the session sees them: each order numbered and kept in flight until
 //! the robot side reports its end, which becomes a row of `rewards.csv`.
 
-use super::rows::RewardRow;
-use serde::{Deserialize, Serialize};
+use super::rows::{KickKind, KickResult, RewardRow};
 use std::time::Instant;
-
-/// Why the robot kicks.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum KickKind {
-    /// Shown in the demonstration phase.
-    Demonstration,
-    /// Earned by a movement.
-    Reward,
-}
 
 /// A kick the core orders.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,8 +24,8 @@ pub struct KickEnd {
     pub index: u32,
     /// Wall-clock facts of a live kick; `None` in a replay.
     pub wall: Option<KickWall>,
-    /// `ok`, or what went wrong.
-    pub result: String,
+    /// How it went.
+    pub result: KickResult,
 }
 
 /// Wall-clock facts of a live kick.

@@ -5,9 +5,21 @@
 //! each `demonstration_gap_s` after the last one ended; the contingency segments from the
 //! first sample after that; extinction after the last segment's end; done.
 
-use super::checkpoint::Course;
 use super::config::{Phases, micros};
 use serde::{Deserialize, Serialize};
+
+/// Where the study's protocol stood.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Course {
+    /// The phase (`waiting`: no sample yet).
+    pub phase: Phase,
+    /// Sensor time left in a baseline or extinction, µs.
+    pub left_us: Option<u64>,
+    /// Demonstration kicks that ended.
+    pub demonstration_kicks_ended: u32,
+    /// Whether the experimenter had paused the session.
+    pub paused: bool,
+}
 
 /// A phase of the study.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

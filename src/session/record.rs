@@ -22,7 +22,8 @@
 //! renamed). A row torn by a crash is dropped when the file is read
 //! ([`read_rows`](super::rows::read_rows)).
 
-use super::checkpoint::{self, Checkpoint};
+use super::checkpoint::{self, Checkpoint, FileLengths};
+use super::record_error::RecordError;
 use super::rows::{MovementRow, RewardRow, Row, SegmentRow};
 use super::syncer::Syncer;
 use crate::adaptation::agent::QTable;
@@ -42,26 +43,6 @@ pub const FIRST_CAPTURE: &str = "imu.pcapng";
 /// Outside the contingency phase (whose segment ends sync), rows are synced at least this
 /// often, µs of sensor time.
 pub const SYNC_EVERY_US: u64 = 10_000_000;
-
-/// A file of the record that could not be written.
-#[derive(Debug, thiserror::Error)]
-#[error("session record {path}: {source}")]
-pub struct RecordError {
-    /// The file or directory.
-    pub path: PathBuf,
-    /// What went wrong.
-    pub source: io::Error,
-}
-
-impl RecordError {
-    /// An error of `path`.
-    pub fn at(path: &Path) -> impl FnOnce(io::Error) -> RecordError + '_ {
-        move |source| RecordError {
-            path: path.to_owned(),
-            source,
-        }
-    }
-}
 
 /// One CSV file of rows `R`, header written at creation.
 #[derive(Debug)]
@@ -335,19 +316,6 @@ struct LiveCapture {
     captured: Arc<CaptureProgress>,
 }
 
-/// The lengths of the record's growing files at a checkpoint, bytes.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub struct FileLengths {
-    /// `movements.csv`.
-    pub movements: u64,
-    /// `segments.csv`.
-    pub segments: u64,
-    /// `rewards.csv`.
-    pub rewards: u64,
-    /// `events.jsonl`.
-    pub events: u64,
-}
-
 /// `path` opened for appending, cut to `len` bytes first (it must be at least that long:
 /// a shorter file is not the one the checkpoint describes).
 fn reopen_at(path: &Path, len: u64) -> Result<File, RecordError> {
@@ -375,4 +343,31 @@ pub fn unix_us() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_micros() as u64)
+}
+
+/// A new directory name under `sessions/`: UTC date and time and the infant's id.
+pub fn default_dir(infant: &str) -> PathBuf {
+    let safe = crate::files::safe_name(infant);
+    PathBuf::from("sessions").join(format!("{}-{safe}", utc_stamp(unix_us() / 1_000_000)))
+}
+
+/// `YYYYMMDD-HHMMSS` of a Unix time (UTC).
+fn utc_stamp(unix_s: u64) -> String {
+    let c = crate::civil::Civil::of_unix_s(unix_s);
+    format!(
+        "{:04}{:02}{:02}-{:02}{:02}{:02}",
+        c.year, c.month, c.day, c.hour, c.minute, c.second
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn stamps_are_utc_calendar_dates() {
+        assert_eq!(utc_stamp(0), "19700101-000000");
+        assert_eq!(utc_stamp(1_767_225_600 + 3661), "20260101-010101");
+        assert_eq!(utc_stamp(951_782_400), "20000229-000000");
+    }
 }

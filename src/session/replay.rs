@@ -18,13 +18,14 @@ use super::checkpoint::Checkpoint;
 use super::config::{SessionConfig, micros};
 use super::control::Command;
 use super::core::SessionCore;
+use super::events::Observers;
 use super::info::{SessionInfo, Totals};
 use super::kicks::{KickEnd, KickOrder, RobotPort};
 use super::record::FIRST_CAPTURE;
-use super::record::RecordError;
-use super::rows::{RewardRow, read_rows};
-use super::setup::{Devices, Session, SessionPlan, SessionSummary, SetupError, Streams};
-use crate::dashboard::server::Dashboard;
+use super::record_error::RecordError;
+use super::rows::{KickResult, RewardRow, read_rows};
+use super::setup::{Devices, Session, SessionPlan, SessionSummary, SetupError};
+use super::streams::{Streams, TargetNotStreaming};
 use crate::pipeline::ImuSample;
 use contingency_drivers::capture::{Chunk, read_capture};
 use contingency_drivers::transport::{Address, AddressError};
@@ -47,28 +48,9 @@ pub struct ReplayRequest {
     pub seed: Option<u64>,
     /// Where to write the replay's record.
     pub out: Option<PathBuf>,
-    /// Show the replay on the live dashboard, paced at `speed` × sensor time (a review of a
-    /// recorded session).
-    pub dashboard: Option<(super::live::DashboardAt, f64)>,
-}
-
-/// The dashboard a review asks for, fed by `session`, and the pace of its samples.
-fn open_review(
-    request: &ReplayRequest,
-    session: &mut Session,
-) -> Result<(Option<Dashboard>, Option<Pace>), ReplayError> {
-    let Some((at, speed)) = &request.dashboard else {
-        return Ok((None, None));
-    };
-    let speed = *speed;
-    if !(speed.is_finite() && speed > 0.0 && speed <= 1000.0) {
-        return Err(ReplayError::Speed(speed));
-    }
-    let Some((server, tap)) = super::live::open_dashboard(Some(at), None)? else {
-        return Ok((None, None));
-    };
-    session.core.set_tap(tap);
-    Ok((Some(server), Some(Pace { speed, start: None })))
+    /// Pace the samples at this many times sensor time (a review of a recorded session on
+    /// the dashboard); `None`: as fast as they go.
+    pub pace: Option<f64>,
 }
 
 /// Paces a replay shown on the dashboard: sample by sample, at `speed` × sensor time.
@@ -78,6 +60,17 @@ struct Pace {
 }
 
 impl Pace {
+    /// The pace of `speed` × sensor time, if one is asked for and in (0, 1000].
+    fn of(speed: Option<f64>) -> Result<Option<Pace>, ReplayError> {
+        match speed {
+            None => Ok(None),
+            Some(speed) if speed.is_finite() && speed > 0.0 && speed <= 1000.0 => {
+                Ok(Some(Pace { speed, start: None }))
+            }
+            Some(speed) => Err(ReplayError::Speed(speed)),
+        }
+    }
+
     /// Waits until `t_us` is due.
     fn wait(&mut self, t_us: u64) {
         let (t0, wall0) = *self.start.get_or_insert((t_us, std::time::Instant::now()));
@@ -95,9 +88,6 @@ pub enum ReplayError {
     /// The session's record, or the settings for a capture.
     #[error(transparent)]
     Setup(#[from] SetupError),
-    /// The dashboard could not start.
-    #[error(transparent)]
-    Dashboard(#[from] crate::dashboard::server::DashboardError),
     /// A pace outside (0, 1000].
     #[error("--speed {0} is not from 0 to 1000")]
     Speed(f64),
@@ -228,7 +218,7 @@ impl RobotPort for ReplayRobot {
     fn kick(&mut self, order: KickOrder) {
         let (end_us, result) = match self.recorded.get(&order.index) {
             Some(r) => (r.end_us, r.result.clone()),
-            None => (order.trigger_us + self.kick_us, "simulated".to_owned()),
+            None => (order.trigger_us + self.kick_us, KickResult::Simulated),
         };
         let end = KickEnd {
             index: order.index,
@@ -326,10 +316,10 @@ fn of_session(
         .map(|row| (row.kick, row))
         .collect();
     if !info.sensors.contains(&info.target_sensor) {
-        return Err(SetupError::TargetNotStreaming {
+        return Err(SetupError::from(TargetNotStreaming {
             target: info.target_sensor,
             sensors: info.sensors,
-        }
+        })
         .into());
     }
     let streams = Streams {
@@ -379,9 +369,11 @@ fn of_capture(
             sensors.push(s.sensor_id);
         }
     }
-    let target = Streams::choose(sensors.clone(), plan.config.detector.target_sensor, 0.0)?.target;
+    let target = Streams::choose(sensors.clone(), plan.config.detector.target_sensor, 0.0)
+        .map_err(SetupError::from)?
+        .target;
     let rate_hz = output_rate(samples, target);
-    let streams = Streams::choose(sensors, target, rate_hz)?;
+    let streams = Streams::choose(sensors, target, rate_hz).map_err(SetupError::from)?;
     let kick_s = plan.config.robot.kick.duration_s();
     let devices = Devices {
         imu: capture.to_string(),
@@ -451,9 +443,13 @@ fn read_samples(path: &Path, rule: AckRead) -> Result<(Address, Vec<ImuSample>),
     Ok((address, samples))
 }
 
-/// Replays a session or capture.
-pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
+/// Replays a session or capture, telling `observers` every decision.
+pub fn replay(
+    request: &ReplayRequest,
+    observers: Observers,
+) -> Result<SessionSummary, ReplayError> {
     let started = std::time::Instant::now();
+    let mut pace = Pace::of(request.pace)?;
     let source = &request.source;
     let from_session = source.is_dir();
     let for_capture = [
@@ -489,7 +485,7 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
         None => of_capture(request, &address, &samples)?,
     };
     let dir = request.out.clone().unwrap_or_else(|| {
-        super::live::default_dir(&format!("{}-replay", replayed.plan.profile.infant))
+        super::record::default_dir(&format!("{}-replay", replayed.plan.profile.infant))
     });
     crate::files::create_private_dir(&dir).map_err(RecordError::at(&dir))?;
     let config = &replayed.plan.config;
@@ -501,7 +497,7 @@ pub fn replay(request: &ReplayRequest) -> Result<SessionSummary, ReplayError> {
     let mut session = replayed
         .plan
         .begin(&dir, replayed.streams.clone(), replayed.devices)?;
-    let (_dashboard, mut pace) = open_review(request, &mut session)?;
+    session.core.set_observers(observers);
     let mut first = Some(samples);
     let mut processed = 0;
     for part in replayed.parts {
@@ -559,7 +555,7 @@ fn go_on(session: Session, plan: &SessionPlan, streams: &Streams, from: &Checkpo
         info,
         mut core,
     } = session;
-    let tap = core.take_tap();
+    let observers = core.take_observers();
     let (record, segments) = core.into_record();
     let config = &plan.config;
     let core = SessionCore::resumed(
@@ -571,9 +567,7 @@ fn go_on(session: Session, plan: &SessionPlan, streams: &Streams, from: &Checkpo
         segments,
     );
     let mut core = core;
-    if let Some(tap) = tap {
-        core.set_tap(tap);
-    }
+    core.set_observers(observers);
     Session { dir, info, core }
 }
 

@@ -7,13 +7,68 @@
 //! `59.99982452392578`): the form of format 1, so a record of either format replays to the
 //! same bytes.
 
-use super::kicks::KickKind;
 use super::phases::Phase;
 use crate::adaptation::agent::Action;
 use crate::decimal;
 use crate::pipeline::Outcome;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+
+/// Why the robot kicks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum KickKind {
+    /// Shown in the demonstration phase.
+    Demonstration,
+    /// Earned by a movement.
+    Reward,
+}
+
+/// How a kick went, as `rewards.csv`'s `result` column writes it: `ok`, `simulated` (a
+/// replay's kick the record does not have), or what went wrong.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(from = "String", into = "String")]
+pub enum KickResult {
+    /// The robot kicked.
+    Ok,
+    /// A replay stood in for the robot with the kick's duration.
+    Simulated,
+    /// It failed: what the driver said.
+    Failed(String),
+}
+
+impl KickResult {
+    /// Whether the robot kicked.
+    pub fn is_ok(&self) -> bool {
+        *self == KickResult::Ok
+    }
+}
+
+impl From<String> for KickResult {
+    fn from(text: String) -> KickResult {
+        match text.as_str() {
+            "ok" => KickResult::Ok,
+            "simulated" => KickResult::Simulated,
+            _ => KickResult::Failed(text),
+        }
+    }
+}
+
+impl From<KickResult> for String {
+    fn from(result: KickResult) -> String {
+        result.to_string()
+    }
+}
+
+impl std::fmt::Display for KickResult {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            KickResult::Ok => "ok",
+            KickResult::Simulated => "simulated",
+            KickResult::Failed(why) => why,
+        })
+    }
+}
 
 /// One movement: `movements.csv`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -93,8 +148,8 @@ pub struct RewardRow {
     pub ended_unix_us: Option<u64>,
     /// From the gate firing to the Call written, µs (live only).
     pub latency_us: Option<u64>,
-    /// `ok`, or what went wrong.
-    pub result: String,
+    /// `ok`, `simulated`, or what went wrong.
+    pub result: KickResult,
 }
 
 /// A row type of the record, and its file.
@@ -283,7 +338,7 @@ mod tests {
             sent_unix_us: None,
             ended_unix_us: None,
             latency_us: None,
-            result: "ok".into(),
+            result: KickResult::Ok,
         };
         assert_eq!(header_of(&r), RewardRow::columns());
     }
@@ -297,7 +352,7 @@ mod tests {
         std::fs::write(dir.join(RewardRow::FILE), text).unwrap();
         let rows = read_rows::<RewardRow>(&dir).unwrap();
         assert_eq!(rows.len(), 1);
-        assert_eq!(rows[0].result, "ok");
+        assert_eq!(rows[0].result, KickResult::Ok);
         std::fs::write(dir.join(RewardRow::FILE), "").unwrap();
         assert!(matches!(
             read_rows::<RewardRow>(&dir),

@@ -8,8 +8,10 @@ use super::checkpoint::{self, Checkpoint, CheckpointError};
 use super::config::{ConfigError, SessionConfig};
 use super::core::{Run, SessionCore};
 use super::info::{DataQuality, FORMAT, InfoError, Resumed, SessionInfo, Totals, program};
-use super::record::{FIRST_CAPTURE, RecordError, SessionRecord, unix_us};
+use super::record::{FIRST_CAPTURE, SessionRecord, unix_us};
+use super::record_error::RecordError;
 use super::rows::{RowsError, SegmentRow, read_rows};
+use super::streams::{Streams, TargetNotStreaming};
 use crate::adaptation::agent::{Agent, QTable};
 use crate::adaptation::live::AdaptivePolicy;
 use crate::adaptation::qtable::{self, QTableFileError};
@@ -39,13 +41,8 @@ pub enum SetupError {
     #[error(transparent)]
     Rows(#[from] RowsError),
     /// The rewarded leg's sensor does not stream.
-    #[error("detector.target_sensor {target} is not streaming (sensors: {sensors:?})")]
-    TargetNotStreaming {
-        /// The sensor asked for.
-        target: u16,
-        /// Those streaming.
-        sensors: Vec<u16>,
-    },
+    #[error(transparent)]
+    TargetNotStreaming(#[from] TargetNotStreaming),
     /// The record could not be written.
     #[error(transparent)]
     Record(#[from] RecordError),
@@ -66,38 +63,6 @@ pub enum SetupError {
         /// How it ended.
         ended: String,
     },
-}
-
-/// The sensors a session processes.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Streams {
-    /// Sensor ids, in the order they stream.
-    pub sensors: Vec<u16>,
-    /// The rewarded leg's.
-    pub target: u16,
-    /// Output rate, Hz.
-    pub rate_hz: f32,
-}
-
-impl Streams {
-    /// The streams of `sensors` at `rate_hz`, rewarding `target_sensor` (0: the first one).
-    pub fn choose(sensors: Vec<u16>, target_sensor: u16, rate_hz: f32) -> Result<Self, SetupError> {
-        let target = match target_sensor {
-            0 => sensors.first().copied(),
-            id => sensors.contains(&id).then_some(id),
-        };
-        match target {
-            Some(target) => Ok(Streams {
-                sensors,
-                target,
-                rate_hz,
-            }),
-            None => Err(SetupError::TargetNotStreaming {
-                target: target_sensor,
-                sensors,
-            }),
-        }
-    }
 }
 
 /// The devices as the record names them.
@@ -265,7 +230,7 @@ pub struct Unfinished {
 impl Unfinished {
     /// The session in `dir`, if it did not end (`ended` is `running`).
     pub fn find(dir: &Path) -> Result<Unfinished, SetupError> {
-        let socket = dir.join(crate::session::live::CONTROL_SOCKET);
+        let socket = dir.join(super::control::CONTROL_SOCKET);
         if std::os::unix::net::UnixStream::connect(socket).is_ok() {
             return Err(SetupError::Running {
                 dir: dir.to_owned(),

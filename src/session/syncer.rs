@@ -11,7 +11,7 @@
 //! files still hold. A sync that must be on disk before the session answers (an
 //! experimenter's command, the end) waits for its turn ([`Syncer::sync`] with `wait`).
 
-use super::record::RecordError;
+use super::record_error::RecordError;
 use std::fs::File;
 use std::io;
 use std::path::{Path, PathBuf};

@@ -6,45 +6,21 @@
 //! A thread accepts connections and hands each command to the processing thread, which
 //! acts between two samples and answers; the sample path never waits on a client.
 
-use crate::session::control::Command;
-use contingency_drivers::wake::Wake;
+use crate::session::control::{CONTROL_SOCKET, Command};
+use crate::session::steering::Steering;
 use std::io::{self, BufRead, BufReader, Read, Write};
 use std::os::unix::fs::PermissionsExt;
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc;
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-/// The socket's name in the session directory.
-pub const SOCKET: &str = "control.sock";
 /// The longest command line read, bytes.
 const MAX_LINE: u64 = 4096;
 /// How long a client may take to send its line.
 const READ_TIMEOUT: Duration = Duration::from_secs(2);
-/// How long the session may take to act.
-const ACT_TIMEOUT: Duration = Duration::from_secs(5);
-
-/// A command from the experimenter and where its answer goes.
-pub struct Request {
-    /// The command.
-    pub command: Command,
-    answer: mpsc::Sender<Result<String, String>>,
-}
-
-impl Request {
-    /// A request whose answer goes to `answer`.
-    pub fn new(command: Command, answer: mpsc::Sender<Result<String, String>>) -> Request {
-        Request { command, answer }
-    }
-
-    /// Answers: what the session did, or why it did not.
-    pub fn answer(self, outcome: Result<String, String>) {
-        let _ = self.answer.send(outcome);
-    }
-}
 
 /// The listening socket and its thread; closed and removed when dropped.
 pub struct ControlSocket {
@@ -57,15 +33,10 @@ pub struct ControlSocket {
 }
 
 impl ControlSocket {
-    /// Listens on `dir/control.sock`; commands go to `requests`, and `processing` is woken
-    /// for each. A socket left by a session that crashed is replaced; one a running session
-    /// answers on is refused.
-    pub fn open(
-        dir: &Path,
-        requests: mpsc::Sender<Request>,
-        processing: Arc<Wake>,
-    ) -> io::Result<ControlSocket> {
-        let path = dir.join(SOCKET);
+    /// Listens on `dir/control.sock`; commands go to `steering`. A socket left by a
+    /// session that crashed is replaced; one a running session answers on is refused.
+    pub fn open(dir: &Path, steering: Steering) -> io::Result<ControlSocket> {
+        let path = dir.join(CONTROL_SOCKET);
         if UnixStream::connect(&path).is_ok() {
             return Err(io::Error::new(
                 io::ErrorKind::AddrInUse,
@@ -86,7 +57,7 @@ impl ControlSocket {
                         break;
                     }
                     if let Ok(stream) = stream {
-                        serve(stream, &requests, &processing);
+                        serve(stream, &steering);
                     }
                 }
             })?;
@@ -113,7 +84,7 @@ impl Drop for ControlSocket {
 }
 
 /// One client: its line read, the command handed on, the answer written back.
-fn serve(stream: UnixStream, requests: &mpsc::Sender<Request>, processing: &Arc<Wake>) {
+fn serve(stream: UnixStream, steering: &Steering) {
     let _ = stream.set_read_timeout(Some(READ_TIMEOUT));
     let _ = stream.set_write_timeout(Some(READ_TIMEOUT));
     let mut line = String::new();
@@ -123,7 +94,7 @@ fn serve(stream: UnixStream, requests: &mpsc::Sender<Request>, processing: &Arc<
         Ok(0) => return,
         Ok(_) => match line.parse::<Command>() {
             Err(e) => Err(e.to_string()),
-            Ok(command) => ask(command, requests, processing),
+            Ok(command) => steering.ask(command).map_err(|e| e.to_string()),
         },
     };
     let reply = match outcome {
@@ -131,25 +102,6 @@ fn serve(stream: UnixStream, requests: &mpsc::Sender<Request>, processing: &Arc<
         Err(why) => format!("error: {why}\n"),
     };
     let _ = (&stream).write_all(reply.as_bytes());
-}
-
-/// Hands `command` to the processing thread and waits for its answer (the socket's and the
-/// dashboard's way in).
-pub fn ask(
-    command: Command,
-    requests: &mpsc::Sender<Request>,
-    processing: &Arc<Wake>,
-) -> Result<String, String> {
-    let (answer, answered) = mpsc::channel();
-    requests
-        .send(Request::new(command, answer))
-        .map_err(|_| "the session is ending".to_owned())?;
-    processing.wake();
-    match answered.recv_timeout(ACT_TIMEOUT) {
-        Ok(outcome) => outcome,
-        Err(mpsc::RecvTimeoutError::Timeout) => Err("the session did not answer in 5 s".into()),
-        Err(mpsc::RecvTimeoutError::Disconnected) => Err("the session ended".into()),
-    }
 }
 
 #[cfg(test)]
@@ -161,15 +113,15 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("control-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        let (requests, _) = mpsc::channel();
-        let socket = ControlSocket::open(&dir, requests, Arc::new(Wake::new().unwrap())).unwrap();
-        (dir.join(SOCKET), socket)
+        let inbox = crate::session::steering::SteeringInbox::new().unwrap();
+        let socket = ControlSocket::open(&dir, inbox.handle()).unwrap();
+        (dir.join(CONTROL_SOCKET), socket)
     }
 
     /// Drops `socket` on a thread of its own; whether that ended within a generous bound
     /// (a hang guard, not a timing).
     fn dropped(socket: ControlSocket) -> bool {
-        let (done, ended) = mpsc::channel();
+        let (done, ended) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
             drop(socket);
             let _ = done.send(());

@@ -4,7 +4,7 @@
 //! drivers. The simulator is the cargo feature `sim` (on by default); a lab build without it
 //! asks for both devices.
 
-use super::RunError;
+use super::error::RunError;
 use contingency_model::profile::Profile;
 use std::path::PathBuf;
 
@@ -72,7 +72,7 @@ impl LiveDevices {
         let dir = std::env::temp_dir().join(format!(
             "contingency-sim-{}-{}",
             std::process::id(),
-            super::unix_us()
+            crate::session::record::unix_us()
         ));
         let setup = ImuSetup::new(vec![1201, 1202, 1203, 1204], self.speed, seed)
             .worn_by(profile.clone(), EngagementModel::Learning);

@@ -3,14 +3,11 @@
 //! read without echo or Enter (the terminal's settings are put back at the session's end);
 //! `m` asks for the mark's note on a line of its own.
 
-use super::control::Request;
 use crate::session::control::Command;
-use contingency_drivers::wake::Wake;
+use crate::session::steering::{NotActed, Steering};
 use nix::sys::termios::{self, LocalFlags, SetArg, Termios};
 use std::io::{self, BufRead, IsTerminal, Read, Write};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::mpsc;
 
 /// Standard input's descriptor (nix 0.26 takes raw descriptors).
 const STDIN: i32 = 0;
@@ -32,14 +29,9 @@ impl Drop for Keys {
     }
 }
 
-/// Reads keys from standard input, if it is a terminal and `status` is shown, into
-/// `requests` (waking `processing`); `None` otherwise. The reading thread ends with the
-/// process.
-pub fn listen(
-    status: bool,
-    requests: mpsc::Sender<Request>,
-    processing: Arc<Wake>,
-) -> Option<Keys> {
+/// Reads keys from standard input, if it is a terminal and `status` is shown, as commands
+/// to `steering`; `None` otherwise. The reading thread ends with the process.
+pub fn listen(status: bool, steering: Steering) -> Option<Keys> {
     if !status || !io::stdin().is_terminal() {
         return None;
     }
@@ -50,7 +42,7 @@ pub fn listen(
     };
     let spawned = std::thread::Builder::new()
         .name("keys".into())
-        .spawn(move || read_keys(&saved, &requests, &processing));
+        .spawn(move || read_keys(&saved, &steering));
     spawned.ok().map(|_| keys)
 }
 
@@ -64,7 +56,7 @@ fn set_keys_mode(saved: &Termios, on: bool) -> nix::Result<()> {
     termios::tcsetattr(STDIN, SetArg::TCSANOW, &mode)
 }
 
-fn read_keys(saved: &Termios, requests: &mpsc::Sender<Request>, processing: &Arc<Wake>) {
+fn read_keys(saved: &Termios, steering: &Steering) {
     let mut byte = [0u8; 1];
     while io::stdin().read_exact(&mut byte).is_ok() {
         let command = match byte[0] {
@@ -82,15 +74,10 @@ fn read_keys(saved: &Termios, requests: &mpsc::Sender<Request>, processing: &Arc
             },
             _ => continue,
         };
-        let (answer, answered) = mpsc::channel();
-        if requests.send(Request::new(command, answer)).is_err() {
-            return;
-        }
-        processing.wake();
-        let said = match answered.recv() {
-            Ok(Ok(done)) => done,
-            Ok(Err(why)) => format!("not done: {why}"),
-            Err(_) => return,
+        let said = match steering.ask(command) {
+            Ok(done) => done.to_string(),
+            Err(NotActed::Ending | NotActed::Ended) => return,
+            Err(why) => format!("not done: {why}"),
         };
         let _ = writeln!(io::stderr(), "\r\x1b[2K{said}");
     }

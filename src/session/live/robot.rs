@@ -12,10 +12,11 @@
 //! (no lock waited for, no allocation; a robot that stopped reading cannot stall it); the
 //! robot thread writes any rest, waits for the motion's end and arms the next kick.
 
-use super::DeviceEvent;
+use super::device_events::DeviceEvent;
 use crate::session::kicks::{KickEnd, KickOrder, KickWall, RobotPort};
 use crate::session::record::unix_us;
-use contingency_drivers::nao::{ArmedKick, KickTiming, KickTrajectory, NaoError, Timeouts};
+use crate::session::rows::KickResult;
+use contingency_drivers::nao::{ArmedKick, KickTrajectory, NaoError, Timeouts};
 use contingency_drivers::qi::connection::{CallError, SendProgress};
 use contingency_drivers::supervisor::RobotLink;
 use contingency_drivers::wake::Wake;
@@ -200,32 +201,32 @@ struct Readiness<'a> {
 }
 
 impl Readiness<'_> {
-    fn report(&mut self, link: &RobotLink, why: Option<String>) {
+    fn report(&mut self, link: &RobotLink, why: Option<NaoError>) {
         if link.is_ready() != self.ready {
             self.ready = link.is_ready();
             self.stalled = false;
             let _ = self.events.send(if self.ready {
                 DeviceEvent::RobotReady
             } else {
-                DeviceEvent::RobotDown(why.unwrap_or_default())
+                DeviceEvent::RobotDown(why)
             });
         }
     }
 
-    /// How a kick ended: a timeout on a live link is a stall; the next kick that ends well
-    /// after one says the robot is ready again.
-    fn kick_ended(&mut self, link: &RobotLink, end: &KickEnd, timed_out: bool) {
+    /// How a kick ended (`failed`: why, if it did): a timeout on a live link is a stall; the
+    /// next kick that ends well after one says the robot is ready again.
+    fn kick_ended(&mut self, link: &RobotLink, failed: Option<NaoError>) {
+        let timed_out = matches!(failed, Some(NaoError::Call(CallError::Timeout { .. })));
         if timed_out && link.is_ready() && !self.stalled {
             self.stalled = true;
-            let _ = self
-                .events
-                .send(DeviceEvent::RobotStalled(end.result.clone()));
-        } else if end.result == "ok" && self.stalled {
+            let _ = self.events.send(DeviceEvent::RobotStalled(failed));
+            return self.report(link, None);
+        }
+        if failed.is_none() && self.stalled {
             self.stalled = false;
             let _ = self.events.send(DeviceEvent::RobotReady);
         }
-        let why = (end.result != "ok").then(|| end.result.clone());
-        self.report(link, why);
+        self.report(link, failed);
     }
 }
 
@@ -242,7 +243,7 @@ fn robot_loop(
     let ready = first.is_ok();
     let _ = events.send(match first {
         Ok(()) => DeviceEvent::RobotReady,
-        Err(e) => DeviceEvent::RobotDown(e.to_string()),
+        Err(e) => DeviceEvent::RobotDown(Some(e)),
     });
     let mut readiness = Readiness {
         ready,
@@ -267,7 +268,7 @@ fn robot_loop(
             let generation = shared.generation.load(Ordering::Acquire);
             match link.arm_kick() {
                 Ok(kick) => armed_out = rings.armed.push((generation, kick)).is_ok(),
-                Err(e) => readiness.report(&link, Some(e.to_string())),
+                Err(e) => readiness.report(&link, Some(e)),
             }
         }
         let Ok(fired) = rings.fired.pop() else {
@@ -276,7 +277,7 @@ fn robot_loop(
                 std::thread::park_timeout(Duration::from_millis(500));
             } else {
                 armed_out = false;
-                let why = link.ensure().err().map(|e| e.to_string());
+                let why = link.ensure().err();
                 readiness.report(&link, why);
                 std::thread::park_timeout(Duration::from_millis(50));
             }
@@ -286,11 +287,11 @@ fn robot_loop(
         // A kick wakes a rested robot (the kick prepares it again).
         shared.rest.store(false, Ordering::Release);
         rested = false;
-        let (end, timed_out) = carry_out(&mut link, fired);
-        if end.result != "ok" {
-            tracing::warn!(kick = end.index, error = %end.result, "kick failed");
+        let (end, failed) = carry_out(&mut link, fired);
+        if let Some(e) = &failed {
+            tracing::warn!(kick = end.index, error = %e, "kick failed");
         }
-        readiness.kick_ended(&link, &end, timed_out);
+        readiness.kick_ended(&link, failed);
         let _ = rings.ends.push(end);
         // At once, not at the next read: the end is dated by the last sample processed.
         rings.processing.wake();
@@ -299,8 +300,8 @@ fn robot_loop(
 }
 
 /// Finishes a fired kick: the rest of its Call sent, its end awaited (or the whole kick done
-/// here when none was armed). Returns its end and whether it timed out.
-fn carry_out(link: &mut RobotLink, fired: Fired) -> (KickEnd, bool) {
+/// here when none was armed). Returns its end and why it failed, if it did.
+fn carry_out(link: &mut RobotLink, fired: Fired) -> (KickEnd, Option<NaoError>) {
     let index = fired.order.index;
     let (result, sent_unix_us, latency_us) = match fired.sent {
         Some((mut kick, progress)) => {
@@ -321,7 +322,7 @@ fn carry_out(link: &mut RobotLink, fired: Fired) -> (KickEnd, bool) {
             (link.reward_kick(), at, latency.as_micros() as u64)
         }
     };
-    let timed_out = matches!(result, Err(NaoError::Call(CallError::Timeout { .. })));
+    let failed = result.err();
     let end = KickEnd {
         index,
         wall: Some(KickWall {
@@ -329,14 +330,10 @@ fn carry_out(link: &mut RobotLink, fired: Fired) -> (KickEnd, bool) {
             ended_unix_us: unix_us(),
             latency_us,
         }),
-        result: result_text(&result),
+        result: match &failed {
+            None => KickResult::Ok,
+            Some(e) => KickResult::Failed(e.to_string()),
+        },
     };
-    (end, timed_out)
-}
-
-fn result_text(result: &Result<KickTiming, NaoError>) -> String {
-    match result {
-        Ok(_) => "ok".into(),
-        Err(e) => e.to_string(),
-    }
+    (end, failed)
 }

@@ -1,26 +1,11 @@
 //! The live status line on standard output: redrawn in place on a terminal, a line every
 //! 10 s of wall time otherwise.
 
-use crate::session::core::Status;
+use crate::session::events::{RobotState, Status};
 use contingency_model::LEVEL_NAMES;
 use std::io::{self, IsTerminal, Write};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
-
-/// The robot's connection, for the status line.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum RobotState {
-    /// Not yet ready.
-    Connecting,
-    /// Prepared: kicks go out.
-    Ready,
-    /// The link is down (reconnecting).
-    Down,
-    /// Connected, but a kick had no answer in time.
-    Stalled,
-    /// Rested at the experimenter's word (it wakes for the next kick).
-    Resting,
-}
 
 /// The status line on standard output: redrawn in place on a terminal, a line every 10 s
 /// of wall time otherwise.

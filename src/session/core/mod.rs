@@ -3,243 +3,36 @@
 //! same core runs live sessions and replays; only the [`RobotPort`] differs, so a replay
 //! given the live session's robot timeline makes the live decisions.
 //!
-//! It is made of parts with one job each: the [`PhaseClock`], the [`Kicks`] in flight, the
-//! [`Levels`] the agent chose, and the [`Output`] that writes rows. The pipeline and the
-//! agent sit beside them, so the pipeline's sink borrows the parts while the pipeline runs.
+//! It is made of parts with one job each: the [`PhaseClock`], the kicks in flight, the
+//! levels the agent chose ([`levels`]), and the [`output`] that writes rows and tells the
+//! session's observers each decision once ([`SessionEvent`]). The pipeline and the agent sit
+//! beside them, so the pipeline's sink ([`parts`]) borrows the parts while the pipeline runs.
 //!
 //! A robot's kick end takes effect at the first sample of the rewarded leg after the
 //! pipeline learned of it, and is recorded with the time of the last sample before: a replay
 //! applies each recorded end before the first sample later than it, which is the same
 //! sample.
 
-use super::checkpoint::Checkpoint;
-use super::config::SessionConfig;
-use super::control::{Command, Refused};
-use super::kicks::{KickEnd, KickKind, Kicks, RobotPort};
-use super::phases::{Next, Phase, PhaseClock};
-use super::record::{RecordError, SYNC_EVERY_US, SessionRecord, unix_us};
-use super::rows::{MovementRow, SegmentRow};
-use crate::adaptation::agent::Action;
+mod levels;
+mod output;
+mod parts;
+
 use crate::adaptation::live::AdaptivePolicy;
-use crate::dashboard::feed::{Item, Tap};
-use crate::markers::{Marker, MarkerTap};
-use crate::pipeline::{
-    Gap, ImuSample, Movement, Outcome, Pipeline, PipelineSink, RewardCommand, ThresholdPolicy,
-};
+use crate::pipeline::{ImuSample, Pipeline};
+use crate::session::checkpoint::{Checkpoint, GapCounts};
+use crate::session::config::SessionConfig;
+use crate::session::control::{Command, Refused};
+use crate::session::events::{Observers, SessionEvent, Status};
+use crate::session::kicks::{KickEnd, Kicks, RobotPort};
+use crate::session::phases::{Next, Phase, PhaseClock};
+use crate::session::record::{SYNC_EVERY_US, SessionRecord, unix_us};
+use crate::session::record_error::RecordError;
+use crate::session::rows::{KickKind, SegmentRow};
+use crate::session::streams::Streams;
 use contingency_model::LEVELS;
-use contingency_model::segment::SegmentRecord;
-use std::collections::VecDeque;
-
-/// The live status, for the terminal.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Status {
-    /// The phase.
-    pub phase: Phase,
-    /// Sensor time left in the phase, s (`None` when it waits on the robot).
-    pub left_s: Option<f64>,
-    /// The contingency segment, from 0.
-    pub segment: Option<u32>,
-    /// Level and θ of the segment.
-    pub level: Option<(usize, f32)>,
-    /// Movements of the rewarded leg so far.
-    pub movements: u64,
-    /// Reward kicks ordered so far.
-    pub rewards: u64,
-    /// Peak of the last movement, m/s².
-    pub last_peak: Option<f32>,
-    /// Sensor time since the first sample, s.
-    pub elapsed_s: f64,
-    /// The experimenter paused the session.
-    pub paused: bool,
-}
-
-/// The agent as the core sees it: each decision kept for the segment's row.
-#[derive(Debug)]
-struct Deciding {
-    policy: AdaptivePolicy,
-    /// (action, level chosen) after complete segments whose rows are not written yet, oldest
-    /// first.
-    decisions: VecDeque<(Action, usize)>,
-}
-
-impl ThresholdPolicy for Deciding {
-    fn next_threshold(&mut self, closed: &SegmentRecord) -> f32 {
-        let theta = self.policy.next_threshold(closed);
-        if let Some((_, action)) = self.policy.last_decision() {
-            self.decisions.push_back((action, self.policy.level()));
-        }
-        theta
-    }
-}
-
-/// θ and level of each contingency segment begun, and the segments closed but not yet
-/// written (with whether each was cut short).
-#[derive(Debug)]
-struct Levels {
-    gamma: [f32; LEVELS],
-    /// (segment, level, θ) of each segment begun.
-    begun: Vec<(u32, usize, f32)>,
-    closed: Vec<(SegmentRecord, bool)>,
-}
-
-impl Levels {
-    fn begin(&mut self, segment: u32, level: usize) {
-        self.begun.push((segment, level, self.gamma[level]));
-    }
-
-    fn of(&self, segment: u32) -> Option<(usize, f32)> {
-        let &(_, level, theta) = self.begun.iter().rev().find(|(s, ..)| *s == segment)?;
-        Some((level, theta))
-    }
-}
-
-/// The gaps the pipeline met, over every sensor.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub struct GapCounts {
-    /// Gaps bridged (short: a movement went on across them).
-    pub bridged: u64,
-    /// Gaps that closed an open movement, or a restarted stream.
-    pub closing: u64,
-    /// Records lost in all of them.
-    pub records: u64,
-}
-
-/// Writes rows and events, keeping the first error (the session should then end: its record
-/// is incomplete), and counts what the status shows.
-#[derive(Debug)]
-struct Output {
-    record: SessionRecord,
-    error: Option<RecordError>,
-    /// The segments' rows as written (for the summary: a few dozen).
-    segments: Vec<SegmentRow>,
-    gaps: GapCounts,
-    movements: u64,
-    last_peak: Option<f32>,
-    /// The dashboard's feed, when one is open.
-    tap: Option<Tap>,
-    /// Sensor time of the last status handed to the tap, µs.
-    tapped_status_us: u64,
-    /// The LSL marker stream's ring (`run --markers`).
-    markers: Option<MarkerTap>,
-}
-
-impl Output {
-    /// Hands `item` to the dashboard, if one is open (wait-free, never allocates).
-    fn publish(&mut self, item: impl FnOnce() -> Item) {
-        if let Some(tap) = &mut self.tap {
-            tap.push(item());
-        }
-    }
-
-    /// Hands a marker to the LSL marker stream, if one is open (wait-free).
-    fn mark(&mut self, marker: impl FnOnce() -> Marker) {
-        if let Some(markers) = &mut self.markers {
-            markers.push(marker());
-        }
-    }
-
-    fn keep(&mut self, written: Result<(), RecordError>) {
-        if let Err(e) = written {
-            self.error.get_or_insert(e);
-        }
-    }
-
-    fn event(&mut self, at_us: u64, name: &str, detail: serde_json::Value) {
-        self.mark(|| Marker::Event {
-            at_us,
-            name: name.to_owned(),
-            detail: detail.clone(),
-        });
-        let written = self.record.event(at_us, name, detail);
-        self.keep(written);
-    }
-}
-
-/// Everything of the core but the pipeline and the agent: what the pipeline's sink touches.
-#[derive(Debug)]
-struct Parts {
-    target: u16,
-    /// Samples processed in this run.
-    samples: u64,
-    /// Sensor time of the last sync of the record, µs.
-    synced_us: u64,
-    /// A sync is due once the sample being processed has had all its effects.
-    sync_due: bool,
-    clock: PhaseClock,
-    kicks: Kicks,
-    levels: Levels,
-    out: Output,
-}
-
-/// The pipeline's sink: movement rows, reward kicks, closed segments.
-struct Sink<'a, R: RobotPort> {
-    parts: &'a mut Parts,
-    robot: &'a mut R,
-}
-
-impl<R: RobotPort> PipelineSink for Sink<'_, R> {
-    fn movement(&mut self, m: &Movement, outcome: Option<Outcome>, segment: Option<u32>) {
-        let p = &mut *self.parts;
-        if m.sensor_id == p.target {
-            p.out.movements += 1;
-            p.out.last_peak = Some(m.peak_mps2);
-            p.out.publish(|| Item::Movement {
-                t_us: m.peak_us,
-                peak_mps2: m.peak_mps2,
-                outcome: outcome.unwrap_or(Outcome::OutsideContingency),
-            });
-        }
-        let in_segment = segment.and_then(|s| Some((s, p.levels.of(s)?.1)));
-        let row = MovementRow {
-            t_peak_us: m.peak_us,
-            sensor: m.sensor_id,
-            peak_mps2: m.peak_mps2,
-            phase: p.clock.phase_at(m.peak_us),
-            segment: in_segment.map(|(s, _)| s),
-            threshold: in_segment.map(|(_, t)| t),
-            outcome: outcome.unwrap_or(Outcome::OutsideContingency),
-            missing_records: m.missing_records,
-        };
-        let written = p.out.record.movement(&row);
-        p.out.keep(written);
-        p.out.mark(|| Marker::Movement(row));
-    }
-
-    fn reward(&mut self, command: &RewardCommand) {
-        let order = self.parts.kicks.order(KickKind::Reward, command.trigger_us);
-        self.robot.kick(order);
-        let crossing = Some(*command);
-        self.parts.out.mark(|| Marker::Kick { order, crossing });
-        let t_us = command.trigger_us;
-        self.parts.out.publish(|| Item::Kick { t_us });
-    }
-
-    fn segment(&mut self, record: &SegmentRecord) {
-        self.parts.levels.closed.push((*record, false));
-    }
-
-    fn interrupted(&mut self, record: &SegmentRecord) {
-        self.parts.levels.closed.push((*record, true));
-    }
-
-    /// The rewarded leg's movement signal, for the dashboard.
-    fn signal(&mut self, t_us: u64, mps2: f32) {
-        self.parts.out.publish(|| Item::Signal { t_us, mps2 });
-    }
-
-    /// Counts every gap; one that closed a movement (or a restarted stream) is an event.
-    fn gap(&mut self, gap: &Gap) {
-        let counts = &mut self.parts.out.gaps;
-        counts.records += u64::from(gap.lost);
-        if gap.bridged {
-            counts.bridged += 1;
-            return;
-        }
-        counts.closing += 1;
-        let detail = serde_json::json!({"sensor": gap.sensor_id, "lost": gap.lost});
-        self.parts.out.event(gap.after_us, "gap", detail);
-    }
-}
+use levels::{Deciding, Levels};
+use output::Output;
+use parts::{NoRobot, Parts, Sink};
 
 /// Which run of a session this is: its capture, and the samples of earlier runs (a resumed
 /// session's).
@@ -267,7 +60,7 @@ impl SessionCore {
     /// `gamma` with `policy`, writing into `record`.
     pub fn new(
         config: &SessionConfig,
-        streams: &super::setup::Streams,
+        streams: &Streams,
         gamma: [f32; LEVELS],
         policy: AdaptivePolicy,
         record: SessionRecord,
@@ -279,10 +72,7 @@ impl SessionCore {
         );
         SessionCore {
             pipeline,
-            agent: Deciding {
-                policy,
-                decisions: VecDeque::with_capacity(8),
-            },
+            agent: Deciding::new(policy),
             run,
             start_paused: false,
             parts: Parts {
@@ -292,22 +82,8 @@ impl SessionCore {
                 sync_due: false,
                 clock: PhaseClock::new(config.phases.clone()),
                 kicks: Kicks::new(),
-                levels: Levels {
-                    gamma,
-                    begun: Vec::new(),
-                    closed: Vec::with_capacity(4),
-                },
-                out: Output {
-                    record,
-                    error: None,
-                    segments: Vec::new(),
-                    gaps: GapCounts::default(),
-                    movements: 0,
-                    last_peak: None,
-                    tap: None,
-                    tapped_status_us: 0,
-                    markers: None,
-                },
+                levels: Levels::new(gamma),
+                out: Output::new(record),
             },
         }
     }
@@ -316,7 +92,7 @@ impl SessionCore {
     /// the rows of the segments written before, `segments`; the pipeline starts afresh.
     pub fn resumed(
         config: &SessionConfig,
-        streams: &super::setup::Streams,
+        streams: &Streams,
         gamma: [f32; LEVELS],
         record: SessionRecord,
         from: &Checkpoint,
@@ -556,44 +332,40 @@ impl SessionCore {
     pub fn on_sample(&mut self, sample: &ImuSample, robot: &mut impl RobotPort) {
         self.parts.samples += 1;
         self.process(sample, robot);
-        if self.parts.out.tap.is_some() && sample.sensor_id == self.parts.target {
-            self.tap_status(sample.t_us);
+        if self.observed() && sample.sensor_id == self.parts.target {
+            self.emit_status(sample.t_us);
         }
         self.flush_if_due();
     }
 
-    /// Opens the dashboard's feed: from now on the rewarded leg's signal, its movements,
-    /// the kicks, the segments and the status (every 100 ms of sensor time) go to `tap`.
-    pub fn set_tap(&mut self, tap: Tap) {
-        self.parts.out.tap = Some(tap);
+    /// Tells `observers` every decision from now on; the rewarded leg's signal and the
+    /// status (every 100 ms of sensor time) too.
+    pub fn set_observers(&mut self, observers: Observers) {
+        self.parts.out.observers = observers;
     }
 
-    /// The dashboard's feed, taken out (for the core of the run that goes on).
-    pub fn take_tap(&mut self) -> Option<Tap> {
-        self.parts.out.tap.take()
+    /// The observers, taken out (for the core of the run that goes on).
+    pub fn take_observers(&mut self) -> Observers {
+        std::mem::take(&mut self.parts.out.observers)
     }
 
-    /// Hands every decision from now on to the LSL marker stream (`run --markers`).
-    pub fn set_markers(&mut self, markers: MarkerTap) {
-        self.parts.out.markers = Some(markers);
+    /// Tells the observers of something the live session saw (the robot's state, the
+    /// sensors' links); `make` runs only if someone observes.
+    pub fn emit(&mut self, make: impl FnOnce() -> SessionEvent) {
+        self.parts.out.emit(make);
     }
 
-    /// Whether a dashboard's feed is open.
-    pub fn has_tap(&self) -> bool {
-        self.parts.out.tap.is_some()
+    /// Whether anyone observes the session.
+    pub fn observed(&self) -> bool {
+        self.parts.out.observers.any()
     }
 
-    /// Hands `item` to the dashboard, if one is open.
-    pub fn publish(&mut self, item: Item) {
-        self.parts.out.publish(|| item);
-    }
-
-    /// The status, when 100 ms of sensor time have passed since the last one handed on.
-    fn tap_status(&mut self, t_us: u64) {
-        if t_us.saturating_sub(self.parts.out.tapped_status_us) >= 100_000 {
-            self.parts.out.tapped_status_us = t_us;
+    /// The status, when 100 ms of sensor time have passed since the last one emitted.
+    fn emit_status(&mut self, t_us: u64) {
+        if t_us.saturating_sub(self.parts.out.status_at_us) >= 100_000 {
+            self.parts.out.status_at_us = t_us;
             let status = self.status();
-            self.parts.out.publish(|| Item::Status(status));
+            self.parts.out.emit(|| SessionEvent::Status(status));
         }
     }
 
@@ -646,7 +418,7 @@ impl SessionCore {
                 Next::Demonstrate => {
                     let order = self.parts.kicks.order(KickKind::Demonstration, t_us);
                     robot.kick(order);
-                    self.parts.out.mark(|| Marker::Kick {
+                    self.parts.out.emit(|| SessionEvent::KickOrdered {
                         order,
                         crossing: None,
                     });
@@ -663,7 +435,7 @@ impl SessionCore {
                         .start_contingency(t_us, first, segments, theta);
                     if let Some(segment) = self.pipeline.segment() {
                         self.parts.levels.begin(segment, level);
-                        self.parts.out.mark(|| Marker::Threshold {
+                        self.parts.out.emit(|| SessionEvent::Threshold {
                             at_us: t_us,
                             segment,
                             level,
@@ -713,7 +485,7 @@ impl SessionCore {
         }
         let written = self.parts.out.record.reward(&row);
         self.parts.out.keep(written);
-        self.parts.out.mark(|| Marker::KickEnded(row));
+        self.parts.out.emit(|| SessionEvent::KickEnded(row));
     }
 
     /// Writes the closed segments' rows, with the decision the agent made after each
@@ -729,7 +501,7 @@ impl SessionCore {
             if let Some((_, next)) = decision {
                 self.parts.levels.begin(record.index + 1, next);
                 if let Some((level, threshold_mps2)) = self.parts.levels.of(record.index + 1) {
-                    self.parts.out.mark(|| Marker::Threshold {
+                    self.parts.out.emit(|| SessionEvent::Threshold {
                         at_us: record.end_us,
                         segment: record.index + 1,
                         level,
@@ -755,13 +527,9 @@ impl SessionCore {
             };
             let written = self.parts.out.record.segment(&row);
             self.parts.out.keep(written);
-            self.parts.out.mark(|| Marker::Segment(row.clone()));
             let q = self.agent.policy.table().q;
-            self.parts.out.publish(|| Item::Segment {
-                segment: row.segment,
-                level: row.level,
-                threshold: row.threshold,
-                interrupted,
+            self.parts.out.emit(|| SessionEvent::Segment {
+                row: row.clone(),
                 q,
             });
             self.parts.out.segments.push(row);
@@ -792,15 +560,5 @@ impl SessionCore {
             robot: &mut NoRobot,
         };
         act(&mut self.pipeline, &mut sink);
-    }
-}
-
-/// No robot: for closing a segment when the session ends.
-struct NoRobot;
-
-impl RobotPort for NoRobot {
-    fn kick(&mut self, _: super::kicks::KickOrder) {}
-    fn take_end(&mut self, _: u64) -> Option<KickEnd> {
-        None
     }
 }

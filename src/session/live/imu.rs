@@ -1,0 +1,134 @@
+//! The access point's side of a live session: the driver's reader thread, the sample ring
+//! it fills, and the waking of the processing thread.
+
+use super::device_events::DeviceEvent;
+use super::error::RunError;
+use super::stillness::{Stillness, WakeFloor};
+use crate::pipeline::{ImuSample, SampleConsumer, SampleProducer, sample_ring};
+use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent, SampleSink};
+use contingency_drivers::transport::Address;
+use contingency_drivers::wake::Wake;
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, mpsc};
+use std::time::{Duration, Instant};
+
+/// How long the access point may take to stream after the program opens it.
+const IMU_START: Duration = Duration::from_secs(10);
+
+/// The access point's side: the driver's reader thread and the ring it fills.
+pub(super) struct ImuSide {
+    address: String,
+    pub(super) driver: AccessPointDriver,
+    pub(super) samples: SampleConsumer,
+    pub(super) rate_hz: f32,
+}
+
+/// The reader thread's end of the sample ring. The processing thread waits on the link's
+/// descriptor as well, so arriving bytes wake it together with the reader
+/// ([`contingency_drivers::wake`]); the reader still wakes it once per read that delivered
+/// samples (not once per sample), a system call only if it went back to sleep first. Waking
+/// it only for samples that could cross a threshold would save a third of the session's CPU,
+/// but a thread woken from a long sleep answers slowly: the measured p99 latency tripled
+/// (BENCHMARKS.md).
+struct ToRing {
+    producer: SampleProducer,
+    processing: Arc<Wake>,
+    /// Whether the legs are still: then only a read with a sample beyond the wake floor
+    /// wakes the processing thread ([`stillness`]).
+    stillness: Stillness,
+    moving: bool,
+}
+
+impl SampleSink for ToRing {
+    fn sample(&mut self, sample: &contingency_protocol::imu::SampleRepr) {
+        let sample = ImuSample::from(sample);
+        self.moving |= self.stillness.note(&sample);
+        self.producer.push(sample);
+    }
+
+    fn end_of_read(&mut self) {
+        self.stillness.tell(&self.processing);
+        if std::mem::take(&mut self.moving) || !self.processing.quiet() {
+            self.processing.wake();
+        }
+    }
+
+    fn unhurried(&self) -> bool {
+        self.processing.quiet()
+    }
+
+    fn streaming_on(&mut self, ready: std::os::fd::BorrowedFd<'_>) {
+        if let Err(e) = self.processing.watch(ready) {
+            tracing::warn!(%e, "the processing thread waits for the reader alone");
+        }
+    }
+}
+
+impl ImuSide {
+    /// Starts the driver on `address`, recording into `capture`; its connection events go
+    /// to `events`.
+    pub(super) fn open(
+        address: &str,
+        capture: &Path,
+        events: mpsc::Sender<DeviceEvent>,
+        processing: Arc<Wake>,
+        floor: WakeFloor,
+    ) -> Result<ImuSide, RunError> {
+        let (producer, samples) = sample_ring(1 << 14);
+        let address: Address = address.parse()?;
+        let mut config = ApConfig {
+            capture: Some(capture.to_owned()),
+            ..ApConfig::default()
+        };
+        let mut rate_hz = f32::from(config.rate.hz());
+        if let Address::Lsl(source) = &address {
+            let nominal = contingency_drivers::lsl::ap::configure(source, IMU_START, &mut config)
+                .map_err(|source| RunError::Lsl {
+                address: address.to_string(),
+                source,
+            })?;
+            rate_hz = nominal as f32;
+        }
+        let sink = ToRing {
+            producer,
+            processing,
+            stillness: Stillness::new(floor),
+            moving: false,
+        };
+        let name = address.to_string();
+        let driver = AccessPointDriver::start(address, config, sink, move |e| {
+            let _ = events.send(DeviceEvent::Imu(e));
+        })?;
+        Ok(ImuSide {
+            address: name,
+            driver,
+            samples,
+            rate_hz,
+        })
+    }
+
+    /// Waits for the access point's first `Streaming` and returns its sensors.
+    pub(super) fn wait_streaming(
+        &self,
+        events: &mpsc::Receiver<DeviceEvent>,
+        stop: &AtomicBool,
+    ) -> Result<Vec<u16>, RunError> {
+        let deadline = Instant::now() + IMU_START;
+        let mut last = "no answer".to_owned();
+        while Instant::now() < deadline && !stop.load(Ordering::SeqCst) {
+            match events.recv_timeout(Duration::from_millis(100)) {
+                Ok(DeviceEvent::Imu(ApEvent::Streaming { sensors, .. })) if !sensors.is_empty() => {
+                    return Ok(sensors);
+                }
+                Ok(DeviceEvent::Imu(ApEvent::Lost { reason })) => last = reason.to_string(),
+                Ok(DeviceEvent::Imu(ApEvent::Retrying { reason })) => last = reason.to_string(),
+                _ => {}
+            }
+        }
+        Err(RunError::ImuSilent {
+            address: self.address.clone(),
+            reason: last,
+        })
+    }
+}
