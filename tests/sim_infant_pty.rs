@@ -5,7 +5,8 @@
 use contingency::pipeline::{
     DetectorConfig, Movement, MovementDetector, SignalConfig, SignalFilter, Step, gyro_magnitude,
 };
-use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig};
+use contingency_drivers::ap_config::ApConfig;
+use contingency_drivers::imu_ap::AccessPointDriver;
 use contingency_drivers::nao::{KickTrajectory, Timeouts};
 use contingency_drivers::supervisor::RobotLink;
 use contingency_model::engagement::EngagementModel;

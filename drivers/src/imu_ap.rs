@@ -7,12 +7,14 @@
 //!
 //! The reader's counters are atomics, so the sample path takes no lock.
 
+use crate::ap_config::ApConfig;
 use crate::capture::CaptureWriter;
-use crate::transport::{Address, Link};
+use crate::link::Link;
+use crate::transport::Address;
 use contingency_protocol::imu::{
-    ConfigureRepr, CounterStep, Decoder, Event, FrameError, IdentityRepr, Kind, List,
+    AckRead, ConfigureRepr, CounterStep, Decoder, Event, FrameError, IdentityRepr, Kind, List,
     MAX_FRAME_LEN, MAX_SENSORS, OutputRate, ReplyCode, Repr, SAMPLE_FRAME_LEN, SampleRepr,
-    SensorInfo,
+    SensorInfo, StreamFlow,
 };
 use std::io::{self, Read, Write};
 use std::os::fd::AsFd;
@@ -20,6 +22,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
+
+/// The sequence number of the handshake's `start`.
+const START_SEQ: u16 = 5;
 
 /// First wait before reopening a vanished device.
 pub const FIRST_BACKOFF: Duration = Duration::from_millis(50);
@@ -51,48 +56,9 @@ impl<F: FnMut(&SampleRepr) + Send + 'static> SampleSink for F {
     }
 }
 
-/// What to ask the access point for.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ApConfig {
-    /// Output rate.
-    pub rate: OutputRate,
-    /// Sensors to stream; every paired one when `None`.
-    pub sensors: Option<Vec<u16>>,
-    /// No sample for this long while streaming means the device vanished.
-    pub silence: Duration,
-    /// How long to wait for the answer to a command before repeating it.
-    pub answer_timeout: Duration,
-    /// How often a command is sent before the handshake gives up.
-    pub attempts: u32,
-    /// Record every byte read, with its arrival time, into this pcapng capture.
-    pub capture: Option<std::path::PathBuf>,
-}
-
-impl Default for ApConfig {
-    fn default() -> ApConfig {
-        ApConfig {
-            rate: OutputRate::Hz128,
-            sensors: None,
-            silence: Duration::from_secs(1),
-            answer_timeout: Duration::from_millis(300),
-            attempts: 3,
-            capture: None,
-        }
-    }
-}
-
 /// Why the driver could not start.
 #[derive(Debug, thiserror::Error)]
 pub enum StartError {
-    /// A `file:` address: a capture is read, not handshaken with.
-    #[error(
-        "{address} is a capture, not an access point: read it with `contingency replay` or \
-         `contingency decode imu`"
-    )]
-    Capture {
-        /// The address.
-        address: String,
-    },
     /// The capture file could not be created.
     #[error("cannot create the capture {path}: {source}")]
     CaptureFile {
@@ -472,11 +438,6 @@ impl AccessPointDriver {
         mut on_sample: impl SampleSink,
         mut on_event: impl FnMut(ApEvent) + Send + 'static,
     ) -> Result<AccessPointDriver, StartError> {
-        if matches!(address, Address::File(_)) {
-            return Err(StartError::Capture {
-                address: address.to_string(),
-            });
-        }
         let mut capture = match &config.capture {
             Some(path) => Some(CaptureWriter::create(path, &address.to_string()).map_err(
                 |source| StartError::CaptureFile {
@@ -557,6 +518,7 @@ impl Reader<'_> {
                     sensors,
                     paired,
                     mut decoder,
+                    mut flow,
                     early,
                 }) => {
                     // LSL streams tell nothing of batteries or radio.
@@ -584,7 +546,7 @@ impl Reader<'_> {
                         self.on_sample.end_of_read();
                     }
                     self.counters.flush_capture(self.capture);
-                    let lost = self.until_lost(&mut link, &mut decoder, pause);
+                    let lost = self.until_lost(&mut link, &mut decoder, &mut flow, pause);
                     self.counters.flush_capture(self.capture);
                     match lost {
                         Some(reason) => on_event(ApEvent::Lost { reason }),
@@ -611,6 +573,7 @@ impl Reader<'_> {
         &mut self,
         link: &mut Link,
         decoder: &mut Decoder,
+        flow: &mut StreamFlow,
         pause: Duration,
     ) -> Option<LinkLost> {
         let mut buf = [0u8; 4096];
@@ -643,7 +606,7 @@ impl Reader<'_> {
                 }
                 Err(lost) => return Some(lost),
             };
-            if self.hand_on(decoder, &buf[..n]) {
+            if self.hand_on(decoder, flow, &buf[..n]) {
                 last_sample = now;
             }
             // After the samples went on, off the reward's way; not after every read (a write
@@ -674,18 +637,17 @@ impl Reader<'_> {
         }
     }
 
-    /// Decodes one read's bytes and hands on its samples; whether there were any.
-    fn hand_on(&mut self, decoder: &mut Decoder, bytes: &[u8]) -> bool {
+    /// Decodes one read's bytes and hands on the stream's samples; whether there were any.
+    fn hand_on(&mut self, decoder: &mut Decoder, flow: &mut StreamFlow, bytes: &[u8]) -> bool {
         let (counters, on_sample) = (self.counters, &mut *self.on_sample);
         let mut got_sample = false;
         decoder.feed(bytes, |event| {
-            if let Event::Frame {
-                repr: Repr::Sample(s),
-                ..
-            } = event
-            {
-                counters.sample(&s);
-                on_sample.sample(&s);
+            let Event::Frame { repr, .. } = event else {
+                return;
+            };
+            if let (true, Repr::Sample(s)) = (flow.frame(&repr), &repr) {
+                counters.sample(s);
+                on_sample.sample(s);
                 got_sample = true;
             }
         });
@@ -742,8 +704,10 @@ struct Handshake<'a> {
     address: String,
     link: Link,
     decoder: Decoder,
-    /// Samples that came after an answer in the same read (the first records after `start`).
+    /// Samples of the stream that came in the same read as the acknowledgement of `start`.
     early: Vec<SampleRepr>,
+    /// Which samples are the stream's.
+    flow: StreamFlow,
     config: &'a ApConfig,
     capture: &'a mut Option<CaptureWriter>,
 }
@@ -758,6 +722,7 @@ struct Streaming {
     /// What the access point's sensor list said of each paired sensor.
     paired: Vec<SensorInfo>,
     decoder: Decoder,
+    flow: StreamFlow,
     early: Vec<SampleRepr>,
 }
 
@@ -779,6 +744,7 @@ fn handshake(
         link,
         decoder: Decoder::new(),
         early: Vec::new(),
+        flow: StreamFlow::new(Some(START_SEQ), AckRead::HandsOn),
         config,
         capture,
     };
@@ -806,19 +772,22 @@ fn handshake(
     for (command, seq) in [
         (Repr::Stop { seq: 3 }, 3),
         (configure, 4),
-        (Repr::Start { seq: 5 }, 5),
+        (Repr::Start { seq: START_SEQ }, START_SEQ),
     ] {
         match h.exchange(&command, seq)? {
             Answer::Reply(ReplyCode::Ack) => {}
             other => return Err(h.wrong(command.kind(), other)),
         }
     }
+    // The acknowledgement's read is over: the link streams.
+    h.flow.end_of_read();
     Ok(Streaming {
         link: h.link,
         identity,
         sensors,
         paired,
         decoder: h.decoder,
+        flow: h.flow,
         early: h.early,
     })
 }
@@ -828,9 +797,6 @@ impl Handshake<'_> {
     /// attempts.
     fn exchange(&mut self, command: &Repr<'_>, seq: u16) -> Result<Answer, HandshakeError> {
         let kind = command.kind();
-        // Only the samples after the last answer (to `start`) are the stream's: any before
-        // are a previous host's, before our `stop`.
-        self.early.clear();
         let bytes = frame(command).map_err(|source| HandshakeError::Emit {
             address: self.address.clone(),
             command: kind,
@@ -883,15 +849,17 @@ impl Handshake<'_> {
                     });
                 }
             };
-            let (mut answer, early) = (None, &mut self.early);
+            let (mut answer, early, flow) = (None, &mut self.early, &mut self.flow);
             self.decoder.feed(&buf[..n], |event| {
                 let Event::Frame { repr, .. } = event else {
                     return;
                 };
-                match (&answer, repr) {
-                    (Some(_), Repr::Sample(s)) => early.push(s),
-                    (Some(_), _) => {}
-                    (None, repr) => answer = Answer::of(&repr, seq, command),
+                // Only the samples after the acknowledgement of `start` are the stream's:
+                // any before are a previous host's, before our `stop`.
+                if let (true, Repr::Sample(s)) = (flow.frame(&repr), &repr) {
+                    early.push(*s);
+                } else if answer.is_none() {
+                    answer = Answer::of(&repr, seq, command);
                 }
             });
             if answer.is_some() {

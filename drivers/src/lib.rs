@@ -1,9 +1,10 @@
 //! Device drivers of the contingency study.
 //!
 //! This crate is where bytes meet devices: serial ports and TCP links named by address
-//! strings, the IMU access-point driver and the NAO robot driver. Every byte format they speak
-//! lives in `contingency-protocol`, which stays free of I/O; this crate adds the I/O, the
-//! timeouts and the typed errors around it.
+//! strings, the IMU access-point driver and the NAO robot driver. The devices' byte formats
+//! live in `contingency-protocol`, which stays free of I/O; this crate adds the I/O, the
+//! timeouts and the typed errors around it, and the one format that is the program's own
+//! rather than a device's: the pcapng capture of what a device sent ([`capture`]).
 //!
 //! - [`qi`]: a qi connection (calls and replies matched by id, per-call timeouts, pending calls
 //!   failed at once when the link drops) and the session calls.
@@ -11,15 +12,19 @@
 //!   against the joint limits the robot reported.
 //! - [`supervisor`]: the robot kept connected: reconnects with back-off and prepares again.
 //!
-//! - [`transport`]: `serial:PATH[:BAUD]`, `tcp://HOST:PORT` and `file:PATH` addresses, one code
-//!   path for hardware and simulation.
+//! - [`transport`]: `serial:PATH[:BAUD]`, `tcp://HOST:PORT` and `lsl:NAME` addresses, one code
+//!   path for hardware and simulation, each opening as a [`link::Link`].
+//! - [`ap_config`]: what the host asks an access point for.
+//! - [`capture`]: pcapng captures of a device's bytes with their arrival times.
 //! - [`imu_ap`]: the IMU access-point driver: handshake, a reader thread, per-sensor counts,
 //!   reopening a vanished device.
 //! - [`wake`]: the consumer of a reader's samples woken together with the reader.
 //! - [`lsl`]: Lab Streaming Layer streams read as an access point's sensors (`lsl:NAME`).
 
+pub mod ap_config;
 pub mod capture;
 pub mod imu_ap;
+pub mod link;
 pub mod lsl;
 pub mod nao;
 pub mod qi;

@@ -52,10 +52,9 @@ impl NaoError {
     pub fn is_permanent(&self) -> bool {
         match self {
             NaoError::OutOfLimits { .. } | NaoError::Trajectory(_) => true,
-            NaoError::Connect { reason, .. } => matches!(
-                reason,
-                ConnectError::Address(_) | ConnectError::File | ConnectError::ReadOnly
-            ),
+            NaoError::Connect { reason, .. } => {
+                matches!(reason, ConnectError::Address(_) | ConnectError::ReadOnly)
+            }
             NaoError::Session(e) => matches!(
                 e,
                 SessionError::CredentialsRead { .. } | SessionError::CredentialsFormat { .. }
@@ -92,9 +91,6 @@ pub enum ConnectError {
     /// The address is not one.
     #[error(transparent)]
     Address(#[from] AddressError),
-    /// A `file:` address.
-    #[error("a robot cannot be a file")]
-    File,
     /// The link could not be opened.
     #[error("{0}")]
     Open(#[source] std::sync::Arc<std::io::Error>),
@@ -312,9 +308,6 @@ impl Nao {
         let parsed: Address = address
             .parse()
             .map_err(|e: AddressError| failed(e.into()))?;
-        if matches!(parsed, Address::File(_)) {
-            return Err(failed(ConnectError::File));
-        }
         let link = parsed
             .open(timeouts.connect)
             .map_err(|e| failed(ConnectError::Open(std::sync::Arc::new(e))))?;

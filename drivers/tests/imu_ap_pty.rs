@@ -1,7 +1,8 @@
 //! The access-point driver against the simulator's fake access point on a real pty, opened
 //! through the same serial code as hardware.
 
-use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent};
+use contingency_drivers::ap_config::ApConfig;
+use contingency_drivers::imu_ap::{AccessPointDriver, ApEvent};
 use contingency_drivers::transport::Address;
 use contingency_protocol::imu::SampleRepr;
 use hw_sim::devices::{ImuDevice, ImuSetup};

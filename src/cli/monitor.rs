@@ -1,7 +1,8 @@
 //! `contingency monitor`: handshake with an IMU access point, stream, and show per sensor the
 //! sample rate (from the sensors' own timestamps), the counters and the last sample.
 
-use contingency_drivers::imu_ap::{AccessPointDriver, ApConfig, ApEvent, StartError, Totals};
+use contingency_drivers::ap_config::ApConfig;
+use contingency_drivers::imu_ap::{AccessPointDriver, ApEvent, StartError, Totals};
 use contingency_drivers::transport::{Address, AddressError};
 use contingency_protocol::imu::SampleRepr;
 use serde::Serialize;

@@ -28,8 +28,7 @@ use super::setup::{Devices, Session, SessionPlan, SessionSummary, SetupError};
 use super::streams::{Streams, TargetNotStreaming};
 use crate::pipeline::ImuSample;
 use contingency_drivers::capture::{Chunk, read_capture};
-use contingency_drivers::transport::{Address, AddressError};
-use contingency_protocol::imu::{Decoder, Event, Kind, OutputRate, ReplyCode, Repr};
+use contingency_protocol::imu::{AckRead, Decoder, Event, OutputRate, ReadEnd, Repr, StreamFlow};
 use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
 
@@ -100,9 +99,6 @@ pub enum ReplayError {
         /// The session directory.
         dir: PathBuf,
     },
-    /// The capture's path is not a file address.
-    #[error(transparent)]
-    Address(#[from] AddressError),
     /// The capture could not be read.
     #[error("cannot read {path}: {source}")]
     Capture {
@@ -240,51 +236,29 @@ impl RobotPort for ReplayRobot {
     }
 }
 
-/// How the driver that wrote a capture handed on the samples around the acknowledgement of
-/// `start`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum AckRead {
-    /// Format 2 (today's driver): the samples in the same read as the acknowledgement are
-    /// handed on, and the stream's decoder goes on from the handshake's.
-    HandsOn,
-    /// Format 1: that read's samples were dropped (a raw capture's kept), and the stream's
-    /// decoder started afresh with the next read.
-    Drops,
-}
-
-/// The samples the driver handed on live, from the capture's chunks (see [`AckRead`]).
+/// The samples the driver handed on live, from the capture's chunks: its own rule
+/// ([`StreamFlow`], by `rule`), and an identity frame in the stream, the trace a reopened
+/// device's handshake leaves in a capture, beginning a handshake again.
 pub fn capture_samples(chunks: &[Chunk], rule: AckRead, mut on_sample: impl FnMut(ImuSample)) {
-    let mut handshake = true;
+    // A raw capture is one chunk with no reads to go by: its samples follow the ack.
+    let raw = chunks.iter().any(|c| c.arrival.is_none());
+    let mut flow = StreamFlow::new(None, if raw { AckRead::HandsOn } else { rule });
     let mut decoder = Decoder::new();
     for chunk in chunks {
-        // A raw capture is one chunk with no reads to go by: its samples follow the ack.
-        let keep_ack_read = rule == AckRead::HandsOn || chunk.arrival.is_none();
-        let mut started = false;
         let mut reopened = false;
         decoder.feed(&chunk.bytes, |event| {
             let Event::Frame { repr, .. } = event else {
                 return;
             };
-            match repr {
-                Repr::Reply(r)
-                    if handshake && r.command == Kind::Start && r.code == ReplyCode::Ack =>
-                {
-                    started = true;
-                }
-                Repr::Identity(_) if !handshake => reopened = true,
-                Repr::Sample(s) if (!handshake || keep_ack_read && started) && !reopened => {
-                    on_sample(ImuSample::from(&s));
-                }
-                _ => {}
+            if matches!(repr, Repr::Identity(_)) && flow.streaming() {
+                flow.restart();
+                reopened = true;
+            }
+            if let (true, Repr::Sample(s)) = (flow.frame(&repr), &repr) {
+                on_sample(ImuSample::from(s));
             }
         });
-        if started {
-            handshake = false;
-            if rule == AckRead::Drops {
-                decoder = Decoder::new();
-            }
-        } else if reopened {
-            handshake = true;
+        if flow.end_of_read() == ReadEnd::Restart || reopened {
             decoder = Decoder::new();
         }
     }
@@ -308,7 +282,7 @@ fn of_session(
     dir: &Path,
     plan: SessionPlan,
     info: SessionInfo,
-    capture: &Address,
+    capture: &str,
 ) -> Result<Replayed, ReplayError> {
     let recorded = read_rows::<RewardRow>(dir)
         .map_err(SetupError::from)?
@@ -349,7 +323,7 @@ fn of_session(
 /// stream, and a simulated robot.
 fn of_capture(
     request: &ReplayRequest,
-    capture: &Address,
+    capture: &str,
     samples: &[ImuSample],
 ) -> Result<Replayed, ReplayError> {
     let config = match &request.config {
@@ -422,10 +396,10 @@ fn output_rate(samples: &[ImuSample], sensor: u16) -> f32 {
     f32::from(nearest.hz())
 }
 
-/// The samples of a capture file, read through the `file:` transport's address as any
-/// device, as a driver of `rule` handed them on.
-fn read_samples(path: &Path, rule: AckRead) -> Result<(Address, Vec<ImuSample>), ReplayError> {
-    let address: Address = format!("file:{}", path.display()).parse()?;
+/// The samples of a capture file, as a driver of `rule` handed them on, and how the record
+/// names the capture as its IMU (`file:PATH`).
+fn read_samples(path: &Path, rule: AckRead) -> Result<(String, Vec<ImuSample>), ReplayError> {
+    let address = format!("file:{}", path.display());
     let capture = read_capture(path).map_err(|source| ReplayError::Capture {
         path: path.to_owned(),
         source,

@@ -14,8 +14,8 @@
 
 use super::address::{LslSource, Query};
 use super::channels::{ChannelMeta, Mapping, mapping};
-use crate::imu_ap::ApConfig;
-use crate::transport::{Link, LinkWriter, READ_TIMEOUT};
+use crate::ap_config::ApConfig;
+use crate::link::{Link, LinkWriter, READ_TIMEOUT};
 use contingency_lsl::{Element, Inlet, LslError, StreamInfo};
 use contingency_protocol::imu::{
     Decoder, DeviceListRepr, Event, IdentityRepr, Kind, List, OutputRate, ReplyCode, ReplyRepr,

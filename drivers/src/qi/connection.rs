@@ -5,7 +5,7 @@
 //! call fails with [`CallError::Disconnected`] at once, and so does every later call, so a
 //! caller never waits out a timeout on a dead link.
 
-use crate::transport::LinkWriter;
+use crate::link::LinkWriter;
 use contingency_protocol::qi::{
     DEFAULT_MAX_PAYLOAD, Event, Flags, HEADER_LEN, HeaderRepr, Limits, MessageDecoder, MessageType,
     Type, Value, error_message,

@@ -18,11 +18,14 @@
 //! - [`Repr`] is the parsed frame; [`Repr::parse`] and [`Repr::emit`] convert.
 //! - [`Decoder`] turns an arbitrary chunked byte stream into [`Event`]s, resynchronising one
 //!   byte after every bad candidate so a frame hidden inside damage is still found.
+//! - [`StreamFlow`] says which decoded samples belong to the stream the host started: the
+//!   driver's rule live, and a replay's of the driver's capture.
 
 mod counter;
 mod decoder;
 mod error;
 mod field;
+mod flow;
 mod frame;
 mod kind;
 mod list;
@@ -31,6 +34,7 @@ mod repr;
 pub use counter::CounterStep;
 pub use decoder::{DecodeStats, Decoder, Event};
 pub use error::{FieldProblem, FrameError};
+pub use flow::{AckRead, ReadEnd, StreamFlow};
 pub use frame::{Frame, Header, check_header, crc32c};
 pub use kind::{Kind, LengthRule};
 pub use list::{List, WireEntry};
