@@ -124,7 +124,8 @@ proptest! {
         q in proptest::array::uniform4(prop_oneof![1 => number(), 3 => 0.0..100.0f64]),
         family in 0usize..3,
     ) {
-        use contingency_model::fit::{Family, PeakDistribution, Summary};
+        use contingency_model::fit::{Family, PeakDistribution};
+use contingency_model::summary::Summary;
         use contingency_model::groups::Peaks;
         let mut q = q.map(f64::abs);
         q.sort_by(f64::total_cmp);

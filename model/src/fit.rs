@@ -12,60 +12,12 @@
 //!    errors of mean, sd, the three quartiles and the typical maximum of N peaks, so the fit
 //!    matches every statistic of the summary as well as the family can.
 
-use super::groups::{Peaks, least_squares};
+use super::limits::Invalid;
+use super::summary::Summary;
 use rand::Rng;
 use rand_distr::Distribution;
 use statrs::distribution::{Continuous, ContinuousCDF, Gamma, LogNormal, Weibull};
 use statrs::statistics::Distribution as Moments;
-
-/// The summary statistics of a sample of peaks, as in Table 1.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Summary {
-    /// Number of peaks.
-    pub n: u32,
-    /// Mean, m/s².
-    pub mean: f64,
-    /// Standard deviation, m/s².
-    pub sd: f64,
-    /// First quartile, m/s².
-    pub q1: f64,
-    /// Median, m/s².
-    pub median: f64,
-    /// Third quartile, m/s².
-    pub q3: f64,
-    /// Largest peak, m/s².
-    pub max: f64,
-}
-
-impl Summary {
-    /// The summary statistics of `peaks` (quartiles by linear interpolation); none of no
-    /// peaks.
-    pub fn of(peaks: &[f64]) -> Option<Summary> {
-        let mut x = peaks.to_vec();
-        x.sort_by(f64::total_cmp);
-        let n = x.len();
-        if n == 0 {
-            return None;
-        }
-        let q = |p: f64| {
-            let pos = p * (n.saturating_sub(1)) as f64;
-            let (lo, frac) = (pos.floor() as usize, pos.fract());
-            x[lo] + frac * (x[(lo + 1).min(n - 1)] - x[lo])
-        };
-        let mean = x.iter().sum::<f64>() / n as f64;
-        let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n.max(2) - 1) as f64;
-        Some(Summary {
-            n: n as u32,
-            mean,
-            sd: var.sqrt(),
-            q1: q(0.25),
-            median: q(0.5),
-            q3: q(0.75),
-            max: x[n - 1],
-        })
-    }
-}
 
 /// A family of right-skewed distributions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -131,9 +83,8 @@ impl PeakDistribution {
     /// naming the key under `key` (e.g. `distribution`): a floor that is a peak (0 to
     /// 2000 m/s²); for log-normal a finite μ and a positive σ, for gamma and Weibull two
     /// positive parameters; and a 99.9th percentile of at most 2000 m/s².
-    pub fn check(&self, key: &str) -> Result<(), String> {
-        crate::limits::check_peak(&format!("{key}.floor"), self.floor)
-            .map_err(|e| e.to_string())?;
+    pub fn check(&self, key: &str) -> Result<(), Invalid> {
+        crate::limits::check_peak(&format!("{key}.floor"), self.floor)?;
         let [p, q] = self.params;
         let (first, second) = match self.family {
             Family::LogNormal => ("μ", "σ"),
@@ -149,24 +100,33 @@ impl PeakDistribution {
                 Family::LogNormal => "finite",
                 Family::Gamma | Family::Weibull => "finite and positive",
             };
-            return Err(format!(
-                "{key}.params[0] = {p:?} ({} {first}) must be {must}",
-                self.family.name()
-            ));
+            return Err(Invalid::Parameter {
+                key: key.to_owned(),
+                index: 0,
+                value: p,
+                family: self.family.name(),
+                name: first,
+                must,
+            });
         }
         if !(q.is_finite() && q > 0.0) {
-            return Err(format!(
-                "{key}.params[1] = {q:?} ({} {second}) must be finite and positive",
-                self.family.name()
-            ));
+            return Err(Invalid::Parameter {
+                key: key.to_owned(),
+                index: 1,
+                value: q,
+                family: self.family.name(),
+                name: second,
+                must: "finite and positive",
+            });
         }
         // A tail no infant kicks: nine peaks in ten thousand above what any sensor reads.
         let tail = self.quantile(0.999);
         if !(tail.is_finite() && tail <= crate::limits::MAX_PEAK_MPS2) {
-            return Err(format!(
-                "{key}.params = {:?} put the 99.9th percentile at {tail:?} m/s², above 2000",
-                self.params
-            ));
+            return Err(Invalid::Tail {
+                key: key.to_owned(),
+                params: self.params,
+                tail,
+            });
         }
         Ok(())
     }
@@ -193,26 +153,6 @@ impl Shape {
 const Z75: f64 = 0.674_489_750_196_081_7;
 
 impl PeakDistribution {
-    /// Fits `family` to `summary`, starting at `floor`: the quartile fit, refined by least
-    /// squares over all the summary's statistics.
-    pub fn fit(
-        summary: &Summary,
-        family: Family,
-        floor: f64,
-    ) -> Result<PeakDistribution, FitError> {
-        let start = PeakDistribution::fit_quartiles(summary, family, floor)?;
-        Ok(start.refined(summary))
-    }
-
-    /// Least squares from this fit over the relative errors of [`Peaks::errors`]. Keeps this
-    /// fit if the search does not improve on it.
-    fn refined(self, summary: &Summary) -> PeakDistribution {
-        least_squares(Peaks::single(self), summary, 2, 0.1, 2000, |p, step| {
-            Peaks::single(moved(&p.main, step))
-        })
-        .main
-    }
-
     /// Fits `family` to the quartiles of `summary` alone (closed form, or bisection for gamma).
     pub fn fit_quartiles(
         summary: &Summary,
@@ -411,6 +351,7 @@ pub(super) const U07_ROW: Summary = Summary {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::groups::Peaks;
 
     /// The summary a distribution has exactly (mean and sd from the distribution).
     fn exact_summary(d: &PeakDistribution) -> Summary {
@@ -610,6 +551,7 @@ mod tests {
 #[cfg(test)]
 mod table1 {
     use super::*;
+    use crate::groups::Peaks;
 
     #[test]
     #[ignore = "prints the fit errors of Table 1 for the documentation"]

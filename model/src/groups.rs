@@ -6,7 +6,8 @@
 //! infant draws from and what the documentation's expected rewards are computed on: the main
 //! group, and optionally a [`HardGroup`] holding a share of the peaks.
 
-use super::fit::{Family, FitError, PeakDistribution, Summary, moved};
+use super::fit::{Family, FitError, PeakDistribution, moved};
+use super::summary::Summary;
 use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::neldermead::NelderMead;
 use rand::{Rng, RngExt};
@@ -216,6 +217,30 @@ impl CostFunction for Squares {
             &(self.moved)(&self.start, step),
             &self.summary,
         ))
+    }
+}
+
+/// The one-group fit: the quartile start refined by the least squares the two-group fit
+/// uses too.
+impl PeakDistribution {
+    /// Fits `family` to `summary`, starting at `floor`: the quartile fit, refined by least
+    /// squares over all the summary's statistics.
+    pub fn fit(
+        summary: &Summary,
+        family: Family,
+        floor: f64,
+    ) -> Result<PeakDistribution, FitError> {
+        let start = PeakDistribution::fit_quartiles(summary, family, floor)?;
+        Ok(start.refined(summary))
+    }
+
+    /// Least squares from this fit over the relative errors of [`Peaks::errors`]. Keeps this
+    /// fit if the search does not improve on it.
+    fn refined(self, summary: &Summary) -> PeakDistribution {
+        least_squares(Peaks::single(self), summary, 2, 0.1, 2000, |p, step| {
+            Peaks::single(moved(&p.main, step))
+        })
+        .main
     }
 }
 

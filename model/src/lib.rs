@@ -21,6 +21,7 @@ pub mod kmeans;
 pub mod limits;
 pub mod profile;
 pub mod segment;
+pub mod summary;
 
 /// Deserializes a fixed-size array from a list of exactly that many numbers: serde's own
 /// array impl takes the first N and drops the rest silently.

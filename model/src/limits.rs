@@ -8,7 +8,7 @@
 //! accelerometer reads more than [`MAX_PEAK_MPS2`].
 
 use crate::LEVELS;
-use crate::fit::Summary;
+use crate::summary::Summary;
 
 /// The most peaks a summary may count: a fit from a summary samples this many quantiles.
 pub const MAX_SUMMARY_N: u32 = 100_000;
@@ -27,6 +27,52 @@ pub struct OutOfRange {
     pub value: String,
     /// The rule it breaks.
     pub rule: &'static str,
+}
+
+/// A stored model (a profile, a peak distribution) that breaks one of its rules, naming the
+/// key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Invalid {
+    /// A number outside its range.
+    #[error(transparent)]
+    Range(#[from] OutOfRange),
+    /// A distribution's parameter that its family does not take.
+    #[error("{key}.params[{index}] = {value:?} ({family} {name}) must be {must}")]
+    Parameter {
+        /// The distribution's key.
+        key: String,
+        /// 0 or 1.
+        index: usize,
+        /// The value.
+        value: f64,
+        /// The family's name.
+        family: &'static str,
+        /// The parameter's name in the family (`μ`, `shape`, ...).
+        name: &'static str,
+        /// What it must be.
+        must: &'static str,
+    },
+    /// A distribution whose tail no infant kicks.
+    #[error("{key}.params = {params:?} put the 99.9th percentile at {tail:?} m/s², above 2000")]
+    Tail {
+        /// The distribution's key.
+        key: String,
+        /// Its parameters.
+        params: [f64; 2],
+        /// Its 99.9th percentile, m/s².
+        tail: f64,
+    },
+    /// A detection floor above the lowest threshold.
+    #[error("distribution.floor = {floor:?} is above the lowest threshold {lowest:?}")]
+    FloorAboveThreshold {
+        /// The floor, m/s².
+        floor: f64,
+        /// θ_1, m/s².
+        lowest: f64,
+    },
+    /// A hard group's share outside (0, 1).
+    #[error("hard_group.share must lie between 0 and 1: {0}")]
+    HardShare(f64),
 }
 
 /// An error for `field` = `value`, the value as `Debug` writes it (`1e308`, `NaN`, `inf`:

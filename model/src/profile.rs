@@ -47,8 +47,10 @@
 //! ```
 
 use super::engagement::EngagementParams;
-use super::fit::{PeakDistribution, Summary};
+use super::fit::PeakDistribution;
 use super::groups::{HardGroup, Peaks};
+use super::limits::Invalid;
+use super::summary::Summary;
 use crate::LEVELS;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -64,13 +66,21 @@ pub enum ProfileError {
         /// What the system said.
         source: std::io::Error,
     },
-    /// The file is not a valid profile; the message names the key.
+    /// The file is no profile; the message (the TOML reader's) names the key.
     #[error("profile {path} is not valid: {message}")]
     Invalid {
         /// The file.
         path: String,
-        /// What the TOML reader or the checks said.
+        /// What the TOML reader said.
         message: String,
+    },
+    /// The profile breaks one of its rules.
+    #[error("profile {path} is not valid: {source}")]
+    Breaks {
+        /// The file.
+        path: String,
+        /// The rule, naming the key.
+        source: Invalid,
     },
 }
 
@@ -141,10 +151,9 @@ impl Profile {
             path: name.clone(),
             message: e.to_string(),
         })?;
-        profile.check().map_err(|message| ProfileError::Invalid {
-            path: name,
-            message,
-        })?;
+        profile
+            .check()
+            .map_err(|source| ProfileError::Breaks { path: name, source })?;
         Ok(profile)
     }
 
@@ -173,38 +182,30 @@ impl Profile {
 
     /// The rules a profile must meet, each named: what a loaded one must pass, and what
     /// `fit` checks before it writes one.
-    pub fn check(&self) -> Result<(), String> {
-        let named = |e: crate::limits::OutOfRange| e.to_string();
-        crate::limits::check_thresholds("thresholds.values", &self.thresholds.values)
-            .map_err(named)?;
+    pub fn check(&self) -> Result<(), Invalid> {
+        crate::limits::check_thresholds("thresholds.values", &self.thresholds.values)?;
         crate::limits::check_movements_per_segment(
             "movements_per_segment",
             self.movements_per_segment,
-        )
-        .map_err(named)?;
+        )?;
         if let Some(summary) = &self.summary {
-            crate::limits::check_summary("summary", summary).map_err(named)?;
+            crate::limits::check_summary("summary", summary)?;
         }
         self.distribution.check("distribution")?;
         if self.distribution.floor > self.thresholds.values[0] {
-            return Err(format!(
-                "distribution.floor = {:?} is above the lowest threshold {:?}",
-                self.distribution.floor, self.thresholds.values[0]
-            ));
+            return Err(Invalid::FloorAboveThreshold {
+                floor: self.distribution.floor,
+                lowest: self.thresholds.values[0],
+            });
         }
         if let Some(hard) = &self.hard_group {
             if !(hard.share > 0.0 && hard.share < 1.0) {
-                return Err(format!(
-                    "hard_group.share must lie between 0 and 1: {}",
-                    hard.share
-                ));
+                return Err(Invalid::HardShare(hard.share));
             }
             hard.distribution.check("hard_group.distribution")?;
         }
         if let Some(engagement) = &self.engagement {
-            engagement
-                .check(|key| format!("engagement.{key}"))
-                .map_err(named)?;
+            engagement.check(|key| format!("engagement.{key}"))?;
         }
         Ok(())
     }

@@ -1,10 +1,11 @@
 //! `contingency fit`: an infant's profile from its past peaks or from their summary.
 
-use contingency_model::fit::{Family, FitError, PeakDistribution, Summary};
+use contingency_model::fit::{Family, FitError, PeakDistribution};
 use contingency_model::groups::Peaks;
 use contingency_model::kmeans::{KMeansError, kmeans_1d};
 use contingency_model::limits::{self, OutOfRange};
 use contingency_model::profile::{Origin, Profile, Thresholds};
+use contingency_model::summary::Summary;
 use contingency_model::{LEVEL_NAMES, LEVELS};
 use serde::Serialize;
 use std::io::{self, Write};
@@ -202,7 +203,7 @@ pub enum FitToolError {
     Range(#[from] OutOfRange),
     /// What came out breaks a rule a profile must meet (so `train` would refuse it).
     #[error("the fitted profile is not valid: {0}")]
-    Invalid(String),
+    Invalid(#[from] contingency_model::limits::Invalid),
     /// A summary with the wrong number of values.
     #[error("summary needs 8 values (N, mean, sd, min, Q1, median, Q3, max), got {0}")]
     SummaryLength(usize),
@@ -312,14 +313,9 @@ pub fn fit(request: &FitRequest) -> Result<(Profile, FitReport), FitToolError> {
             PeakDistribution::fit(summary, request.family, request.floor).map(Peaks::single)?
         };
         // A degenerate fit is refused before anything is drawn from it.
-        peaks
-            .main
-            .check("fitted distribution")
-            .map_err(FitToolError::Invalid)?;
+        peaks.main.check("fitted distribution")?;
         if let Some(hard) = &peaks.hard {
-            hard.distribution
-                .check("fitted hard group")
-                .map_err(FitToolError::Invalid)?;
+            hard.distribution.check("fitted hard group")?;
         }
         Ok(peaks)
     };
@@ -399,7 +395,7 @@ pub fn run(
     out: &mut dyn Write,
 ) -> Result<(), FitToolError> {
     let (profile, report) = fit(request)?;
-    profile.check().map_err(FitToolError::Invalid)?;
+    profile.check()?;
     if let Some(path) = out_path {
         crate::files::write_owner_only(path, &profile.to_toml()?).map_err(|source| {
             FitToolError::Write {

@@ -7,7 +7,7 @@
 
 use super::detect::{self, DetectOptions, MovementLine};
 use crate::pipeline::{DetectorConfig, ImuSample};
-use contingency_model::fit::Summary;
+use contingency_model::summary::Summary;
 use serde::Serialize;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};

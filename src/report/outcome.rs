@@ -7,7 +7,7 @@ use super::timeline::{RowFile, Span, Timeline, active_offset};
 use crate::pipeline::Outcome;
 use crate::session::rows::KickKind;
 use crate::session::rows::SegmentRow;
-use contingency_model::fit::Summary;
+use contingency_model::summary::Summary;
 use serde::Serialize;
 
 /// The phases a report counts movements in.

@@ -3,7 +3,7 @@
 
 use super::outcome::{InfantSummary, PeakStats, Percentiles, PhaseOutcome, SessionReport};
 use contingency_model::LEVEL_NAMES;
-use contingency_model::fit::Summary;
+use contingency_model::summary::Summary;
 use std::fmt::Write;
 
 /// A session's report and its figures' SVG text.

@@ -10,7 +10,8 @@
 //! Sans-IO: the caller decodes, hands each frame to [`StreamFlow::frame`] and tells it where
 //! each read ended ([`StreamFlow::end_of_read`]).
 
-use super::{Kind, ReplyCode, Repr};
+use super::kind::Kind;
+use super::repr::{ReplyCode, Repr};
 
 /// How a driver handled the samples in the same read as the acknowledgement of `start`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
