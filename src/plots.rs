@@ -40,13 +40,26 @@ pub enum PlotError {
     )]
     Font(String),
     /// Drawing or encoding failed.
-    #[error("cannot draw {path}: {message}")]
+    #[error("cannot draw {path}: {source}")]
     Draw {
         /// The figure's file.
         path: PathBuf,
         /// What the backend said.
-        message: String,
+        source: DrawFailed,
     },
+}
+
+/// What a plotting backend said when a figure could not be drawn: plotters' errors are
+/// generic over the backend, so their text is what a figure keeps.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct DrawFailed(String);
+
+impl DrawFailed {
+    /// The backend's error `e`.
+    pub(crate) fn of(e: impl std::fmt::Display) -> DrawFailed {
+        DrawFailed(e.to_string())
+    }
 }
 
 /// Registers the font once per process (the bytes are kept for the life of the process, as
@@ -85,7 +98,7 @@ pub(crate) trait Figure {
     /// Size in pixels.
     const SIZE: (u32, u32);
     /// Draws the figure on `root`.
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFailed>;
 }
 
 /// Draws `figure` into `stem.png` and `stem.svg`; returns both paths.
@@ -95,12 +108,12 @@ pub(crate) fn both_formats<F: Figure>(stem: &Path, figure: &F) -> Result<[PathBu
         figure: &F,
         path: &Path,
     ) -> Result<(), PlotError> {
-        let failed = |message: String| PlotError::Draw {
+        let failed = |source: DrawFailed| PlotError::Draw {
             path: path.to_owned(),
-            message,
+            source,
         };
         figure.draw(&root).map_err(failed)?;
-        root.present().map_err(|e| failed(e.to_string()))
+        root.present().map_err(|e| failed(DrawFailed::of(e)))
     }
     font()?;
     let png = stem.with_extension("png");
@@ -121,7 +134,7 @@ pub(crate) fn both_formats<F: Figure>(stem: &Path, figure: &F) -> Result<[PathBu
 /// Draws the series' legend in the upper right corner, as every figure does.
 pub(crate) fn legend<'a, DB: DrawingBackend + 'a>(
     chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
-) -> Result<(), String> {
+) -> Result<(), DrawFailed> {
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)
@@ -129,7 +142,7 @@ pub(crate) fn legend<'a, DB: DrawingBackend + 'a>(
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
         .draw()
-        .map_err(|x| x.to_string())
+        .map_err(DrawFailed::of)
 }
 
 /// Colour of k-means cluster `i` (low to high).
@@ -187,7 +200,7 @@ impl PeakFigure<'_> {
 impl Figure for PeakFigure<'_> {
     const SIZE: (u32, u32) = (960, 540);
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFailed> {
         let (floor, top) = self.range();
         let width = (top - floor) / BINS as f64;
         let mut counts = [0u32; BINS];
@@ -209,7 +222,7 @@ impl Figure for PeakFigure<'_> {
             .chain(curve.iter().skip(1).map(|p| p.1))
             .fold(1.0, f64::max)
             * 1.1;
-        let e = |x: &dyn std::fmt::Display| x.to_string();
+        let e = |x: &dyn std::fmt::Display| DrawFailed::of(x);
         root.fill(&WHITE).map_err(|x| e(&x))?;
         let title = format!(
             "{}: {} simulated peaks, fitted density, k-means clusters",
@@ -306,7 +319,7 @@ pub struct QFigure<'a> {
 impl Figure for QFigure<'_> {
     const SIZE: (u32, u32) = (800, 500);
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFailed> {
         // Colours span the available moves' values: Q of neighbouring moves differ by a few
         // percent, which a scale from 0 would hide.
         let available = (0..STATES).flat_map(|i| {
@@ -319,7 +332,7 @@ impl Figure for QFigure<'_> {
             });
         let span = (largest - lowest).max(f64::EPSILON);
         let (left, top, cell_w, cell_h) = (290i32, 60i32, 150i32, 40i32);
-        let e = |x: &dyn std::fmt::Display| x.to_string();
+        let e = |x: &dyn std::fmt::Display| DrawFailed::of(x);
         root.fill(&WHITE).map_err(|x| e(&x))?;
         let text = |s: String, x: i32, y: i32, size: i32, colour: &RGBColor| {
             root.draw(&Text::new(

@@ -181,3 +181,19 @@ fn engagement_parameters_are_options_and_profile_fields_and_bad_ones_are_named()
         );
     }
 }
+
+#[test]
+fn an_out_directory_that_does_not_exist_is_made_owner_only() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("train-new/infant");
+    let _ = std::fs::remove_dir_all(dir.parent().unwrap());
+    let out = train(&dir, &["--episodes", "20"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(dir.join("qtable.csv").is_file());
+    let mode = std::fs::metadata(&dir).unwrap().permissions().mode();
+    assert_eq!(mode & 0o777, 0o700, "{mode:o}");
+}

@@ -138,7 +138,7 @@ pub fn spawn_session(
     name: &str,
 ) -> (
     Arc<AtomicBool>,
-    std::thread::JoinHandle<Result<(), RunCommandError>>,
+    std::thread::JoinHandle<Result<(), Box<RunCommandError>>>,
 ) {
     let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     let _ = std::fs::remove_dir_all(&dir);
@@ -172,13 +172,14 @@ pub fn spawn_session(
             dashboard.is_some().then_some(&at),
             None,
             request.imu.as_deref(),
-        )?;
+        )
+        .map_err(Box::new)?;
         if let (Some(announce), Some(server)) = (&dashboard, &attachments.dashboard) {
             let _ = announce.send(server.url.clone());
         }
         let result = run(&request, attachments.attached, &s)
             .map(|_| ())
-            .map_err(RunCommandError::from);
+            .map_err(|e| Box::new(RunCommandError::from(e)));
         if let Err(e) = &result {
             eprintln!("session failed: {e}");
         }

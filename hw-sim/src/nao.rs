@@ -438,7 +438,7 @@ impl Robot {
         self.logged(text, answer)
     }
 
-    fn motion_answer(&mut self, name: &str, a: &[Value]) -> Result<Answer, String> {
+    fn motion_answer(&mut self, name: &str, a: &[Value]) -> Result<Answer, Refused> {
         match name {
             "wakeUp" => {
                 self.awake = true;
@@ -459,19 +459,19 @@ impl Robot {
             "angleInterpolationWithSpeed" | "setAngles" => self.set_angles(name, a),
             "getAngles" => self.angles(a),
             "getLimits" => self.limits(a),
-            _ => Err("not simulated".into()),
+            _ => Err(Refused("not simulated".into())),
         }
     }
 
     /// `setStiffnesses(names, stiffnesses)`, `stiffnessInterpolation(names, stiffnesses,
     /// times)`.
-    fn stiffnesses(&mut self, name: &str, a: &[Value]) -> Result<Answer, String> {
+    fn stiffnesses(&mut self, name: &str, a: &[Value]) -> Result<Answer, Refused> {
         let names = self.joint_names(&a[0])?;
         let values = series(&a[1], names.len()).ok_or("stiffnesses are not numbers")?;
         for (joint, v) in names.iter().zip(values.iter().cycle()) {
             let s = *v.last().ok_or("empty stiffness")?;
             if !(0.0..=1.0).contains(&s) {
-                return Err(format!("stiffness {s} outside [0, 1]"));
+                return Err(Refused(format!("stiffness {s} outside [0, 1]")));
             }
             if let Some(j) = self.joints.get_mut(joint) {
                 j.stiffness = s;
@@ -489,17 +489,17 @@ impl Robot {
 
     /// `angleInterpolation(names, angles, times, absolute)`: every step within the joint's
     /// range and speed from where it is, the robot awake.
-    fn angle_interpolation(&mut self, a: &[Value]) -> Result<Answer, String> {
+    fn angle_interpolation(&mut self, a: &[Value]) -> Result<Answer, Refused> {
         let names = self.joint_names(&a[0])?;
         let angles = series(&a[1], names.len()).ok_or("angles are not numbers")?;
         let times = series(&a[2], names.len()).ok_or("times are not numbers")?;
         if angles.len() != names.len() || times.len() != names.len() {
-            return Err(format!(
+            return Err(Refused(format!(
                 "{} names, {} angle lists, {} time lists",
                 names.len(),
                 angles.len(),
                 times.len()
-            ));
+            )));
         }
         let absolute = matches!(a.get(3), Some(Value::Bool(true)));
         let mut end = 0.0f32;
@@ -510,9 +510,9 @@ impl Robot {
                 || !when.windows(2).all(|w| w[0] < w[1])
                 || when[0] <= 0.0
             {
-                return Err(format!(
+                return Err(Refused(format!(
                     "{joint}: angles and times must pair up, times increasing from above 0"
-                ));
+                )));
             }
             let j = self.joints[joint];
             let mut from = j.angle;
@@ -520,17 +520,17 @@ impl Robot {
             for (&target, &t) in path.iter().zip(when) {
                 let target = if absolute { target } else { from + target };
                 if !(j.min..=j.max).contains(&target) {
-                    return Err(format!(
+                    return Err(Refused(format!(
                         "{joint} angle {target} outside [{}, {}]",
                         j.min, j.max
-                    ));
+                    )));
                 }
                 let speed = (target - from).abs() / (t - t0);
                 if speed > j.speed * 1.0001 {
-                    return Err(format!(
+                    return Err(Refused(format!(
                         "{joint} speed {speed} rad/s above its limit {}",
                         j.speed
-                    ));
+                    )));
                 }
                 from = target;
                 t0 = t;
@@ -539,7 +539,7 @@ impl Robot {
             targets.push((joint.clone(), from));
         }
         if !self.awake {
-            return Err("the robot is not awake (call wakeUp first)".into());
+            return Err(Refused("the robot is not awake (call wakeUp first)".into()));
         }
         let reply = done(Value::Void, f64::from(end) / self.speed)?;
         for (joint, angle) in targets {
@@ -551,22 +551,22 @@ impl Robot {
     }
 
     /// `angleInterpolationWithSpeed` (blocks for the motion) and `setAngles` (does not).
-    fn set_angles(&mut self, name: &str, a: &[Value]) -> Result<Answer, String> {
+    fn set_angles(&mut self, name: &str, a: &[Value]) -> Result<Answer, Refused> {
         let names = self.joint_names(&a[0])?;
         let angles = series(&a[1], names.len()).ok_or("angles are not numbers")?;
         let fraction = a[2].as_f64().ok_or("speed fraction is not a number")? as f32;
         if !(fraction > 0.0 && fraction <= 1.0) {
-            return Err(format!("speed fraction {fraction} outside (0, 1]"));
+            return Err(Refused(format!("speed fraction {fraction} outside (0, 1]")));
         }
         let mut duration = 0.0f32;
         for (joint, path) in names.iter().zip(&angles) {
             let target = *path.last().ok_or("empty angle list")?;
             let j = self.joints[joint];
             if !(j.min..=j.max).contains(&target) {
-                return Err(format!(
+                return Err(Refused(format!(
                     "{joint} angle {target} outside [{}, {}]",
                     j.min, j.max
-                ));
+                )));
             }
             duration = duration.max((target - j.angle).abs() / (j.speed * fraction));
         }
@@ -588,7 +588,7 @@ impl Robot {
     }
 
     /// `getAngles(names)`.
-    fn angles(&self, a: &[Value]) -> Result<Answer, String> {
+    fn angles(&self, a: &[Value]) -> Result<Answer, Refused> {
         let names = self.joint_names(&a[0])?;
         let angles = names
             .iter()
@@ -598,11 +598,11 @@ impl Robot {
     }
 
     /// `getLimits(name)`: `[[min, max, speed, torque]]` per joint of a joint or chain.
-    fn limits(&self, a: &[Value]) -> Result<Answer, String> {
+    fn limits(&self, a: &[Value]) -> Result<Answer, Refused> {
         let joint = a[0].as_str().ok_or("name is not a string")?;
         let names = self
             .resolve(joint)
-            .ok_or_else(|| format!("unknown joint or chain {joint:?}"))?;
+            .ok_or_else(|| Refused(format!("unknown joint or chain {joint:?}")))?;
         let rows = names
             .iter()
             .map(|n| {
@@ -624,13 +624,13 @@ impl Robot {
         )
     }
 
-    fn joint_names(&self, v: &Value) -> Result<Vec<String>, String> {
-        let names = strings(v).ok_or("names are not strings")?;
+    fn joint_names(&self, v: &Value) -> Result<Vec<String>, Refused> {
+        let names = strings(v).ok_or_else(|| Refused("names are not strings".into()))?;
         let mut out = Vec::new();
         for n in names {
             out.extend(
                 self.resolve(&n)
-                    .ok_or_else(|| format!("unknown joint or chain {n:?}"))?,
+                    .ok_or_else(|| Refused(format!("unknown joint or chain {n:?}")))?,
             );
         }
         Ok(out)
@@ -717,13 +717,32 @@ pub fn serve_stream(
     });
 }
 
+/// Why the fake NAO refuses a call: the text of the qi Error it answers with, as NAOqi
+/// words its own.
+#[derive(Debug, Clone, PartialEq, Eq)]
+struct Refused(String);
+
+impl From<&str> for Refused {
+    fn from(why: &str) -> Refused {
+        Refused(why.to_owned())
+    }
+}
+
+impl std::fmt::Display for Refused {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
 /// The reply to a motion call, sent once the motion's `seconds` (of simulated time, already
 /// divided by the speed) have passed. A motion longer than an hour is refused rather than
 /// slept through (or, beyond what a Duration holds, panicked on).
-fn done(v: Value, seconds: f64) -> Result<Answer, String> {
+fn done(v: Value, seconds: f64) -> Result<Answer, Refused> {
     match Duration::try_from_secs_f64(seconds.max(0.0)) {
         Ok(t) if t <= Duration::from_secs(3600) => Ok(Answer::Reply(v.to_bytes(), t)),
-        _ => Err(format!("motion of {seconds} s is longer than an hour")),
+        _ => Err(Refused(format!(
+            "motion of {seconds} s is longer than an hour"
+        ))),
     }
 }
 

@@ -91,18 +91,55 @@ pub struct FaultScript {
     pub faults: Vec<ScriptedFault>,
 }
 
+/// A fault script that could not be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ScriptError {
+    /// The file could not be read.
+    #[error("cannot read fault script {}: {source}", path.display())]
+    Read {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// The file is no valid script.
+    #[error("fault script {}: {problem}", path.display())]
+    Invalid {
+        /// The file.
+        path: std::path::PathBuf,
+        /// What is wrong.
+        problem: ScriptProblem,
+    },
+}
+
+/// What is wrong with a script's text.
+#[derive(Debug, thiserror::Error)]
+pub enum ScriptProblem {
+    /// Not TOML of a script (the reader names the key or value and its line).
+    #[error("{0}")]
+    Toml(#[from] toml::de::Error),
+    /// A fault's times are not non-negative numbers of seconds.
+    #[error("fault {0}: `at` and `seconds` must be non-negative numbers of seconds")]
+    Times(usize),
+}
+
 impl FaultScript {
     /// Reads a script; the error names the file and, from the TOML reader, the bad key or
     /// value and its line.
-    pub fn load(path: &Path) -> Result<FaultScript, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("cannot read fault script {}: {e}", path.display()))?;
-        FaultScript::parse(&text).map_err(|e| format!("fault script {}: {e}", path.display()))
+    pub fn load(path: &Path) -> Result<FaultScript, ScriptError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ScriptError::Read {
+            path: path.to_owned(),
+            source,
+        })?;
+        FaultScript::parse(&text).map_err(|problem| ScriptError::Invalid {
+            path: path.to_owned(),
+            problem,
+        })
     }
 
     /// Parses a script and checks its times.
-    pub fn parse(text: &str) -> Result<FaultScript, String> {
-        let script: FaultScript = toml::from_str(text).map_err(|e| e.to_string())?;
+    pub fn parse(text: &str) -> Result<FaultScript, ScriptProblem> {
+        let script: FaultScript = toml::from_str(text)?;
         for (i, f) in script.faults.iter().enumerate() {
             let (at, seconds) = match *f {
                 ScriptedFault::UnplugImu { at, seconds }
@@ -111,10 +148,7 @@ impl FaultScript {
                 ScriptedFault::Burst { at, .. } => (at, 0.0),
             };
             if !(at >= 0.0 && seconds >= 0.0 && (at + seconds).is_finite()) {
-                return Err(format!(
-                    "fault {}: `at` and `seconds` must be non-negative numbers of seconds",
-                    i + 1
-                ));
+                return Err(ScriptProblem::Times(i + 1));
             }
         }
         Ok(script)
@@ -191,13 +225,17 @@ mod tests {
 
     #[test]
     fn unknown_kinds_keys_and_bad_times_are_refused_by_name() {
-        let e = FaultScript::parse("[[fault]]\nkind = \"flood\"\nat = 1.0\n").unwrap_err();
+        let e = FaultScript::parse("[[fault]]\nkind = \"flood\"\nat = 1.0\n")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("flood"), "{e}");
         let e = FaultScript::parse("[[fault]]\nkind = \"burst\"\nat = 1.0\nbytes = 3\nlen = 4\n")
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("len"), "{e}");
         let e = FaultScript::parse("[[fault]]\nkind = \"unplug-imu\"\nat = -1.0\nseconds = 1\n")
-            .unwrap_err();
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("fault 1"), "{e}");
     }
 }

@@ -24,7 +24,7 @@ pub struct TrainArgs {
     /// The infant's profile (TOML, as `contingency fit --out` writes).
     #[arg(long)]
     pub profile: PathBuf,
-    /// Directory for `qtable.csv`.
+    /// Directory for `qtable.csv` (made, owner-only, if it does not exist).
     #[arg(long, default_value = ".")]
     pub out: PathBuf,
     /// Print `{"states":[...],"policy":[...]}` (S0..S9) instead of the table.
@@ -270,10 +270,12 @@ pub fn run(args: &TrainArgs, out: &mut dyn Write) -> Result<(), TrainError> {
     let gamma = profile.thresholds.values;
     let report = qtable::report(agent.table(), &gamma);
     let csv_path = args.out.join("qtable.csv");
-    qtable::write(&csv_path, agent.table(), &gamma).map_err(|source| TrainError::Write {
-        path: csv_path.clone(),
-        source,
-    })?;
+    crate::files::reuse_private_dir(&args.out)
+        .and_then(|()| qtable::write(&csv_path, agent.table(), &gamma))
+        .map_err(|source| TrainError::Write {
+            path: csv_path.clone(),
+            source,
+        })?;
     let json = args.json;
     if json {
         serde_json::to_writer(&mut *out, &report).map_err(io::Error::from)?;

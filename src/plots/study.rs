@@ -2,6 +2,7 @@
 //! with their 95 % intervals.
 
 use super::{FAMILY, Figure, PlotError, both_formats, legend};
+use crate::plots::DrawFailed;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::{Path, PathBuf};
@@ -56,8 +57,8 @@ impl StudyFigure<'_> {
 impl Figure for StudyFigure<'_> {
     const SIZE: (u32, u32) = (1200, 560);
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
-        let e = |x: &dyn std::fmt::Display| x.to_string();
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFailed> {
+        let e = |x: &dyn std::fmt::Display| DrawFailed::of(x);
         let (lo, hi) = self.range();
         let groups = self.infants.len();
         root.fill(&WHITE).map_err(|x| e(&x))?;

@@ -6,7 +6,7 @@ use super::outcome::{PHASES, SessionReport, peaks_of};
 use super::record::Record;
 use super::timeline::{RowFile, Timeline};
 use crate::pipeline::Outcome;
-use crate::plots::{FAMILY, Figure, PlotError, both_formats, cluster_colour};
+use crate::plots::{DrawFailed, FAMILY, Figure, PlotError, both_formats, cluster_colour};
 use contingency_model::groups::Peaks;
 use contingency_model::{LEVEL_NAMES, LEVELS};
 use plotters::coord::Shift;
@@ -43,8 +43,8 @@ fn outcome_colour(outcome: Outcome) -> RGBColor {
     }
 }
 
-fn err(x: impl std::fmt::Display) -> String {
-    x.to_string()
+fn err(x: impl std::fmt::Display) -> DrawFailed {
+    DrawFailed::of(x)
 }
 
 /// The session's timeline: phases shaded, pauses darker, movement peaks coloured by
@@ -57,7 +57,7 @@ struct TimelineFigure<'a> {
 impl Figure for TimelineFigure<'_> {
     const SIZE: (u32, u32) = (1200, 480);
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFailed> {
         let (r, t) = (self.record, self.timeline);
         let top_peak = r
             .movements
@@ -114,7 +114,7 @@ impl TimelineFigure<'_> {
         &self,
         chart: &mut Chart<'a, DB>,
         y_top: f64,
-    ) -> Result<(), String> {
+    ) -> Result<(), DrawFailed> {
         let (r, t) = (self.record, self.timeline);
         let theta = r.segments.iter().enumerate().map(|(i, s)| {
             let from = t.row_s(RowFile::Segments, i, s.start_us);
@@ -157,7 +157,7 @@ type Chart<'a, DB> = ChartContext<
 >;
 
 /// The outcome colours' legend, and θ's and the kicks'.
-fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> Result<(), String> {
+fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>) -> Result<(), DrawFailed> {
     let entries = [
         (Outcome::Rewarded, "rewarded"),
         (Outcome::BelowThreshold, "below θ"),
@@ -196,7 +196,7 @@ struct RatesFigure<'a> {
 impl Figure for RatesFigure<'_> {
     const SIZE: (u32, u32) = (960, 400);
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFailed> {
         let p = &self.report.phases;
         let phases = [
             ("baseline", &p.baseline),
@@ -266,7 +266,7 @@ struct PeaksFigure<'a> {
 impl Figure for PeaksFigure<'_> {
     const SIZE: (u32, u32) = (1200, 380);
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFailed> {
         root.fill(&WHITE).map_err(err)?;
         let profile = &self.record.info.profile;
         let peaks = profile.peaks();
@@ -295,7 +295,7 @@ fn draw_histogram<DB: DrawingBackend>(
     peaks: &Peaks,
     thresholds: &[f64; LEVELS],
     top: f64,
-) -> Result<(), String> {
+) -> Result<(), DrawFailed> {
     let floor = peaks.floor();
     let width = (top - floor).max(1.0) / BINS as f64;
     let mut counts = [0u32; BINS];
@@ -356,7 +356,7 @@ struct LevelsFigure<'a> {
 impl Figure for LevelsFigure<'_> {
     const SIZE: (u32, u32) = (960, 360);
 
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFailed> {
         let segments = &self.record.segments;
         root.fill(&WHITE).map_err(err)?;
         let mut chart = ChartBuilder::on(root)

@@ -1,5 +1,6 @@
 //! `contingency replay`: a recorded session (or a bare capture) through the same session core
-//! at full speed, read through the `file:` transport.
+//! at full speed, the capture decoded by the driver's own rule of which samples are the
+//! stream's ([`StreamFlow`]).
 //!
 //! Given a session directory, config, profile, starting policy (`policy.csv`), seed, sensors
 //! and rewarded leg come from its record, and the robot is stood in for by the live session's

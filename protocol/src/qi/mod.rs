@@ -1,4 +1,4 @@
-//! The qi messaging protocol that NAOqi speaks on TCP 9559 (`../shared/reference/naoqi.md`):
+//! The qi messaging protocol that NAOqi speaks on TCP 9559 (docs/robot.md, "The wire"):
 //! the 28-byte header, type signatures, the value codec and a streaming message decoder. The
 //! conformance peer is Aldebaran's libqi; `fixtures/qi/` holds traffic recorded from it.
 //!
