@@ -19,6 +19,8 @@
 
 #[path = "common/latency.rs"]
 mod latency;
+#[path = "../tests/support/pip.rs"]
+mod pip;
 #[path = "common/sse.rs"]
 mod sse;
 
@@ -246,22 +248,7 @@ fn python_packages() -> Result<PathBuf, String> {
     if target.join("crc32c").exists() {
         return Ok(target);
     }
-    let installed = Command::new("python3")
-        .args([
-            "-m",
-            "pip",
-            "install",
-            "--quiet",
-            "--disable-pip-version-check",
-        ])
-        .arg("--target")
-        .arg(&target)
-        .arg("crc32c")
-        .status()
-        .map_err(|e| format!("cannot run python3 -m pip: {e}"))?;
-    if !installed.success() {
-        return Err("pip install crc32c failed (no network to PyPI?)".into());
-    }
+    pip::install(&target, "crc32c", "crc32c").map_err(|e| format!("{e} (no network to PyPI?)"))?;
     Ok(target)
 }
 

@@ -102,7 +102,7 @@ fn kick_ended(row: &RewardRow) -> Vec<(u64, String)> {
         let fields = json!({"kind": kind, "kick": row.kick, "latency_us": latency});
         texts.push((row.trigger_us + latency, text("kick_sent", fields)));
     }
-    let fields = json!({"kind": kind, "kick": row.kick, "result": row.result.to_string()});
+    let fields = json!({"kind": kind, "kick": row.kick, "result": row.result.as_str()});
     texts.push((row.end_us, text("kick_ended", fields)));
     texts
 }

@@ -139,13 +139,18 @@ impl contingency::session::kicks::RobotPort for Echo {
     }
 }
 
-#[test]
-fn the_session_core_allocates_nothing_per_sample_between_segment_ends() {
+/// Runs a whole simulated session's samples through a session core told of by
+/// `observers`: (samples between segment ends, allocations over them, the status at the end,
+/// the kicks ordered).
+fn core_allocations(
+    name: &str,
+    observers: contingency::session::events::Observers,
+) -> (u64, u64, contingency::session::events::Status, u32) {
     use contingency::session::config::SessionConfig;
     use contingency::session::setup::{Devices, SessionPlan};
     use contingency::session::streams::Streams;
 
-    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("session-alloc");
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let config = SessionConfig::parse(
@@ -162,6 +167,7 @@ fn the_session_core_allocates_nothing_per_sample_between_segment_ends() {
         speed: 0.0,
     };
     let mut core = plan.begin(&dir, streams, devices).unwrap().core;
+    core.set_observers(observers);
     let mut robot = Echo::default();
     let samples = kicking_session(4, 600);
 
@@ -178,9 +184,29 @@ fn the_session_core_allocates_nothing_per_sample_between_segment_ends() {
             steady += 1;
         }
     }
-    let status = core.status();
-    assert!(status.movements > 300 && status.rewards > 50, "{status:?}");
-    assert!(robot.kicks > 50);
     assert!(steady as usize > samples.len() - 100);
+    (steady, allocated, core.status(), robot.kicks)
+}
+
+#[test]
+fn the_session_core_allocates_nothing_per_sample_between_segment_ends() {
+    let (steady, allocated, status, kicks) = core_allocations(
+        "session-alloc",
+        contingency::session::events::Observers::none(),
+    );
+    assert!(status.movements > 300 && status.rewards > 50, "{status:?}");
+    assert!(kicks > 50);
+    assert_eq!(allocated, 0, "allocations over {steady} samples");
+}
+
+#[test]
+fn an_observed_session_core_allocates_nothing_per_sample_either() {
+    // The dashboard's observer: every signal sample, movement and kick goes into its ring,
+    // which no one drains here (a full ring drops, as a stalled dashboard's does).
+    let (tap, _feed) = contingency::dashboard::feed::feed(1 << 13);
+    let mut observers = contingency::session::events::Observers::none();
+    observers.add(tap);
+    let (steady, allocated, status, _) = core_allocations("session-alloc-observed", observers);
+    assert!(status.rewards > 50, "{status:?}");
     assert_eq!(allocated, 0, "allocations over {steady} samples");
 }

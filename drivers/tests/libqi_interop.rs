@@ -9,6 +9,9 @@
 //! If neither works they fail with the reason. `CONTINGENCY_SKIP_LIBQI=1` skips them
 //! (documented in README.md) for machines without PyPI access; CI runs them.
 
+#[path = "../../tests/support/pip.rs"]
+mod pip;
+
 use contingency_drivers::nao::{KickTrajectory, Nao, Timeouts};
 use hw_sim::nao::{Robot, serve};
 use std::io::{BufRead, BufReader, Write};
@@ -88,26 +91,7 @@ fn libqi() -> Option<Libqi> {
             if l.imports_qi() {
                 return Ok(Some(l));
             }
-            let out = Command::new("python3")
-                .args([
-                    "-m",
-                    "pip",
-                    "install",
-                    "--quiet",
-                    "--disable-pip-version-check",
-                ])
-                .arg("--target")
-                .arg(&dir)
-                .arg(QI)
-                .output()
-                .map_err(|e| format!("cannot run python3 -m pip: {e}"))?;
-            if !out.status.success() || !l.imports_qi() {
-                return Err(format!(
-                    "pip install --target {} {QI} failed: {}",
-                    dir.display(),
-                    String::from_utf8_lossy(&out.stderr)
-                ));
-            }
+            pip::install(&dir, "qi", QI).map_err(|e| format!("{e} (into {})", dir.display()))?;
             Ok(Some(l))
         })
         .clone()

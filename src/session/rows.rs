@@ -26,8 +26,8 @@ pub enum KickKind {
 
 /// How a kick went, as `rewards.csv`'s `result` column writes it: `ok`, `simulated` (a
 /// replay's kick the record does not have), or what went wrong.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(from = "String", into = "String")]
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(from = "String")]
 pub enum KickResult {
     /// The robot kicked.
     Ok,
@@ -42,6 +42,15 @@ impl KickResult {
     pub fn is_ok(&self) -> bool {
         *self == KickResult::Ok
     }
+
+    /// Its text in `rewards.csv`.
+    pub fn as_str(&self) -> &str {
+        match self {
+            KickResult::Ok => "ok",
+            KickResult::Simulated => "simulated",
+            KickResult::Failed(why) => why,
+        }
+    }
 }
 
 impl From<String> for KickResult {
@@ -54,19 +63,17 @@ impl From<String> for KickResult {
     }
 }
 
-impl From<KickResult> for String {
-    fn from(result: KickResult) -> String {
-        result.to_string()
+/// Written as its text, without making a `String` of it (a kick's row is written on the
+/// processing thread, which allocates nothing for it).
+impl Serialize for KickResult {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.as_str())
     }
 }
 
 impl std::fmt::Display for KickResult {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            KickResult::Ok => "ok",
-            KickResult::Simulated => "simulated",
-            KickResult::Failed(why) => why,
-        })
+        f.write_str(self.as_str())
     }
 }
 

@@ -3,6 +3,9 @@
 // Each test binary uses its own part of this module.
 #![allow(dead_code)]
 
+#[path = "../support/pip.rs"]
+mod pip;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -110,33 +113,8 @@ pub fn events(dir: &Path) -> Vec<serde_json::Value> {
 /// with pip (once; CARGO_TARGET_TMPDIR/`name` keeps it for later runs).
 pub fn pip_package(name: &str, module: &str, requirement: &str) -> PathBuf {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let imports = |dir: &Path| {
-        Command::new("python3")
-            .args(["-c", &format!("import {module}")])
-            .env("PYTHONPATH", dir)
-            .stderr(std::process::Stdio::null())
-            .status()
-            .is_ok_and(|s| s.success())
-    };
-    if !imports(&dir) {
-        let out = Command::new("python3")
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "--quiet",
-                "--disable-pip-version-check",
-            ])
-            .arg("--target")
-            .arg(&dir)
-            .arg(requirement)
-            .output()
-            .expect("python3 -m pip runs");
-        assert!(
-            out.status.success() && imports(&dir),
-            "pip install {requirement} failed: {}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+    if let Err(e) = pip::install(&dir, module, requirement) {
+        panic!("{e}");
     }
     dir
 }
