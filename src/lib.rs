@@ -1,9 +1,16 @@
-//! The contingency study program: pipeline, adaptation, session and the command line.
+//! The contingency study program: pipeline, adaptation, session and the command line
+//! (ARCHITECTURE.md has the map).
 //!
 //! - [`pipeline`]: samples in, movements, reward commands and segment statistics out.
 //! - [`adaptation`]: the infant's agent: Q-learning, training, the Q-table file, the live
-//!   adaptive threshold.
-//! - [`session`]: a study session, live or replayed, and its record.
+//!   adaptive threshold, the simulated study.
+//! - [`session`]: a study session, live or replayed, its record, the events it emits and
+//!   the handle that commands it.
+//! - [`dashboard`] and [`markers`]: observers of a session (the live page, LSL markers).
+//! - [`report`]: a record read back into what a researcher asks; [`plots`], the figures.
+//! - [`import`]: past APDM recordings read in.
+//! - [`files`]: owner-only files and directories; [`civil`]: calendar dates of Unix times;
+//!   [`decimal`]: the records' number format; [`logging`]: the log's set-up.
 //! - [`cli`]: the command line, one module per command; the binary only dispatches to it.
 //!
 //! The models the program shares with its simulator (profiles, peak distributions, simulated
