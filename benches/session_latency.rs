@@ -26,9 +26,10 @@ mod sse;
 
 use latency::{percentiles, pty, spawn_fake_nao, spawn_session};
 
+use contingency_protocol::imu::ApMode;
 use contingency_protocol::imu::{MAX_FRAME_LEN, Repr, SampleRepr, SampleStatus};
 use contingency_protocol::qi::{HEADER_LEN, Header};
-use hw_sim::ap_device::{ApDevice, ApMode};
+use hw_sim::ap_device::ApDevice;
 use serialport::{SerialPort, TTYPort};
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};

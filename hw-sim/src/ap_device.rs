@@ -1,6 +1,6 @@
-//! A fake IMU access point that answers a host (docs/imu-protocol.md, "Session flow"): it
-//! decodes the host's commands with the protocol crate's decoder, answers each, and once
-//! started streams sample frames of the configured sensors and a status frame every second.
+//! A fake IMU access point that answers a host (docs/imu-protocol.md, "Session flow"): the
+//! protocol crate's [`DeviceSide`] answers the host's commands, and once started it streams
+//! sample frames of the configured sensors and a status frame every second.
 //!
 //! No I/O and no clock here: the caller feeds the host's bytes with [`ApDevice::receive`],
 //! calls [`ApDevice::tick`] at the record rate (real time × speed) and writes
@@ -9,31 +9,16 @@
 use crate::access_point::AccessPoint;
 use crate::infant::KickingInfant;
 use contingency_protocol::imu::{
-    Decoder, DeviceListRepr, Event, IdentityRepr, Kind, List, MAX_FRAME_LEN, OutputRate, ReplyCode,
-    ReplyRepr, Repr, SensorFlags, SensorInfo,
+    ApMode, Change, DeviceSide, IdentityRepr, OutputRate, SensorFlags, SensorInfo,
 };
 use std::sync::{Arc, Mutex, PoisonError};
-
-/// What the access point is doing.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ApMode {
-    /// Not configured.
-    Idle,
-    /// Configured, not streaming.
-    Configured,
-    /// Streaming.
-    Streaming,
-}
 
 /// A fake access point with a fixed set of paired sensors.
 #[derive(Debug)]
 pub struct ApDevice {
-    paired: Vec<u16>,
     seed: u64,
-    decoder: Decoder,
-    mode: ApMode,
-    rate: OutputRate,
-    selected: Vec<u16>,
+    /// The session flow's answers and mode.
+    device: DeviceSide,
     /// Sync clock at power-on, µs.
     clock_us: u64,
     stream: Option<AccessPoint>,
@@ -42,8 +27,6 @@ pub struct ApDevice {
     powered_us: u64,
     /// The infant wearing the sensors, shared with whoever reads its kick log.
     infant: Option<SharedInfant>,
-    /// The highest output rate it streams; a faster `configure` gets `unsupported_rate`.
-    max_rate: OutputRate,
 }
 
 /// A simulated infant shared between the access point that streams its kicks and the
@@ -54,25 +37,36 @@ impl ApDevice {
     /// An access point paired with `sensors`, its sync clock at `clock_us` at power-on; sensor
     /// orientations and noise come from `seed`.
     pub fn new(sensors: &[u16], clock_us: u64, seed: u64) -> ApDevice {
+        let identity = IdentityRepr {
+            seq: 0,
+            protocol_version: 1,
+            firmware: [1, 0, 0],
+            serial_number: 0x5100_0001,
+            max_sensors: 32,
+        };
+        let paired = sensors
+            .iter()
+            .map(|&sensor_id| SensorInfo {
+                sensor_id,
+                flags: SensorFlags::ONLINE,
+                battery_pct: 90,
+                rssi_dbm: -50,
+            })
+            .collect();
         ApDevice {
-            paired: sensors.to_vec(),
             seed,
-            decoder: Decoder::new(),
-            mode: ApMode::Idle,
-            rate: OutputRate::Hz128,
-            selected: Vec::new(),
+            device: DeviceSide::new(identity, paired),
             clock_us,
             stream: None,
             out: Vec::new(),
             powered_us: 0,
             infant: None,
-            max_rate: OutputRate::Hz1280,
         }
     }
 
     /// The same access point streaming at most `rate`.
     pub fn with_max_rate(mut self, rate: OutputRate) -> ApDevice {
-        self.max_rate = rate;
+        self.device = self.device.with_max_rate(rate);
         self
     }
 
@@ -84,12 +78,12 @@ impl ApDevice {
 
     /// What it is doing.
     pub fn mode(&self) -> ApMode {
-        self.mode
+        self.device.mode()
     }
 
     /// The configured rate.
     pub fn rate(&self) -> OutputRate {
-        self.rate
+        self.device.rate()
     }
 
     /// Sets how long the device has been powered, µs of simulated time: a stream started
@@ -102,14 +96,27 @@ impl ApDevice {
 
     /// Takes the host's bytes and answers every complete command.
     pub fn receive(&mut self, bytes: &[u8]) {
-        let mut commands = Vec::new();
-        self.decoder.feed(bytes, |event| {
-            if let Event::Frame { repr, .. } = event {
-                commands.push(Command::of(&repr));
+        let mut changes = Vec::new();
+        self.device
+            .receive(bytes, &mut self.out, |change| changes.push(change));
+        for change in changes {
+            match change {
+                Change::Started => {
+                    let rate = self.device.rate();
+                    let first_tick = self.powered_us * u64::from(rate.hz()) / 1_000_000;
+                    self.stream = Some(AccessPoint::resumed(
+                        self.device.selected(),
+                        rate,
+                        self.clock_us,
+                        self.seed,
+                        first_tick,
+                    ));
+                }
+                Change::Stopped => self.stream = None,
+                Change::TimeSynced(time_us) => {
+                    self.clock_us = time_us.saturating_sub(self.powered_us);
+                }
             }
-        });
-        for c in commands.into_iter().flatten() {
-            self.answer(c);
         }
     }
 
@@ -133,129 +140,12 @@ impl ApDevice {
     pub fn next_tick_us(&self) -> Option<u64> {
         self.stream.as_ref().map(AccessPoint::next_time_us)
     }
-
-    fn emit(&mut self, repr: &Repr<'_>) {
-        let mut buf = [0u8; MAX_FRAME_LEN];
-        if let Ok(n) = repr.emit(&mut buf) {
-            self.out.extend_from_slice(&buf[..n]);
-        }
-    }
-
-    fn reply(&mut self, seq: u16, command: Kind, code: ReplyCode) {
-        self.emit(&Repr::Reply(ReplyRepr { seq, command, code }));
-    }
-
-    fn answer(&mut self, command: Command) {
-        match command {
-            Command::Identify(seq) => self.emit(&Repr::Identity(IdentityRepr {
-                seq,
-                protocol_version: 1,
-                firmware: [1, 0, 0],
-                serial_number: 0x5100_0001,
-                max_sensors: 32,
-            })),
-            Command::ListSensors(seq) => {
-                let infos: Vec<SensorInfo> = self
-                    .paired
-                    .iter()
-                    .map(|&id| SensorInfo {
-                        sensor_id: id,
-                        flags: if self.selected.contains(&id) {
-                            SensorFlags::ONLINE | SensorFlags::STREAMING
-                        } else {
-                            SensorFlags::ONLINE
-                        },
-                        battery_pct: 90,
-                        rssi_dbm: -50,
-                    })
-                    .collect();
-                self.emit(&Repr::DeviceList(DeviceListRepr {
-                    seq,
-                    sensors: List::Items(&infos),
-                }));
-            }
-            Command::Configure(seq, rate, ids) => {
-                let code = if self.mode == ApMode::Streaming {
-                    ReplyCode::BadState
-                } else if ids.iter().any(|id| !self.paired.contains(id)) {
-                    ReplyCode::UnknownSensor
-                } else if rate.hz() > self.max_rate.hz() {
-                    ReplyCode::UnsupportedRate
-                } else {
-                    self.rate = rate;
-                    self.selected = ids;
-                    self.mode = ApMode::Configured;
-                    ReplyCode::Ack
-                };
-                self.reply(seq, Kind::Configure, code);
-            }
-            Command::TimeSync(seq, time_us) => {
-                let code = if self.mode == ApMode::Streaming {
-                    ReplyCode::BadState
-                } else {
-                    self.clock_us = time_us.saturating_sub(self.powered_us);
-                    ReplyCode::Ack
-                };
-                self.reply(seq, Kind::TimeSync, code);
-            }
-            Command::Start(seq) => {
-                let code = match self.mode {
-                    ApMode::Idle => ReplyCode::BadState,
-                    ApMode::Streaming => ReplyCode::Ack,
-                    ApMode::Configured => {
-                        let first_tick = self.powered_us * u64::from(self.rate.hz()) / 1_000_000;
-                        self.stream = Some(AccessPoint::resumed(
-                            &self.selected,
-                            self.rate,
-                            self.clock_us,
-                            self.seed,
-                            first_tick,
-                        ));
-                        self.mode = ApMode::Streaming;
-                        ReplyCode::Ack
-                    }
-                };
-                self.reply(seq, Kind::Start, code);
-            }
-            Command::Stop(seq) => {
-                if self.mode == ApMode::Streaming {
-                    self.mode = ApMode::Configured;
-                    self.stream = None;
-                }
-                self.reply(seq, Kind::Stop, ReplyCode::Ack);
-            }
-        }
-    }
-}
-
-/// A host command, owned.
-enum Command {
-    Identify(u16),
-    ListSensors(u16),
-    Configure(u16, OutputRate, Vec<u16>),
-    TimeSync(u16, u64),
-    Start(u16),
-    Stop(u16),
-}
-
-impl Command {
-    fn of(repr: &Repr<'_>) -> Option<Command> {
-        Some(match *repr {
-            Repr::Identify { seq } => Command::Identify(seq),
-            Repr::ListSensors { seq } => Command::ListSensors(seq),
-            Repr::Configure(c) => Command::Configure(c.seq, c.rate, c.sensors.iter().collect()),
-            Repr::TimeSync { seq, time_us } => Command::TimeSync(seq, time_us),
-            Repr::Start { seq } => Command::Start(seq),
-            Repr::Stop { seq } => Command::Stop(seq),
-            _ => return None,
-        })
-    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use contingency_protocol::imu::ConfigureRepr;
+    use contingency_protocol::imu::{ConfigureRepr, Decoder, Event, List, MAX_FRAME_LEN, Repr};
 
     fn frame(repr: &Repr<'_>) -> Vec<u8> {
         let mut buf = [0u8; MAX_FRAME_LEN];

@@ -10,13 +10,14 @@
 //! [`ImuDevice::unplug`] and [`ImuDevice::plug`] close the pty and bring a new one back at
 //! the same path.
 
-use crate::ap_device::{ApDevice, ApMode, SharedInfant};
+use crate::ap_device::{ApDevice, SharedInfant};
 use crate::faults::{ALTERED, FaultCounts, INSERTED_BEFORE, LinkFaults};
 use crate::infant::{InfantSetup, KickingInfant, LoggedKick};
 use crate::nao::{MotionWatcher, Robot, SharedRobot, serve_stream};
 use contingency_drivers::capture::{Chunk, read_capture};
 use contingency_model::engagement::EngagementModel;
 use contingency_model::profile::Profile;
+use contingency_protocol::imu::ApMode;
 use contingency_protocol::imu::{Decoder, Event, OutputRate, Repr};
 use serialport::{SerialPort, TTYPort};
 use std::io::{self, Read, Write};

@@ -1,5 +1,6 @@
 //! LSL streams as an access point: a link that answers the access-point protocol's commands
-//! and streams sample frames made from what the LSL inlets deliver.
+//! (by the protocol crate's [`DeviceSide`], the simulator's access point's rules too) and
+//! streams sample frames made from what the LSL inlets deliver.
 //!
 //! So an LSL sensor goes through everything a serial one does, unchanged: the driver's
 //! handshake, its counters and gap counts, silence and reopening, the capture (which then
@@ -18,8 +19,8 @@ use crate::ap_config::ApConfig;
 use crate::link::{Link, LinkWriter, READ_TIMEOUT};
 use contingency_lsl::{Element, Inlet, LslError, StreamInfo};
 use contingency_protocol::imu::{
-    Decoder, DeviceListRepr, Event, IdentityRepr, Kind, List, OutputRate, ReplyCode, ReplyRepr,
-    Repr, SampleRepr, SampleStatus, SensorFlags, SensorInfo,
+    ApMode, DeviceSide, IdentityRepr, OutputRate, Repr, SampleRepr, SampleStatus, SensorFlags,
+    SensorInfo,
 };
 use std::collections::VecDeque;
 use std::io::{self, Read, Write};
@@ -233,17 +234,6 @@ pub fn configure(source: &LslSource, timeout: Duration, config: &mut ApConfig) -
     Ok(hz)
 }
 
-/// A command the driver wrote, as the reading half answers it.
-#[derive(Debug)]
-enum Command {
-    Identify(u16),
-    ListSensors(u16),
-    Configure { seq: u16, sensors: Vec<u16> },
-    Start(u16),
-    Stop(u16),
-    TimeSync(u16),
-}
-
 /// Opens the streams of `source` as an access point's link.
 pub fn open(source: &LslSource, timeout: Duration) -> io::Result<Link> {
     let mut streams = Vec::new();
@@ -255,52 +245,46 @@ pub fn open(source: &LslSource, timeout: Duration) -> io::Result<Link> {
         streams.push(stream);
     }
     let (commands, heard) = mpsc::channel();
+    let identity = IdentityRepr {
+        seq: 0,
+        protocol_version: 1,
+        firmware: [0, 0, 0],
+        serial_number: serial,
+        max_sensors: u8::try_from(streams.len()).unwrap_or(u8::MAX),
+    };
+    // LSL streams tell nothing of batteries or radio: the driver does not count them.
+    let paired = (1..=streams.len())
+        .map(|id| SensorInfo {
+            sensor_id: id as u16,
+            flags: SensorFlags::ONLINE,
+            battery_pct: 0,
+            rssi_dbm: 0,
+        })
+        .collect();
     let reader = Reader {
         streams,
         heard,
+        device: DeviceSide::new(identity, paired),
         out: VecDeque::with_capacity(1 << 12),
-        streaming: false,
+        answers: Vec::new(),
         values: vec![0.0; MAX_CHANNELS],
-        serial,
     };
     Ok(Link {
         reader: Box::new(reader),
-        writer: Some(Box::new(Writer {
-            decoder: Decoder::new(),
-            commands,
-        })),
+        writer: Some(Box::new(Writer { commands })),
         close: Box::new(|| {}),
         ready: None,
     })
 }
 
-/// The writing half: decodes the driver's commands and hands them to the reading half.
+/// The writing half: hands the driver's bytes to the reading half, which answers them.
 struct Writer {
-    decoder: Decoder,
-    commands: mpsc::Sender<Command>,
+    commands: mpsc::Sender<Vec<u8>>,
 }
 
 impl Write for Writer {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        let commands = &self.commands;
-        self.decoder.feed(buf, |event| {
-            let Event::Frame { repr, .. } = event else {
-                return;
-            };
-            let command = match repr {
-                Repr::Identify { seq } => Command::Identify(seq),
-                Repr::ListSensors { seq } => Command::ListSensors(seq),
-                Repr::Configure(c) => Command::Configure {
-                    seq: c.seq,
-                    sensors: c.sensors.iter().collect(),
-                },
-                Repr::Start { seq } => Command::Start(seq),
-                Repr::Stop { seq } => Command::Stop(seq),
-                Repr::TimeSync { seq, .. } => Command::TimeSync(seq),
-                _ => return,
-            };
-            let _ = commands.send(command);
-        });
+        let _ = self.commands.send(buf.to_vec());
         Ok(buf.len())
     }
 
@@ -315,15 +299,17 @@ impl LinkWriter for Writer {
     }
 }
 
-/// The reading half: answers, then the streams' samples as frames.
+/// The reading half: the access point's answers (the protocol's [`DeviceSide`]), then the
+/// streams' samples as frames.
 struct Reader {
     streams: Vec<Stream>,
-    heard: mpsc::Receiver<Command>,
+    heard: mpsc::Receiver<Vec<u8>>,
+    device: DeviceSide,
     /// Bytes made and not yet read.
     out: VecDeque<u8>,
-    streaming: bool,
+    /// The device side's answers to the last bytes heard.
+    answers: Vec<u8>,
     values: Vec<f64>,
-    serial: u32,
 }
 
 impl Read for Reader {
@@ -331,11 +317,11 @@ impl Read for Reader {
         if self.out.is_empty() {
             self.answer();
         }
-        if self.out.is_empty() && self.streaming {
+        if self.out.is_empty() && self.device.mode() == ApMode::Streaming {
             self.pull(buf.len())?;
         } else if self.out.is_empty() {
             match self.heard.recv_timeout(READ_TIMEOUT) {
-                Ok(command) => self.reply(command),
+                Ok(bytes) => self.reply(&bytes),
                 Err(_) => return Err(io::ErrorKind::TimedOut.into()),
             }
         }
@@ -352,8 +338,8 @@ impl Read for Reader {
 
 impl Reader {
     fn answer(&mut self) {
-        while let Ok(command) = self.heard.try_recv() {
-            self.reply(command);
+        while let Ok(bytes) = self.heard.try_recv() {
+            self.reply(&bytes);
         }
     }
 
@@ -364,53 +350,12 @@ impl Reader {
         }
     }
 
-    fn reply(&mut self, command: Command) {
-        let n = self.streams.len();
-        let ack = |seq, command, code| Repr::Reply(ReplyRepr { seq, command, code });
-        let repr = match command {
-            Command::Identify(seq) => Repr::Identity(IdentityRepr {
-                seq,
-                protocol_version: 1,
-                firmware: [0, 0, 0],
-                serial_number: self.serial,
-                max_sensors: u8::try_from(n).unwrap_or(u8::MAX),
-            }),
-            Command::ListSensors(seq) => {
-                let sensors: Vec<SensorInfo> = (1..=n)
-                    .map(|id| SensorInfo {
-                        sensor_id: id as u16,
-                        flags: SensorFlags::ONLINE,
-                        battery_pct: 0,
-                        rssi_dbm: 0,
-                    })
-                    .collect();
-                let list = Repr::DeviceList(DeviceListRepr {
-                    seq,
-                    sensors: List::Items(&sensors),
-                });
-                self.emit(&list);
-                return;
-            }
-            Command::Configure { seq, sensors } => {
-                let known = sensors.iter().all(|&id| (1..=n).contains(&usize::from(id)));
-                let code = if known {
-                    ReplyCode::Ack
-                } else {
-                    ReplyCode::UnknownSensor
-                };
-                ack(seq, Kind::Configure, code)
-            }
-            Command::Start(seq) => {
-                self.streaming = true;
-                ack(seq, Kind::Start, ReplyCode::Ack)
-            }
-            Command::Stop(seq) => {
-                self.streaming = false;
-                ack(seq, Kind::Stop, ReplyCode::Ack)
-            }
-            Command::TimeSync(seq) => ack(seq, Kind::TimeSync, ReplyCode::Ack),
-        };
-        self.emit(&repr);
+    /// The access point's answers to the driver's `bytes` (the streams stream whatever is
+    /// configured: their own rate).
+    fn reply(&mut self, bytes: &[u8]) {
+        self.answers.clear();
+        self.device.receive(bytes, &mut self.answers, |_| {});
+        self.out.extend(&self.answers);
     }
 
     /// Samples as frames, at most about `room` bytes: waits up to the read timeout for the

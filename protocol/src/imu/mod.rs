@@ -18,11 +18,14 @@
 //! - [`Repr`] is the parsed frame; [`Repr::parse`] and [`Repr::emit`] convert.
 //! - [`Decoder`] turns an arbitrary chunked byte stream into [`Event`]s, resynchronising one
 //!   byte after every bad candidate so a frame hidden inside damage is still found.
+//! - [`DeviceSide`] is the access point's side of the session flow: commands in, answers
+//!   out, the mode they lead to (the simulator's fake access point and the LSL bridge).
 //! - [`StreamFlow`] says which decoded samples belong to the stream the host started: the
 //!   driver's rule live, and a replay's of the driver's capture.
 
 mod counter;
 mod decoder;
+mod device;
 mod error;
 mod field;
 mod flow;
@@ -33,6 +36,7 @@ mod repr;
 
 pub use counter::CounterStep;
 pub use decoder::{DecodeStats, Decoder, Event};
+pub use device::{ApMode, Change, DeviceSide};
 pub use error::{FieldProblem, FrameError};
 pub use flow::{AckRead, ReadEnd, StreamFlow};
 pub use frame::{Frame, Header, check_header, crc32c};
