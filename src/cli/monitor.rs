@@ -58,7 +58,7 @@ pub enum MonitorError {
         /// Their address.
         address: String,
         /// Why.
-        source: io::Error,
+        source: contingency_drivers::lsl::ap::LslStreamError,
     },
     /// No `--imu`.
     #[error("monitor needs the device: --imu ADDRESS")]

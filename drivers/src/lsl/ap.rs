@@ -14,10 +14,10 @@
 //! the radio; and the latency from that time to the frame's making.
 
 use super::address::{LslSource, Query};
-use super::channels::{ChannelMeta, Mapping, mapping};
+use super::channels::{ChannelMeta, Mapping, MappingError, mapping};
 use crate::ap_config::ApConfig;
 use crate::link::{Link, LinkWriter, READ_TIMEOUT};
-use contingency_lsl::{Element, Inlet, LslError, StreamInfo};
+use contingency_lsl::{ChannelFormat, Element, Inlet, LslError, StreamInfo};
 use contingency_protocol::imu::{
     ApMode, DeviceSide, IdentityRepr, OutputRate, Repr, SampleRepr, SampleStatus, SensorFlags,
     SensorInfo,
@@ -33,6 +33,83 @@ const INLET_BUFFER_S: u32 = 60;
 const CORRECTION_EVERY: Duration = Duration::from_secs(1);
 /// Channels a stream may have (the sample buffer's size).
 const MAX_CHANNELS: usize = 256;
+
+/// Why LSL streams cannot be read as an access point's sensors.
+#[derive(Debug, thiserror::Error)]
+pub enum LslStreamError {
+    /// No stream answers the query.
+    #[error("no LSL stream {query} on the network (scope: lsl_api.cfg's ResolveScope)")]
+    NotFound {
+        /// The query.
+        query: String,
+    },
+    /// liblsl failed (loading it, resolving, opening, a time correction).
+    #[error("{query}: {source}")]
+    Lsl {
+        /// The query.
+        query: String,
+        /// What liblsl said.
+        source: LslError,
+    },
+    /// The stream's channels are not numbers.
+    #[error("{query}: {format:?} channels are not an IMU's")]
+    Format {
+        /// The query.
+        query: String,
+        /// Its channel format.
+        format: ChannelFormat,
+    },
+    /// A stream without a nominal rate.
+    #[error("{query}: an irregular stream (no nominal rate) is not an IMU's")]
+    Irregular {
+        /// The query.
+        query: String,
+    },
+    /// The channels cannot be mapped to an accelerometer's (and a gyroscope's).
+    #[error("{query}: {source}")]
+    Channels {
+        /// The query.
+        query: String,
+        /// Why.
+        source: MappingError,
+    },
+    /// Two streams of one session at different rates.
+    #[error(
+        "{query}: it streams at {hz} Hz, the stream before at {before} Hz: one session reads one rate"
+    )]
+    Rates {
+        /// The query.
+        query: String,
+        /// Its rate.
+        hz: f64,
+        /// The stream before's.
+        before: f64,
+    },
+    /// An address that names no stream.
+    #[error("no LSL stream named")]
+    NoStream,
+}
+
+impl From<LslStreamError> for io::Error {
+    /// For the link's opener, which speaks `io::Error` as every transport's does.
+    fn from(e: LslStreamError) -> io::Error {
+        let kind = match &e {
+            LslStreamError::NotFound { .. } => io::ErrorKind::NotFound,
+            LslStreamError::Lsl {
+                source: LslError::Timeout,
+                ..
+            } => io::ErrorKind::TimedOut,
+            LslStreamError::Lsl {
+                source: LslError::Load(_),
+                ..
+            } => io::ErrorKind::Unsupported,
+            LslStreamError::Lsl { .. } => io::ErrorKind::Other,
+            LslStreamError::NoStream => io::ErrorKind::InvalidInput,
+            _ => io::ErrorKind::InvalidData,
+        };
+        io::Error::new(kind, e)
+    }
+}
 
 /// One stream, open.
 struct Stream {
@@ -57,16 +134,16 @@ impl Stream {
         query: &Query,
         source: &LslSource,
         timeout: Duration,
-    ) -> io::Result<(Stream, StreamInfo)> {
+    ) -> Result<(Stream, StreamInfo), LslStreamError> {
         let wait = timeout.as_secs_f64();
         let (mut inlet, mut info) = described(query, wait)?;
         let count = info.channel_count() as usize;
         let rate_hz = info.nominal_srate();
         let meta = channel_meta(info.desc());
-        let mapping = mapping(count, &meta, source.channels, source.units)
-            .map_err(|e| invalid(query, e.to_string()))?;
-        inlet.open(wait).map_err(|e| lsl_io(query, e))?;
-        let correction_s = inlet.time_correction(wait).map_err(|e| lsl_io(query, e))?;
+        let mapping =
+            mapping(count, &meta, source.channels, source.units).map_err(|e| channels(query, e))?;
+        inlet.open(wait).map_err(|e| lsl(query, e))?;
+        let correction_s = inlet.time_correction(wait).map_err(|e| lsl(query, e))?;
         let stream = Stream {
             inlet,
             mapping,
@@ -96,7 +173,7 @@ impl Stream {
                     "the LSL outlet went away",
                 ));
             }
-            Err(e) => return Err(io::Error::other(e.to_string())),
+            Err(e) => return Err(io::Error::other(e)),
         };
         if self.corrected_at.elapsed() >= CORRECTION_EVERY {
             self.corrected_at = Instant::now();
@@ -135,45 +212,44 @@ impl Stream {
 
 /// The stream `query` names, resolved within `wait_s`: an inlet on it (not yet subscribed)
 /// and its full description, checked to be a numeric stream at a regular rate.
-fn described(query: &Query, wait_s: f64) -> io::Result<(Inlet, StreamInfo)> {
+fn described(query: &Query, wait_s: f64) -> Result<(Inlet, StreamInfo), LslStreamError> {
     let found = contingency_lsl::resolve(query.property.key(), &query.value, wait_s)
-        .map_err(|e| lsl_io(query, e))?;
+        .map_err(|e| lsl(query, e))?;
     let Some(first) = found.into_iter().next() else {
-        return Err(io::Error::new(
-            io::ErrorKind::NotFound,
-            format!("no LSL stream {query} on the network (scope: lsl_api.cfg's ResolveScope)"),
-        ));
+        return Err(LslStreamError::NotFound {
+            query: query.to_string(),
+        });
     };
-    let mut inlet = Inlet::new(&first, INLET_BUFFER_S, false).map_err(|e| lsl_io(query, e))?;
-    let info = inlet.full_info(wait_s).map_err(|e| lsl_io(query, e))?;
+    let mut inlet = Inlet::new(&first, INLET_BUFFER_S, false).map_err(|e| lsl(query, e))?;
+    let info = inlet.full_info(wait_s).map_err(|e| lsl(query, e))?;
     let format = info.channel_format();
     if !format.is_numeric() || info.channel_count() as usize > MAX_CHANNELS {
-        return Err(invalid(
-            query,
-            format!("{format:?} channels are not an IMU's"),
-        ));
+        return Err(LslStreamError::Format {
+            query: query.to_string(),
+            format,
+        });
     }
     let rate = info.nominal_srate();
     if !(rate.is_finite() && rate > 0.0) {
-        return Err(invalid(
-            query,
-            "an irregular stream (no nominal rate) is not an IMU's".into(),
-        ));
+        return Err(LslStreamError::Irregular {
+            query: query.to_string(),
+        });
     }
     Ok((inlet, info))
 }
 
-fn invalid(query: &Query, why: String) -> io::Error {
-    io::Error::new(io::ErrorKind::InvalidData, format!("{query}: {why}"))
+fn lsl(query: &Query, source: LslError) -> LslStreamError {
+    LslStreamError::Lsl {
+        query: query.to_string(),
+        source,
+    }
 }
 
-fn lsl_io(query: &Query, e: LslError) -> io::Error {
-    let kind = match e {
-        LslError::Timeout => io::ErrorKind::TimedOut,
-        LslError::Load(_) => io::ErrorKind::Unsupported,
-        _ => io::ErrorKind::Other,
-    };
-    io::Error::new(kind, format!("{query}: {e}"))
+fn channels(query: &Query, source: MappingError) -> LslStreamError {
+    LslStreamError::Channels {
+        query: query.to_string(),
+        source,
+    }
 }
 
 /// `desc/channels/channel` of a stream's meta-data.
@@ -192,7 +268,7 @@ fn channel_meta(desc: Element<'_>) -> Vec<ChannelMeta> {
 /// The nominal rate the streams of `source` share, resolving them within `timeout` and
 /// checking that their channels can be read (so that a stream that is not an IMU's is said
 /// at once, not retried).
-pub fn nominal_rate(source: &LslSource, timeout: Duration) -> io::Result<f64> {
+pub fn nominal_rate(source: &LslSource, timeout: Duration) -> Result<f64, LslStreamError> {
     let mut rate: Option<f64> = None;
     for query in &source.streams {
         let (_, mut info) = described(query, timeout.as_secs_f64())?;
@@ -203,26 +279,29 @@ pub fn nominal_rate(source: &LslSource, timeout: Duration) -> io::Result<f64> {
             source.channels,
             source.units,
         )
-        .map_err(|e| invalid(query, e.to_string()))?;
+        .map_err(|e| channels(query, e))?;
         let hz = info.nominal_srate();
-        if let Some(r) = rate.filter(|r| *r != hz) {
-            return Err(invalid(
-                query,
-                format!(
-                    "it streams at {hz} Hz, the stream before at {r} Hz: one session reads one rate"
-                ),
-            ));
+        if let Some(before) = rate.filter(|r| *r != hz) {
+            return Err(LslStreamError::Rates {
+                query: query.to_string(),
+                hz,
+                before,
+            });
         }
         rate = Some(hz);
     }
-    rate.ok_or_else(|| io::Error::new(io::ErrorKind::InvalidInput, "no LSL stream named"))
+    rate.ok_or(LslStreamError::NoStream)
 }
 
 /// Sets `config` for the streams of `source` (checked within `timeout`, see
 /// [`nominal_rate`]) and returns their nominal rate. The driver is asked for the access-point
 /// rate nearest to it; the streams stream at their own rate whatever is configured, and the
 /// session is told that rate.
-pub fn configure(source: &LslSource, timeout: Duration, config: &mut ApConfig) -> io::Result<f64> {
+pub fn configure(
+    source: &LslSource,
+    timeout: Duration,
+    config: &mut ApConfig,
+) -> Result<f64, LslStreamError> {
     let hz = nominal_rate(source, timeout)?;
     config.rate = OutputRate::ALL
         .into_iter()
