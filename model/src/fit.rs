@@ -50,6 +50,9 @@ impl Family {
 /// Why a summary cannot be fitted.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FitError {
+    /// The fit is no distribution its family has (a summary only a degenerate one fits).
+    #[error("the fitted profile is not valid: {0}")]
+    Invalid(#[from] Invalid),
     /// The quartiles are not above the floor and increasing.
     #[error("need floor {floor} < q1 {q1} < median {median} < q3 {q3}")]
     BadQuartiles {
@@ -64,21 +67,51 @@ pub enum FitError {
     },
 }
 
-/// A fitted, floor-shifted distribution of peaks.
+/// A fitted, floor-shifted distribution of peaks. Outside this crate one is made only by
+/// [`PeakDistribution::new`] or a fit, both checked ([`PeakDistribution::check`]); a
+/// profile's is checked when the profile is read, so drawing from any never meets
+/// parameters its family does not take.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PeakDistribution {
     /// The family.
-    pub family: Family,
+    pub(crate) family: Family,
     /// Where the distribution starts: the detection floor, m/s².
-    pub floor: f64,
+    pub(crate) floor: f64,
     /// The family's two parameters: (μ, σ) for log-normal, (shape, rate) for gamma,
     /// (shape, scale) for Weibull.
     #[serde(deserialize_with = "crate::exact_array")]
-    pub params: [f64; 2],
+    pub(crate) params: [f64; 2],
 }
 
 impl PeakDistribution {
+    /// A distribution of `family` from `floor` with `params`, checked as a profile's
+    /// `distribution` is.
+    pub fn new(family: Family, floor: f64, params: [f64; 2]) -> Result<PeakDistribution, Invalid> {
+        let d = PeakDistribution {
+            family,
+            floor,
+            params,
+        };
+        d.check("distribution")?;
+        Ok(d)
+    }
+
+    /// The family.
+    pub fn family(&self) -> Family {
+        self.family
+    }
+
+    /// Where the distribution starts: the detection floor, m/s².
+    pub fn floor(&self) -> f64 {
+        self.floor
+    }
+
+    /// The family's two parameters.
+    pub fn params(&self) -> [f64; 2] {
+        self.params
+    }
+
     /// The rules a stored distribution must meet before anything is drawn from it, each
     /// naming the key under `key` (e.g. `distribution`): a floor that is a peak (0 to
     /// 2000 m/s²); for log-normal a finite μ and a positive σ, for gamma and Weibull two
@@ -207,6 +240,10 @@ impl PeakDistribution {
         })
     }
 
+    /// The family's distribution. Its parameters were checked: every distribution made
+    /// outside this crate is ([`PeakDistribution::new`], the fits, a profile's when read), and
+    /// the least-squares search's trial points are validated before anything is drawn from
+    /// them ([`crate::groups`]'s `squared_error`).
     fn shape(&self) -> Shape {
         let [p, q] = self.params;
         match self.family {

@@ -162,6 +162,10 @@ impl Peaks {
                 best = candidate;
             }
         }
+        best.main.check("fitted distribution")?;
+        if let Some(hard) = &best.hard {
+            hard.distribution.check("fitted hard group")?;
+        }
         Ok(best)
     }
 }
@@ -231,7 +235,10 @@ impl PeakDistribution {
         floor: f64,
     ) -> Result<PeakDistribution, FitError> {
         let start = PeakDistribution::fit_quartiles(summary, family, floor)?;
-        Ok(start.refined(summary))
+        let fitted = start.refined(summary);
+        // A degenerate fit is refused before anything is drawn from it.
+        fitted.check("fitted distribution")?;
+        Ok(fitted)
     }
 
     /// Least squares from this fit over the relative errors of [`Peaks::errors`]. Keeps this

@@ -282,7 +282,7 @@ impl TrainSettings {
         SimulatedInfant::new(
             profile.movements_per_segment,
             PeakSampler::new(profile.peaks()),
-            profile.distribution.floor,
+            profile.distribution.floor(),
             self.engagement.build(&params),
             self.seed ^ 0x1A7F,
         )

@@ -307,17 +307,15 @@ fn around(peaks: &[f64], thresholds: &[f64; LEVELS]) -> ([f64; LEVELS], f64) {
 /// Fits the profile asked for.
 pub fn fit(request: &FitRequest) -> Result<(Profile, FitReport), FitToolError> {
     let fit_summary = |summary: &Summary| -> Result<Peaks, FitToolError> {
-        let peaks = if request.two_groups {
-            Peaks::fit_two_groups(summary, request.family, request.floor)?
+        let fitted = if request.two_groups {
+            Peaks::fit_two_groups(summary, request.family, request.floor)
         } else {
-            PeakDistribution::fit(summary, request.family, request.floor).map(Peaks::single)?
+            PeakDistribution::fit(summary, request.family, request.floor).map(Peaks::single)
         };
-        // A degenerate fit is refused before anything is drawn from it.
-        peaks.main.check("fitted distribution")?;
-        if let Some(hard) = &peaks.hard {
-            hard.distribution.check("fitted hard group")?;
-        }
-        Ok(peaks)
+        fitted.map_err(|e| match e {
+            FitError::Invalid(invalid) => FitToolError::Invalid(invalid),
+            other => other.into(),
+        })
     };
     let (peaks, summary, distribution, source) = match &request.source {
         Source::Peaks(path) => {
@@ -426,9 +424,9 @@ pub fn run(
         writeln!(
             out,
             "peaks: {} from {:.2} m/s², parameters {:.4?}; sse {:.1}",
-            d.family.name(),
-            d.floor,
-            d.params,
+            d.family().name(),
+            d.floor(),
+            d.params(),
             report.sse
         )?;
         if let Some(hard) = profile.hard_group {
@@ -436,8 +434,8 @@ pub fn run(
                 out,
                 "hard kicks: {:.1}% of peaks, {} parameters {:.4?}",
                 hard.share * 100.0,
-                hard.distribution.family.name(),
-                hard.distribution.params
+                hard.distribution.family().name(),
+                hard.distribution.params()
             )?;
         }
     }
