@@ -8,7 +8,8 @@
 //!   the handle that commands it.
 //! - [`dashboard`] and [`markers`]: observers of a session (the live page, LSL markers).
 //! - [`report`]: a record read back into what a researcher asks; [`plots`], the figures.
-//! - [`import`]: past APDM recordings read in.
+//! - [`fitting`]: an infant's profile fitted to its peaks; [`import`]: past recordings
+//!   read in and the detector run over them.
 //! - [`files`]: owner-only files and directories; [`civil`]: calendar dates of Unix times;
 //!   [`decimal`]: the records' number format; [`logging`]: the log's set-up.
 //! - [`cli`]: the command line, one module per command; the binary only dispatches to it.
@@ -22,6 +23,7 @@ pub mod cli;
 pub mod dashboard;
 pub mod decimal;
 pub mod files;
+pub mod fitting;
 pub mod import;
 pub mod logging;
 pub mod markers;

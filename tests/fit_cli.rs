@@ -131,3 +131,59 @@ fn the_shipped_profiles_load_and_carry_the_published_thresholds() {
         }
     }
 }
+
+#[test]
+fn a_session_directory_gives_the_peaks_of_its_movements() {
+    // A format-1 record: its movements.csv has no missing_records column, and is read as the
+    // record's own rows.
+    let record = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/sessions/format1-U07");
+    let json = |args: &[&str]| -> serde_json::Value {
+        let out = fit(args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let from_dir = json(&[
+        "--peaks",
+        record.to_str().unwrap(),
+        "--infant",
+        "U07",
+        "--json",
+    ]);
+    let text = std::fs::read_to_string(record.join("movements.csv")).unwrap();
+    let column = text
+        .lines()
+        .next()
+        .unwrap()
+        .split(',')
+        .position(|c| c == "peak_mps2");
+    let mut csv = String::from("peak_mps2\n");
+    for line in text.lines().skip(1) {
+        csv.push_str(line.split(',').nth(column.unwrap()).unwrap());
+        csv.push('\n');
+    }
+    let path = dir().join("format1-peaks.csv");
+    std::fs::write(&path, csv).unwrap();
+    let from_csv = json(&[
+        "--peaks",
+        path.to_str().unwrap(),
+        "--infant",
+        "U07",
+        "--json",
+    ]);
+    assert_eq!(from_dir["n"], text.lines().count() - 1);
+    let thresholds = |v: &serde_json::Value| -> Vec<f64> {
+        v["thresholds"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    for (a, b) in thresholds(&from_dir).iter().zip(thresholds(&from_csv)) {
+        assert!((a - b).abs() < 1e-5, "{a} against {b}");
+    }
+}

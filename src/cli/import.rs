@@ -5,7 +5,7 @@
 //! (a stretch of missing samples is a gap that closes a movement, as live), and the peaks of
 //! all files go into one `peaks.csv`, in the order the files were given.
 
-use super::detect::{self, DetectOptions, MovementLine};
+use crate::import::detect::{self, MovementLine};
 use crate::pipeline::{DetectorConfig, ImuSample};
 use contingency_model::summary::Summary;
 use serde::Serialize;
@@ -179,11 +179,6 @@ fn import_apdm(args: &ApdmArgs) -> Result<(), ImportError> {
 
 /// Detects the movements of every recording with the live detector's defaults.
 fn import(recorded: Vec<Recorded>) -> Result<(Vec<PeakRow>, ImportSummary), ImportError> {
-    let options = DetectOptions {
-        detector: DetectorConfig::default(),
-        lowpass_hz: None,
-        json: false,
-    };
     let (mut rows, mut files) = (Vec::new(), Vec::new());
     for mut r in recorded {
         if r.samples.len() < 2 {
@@ -194,7 +189,7 @@ fn import(recorded: Vec<Recorded>) -> Result<(Vec<PeakRow>, ImportSummary), Impo
             });
         }
         detect::number_by_time(&mut r.samples);
-        let movements = detect::detect(&r.samples, &options);
+        let movements = detect::detect(&r.samples, DetectorConfig::default(), None);
         let name = r
             .path
             .file_name()
