@@ -73,6 +73,21 @@ pub fn write_owner_only(path: &Path, text: &str) -> io::Result<()> {
     f.sync_data()
 }
 
+/// Writes `rows` to `path` as CSV owner-only: the header from the row type's fields, each row
+/// as serde writes it (the tools' results: `sweep.csv`, `study.csv`).
+pub fn write_csv_owner_only<R: serde::Serialize>(path: &Path, rows: &[R]) -> io::Result<()> {
+    let mut csv = csv::Writer::from_writer(Vec::new());
+    for row in rows {
+        csv.serialize(row).map_err(io::Error::other)?;
+    }
+    let bytes = csv
+        .into_inner()
+        .map_err(|e| io::Error::other(e.to_string()))?;
+    let mut f = create_owner_only(path)?;
+    f.write_all(&bytes)?;
+    f.sync_data()
+}
+
 /// Replaces `path` whole with `text`, owner-only: written and synced aside, then renamed over
 /// it, so a crash leaves the old file or the new one, never a torn one.
 pub fn replace_owner_only(path: &Path, text: &str) -> io::Result<()> {

@@ -14,6 +14,7 @@
 //! Profiles, peak distributions, k-means and simulated infants are `contingency_model`'s.
 
 pub mod agent;
+pub mod evaluation;
 pub mod interval;
 pub mod live;
 pub mod optimal;

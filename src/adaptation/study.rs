@@ -343,6 +343,50 @@ pub struct StudyRow {
     pub estimates: [Option<Estimate>; Outcome::ALL.len()],
 }
 
+/// One line of `study.csv`: one row's estimate of one outcome.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct CsvRow {
+    /// The infant.
+    pub infant: String,
+    /// The policy's name.
+    pub policy: &'static str,
+    /// The outcome's key.
+    pub outcome: &'static str,
+    /// Its mean.
+    #[serde(serialize_with = "crate::decimal::plain")]
+    pub mean: f64,
+    /// Its 95 % interval's lower end.
+    #[serde(serialize_with = "crate::decimal::plain")]
+    pub ci95_lo: f64,
+    /// Its 95 % interval's upper end.
+    #[serde(serialize_with = "crate::decimal::plain")]
+    pub ci95_hi: f64,
+    /// Sessions behind it.
+    pub n: usize,
+}
+
+/// The lines of `study.csv`: each row's estimate of each outcome it defines, in
+/// [`Outcome::ALL`]'s order.
+pub fn csv_rows(rows: &[StudyRow]) -> Vec<CsvRow> {
+    let mut lines = Vec::new();
+    for row in rows {
+        for outcome in Outcome::ALL {
+            if let Some(e) = row.estimate(outcome) {
+                lines.push(CsvRow {
+                    infant: row.infant.clone(),
+                    policy: row.policy.name(),
+                    outcome: outcome.key(),
+                    mean: e.mean,
+                    ci95_lo: e.ci95[0],
+                    ci95_hi: e.ci95[1],
+                    n: e.n,
+                });
+            }
+        }
+    }
+    lines
+}
+
 impl StudyRow {
     /// The estimate of `outcome`.
     pub fn estimate(&self, outcome: Outcome) -> Option<&Estimate> {

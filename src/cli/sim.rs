@@ -7,12 +7,12 @@
 
 use super::profiles::ProfilesError;
 use super::train::{TrainError, TrainOptions, q_cell};
-use crate::adaptation::agent::{Action, QTable, STATES, State};
-use crate::adaptation::optimal::{Comparison, OptimalReport, greedy_policy, optimum};
+use crate::adaptation::agent::{Action, STATES, State};
+use crate::adaptation::evaluation::{InfantResult, evaluate, sweep_rows};
 use crate::adaptation::per_infant::per_infant;
-use crate::adaptation::qtable::{self, TableReport};
+use crate::adaptation::qtable;
 use crate::adaptation::settings::TrainSettings;
-use crate::adaptation::sweep::{CALIBRATION_SEEDS, Frequencies, SeedOutcome, held_out, paper_q};
+use crate::adaptation::sweep::{CALIBRATION_SEEDS, Frequencies, held_out};
 use crate::plots::{PeakFigure, PlotError, QFigure, peak_histogram, qtable_heatmap};
 use contingency_model::kmeans::{KMeansError, kmeans_1d};
 use contingency_model::profile::Profile;
@@ -26,9 +26,6 @@ use std::path::{Path, PathBuf};
 
 /// The infants of the paper's simulation evaluation.
 pub const PAPER_INFANTS: [&str; 2] = ["U05", "U07"];
-
-/// Segments per level behind the stay values.
-const STAY_SEGMENTS: u32 = 4000;
 
 /// The paper's simulation evaluation: train U05 and U07, sweep the seeds, draw figures.
 ///
@@ -166,56 +163,6 @@ pub enum SimError {
     Output(#[from] io::Error),
 }
 
-/// One infant's results.
-#[derive(Debug, Serialize)]
-pub struct InfantResult {
-    /// Infant id.
-    pub infant: String,
-    /// Γ.
-    pub thresholds: [f64; LEVELS],
-    /// The table trained with the first seed.
-    #[serde(flatten)]
-    pub table: TableReport,
-    /// The same table, for the figure.
-    #[serde(skip)]
-    pub qtable: QTable,
-    /// Mean reward of a segment when θ stays at each level (the infant settled).
-    pub stay_rewards: [f64; LEVELS],
-    /// Each seed's outcome.
-    pub sweep: Vec<SeedOutcome>,
-    /// How often each finding held.
-    pub frequencies: Frequencies,
-    /// The paper's best-Q range for S0–S2, when it gives one.
-    pub paper_q: Option<(f64, f64)>,
-    /// The table before training (the optimistic prior), as the best-Q check reads it.
-    pub untrained: Untrained,
-    /// The optimum by value iteration (`--optimal`).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub optimal: Option<OptimalReport>,
-    /// The sweep's greedy policies against it.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub q_learning_vs_optimal: Option<Comparison>,
-}
-
-/// What the best-Q check makes of the table before any training.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Untrained {
-    /// Its best-action Q of S0, S1, S2 (the prior).
-    pub best_q_low_to_mid: [f64; 3],
-    /// Whether they lie near the paper's range (none without one).
-    pub near_paper: Option<bool>,
-}
-
-/// The untrained table of `profile` under `train`, against the paper's range `paper`.
-fn untrained(profile: &Profile, train: &TrainSettings, paper: Option<(f64, f64)>) -> Untrained {
-    let agent = crate::adaptation::agent::Agent::new(train.learning(profile), train.seed);
-    let outcome = SeedOutcome::of(&agent, train.seed);
-    Untrained {
-        best_q_low_to_mid: outcome.best_q_low_to_mid,
-        near_paper: paper.map(|r| outcome.q_near(r)),
-    }
-}
-
 /// The `--json` output.
 #[derive(Debug, Serialize)]
 pub struct SimReport {
@@ -241,77 +188,6 @@ pub struct SimReport {
 fn profiles(request: &SimRequest) -> Result<Vec<Profile>, ProfilesError> {
     let only = (!request.all).then_some(&PAPER_INFANTS[..]);
     super::profiles::load(&request.profiles, only)
-}
-
-/// Trains, sweeps and measures one infant.
-/// The table shown is the sweep's first seed's (`--seeds` is at least 1), trained once.
-fn evaluate(profile: &Profile, request: &SimRequest) -> InfantResult {
-    let first = request.train.seed;
-    let paper = paper_q(&profile.infant);
-    let mut qtable = None;
-    let mut policies = Vec::new();
-    let sweep: Vec<SeedOutcome> = (0..u64::from(request.seeds))
-        .map(|i| {
-            let seed = first.wrapping_add(i);
-            let one = TrainSettings {
-                seed,
-                ..request.train
-            };
-            let agent = one.train(profile, |_| {});
-            qtable.get_or_insert_with(|| agent.table().clone());
-            policies.push(greedy_policy(agent.table()));
-            SeedOutcome::of(&agent, seed)
-        })
-        .collect();
-    let qtable = qtable.unwrap_or_default();
-    let optimum = request
-        .optimal
-        .map(|sessions| optimum(&request.train, profile, sessions));
-    let start = State {
-        disengaged: false,
-        level: request.train.start_level,
-    };
-    InfantResult {
-        optimal: optimum.as_ref().map(|o| o.report(request.train.steps)),
-        q_learning_vs_optimal: optimum.as_ref().map(|o| o.compare(&policies, start)),
-        infant: profile.infant.clone(),
-        thresholds: profile.thresholds.values,
-        table: qtable::report(&qtable, &profile.thresholds.values),
-        qtable,
-        stay_rewards: request.train.stay_rewards(profile, STAY_SEGMENTS),
-        frequencies: Frequencies::of(&sweep, paper),
-        untrained: untrained(profile, &request.train, paper),
-        sweep,
-        paper_q: paper,
-    }
-}
-
-/// Writes the sweep of every infant as CSV.
-fn write_sweep(path: &Path, results: &[InfantResult]) -> io::Result<()> {
-    let mut csv = String::from(
-        "infant,seed,path_from_low,settles_low,climbs_to_mid_low_or_mid,disengaged_levels,q_s0,q_s1,q_s2\n",
-    );
-    let join = |v: &[usize], sep: &str| {
-        v.iter()
-            .map(|l| LEVEL_NAMES[*l])
-            .collect::<Vec<_>>()
-            .join(sep)
-    };
-    for r in results {
-        for o in &r.sweep {
-            let [q0, q1, q2] = o.best_q_low_to_mid;
-            csv.push_str(&format!(
-                "{},{},{},{},{},{},{q0},{q1},{q2}\n",
-                r.infant,
-                o.seed,
-                join(&o.path_from_low, ">"),
-                o.settles_low(),
-                o.climbs_to_mid_low_or_mid(),
-                join(&o.disengaged_levels, "|"),
-            ));
-        }
-    }
-    crate::files::write_owner_only(path, &csv)
 }
 
 /// Draws the infant's figures; returns the files.
@@ -358,7 +234,9 @@ fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimE
         crate::plots::font()?;
     }
     let profiles = profiles(request)?;
-    let results = per_infant(&profiles, |p| evaluate(p, request));
+    let results = per_infant(&profiles, |p| {
+        evaluate(p, &request.train, request.seeds, request.optimal)
+    });
     let write_error = |path: &Path| {
         let path = path.to_owned();
         move |source| SimError::Write { path, source }
@@ -371,7 +249,8 @@ fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimE
         files.push(path);
     }
     let sweep_path = request.out.join("sweep.csv");
-    write_sweep(&sweep_path, &results).map_err(write_error(&sweep_path))?;
+    crate::files::write_csv_owner_only(&sweep_path, &sweep_rows(&results))
+        .map_err(write_error(&sweep_path))?;
     files.push(sweep_path);
     if !request.no_plots {
         for (profile, result) in profiles.iter().zip(&results) {

@@ -8,7 +8,9 @@ use super::profiles::ProfilesError;
 use super::train::EngagementOptions;
 use crate::adaptation::policies::Staircase;
 use crate::adaptation::settings::TrainSettings;
-use crate::adaptation::study::{Outcome, Policy, StudyPhases, StudyPlan, StudyRow, study};
+use crate::adaptation::study::{
+    Outcome, Policy, StudyPhases, StudyPlan, StudyRow, csv_rows, study,
+};
 use crate::adaptation::sweep::held_out;
 use crate::plots::PlotError;
 use crate::plots::study::{Bar, StudyFigure, study_bars};
@@ -228,7 +230,7 @@ fn run(args: &StudyArgs, plan: &StudyPlan, out: &mut dyn Write) -> Result<(), St
     };
     crate::files::reuse_private_dir(&args.out).map_err(write_error(&args.out))?;
     let csv = args.out.join("study.csv");
-    crate::files::write_owner_only(&csv, &to_csv(&rows)).map_err(write_error(&csv))?;
+    crate::files::write_csv_owner_only(&csv, &csv_rows(&rows)).map_err(write_error(&csv))?;
     let mut files = vec![PathBuf::from("study.csv")];
     if !args.no_plots {
         for figure in draw(&args.out, plan, &rows)? {
@@ -257,28 +259,6 @@ fn run(args: &StudyArgs, plan: &StudyPlan, out: &mut dyn Write) -> Result<(), St
     }
     out.flush()?;
     Ok(())
-}
-
-/// `infant,policy,outcome,mean,ci95_lo,ci95_hi,n`: one line per row and outcome defined.
-fn to_csv(rows: &[StudyRow]) -> String {
-    let mut csv = String::from("infant,policy,outcome,mean,ci95_lo,ci95_hi,n\n");
-    for row in rows {
-        for outcome in Outcome::ALL {
-            if let Some(e) = row.estimate(outcome) {
-                csv.push_str(&format!(
-                    "{},{},{},{},{},{},{}\n",
-                    row.infant,
-                    row.policy,
-                    outcome.key(),
-                    e.mean,
-                    e.ci95[0],
-                    e.ci95[1],
-                    e.n
-                ));
-            }
-        }
-    }
-    csv
 }
 
 /// One figure per outcome: `study-OUTCOME.png` and `.svg`.
