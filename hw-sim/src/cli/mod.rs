@@ -1,0 +1,116 @@
+//! The `hw-sim` command line: one module per subcommand, each parsing its options into
+//! typed values ([`args`]) and returning a [`Failure`] that names what went wrong.
+
+mod args;
+mod capture;
+mod devices;
+mod lsl;
+mod replay;
+mod robot;
+
+use clap::{Parser, Subcommand};
+use contingency_model::engagement::EngagementModel;
+use contingency_model::profile::{Profile, ProfileError};
+use hw_sim::infant::InfantSetup;
+use std::io;
+use std::path::Path;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Simulated hardware of the contingency study, speaking the same bytes as the real devices.
+#[derive(Debug, Parser)]
+#[command(version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    Capture(capture::CaptureArgs),
+    Devices(devices::DevicesArgs),
+    Lsl(lsl::LslArgs),
+    Replay(replay::ReplayArgs),
+    Robot(robot::RobotArgs),
+}
+
+/// Why a subcommand stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum Failure {
+    /// The infant's profile.
+    #[error(transparent)]
+    Profile(#[from] ProfileError),
+    /// The fault script.
+    #[error(transparent)]
+    Script(#[from] hw_sim::script::ScriptError),
+    /// The signal handler could not be set.
+    #[error("cannot handle signals: {0}")]
+    Signals(#[from] ctrlc::Error),
+    /// A file, a device or a socket.
+    #[error("{what}: {source}")]
+    Io {
+        /// What was being done.
+        what: String,
+        /// What the system said.
+        source: io::Error,
+    },
+    /// `--listen` that is no TCP address.
+    #[error("--listen must be tcp://HOST:PORT, got {0:?}")]
+    Listen(String),
+    /// The LSL stream could not be published.
+    #[error("cannot publish the LSL stream {name:?}: {source}")]
+    Lsl {
+        /// Its name.
+        name: String,
+        /// What liblsl said.
+        source: contingency_lsl::LslError,
+    },
+}
+
+impl Failure {
+    /// The failure of `what`, for `map_err`.
+    fn io(what: String) -> impl FnOnce(io::Error) -> Failure {
+        move |source| Failure::Io { what, source }
+    }
+}
+
+/// Runs the command line: the exit status, the error on standard error.
+pub fn run() -> ExitCode {
+    let done = match Cli::parse().command {
+        Command::Capture(args) => capture::run(&args),
+        Command::Devices(args) => devices::run(&args),
+        Command::Lsl(args) => lsl::run(&args),
+        Command::Replay(args) => replay::run(&args),
+        Command::Robot(args) => robot::run(&args),
+    };
+    match done {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// The infant of `--profile` and `--engagement` (none without a profile).
+fn infant_of(
+    profile: Option<&Path>,
+    engagement: EngagementModel,
+) -> Result<Option<InfantSetup>, ProfileError> {
+    Ok(profile
+        .map(Profile::load)
+        .transpose()?
+        .map(|profile| InfantSetup {
+            profile,
+            engagement,
+        }))
+}
+
+/// A flag that SIGINT, SIGTERM or SIGHUP sets.
+fn stop_on_signal() -> Result<Arc<AtomicBool>, ctrlc::Error> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&stop);
+    ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))?;
+    Ok(stop)
+}
