@@ -108,6 +108,11 @@ fn code(source: &str) -> String {
 fn paths(code: &str) -> Vec<Vec<String>> {
     let mut found = Vec::new();
     for (at, _) in code.match_indices("use ") {
+        // A `use` item, not a word that ends in "use" (`pause `, `because `).
+        let before = code[..at].chars().next_back();
+        if before.is_some_and(|c| c.is_alphanumeric() || c == '_') {
+            continue;
+        }
         let tree = &code[at + 4..];
         let end = tree.find(';').unwrap_or(tree.len());
         expand(&tree[..end], &mut Vec::new(), &mut found);
@@ -152,7 +157,8 @@ fn expand(tree: &str, prefix: &mut Vec<String>, out: &mut Vec<Vec<String>>) {
         .filter(|p| !p.is_empty())
         .map(str::to_owned)
         .collect();
-    let inner = &tree[open + 1..tree.rfind('}').unwrap_or(tree.len())];
+    let close = tree.rfind('}').filter(|c| *c > open).unwrap_or(tree.len());
+    let inner = &tree[open + 1..close];
     let depth = prefix.len();
     prefix.extend(head);
     let (mut level, mut start) = (0, 0);
