@@ -1,6 +1,7 @@
 //! `contingency detect`: the movement detector over a CSV of raw samples
 //! ([`crate::import::detect`]): the options checked, the movements printed.
 
+use crate::cli::output::OutputError;
 use crate::import::detect::{SamplesError, detect, period_us, read_samples};
 use crate::pipeline::DetectorConfig;
 use contingency_model::limits::{OutOfRange, out_of_range};
@@ -60,7 +61,7 @@ pub fn exec(args: &DetectArgs) -> std::process::ExitCode {
     let mut out = io::BufWriter::new(io::stdout().lock());
     let result = run(&args.samples, &options, &mut out);
     super::exit(result, |e| match e {
-        DetectError::Write(e) => Some(e),
+        DetectError::Output(e) => Some(e),
         _ => None,
     })
 }
@@ -74,9 +75,9 @@ pub enum DetectError {
     /// The samples could not be read.
     #[error(transparent)]
     Samples(#[from] SamplesError),
-    /// The output could not be written.
-    #[error("cannot write output: {0}")]
-    Write(#[from] io::Error),
+    /// What the command writes could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 /// Detector options of the command line.
@@ -156,3 +157,5 @@ pub fn run(
     out.flush()?;
     Ok(movements.len())
 }
+
+crate::cli::output::stdout_error!(DetectError);

@@ -2,6 +2,7 @@
 //! fit itself is [`crate::fitting`]): the options checked, the profile written, the report
 //! printed.
 
+use crate::cli::output::OutputError;
 use crate::fitting::{FitRequest, FittingError, Source, fit};
 use contingency_model::fit::Family;
 use contingency_model::limits::{self, OutOfRange};
@@ -158,17 +159,9 @@ pub enum FitToolError {
     /// The fitted profile has no TOML form (it would be written incomplete).
     #[error("cannot write the profile as TOML: {0}")]
     Serialize(#[from] toml::ser::Error),
-    /// The profile could not be written.
-    #[error("cannot write {path}: {source}")]
-    Write {
-        /// The file.
-        path: PathBuf,
-        /// What the system said.
-        source: io::Error,
-    },
-    /// Standard output failed.
-    #[error("cannot write output: {0}")]
-    Output(#[from] io::Error),
+    /// What the command writes could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 /// `contingency fit`: fits, writes the profile if asked, prints the report.
@@ -181,12 +174,8 @@ pub fn run(
     let (profile, report) = fit(request)?;
     profile.check()?;
     if let Some(path) = out_path {
-        crate::files::write_owner_only(path, &profile.to_toml()?).map_err(|source| {
-            FitToolError::Write {
-                path: path.to_owned(),
-                source,
-            }
-        })?;
+        crate::files::write_owner_only(path, &profile.to_toml()?)
+            .map_err(OutputError::file(path))?;
     }
     if json {
         serde_json::to_writer(&mut *out, &report).map_err(io::Error::from)?;
@@ -228,3 +217,5 @@ pub fn run(
     out.flush()?;
     Ok(())
 }
+
+crate::cli::output::stdout_error!(FitToolError);

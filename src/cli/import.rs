@@ -5,6 +5,7 @@
 //! (a stretch of missing samples is a gap that closes a movement, as live), and the peaks of
 //! all files go into one `peaks.csv`, in the order the files were given.
 
+use crate::cli::output::OutputError;
 use crate::import::detect::{self, MovementLine};
 use crate::pipeline::{DetectorConfig, ImuSample};
 use contingency_model::summary::Summary;
@@ -45,7 +46,7 @@ pub struct ApdmArgs {
 pub fn exec(command: &ImportCommand) -> std::process::ExitCode {
     match command {
         ImportCommand::Apdm(args) => super::exit(import_apdm(args), |e| match e {
-            ImportError::Write(e) => Some(e),
+            ImportError::Output(e) => Some(e),
             _ => None,
         }),
     }
@@ -77,17 +78,9 @@ pub enum ImportError {
     /// No movement in any file: nothing to fit.
     #[error("no movement above the floor in {0} file(s): nothing to fit")]
     NoMovements(usize),
-    /// The output could not be written.
-    #[error("cannot write {path}: {source}")]
-    Output {
-        /// The file.
-        path: PathBuf,
-        /// What the system said.
-        source: io::Error,
-    },
-    /// Standard output could not be written.
-    #[error("cannot write output: {0}")]
-    Write(#[from] io::Error),
+    /// What the command writes could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 /// One row of `peaks.csv`.
@@ -231,21 +224,20 @@ fn file_summary(r: &Recorded, movements: usize) -> FileSummary {
 
 /// `DIR/peaks.csv` and `DIR/import.json`, owner-only.
 fn write_outputs(dir: &Path, rows: &[PeakRow], summary: &ImportSummary) -> Result<(), ImportError> {
-    let failed = |path: PathBuf| move |source| ImportError::Output { path, source };
     if !dir.exists() {
-        crate::files::create_private_dir(dir).map_err(failed(dir.to_owned()))?;
+        crate::files::create_private_dir(dir).map_err(OutputError::file(dir))?;
     }
     let peaks = dir.join("peaks.csv");
-    let file = crate::files::create_owner_only(&peaks).map_err(failed(peaks.clone()))?;
+    let file = crate::files::create_owner_only(&peaks).map_err(OutputError::file(&peaks))?;
     let mut w = csv::Writer::from_writer(file);
     for row in rows {
         w.serialize(row)
-            .map_err(|e| failed(peaks.clone())(e.into()))?;
+            .map_err(|e| OutputError::file(&peaks)(e.into()))?;
     }
-    w.flush().map_err(failed(peaks.clone()))?;
+    w.flush().map_err(OutputError::file(&peaks))?;
     let json = dir.join("import.json");
     let text = serde_json::to_string_pretty(summary).map_err(io::Error::from)?;
-    crate::files::write_owner_only(&json, &text).map_err(failed(json))
+    Ok(crate::files::write_owner_only(&json, &text).map_err(OutputError::file(&json))?)
 }
 
 fn print_summary(out: &mut impl Write, s: &ImportSummary) -> io::Result<()> {
@@ -270,3 +262,5 @@ fn print_summary(out: &mut impl Write, s: &ImportSummary) -> io::Result<()> {
         p.n, p.mean, p.sd, p.q1, p.median, p.q3, p.max
     )
 }
+
+crate::cli::output::stdout_error!(ImportError);

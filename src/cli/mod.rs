@@ -9,6 +9,7 @@ pub mod fit;
 pub mod import;
 pub mod imu;
 pub mod monitor;
+pub mod output;
 pub mod ports;
 mod profiles;
 pub mod replay;
@@ -21,7 +22,6 @@ mod summary;
 pub mod train;
 
 use clap::{Parser, Subcommand};
-use std::io::{self, ErrorKind};
 use std::process::ExitCode;
 
 /// Runs infant-robot movement-contingency studies: IMU leg-movement peaks in, adaptive NAO
@@ -112,13 +112,11 @@ impl Command {
 /// A reader that stopped early (`| head`) is not a failure.
 pub fn exit<T, E: std::fmt::Display>(
     result: Result<T, E>,
-    write_error: impl FnOnce(&E) -> Option<&io::Error>,
+    output: impl FnOnce(&E) -> Option<&output::OutputError>,
 ) -> ExitCode {
     match result {
         Ok(_) => ExitCode::SUCCESS,
-        Err(e) if write_error(&e).is_some_and(|w| w.kind() == ErrorKind::BrokenPipe) => {
-            ExitCode::SUCCESS
-        }
+        Err(e) if output(&e).is_some_and(output::OutputError::closed_stdout) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(2)

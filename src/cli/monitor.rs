@@ -1,6 +1,7 @@
 //! `contingency monitor`: handshake with an IMU access point, stream, and show per sensor the
 //! sample rate (from the sensors' own timestamps), the counters and the last sample.
 
+use crate::cli::output::OutputError;
 use contingency_drivers::ap_config::ApConfig;
 use contingency_drivers::imu_ap::{AccessPointDriver, ApEvent, StartError, Totals};
 use contingency_drivers::transport::{Address, AddressError};
@@ -74,9 +75,9 @@ pub enum MonitorError {
     /// The driver could not start.
     #[error(transparent)]
     Start(#[from] StartError),
-    /// Standard output failed.
-    #[error("cannot write output: {0}")]
-    Output(#[from] io::Error),
+    /// What the command writes could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 /// Stream from an IMU access point and show what arrives.
@@ -294,3 +295,5 @@ fn rate(x: &Seen) -> f64 {
         (x.count - 1) as f64 * 1e6 / span as f64
     }
 }
+
+crate::cli::output::stdout_error!(MonitorError);

@@ -15,7 +15,9 @@ pub struct PortsArgs {
 /// `contingency ports`: the exit status, the error on standard error.
 pub fn exec(args: &PortsArgs) -> std::process::ExitCode {
     let result = run(args.json, &mut io::stdout().lock());
-    super::exit(result, |e| Some(e))
+    super::exit(result.map_err(super::output::OutputError::Stdout), |e| {
+        Some(e)
+    })
 }
 
 /// One port.

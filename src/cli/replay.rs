@@ -1,6 +1,7 @@
 //! `contingency replay`: a recorded session or a bare capture through the session's core.
 
 use super::summary::write_summary;
+use crate::cli::output::OutputError;
 use crate::dashboard::DashboardAt;
 use crate::dashboard::server::DashboardError;
 use crate::session::events::Observers;
@@ -53,9 +54,9 @@ pub enum ReplayCommandError {
     /// The dashboard could not start.
     #[error(transparent)]
     Dashboard(#[from] DashboardError),
-    /// Standard output failed.
-    #[error("cannot write output: {0}")]
-    Output(#[from] io::Error),
+    /// What the command writes could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 /// `contingency replay`: the exit status, the error on standard error.
@@ -97,3 +98,5 @@ pub fn run(args: &ReplayArgs, out: &mut impl Write) -> Result<(), ReplayCommandE
     write_summary(out, &s)?;
     Ok(())
 }
+
+crate::cli::output::stdout_error!(ReplayCommandError);

@@ -1,6 +1,7 @@
 //! `contingency report`: a session's record turned into the answers a researcher asks for
 //! (src/report/), as a self-contained `report.html`, figures, a table on stdout or JSON.
 
+use crate::cli::output::OutputError;
 use crate::plots::PlotError;
 use crate::report::figures;
 use crate::report::outcome::{InfantSummary, SessionReport, by_infant, session_report};
@@ -9,7 +10,7 @@ use crate::report::record::{Record, RecordReadError};
 use crate::report::timeline::Timeline;
 use serde::Serialize;
 use std::io::{self, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Report on session records: did the infant learn the contingency, how did difficulty move,
 /// were the data clean, how fast was the reward.
@@ -49,17 +50,9 @@ pub enum ReportError {
     /// A figure.
     #[error(transparent)]
     Plot(#[from] PlotError),
-    /// An output file.
-    #[error("cannot write {path}: {source}")]
-    Output {
-        /// The file.
-        path: PathBuf,
-        /// What the system said.
-        source: io::Error,
-    },
-    /// Standard output.
-    #[error("cannot write output: {0}")]
-    Write(#[from] io::Error),
+    /// What the command writes could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 /// `--json`'s object.
@@ -76,7 +69,7 @@ pub struct ReportJson<'a> {
 /// `contingency report`: the exit status, the error on standard error.
 pub fn exec(args: &ReportArgs) -> std::process::ExitCode {
     super::exit(run(args), |e| match e {
-        ReportError::Write(e) => Some(e),
+        ReportError::Output(e) => Some(e),
         _ => None,
     })
 }
@@ -91,12 +84,8 @@ fn run(args: &ReportArgs) -> Result<(), ReportError> {
         .iter()
         .map(|d| Record::load(d))
         .collect::<Result<Vec<_>, _>>()?;
-    let failed = |path: &Path| {
-        let path = path.to_owned();
-        move |source| ReportError::Output { path, source }
-    };
     if !args.out.exists() {
-        crate::files::create_private_dir(&args.out).map_err(failed(&args.out))?;
+        crate::files::create_private_dir(&args.out).map_err(OutputError::file(&args.out))?;
     }
     let mut reports = Vec::new();
     let mut figures = Vec::new();
@@ -107,7 +96,7 @@ fn run(args: &ReportArgs) -> Result<(), ReportError> {
         let svgs = figures::draw_all(&stem, record, &timeline, &report)?;
         let texts = svgs
             .iter()
-            .map(|p| std::fs::read_to_string(p).map_err(failed(p)))
+            .map(|p| std::fs::read_to_string(p).map_err(OutputError::file(p)))
             .collect::<Result<Vec<_>, _>>()?;
         reports.push(report);
         figures.push(texts);
@@ -119,7 +108,8 @@ fn run(args: &ReportArgs) -> Result<(), ReportError> {
         .map(|(report, figures)| SessionPage { report, figures })
         .collect();
     let page = args.out.join("report.html");
-    crate::files::write_owner_only(&page, &html(&pages, &infants)).map_err(failed(&page))?;
+    crate::files::write_owner_only(&page, &html(&pages, &infants))
+        .map_err(OutputError::file(&page))?;
     let mut out = io::stdout().lock();
     if args.json {
         let json = ReportJson {
@@ -176,3 +166,5 @@ fn print_table(out: &mut impl Write, reports: &[SessionReport]) -> io::Result<()
     }
     writeln!(out, "(rates in movements per minute of the rewarded leg)")
 }
+
+crate::cli::output::stdout_error!(ReportError);

@@ -4,6 +4,7 @@
 //! configured kick against them, performs one kick (not with `--dry-run`) and rests. Every
 //! step is printed as it completes, so a failure shows how far it got.
 
+use crate::cli::output::OutputError;
 use contingency_drivers::nao::{
     KickTrajectory, Nao, NaoError, Timeouts, check_limits, check_shape,
 };
@@ -48,9 +49,9 @@ pub enum RobotCheckError {
     /// The robot failed a step.
     #[error(transparent)]
     Robot(#[from] NaoError),
-    /// Standard output failed.
-    #[error("cannot write output: {0}")]
-    Output(#[from] io::Error),
+    /// What the command writes could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 /// Runs the check against `address` with the default kick.
@@ -120,3 +121,5 @@ pub fn check(address: &str, dry_run: bool, out: &mut dyn Write) -> Result<(), Ro
     writeln!(out, "ok")?;
     Ok(())
 }
+
+crate::cli::output::stdout_error!(RobotCheckError);

@@ -13,6 +13,7 @@ use crate::adaptation::per_infant::per_infant;
 use crate::adaptation::qtable;
 use crate::adaptation::settings::TrainSettings;
 use crate::adaptation::sweep::{CALIBRATION_SEEDS, Frequencies, held_out};
+use crate::cli::output::OutputError;
 use crate::plots::{PeakFigure, PlotError, QFigure, peak_histogram, qtable_heatmap};
 use contingency_model::kmeans::{KMeansError, kmeans_1d};
 use contingency_model::profile::Profile;
@@ -22,7 +23,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::Distribution;
 use serde::Serialize;
 use std::io::{self, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// The infants of the paper's simulation evaluation.
 pub const PAPER_INFANTS: [&str; 2] = ["U05", "U07"];
@@ -144,23 +145,15 @@ pub enum SimError {
     /// A zero-seed sweep.
     #[error("--seeds must be at least 1")]
     NoSeeds,
-    /// A file could not be written.
-    #[error("cannot write {path}: {source}")]
-    Write {
-        /// The file or directory.
-        path: PathBuf,
-        /// What the system said.
-        source: io::Error,
-    },
     /// A figure could not be drawn (`--no-plots` skips them).
     #[error("{0} (or pass --no-plots)")]
     Plot(#[from] PlotError),
     /// The sample for the cluster figure could not be clustered.
     #[error("{0}")]
     Clustering(#[from] KMeansError),
-    /// Standard output failed.
-    #[error("cannot write output: {0}")]
-    Output(#[from] io::Error),
+    /// What the command writes could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 /// The `--json` output.
@@ -237,26 +230,22 @@ fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimE
     let results = per_infant(&profiles, |p| {
         evaluate(p, &request.train, request.seeds, request.optimal)
     });
-    let write_error = |path: &Path| {
-        let path = path.to_owned();
-        move |source| SimError::Write { path, source }
-    };
-    crate::files::reuse_private_dir(&request.out).map_err(write_error(&request.out))?;
+    crate::files::reuse_private_dir(&request.out).map_err(OutputError::file(&request.out))?;
     let mut files = Vec::new();
     for r in &results {
         let path = request.out.join(format!("qtable-{}.csv", r.infant));
-        qtable::write(&path, &r.qtable, &r.thresholds).map_err(write_error(&path))?;
+        qtable::write(&path, &r.qtable, &r.thresholds).map_err(OutputError::file(&path))?;
         files.push(path);
     }
     let sweep_path = request.out.join("sweep.csv");
     crate::files::write_csv_owner_only(&sweep_path, &sweep_rows(&results))
-        .map_err(write_error(&sweep_path))?;
+        .map_err(OutputError::file(&sweep_path))?;
     files.push(sweep_path);
     if !request.no_plots {
         for (profile, result) in profiles.iter().zip(&results) {
             for figure in draw(profile, result, request)? {
                 // Owner-only, as every output of the evaluation.
-                crate::files::make_owner_only(&figure).map_err(write_error(&figure))?;
+                crate::files::make_owner_only(&figure).map_err(OutputError::file(&figure))?;
                 files.push(figure);
             }
         }
@@ -281,7 +270,7 @@ fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimE
     let summary_path = request.out.join("summary.json");
     let summary = serde_json::to_string_pretty(&sim).map_err(io::Error::from)?;
     crate::files::write_owner_only(&summary_path, &(summary + "\n"))
-        .map_err(write_error(&summary_path))?;
+        .map_err(OutputError::file(&summary_path))?;
     if json {
         serde_json::to_writer(&mut *out, &sim).map_err(io::Error::from)?;
         writeln!(out)?;
@@ -549,3 +538,5 @@ fn print_values(out: &mut dyn Write, sim: &SimReport) -> io::Result<()> {
     }
     Ok(())
 }
+
+crate::cli::output::stdout_error!(SimError);

@@ -12,6 +12,7 @@ use crate::adaptation::study::{
     Outcome, Policy, StudyPhases, StudyPlan, StudyRow, csv_rows, study,
 };
 use crate::adaptation::sweep::held_out;
+use crate::cli::output::OutputError;
 use crate::plots::PlotError;
 use crate::plots::study::{Bar, StudyFigure, study_bars};
 use contingency_model::LEVELS;
@@ -131,20 +132,12 @@ pub enum StudyError {
     /// A policy named twice.
     #[error("--policies names {0} twice")]
     Repeated(Policy),
-    /// A file could not be written.
-    #[error("cannot write {path}: {source}")]
-    Write {
-        /// The file or directory.
-        path: PathBuf,
-        /// What the system said.
-        source: io::Error,
-    },
     /// A figure could not be drawn (`--no-plots` skips them).
     #[error("{0} (or pass --no-plots)")]
     Plot(#[from] PlotError),
-    /// Standard output failed.
-    #[error("cannot write output: {0}")]
-    Output(#[from] io::Error),
+    /// What the command writes could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 /// The report: `study.json`, and standard output with `--json`.
@@ -224,17 +217,13 @@ fn run(args: &StudyArgs, plan: &StudyPlan, out: &mut dyn Write) -> Result<(), St
     }
     let profiles = super::profiles::load(&args.profiles, None)?;
     let rows = study(plan, &profiles);
-    let write_error = |path: &Path| {
-        let path = path.to_owned();
-        move |source| StudyError::Write { path, source }
-    };
-    crate::files::reuse_private_dir(&args.out).map_err(write_error(&args.out))?;
+    crate::files::reuse_private_dir(&args.out).map_err(OutputError::file(&args.out))?;
     let csv = args.out.join("study.csv");
-    crate::files::write_csv_owner_only(&csv, &csv_rows(&rows)).map_err(write_error(&csv))?;
+    crate::files::write_csv_owner_only(&csv, &csv_rows(&rows)).map_err(OutputError::file(&csv))?;
     let mut files = vec![PathBuf::from("study.csv")];
     if !args.no_plots {
         for figure in draw(&args.out, plan, &rows)? {
-            crate::files::make_owner_only(&figure).map_err(write_error(&figure))?;
+            crate::files::make_owner_only(&figure).map_err(OutputError::file(&figure))?;
             files.push(figure.strip_prefix(&args.out).unwrap_or(&figure).to_owned());
         }
     }
@@ -251,7 +240,8 @@ fn run(args: &StudyArgs, plan: &StudyPlan, out: &mut dyn Write) -> Result<(), St
     };
     let json = serde_json::to_string_pretty(&report).expect("the report serializes");
     let path = args.out.join("study.json");
-    crate::files::write_owner_only(&path, &(json.clone() + "\n")).map_err(write_error(&path))?;
+    crate::files::write_owner_only(&path, &(json.clone() + "\n"))
+        .map_err(OutputError::file(&path))?;
     if args.json {
         writeln!(out, "{json}")?;
     } else {
@@ -367,3 +357,5 @@ mod tests {
         assert_eq!(plan(&cli.args).unwrap(), defaults());
     }
 }
+
+crate::cli::output::stdout_error!(StudyError);

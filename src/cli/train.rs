@@ -4,6 +4,7 @@ use crate::adaptation::agent::{Action, Agent, State};
 use crate::adaptation::qtable::{self, TableReport};
 use crate::adaptation::settings::{EngagementOverrides, RewardModel, TrainSettings};
 use crate::adaptation::train::greedy_path;
+use crate::cli::output::OutputError;
 use contingency_model::engagement::EngagementModel;
 use contingency_model::profile::{Profile, ProfileError};
 use contingency_model::{LEVEL_NAMES, LEVELS};
@@ -237,17 +238,9 @@ pub enum TrainError {
     /// An option outside its range.
     #[error(transparent)]
     Range(#[from] contingency_model::limits::OutOfRange),
-    /// The table could not be written.
-    #[error("cannot write {path}: {source}")]
-    Write {
-        /// The file.
-        path: PathBuf,
-        /// What the system said.
-        source: io::Error,
-    },
-    /// Standard output failed.
-    #[error("cannot write output: {0}")]
-    Output(#[from] io::Error),
+    /// What the command writes could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 /// `contingency train`: the exit status, the error on standard error.
@@ -272,10 +265,7 @@ pub fn run(args: &TrainArgs, out: &mut dyn Write) -> Result<(), TrainError> {
     let csv_path = args.out.join("qtable.csv");
     crate::files::reuse_private_dir(&args.out)
         .and_then(|()| qtable::write(&csv_path, agent.table(), &gamma))
-        .map_err(|source| TrainError::Write {
-            path: csv_path.clone(),
-            source,
-        })?;
+        .map_err(OutputError::file(&csv_path))?;
     let json = args.json;
     if json {
         serde_json::to_writer(&mut *out, &report).map_err(io::Error::from)?;
@@ -345,3 +335,5 @@ fn print_table(
     }
     Ok(())
 }
+
+crate::cli::output::stdout_error!(TrainError);

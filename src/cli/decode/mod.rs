@@ -3,6 +3,7 @@
 pub mod imu;
 pub mod qi;
 
+use crate::cli::output::OutputError;
 use std::io;
 use std::path::PathBuf;
 
@@ -57,7 +58,7 @@ pub fn exec(command: &DecodeCommand) -> std::process::ExitCode {
         }
     };
     super::exit(result, |e| match e {
-        DecodeError::Write(e) => Some(e),
+        DecodeError::Output(e) => Some(e),
         DecodeError::Read { .. } => None,
     })
 }
@@ -74,9 +75,9 @@ pub enum DecodeError {
         /// What the system said.
         source: io::Error,
     },
-    /// The output could not be written.
-    #[error("cannot write output: {0}")]
-    Write(#[from] io::Error),
+    /// What the command writes could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 /// How to print decoded frames.
@@ -94,3 +95,5 @@ impl Format {
         if json { Format::Json } else { Format::Table }
     }
 }
+
+crate::cli::output::stdout_error!(DecodeError);

@@ -50,7 +50,7 @@ pub enum RunError {
         /// Their address.
         address: String,
         /// Why.
-        source: contingency_drivers::lsl::ap::LslStreamError,
+        source: Box<contingency_drivers::lsl::ap::LslStreamError>,
     },
     /// The access point did not stream in time.
     #[error("the IMU access point at {address} did not start streaming: {reason}")]

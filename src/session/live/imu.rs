@@ -87,7 +87,7 @@ impl ImuSide {
             let nominal = contingency_drivers::lsl::ap::configure(source, IMU_START, &mut config)
                 .map_err(|source| RunError::Lsl {
                 address: address.to_string(),
-                source,
+                source: Box::new(source),
             })?;
             rate_hz = nominal as f32;
         }
