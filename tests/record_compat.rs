@@ -2,7 +2,10 @@
 //! a format number (format 1, `fixtures/sessions/format1-U07`, two sensors of the simulator,
 //! U07, four 3 s segments) replays with today's code to the movements and segments it holds:
 //! `segments.csv` byte for byte, and every column of format 1's `movements.csv` byte for byte
-//! (format 2 adds `missing_records`, 0 for a record without gaps).
+//! (format 2 adds `missing_records`, 0 for a record without gaps). And a session recorded by
+//! the program as it stood before the session layer took one event vocabulary and one input
+//! path (commit 51c4116, `fixtures/sessions/format2-51c4116`, the simulator's four sensors,
+//! U07, three 3 s segments) replays to its `movements.csv` and `segments.csv` byte for byte.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -34,6 +37,30 @@ fn a_format_1_record_replays_to_its_own_movements_and_segments() {
     );
     same_with_new_column(&record, &again, "segments.csv", "interrupted", "false");
     same_with_new_column(&record, &again, "movements.csv", "missing_records", "0");
+}
+
+#[test]
+fn a_record_of_the_program_before_the_event_vocabulary_replays_byte_for_byte() {
+    let record = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sessions/format2-51c4116");
+    let again = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("format2-51c4116-replay");
+    let _ = std::fs::remove_dir_all(&again);
+    let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
+        .arg("replay")
+        .arg(&record)
+        .arg("--out")
+        .arg(&again)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for file in ["movements.csv", "segments.csv"] {
+        let recorded = std::fs::read(record.join(file)).unwrap();
+        assert!(recorded.len() > 200, "{file} holds rows");
+        assert_eq!(recorded, std::fs::read(again.join(file)).unwrap(), "{file}");
+    }
 }
 
 /// The replay's `file` is the recorded one with a column `name` added last, `value` in every

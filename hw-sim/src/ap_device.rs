@@ -165,50 +165,29 @@ mod tests {
     }
 
     #[test]
-    fn the_session_flow_is_answered_and_streaming_follows_start() {
+    fn streaming_follows_start_with_the_configured_sensors_and_ends_at_stop() {
+        // The session flow's rules are protocol::imu::DeviceSide's (tested there): here, what
+        // the fake access point streams on them.
         let mut ap = ApDevice::new(&[1201, 1202], 1_000_000, 1);
-        ap.receive(&frame(&Repr::Start { seq: 1 }));
-        assert!(
-            answers(&mut ap)[0].contains("BadState"),
-            "start before configure"
-        );
         let ids = [1202u16];
-        let mut bytes = frame(&Repr::Identify { seq: 2 });
-        bytes.extend(frame(&Repr::Configure(ConfigureRepr {
+        let mut bytes = frame(&Repr::Configure(ConfigureRepr {
             seq: 3,
             rate: OutputRate::Hz64,
             sensors: List::Items(&ids),
-        })));
+        }));
         bytes.extend(frame(&Repr::Start { seq: 4 }));
-        // Cut anywhere: commands are decoded across chunks.
-        ap.receive(&bytes[..7]);
-        ap.receive(&bytes[7..]);
-        let a = answers(&mut ap);
-        assert_eq!(a.len(), 3, "{a:?}");
-        assert!(a[0].starts_with("Identity"));
-        assert!(a[2].contains("Ack"));
-        assert_eq!(ap.mode(), ApMode::Streaming);
+        ap.receive(&bytes);
+        assert_eq!(answers(&mut ap).len(), 2);
+        assert_eq!(
+            (ap.mode(), ap.rate()),
+            (ApMode::Streaming, OutputRate::Hz64)
+        );
         assert_eq!(ap.tick(), Some(1_000_000));
         let a = answers(&mut ap);
         assert!(a.iter().any(|f| f.contains("sensor_id: 1202")), "{a:?}");
         assert!(!a.iter().any(|f| f.contains("sensor_id: 1201")));
-        let unknown = [9999u16];
         ap.receive(&frame(&Repr::Stop { seq: 5 }));
-        ap.receive(&frame(&Repr::Configure(ConfigureRepr {
-            seq: 6,
-            rate: OutputRate::Hz64,
-            sensors: List::Items(&unknown),
-        })));
-        let a = answers(&mut ap);
-        assert!(a[1].contains("UnknownSensor"), "{a:?}");
         assert_eq!(ap.tick(), None);
-        let mut slow = ApDevice::new(&[1201], 0, 1).with_max_rate(OutputRate::Hz128);
-        slow.receive(&frame(&Repr::Configure(ConfigureRepr {
-            seq: 7,
-            rate: OutputRate::Hz256,
-            sensors: List::Items(&[1201]),
-        })));
-        assert!(answers(&mut slow)[0].contains("UnsupportedRate"));
     }
 
     #[test]
