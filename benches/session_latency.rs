@@ -38,6 +38,26 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
+/// Why a peer of the bench was skipped: said in the bench's output, the rest measured.
+#[derive(Debug)]
+struct Skipped(String);
+
+impl Skipped {
+    fn because(why: String) -> Skipped {
+        Skipped(why)
+    }
+
+    fn of(e: impl std::fmt::Display) -> Skipped {
+        Skipped(e.to_string())
+    }
+}
+
+impl std::fmt::Display for Skipped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
 const SENSORS: [u16; 4] = [1201, 1202, 1203, 1204];
 const TICK_US: u64 = 7_812;
 
@@ -219,37 +239,40 @@ impl Drop for Peer {
 }
 
 /// The C relay over the same bytes, or why it cannot run.
-fn c_relay(kicks: usize) -> Result<Vec<Duration>, String> {
+fn c_relay(kicks: usize) -> Result<Vec<Duration>, Skipped> {
     let dir = peers_dir();
-    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&dir).map_err(Skipped::of)?;
     let binary = dir.join("relay");
     let built = Command::new("cc")
         .args(["-O2", "-o"])
         .arg(&binary)
         .arg(source("relay.c"))
         .status()
-        .map_err(|e| format!("no C compiler (cc): {e}"))?;
+        .map_err(|e| Skipped::because(format!("no C compiler (cc): {e}")))?;
     if !built.success() {
-        return Err("cc failed on benches/peers/relay.c".into());
+        return Err(Skipped::because(
+            "cc failed on benches/peers/relay.c".into(),
+        ));
     }
     let (mut a_master, a_path) = pty();
     let (mut b_master, b_path) = pty();
     let child = Command::new(&binary)
         .args([&a_path, &b_path])
         .spawn()
-        .map_err(|e| e.to_string())?;
+        .map_err(Skipped::of)?;
     let _relay = Peer(child);
     std::thread::sleep(Duration::from_millis(200));
     Ok(relayed(kicks, &mut a_master, &mut b_master))
 }
 
 /// `crc32c` from PyPI in `target/peers/py` (once), for the Python peer.
-fn python_packages() -> Result<PathBuf, String> {
+fn python_packages() -> Result<PathBuf, Skipped> {
     let target = peers_dir().join("py");
     if target.join("crc32c").exists() {
         return Ok(target);
     }
-    pip::install(&target, "crc32c", "crc32c").map_err(|e| format!("{e} (no network to PyPI?)"))?;
+    pip::install(&target, "crc32c", "crc32c")
+        .map_err(|e| Skipped::because(format!("{e} (no network to PyPI?)")))?;
     Ok(target)
 }
 
@@ -263,10 +286,10 @@ struct PythonPeer {
 
 impl PythonPeer {
     /// Starts the peer with the program's Call bytes, or says why it cannot run.
-    fn start(call: &[u8]) -> Result<PythonPeer, String> {
+    fn start(call: &[u8]) -> Result<PythonPeer, Skipped> {
         let packages = python_packages()?;
         let call_file = peers_dir().join("call.bin");
-        std::fs::write(&call_file, call).map_err(|e| e.to_string())?;
+        std::fs::write(&call_file, call).map_err(Skipped::of)?;
         let (imu_master, imu_path) = pty();
         let (mut robot, robot_path) = pty();
         let mut child = Command::new("python3")
@@ -277,7 +300,7 @@ impl PythonPeer {
             .env("PYTHONPATH", &packages)
             .stdout(Stdio::piped())
             .spawn()
-            .map_err(|e| format!("cannot run python3: {e}"))?;
+            .map_err(|e| Skipped::because(format!("cannot run python3: {e}")))?;
         let streaming = child.stdout.take();
         let process = Peer(child);
         let mut feed = Feed::handshake(imu_master);
@@ -286,7 +309,9 @@ impl PythonPeer {
             let _ = std::io::BufRead::read_line(&mut std::io::BufReader::new(out), &mut said);
         }
         if said.trim() != "streaming" {
-            return Err("the Python peer did not start streaming".into());
+            return Err(Skipped::because(
+                "the Python peer did not start streaming".into(),
+            ));
         }
         feed.rest(200);
         let _ = robot.set_timeout(Duration::from_millis(500));
@@ -325,7 +350,7 @@ fn first_message(bytes: &[u8]) -> Option<Vec<u8>> {
 }
 
 /// p50, p99 and max of a peer, or its skip message.
-fn peer_figures(name: &str, run: Result<Vec<Duration>, String>) -> Option<(f64, f64)> {
+fn peer_figures(name: &str, run: Result<Vec<Duration>, Skipped>) -> Option<(f64, f64)> {
     match run {
         Ok(d) if !d.is_empty() => {
             let (p50, p99, _) = percentiles(name, d);
@@ -347,7 +372,7 @@ fn peer_figures(name: &str, run: Result<Vec<Duration>, String>) -> Option<(f64, 
 struct Kicks {
     program: Vec<Duration>,
     missed: usize,
-    python: Result<Vec<Duration>, String>,
+    python: Result<Vec<Duration>, Skipped>,
 }
 
 /// `kicks` kicks through the session on the fake NAO, alternating with the Python peer's;
@@ -384,7 +409,7 @@ fn measure(kicks: usize, base: Instant, dashboard: bool) -> Kicks {
     let call = copy.lock().unwrap().take().and_then(|b| first_message(&b));
     let mut python = match call {
         Some(call) => PythonPeer::start(&call),
-        None => Err("no Call was captured".into()),
+        None => Err(Skipped::because("no Call was captured".into())),
     };
     let mut out = Kicks {
         program: first.into_iter().collect(),

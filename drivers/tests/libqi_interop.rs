@@ -60,9 +60,19 @@ impl Libqi {
     }
 }
 
+/// Why libqi cannot be had: what the tests' failure says (kept once for every test).
+#[derive(Debug, Clone)]
+struct Unavailable(String);
+
+impl std::fmt::Display for Unavailable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
 /// `qi` ready to run, installed on first use; `None` when skipping is asked for.
 fn libqi() -> Option<Libqi> {
-    static SETUP: OnceLock<Result<Option<Libqi>, String>> = OnceLock::new();
+    static SETUP: OnceLock<Result<Option<Libqi>, Unavailable>> = OnceLock::new();
     SETUP
         .get_or_init(|| {
             if std::env::var_os("CONTINGENCY_SKIP_LIBQI").is_some_and(|v| v == "1") {
@@ -77,10 +87,10 @@ fn libqi() -> Option<Libqi> {
                 return if l.imports_qi() {
                     Ok(Some(l))
                 } else {
-                    Err(format!(
+                    Err(Unavailable(format!(
                         "CONTINGENCY_LIBQI_PYTHON={} cannot import {QI}",
                         l.python.display()
-                    ))
+                    )))
                 };
             }
             let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("libqi");
@@ -91,7 +101,8 @@ fn libqi() -> Option<Libqi> {
             if l.imports_qi() {
                 return Ok(Some(l));
             }
-            pip::install(&dir, "qi", QI).map_err(|e| format!("{e} (into {})", dir.display()))?;
+            pip::install(&dir, "qi", QI)
+                .map_err(|e| Unavailable(format!("{e} (into {})", dir.display())))?;
             Ok(Some(l))
         })
         .clone()
