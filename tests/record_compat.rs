@@ -18,10 +18,12 @@ fn lines(path: &Path) -> Vec<String> {
         .collect()
 }
 
-#[test]
-fn a_format_1_record_replays_to_its_own_movements_and_segments() {
-    let record = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sessions/format1-U07");
-    let again = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("format1-replay");
+/// The fixture record `name` and its replay by today's code (into a fresh directory).
+fn replayed(name: &str) -> (PathBuf, PathBuf) {
+    let record = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures/sessions")
+        .join(name);
+    let again = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("{name}-replay"));
     let _ = std::fs::remove_dir_all(&again);
     let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
         .arg("replay")
@@ -35,27 +37,19 @@ fn a_format_1_record_replays_to_its_own_movements_and_segments() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    (record, again)
+}
+
+#[test]
+fn a_format_1_record_replays_to_its_own_movements_and_segments() {
+    let (record, again) = replayed("format1-U07");
     same_with_new_column(&record, &again, "segments.csv", "interrupted", "false");
     same_with_new_column(&record, &again, "movements.csv", "missing_records", "0");
 }
 
 #[test]
 fn a_record_of_the_program_before_the_event_vocabulary_replays_byte_for_byte() {
-    let record = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sessions/format2-51c4116");
-    let again = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("format2-51c4116-replay");
-    let _ = std::fs::remove_dir_all(&again);
-    let out = Command::new(env!("CARGO_BIN_EXE_contingency"))
-        .arg("replay")
-        .arg(&record)
-        .arg("--out")
-        .arg(&again)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let (record, again) = replayed("format2-51c4116");
     for file in ["movements.csv", "segments.csv"] {
         let recorded = std::fs::read(record.join(file)).unwrap();
         assert!(recorded.len() > 200, "{file} holds rows");
