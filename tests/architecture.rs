@@ -292,3 +292,28 @@ fn the_circle_finder_finds_a_circle() {
     let found = circle(&graph(&dir)).expect("b → a/c → b");
     assert_eq!(found.len(), 2, "{found:?}");
 }
+
+#[test]
+fn the_session_knows_nothing_of_its_observers() {
+    let mut dirs = vec![root().join("src/session")];
+    let mut files = 0;
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                dirs.push(path);
+                continue;
+            }
+            let source = std::fs::read_to_string(&path).unwrap();
+            for observer in ["crate::dashboard", "crate::markers"] {
+                assert!(
+                    !source.contains(observer),
+                    "{} names {observer}",
+                    path.display()
+                );
+            }
+            files += 1;
+        }
+    }
+    assert!(files > 20, "{files} files under src/session");
+}
