@@ -1,6 +1,7 @@
-//! ARCHITECTURE.md stays true: every `file::function` hop it names exists, and no file-level
-//! import circle runs through the program's, the drivers' or the model's sources (a file
-//! that imports another which, by any way round, imports it back).
+//! ARCHITECTURE.md stays true: every `file::function` hop it names exists, the session
+//! names none of its observers, and no file-level import circle runs through the program's,
+//! the drivers' or the model's sources (a file that imports another which, by any way
+//! round, imports it back).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
