@@ -1,7 +1,6 @@
 //! ARCHITECTURE.md stays true: every `file::function` hop it names exists, the session
-//! names none of its observers, and no file-level import circle runs through the program's,
-//! the drivers' or the model's sources (a file that imports another which, by any way
-//! round, imports it back).
+//! names none of its observers, and no file-level import circle runs through any crate's
+//! sources (a file that imports another which, by any way round, imports it back).
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
@@ -262,9 +261,16 @@ fn circle(edges: &BTreeMap<PathBuf, BTreeSet<PathBuf>>) -> Option<Vec<PathBuf>> 
 
 #[test]
 fn no_file_imports_itself_round_a_circle() {
-    for crate_src in ["src", "drivers/src", "model/src"] {
+    for crate_src in [
+        "src",
+        "drivers/src",
+        "model/src",
+        "protocol/src",
+        "hw-sim/src",
+        "lsl/src",
+    ] {
         let edges = graph(&root().join(crate_src));
-        assert!(edges.len() > 5, "{crate_src}: {} files", edges.len());
+        assert!(edges.len() >= 3, "{crate_src}: {} files", edges.len());
         if let Some(c) = circle(&edges) {
             let names: Vec<String> = c.iter().map(|p| p.display().to_string()).collect();
             panic!("{crate_src}: an import circle: {}", names.join(" → "));

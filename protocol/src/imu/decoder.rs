@@ -4,7 +4,7 @@ use super::error::FrameError;
 use super::frame::{Header, check_header};
 use super::kind::Kind;
 use super::repr::Repr;
-use super::{HEADER_LEN, MAX_FRAME_LEN, SYNC};
+use super::wire::{HEADER_LEN, MAX_FRAME_LEN, SYNC};
 
 /// What the decoder found in the stream. Offsets count bytes from the start of the stream.
 #[derive(Debug, Clone, Copy, PartialEq)]

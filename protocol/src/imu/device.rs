@@ -10,7 +10,7 @@ use super::list::List;
 use super::repr::{
     DeviceListRepr, IdentityRepr, OutputRate, ReplyCode, ReplyRepr, Repr, SensorFlags, SensorInfo,
 };
-use super::{MAX_FRAME_LEN, MAX_SENSORS};
+use super::wire::{MAX_FRAME_LEN, MAX_SENSORS};
 
 /// What the access point is doing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

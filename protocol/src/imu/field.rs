@@ -15,22 +15,22 @@ pub const KIND: usize = 3;
 pub const LENGTH: Field = 4..6;
 /// The bytes the CRC covers, for a payload of `len` bytes: every byte before the CRC.
 pub const fn crc_covered(len: usize) -> Field {
-    0..super::HEADER_LEN + len
+    0..super::wire::HEADER_LEN + len
 }
 /// The payload, for a payload of `len` bytes.
 pub const fn payload(len: usize) -> Field {
-    super::HEADER_LEN..super::HEADER_LEN + len
+    super::wire::HEADER_LEN..super::wire::HEADER_LEN + len
 }
 /// The CRC, for a payload of `len` bytes.
 pub const fn crc(len: usize) -> Field {
-    super::HEADER_LEN + len..super::HEADER_LEN + len + super::CRC_LEN
+    super::wire::HEADER_LEN + len..super::wire::HEADER_LEN + len + super::wire::CRC_LEN
 }
 
 /// Every command and command answer starts with the host's sequence number.
 pub const SEQ: Field = 0..2;
 
 pub mod sample {
-    use super::Field;
+    use crate::imu::field::Field;
     pub const SENSOR_ID: Field = 0..2;
     pub const STATUS: Field = 2..4;
     pub const COUNTER: Field = 4..8;
@@ -47,7 +47,7 @@ pub mod sample {
 }
 
 pub mod status {
-    use super::Field;
+    use crate::imu::field::Field;
     pub const AP_TIME: Field = 0..8;
     pub const STATE: usize = 8;
     pub const SENSORS_ONLINE: usize = 9;
@@ -63,7 +63,7 @@ pub mod reply {
 }
 
 pub mod identity {
-    use super::Field;
+    use crate::imu::field::Field;
     pub const PROTOCOL_VERSION: usize = 2;
     pub const FIRMWARE: Field = 3..6;
     pub const SERIAL_NUMBER: Field = 6..10;
@@ -79,7 +79,7 @@ pub mod device_list {
 }
 
 pub mod configure {
-    use super::Field;
+    use crate::imu::field::Field;
     pub const RATE: Field = 2..4;
     pub const COUNT: usize = 4;
     pub const SENSORS: usize = 5;
@@ -87,7 +87,7 @@ pub mod configure {
 }
 
 pub mod time_sync {
-    use super::Field;
+    use crate::imu::field::Field;
     pub const TIME: Field = 2..10;
     pub const LEN: usize = 10;
 }

@@ -3,7 +3,7 @@
 use super::error::FrameError;
 use super::field::{self, read};
 use super::kind::Kind;
-use super::{HEADER_LEN, SYNC, VERSION};
+use super::wire::{HEADER_LEN, SYNC, VERSION};
 
 /// The frame check: CRC-32C (Castagnoli; catalogue name CRC-32/ISCSI), polynomial 0x1EDC6F41
 /// (reflected 0x82F63B78), init and xorout 0xFFFFFFFF, reflected in and out, check value

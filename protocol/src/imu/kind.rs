@@ -1,7 +1,7 @@
 //! Frame kinds and the payload length each one allows.
 
-use super::MAX_SENSORS;
 use super::field;
+use super::wire::MAX_SENSORS;
 use core::fmt;
 
 /// What a frame carries. Access point to host kinds have the high bit clear, host to access

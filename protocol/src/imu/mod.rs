@@ -33,6 +33,7 @@ mod frame;
 mod kind;
 mod list;
 mod repr;
+mod wire;
 
 pub use counter::CounterStep;
 pub use decoder::{DecodeStats, Decoder, Event};
@@ -46,20 +47,7 @@ pub use repr::{
     ApState, ConfigureRepr, DeviceListRepr, IdentityRepr, OutputRate, ReplyCode, ReplyRepr, Repr,
     SampleRepr, SampleStatus, SensorFlags, SensorInfo, StatusRepr, flag_names,
 };
+pub use wire::{CRC_LEN, HEADER_LEN, MAX_FRAME_LEN, MAX_PAYLOAD_LEN, MAX_SENSORS, SYNC, VERSION};
 
-/// The two bytes that open every frame.
-pub const SYNC: [u8; 2] = [0xA7, 0x4F];
-/// The protocol version this crate speaks; frames of any other version are rejected.
-pub const VERSION: u8 = 1;
-/// Bytes before the payload: sync (2), version (1), kind (1), length (2).
-pub const HEADER_LEN: usize = 6;
-/// Bytes after the payload: the CRC-32C.
-pub const CRC_LEN: usize = 4;
 /// A sample frame's length (68 bytes).
 pub const SAMPLE_FRAME_LEN: usize = HEADER_LEN + field::sample::LEN + CRC_LEN;
-/// The largest payload length any frame kind may declare.
-pub const MAX_PAYLOAD_LEN: usize = 256;
-/// The largest possible frame, header and CRC included.
-pub const MAX_FRAME_LEN: usize = HEADER_LEN + MAX_PAYLOAD_LEN + CRC_LEN;
-/// The most sensors one access point serves, so the longest device list or sensor selection.
-pub const MAX_SENSORS: usize = 32;

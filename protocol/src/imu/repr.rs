@@ -1,11 +1,11 @@
 //! Parsed frames: one `Repr` per frame kind, with `parse` and `emit`.
 
-use super::MAX_SENSORS;
 use super::error::{FieldProblem, FrameError};
 use super::field::{self, Field, read};
 use super::frame::{Frame, Header, check_crc, check_header};
 use super::kind::Kind;
 use super::list::{List, WireEntry};
+use super::wire::MAX_SENSORS;
 
 /// One parsed frame of any kind.
 ///
@@ -122,8 +122,8 @@ impl<'a> Repr<'a> {
             Repr::DeviceList(list) => field::device_list::ENTRIES + list.sensors.wire_len(),
             Repr::Configure(config) => field::configure::SENSORS + config.sensors.wire_len(),
             _ => match self.kind().length_rule() {
-                super::LengthRule::Exactly(n) => n,
-                super::LengthRule::Entries { base, .. } => base,
+                super::kind::LengthRule::Exactly(n) => n,
+                super::kind::LengthRule::Entries { base, .. } => base,
             },
         }
     }
@@ -262,7 +262,7 @@ pub fn flag_names<F: bitflags::Flags>(flags: &F) -> impl Iterator<Item = String>
 #[cfg(feature = "serde")]
 mod serde_names {
     //! Flags serialise as lists of names, enumerations as their names.
-    use super::{ApState, ReplyCode, SampleStatus, SensorFlags, flag_names};
+    use crate::imu::repr::{ApState, ReplyCode, SampleStatus, SensorFlags, flag_names};
     use serde::{Serialize, Serializer};
 
     fn names<F: bitflags::Flags, S: Serializer>(flags: &F, s: S) -> Result<S::Ok, S::Error> {

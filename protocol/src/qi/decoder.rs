@@ -9,7 +9,7 @@
 
 use super::error::HeaderError;
 use super::header::{Header, HeaderRepr, MessageType};
-use super::{HEADER_LEN, MAGIC};
+use super::wire::{HEADER_LEN, MAGIC};
 
 /// Why a candidate that began with the magic was refused.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]

@@ -1,7 +1,7 @@
 //! The 28-byte qi message header: field table, checked view and `HeaderRepr`.
 
 use super::error::HeaderError;
-use super::{HEADER_LEN, MAGIC};
+use super::wire::{HEADER_LEN, MAGIC};
 
 /// Byte ranges of the header fields (naoqi.md, "Message header").
 mod field {

@@ -13,12 +13,14 @@ pub mod error;
 pub mod header;
 pub mod signature;
 pub mod value;
+mod wire;
 
 pub use decoder::{CandidateError, DecodeStats, Event, MessageDecoder};
 pub use error::{HeaderError, SignatureError, ValueError};
 pub use header::{Flags, Header, HeaderRepr, MessageType};
 pub use signature::Type;
 pub use value::{Limits, Value};
+pub use wire::{DEFAULT_MAX_PAYLOAD, HEADER_LEN, MAGIC};
 
 /// The text an Error message carries: its payload is a dynamic value holding a string. A
 /// payload that is not one is described instead, so an error is never lost for its form.
@@ -31,14 +33,3 @@ pub fn error_message(payload: &[u8]) -> String {
         Err(e) => format!("(undecodable error payload: {e})"),
     }
 }
-
-/// The first four bytes of every message.
-pub const MAGIC: [u8; 4] = [0x42, 0xde, 0xad, 0x42];
-
-/// Header length.
-pub const HEADER_LEN: usize = 28;
-
-/// The payload cap used unless configured otherwise: libqi's default is about 50 MB; nothing
-/// a NAO sends for motion comes near 1 MiB, so a smaller cap keeps a bad size from holding
-/// the decoder's memory.
-pub const DEFAULT_MAX_PAYLOAD: u32 = 16 << 20;
