@@ -9,7 +9,7 @@ use hw_sim::devices::{ImuSetup, report};
 use hw_sim::script::FaultScript;
 use hw_sim::world::SimWorld;
 use std::fs::File;
-use std::io::{self, Write};
+use std::io;
 use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -218,11 +218,27 @@ fn serve_until_stopped(
     Ok(())
 }
 
+/// One kick of the simulated infant, a row of the kick log (sync time, µs).
+#[derive(serde::Serialize)]
+struct KickRow {
+    sensor: u16,
+    start_us: u64,
+    peak_us: u64,
+    end_us: u64,
+    /// Four decimals, as the log has always written them.
+    #[serde(serialize_with = "four_decimals")]
+    peak_mps2: f64,
+    rewarded: bool,
+}
+
+fn four_decimals<S: serde::Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(&format!("{v:.4}"))
+}
+
 /// Appends each kick of the simulated infant to `path` once its outcome is known, checking
 /// twice a second; runs until the process ends.
 fn log_kicks(path: &Path, file: File, world: &Mutex<SimWorld>) {
-    let mut file = io::BufWriter::new(file);
-    let _ = writeln!(file, "sensor,start_us,peak_us,end_us,peak_mps2,rewarded");
+    let mut file = csv::Writer::from_writer(file);
     let mut written = 0;
     loop {
         std::thread::sleep(std::time::Duration::from_millis(500));
@@ -232,16 +248,14 @@ fn log_kicks(path: &Path, file: File, world: &Mutex<SimWorld>) {
             .imu
             .kicks();
         for k in kicks[written..].iter().take_while(|k| k.rewarded.is_some()) {
-            let _ = writeln!(
-                file,
-                "{},{},{},{},{:.4},{}",
-                k.sensor_id,
-                k.start_us,
-                k.peak_us,
-                k.end_us,
-                k.peak_mps2,
-                k.rewarded == Some(true)
-            );
+            let _ = file.serialize(KickRow {
+                sensor: k.sensor_id,
+                start_us: k.start_us,
+                peak_us: k.peak_us,
+                end_us: k.end_us,
+                peak_mps2: k.peak_mps2,
+                rewarded: k.rewarded == Some(true),
+            });
             written += 1;
         }
         if file.flush().is_err() {
