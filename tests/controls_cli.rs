@@ -61,8 +61,10 @@ fn pause_mark_resume_through_ctl_hold_rewards_and_keep_the_complete_segments() {
     assert!(said(&again).contains("already paused"), "{}", said(&again));
     let out = ctl(&record, &["mark", "infant", "fed"]);
     assert!(out.status.success(), "{}", said(&out));
-    // 7.5 s of the simulated infant's time: long enough that it moves while paused.
-    std::thread::sleep(Duration::from_millis(1500));
+    // 15 s of the simulated infant's time: long enough that it moves while paused (U05
+    // moves about every 2.3 s; 7.5 s, as this waited before, left it still in about one
+    // run in twenty).
+    std::thread::sleep(Duration::from_millis(3000));
     let out = ctl(&record, &["resume"]);
     assert!(out.status.success(), "{}", said(&out));
     assert!(child.wait().unwrap().success());
