@@ -5,10 +5,10 @@
 //! device (read error, end of stream, silence), reports it, and reopens with back-off until
 //! the device returns, then handshakes again — without the program restarting.
 //!
-//! - [`handshake`]: the host's side of the session flow, and a read recorded into the capture.
-//! - [`reader`]: the reader thread's loop, reopening with back-off.
-//! - [`counters`]: the reader's counters, atomics, so the sample path takes no lock.
-//! - [`sink`]: where samples go; [`events`]: what the caller is told.
+//! - `handshake`: the host's side of the session flow, and a read recorded into the capture.
+//! - `reader`: the reader thread's loop, reopening with back-off.
+//! - `counters`: the reader's counters, atomics, so the sample path takes no lock.
+//! - `sink`: where samples go; `events`: what the caller is told.
 
 mod counters;
 mod events;

@@ -4,9 +4,9 @@
 //! given the live session's robot timeline makes the live decisions.
 //!
 //! It is made of parts with one job each: the [`PhaseClock`], the kicks in flight, the
-//! levels the agent chose ([`levels`]), and the [`output`] that writes rows and tells the
+//! levels the agent chose (`levels`), and the `output` that writes rows and tells the
 //! session's observers each decision once ([`SessionEvent`]). The pipeline and the agent sit
-//! beside them, so the pipeline's sink ([`parts`]) borrows the parts while the pipeline runs.
+//! beside them, so the pipeline's sink (`parts`) borrows the parts while the pipeline runs.
 //!
 //! A robot's kick end takes effect at the first sample of the rewarded leg after the
 //! pipeline learned of it, and is recorded with the time of the last sample before: a replay

@@ -5,10 +5,10 @@
 //!   (driver, capture)                 core: phases, pipeline, record, writes the kick's Call
 //! ```
 //!
-//! The reader pushes every sample into a wait-free ring ([`imu`]); the processing thread
-//! ([`process`]), woken by the same arriving bytes ([`contingency_drivers::wake`]) or by the
+//! The reader pushes every sample into a wait-free ring (`imu`); the processing thread
+//! (`process`), woken by the same arriving bytes ([`contingency_drivers::wake`]) or by the
 //! reader, runs the [`SessionCore`](crate::session::core::SessionCore), and when the gate
-//! fires it writes the armed kick's Call itself, without waiting ([`robot`]). Nothing on that
+//! fires it writes the armed kick's Call itself, without waiting (`robot`). Nothing on that
 //! path takes a lock or allocates; the record's waits on the disk run on a thread of their
 //! own ([`crate::session::syncer`]). A session runs in four steps: open the access point,
 //! start the robot (a kick its limits forbid fails here, before the baseline), process until
