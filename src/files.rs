@@ -76,6 +76,11 @@ pub fn write_owner_only(path: &Path, text: &str) -> io::Result<()> {
 /// Writes `rows` to `path` as CSV owner-only: the header from the row type's fields, each row
 /// as serde writes it (the tools' results: `sweep.csv`, `study.csv`).
 pub fn write_csv_owner_only<R: serde::Serialize>(path: &Path, rows: &[R]) -> io::Result<()> {
+    write_owner_only(path, &csv_text(rows)?)
+}
+
+/// `rows` as CSV text: the header from the row type's fields, each row as serde writes it.
+pub fn csv_text<R: serde::Serialize>(rows: &[R]) -> io::Result<String> {
     let mut csv = csv::Writer::from_writer(Vec::new());
     for row in rows {
         csv.serialize(row).map_err(io::Error::other)?;
@@ -83,9 +88,7 @@ pub fn write_csv_owner_only<R: serde::Serialize>(path: &Path, rows: &[R]) -> io:
     let bytes = csv
         .into_inner()
         .map_err(|e| io::Error::other(e.to_string()))?;
-    let mut f = create_owner_only(path)?;
-    f.write_all(&bytes)?;
-    f.sync_data()
+    String::from_utf8(bytes).map_err(io::Error::other)
 }
 
 /// Replaces `path` whole with `text`, owner-only: written and synced aside, then renamed over

@@ -73,13 +73,8 @@ pub fn report(table: &QTable, gamma: &[f64; LEVELS]) -> TableReport {
 
 /// The file's text for `table` with Γ = `gamma`.
 pub fn to_csv(table: &QTable, gamma: &[f64; LEVELS]) -> String {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    for row in report(table, gamma).states {
-        // Writing plain fields into memory cannot fail.
-        let _ = w.serialize(row);
-    }
-    let bytes = w.into_inner().map(|v| v.to_vec()).unwrap_or_default();
-    String::from_utf8(bytes).unwrap_or_default()
+    // Writing plain fields into memory cannot fail.
+    crate::files::csv_text(&report(table, gamma).states).unwrap_or_default()
 }
 
 /// Why a `qtable.csv` could not be read back.

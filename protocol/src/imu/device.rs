@@ -163,11 +163,12 @@ impl DeviceSide {
                 }
             },
             Command::Stop(seq) => {
-                let was = std::mem::replace(&mut self.mode, ApMode::Configured);
-                if was == ApMode::Idle {
-                    self.mode = ApMode::Idle;
+                // Idempotent: only a stream is stopped (and leaves the access point configured).
+                let streaming = self.mode == ApMode::Streaming;
+                if streaming {
+                    self.mode = ApMode::Configured;
                 }
-                let change = (was == ApMode::Streaming).then_some(Change::Stopped);
+                let change = streaming.then_some(Change::Stopped);
                 (seq, Kind::Stop, ReplyCode::Ack, change)
             }
         };
