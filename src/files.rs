@@ -97,6 +97,10 @@ pub fn replace_owner_only(path: &Path, text: &str) -> io::Result<()> {
     let mut aside = path.as_os_str().to_owned();
     aside.push(".new");
     let aside = std::path::PathBuf::from(aside);
-    write_owner_only(&aside, text)?;
-    std::fs::rename(&aside, path)
+    // A write that failed (a full disk) leaves no half file behind.
+    let written = write_owner_only(&aside, text).and_then(|()| std::fs::rename(&aside, path));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&aside);
+    }
+    written
 }

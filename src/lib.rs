@@ -31,3 +31,4 @@ pub mod pipeline;
 pub mod plots;
 pub mod report;
 pub mod session;
+pub mod text;

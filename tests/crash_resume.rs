@@ -226,7 +226,7 @@ fn a_session_that_still_runs_is_not_resumed_beside_itself() {
     child.wait().unwrap();
     assert!(!again.status.success());
     assert!(
-        said(&again).contains("a session still runs in"),
+        said(&again).contains("is in use by another session (process"),
         "{}",
         said(&again)
     );

@@ -37,6 +37,11 @@ const ENHANCED_PACKET: u32 = 6;
 pub struct CaptureWriter {
     writer: PcapNgWriter<BufWriter<File>>,
     clock: ArrivalClock,
+    /// The first write that failed (the disk full): every later write and flush fails with
+    /// it, so the loss is reported, not skipped over.
+    failed: Option<(io::ErrorKind, String)>,
+    /// Its file's name, for the failure's message.
+    file: String,
 }
 
 /// Arrival times from the monotonic clock the reader reads anyway: the wall clock when the
@@ -94,6 +99,11 @@ impl CaptureWriter {
         Ok(CaptureWriter {
             writer,
             clock: ArrivalClock::now(),
+            failed: None,
+            file: path.file_name().map_or_else(
+                || path.display().to_string(),
+                |n| n.to_string_lossy().into_owned(),
+            ),
         })
     }
 
@@ -107,6 +117,33 @@ impl CaptureWriter {
     /// buffer: `pcap-file`'s writer took one small write per field, at 128 reads a second on
     /// the reward's way.
     pub fn write(&mut self, arrival: Duration, bytes: &[u8]) -> io::Result<()> {
+        self.failed()?;
+        let written = self.write_block(arrival, bytes);
+        self.keep(written)
+    }
+
+    /// Its file's name.
+    pub fn name(&self) -> &str {
+        &self.file
+    }
+
+    /// The failure every write after the first failed one repeats.
+    fn failed(&self) -> io::Result<()> {
+        match &self.failed {
+            Some((kind, message)) => Err(io::Error::new(*kind, message.clone())),
+            None => Ok(()),
+        }
+    }
+
+    /// Remembers a failure.
+    fn keep(&mut self, outcome: io::Result<()>) -> io::Result<()> {
+        if let Err(e) = &outcome {
+            self.failed = Some((e.kind(), e.to_string()));
+        }
+        outcome
+    }
+
+    fn write_block(&mut self, arrival: Duration, bytes: &[u8]) -> io::Result<()> {
         let too_long = || io::Error::new(io::ErrorKind::InvalidInput, "a read over 4 GiB");
         let len = u32::try_from(bytes.len()).map_err(|_| too_long())?;
         let pad = (4 - bytes.len() % 4) % 4;
@@ -139,7 +176,9 @@ impl CaptureWriter {
 
     /// Flushes what was written to the file.
     pub fn flush(&mut self) -> io::Result<()> {
-        self.writer.get_mut().flush()
+        self.failed()?;
+        let flushed = self.writer.get_mut().flush();
+        self.keep(flushed)
     }
 }
 

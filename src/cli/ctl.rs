@@ -55,6 +55,10 @@ pub fn exec(args: &CtlArgs) -> ExitCode {
                 ExitCode::SUCCESS
             }
         }
+        Err(e @ CtlError::Command(_)) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(2)
@@ -62,7 +66,9 @@ pub fn exec(args: &CtlArgs) -> ExitCode {
     }
 }
 
-/// Sends `line` to the session in `dir`; its answer line (`ok: …` or `error: …`).
+/// Sends `line` to the session in `dir`; its answer line (`ok: …` or `error: …`). A line
+/// that is no command (a mark with a control character among them) is refused here, before
+/// anything is sent.
 pub fn send(dir: &Path, line: &str) -> Result<String, CtlError> {
     let command: Command = line.parse()?;
     let no_session = |source| CtlError::NoSession {

@@ -20,6 +20,7 @@ pub mod sim;
 pub mod study;
 mod summary;
 pub mod train;
+pub mod verify;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -56,8 +57,13 @@ pub enum Command {
     /// session as Ctrl-C does. The same commands are single keys (p r m s q) on the terminal
     /// running `run`.
     ///
-    /// Exits 0 once the session has acted, printing what it did; 1 with the reason when it
-    /// refused (say, `resume` when not paused); 2 when no session runs there.
+    /// A mark's note is one line of plain text: a note with a control character (newline,
+    /// tab, ESC, NUL, ...) is refused.
+    ///
+    /// Exits 0 once the session has acted, printing what it did; 1 with the reason when the
+    /// command was refused, by the session (say, `resume` when not paused) or before it was
+    /// sent (not a command; a note with a control character); 2 when no session runs there
+    /// or it went away before answering.
     Ctl(ctl::CtlArgs),
     /// Decode a byte capture of a wire protocol into readable frames or JSON lines.
     #[command(subcommand)]
@@ -81,6 +87,8 @@ pub enum Command {
     Detect(detect::DetectArgs),
     /// Report on session records: learning ratio, segments, peaks, reward timing, quality.
     Report(report::ReportArgs),
+    /// Check a session record against its manifest, totals, rows, captures and checkpoint.
+    Verify(verify::VerifyArgs),
     /// Read a lab's past recordings (APDM Opal HDF5) into peaks for `fit --peaks`.
     #[command(subcommand)]
     Import(import::ImportCommand),
@@ -104,6 +112,7 @@ impl Command {
             Command::Detect(args) => detect::exec(args),
             Command::Import(command) => import::exec(command),
             Command::Report(args) => report::exec(args),
+            Command::Verify(args) => verify::exec(args),
         }
     }
 }

@@ -6,6 +6,7 @@ use crate::dashboard::DashboardAt;
 use crate::dashboard::server::DashboardError;
 use crate::session::events::Observers;
 use crate::session::replay::{self, ReplayError, ReplayRequest};
+use crate::session::verify::{Damaged, verified_first};
 use std::io::{self, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -43,6 +44,10 @@ pub struct ReplayArgs {
     /// The dashboard replay's pace: sensor time × this (default 1, real time).
     #[arg(long, requires = "dashboard", default_value_t = 1.0)]
     pub speed: f64,
+    /// Replay a session directory that does not verify (`contingency verify`) anyway; its
+    /// findings are printed first. Without it such a record is refused, with the findings.
+    #[arg(long)]
+    pub accept_damaged: bool,
 }
 
 /// Why `replay` stopped.
@@ -54,6 +59,9 @@ pub enum ReplayCommandError {
     /// The dashboard could not start.
     #[error(transparent)]
     Dashboard(#[from] DashboardError),
+    /// The session directory does not verify.
+    #[error(transparent)]
+    Damaged(#[from] Damaged),
     /// What the command writes could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
@@ -71,6 +79,12 @@ pub fn exec(args: &ReplayArgs) -> ExitCode {
 
 /// The replay, then its summary on `out`.
 pub fn run(args: &ReplayArgs, out: &mut impl Write) -> Result<(), ReplayCommandError> {
+    if args.source.is_dir() {
+        let verification = verified_first(&args.source, args.accept_damaged)?;
+        for finding in &verification.findings {
+            eprintln!("warning: unverified record: {finding}");
+        }
+    }
     let request = ReplayRequest {
         source: args.source.clone(),
         config: args.config.clone(),

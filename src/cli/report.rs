@@ -8,6 +8,7 @@ use crate::report::outcome::{InfantSummary, SessionReport, by_infant, session_re
 use crate::report::page::{SessionPage, html};
 use crate::report::record::{Record, RecordReadError};
 use crate::report::timeline::Timeline;
+use crate::session::verify::{Damaged, verified_first};
 use serde::Serialize;
 use std::io::{self, Write};
 use std::path::PathBuf;
@@ -36,6 +37,11 @@ pub struct ReportArgs {
     /// The learning ratio a lab takes for "learned".
     #[arg(long, default_value_t = 1.5)]
     pub learned_ratio: f64,
+    /// Report a record that does not verify (`contingency verify`) anyway: its page, table
+    /// and figures are marked UNVERIFIED, and the JSON says `"verified": false` with the
+    /// findings. Without it such a record is refused, with the findings.
+    #[arg(long)]
+    pub accept_damaged: bool,
 }
 
 /// Why a report was not made.
@@ -44,6 +50,9 @@ pub enum ReportError {
     /// A record too broken to report.
     #[error(transparent)]
     Record(#[from] RecordReadError),
+    /// A record that does not verify.
+    #[error(transparent)]
+    Damaged(#[from] Damaged),
     /// The criterion is no ratio.
     #[error("--learned-ratio {0} is not a ratio above 0")]
     Criterion(f64),
@@ -79,6 +88,11 @@ fn run(args: &ReportArgs) -> Result<(), ReportError> {
         return Err(ReportError::Criterion(args.learned_ratio));
     }
     crate::plots::font()?;
+    let verified = args
+        .sessions
+        .iter()
+        .map(|d| verified_first(d, args.accept_damaged))
+        .collect::<Result<Vec<_>, _>>()?;
     let records = args
         .sessions
         .iter()
@@ -89,9 +103,9 @@ fn run(args: &ReportArgs) -> Result<(), ReportError> {
     }
     let mut reports = Vec::new();
     let mut figures = Vec::new();
-    for (i, record) in records.iter().enumerate() {
+    for (i, (record, verification)) in records.iter().zip(&verified).enumerate() {
         let timeline = Timeline::of(record);
-        let report = session_report(record, &timeline, args.learned_ratio);
+        let report = session_report(record, &timeline, args.learned_ratio, verification);
         let stem = args.out.join(figure_stem(i, record));
         let svgs = figures::draw_all(&stem, record, &timeline, &report)?;
         let texts = svgs
@@ -157,10 +171,10 @@ fn print_table(out: &mut impl Write, reports: &[SessionReport]) -> io::Result<()
             r.latency_us.p99,
             r.quality.lost_share * 100.0,
             r.dir,
-            if r.completed {
-                String::new()
-            } else {
-                format!(" (ended early: {})", r.ended)
+            match (r.completed, r.verified) {
+                (true, true) => String::new(),
+                (false, true) => format!(" (ended early: {})", r.ended),
+                (_, false) => format!(" (UNVERIFIED: {} findings)", r.findings.len()),
             }
         )?;
     }

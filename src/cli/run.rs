@@ -7,6 +7,7 @@ use crate::dashboard::server::{Dashboard, DashboardError};
 use crate::markers::{Clock, MarkerOutlet};
 use crate::session::config::{ConfigError, SessionConfig};
 use crate::session::events::Observers;
+use crate::session::info::Ended;
 use crate::session::live::{self, Attached, RunError, RunRequest};
 use crate::session::setup::SessionSummary;
 use crate::session::steering::SteeringInbox;
@@ -26,6 +27,12 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// about a minute). Ctrl-C ends the session cleanly: the robot rests, the record is
 /// closed. Logs go to standard error (RUST_LOG, default warnings), the status line to
 /// standard output.
+///
+/// Exit status: 0 the protocol completed and its data are reliable; 3 it completed but the
+/// data are not (too many records lost, a robot that carried out no kick, a simulator that
+/// fell behind: `session.toml`'s `quality.problems`); 4 it was interrupted (Ctrl-C, SIGTERM,
+/// `ctl end`); 2 it failed (`ended = "failed"` with the `reason`: a write to the record, the
+/// capture) or could not start.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct RunArgs {
     /// Protocol settings (TOML; see `docs/session.md`); options below override it.
@@ -233,11 +240,33 @@ pub fn attach(
     })
 }
 
-/// `contingency run`: the exit status, the error on standard error.
+/// `contingency run`: the exit status (0 completed with reliable data, 3 completed with
+/// unreliable data, 4 interrupted, 2 failed or not started), the error on standard error.
 pub fn exec(args: &RunArgs) -> ExitCode {
     crate::logging::init_logging();
-    let result = run(args, &mut io::stdout().lock());
-    super::exit(result, |_| None)
+    match run(args, &mut io::stdout().lock()) {
+        Ok(summary) => exit_of(&summary),
+        Err(e) => super::exit(Err::<(), _>(e), |_| None),
+    }
+}
+
+/// The exit status of a session that ran, with what made it other than 0 on standard error.
+pub fn exit_of(summary: &SessionSummary) -> ExitCode {
+    let reason = summary.reason.as_deref().unwrap_or("no reason recorded");
+    match summary.ended {
+        Ended::Completed if summary.quality.reliable => ExitCode::SUCCESS,
+        Ended::Completed => {
+            for problem in &summary.quality.problems {
+                eprintln!("warning: the session's data are unreliable: {problem}");
+            }
+            ExitCode::from(3)
+        }
+        Ended::Interrupted => ExitCode::from(4),
+        Ended::Failed | Ended::Running => {
+            eprintln!("error: the session failed: {reason}");
+            ExitCode::from(2)
+        }
+    }
 }
 
 /// The session, Ctrl-C ending it cleanly, then the summary on `out`.

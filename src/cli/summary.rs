@@ -8,7 +8,10 @@ use std::io::{self, Write};
 /// Writes the summary of `s`.
 pub fn write_summary(out: &mut impl Write, s: &SessionSummary) -> io::Result<()> {
     let t = &s.totals;
-    writeln!(out, "session {}: {}", s.dir.display(), s.ended)?;
+    match &s.reason {
+        Some(why) => writeln!(out, "session {}: {} ({why})", s.dir.display(), s.ended)?,
+        None => writeln!(out, "session {}: {}", s.dir.display(), s.ended)?,
+    }
     writeln!(
         out,
         "  {:.1} s of sensor time in {:.1} s ({:.0}× real time); {} samples, {} movements, {} kicks",
@@ -24,12 +27,8 @@ pub fn write_summary(out: &mut impl Write, s: &SessionSummary) -> io::Result<()>
         "  IMU: {} corrupt frames, {} missing records ({} gaps bridged, {} closing a movement), {} reconnects; {} samples dropped by the ring",
         t.corrupt, t.gaps, t.gaps_bridged, t.gaps_closing, t.reconnects, t.ring_dropped
     )?;
-    let lost = s.quality.lost_share * 100.0;
-    if !s.quality.reliable {
-        writeln!(
-            out,
-            "  DATA UNRELIABLE: {lost:.1} % of the records were lost (more than quality.max_lost_share)"
-        )?;
+    for problem in &s.quality.problems {
+        writeln!(out, "  DATA UNRELIABLE: {problem}")?;
     }
     writeln!(
         out,

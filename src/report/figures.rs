@@ -72,7 +72,8 @@ impl Figure for TimelineFigure<'_> {
         let y_top = top_peak.max(top_theta).max(5.0) * 1.3;
         let x_end = t.end_s.max(1.0);
         root.fill(&WHITE).map_err(err)?;
-        let title = format!("{}: session timeline ({})", r.info.infant, r.info.ended);
+        let infant = crate::text::printable(&r.info.infant);
+        let title = format!("{infant}: session timeline ({})", r.info.ended);
         let mut chart = ChartBuilder::on(root)
             .caption(title, (FAMILY, 22))
             .margin(12)
@@ -143,6 +144,7 @@ impl TimelineFigure<'_> {
         for (x, text) in &t.marks {
             let line = PathElement::new([(*x, 0.0), (*x, y_top * 0.9)], BLACK.stroke_width(1));
             chart.draw_series([line]).map_err(err)?;
+            let text = crate::text::printable(text);
             let note = Text::new(format!("▸ {text}"), (*x + 1.0, y_top * 0.9), (FAMILY, 13));
             chart.draw_series([note]).map_err(err)?;
         }
@@ -425,14 +427,53 @@ pub fn draw_all(
         name.push(format!("-{what}"));
         PathBuf::from(name)
     };
+    let unverified = !report.verified;
     let svg = |files: [PathBuf; 2]| files[1].clone();
     Ok(vec![
-        svg(both_formats(
+        svg(marked(
             &named("timeline"),
             &TimelineFigure { record, timeline },
+            unverified,
         )?),
-        svg(both_formats(&named("rates"), &RatesFigure { report })?),
-        svg(both_formats(&named("peaks"), &PeaksFigure { record })?),
-        svg(both_formats(&named("levels"), &LevelsFigure { record })?),
+        svg(marked(
+            &named("rates"),
+            &RatesFigure { report },
+            unverified,
+        )?),
+        svg(marked(
+            &named("peaks"),
+            &PeaksFigure { record },
+            unverified,
+        )?),
+        svg(marked(
+            &named("levels"),
+            &LevelsFigure { record },
+            unverified,
+        )?),
     ])
+}
+
+/// Draws `figure` in both formats, marked as drawn from a record that did not verify when
+/// `unverified`.
+fn marked<F: Figure>(stem: &Path, figure: &F, unverified: bool) -> Result<[PathBuf; 2], PlotError> {
+    if unverified {
+        both_formats(stem, &Unverified(figure))
+    } else {
+        both_formats(stem, figure)
+    }
+}
+
+/// A figure of a damaged record (`report --accept-damaged`): a red note across its top.
+struct Unverified<'a, F>(&'a F);
+
+impl<F: Figure> Figure for Unverified<'_, F> {
+    const SIZE: (u32, u32) = F::SIZE;
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), DrawFailed> {
+        self.0.draw(root)?;
+        let style = TextStyle::from((FAMILY, 15).into_font()).color(&RED);
+        let note = "UNVERIFIED RECORD: drawn from damaged data (see the findings)";
+        root.draw(&Text::new(note, (6, 2), style))
+            .map_err(DrawFailed::of)
+    }
 }

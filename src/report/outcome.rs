@@ -7,6 +7,7 @@ use super::timeline::{RowFile, Span, Timeline, active_offset};
 use crate::pipeline::Outcome;
 use crate::session::rows::KickKind;
 use crate::session::rows::SegmentRow;
+use crate::session::verify::Verification;
 use contingency_model::summary::Summary;
 use serde::Serialize;
 
@@ -111,8 +112,15 @@ pub struct SessionReport {
     pub started_unix_us: u64,
     /// How it ended (`completed`, `interrupted`, or what failed).
     pub ended: String,
+    /// Why it was interrupted or failed.
+    pub reason: Option<String>,
     /// Whether it ran to its end.
     pub completed: bool,
+    /// Whether `contingency verify` found the record whole (a damaged one is reported only
+    /// with `--accept-damaged`, every figure marked).
+    pub verified: bool,
+    /// What verification found wrong.
+    pub findings: Vec<crate::session::verify::Finding>,
     /// Times it was resumed.
     pub resumes: u32,
     /// Whether the devices were the simulator's.
@@ -168,8 +176,13 @@ pub struct PeakStats {
     pub extinction: Option<Summary>,
 }
 
-/// The report of `record`, "learned" at `criterion`.
-pub fn session_report(record: &Record, timeline: &Timeline, criterion: f64) -> SessionReport {
+/// The report of `record`, "learned" at `criterion`, with what verifying it found.
+pub fn session_report(
+    record: &Record,
+    timeline: &Timeline,
+    criterion: f64,
+    verification: &Verification,
+) -> SessionReport {
     let info = &record.info;
     let phases = phases(record, timeline);
     let rate = |p: &PhaseOutcome| (p.seconds > 0.0).then_some(p.per_min);
@@ -182,8 +195,11 @@ pub fn session_report(record: &Record, timeline: &Timeline, criterion: f64) -> S
         dir: record.dir.display().to_string(),
         infant: info.infant.clone(),
         started_unix_us: info.started_unix_us,
-        ended: info.ended.clone(),
+        ended: info.ended.to_string(),
+        reason: info.reason.clone(),
         completed: record.completed(),
+        verified: verification.verified,
+        findings: verification.findings.clone(),
         resumes: info.resumes,
         simulated: info.simulated,
         learning_ratio,

@@ -14,9 +14,10 @@ pub struct SessionPage<'a> {
     pub figures: Vec<String>,
 }
 
-/// Text safe inside HTML.
+/// Text safe inside HTML: markup escaped, control characters shown as escapes.
 fn esc(text: &str) -> String {
-    text.replace('&', "&amp;")
+    crate::text::printable(text)
+        .replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
@@ -110,6 +111,18 @@ fn session(page: &SessionPage<'_>) -> String {
         },
         r.resumes
     );
+    if !r.verified {
+        let found: String = r
+            .findings
+            .iter()
+            .map(|f| format!("<li>{}</li>", esc(&f.to_string())))
+            .collect();
+        let _ = writeln!(
+            out,
+            "<div class=warn><b>UNVERIFIED RECORD</b>: every figure and number below comes from \
+             a record that does not verify:<ul>{found}</ul></div>"
+        );
+    }
     if !r.completed {
         let _ = writeln!(
             out,

@@ -168,7 +168,7 @@ impl Record {
 
     /// Whether the session ran to its end.
     pub fn completed(&self) -> bool {
-        self.info.ended == "completed"
+        self.info.ended == crate::session::info::Ended::Completed
     }
 }
 

@@ -69,6 +69,11 @@ pub struct Checkpoint {
     pub gaps: GapCounts,
     /// The record's growing files, bytes.
     pub lengths: FileLengths,
+    /// Every file of the record but `session.toml`, as far as this checkpoint trusts it
+    /// (the growing ones up to `lengths` and the capture's bytes then; absent before format
+    /// 3). The record's syncing thread fills it in.
+    #[serde(default)]
+    pub files: Vec<super::manifest::FileEntry>,
 }
 
 /// A checkpoint that could not be read or written.

@@ -67,6 +67,18 @@ pub enum CommandError {
     /// Words after a command that takes none.
     #[error("{0} takes no argument")]
     Argument(&'static str),
+    /// A control character (a newline, CR, NUL, ESC, tab, ...): each event of the record is
+    /// one line, and reports show notes as text.
+    #[error(
+        "a mark's note may hold no control character: {shown:?} at character {at} (write it \
+         on one line, as plain text)"
+    )]
+    ControlCharacter {
+        /// Its position in the note, in characters from 1.
+        at: usize,
+        /// It, escaped.
+        shown: String,
+    },
 }
 
 impl FromStr for Command {
@@ -90,8 +102,12 @@ impl FromStr for Command {
             "rest" => bare(Command::Rest, "rest"),
             "end" => bare(Command::End, "end"),
             "mark" if rest.is_empty() => Err(CommandError::EmptyMark),
-            "mark" => match rest.chars().count() {
-                n if n > MARK_MAX_CHARS => Err(CommandError::LongMark(n)),
+            "mark" => match (rest.chars().count(), crate::text::control_char(rest)) {
+                (n, _) if n > MARK_MAX_CHARS => Err(CommandError::LongMark(n)),
+                (_, Some((at, c))) => Err(CommandError::ControlCharacter {
+                    at: at + 1,
+                    shown: c.escape_default().to_string(),
+                }),
                 _ => Ok(Command::Mark(rest.to_owned())),
             },
             _ => Err(CommandError::Unknown(word.to_owned())),
@@ -156,6 +172,13 @@ mod tests {
             "stop".parse::<Command>(),
             Err(CommandError::Unknown("stop".into()))
         );
+        for line in ["mark red\u{1b}[31m", "mark a\tb", "mark nul\0"] {
+            let refused = line.parse::<Command>();
+            assert!(
+                matches!(refused, Err(CommandError::ControlCharacter { .. })),
+                "{line:?}: {refused:?}"
+            );
+        }
         let long = format!("mark {}", "x".repeat(MARK_MAX_CHARS + 1));
         assert_eq!(
             long.parse::<Command>(),

@@ -9,8 +9,57 @@ use contingency_model::profile::Profile;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// The record format this program writes.
-pub const FORMAT: u32 = 2;
+/// The record format this program writes (3: `ended` is one of four words, with a `reason`;
+/// the manifest).
+pub const FORMAT: u32 = 3;
+
+/// How a session ended, as `session.toml` says in `ended`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Ended {
+    /// It has not ended: it runs, or it stopped without ending (killed, the power lost), and
+    /// `run --resume` goes on with it.
+    Running,
+    /// Its protocol ran to the end.
+    Completed,
+    /// The experimenter ended it early (`ctl end`, Ctrl-C, SIGTERM), or a replay's record
+    /// ended before the protocol did.
+    Interrupted,
+    /// Something failed (`reason` says what, naming the file or device); the record holds what
+    /// was synced before, and `run --resume` goes on from there.
+    Failed,
+}
+
+impl Ended {
+    /// The word `session.toml` gives.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Ended::Running => "running",
+            Ended::Completed => "completed",
+            Ended::Interrupted => "interrupted",
+            Ended::Failed => "failed",
+        }
+    }
+
+    /// The word of a format-1 or -2 record's `ended`, which gave a failure as its text
+    /// (`record write failed: ...`, `completed; record write failed: ...`): that text is the
+    /// reason.
+    fn of_old(text: &str) -> (Ended, Option<String>) {
+        match text {
+            "running" => (Ended::Running, None),
+            "completed" => (Ended::Completed, None),
+            "interrupted" => (Ended::Interrupted, None),
+            _ if text.starts_with("replayed") => (Ended::Completed, None),
+            other => (Ended::Failed, Some(other.to_owned())),
+        }
+    }
+}
+
+impl std::fmt::Display for Ended {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
 
 /// What a session ended with.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
@@ -44,8 +93,13 @@ pub struct Totals {
 pub struct DataQuality {
     /// Records lost ÷ records the sensors sent (received + lost), by their counters.
     pub lost_share: f64,
-    /// Whether that share is at most the config's `quality.max_lost_share`.
+    /// Whether the data can be used: the lost share is at most the config's
+    /// `quality.max_lost_share` and nothing in `problems` holds.
     pub reliable: bool,
+    /// Why the data cannot be trusted, if they cannot (the records lost beyond the limit, a
+    /// robot that answered no kick, a simulator that fell behind).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub problems: Vec<String>,
 }
 
 impl DataQuality {
@@ -57,10 +111,26 @@ impl DataQuality {
         } else {
             totals.gaps as f64 / sent as f64
         };
+        let mut problems = Vec::new();
+        if lost_share > max_lost_share {
+            problems.push(format!(
+                "{:.1} % of the sensors' records were lost, more than quality.max_lost_share \
+                 ({:.1} %)",
+                lost_share * 100.0,
+                max_lost_share * 100.0
+            ));
+        }
         DataQuality {
             lost_share,
-            reliable: lost_share <= max_lost_share,
+            reliable: problems.is_empty(),
+            problems,
         }
+    }
+
+    /// Adds a reason the data cannot be trusted.
+    pub fn doubt(&mut self, problem: String) {
+        self.problems.push(problem);
+        self.reliable = false;
     }
 }
 
@@ -81,8 +151,11 @@ pub struct SessionInfo {
     pub speed: f64,
     /// Wall-clock start, µs since the Unix epoch.
     pub started_unix_us: u64,
-    /// `running`, `completed`, `interrupted`, or what failed.
-    pub ended: String,
+    /// How it ended.
+    pub ended: Ended,
+    /// Why it was interrupted or failed (for a failure, the file or device that failed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
     /// Times `run --resume` went on with the session after it stopped without ending.
     #[serde(default)]
     pub resumes: u32,
@@ -183,7 +256,7 @@ impl SessionInfo {
             path: path.clone(),
             source,
         })?;
-        let info: SessionInfo = toml::from_str(&text).map_err(|source| InfoError::Syntax {
+        let info = parse(&text).map_err(|source| InfoError::Syntax {
             path: path.clone(),
             source,
         })?;
@@ -214,6 +287,27 @@ impl SessionInfo {
             .map_err(super::record_error::RecordError::at(&path))?;
         Ok(())
     }
+}
+
+/// `session.toml`'s text read: a format 1 or 2 record's `ended` (a free text then) becomes
+/// the word and the reason.
+fn parse(text: &str) -> Result<SessionInfo, toml::de::Error> {
+    let mut table: toml::Table = toml::from_str(text)?;
+    let old = table
+        .get("format")
+        .and_then(toml::Value::as_integer)
+        .unwrap_or(1)
+        < 3;
+    let Some(toml::Value::String(ended)) = table.get("ended").filter(|_| old) else {
+        // Parsed from the text, so that an error names its line.
+        return toml::from_str(text);
+    };
+    let (word, reason) = Ended::of_old(ended);
+    table.insert("ended".into(), word.as_str().into());
+    if let Some(reason) = reason {
+        table.insert("reason".into(), reason.into());
+    }
+    SessionInfo::deserialize(toml::Value::Table(table))
 }
 
 /// The program's name and version, as `session.toml` gives them.

@@ -52,6 +52,8 @@ pub trait RobotPort {
 pub struct Kicks {
     next: u32,
     rewards: u64,
+    /// Kicks this run ordered, and those the robot carried out (or a replay stood in for).
+    this_run: (u64, u64),
     in_flight: Vec<KickOrder>,
 }
 
@@ -67,6 +69,7 @@ impl Kicks {
         Kicks {
             next: 0,
             rewards: 0,
+            this_run: (0, 0),
             in_flight: Vec::with_capacity(4),
         }
     }
@@ -80,6 +83,7 @@ impl Kicks {
             ordered: Instant::now(),
         };
         self.next += 1;
+        self.this_run.0 += 1;
         if kind == KickKind::Reward {
             self.rewards += 1;
         }
@@ -117,11 +121,23 @@ impl Kicks {
         self.rewards
     }
 
+    /// Why the record's rewards cannot be trusted, if this run ordered kicks and the robot
+    /// carried out none of them.
+    pub fn unanswered(&self) -> Option<String> {
+        let (ordered, answered) = self.this_run;
+        (ordered > 0 && answered == 0).then(|| {
+            format!("the robot carried out none of the {ordered} kicks ordered (rewards.csv)")
+        })
+    }
+
     /// Takes `end` in at sensor time `at_us`: its kind and row, or `None` for a kick not in
     /// flight (an end reported twice).
     pub fn ended(&mut self, end: KickEnd, at_us: u64) -> Option<(KickKind, RewardRow)> {
         let pos = self.in_flight.iter().position(|k| k.index == end.index)?;
         let kick = self.in_flight.remove(pos);
+        if !matches!(end.result, KickResult::Failed(_)) {
+            self.this_run.1 += 1;
+        }
         let wall = end.wall;
         let row = RewardRow {
             kick: kick.index,

@@ -22,7 +22,8 @@
 //! renamed). A row torn by a crash is dropped when the file is read
 //! ([`read_rows`](super::rows::read_rows)).
 
-use super::checkpoint::{self, Checkpoint, FileLengths};
+use super::checkpoint::{Checkpoint, FileLengths};
+use super::manifest;
 use super::record_error::RecordError;
 use super::rows::{MovementRow, RewardRow, Row, SegmentRow};
 use super::syncer::Syncer;
@@ -118,7 +119,6 @@ struct Events {
 /// The open record of a running session.
 #[derive(Debug)]
 pub struct SessionRecord {
-    dir: PathBuf,
     /// The live run's capture (written by the driver's thread), synced with the rows, and
     /// how many samples it holds: a checkpoint's samples are on disk in it.
     capture: Option<LiveCapture>,
@@ -132,6 +132,8 @@ pub struct SessionRecord {
     qtable_text: Option<String>,
     /// Where the syncs go (the disk's waits are off the processing thread).
     syncer: Syncer,
+    /// The space held for closing after a failed write ([`manifest::RESERVE`]).
+    reserve: Option<PathBuf>,
 }
 
 impl SessionRecord {
@@ -141,7 +143,6 @@ impl SessionRecord {
         let events = dir.join("events.jsonl");
         let file = create_owner_only(&events).map_err(RecordError::at(&events))?;
         let mut record = SessionRecord {
-            dir: dir.to_owned(),
             capture: None,
             qtable: dir.join("qtable.csv"),
             movements: Table::create(dir)?,
@@ -154,6 +155,7 @@ impl SessionRecord {
             gamma,
             qtable_text: None,
             syncer: Syncer::spawn(dir).map_err(RecordError::at(dir))?,
+            reserve: Some(reserve(dir)?),
         };
         record.watch_files()?;
         // Every file with its header on disk from the start: a crash in the first second
@@ -173,7 +175,6 @@ impl SessionRecord {
         let events = dir.join("events.jsonl");
         let file = reopen_at(&events, lengths.events)?;
         let record = SessionRecord {
-            dir: dir.to_owned(),
             capture: None,
             qtable: dir.join("qtable.csv"),
             movements: Table::reopen(dir, lengths.movements)?,
@@ -186,6 +187,7 @@ impl SessionRecord {
             gamma,
             qtable_text: None,
             syncer: Syncer::spawn(dir).map_err(RecordError::at(dir))?,
+            reserve: Some(reserve(dir)?),
         };
         record.watch_files()?;
         Ok(record)
@@ -290,23 +292,42 @@ impl SessionRecord {
     /// `qtable.csv` if a segment ended and, last, `checkpoint.json` with `checkpoint`. With
     /// `wait`, returns once that is on the disk; otherwise at once, and a failure comes from
     /// [`SessionRecord::sync_failure`]. Call after [`SessionRecord::flush`].
-    pub fn sync(&mut self, checkpoint: Option<&Checkpoint>, wait: bool) -> Result<(), RecordError> {
-        let mut replace = Vec::with_capacity(2);
+    pub fn sync(&mut self, checkpoint: Option<Checkpoint>, wait: bool) -> Result<(), RecordError> {
+        let mut replace = Vec::with_capacity(1);
         if let Some(text) = self.qtable_text.take() {
             replace.push((self.qtable.clone(), text));
         }
-        if let Some(c) = checkpoint {
-            let path = self.dir.join(checkpoint::FILE);
-            let text = c.to_text().map_err(RecordError::at(&path))?;
-            replace.push((path, text));
+        self.syncer.sync(replace, checkpoint, wait)
+    }
+
+    /// Frees the space held for closing the record ([`manifest::RESERVE`]).
+    pub fn release_reserve(&mut self) {
+        if let Some(path) = self.reserve.take() {
+            let _ = std::fs::remove_file(path);
         }
-        self.syncer.sync(replace, wait)
     }
 
     /// A sync handed over without waiting that failed, if any.
     pub fn sync_failure(&self) -> Option<RecordError> {
         self.syncer.failure()
     }
+}
+
+/// Holds [`manifest::RESERVE_BYTES`] of the disk in `dir` (written, so that the filesystem
+/// has given them), for the last writes after a failure.
+fn reserve(dir: &Path) -> Result<PathBuf, RecordError> {
+    let path = dir.join(manifest::RESERVE);
+    let mut file = create_owner_only(&path).map_err(RecordError::at(&path))?;
+    let zeros = vec![0u8; 64 * 1024];
+    let mut left = manifest::RESERVE_BYTES;
+    while left > 0 {
+        let n = zeros.len().min(left as usize);
+        file.write_all(&zeros[..n])
+            .map_err(RecordError::at(&path))?;
+        left -= n as u64;
+    }
+    file.sync_data().map_err(RecordError::at(&path))?;
+    Ok(path)
 }
 
 /// A live run's capture, as the record syncs it (the syncer pushes its data).

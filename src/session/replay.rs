@@ -22,10 +22,11 @@ use super::core::SessionCore;
 use super::events::Observers;
 use super::info::{SessionInfo, Totals};
 use super::kicks::{KickEnd, KickOrder, RobotPort};
+use super::phases::Phase;
 use super::record::FIRST_CAPTURE;
 use super::record_error::RecordError;
 use super::rows::{KickResult, RewardRow, read_rows};
-use super::setup::{Devices, Session, SessionPlan, SessionSummary, SetupError};
+use super::setup::{Devices, Ending, Session, SessionPlan, SessionSummary, SetupError};
 use super::streams::{Streams, TargetNotStreaming};
 use crate::pipeline::ImuSample;
 use contingency_drivers::capture::{Chunk, read_capture};
@@ -510,7 +511,13 @@ pub fn replay(
         gaps_closing: session.core.gaps().closing,
         ..Totals::default()
     };
-    let ended = format!("replayed ({})", session.core.phase().name());
+    let ended = match session.core.phase() {
+        Phase::Done => Ending::completed(),
+        phase => Ending::interrupted(format!(
+            "a replay of a record that ends in the {} phase",
+            phase.name()
+        )),
+    };
     let wall_s = started.elapsed().as_secs_f64();
     Ok(session.close(ended, totals, wall_s)?)
 }
@@ -529,6 +536,7 @@ fn go_on(session: Session, plan: &SessionPlan, streams: &Streams, from: &Checkpo
         dir,
         info,
         mut core,
+        doubts,
     } = session;
     let observers = core.take_observers();
     let (record, segments) = core.into_record();
@@ -543,7 +551,12 @@ fn go_on(session: Session, plan: &SessionPlan, streams: &Streams, from: &Checkpo
     );
     let mut core = core;
     core.set_observers(observers);
-    Session { dir, info, core }
+    Session {
+        dir,
+        info,
+        core,
+        doubts,
+    }
 }
 
 /// One run's samples through the core, with the experimenter's commands where they took

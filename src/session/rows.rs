@@ -254,12 +254,22 @@ pub enum RowsError {
 /// Reads every row of `R`'s file in `dir`, checking the header. A last row without its line
 /// end (torn by a crash while it was written) is dropped, with a warning.
 pub fn read_rows<R: Row>(dir: &Path) -> Result<Vec<R>, RowsError> {
+    read_rows_within(dir, None)
+}
+
+/// Reads the rows of `R`'s file in `dir` within its first `bytes` bytes (all with `None`), as
+/// [`read_rows`] does.
+pub fn read_rows_within<R: Row>(dir: &Path, bytes: Option<u64>) -> Result<Vec<R>, RowsError> {
     let path = dir.join(R::FILE);
     let read = |source| RowsError::Read {
         path: path.clone(),
         source,
     };
+    let within = bytes;
     let mut bytes = std::fs::read(&path).map_err(|e| read(e.into()))?;
+    if let Some(len) = within {
+        bytes.truncate(usize::try_from(len).unwrap_or(usize::MAX));
+    }
     if let Some(last_end) = bytes.iter().rposition(|b| *b == b'\n')
         && last_end + 1 < bytes.len()
     {

@@ -7,7 +7,7 @@
 use super::checkpoint::{self, Checkpoint, CheckpointError};
 use super::config::{ConfigError, SessionConfig};
 use super::core::{Run, SessionCore};
-use super::info::{DataQuality, FORMAT, InfoError, Resumed, SessionInfo, Totals, program};
+use super::info::{DataQuality, Ended, FORMAT, InfoError, Resumed, SessionInfo, Totals, program};
 use super::record::{FIRST_CAPTURE, SessionRecord, unix_us};
 use super::record_error::RecordError;
 use super::rows::{RowsError, SegmentRow, read_rows};
@@ -49,19 +49,15 @@ pub enum SetupError {
     /// A session to resume has no usable checkpoint.
     #[error(transparent)]
     Checkpoint(#[from] CheckpointError),
-    /// A session to resume that still runs (its control socket answers).
-    #[error("a session still runs in {dir}: end it first (contingency ctl {dir} end)")]
-    Running {
-        /// The session directory.
-        dir: PathBuf,
-    },
     /// A session to resume that ended.
-    #[error("{dir} ended ({ended}): only a session that stopped without ending resumes")]
+    #[error(
+        "{dir} ended ({ended}): only a session that stopped without ending, or failed, resumes"
+    )]
     Ended {
         /// The session directory.
         dir: PathBuf,
         /// How it ended.
-        ended: String,
+        ended: Ended,
     },
 }
 
@@ -176,7 +172,8 @@ impl SessionPlan {
             seed: self.seed,
             speed: devices.speed,
             started_unix_us: unix_us(),
-            ended: "running".into(),
+            ended: Ended::Running,
+            reason: None,
             resumes: 0,
             imu: devices.imu,
             robot: devices.robot,
@@ -211,6 +208,7 @@ impl SessionPlan {
             dir: dir.to_owned(),
             info,
             core,
+            doubts: Vec::new(),
         })
     }
 }
@@ -228,16 +226,10 @@ pub struct Unfinished {
 }
 
 impl Unfinished {
-    /// The session in `dir`, if it did not end (`ended` is `running`).
+    /// The session in `dir`, if it did not end (`ended` is `running`) or failed.
     pub fn find(dir: &Path) -> Result<Unfinished, SetupError> {
-        let socket = dir.join(super::control::CONTROL_SOCKET);
-        if std::os::unix::net::UnixStream::connect(socket).is_ok() {
-            return Err(SetupError::Running {
-                dir: dir.to_owned(),
-            });
-        }
         let (plan, info) = SessionPlan::of_record(dir)?;
-        if info.ended != "running" {
+        if !matches!(info.ended, Ended::Running | Ended::Failed) {
             return Err(SetupError::Ended {
                 dir: dir.to_owned(),
                 ended: info.ended,
@@ -285,6 +277,7 @@ impl Unfinished {
         let kept_path = dir.join(&kept);
         from.write_as(&kept_path)
             .map_err(RecordError::at(&kept_path))?;
+        remove_aside_files(dir).map_err(RecordError::at(dir))?;
         let gamma = plan.profile.thresholds.values;
         let record = SessionRecord::reopen(dir, gamma, &from.lengths)?;
         let segments = read_rows::<SegmentRow>(dir)?;
@@ -299,6 +292,7 @@ impl Unfinished {
         core.set_capture(&capture);
         let wall_lost_s = unix_us().saturating_sub(from.unix_us) as f64 * 1e-6;
         info.resumes = n as u32;
+        (info.ended, info.reason) = (Ended::Running, None);
         info.resumed.push(Resumed {
             capture: capture.clone(),
             after_samples: from.samples,
@@ -316,7 +310,55 @@ impl Unfinished {
             dir: dir.to_owned(),
             info,
             core,
+            doubts: Vec::new(),
         })
+    }
+}
+
+/// Removes the files a crash left written aside (`*.new`: a replacement it did not finish;
+/// the file it was to replace is whole).
+fn remove_aside_files(dir: &Path) -> std::io::Result<()> {
+    for entry in std::fs::read_dir(dir)? {
+        let path = entry?.path();
+        if path.extension().is_some_and(|e| e == "new") {
+            std::fs::remove_file(path)?;
+        }
+    }
+    Ok(())
+}
+
+/// How a session's run stopped, as its processing saw it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ending {
+    /// How.
+    pub ended: Ended,
+    /// Why, for an interrupted or failed one.
+    pub reason: Option<String>,
+}
+
+impl Ending {
+    /// The protocol ran to its end.
+    pub fn completed() -> Ending {
+        Ending {
+            ended: Ended::Completed,
+            reason: None,
+        }
+    }
+
+    /// Ended early, `why`.
+    pub fn interrupted(why: impl Into<String>) -> Ending {
+        Ending {
+            ended: Ended::Interrupted,
+            reason: Some(why.into()),
+        }
+    }
+
+    /// A write, the capture or a device failed: `why` names it.
+    pub fn failed(why: impl Into<String>) -> Ending {
+        Ending {
+            ended: Ended::Failed,
+            reason: Some(why.into()),
+        }
     }
 }
 
@@ -326,7 +368,9 @@ pub struct SessionSummary {
     /// The record's directory.
     pub dir: PathBuf,
     /// How it ended.
-    pub ended: String,
+    pub ended: Ended,
+    /// Why it was interrupted or failed.
+    pub reason: Option<String>,
     /// Counts.
     pub totals: Totals,
     /// How far the data can be trusted.
@@ -348,32 +392,48 @@ pub struct Session {
     pub info: SessionInfo,
     /// The core.
     pub core: SessionCore,
+    /// Reasons its data cannot be trusted that the session's devices gave (a simulator that
+    /// fell behind), for `session.toml`'s quality.
+    pub doubts: Vec<String>,
 }
 
 impl Session {
     /// Closes the session: the core finished (the open segment closed, every file synced) and
-    /// `session.toml` written with how it `ended` and its `totals`; `wall_s` is the wall time
-    /// it took. A record that could not be written says so in `ended`.
+    /// `session.toml` written with how it ended, its `totals` and the quality of its data,
+    /// then the manifest; `wall_s` is the wall time it took. A failed session is not finished
+    /// (its last rows may be torn; the checkpoint stays at the last sync, where `--resume`
+    /// goes on): the space reserved for this is freed, and `session.toml` says what failed.
     pub fn close(
         mut self,
-        ended: String,
+        ending: Ending,
         totals: Totals,
         wall_s: f64,
     ) -> Result<SessionSummary, SetupError> {
-        let finished = self.core.finish();
-        self.info.ended = match &finished {
-            Ok(()) => ended,
-            Err(e) => format!("{ended}; record write failed: {e}"),
-        };
+        let mut ending = ending;
+        if ending.ended != Ended::Failed
+            && let Err(e) = self.core.finish()
+        {
+            ending = Ending::failed(format!("record write failed: {e}"));
+        }
+        self.core.release_reserve();
+        self.info.ended = ending.ended;
+        self.info.reason = ending.reason;
         self.info.quality = DataQuality::of(&totals, self.info.config.quality.max_lost_share);
+        if let Some(problem) = self.core.robot_problem() {
+            self.info.quality.doubt(problem);
+        }
+        for problem in self.doubts.drain(..) {
+            self.info.quality.doubt(problem);
+        }
         self.info.totals = totals;
         self.info.write(&self.dir)?;
-        finished?;
+        super::manifest::write_closed(&self.dir).map_err(SetupError::Record)?;
         Ok(SessionSummary {
             sensor_s: self.core.status().elapsed_s,
             segments: self.core.segments().to_vec(),
             dir: self.dir,
             ended: self.info.ended,
+            reason: self.info.reason,
             totals: self.info.totals,
             quality: self.info.quality,
             wall_s,

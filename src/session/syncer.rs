@@ -11,6 +11,8 @@
 //! files still hold. A sync that must be on disk before the session answers (an
 //! experimenter's command, the end) waits for its turn ([`Syncer::sync`] with `wait`).
 
+use super::checkpoint::{self, Checkpoint};
+use super::manifest::{self, Tracker};
 use super::record_error::RecordError;
 use std::fs::File;
 use std::io;
@@ -24,9 +26,11 @@ pub type Replaced = (PathBuf, String);
 enum Job {
     /// A file whose data every later sync pushes to the disk (a copy of its descriptor).
     Watch(PathBuf, File),
-    /// Push the watched files' data, then replace these files in order.
+    /// Push the watched files' data, then replace these files in order, then the checkpoint
+    /// (with the list of the files it trusts) and the manifest.
     Sync {
         replace: Vec<Replaced>,
+        checkpoint: Option<Box<Checkpoint>>,
         done: Option<mpsc::Sender<Result<(), RecordError>>>,
     },
 }
@@ -46,9 +50,10 @@ impl Syncer {
     pub fn spawn(dir: &Path) -> io::Result<Syncer> {
         let (jobs, todo) = mpsc::channel();
         let (fail, failed) = mpsc::channel();
+        let mut tracker = Tracker::new(dir);
         let thread = std::thread::Builder::new()
             .name("record-sync".into())
-            .spawn(move || run(&todo, &fail))?;
+            .spawn(move || run(&todo, &fail, &mut tracker))?;
         Ok(Syncer {
             dir: dir.to_owned(),
             jobs: Some(jobs),
@@ -63,18 +68,29 @@ impl Syncer {
         self.send(Job::Watch(path, copy))
     }
 
-    /// Pushes the watched files to the disk and then replaces `replace`'s files in order; with
-    /// `wait`, returns once that is done (and says how it went), otherwise at once (a failure
-    /// comes from [`Syncer::failure`]). Fails at once if the thread has stopped (it ends only
-    /// with the syncer, so that means it panicked): nothing would reach the disk any more.
-    pub fn sync(&self, replace: Vec<Replaced>, wait: bool) -> Result<(), RecordError> {
+    /// Pushes the watched files to the disk and then replaces `replace`'s files in order, then
+    /// writes `checkpoint` (its list of files filled in) and the manifest; with `wait`,
+    /// returns once that is done (and says how it went), otherwise at once (a failure comes
+    /// from [`Syncer::failure`]). Fails at once if the thread has stopped (it ends only with
+    /// the syncer, so that means it panicked): nothing would reach the disk any more.
+    pub fn sync(
+        &self,
+        replace: Vec<Replaced>,
+        checkpoint: Option<Checkpoint>,
+        wait: bool,
+    ) -> Result<(), RecordError> {
         let (done, finished) = if wait {
             let (tx, rx) = mpsc::channel();
             (Some(tx), Some(rx))
         } else {
             (None, None)
         };
-        self.send(Job::Sync { replace, done })?;
+        let checkpoint = checkpoint.map(Box::new);
+        self.send(Job::Sync {
+            replace,
+            checkpoint,
+            done,
+        })?;
         match finished.map(|rx| rx.recv()) {
             Some(Ok(outcome)) => outcome,
             Some(Err(mpsc::RecvError)) => Err(self.stopped()),
@@ -120,13 +136,18 @@ impl Drop for Syncer {
 }
 
 /// The thread: jobs in order until the record is dropped.
-fn run(todo: &mpsc::Receiver<Job>, fail: &mpsc::Sender<RecordError>) {
+fn run(todo: &mpsc::Receiver<Job>, fail: &mpsc::Sender<RecordError>, tracker: &mut Tracker) {
     let mut watched: Vec<(PathBuf, File)> = Vec::new();
     for job in todo {
         match job {
             Job::Watch(path, file) => watched.push((path, file)),
-            Job::Sync { replace, done } => {
-                let outcome = push(&watched, &replace);
+            Job::Sync {
+                replace,
+                checkpoint,
+                done,
+            } => {
+                let outcome = push(&watched, &replace)
+                    .and_then(|()| checkpoint.map_or(Ok(()), |c| write_checkpoint(tracker, *c)));
                 match done {
                     Some(done) => {
                         let _ = done.send(outcome);
@@ -153,6 +174,26 @@ fn push(watched: &[(PathBuf, File)], replace: &[Replaced]) -> Result<(), RecordE
     Ok(())
 }
 
+/// The checkpoint, with the files it trusts, then the manifest: the rows up to the lengths
+/// it gives, every other file as it is now (the growing capture as far as it reached the disk).
+fn write_checkpoint(tracker: &mut Tracker, mut checkpoint: Checkpoint) -> Result<(), RecordError> {
+    let dir = tracker.dir().to_owned();
+    let l = checkpoint.lengths;
+    let trusted = |name: &str| match name {
+        "movements.csv" => Some(l.movements),
+        "segments.csv" => Some(l.segments),
+        "rewards.csv" => Some(l.rewards),
+        "events.jsonl" => Some(l.events),
+        _ => None,
+    };
+    checkpoint.files = tracker.entries(trusted).map_err(RecordError::at(&dir))?;
+    let path = dir.join(checkpoint::FILE);
+    let text = checkpoint.to_text().map_err(RecordError::at(&path))?;
+    crate::files::replace_owner_only(&path, &text).map_err(RecordError::at(&path))?;
+    let listed = dir.join(manifest::FILE);
+    manifest::write_at_checkpoint(&dir, &checkpoint.files).map_err(RecordError::at(&listed))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -177,7 +218,7 @@ mod tests {
         let first = dir.join("qtable.csv");
         let last = dir.join("checkpoint.json");
         let replace = vec![(first.clone(), "q".into()), (last.clone(), "c".into())];
-        syncer.sync(replace, true).unwrap();
+        syncer.sync(replace, None, true).unwrap();
         assert_eq!(std::fs::read_to_string(&first).unwrap(), "q");
         assert_eq!(std::fs::read_to_string(&last).unwrap(), "c");
         assert!(syncer.failure().is_none());
@@ -189,13 +230,13 @@ mod tests {
         let syncer = Syncer::spawn(&dir).unwrap();
         let nowhere = dir.join("gone/checkpoint.json");
         syncer
-            .sync(vec![(nowhere.clone(), "c".into())], false)
+            .sync(vec![(nowhere.clone(), "c".into())], None, false)
             .unwrap();
         let later = dir.join("checkpoint.json");
         syncer
-            .sync(vec![(later.clone(), "c".into())], false)
+            .sync(vec![(later.clone(), "c".into())], None, false)
             .unwrap();
-        let waited = syncer.sync(Vec::new(), true);
+        let waited = syncer.sync(Vec::new(), None, true);
         assert!(waited.is_ok());
         let failure = syncer.failure().expect("the first sync failed");
         assert_eq!(failure.path, nowhere);
@@ -216,7 +257,7 @@ mod tests {
             thread: None,
         };
         for wait in [true, false] {
-            let failure = syncer.sync(Vec::new(), wait).unwrap_err();
+            let failure = syncer.sync(Vec::new(), None, wait).unwrap_err();
             assert_eq!(failure.path, dir);
         }
         assert!(syncer.failure().is_some());

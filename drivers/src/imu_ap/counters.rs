@@ -4,8 +4,8 @@
 
 use crate::capture::CaptureWriter;
 use contingency_protocol::imu::{CounterStep, MAX_SENSORS, SampleRepr, SensorInfo};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
+use std::sync::{Arc, OnceLock};
 
 /// Per-sensor counters, lock-free.
 #[derive(Debug, Default)]
@@ -44,6 +44,9 @@ pub struct CaptureProgress {
     held: AtomicU64,
     /// A checkpoint waits for the capture.
     pub(super) wanted: AtomicBool,
+    /// Why the capture could not be written, once it could not (the disk full): the samples
+    /// after [`CaptureProgress::holds`]'s last are not in it.
+    failed: OnceLock<String>,
 }
 
 impl CaptureProgress {
@@ -55,6 +58,11 @@ impl CaptureProgress {
             self.wanted.store(true, Ordering::Release);
         }
         held
+    }
+
+    /// Why the capture could not be written, if it could not.
+    pub fn failure(&self) -> Option<&str> {
+        self.failed.get().map(String::as_str)
     }
 }
 
@@ -97,6 +105,7 @@ impl Counters {
             captured: Arc::new(CaptureProgress {
                 held: AtomicU64::new(if capturing { 0 } else { u64::MAX }),
                 wanted: AtomicBool::new(false),
+                failed: OnceLock::new(),
             }),
             sensors: std::array::from_fn(|_| SensorCounters::default()),
             corrupt: AtomicU64::new(0),
@@ -166,14 +175,15 @@ impl Counters {
         let Some(writer) = capture.as_mut() else {
             return;
         };
-        let held = match writer.flush() {
-            Ok(()) => handed,
-            Err(_) => {
-                *capture = None;
-                u64::MAX
+        match writer.flush() {
+            Ok(()) => self.captured.held.store(handed, Ordering::Release),
+            Err(e) => {
+                let _ = self
+                    .captured
+                    .failed
+                    .set(format!("capture {}: {e}", writer.name()));
             }
-        };
-        self.captured.held.store(held, Ordering::Release);
+        }
     }
 
     /// The counters now.

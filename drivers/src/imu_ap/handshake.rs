@@ -250,12 +250,10 @@ pub(super) fn read_recorded(
         Ok(0) => Err(LinkLost::EndOfStream),
         Ok(n) => {
             let at = Instant::now();
-            // A capture that cannot be written must not stop the session: it is dropped.
-            if capture
-                .as_mut()
-                .is_some_and(|c| c.write_at(at, &buf[..n]).is_err())
-            {
-                *capture = None;
+            // A capture that cannot be written does not stop the reader: the writer keeps
+            // the failure, and the next flush reports it to the session.
+            if let Some(c) = capture.as_mut() {
+                let _ = c.write_at(at, &buf[..n]);
             }
             Ok(Some((n, at)))
         }

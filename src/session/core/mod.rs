@@ -182,6 +182,7 @@ impl SessionCore {
             movements: p.out.movements,
             gaps: p.out.gaps,
             lengths: p.out.record.lengths()?,
+            files: Vec::new(),
         })
     }
 
@@ -206,7 +207,7 @@ impl SessionCore {
         let flushed = self.parts.out.record.flush();
         let checkpointed = flushed
             .and_then(|()| self.checkpoint())
-            .and_then(|c| self.parts.out.record.sync(Some(&c), force));
+            .and_then(|c| self.parts.out.record.sync(Some(c), force));
         self.parts.out.keep(checkpointed);
     }
 
@@ -232,6 +233,16 @@ impl SessionCore {
         if let Some(failed) = self.parts.out.record.sync_failure() {
             self.parts.out.keep(Err(failed));
         }
+    }
+
+    /// Why the rewards cannot be trusted, if the robot carried out none of this run's kicks.
+    pub fn robot_problem(&self) -> Option<String> {
+        self.parts.kicks.unanswered()
+    }
+
+    /// Frees the space the record reserved for closing after a failed write.
+    pub fn release_reserve(&mut self) {
+        self.parts.out.record.release_reserve();
     }
 
     /// Whether a kick is still in flight.

@@ -16,6 +16,9 @@ pub enum RunError {
     /// The record's directory could not be made.
     #[error(transparent)]
     Record(#[from] RecordError),
+    /// The record's directory is another session's, or not empty.
+    #[error(transparent)]
+    Directory(#[from] crate::session::dir_lock::LockError),
     /// A speed factor outside (0, 1000].
     #[error("--speed {0} is not from 0 to 1000")]
     Speed(f64),

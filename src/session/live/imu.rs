@@ -6,7 +6,7 @@ use super::error::RunError;
 use super::stillness::{Stillness, WakeFloor};
 use crate::pipeline::{ImuSample, SampleConsumer, SampleProducer, sample_ring};
 use contingency_drivers::ap_config::ApConfig;
-use contingency_drivers::imu_ap::{AccessPointDriver, ApEvent, SampleSink};
+use contingency_drivers::imu_ap::{AccessPointDriver, ApEvent, CaptureProgress, SampleSink};
 use contingency_drivers::transport::Address;
 use contingency_drivers::wake::Wake;
 use std::path::Path;
@@ -23,6 +23,8 @@ pub(super) struct ImuSide {
     pub(super) driver: AccessPointDriver,
     pub(super) samples: SampleConsumer,
     pub(super) rate_hz: f32,
+    /// How far the capture holds the stream, and whether it failed.
+    captured: Arc<CaptureProgress>,
 }
 
 /// The reader thread's end of the sample ring. The processing thread waits on the link's
@@ -103,10 +105,17 @@ impl ImuSide {
         })?;
         Ok(ImuSide {
             address: name,
+            captured: driver.captured(),
             driver,
             samples,
             rate_hz,
         })
+    }
+
+    /// Why the capture could not be written (the session must end: its record would lack
+    /// the samples it goes on processing), if it could not.
+    pub(super) fn capture_failure(&self) -> Option<String> {
+        self.captured.failure().map(str::to_owned)
     }
 
     /// Waits for the access point's first `Streaming` and returns its sensors.

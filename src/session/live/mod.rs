@@ -35,11 +35,11 @@ pub use devices::{DEFAULT_SIM_SPEED, LiveDevices};
 pub use error::RunError;
 
 use super::config::SessionConfig;
+use super::dir_lock::DirLock;
 use super::events::{Observers, RobotState};
 use super::info::Totals;
 use super::record::default_dir;
-use super::record_error::RecordError;
-use super::setup::{Session, SessionPlan, SessionSummary, Unfinished};
+use super::setup::{Ending, Session, SessionPlan, SessionSummary, Unfinished};
 use super::steering::SteeringInbox;
 use control::ControlSocket;
 use device_events::{DeviceEvent, note_event};
@@ -110,6 +110,11 @@ pub fn run(
     attached: Attached,
     stop: &AtomicBool,
 ) -> Result<SessionSummary, RunError> {
+    let resumed_lock = request
+        .resume
+        .as_deref()
+        .map(DirLock::existing)
+        .transpose()?;
     let start = match &request.resume {
         Some(dir) => Start::Resume(Box::new(Unfinished::find(dir)?)),
         None => Start::New(Box::new(SessionPlan::new(
@@ -120,29 +125,30 @@ pub fn run(
         )?)),
     };
     let plan = start.plan();
-    let devices = LiveDevices::open(
-        request.imu.as_deref(),
-        request.robot.as_deref(),
-        request.speed,
-        &plan.profile,
-        plan.seed,
-    )?;
-    let (dir, made_here) = match &request.resume {
-        Some(dir) => (dir.clone(), false),
-        None => {
+    let (dir, made_here, _lock) = match (&request.resume, resumed_lock) {
+        (Some(dir), Some(lock)) => (dir.clone(), false, lock),
+        _ => {
             let dir = request
                 .out
                 .clone()
                 .unwrap_or_else(|| default_dir(&plan.profile.infant));
             let made_here = !dir.exists();
-            crate::files::create_private_dir(&dir).map_err(RecordError::at(&dir))?;
-            (dir, made_here)
+            let lock = DirLock::new_record(&dir)?;
+            (dir, made_here, lock)
         }
     };
-    tracing::info!(imu = %devices.imu, robot = %devices.robot, dir = %dir.display(), "session starting");
     let capture = start.capture();
-    let outcome = run_on(request, start, attached, &devices, &dir, stop);
-    drop(devices);
+    let outcome = LiveDevices::open(
+        request.imu.as_deref(),
+        request.robot.as_deref(),
+        request.speed,
+        &plan.profile,
+        plan.seed,
+    )
+    .and_then(|devices| {
+        tracing::info!(imu = %devices.imu, robot = %devices.robot, dir = %dir.display(), "session starting");
+        run_on(request, start, attached, &devices, &dir, stop)
+    });
     if outcome.is_err() && request.resume.is_none() && !dir.join("session.toml").exists() {
         discard_unstarted(&dir, &capture, made_here);
     }
@@ -153,7 +159,9 @@ pub fn run(
 /// behind: its directory holds at most an empty capture, removed, and the directory too if
 /// the session made it (a user's empty `--out` stays).
 fn discard_unstarted(dir: &Path, capture: &str, made_here: bool) {
-    let _ = std::fs::remove_file(dir.join(capture));
+    for file in [capture, super::manifest::RESERVE, super::manifest::LOCK] {
+        let _ = std::fs::remove_file(dir.join(file));
+    }
     if made_here {
         let _ = std::fs::remove_dir(dir);
     }
@@ -248,7 +256,7 @@ fn close(
     mut session: Session,
     imu: ImuSide,
     events: &[mpsc::Receiver<DeviceEvent>],
-    ended: String,
+    ended: Ending,
     started: Instant,
 ) -> Result<SessionSummary, RunError> {
     let ring_dropped = imu.samples.dropped();

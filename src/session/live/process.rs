@@ -11,7 +11,7 @@ use crate::session::core::SessionCore;
 use crate::session::events::RobotState;
 use crate::session::kicks::RobotPort;
 use crate::session::phases::Phase;
-use crate::session::setup::SessionPlan;
+use crate::session::setup::{Ending, SessionPlan};
 use crate::session::steering::{Acted, Request, SteeringInbox};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -39,7 +39,7 @@ impl Live<'_> {
         core: &mut SessionCore,
         mut status: StatusLine,
         stop: &AtomicBool,
-    ) -> String {
+    ) -> Ending {
         let ended = loop {
             while let Some(sample) = self.imu.samples.pop() {
                 core.on_sample(&sample, &mut self.robot.port);
@@ -51,16 +51,19 @@ impl Live<'_> {
             self.links.publish(core, self.imu, self.robot_state);
             let end_requested = self.steering.waiting().any(|r| self.act(core, r));
             if end_requested {
-                break "interrupted".to_owned();
+                break Ending::interrupted("the experimenter ended it");
             }
             if let Some(e) = core.take_error() {
-                break format!("record write failed: {e}");
+                break Ending::failed(format!("record write failed: {e}"));
+            }
+            if let Some(e) = self.imu.capture_failure() {
+                break Ending::failed(e);
             }
             if core.phase() == Phase::Done {
-                break "completed".to_owned();
+                break Ending::completed();
             }
             if stop.load(Ordering::SeqCst) {
-                break "interrupted".to_owned();
+                break Ending::interrupted("stopped by a signal (Ctrl-C, SIGTERM or SIGHUP)");
             }
             status.show(&core.status(), self.robot_state);
             let samples = &self.imu.samples;
@@ -69,7 +72,7 @@ impl Live<'_> {
                 .wait(IDLE_WAKE, || !samples.is_empty());
         };
         status.clear();
-        tracing::info!(%ended, "session ending");
+        tracing::info!(ended = %ended.ended, reason = ?ended.reason, "session ending");
         ended
     }
 

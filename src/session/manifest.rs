@@ -1,0 +1,300 @@
+//! The record's manifest: every file of the session directory with its length and SHA-256,
+//! so that a record can be checked ([`super::verify`]).
+//!
+//! Two places hold it. `checkpoint.json` lists, at every sync, how far each file is trusted:
+//! the growing files (rows, events, the capture) up to the bytes synced, the others whole;
+//! it is replaced atomically with the state it describes, so a crash leaves a checkpoint and
+//! a list that agree. `manifest-sha256.txt` is the same in BagIt's form (`HASH  path` lines,
+//! which `sha256sum -c` reads), plus `session.toml` and the checkpoint itself; it is written
+//! after each checkpoint and, over the whole files, when the session closes. A closed record
+//! matches its manifest byte for byte; a crashed one matches its checkpoint's list, and what
+//! lies beyond it is the crash's torn tail, which `run --resume` drops.
+//!
+//! Hashing is incremental: a growing file's bytes are read once, on the record's syncing
+//! thread, as they reach the disk.
+
+use crate::files::replace_owner_only;
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::{self, Read, Seek, SeekFrom};
+use std::os::unix::fs::MetadataExt;
+use std::path::{Path, PathBuf};
+
+/// The manifest's file in the session directory.
+pub const FILE: &str = "manifest-sha256.txt";
+
+/// The file whose lock says a session has the directory.
+pub const LOCK: &str = "session.lock";
+
+/// Space held at the start for closing the record after a write failed: freed then, so that
+/// `session.toml` and the manifest can say what failed.
+pub const RESERVE: &str = "space-reserve";
+
+/// Bytes of [`RESERVE`].
+pub const RESERVE_BYTES: u64 = 256 * 1024;
+
+/// A file of the record, as far as it is trusted.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FileEntry {
+    /// Its name in the session directory.
+    pub path: String,
+    /// Bytes covered.
+    pub bytes: u64,
+    /// SHA-256 of those bytes, lowercase hex.
+    pub sha256: String,
+}
+
+/// Whether `name` is the directory's housekeeping rather than the record: never listed.
+pub fn is_housekeeping(name: &str) -> bool {
+    matches!(name, FILE | LOCK | RESERVE | super::control::CONTROL_SOCKET) || name.ends_with(".new")
+}
+
+/// Files whose hash is not in the checkpoint's list: they change when the session closes
+/// (`session.toml`), or they are the list's own file.
+fn outside_checkpoint(name: &str) -> bool {
+    matches!(name, "session.toml" | super::checkpoint::FILE)
+}
+
+/// The regular files of the record in `dir`, by name.
+pub fn record_files(dir: &Path) -> io::Result<Vec<String>> {
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(dir)? {
+        let entry = entry?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if entry.file_type()?.is_file() && !is_housekeeping(&name) {
+            names.push(name);
+        }
+    }
+    names.sort();
+    Ok(names)
+}
+
+/// SHA-256 of `bytes` bytes of `file` from where it stands, fed into `hasher`.
+fn feed(file: &mut File, bytes: u64, hasher: &mut Sha256) -> io::Result<()> {
+    let mut buf = vec![0; 64 * 1024];
+    let mut left = bytes;
+    while left > 0 {
+        let want = buf.len().min(usize::try_from(left).unwrap_or(usize::MAX));
+        let n = file.read(&mut buf[..want])?;
+        if n == 0 {
+            return Err(io::Error::new(
+                io::ErrorKind::UnexpectedEof,
+                format!("{left} bytes short"),
+            ));
+        }
+        hasher.update(&buf[..n]);
+        left -= n as u64;
+    }
+    Ok(())
+}
+
+/// Lowercase hex of a digest.
+fn hex(digest: &[u8]) -> String {
+    digest.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// SHA-256 of the first `bytes` bytes of `path`.
+pub fn hash_prefix(path: &Path, bytes: u64) -> io::Result<String> {
+    let mut file = File::open(path)?;
+    let mut hasher = Sha256::new();
+    feed(&mut file, bytes, &mut hasher)?;
+    Ok(hex(&hasher.finalize()))
+}
+
+/// SHA-256 and length of the whole file at `path`.
+pub fn hash_whole(path: &Path) -> io::Result<FileEntry> {
+    let bytes = std::fs::metadata(path)?.len();
+    Ok(FileEntry {
+        path: name_of(path),
+        bytes,
+        sha256: hash_prefix(path, bytes)?,
+    })
+}
+
+fn name_of(path: &Path) -> String {
+    path.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// One file hashed so far: which file (its inode: a file replaced whole is another), and the
+/// hash state after its first `hashed` bytes.
+#[derive(Debug)]
+struct Hashed {
+    inode: u64,
+    hashed: u64,
+    hasher: Sha256,
+}
+
+/// The hashes of a record's files, kept up to date as they grow (the syncing thread's).
+#[derive(Debug)]
+pub struct Tracker {
+    dir: PathBuf,
+    files: BTreeMap<String, Hashed>,
+}
+
+impl Tracker {
+    /// Nothing hashed yet in `dir`.
+    pub fn new(dir: &Path) -> Tracker {
+        Tracker {
+            dir: dir.to_owned(),
+            files: BTreeMap::new(),
+        }
+    }
+
+    /// The record's directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Every record file but `session.toml` and the checkpoint, each up to `trusted(name)`
+    /// bytes where that gives a length (the rows synced), else as long as it is now.
+    pub fn entries(&mut self, trusted: impl Fn(&str) -> Option<u64>) -> io::Result<Vec<FileEntry>> {
+        let mut entries = Vec::new();
+        for name in record_files(&self.dir)? {
+            if outside_checkpoint(&name) {
+                continue;
+            }
+            let path = self.dir.join(&name);
+            let meta = std::fs::metadata(&path)?;
+            let bytes = trusted(&name).unwrap_or(meta.len()).min(meta.len());
+            let sha256 = self.hash(&name, &path, meta.ino(), bytes)?;
+            entries.push(FileEntry {
+                path: name,
+                bytes,
+                sha256,
+            });
+        }
+        self.files
+            .retain(|name, _| entries.iter().any(|e| &e.path == name));
+        Ok(entries)
+    }
+
+    /// The hash of `bytes` bytes of `path`, reading only what was not hashed before.
+    fn hash(&mut self, name: &str, path: &Path, inode: u64, bytes: u64) -> io::Result<String> {
+        let fresh = || Hashed {
+            inode,
+            hashed: 0,
+            hasher: Sha256::new(),
+        };
+        let state = self.files.entry(name.to_owned()).or_insert_with(fresh);
+        if state.inode != inode || state.hashed > bytes {
+            *state = fresh();
+        }
+        if bytes > state.hashed {
+            let mut file = File::open(path)?;
+            file.seek(SeekFrom::Start(state.hashed))?;
+            feed(&mut file, bytes - state.hashed, &mut state.hasher)?;
+            state.hashed = bytes;
+        }
+        Ok(hex(&state.hasher.clone().finalize()))
+    }
+}
+
+/// The manifest's text: `HASH  path` lines in the order given.
+pub fn text(entries: &[FileEntry]) -> String {
+    entries
+        .iter()
+        .map(|e| format!("{}  {}\n", e.sha256, e.path))
+        .collect()
+}
+
+/// Writes the manifest of `dir` at a checkpoint: the checkpoint's list, then `session.toml`
+/// and the checkpoint whole.
+pub fn write_at_checkpoint(dir: &Path, listed: &[FileEntry]) -> io::Result<()> {
+    let mut entries = listed.to_vec();
+    for name in ["session.toml", super::checkpoint::FILE] {
+        let path = dir.join(name);
+        if path.exists() {
+            entries.push(hash_whole(&path)?);
+        }
+    }
+    entries.sort_by(|a, b| a.path.cmp(&b.path));
+    replace_owner_only(&dir.join(FILE), &text(&entries))
+}
+
+/// Writes the manifest of the closed record in `dir`: every file whole.
+pub fn write_closed(dir: &Path) -> Result<(), super::record_error::RecordError> {
+    let path = dir.join(FILE);
+    let at = |e| super::record_error::RecordError::at(&path)(e);
+    let mut entries = Vec::new();
+    for name in record_files(dir).map_err(at)? {
+        entries.push(hash_whole(&dir.join(&name)).map_err(at)?);
+    }
+    replace_owner_only(&path, &text(&entries)).map_err(at)
+}
+
+/// One line of a manifest that is not `HASH  path`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("line {line}: not `SHA256  path`")]
+pub struct BadLine {
+    /// Line, from 1.
+    pub line: usize,
+}
+
+/// A manifest's lines read back: (hash, path) in order.
+pub fn parse(text: &str) -> Result<Vec<(String, String)>, BadLine> {
+    let mut lines = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let bad = BadLine { line: i + 1 };
+        let (hash, path) = line.split_once("  ").ok_or(bad.clone())?;
+        let hex = hash.len() == 64 && hash.bytes().all(|b| b.is_ascii_hexdigit());
+        if !hex || path.is_empty() || path.contains('/') {
+            return Err(bad);
+        }
+        lines.push((hash.to_ascii_lowercase(), path.to_owned()));
+    }
+    Ok(lines)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("manifest-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn the_hash_is_sha256_of_the_trusted_prefix_however_it_grew() {
+        let dir = scratch("grow");
+        let path = dir.join("movements.csv");
+        let mut file = File::create(&path).unwrap();
+        let mut tracker = Tracker::new(&dir);
+        file.write_all(b"abc").unwrap();
+        let first = tracker.entries(|_| None).unwrap();
+        // SHA-256("abc"), FIPS 180-2's first example.
+        assert_eq!(
+            first[0].sha256,
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+        );
+        file.write_all(b"defgh").unwrap();
+        let trusted = tracker.entries(|_| Some(6)).unwrap();
+        assert_eq!(trusted[0].bytes, 6);
+        assert_eq!(trusted[0].sha256, hash_prefix(&path, 6).unwrap());
+        // Cut back (a resume): hashed again from the start.
+        file.set_len(2).unwrap();
+        let cut = tracker.entries(|_| None).unwrap();
+        assert_eq!(cut[0].sha256, hash_prefix(&path, 2).unwrap());
+    }
+
+    #[test]
+    fn housekeeping_is_never_listed_and_lines_read_back() {
+        let dir = scratch("house");
+        for name in ["policy.csv", LOCK, RESERVE, "qtable.csv.new", FILE] {
+            std::fs::write(dir.join(name), name).unwrap();
+        }
+        assert_eq!(record_files(&dir).unwrap(), ["policy.csv"]);
+        write_closed(&dir).unwrap();
+        let lines = parse(&std::fs::read_to_string(dir.join(FILE)).unwrap()).unwrap();
+        assert_eq!(lines.len(), 1);
+        assert_eq!(lines[0].1, "policy.csv");
+        assert_eq!(parse("abc  x\n"), Err(BadLine { line: 1 }));
+    }
+}
