@@ -49,6 +49,7 @@ fn lossy_session(name: &str, damage: f64, config: SessionConfig) -> (PathBuf, Ve
         seed: 1,
         status: false,
         without_robot: false,
+        ignore_disk_space: false,
         resume: None,
     };
     let summary = run(
@@ -57,7 +58,7 @@ fn lossy_session(name: &str, damage: f64, config: SessionConfig) -> (PathBuf, Ve
         &AtomicBool::new(false),
     )
     .unwrap();
-    assert_eq!(summary.ended, "completed");
+    assert_eq!(summary.ended, contingency::session::info::Ended::Completed);
     let kicks = world.imu.kicks().iter().map(|k| k.peak_mps2).collect();
     (dir, kicks)
 }

@@ -101,6 +101,7 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
         seed: 3,
         status: false,
         without_robot: false,
+        ignore_disk_space: false,
         resume: None,
     };
     let summary = run(
@@ -109,7 +110,7 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
         &AtomicBool::new(false),
     )
     .unwrap();
-    assert_eq!(summary.ended, "completed");
+    assert_eq!(summary.ended, contingency::session::info::Ended::Completed);
 
     check_owner_only(&dir);
 
@@ -344,6 +345,7 @@ fn faulty_session(name: &str, script: &str, seed: u64) -> (PathBuf, SessionSumma
         seed,
         status: false,
         without_robot: false,
+        ignore_disk_space: false,
         resume: None,
     };
     let summary = run(
@@ -367,7 +369,7 @@ fn a_session_rides_out_an_unplugged_access_point_and_a_dropped_robot_link() {
         4,
     );
     let tmp = dir.parent().unwrap().to_owned();
-    assert_eq!(summary.ended, "completed");
+    assert_eq!(summary.ended, contingency::session::info::Ended::Completed);
     assert_eq!(summary.totals.reconnects, 1, "{:?}", summary.totals);
     assert!(
         summary.totals.gaps > 100,
@@ -402,7 +404,7 @@ fn a_robot_that_stops_answering_is_an_event_and_does_not_hold_the_gate_for_long(
         "[[fault]]\nkind = \"stall-robot\"\nat = 25.0\nseconds = 6.0\n",
         4,
     );
-    assert_eq!(summary.ended, "completed");
+    assert_eq!(summary.ended, contingency::session::info::Ended::Completed);
     let events = std::fs::read_to_string(dir.join("events.jsonl")).unwrap();
     let stalled = events
         .find("robot_stalled")

@@ -159,6 +159,7 @@ pub fn spawn_session(
         seed: 1,
         status: false,
         without_robot: false,
+        ignore_disk_space: false,
         resume: None,
     };
     let at = DashboardAt {

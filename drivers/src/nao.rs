@@ -550,6 +550,11 @@ impl ReadyNao {
         self.nao.services()
     }
 
+    /// Why the link to the robot ended, if it has (no message is sent to know).
+    pub fn link_ended(&self) -> Option<NaoError> {
+        self.nao.connection.ended().map(NaoError::Call)
+    }
+
     /// Sends the robot to its rest posture (stiffness off); it can no longer move.
     pub fn rest(self) -> Result<(), NaoError> {
         let timeout = self.nao.timeouts.call + self.nao.timeouts.motion_margin;

@@ -108,6 +108,19 @@ impl RobotLink {
         self.ensure()
     }
 
+    /// Fails if the prepared robot's link has ended since (the robot powered off, its cable
+    /// pulled, the simulator gone), without sending anything; it is set up again by the next
+    /// `ensure`. Between kicks this is how a robot that went away is noticed.
+    pub fn check(&mut self) -> Result<(), NaoError> {
+        let Some(e) = self.ready.as_ref().and_then(ReadyNao::link_ended) else {
+            return Ok(());
+        };
+        self.ready = None;
+        self.next_attempt = Instant::now();
+        self.last_error = Some(e.clone());
+        Err(e)
+    }
+
     /// Whether the robot is connected and prepared now.
     pub fn is_ready(&self) -> bool {
         self.ready.is_some()

@@ -22,7 +22,7 @@ use contingency_protocol::imu::{Decoder, Event, OutputRate, Repr};
 use serialport::{SerialPort, TTYPort};
 use std::io::{self, Read, Write};
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -187,6 +187,8 @@ pub struct ImuDevice {
     powered: Instant,
     faults: Arc<Mutex<LinkFaults>>,
     sent: Arc<Mutex<Vec<SentSample>>>,
+    /// Bytes of records lost because the host did not read them in time.
+    overflowed: Arc<AtomicU64>,
     infant: Option<SharedInfant>,
 }
 
@@ -210,6 +212,7 @@ impl ImuDevice {
             powered: Instant::now(),
             faults,
             sent: Arc::default(),
+            overflowed: Arc::default(),
             infant,
         };
         device.plug()?;
@@ -257,6 +260,13 @@ impl ImuDevice {
         }
     }
 
+    /// Bytes of records the access point's buffer lost because the host did not read them
+    /// within a second of simulated time: the host, or this simulator, fell behind the
+    /// simulated world's speed. Shared, to be read while the device runs.
+    pub fn overflowed(&self) -> Arc<AtomicU64> {
+        Arc::clone(&self.overflowed)
+    }
+
     /// Every sample frame sent so far (when `log_samples` is set).
     pub fn sent(&self) -> Vec<SentSample> {
         self.sent.lock().map(|s| s.clone()).unwrap_or_default()
@@ -269,19 +279,19 @@ impl ImuDevice {
 
     /// A new pty at the same path; the device has stayed powered, its clock has run on.
     pub fn plug(&mut self) -> io::Result<()> {
-        let (setup, powered, faults, sent) = (
-            self.setup.clone(),
-            self.powered,
-            Arc::clone(&self.faults),
-            Arc::clone(&self.sent),
-        );
+        let (setup, powered) = (self.setup.clone(), self.powered);
+        let shared = Shared {
+            faults: Arc::clone(&self.faults),
+            sent: Arc::clone(&self.sent),
+            overflowed: Arc::clone(&self.overflowed),
+        };
         let mut ap =
             ApDevice::new(&setup.sensors, POWER_ON_US, setup.seed).with_max_rate(setup.max_rate);
         if let Some(infant) = &self.infant {
             ap = ap.with_infant(Arc::clone(infant));
         }
         self.link.plug("fake-imu-ap", move |master, stop| {
-            pace(master, ap, &setup, powered, stop, &faults, &sent);
+            pace(master, ap, &setup, powered, stop, &shared);
         })
     }
 }
@@ -292,6 +302,13 @@ impl Drop for ImuDevice {
     }
 }
 
+/// What the pacing loop shares with the device's handle.
+struct Shared {
+    faults: Arc<Mutex<LinkFaults>>,
+    sent: Arc<Mutex<Vec<SentSample>>>,
+    overflowed: Arc<AtomicU64>,
+}
+
 /// The pacing loop: answers commands, writes the record ticks that are due.
 fn pace(
     mut master: TTYPort,
@@ -299,9 +316,9 @@ fn pace(
     setup: &ImuSetup,
     powered: Instant,
     stop: &AtomicBool,
-    faults: &Mutex<LinkFaults>,
-    sent: &Mutex<Vec<SentSample>>,
+    shared: &Shared,
 ) {
+    let (faults, sent) = (&shared.faults, &shared.sent);
     let (mut damaged, mut touched) = (Vec::new(), Vec::new());
     let mut backlog: Vec<u8> = Vec::new();
     let _ = master.set_timeout(Duration::from_millis(2));
@@ -310,6 +327,8 @@ fn pace(
     // backlog.
     let _ = nonblocking(&master);
     let mut buf = [0u8; 4096];
+    // A second of the simulated world's records, however fast it runs.
+    let backlog_max = (BACKLOG_BYTES as f64 * setup.speed.max(1.0)) as usize;
     while !stop.load(Ordering::SeqCst) {
         let sim_us = (powered.elapsed().as_secs_f64() * setup.speed * 1e6) as u64;
         ap.set_powered_us(sim_us);
@@ -356,9 +375,12 @@ fn pace(
             // Like a real access point's buffer: what the host has not read yet waits, up
             // to a second of records; beyond that the oldest is lost.
             backlog.extend_from_slice(&out);
-            if backlog.len() > BACKLOG_BYTES {
-                let excess = backlog.len() - BACKLOG_BYTES;
+            if backlog.len() > backlog_max {
+                let excess = backlog.len() - backlog_max;
                 backlog.drain(..excess);
+                shared
+                    .overflowed
+                    .fetch_add(excess as u64, Ordering::Relaxed);
             }
         }
         match master.write(&backlog) {
@@ -390,7 +412,7 @@ fn nonblocking(master: &TTYPort) -> io::Result<()> {
 }
 
 /// What the fake access point holds for a host that does not read: about a second of four
-/// sensors at 128 Hz.
+/// sensors at 128 Hz (× the simulated world's speed: a second of its records).
 const BACKLOG_BYTES: usize = 64 * 1024;
 
 /// Appends the sample frames of `clean` (whole frames, as the device built them) to `log`,

@@ -113,6 +113,25 @@ pub fn check_thresholds(field: &str, values: &[f64; LEVELS]) -> Result<(), OutOf
     Ok(())
 }
 
+/// Shares of peaks per level: each from 0 to 1, together 1 (within the rounding of a profile
+/// written by hand to two decimals).
+pub fn check_shares(field: &str, shares: &[f64; LEVELS]) -> Result<(), OutOfRange> {
+    for (i, v) in shares.iter().enumerate() {
+        if !(0.0..=1.0).contains(v) {
+            return Err(out_of_range(
+                &format!("{field}[{i}]"),
+                v,
+                "is not a share from 0 to 1",
+            ));
+        }
+    }
+    let sum: f64 = shares.iter().sum();
+    if (sum - 1.0).abs() > 0.03 {
+        return Err(out_of_range(field, shares, "must add up to 1"));
+    }
+    Ok(())
+}
+
 /// A mean rate of movements per segment: finite, 0 to [`MAX_MOVEMENTS_PER_SEGMENT`].
 pub fn check_movements_per_segment(field: &str, value: f64) -> Result<(), OutOfRange> {
     if (0.0..=MAX_MOVEMENTS_PER_SEGMENT).contains(&value) {
@@ -218,6 +237,16 @@ mod tests {
         assert_eq!(summary_n("n", 311.0), Ok(311));
         let e = check_thresholds("--thresholds", &[5.0, 4.0, 3.0, 2.0, 1.0]).unwrap_err();
         assert_eq!(e.field, "--thresholds");
+        for bad in [
+            [-5.0, 0.5, 0.5, 0.5, 0.5],
+            [f64::NAN, 0.25, 0.25, 0.25, 0.25],
+        ] {
+            let e = check_shares("thresholds.shares", &bad).unwrap_err();
+            assert_eq!(e.field, "thresholds.shares[0]");
+        }
+        let e = check_shares("s", &[0.5, 0.5, 0.5, 0.0, 0.0]).unwrap_err();
+        assert_eq!(e.field, "s");
+        check_shares("s", &[0.40, 0.27, 0.17, 0.10, 0.06]).unwrap();
         let e = check_thresholds("t", &[1.0, 2.0, 3.0, 4.0, 1e308]).unwrap_err();
         assert_eq!(e.field, "t[4]");
         assert!(check_peak("p", 1e308).is_err() && check_peak("p", -1.0).is_err());

@@ -184,6 +184,7 @@ impl Profile {
     /// `fit` checks before it writes one.
     pub fn check(&self) -> Result<(), Invalid> {
         crate::limits::check_thresholds("thresholds.values", &self.thresholds.values)?;
+        crate::limits::check_shares("thresholds.shares", &self.thresholds.shares)?;
         crate::limits::check_movements_per_segment(
             "movements_per_segment",
             self.movements_per_segment,

@@ -111,6 +111,12 @@ pub struct RunArgs {
     /// kick the robot's limits forbid, or an address that is none, still fails the run.
     #[arg(long)]
     pub without_robot: bool,
+    /// Begin even if the record's filesystem has less free space than the session needs.
+    /// Before the baseline the session estimates its record's size (the capture and rows
+    /// of the planned protocol: about 100 bytes a sample, × 1.5) and refuses to start on a
+    /// filesystem with less free space, naming both figures.
+    #[arg(long)]
+    pub ignore_disk_space: bool,
     /// Go on with the session in SESSION_DIR that stopped without ending (killed, the
     /// power lost): its own config, profile, policy and seed; the Q-table, level and the
     /// agent's random stream as at its last sync; the phase it stopped in (a baseline or
@@ -293,6 +299,7 @@ pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCo
         seed: args.seed.unwrap_or(1),
         status: !args.quiet,
         without_robot: args.without_robot,
+        ignore_disk_space: args.ignore_disk_space,
         resume: args.resume.clone(),
     };
     let summary = live::run(&request, attachments.attached, &stop)?;

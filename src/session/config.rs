@@ -57,6 +57,20 @@ pub struct Phases {
     pub extinction_s: f64,
 }
 
+impl Phases {
+    /// The protocol's length in sensor time, s, with kicks of `kick_s` (pauses add to it).
+    pub fn planned_s(&self, kick_s: f64) -> f64 {
+        let demonstration =
+            f64::from(self.demonstration_kicks) * (self.demonstration_gap_s + kick_s);
+        let extinction = if self.extinction {
+            self.extinction_s
+        } else {
+            0.0
+        };
+        self.baseline_s + demonstration + f64::from(self.segments) * self.segment_s + extinction
+    }
+}
+
 impl Default for Phases {
     fn default() -> Phases {
         Phases {

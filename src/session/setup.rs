@@ -416,6 +416,11 @@ impl Session {
             ending = Ending::failed(format!("record write failed: {e}"));
         }
         self.core.release_reserve();
+        if ending.ended == Ended::Failed {
+            // The rows after the last checkpoint to the files too, with the space freed: not
+            // trusted (`--resume` drops them), but there for the researcher to see.
+            self.core.flush_untrusted();
+        }
         self.info.ended = ending.ended;
         self.info.reason = ending.reason;
         self.info.quality = DataQuality::of(&totals, self.info.config.quality.max_lost_share);

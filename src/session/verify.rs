@@ -323,11 +323,14 @@ impl Check {
         } else {
             AckRead::HandsOn
         };
-        let names = std::iter::once(FIRST_CAPTURE.to_owned())
-            .chain(info.resumed.iter().map(|r| r.capture.clone()));
+        let names: Vec<String> = std::iter::once(FIRST_CAPTURE.to_owned())
+            .chain(info.resumed.iter().map(|r| r.capture.clone()))
+            .collect();
         let mut samples = 0u64;
-        for name in names {
-            samples += self.capture(&name, closed, rule);
+        for (i, name) in names.iter().enumerate() {
+            // A run that a resume went on from was killed or failed: its capture may be cut.
+            let whole = closed && i + 1 == names.len();
+            samples += self.capture(name, whole, rule);
         }
         let processed = if closed {
             info.totals.samples
@@ -343,12 +346,13 @@ impl Check {
         }
     }
 
-    /// The samples frames of one capture decode to (0 if it is missing or unreadable).
-    fn capture(&mut self, name: &str, closed: bool, rule: AckRead) -> u64 {
+    /// The samples frames of one capture decode to (0 if it is missing or unreadable); one
+    /// that should be `whole` may not be cut.
+    fn capture(&mut self, name: &str, whole: bool, rule: AckRead) -> u64 {
         let path = self.dir.join(name);
         let capture = match read_capture(&path) {
             Ok(capture) => capture,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound && !closed => return 0,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound && !whole => return 0,
             Err(e) => {
                 self.finding(name, e.to_string());
                 return 0;
@@ -356,7 +360,7 @@ impl Check {
         };
         for damage in &capture.damage {
             match damage {
-                CaptureDamage::Cut { .. } if !closed => self.note(name, damage.to_string()),
+                CaptureDamage::Cut { .. } if !whole => self.note(name, damage.to_string()),
                 _ => self.finding(name, damage.to_string()),
             }
         }

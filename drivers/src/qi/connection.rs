@@ -259,6 +259,13 @@ impl Connection {
         })
     }
 
+    /// Why the connection ended, once it has (its reader saw the peer close or the link
+    /// fail): a caller that is not calling (a robot between kicks) learns it here.
+    pub fn ended(&self) -> Option<CallError> {
+        let reason = lock(&self.shared).closed.clone()?;
+        Some(self.gone("the connection", reason))
+    }
+
     fn gone(&self, what: &str, reason: LinkEnded) -> CallError {
         CallError::Disconnected {
             what: what.to_owned(),

@@ -240,6 +240,12 @@ impl SessionCore {
         self.parts.kicks.unanswered()
     }
 
+    /// Hands the buffered rows to the system without a checkpoint, whatever fails (a failed
+    /// session's last rows, before its manifest is written).
+    pub fn flush_untrusted(&mut self) {
+        let _ = self.parts.out.record.flush();
+    }
+
     /// Frees the space the record reserved for closing after a failed write.
     pub fn release_reserve(&mut self) {
         self.parts.out.record.release_reserve();

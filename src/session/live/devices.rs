@@ -12,6 +12,12 @@ use std::path::PathBuf;
 /// about a minute.
 pub const DEFAULT_SIM_SPEED: f64 = 12.0;
 
+/// The fastest simulated world a session takes. The simulator's link carries four sensors at
+/// 128 Hz × the speed through a pty to the session: measured on a 2-core machine (release
+/// build), the session reads at most 40–50× real time (docs/session.md, "Speed"); faster, the
+/// fake access point's buffer overflows and records are lost.
+pub const MAX_SIM_SPEED: f64 = 40.0;
+
 /// The addresses a session opens, and the simulator that serves them, if any (stopped and its
 /// directory removed when this is dropped).
 #[derive(Debug)]
@@ -46,7 +52,7 @@ impl LiveDevices {
         } else {
             1.0
         });
-        if !(speed.is_finite() && speed > 0.0 && speed <= 1000.0) {
+        if !(speed.is_finite() && speed > 0.0 && speed <= MAX_SIM_SPEED) {
             return Err(RunError::Speed(speed));
         }
         let mut devices = LiveDevices {
@@ -69,8 +75,9 @@ impl LiveDevices {
     fn simulate(&mut self, profile: &Profile, seed: u64) -> Result<(), RunError> {
         use contingency_model::engagement::EngagementModel;
         use hw_sim::devices::ImuSetup;
+        remove_stale_sim_dirs(&std::env::temp_dir());
         let dir = std::env::temp_dir().join(format!(
-            "contingency-sim-{}-{}",
+            "{SIM_DIR_PREFIX}{}-{}",
             std::process::id(),
             crate::session::record::unix_us()
         ));
@@ -111,12 +118,50 @@ impl LiveDevices {
         }
     }
 
+    /// Bytes of records the simulated access point lost because the session did not read
+    /// them in time (the simulator fell behind its speed), counted while it runs; `None`
+    /// without a simulated access point.
+    pub fn sim_overflowed(&self) -> Option<std::sync::Arc<std::sync::atomic::AtomicU64>> {
+        #[cfg(feature = "sim")]
+        return self
+            .world
+            .as_ref()
+            .filter(|_| self.imu_simulated)
+            .map(|w| w.imu.overflowed());
+        #[cfg(not(feature = "sim"))]
+        None
+    }
+
     /// The simulator's directory, removed with it.
     fn sim_dir(&self) -> Option<PathBuf> {
         #[cfg(feature = "sim")]
         return self.world.as_ref().map(|w| w.dir().to_owned());
         #[cfg(not(feature = "sim"))]
         None
+    }
+}
+
+/// The simulator's private directories are `contingency-sim-PID-UNIXµs`.
+const SIM_DIR_PREFIX: &str = "contingency-sim-";
+
+/// Removes the simulator directories in `tmp` of processes that are gone (killed: their
+/// directory outlived them).
+#[cfg_attr(not(feature = "sim"), allow(dead_code))]
+fn remove_stale_sim_dirs(tmp: &std::path::Path) {
+    let Ok(entries) = std::fs::read_dir(tmp) else {
+        return;
+    };
+    for entry in entries.filter_map(Result::ok) {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        let pid = name
+            .strip_prefix(SIM_DIR_PREFIX)
+            .and_then(|rest| rest.split_once('-'))
+            .filter(|(_, made)| made.parse::<u64>().is_ok())
+            .and_then(|(pid, _)| pid.parse::<u32>().ok());
+        let alive = |pid: u32| std::path::Path::new(&format!("/proc/{pid}")).exists();
+        if pid.is_some_and(|p| p != std::process::id() && !alive(p)) {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
     }
 }
 
@@ -177,7 +222,7 @@ mod tests {
 
     #[test]
     fn a_speed_outside_its_range_is_refused() {
-        for speed in [0.0, -1.0, 1001.0, f64::NAN, f64::INFINITY] {
+        for speed in [0.0, -1.0, 41.0, 1000.0, f64::NAN, f64::INFINITY] {
             let err =
                 LiveDevices::open(Some("a"), Some("b"), Some(speed), &profile(), 1).unwrap_err();
             assert!(matches!(err, RunError::Speed(_)), "{err}");

@@ -16,11 +16,39 @@ pub enum RunError {
     /// The record's directory could not be made.
     #[error(transparent)]
     Record(#[from] RecordError),
+    /// The record's filesystem has less free space than the session needs.
+    #[error(
+        "{dir}: the session's record needs about {} (the capture and rows of the planned \
+         protocol, with a margin) and its filesystem has {} free: free some space, choose \
+         another --out, or pass --ignore-disk-space",
+        mb(*needed),
+        mb(*available)
+    )]
+    DiskSpace {
+        /// The record's directory.
+        dir: PathBuf,
+        /// Bytes the estimate needs.
+        needed: u64,
+        /// Bytes free for this user.
+        available: u64,
+    },
+    /// The free space could not be read.
+    #[error("cannot read the free space of {dir}: {source} (--ignore-disk-space skips this)")]
+    DiskUnknown {
+        /// The record's directory.
+        dir: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
     /// The record's directory is another session's, or not empty.
     #[error(transparent)]
     Directory(#[from] crate::session::dir_lock::LockError),
-    /// A speed factor outside (0, 1000].
-    #[error("--speed {0} is not from 0 to 1000")]
+    /// A speed factor outside (0, [`MAX_SIM_SPEED`](super::devices::MAX_SIM_SPEED)].
+    #[error(
+        "--speed {0} is not above 0 and at most {max}: faster, the simulator's link cannot \
+         keep up and records are lost (docs/session.md, \"Speed\")",
+        max = super::devices::MAX_SIM_SPEED
+    )]
     Speed(f64),
     /// The simulator could not start.
     #[error("cannot start the simulator's devices: {0}")]
@@ -71,4 +99,9 @@ pub enum RunError {
         /// Why.
         source: Box<NaoError>,
     },
+}
+
+/// Bytes as MB with one decimal.
+fn mb(bytes: u64) -> String {
+    format!("{:.1} MB", bytes as f64 / 1e6)
 }

@@ -21,12 +21,14 @@
 pub mod control;
 mod device_events;
 mod devices;
+pub mod disk;
 mod error;
 mod imu;
 mod keys;
 mod links;
 mod process;
 mod robot;
+mod sim_watch;
 mod start;
 pub mod status;
 mod stillness;
@@ -47,6 +49,7 @@ use imu::ImuSide;
 use links::Links;
 use process::Live;
 use robot::RobotSide;
+use sim_watch::SimulatorWatch;
 use start::Start;
 use status::StatusLine;
 use std::path::{Path, PathBuf};
@@ -79,6 +82,9 @@ pub struct RunRequest {
     /// Begin even if the robot is not ready by the baseline (recorded in `session.toml`; a
     /// kick the robot's limits forbid, or an address that is none, still fails the run).
     pub without_robot: bool,
+    /// Begin even if the record's filesystem has less free space than the session's
+    /// estimate ([`disk`]).
+    pub ignore_disk_space: bool,
     /// Go on with the session in this directory, which stopped without ending (its own
     /// config, profile, policy and seed; `config`, `profile`, `policy`, `out` and `seed`
     /// are not used).
@@ -222,6 +228,9 @@ fn run_on(
         }
     }
     let streams = start.streams(sensors, imu.rate_hz)?;
+    if !request.ignore_disk_space {
+        disk::check(dir, &plan.config, &streams)?;
+    }
     let mut session = start.begin(dir, streams, described)?;
     session.core.sync_capture(&capture, imu.driver.captured())?;
     session.core.set_observers(observers);
@@ -241,11 +250,14 @@ fn run_on(
         steering: &steering,
         robot_state: RobotState::Connecting,
         links: Links::new(),
+        simulator: SimulatorWatch::new(devices.sim_overflowed()),
     };
     let status = StatusLine::new(request.status, keys.is_some());
     let ended = live.process(&mut session.core, status, stop);
     drop(keys);
     live.let_kick_end(&mut session.core, plan, devices.speed);
+    live.simulator.note(&mut session.core);
+    session.doubts.extend(live.simulator.doubt());
     drop(robot);
     close(session, imu, &events, ended, started)
 }

@@ -5,6 +5,7 @@ use super::device_events::{DeviceEvent, note_event};
 use super::imu::ImuSide;
 use super::links::Links;
 use super::robot::RobotSide;
+use super::sim_watch::SimulatorWatch;
 use super::status::StatusLine;
 use crate::session::control::Command;
 use crate::session::core::SessionCore;
@@ -29,6 +30,8 @@ pub(super) struct Live<'a> {
     pub(super) robot_state: RobotState,
     /// What the observers were last told of the links.
     pub(super) links: Links,
+    /// The built-in simulator falling behind, if it runs.
+    pub(super) simulator: SimulatorWatch,
 }
 
 impl Live<'_> {
@@ -49,6 +52,7 @@ impl Live<'_> {
                 note_event(core, event, &mut self.robot_state);
             }
             self.links.publish(core, self.imu, self.robot_state);
+            self.simulator.note(core);
             let end_requested = self.steering.waiting().any(|r| self.act(core, r));
             if end_requested {
                 break Ending::interrupted("the experimenter ended it");

@@ -272,6 +272,12 @@ fn robot_loop(
             }
         }
         let Ok(fired) = rings.fired.pop() else {
+            // A robot that went away between kicks is down now, not at the next kick.
+            if let Err(e) = link.check() {
+                armed_out = false;
+                readiness.report(&link, Some(e));
+                continue;
+            }
             // Orders unpark this thread; the timeout paces reconnection attempts.
             if link.is_ready() || rested {
                 std::thread::park_timeout(Duration::from_millis(500));
