@@ -187,7 +187,12 @@ fn the_api_needs_the_token_and_carries_out_every_control() {
         wait_for(event, || run.events().contains(event));
     }
     let mut run = run;
-    assert!(run.child.wait().unwrap().success(), "end ends the session");
+    let status = run.child.wait().unwrap();
+    assert_eq!(
+        status.code(),
+        Some(4),
+        "end ends the session as interrupted"
+    );
 }
 
 #[test]

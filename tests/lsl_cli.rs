@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::{contingency, replays_the_same, said, tmp};
+use common::{contingency, hw_sim, replays_the_same, said, tmp};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -282,24 +282,6 @@ fn without_liblsl_an_lsl_address_says_how_to_get_it() {
         text.contains("cannot load liblsl") && text.contains("CONTINGENCY_LIBLSL"),
         "{text}"
     );
-}
-
-/// The `hw-sim` binary beside the program's (built by `cargo test --workspace`; built here
-/// when this test binary runs alone).
-fn hw_sim() -> PathBuf {
-    let path = Path::new(env!("CARGO_BIN_EXE_contingency")).with_file_name("hw-sim");
-    if !path.exists() {
-        let built = Command::new(env!("CARGO"))
-            .args(["build", "-p", "hw-sim", "--bin", "hw-sim"])
-            .status()
-            .expect("cargo runs");
-        assert!(
-            built.success() && path.exists(),
-            "cannot build {}",
-            path.display()
-        );
-    }
-    path
 }
 
 #[test]

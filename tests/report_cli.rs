@@ -58,7 +58,8 @@ fn paused_session_ended_early(record: &Path) {
     wait_for("the extinction phase", || at("extinction"));
     std::thread::sleep(Duration::from_millis(1500));
     assert!(ctl(record, &["end"]).status.success());
-    assert!(child.wait().unwrap().success());
+    // Ended by the experimenter: run's status for an interrupted session.
+    assert_eq!(child.wait().unwrap().code(), Some(4));
 }
 
 /// The record's movements: (phase, outcome, segment).

@@ -100,7 +100,8 @@ fn interrupted_by(signal: &str) {
     assert!(killed.success());
     let pid = child.id();
     let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "{signal}: {:?}", text(&out));
+    // Run's status for an interrupted session.
+    assert_eq!(out.status.code(), Some(4), "{signal}: {:?}", text(&out));
     // The simulator's private directory (`contingency-sim-PID-UNIXµs`) went with it; one of
     // an earlier process with the same pid (killed by a crash test) is not this one's.
     let prefix = format!("contingency-sim-{pid}-");

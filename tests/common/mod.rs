@@ -118,3 +118,21 @@ pub fn pip_package(name: &str, module: &str, requirement: &str) -> PathBuf {
     }
     dir
 }
+
+/// The `hw-sim` binary beside the program's (built by `cargo test --workspace`; built here
+/// when this test binary runs alone).
+pub fn hw_sim() -> PathBuf {
+    let path = Path::new(env!("CARGO_BIN_EXE_contingency")).with_file_name("hw-sim");
+    if !path.exists() {
+        let built = Command::new(env!("CARGO"))
+            .args(["build", "-p", "hw-sim", "--bin", "hw-sim"])
+            .status()
+            .expect("cargo runs");
+        assert!(
+            built.success() && path.exists(),
+            "cannot build {}",
+            path.display()
+        );
+    }
+    path
+}

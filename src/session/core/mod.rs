@@ -216,10 +216,13 @@ impl SessionCore {
         self.parts.clock.phase()
     }
 
-    /// Records an event from outside the pipeline (a device's), at the last sample's time.
+    /// Records an event from outside the pipeline (a device's), at the last sample's time,
+    /// and asks for a sync: while a device is away no sample moves sensor time on, and the
+    /// event must not wait in a buffer for one.
     pub fn event(&mut self, name: &str, detail: serde_json::Value) {
         let at = self.parts.clock.last_us();
         self.parts.out.event(at, name, detail);
+        self.sync(at);
     }
 
     /// The first write error, if any (the session should end: its record is incomplete).
