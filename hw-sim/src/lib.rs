@@ -6,6 +6,7 @@
 //! - [`infant`]: the simulated infant whose kicks the access point's sensors carry.
 //! - [`devices`], [`world`]: the devices on ptys, wired together; [`script`]: timed faults.
 //! - [`lsl`]: the infant's leg as a Lab Streaming Layer IMU outlet.
+//! - [`relay`]: a TCP relay with a bad wireless link's seeded delays.
 //!
 //! All randomness comes from seeded ChaCha8 streams, so the same seed gives the same bytes.
 
@@ -16,5 +17,6 @@ pub mod faults;
 pub mod infant;
 pub mod lsl;
 pub mod nao;
+pub mod relay;
 pub mod script;
 pub mod world;

@@ -5,6 +5,7 @@ mod args;
 mod capture;
 mod devices;
 mod lsl;
+mod relay;
 mod replay;
 mod robot;
 
@@ -31,6 +32,7 @@ enum Command {
     Capture(capture::CaptureArgs),
     Devices(devices::DevicesArgs),
     Lsl(lsl::LslArgs),
+    Relay(relay::RelayArgs),
     Replay(replay::ReplayArgs),
     Robot(robot::RobotArgs),
 }
@@ -55,9 +57,14 @@ pub enum Failure {
         /// What the system said.
         source: io::Error,
     },
-    /// `--listen` that is no TCP address.
-    #[error("--listen must be tcp://HOST:PORT, got {0:?}")]
-    Listen(String),
+    /// An option that takes a TCP address and got none.
+    #[error("{option} must be tcp://HOST:PORT, got {address:?}")]
+    Tcp {
+        /// The option.
+        option: String,
+        /// What it got.
+        address: String,
+    },
     /// The LSL stream could not be published.
     #[error("cannot publish the LSL stream {name:?}: {source}")]
     Lsl {
@@ -81,6 +88,7 @@ pub fn run() -> ExitCode {
         Command::Capture(args) => capture::run(&args),
         Command::Devices(args) => devices::run(&args),
         Command::Lsl(args) => lsl::run(&args),
+        Command::Relay(args) => relay::run(&args),
         Command::Replay(args) => replay::run(&args),
         Command::Robot(args) => robot::run(&args),
     };
@@ -105,6 +113,17 @@ fn infant_of(
             profile,
             engagement,
         }))
+}
+
+/// `tcp://HOST:PORT` of `option` as `HOST:PORT`.
+fn tcp_address(option: &str, address: &str) -> Result<String, Failure> {
+    address
+        .strip_prefix("tcp://")
+        .map(str::to_owned)
+        .ok_or_else(|| Failure::Tcp {
+            option: option.to_owned(),
+            address: address.to_owned(),
+        })
 }
 
 /// A flag that SIGINT, SIGTERM or SIGHUP sets.

@@ -29,11 +29,9 @@ pub struct RobotArgs {
 /// `hw-sim robot`: serves a fake NAO until stopped, printing its commands.
 pub fn run(args: &RobotArgs) -> Result<(), Failure> {
     let listen = &args.listen;
-    let address = listen
-        .strip_prefix("tcp://")
-        .ok_or_else(|| Failure::Listen(listen.clone()))?;
+    let address = super::tcp_address("--listen", listen)?;
     let cannot_listen = || Failure::io(format!("cannot listen on {listen}"));
-    let listener = std::net::TcpListener::bind(address).map_err(cannot_listen())?;
+    let listener = std::net::TcpListener::bind(&address).map_err(cannot_listen())?;
     let endpoint = format!("tcp://{}", listener.local_addr().map_err(cannot_listen())?);
     println!("fake NAO listening on {endpoint}");
     let mut fake = hw_sim::nao::Robot::new(&endpoint, args.speed);
