@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::{contingency, ctl, events, said, tmp, wait_for};
+use common::{Reaped, contingency, ctl, events, said, tmp, wait_for};
 use std::io::{BufRead, BufReader, Write};
 use std::os::unix::net::UnixStream;
 use std::path::{Path, PathBuf};
@@ -351,7 +351,7 @@ fn a_full_disk_is_refused_before_the_baseline_or_fails_the_session_resumably() {
 }
 
 /// A session that runs until ended, for the control tests.
-fn long_session(record: &Path) -> std::process::Child {
+fn long_session(record: &Path) -> Reaped {
     let child = contingency()
         .args([
             "run",
@@ -367,6 +367,7 @@ fn long_session(record: &Path) -> std::process::Child {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
+    let child = Reaped(child);
     wait_for("the control socket", || {
         record.join("control.sock").exists()
     });
@@ -400,7 +401,7 @@ fn a_mark_with_control_characters_is_refused_whole_and_never_written() {
     let out = ctl(&record, &["mark", "plain note"]);
     assert!(out.status.success(), "{}", said(&out));
     assert!(ctl(&record, &["end"]).status.success());
-    assert_eq!(child.wait().unwrap().code(), Some(4));
+    assert_eq!(child.wait().code(), Some(4));
     let marks: Vec<String> = events(&record)
         .iter()
         .filter(|e| e["event"] == "mark")
@@ -549,19 +550,21 @@ fn a_profile_with_shares_out_of_range_is_refused_naming_the_key() {
 fn devices_that_die_between_kicks_are_recorded_both_down() {
     let dir = tmp("truth-killed");
     let links = dir.join("links");
-    let mut sim = Command::new(common::hw_sim())
-        .args(["devices", "--speed", "5", "--dir"])
-        .arg(&links)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let sim = Reaped(
+        Command::new(common::hw_sim())
+            .args(["devices", "--speed", "5", "--dir"])
+            .arg(&links)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
     wait_for("the simulator's links", || {
         links.join("imu0").exists() && links.join("nao0").exists()
     });
     let record = dir.join("session");
     let serial = |name: &str| format!("serial:{}", links.join(name).display());
-    let mut child = contingency()
+    let child = contingency()
         .args(["run", "--quiet", "--speed", "5", "--baseline-s", "600"])
         .args([
             "--imu",
@@ -575,14 +578,14 @@ fn devices_that_die_between_kicks_are_recorded_both_down() {
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
+    let mut child = Reaped(child);
     let named = |name: &str| events(&record).iter().any(|e| e["event"] == name);
     wait_for("the robot ready", || named("robot_ready"));
-    sim.kill().unwrap();
-    sim.wait().unwrap();
+    drop(sim);
     wait_for("the access point lost", || named("imu_lost"));
     wait_for("the robot down", || named("robot_down"));
     assert!(ctl(&record, &["end"]).status.success());
-    assert_eq!(child.wait().unwrap().code(), Some(4));
+    assert_eq!(child.wait().code(), Some(4));
 }
 
 #[test]

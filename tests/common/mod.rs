@@ -136,3 +136,21 @@ pub fn hw_sim() -> PathBuf {
     }
     path
 }
+
+/// A child process killed when this is dropped: a test that fails leaves nothing running
+/// (a session left behind would hold a pty that the next test's devices get).
+pub struct Reaped(pub std::process::Child);
+
+impl Reaped {
+    /// Waits for it to exit by itself.
+    pub fn wait(&mut self) -> std::process::ExitStatus {
+        self.0.wait().unwrap()
+    }
+}
+
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
