@@ -51,10 +51,16 @@ pub fn is_housekeeping(name: &str) -> bool {
     matches!(name, FILE | LOCK | RESERVE | super::control::CONTROL_SOCKET) || name.ends_with(".new")
 }
 
-/// Files whose hash is not in the checkpoint's list: they change when the session closes
-/// (`session.toml`), or they are the list's own file.
-fn outside_checkpoint(name: &str) -> bool {
-    matches!(name, "session.toml" | super::checkpoint::FILE)
+/// How far a file is listed at a checkpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Trusted {
+    /// As long as it is now.
+    Whole,
+    /// Its first bytes (the rows synced).
+    UpTo(u64),
+    /// Not in the checkpoint's list (`session.toml`, which changes when the session closes,
+    /// and the checkpoint itself).
+    NotListed,
 }
 
 /// The regular files of the record in `dir`, by name.
@@ -149,17 +155,17 @@ impl Tracker {
         &self.dir
     }
 
-    /// Every record file but `session.toml` and the checkpoint, each up to `trusted(name)`
-    /// bytes where that gives a length (the rows synced), else as long as it is now.
-    pub fn entries(&mut self, trusted: impl Fn(&str) -> Option<u64>) -> io::Result<Vec<FileEntry>> {
+    /// Every record file as far as `trusted(name)` says.
+    pub fn entries(&mut self, trusted: impl Fn(&str) -> Trusted) -> io::Result<Vec<FileEntry>> {
         let mut entries = Vec::new();
         for name in record_files(&self.dir)? {
-            if outside_checkpoint(&name) {
-                continue;
-            }
             let path = self.dir.join(&name);
             let meta = std::fs::metadata(&path)?;
-            let bytes = trusted(&name).unwrap_or(meta.len()).min(meta.len());
+            let bytes = match trusted(&name) {
+                Trusted::NotListed => continue,
+                Trusted::Whole => meta.len(),
+                Trusted::UpTo(bytes) => bytes.min(meta.len()),
+            };
             let sha256 = self.hash(&name, &path, meta.ino(), bytes)?;
             entries.push(FileEntry {
                 path: name,
@@ -201,11 +207,11 @@ pub fn text(entries: &[FileEntry]) -> String {
         .collect()
 }
 
-/// Writes the manifest of `dir` at a checkpoint: the checkpoint's list, then `session.toml`
-/// and the checkpoint whole.
-pub fn write_at_checkpoint(dir: &Path, listed: &[FileEntry]) -> io::Result<()> {
+/// Writes the manifest of `dir` at a checkpoint: the checkpoint's list, and the files `whole`
+/// (`session.toml`, the checkpoint) as they are.
+pub fn write_at_checkpoint(dir: &Path, listed: &[FileEntry], whole: &[&str]) -> io::Result<()> {
     let mut entries = listed.to_vec();
-    for name in ["session.toml", super::checkpoint::FILE] {
+    for name in whole {
         let path = dir.join(name);
         if path.exists() {
             entries.push(hash_whole(&path)?);
@@ -268,19 +274,19 @@ mod tests {
         let mut file = File::create(&path).unwrap();
         let mut tracker = Tracker::new(&dir);
         file.write_all(b"abc").unwrap();
-        let first = tracker.entries(|_| None).unwrap();
+        let first = tracker.entries(|_| Trusted::Whole).unwrap();
         // SHA-256("abc"), FIPS 180-2's first example.
         assert_eq!(
             first[0].sha256,
             "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
         );
         file.write_all(b"defgh").unwrap();
-        let trusted = tracker.entries(|_| Some(6)).unwrap();
+        let trusted = tracker.entries(|_| Trusted::UpTo(6)).unwrap();
         assert_eq!(trusted[0].bytes, 6);
         assert_eq!(trusted[0].sha256, hash_prefix(&path, 6).unwrap());
         // Cut back (a resume): hashed again from the start.
         file.set_len(2).unwrap();
-        let cut = tracker.entries(|_| None).unwrap();
+        let cut = tracker.entries(|_| Trusted::Whole).unwrap();
         assert_eq!(cut[0].sha256, hash_prefix(&path, 2).unwrap());
     }
 

@@ -428,17 +428,8 @@ pub fn replay(
     let mut pace = Pace::of(request.pace)?;
     let source = &request.source;
     let from_session = source.is_dir();
-    let for_capture = [
-        ("--config", request.config.is_some()),
-        ("--profile", request.profile.is_some()),
-        ("--policy", request.policy.is_some()),
-        ("--seed", request.seed.is_some()),
-    ];
-    if let Some((option, _)) = for_capture.iter().find(|(_, given)| *given && from_session) {
-        return Err(ReplayError::OwnSettings {
-            option,
-            dir: source.clone(),
-        });
+    if from_session {
+        refuse_capture_settings(request)?;
     }
     let capture = if from_session {
         source.join(FIRST_CAPTURE)
@@ -520,6 +511,23 @@ pub fn replay(
     };
     let wall_s = started.elapsed().as_secs_f64();
     Ok(session.close(ended, totals, wall_s)?)
+}
+
+/// A session directory replays with its own settings: those for a bare capture are refused.
+fn refuse_capture_settings(request: &ReplayRequest) -> Result<(), ReplayError> {
+    let for_capture = [
+        ("--config", request.config.is_some()),
+        ("--profile", request.profile.is_some()),
+        ("--policy", request.policy.is_some()),
+        ("--seed", request.seed.is_some()),
+    ];
+    match for_capture.iter().find(|(_, given)| *given) {
+        Some((option, _)) => Err(ReplayError::OwnSettings {
+            option,
+            dir: request.source.clone(),
+        }),
+        None => Ok(()),
+    }
 }
 
 /// The samples of a resumed run's capture (none if its run stopped before any arrived).

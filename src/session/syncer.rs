@@ -12,7 +12,7 @@
 //! experimenter's command, the end) waits for its turn ([`Syncer::sync`] with `wait`).
 
 use super::checkpoint::{self, Checkpoint};
-use super::manifest::{self, Tracker};
+use super::manifest::{self, Tracker, Trusted};
 use super::record_error::RecordError;
 use std::fs::File;
 use std::io;
@@ -174,24 +174,29 @@ fn push(watched: &[(PathBuf, File)], replace: &[Replaced]) -> Result<(), RecordE
     Ok(())
 }
 
+/// `session.toml`: rewritten when the session closes, so a checkpoint does not list it.
+const UNLISTED_INFO: &str = "session.toml";
+
 /// The checkpoint, with the files it trusts, then the manifest: the rows up to the lengths
 /// it gives, every other file as it is now (the growing capture as far as it reached the disk).
 fn write_checkpoint(tracker: &mut Tracker, mut checkpoint: Checkpoint) -> Result<(), RecordError> {
     let dir = tracker.dir().to_owned();
     let l = checkpoint.lengths;
     let trusted = |name: &str| match name {
-        "movements.csv" => Some(l.movements),
-        "segments.csv" => Some(l.segments),
-        "rewards.csv" => Some(l.rewards),
-        "events.jsonl" => Some(l.events),
-        _ => None,
+        "movements.csv" => Trusted::UpTo(l.movements),
+        "segments.csv" => Trusted::UpTo(l.segments),
+        "rewards.csv" => Trusted::UpTo(l.rewards),
+        "events.jsonl" => Trusted::UpTo(l.events),
+        UNLISTED_INFO | checkpoint::FILE => Trusted::NotListed,
+        _ => Trusted::Whole,
     };
     checkpoint.files = tracker.entries(trusted).map_err(RecordError::at(&dir))?;
     let path = dir.join(checkpoint::FILE);
     let text = checkpoint.to_text().map_err(RecordError::at(&path))?;
     crate::files::replace_owner_only(&path, &text).map_err(RecordError::at(&path))?;
     let listed = dir.join(manifest::FILE);
-    manifest::write_at_checkpoint(&dir, &checkpoint.files).map_err(RecordError::at(&listed))
+    manifest::write_at_checkpoint(&dir, &checkpoint.files, &[UNLISTED_INFO, checkpoint::FILE])
+        .map_err(RecordError::at(&listed))
 }
 
 #[cfg(test)]

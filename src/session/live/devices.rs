@@ -53,7 +53,10 @@ impl LiveDevices {
             1.0
         });
         if !(speed.is_finite() && speed > 0.0 && speed <= MAX_SIM_SPEED) {
-            return Err(RunError::Speed(speed));
+            return Err(RunError::Speed {
+                speed,
+                max: MAX_SIM_SPEED,
+            });
         }
         let mut devices = LiveDevices {
             imu: imu.unwrap_or_default().to_owned(),
@@ -225,7 +228,7 @@ mod tests {
         for speed in [0.0, -1.0, 41.0, 1000.0, f64::NAN, f64::INFINITY] {
             let err =
                 LiveDevices::open(Some("a"), Some("b"), Some(speed), &profile(), 1).unwrap_err();
-            assert!(matches!(err, RunError::Speed(_)), "{err}");
+            assert!(matches!(err, RunError::Speed { .. }), "{err}");
         }
     }
 }

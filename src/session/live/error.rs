@@ -43,13 +43,17 @@ pub enum RunError {
     /// The record's directory is another session's, or not empty.
     #[error(transparent)]
     Directory(#[from] crate::session::dir_lock::LockError),
-    /// A speed factor outside (0, [`MAX_SIM_SPEED`](super::devices::MAX_SIM_SPEED)].
+    /// A speed factor outside (0, `max`], the fastest the simulator keeps up with.
     #[error(
-        "--speed {0} is not above 0 and at most {max}: faster, the simulator's link cannot \
-         keep up and records are lost (docs/session.md, \"Speed\")",
-        max = super::devices::MAX_SIM_SPEED
+        "--speed {speed} is not above 0 and at most {max}: faster, the simulator's link cannot \
+         keep up and records are lost (docs/session.md, \"Speed\")"
     )]
-    Speed(f64),
+    Speed {
+        /// The speed asked for.
+        speed: f64,
+        /// The fastest allowed.
+        max: f64,
+    },
     /// The simulator could not start.
     #[error("cannot start the simulator's devices: {0}")]
     Simulator(#[source] std::io::Error),
