@@ -103,8 +103,9 @@ fn ctl_refuses_what_is_no_command_and_a_directory_without_a_session() {
     let out = ctl(&dir, &["pause"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(said(&out).contains("no session runs in"), "{}", said(&out));
+    // Refused before anything is sent: 1, as a refusal.
     let out = ctl(&dir, &["jump"]);
-    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(out.status.code(), Some(1));
     assert!(
         said(&out).contains("unknown command \"jump\""),
         "{}",

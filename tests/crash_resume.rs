@@ -244,7 +244,7 @@ fn only_a_session_that_did_not_end_resumes() {
         .output()
         .unwrap();
     assert!(!again.status.success());
-    assert!(said(&again).contains("only a session that stopped without ending resumes"));
+    assert!(said(&again).contains("only a session that stopped without ending"));
     let mixed = contingency()
         .args(["run", "--segments", "2", "--resume"])
         .arg(&record)

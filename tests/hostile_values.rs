@@ -417,13 +417,20 @@ fn replay_of_a_record_makes_the_checks_the_live_run_makes() {
         t.replace("target_sensor = 1201", "target_sensor = 9999")
     });
     let empty = spoiled_record(&dir, "empty", "rewards.csv", |_| String::new());
+    // Past the verification (which refuses all three), the replay's own checks refuse them.
     for (rec, names) in [
         (&unordered, "thresholds.values"),
         (&target, "target_sensor 9999 is not streaming"),
         (&empty, "rewards.csv"),
     ] {
         check(&case(
-            &["replay", rec.to_str().unwrap(), "--out", o],
+            &[
+                "replay",
+                rec.to_str().unwrap(),
+                "--accept-damaged",
+                "--out",
+                o,
+            ],
             names,
             vec![out.clone()],
         ));

@@ -285,7 +285,7 @@ fn a_record_too_broken_to_report_is_refused_naming_the_file_and_line() {
             "--extinction-s",
             "5",
             "--speed",
-            "50",
+            "40",
             "--out",
         ])
         .arg(&record)

@@ -320,7 +320,9 @@ fn without_robot_a_session_begins_and_says_why_the_robot_was_not_there() {
         .output()
         .unwrap();
     let (stdout, stderr) = text(&out);
-    assert!(out.status.success(), "{stdout}\n{stderr}");
+    // Completed, but no kick reached a robot: the data say so, and so does the status.
+    assert_eq!(out.status.code(), Some(3), "{stdout}\n{stderr}");
+    assert!(stderr.contains("carried out none"), "{stderr}");
     let info = std::fs::read_to_string(record.join("session.toml")).unwrap();
     assert!(info.contains("started without it"), "{info}");
     let events = std::fs::read_to_string(record.join("events.jsonl")).unwrap();
@@ -388,16 +390,17 @@ fn killed_at_any_moment_a_record_keeps_its_headers_and_what_was_synced() {
 }
 
 #[test]
-fn a_session_at_300x_ends_and_the_process_exits() {
+fn a_session_at_the_fastest_speed_ends_and_the_process_exits() {
     // At high speeds the simulator's access point used to block writing to a pty no one
-    // read any more, and the process never exited after its session.
-    let dir = tmp("run-300x");
+    // read any more, and the process never exited after its session (then at 300×; 40 is
+    // the fastest a session takes now).
+    let dir = tmp("run-40x");
     let mut child = contingency()
         .args([
             "run",
             "--quiet",
             "--speed",
-            "300",
+            "40",
             "--baseline-s",
             "10",
             "--segments",

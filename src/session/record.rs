@@ -38,6 +38,9 @@ use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+/// The Q-table after the last closed segment, in the session directory.
+pub const QTABLE: &str = "qtable.csv";
+
 /// The first run's capture in the session directory (a resumed run's is `imu-N.pcapng`).
 pub const FIRST_CAPTURE: &str = "imu.pcapng";
 
@@ -144,7 +147,7 @@ impl SessionRecord {
         let file = create_owner_only(&events).map_err(RecordError::at(&events))?;
         let mut record = SessionRecord {
             capture: None,
-            qtable: dir.join("qtable.csv"),
+            qtable: dir.join(QTABLE),
             movements: Table::create(dir)?,
             segments: Table::create(dir)?,
             rewards: Table::create(dir)?,
@@ -176,7 +179,7 @@ impl SessionRecord {
         let file = reopen_at(&events, lengths.events)?;
         let record = SessionRecord {
             capture: None,
-            qtable: dir.join("qtable.csv"),
+            qtable: dir.join(QTABLE),
             movements: Table::reopen(dir, lengths.movements)?,
             segments: Table::reopen(dir, lengths.segments)?,
             rewards: Table::reopen(dir, lengths.rewards)?,

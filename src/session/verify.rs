@@ -11,7 +11,7 @@
 use super::checkpoint::{self, Checkpoint};
 use super::info::{Ended, SessionInfo};
 use super::manifest::{self, FileEntry};
-use super::record::FIRST_CAPTURE;
+use super::record::{FIRST_CAPTURE, QTABLE};
 use super::rows::{MovementRow, RewardRow, Row, SegmentRow, read_rows_within};
 use contingency_drivers::capture::{CaptureDamage, read_capture};
 use contingency_protocol::imu::AckRead;
@@ -236,6 +236,13 @@ impl Check {
         }
         match manifest::hash_prefix(&path, entry.bytes) {
             Ok(hash) if hash == entry.sha256 => {}
+            // Replaced whole at each segment's sync, just before the checkpoint: a crash
+            // between the two leaves it a segment ahead (a resume rewrites it).
+            Ok(_) if !closed && entry.path == QTABLE => self.note(
+                QTABLE,
+                "replaced after the last checkpoint (a crash between the two); a resume \
+                 writes it again",
+            ),
             Ok(_) => self.finding(
                 &entry.path,
                 format!(
