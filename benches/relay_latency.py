@@ -62,7 +62,7 @@ def one(name, link, seed):
     record = OUT / name.replace(" ", "-")
     run = subprocess.run(
         [str(RELEASE / "contingency"), "run", "--quiet", "--speed", str(SPEED),
-         "--robot", relay_at, "--baseline-s", "20", "--segments", "10", "--segment-s", "20",
+         "--robot", relay_at, "--baseline-s", "20", "--segments", "30", "--segment-s", "20",
          "--extinction-s", "10", "--seed", str(seed), "--out", str(record)],
         capture_output=True, text=True)
     for p in (relay, robot):

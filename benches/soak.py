@@ -85,7 +85,7 @@ def main() -> None:
          "--extinction-s", "120", "--out", str(record)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     series = []
-    next_at = started
+    next_at = started + 5  # the process has started (its first 5 s are start-up)
     while run.poll() is None:
         if time.time() >= next_at:
             try:

@@ -6,31 +6,17 @@
 
 mod common;
 
-use common::{Reaped, contingency, ctl, events, said, tmp, wait_for};
+use common::{Reaped, SHORT_SESSION, contingency, ctl, events, said, tmp, wait_for};
 use std::io::{BufRead, BufReader, Write};
 use std::os::unix::net::UnixStream;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
 
-/// A short simulated session that completes: 2 s baseline, 2 segments of 3 s, 1 s extinction.
-const SHORT: [&str; 10] = [
-    "--baseline-s",
-    "2",
-    "--segments",
-    "2",
-    "--segment-s",
-    "3",
-    "--extinction-s",
-    "1",
-    "--speed",
-    "10",
-];
-
 fn run_short(record: &Path, extra: &[&str]) -> Output {
     contingency()
         .args(["run", "--quiet"])
-        .args(SHORT)
+        .args(SHORT_SESSION)
         .args(extra)
         .arg("--out")
         .arg(record)
@@ -41,6 +27,18 @@ fn run_short(record: &Path, extra: &[&str]) -> Output {
 /// `contingency verify DIR`.
 fn verify(dir: &Path) -> Output {
     contingency().arg("verify").arg(dir).output().unwrap()
+}
+
+/// `contingency COMMAND RECORD EXTRA… --out OUT` (`report`, `replay`).
+fn on_record(command: &str, record: &Path, extra: &[&str], out: &Path) -> Output {
+    contingency()
+        .arg(command)
+        .arg(record)
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap()
 }
 
 /// A copy of the record `from` at `to`.
@@ -116,13 +114,7 @@ fn a_cut_movements_file_is_named_by_verify_and_refused_by_report() {
     assert_eq!(out.status.code(), Some(1), "{}", said(&out));
     assert!(said(&out).contains("movements.csv: its SHA-256 is not the manifest's"));
     assert!(said(&out).contains("session.toml counts"), "{}", said(&out));
-    let report = contingency()
-        .arg("report")
-        .arg(&record)
-        .arg("--out")
-        .arg(dir.join("report"))
-        .output()
-        .unwrap();
+    let report = on_record("report", &record, &[], &dir.join("report"));
     assert_eq!(report.status.code(), Some(2), "{}", said(&report));
     assert!(
         said(&report).contains("does not verify"),
@@ -131,13 +123,12 @@ fn a_cut_movements_file_is_named_by_verify_and_refused_by_report() {
     );
     assert!(said(&report).contains("movements.csv"), "{}", said(&report));
     // Reported anyway when asked, and the JSON says so.
-    let anyway = contingency()
-        .arg("report")
-        .arg(&record)
-        .args(["--accept-damaged", "--json", "--out"])
-        .arg(dir.join("report"))
-        .output()
-        .unwrap();
+    let anyway = on_record(
+        "report",
+        &record,
+        &["--accept-damaged", "--json"],
+        &dir.join("report"),
+    );
     assert!(anyway.status.success(), "{}", said(&anyway));
     let json: serde_json::Value = serde_json::from_slice(&anyway.stdout).unwrap();
     let session = &json["sessions"][0];
@@ -153,13 +144,7 @@ fn a_cut_movements_file_is_named_by_verify_and_refused_by_report() {
     let page = std::fs::read_to_string(dir.join("report/report.html")).unwrap();
     assert!(page.contains("UNVERIFIED RECORD"));
     // The replay refuses it too.
-    let replay = contingency()
-        .arg("replay")
-        .arg(&record)
-        .arg("--out")
-        .arg(dir.join("replay"))
-        .output()
-        .unwrap();
+    let replay = on_record("replay", &record, &[], &dir.join("replay"));
     assert_eq!(replay.status.code(), Some(2), "{}", said(&replay));
     assert!(
         said(&replay).contains("does not verify"),
@@ -424,13 +409,12 @@ fn marks_a_record_holds_with_control_characters_are_shown_escaped_in_the_report(
         "unix_us": 1, "sensor_us": 3_000_000, "event": "mark", "text": "\u{1b}[31mred\u{7}\u{0}<mark-tag>",
     });
     writeln!(events, "{mark}").unwrap();
-    let out = contingency()
-        .arg("report")
-        .arg(&record)
-        .args(["--accept-damaged", "--out"])
-        .arg(dir.join("report"))
-        .output()
-        .unwrap();
+    let out = on_record(
+        "report",
+        &record,
+        &["--accept-damaged"],
+        &dir.join("report"),
+    );
     assert!(out.status.success(), "{}", said(&out));
     for entry in std::fs::read_dir(dir.join("report")).unwrap() {
         let path = entry.unwrap().path();
@@ -485,7 +469,7 @@ fn two_sessions_on_one_directory_the_second_is_told_it_is_in_use() {
         let start = || {
             contingency()
                 .args(["run", "--quiet"])
-                .args(SHORT)
+                .args(SHORT_SESSION)
                 .arg("--out")
                 .arg(&record)
                 .stdout(Stdio::null())

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{contingency, replays_the_same, tmp};
+use common::{SHORT_SESSION, contingency, replays_the_same, tmp};
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::Duration;
@@ -15,26 +15,13 @@ fn text(out: &Output) -> (String, String) {
     )
 }
 
-const SHORT: [&str; 10] = [
-    "--baseline-s",
-    "2",
-    "--segments",
-    "2",
-    "--segment-s",
-    "3",
-    "--extinction-s",
-    "1",
-    "--speed",
-    "10",
-];
-
 #[test]
 fn a_short_simulated_session_runs_and_its_replay_decides_the_same() {
     let dir = tmp("run-cli");
     let record = dir.join("session");
     let out = contingency()
         .arg("run")
-        .args(SHORT)
+        .args(SHORT_SESSION)
         .arg("--out")
         .arg(&record)
         .output()
@@ -49,7 +36,7 @@ fn a_short_simulated_session_runs_and_its_replay_decides_the_same() {
     // A record is never written into another.
     let out = contingency()
         .arg("run")
-        .args(SHORT)
+        .args(SHORT_SESSION)
         .arg("--out")
         .arg(&record)
         .output()
@@ -235,7 +222,7 @@ fn a_kick_the_robots_limits_forbid_fails_the_run_before_its_baseline_and_leaves_
     let record = dir.join("session");
     let out = contingency()
         .arg("run")
-        .args(SHORT)
+        .args(SHORT_SESSION)
         .arg("--config")
         .arg(&config)
         .arg("--out")
@@ -284,7 +271,7 @@ fn a_robot_that_is_not_ready_fails_the_run_before_its_baseline_and_leaves_no_rec
         let mut command = contingency();
         command
             .arg("run")
-            .args(SHORT)
+            .args(SHORT_SESSION)
             .args(["--robot", robot, "--config"])
             .arg(&config)
             .arg("--out")
@@ -312,7 +299,7 @@ fn without_robot_a_session_begins_and_says_why_the_robot_was_not_there() {
     let robot = format!("tcp://127.0.0.1:{}", closed_port());
     let out = contingency()
         .arg("run")
-        .args(SHORT)
+        .args(SHORT_SESSION)
         .args(["--robot", &robot, "--without-robot", "--config"])
         .arg(&config)
         .arg("--out")

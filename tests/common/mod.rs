@@ -154,3 +154,18 @@ impl Drop for Reaped {
         let _ = self.0.wait();
     }
 }
+
+/// A short simulated session that completes: a 2 s baseline, 2 segments of 3 s, a 1 s
+/// extinction, at 10×.
+pub const SHORT_SESSION: [&str; 10] = [
+    "--baseline-s",
+    "2",
+    "--segments",
+    "2",
+    "--segment-s",
+    "3",
+    "--extinction-s",
+    "1",
+    "--speed",
+    "10",
+];
