@@ -585,7 +585,7 @@ fn a_killed_simulators_directory_is_removed_at_the_next_start() {
 
 #[test]
 fn the_simulator_falling_behind_is_counted() {
-    // A fake access point at 40× whose host does not read for two seconds: its second of
+    // A fake access point at 40× whose host does not read for five seconds: its second of
     // buffer overflows.
     let dir = tmp("truth-behind");
     let setup = hw_sim::devices::ImuSetup::new(vec![1201, 1202, 1203, 1204], 40.0, 1);
@@ -600,7 +600,7 @@ fn the_simulator_falling_behind_is_counted() {
     let driver = contingency_drivers::imu_ap::AccessPointDriver::start(
         address,
         config,
-        Stalled(Some(Duration::from_secs(3))),
+        Stalled(Some(Duration::from_secs(5))),
         |_| {},
     )
     .unwrap();
