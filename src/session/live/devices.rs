@@ -14,7 +14,8 @@ pub const DEFAULT_SIM_SPEED: f64 = 12.0;
 
 /// The fastest simulated world a session takes. The simulator's link carries four sensors at
 /// 128 Hz × the speed through a pty to the session: measured on a 2-core machine (release
-/// build), the session reads at most 40–50× real time (docs/session.md, "Speed"); faster, the
+/// build), the session reads at most 40–50× real time (docs/session.md, "Speed"); faster, it
+/// falls behind the simulated world (the robot's answers reach the infant late), and then the
 /// fake access point's buffer overflows and records are lost.
 pub const MAX_SIM_SPEED: f64 = 40.0;
 
@@ -145,11 +146,12 @@ impl LiveDevices {
 }
 
 /// The simulator's private directories are `contingency-sim-PID-UNIXµs`.
+#[cfg(feature = "sim")]
 const SIM_DIR_PREFIX: &str = "contingency-sim-";
 
 /// Removes the simulator directories in `tmp` of processes that are gone (killed: their
 /// directory outlived them).
-#[cfg_attr(not(feature = "sim"), allow(dead_code))]
+#[cfg(feature = "sim")]
 fn remove_stale_sim_dirs(tmp: &std::path::Path) {
     let Ok(entries) = std::fs::read_dir(tmp) else {
         return;
