@@ -13,7 +13,9 @@
 //!
 //! A kick counts as rewarded when the robot starts a motion between the kick's onset and
 //! [`REWARD_WINDOW_US`] after its peak (infants learn a contingency only with prompt feedback,
-//! opal.md); the engagement hears each kick's outcome once that window has closed.
+//! opal.md); the engagement hears each kick's outcome once that window has closed. Until the
+//! robot has moved at all (the baseline) the infant expects nothing of it, so its kicks are
+//! neither rewards nor failures to it, as in the program's segment-level simulated infant.
 //!
 //! Time is the access point's powered time (µs of simulated time since power-on), so the
 //! infant lives on while its link is unplugged; logged kicks carry the sync timestamps the
@@ -102,6 +104,8 @@ pub struct KickingInfant {
     rested_at: u64,
     /// Robot motion starts not yet matched to a kick, powered µs.
     motions: VecDeque<u64>,
+    /// Whether the robot has moved at all: before that no outcome is one to the infant.
+    robot_seen: bool,
     /// Kicks whose outcome is still open: index in `log`, onset and peak in powered time
     /// (the sync clock may be set again meanwhile).
     open: VecDeque<(usize, u64, u64)>,
@@ -133,6 +137,7 @@ impl KickingInfant {
             burst: None,
             rested_at: 0,
             motions: VecDeque::new(),
+            robot_seen: false,
             open: VecDeque::new(),
             clock_offset: 0,
             log: Vec::new(),
@@ -151,6 +156,7 @@ impl KickingInfant {
 
     /// The robot started a motion at powered time `at_us`.
     pub fn robot_moved(&mut self, at_us: u64) {
+        self.robot_seen = true;
         self.motions.push_back(at_us);
     }
 
@@ -238,7 +244,9 @@ impl KickingInfant {
                 self.motions.pop_front();
             }
             self.log[i].rewarded = Some(rewarded);
-            self.engagement.movement(rewarded);
+            if self.robot_seen {
+                self.engagement.movement(rewarded);
+            }
             self.open.pop_front();
         }
     }
@@ -357,6 +365,8 @@ mod tests {
         live_answered(&mut answered, 600, true);
         assert!(answered.kicks().iter().all(|k| k.rewarded != Some(false)));
         let mut ignored = KickingInfant::new(&s, 1201, 5);
+        // The robot shows itself once, then never answers.
+        ignored.robot_moved(0);
         live(&mut ignored, 600);
         let (a, i) = (answered.kicks().len() as f64, ignored.kicks().len() as f64);
         assert!(a > 0.85 * expected, "answered {a}, expected {expected}");

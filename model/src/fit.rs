@@ -334,18 +334,20 @@ impl PeakDistribution {
     }
 }
 
-/// The distribution `step` away from `start`: each parameter scaled by e^step, but the
-/// log-normal μ shifted by step, since it may be of any sign.
-pub(super) fn moved(start: &PeakDistribution, step: &[f64]) -> PeakDistribution {
-    let mut params = start.params;
-    for (i, (p, s)) in params.iter_mut().zip(step).enumerate() {
-        if start.family == Family::LogNormal && i == 0 {
-            *p += s;
-        } else {
-            *p *= s.exp();
+impl PeakDistribution {
+    /// The distribution `step` away from this one: each parameter scaled by e^step, but the
+    /// log-normal μ shifted by step, since it may be of any sign.
+    pub fn moved(&self, step: &[f64]) -> PeakDistribution {
+        let mut params = self.params;
+        for (i, (p, s)) in params.iter_mut().zip(step).enumerate() {
+            if self.family == Family::LogNormal && i == 0 {
+                *p += s;
+            } else {
+                *p *= s.exp();
+            }
         }
+        PeakDistribution { params, ..*self }
     }
-    PeakDistribution { params, ..*start }
 }
 
 impl Distribution<f64> for PeakDistribution {

@@ -6,7 +6,7 @@
 //! infant draws from and what the documentation's expected rewards are computed on: the main
 //! group, and optionally a [`HardGroup`] holding a share of the peaks.
 
-use super::fit::{Family, FitError, PeakDistribution, moved};
+use super::fit::{Family, FitError, PeakDistribution};
 use super::summary::Summary;
 use argmin::core::{CostFunction, Executor, State};
 use argmin::solver::neldermead::NelderMead;
@@ -196,11 +196,11 @@ fn moved_two(start: &Peaks, step: &[f64]) -> Peaks {
         let logit = (h.share / (1.0 - h.share)).ln() + step[0];
         HardGroup {
             share: 1.0 / (1.0 + (-logit).exp()),
-            distribution: moved(&h.distribution, &step[3..5]),
+            distribution: h.distribution.moved(&step[3..5]),
         }
     });
     Peaks {
-        main: moved(&start.main, &step[1..3]),
+        main: start.main.moved(&step[1..3]),
         hard,
     }
 }
@@ -245,7 +245,7 @@ impl PeakDistribution {
     /// fit if the search does not improve on it.
     fn refined(self, summary: &Summary) -> PeakDistribution {
         least_squares(Peaks::single(self), summary, 2, 0.1, 2000, |p, step| {
-            Peaks::single(moved(&p.main, step))
+            Peaks::single(p.main.moved(step))
         })
         .main
     }

@@ -316,6 +316,14 @@ impl Contingent {
             memory: 0.0,
         }
     }
+
+    /// The rate factor's integral over the next `seconds` if no movement comes, s: the
+    /// memory decays continuously, so this is exact (the simulated infant follows it in
+    /// steps of a second).
+    pub fn integral(&self, seconds: f64) -> f64 {
+        let tau = self.memory_s.max(1e-9);
+        seconds + self.gain * self.memory * tau * (1.0 - (-seconds / tau).exp())
+    }
 }
 
 impl Engagement for Contingent {
@@ -349,6 +357,20 @@ impl Engagement for Contingent {
     }
 }
 
+/// One movement of a simulated session, as a session's record holds it: what inference from
+/// records needs of the simulated infant ([`SimulatedInfant::with_log`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Movement {
+    /// Time since the session's start (its first segment's), s.
+    pub t_s: f64,
+    /// Its peak, m/s².
+    pub peak: f64,
+    /// Whether it was an outcome to the infant (not in a baseline).
+    pub told: bool,
+    /// Whether it was rewarded.
+    pub rewarded: bool,
+}
+
 /// A simulated infant.
 #[derive(Debug, Clone)]
 pub struct SimulatedInfant<P, E> {
@@ -367,6 +389,12 @@ pub struct SimulatedInfant<P, E> {
     robot_busy_s: f64,
     /// What of the robot's last kick runs into the next segment, s.
     busy_left_s: f64,
+    /// How long the leg cannot move after a movement, s (0: a plain Poisson process).
+    dead_s: f64,
+    /// What of the last movement's dead time runs into the next segment, s.
+    dead_left_s: f64,
+    /// Every movement since the last [`SimulatedInfant::take_log`], if asked for.
+    log: Option<Vec<Movement>>,
 }
 
 impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
@@ -386,7 +414,28 @@ impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
             ceiling: None,
             robot_busy_s: 0.0,
             busy_left_s: 0.0,
+            dead_s: 0.0,
+            dead_left_s: 0.0,
+            log: None,
         }
+    }
+
+    /// After each movement the leg cannot move for `seconds` (a real leg's kick and rest, or a
+    /// detector's pause): the engagement lives on meanwhile, but no movement starts.
+    pub fn with_dead_time(mut self, seconds: f64) -> Self {
+        self.dead_s = seconds.max(0.0);
+        self
+    }
+
+    /// Keeps every movement, to be taken with [`SimulatedInfant::take_log`].
+    pub fn with_log(mut self) -> Self {
+        self.log = Some(Vec::new());
+        self
+    }
+
+    /// The movements kept since the last call (none unless [`SimulatedInfant::with_log`]).
+    pub fn take_log(&mut self) -> Vec<Movement> {
+        self.log.as_mut().map(std::mem::take).unwrap_or_default()
     }
 
     /// Caps every peak at `ceiling` (the largest the infant was seen to make, say).
@@ -407,6 +456,7 @@ impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
         self.engagement.reset();
         self.index = 0;
         self.busy_left_s = 0.0;
+        self.dead_left_s = 0.0;
     }
 
     /// The engagement model, as it stands.
@@ -431,11 +481,18 @@ impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
         let end = self.segment_us as f64 * 1e-6;
         let mut t = 0.0;
         let mut busy_until = self.busy_left_s;
+        let mut free_at = self.dead_left_s;
         while t < end {
             let rate = self.rate_per_s * self.engagement.rate_factor();
             // The rate holds until the model changes or the segment ends; a movement drawn
             // past that is not made, and the draw starts afresh from there (memoryless).
             let horizon = (end - t).min(self.engagement.steady_for_s().max(MIN_STEP_S));
+            if t < free_at {
+                let rest = horizon.min(free_at - t);
+                self.engagement.elapsed(rest);
+                t += rest;
+                continue;
+            }
             let gap = if rate > 0.0 {
                 <Exp1 as Distribution<f64>>::sample(&Exp1, &mut self.rng) / rate
             } else {
@@ -458,11 +515,21 @@ impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
             if rewarded {
                 busy_until = t + self.robot_busy_s;
             }
+            free_at = t + self.dead_s;
             if told {
                 self.engagement.movement(rewarded);
             }
+            if let Some(log) = &mut self.log {
+                log.push(Movement {
+                    t_s: f64::from(self.index) * end + t,
+                    peak,
+                    told,
+                    rewarded,
+                });
+            }
         }
         self.busy_left_s = (busy_until - end).max(0.0);
+        self.dead_left_s = (free_at - end).max(0.0);
         let start = u64::from(self.index) * self.segment_us;
         let record = tally.close(self.index, start, start + self.segment_us);
         self.index += 1;
