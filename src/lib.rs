@@ -9,7 +9,8 @@
 //! - [`dashboard`] and [`markers`]: observers of a session (the live page, LSL markers).
 //! - [`report`]: a record read back into what a researcher asks; [`plots`], the figures.
 //! - [`fitting`]: an infant's profile fitted to its peaks; [`import`]: past recordings
-//!   read in and the detector run over them.
+//!   read in and the detector run over them; [`inference`]: the simulated infant's
+//!   parameters measured from session records.
 //! - [`files`]: owner-only files and directories; [`civil`]: calendar dates of Unix times;
 //!   [`decimal`]: the records' number format; [`logging`]: the log's set-up.
 //! - [`cli`]: the command line, one module per command; the binary only dispatches to it.
@@ -25,6 +26,7 @@ pub mod decimal;
 pub mod files;
 pub mod fitting;
 pub mod import;
+pub mod inference;
 pub mod logging;
 pub mod markers;
 pub mod pipeline;

@@ -8,6 +8,7 @@ pub mod detect;
 pub mod fit;
 pub mod import;
 pub mod imu;
+pub mod infer;
 pub mod monitor;
 pub mod output;
 pub mod ports;
@@ -89,6 +90,8 @@ pub enum Command {
     Report(report::ReportArgs),
     /// Check a session record against its manifest, totals, rows, captures and checkpoint.
     Verify(verify::VerifyArgs),
+    /// Estimate an infant's response to reward (vigour, rate, patience) from its records.
+    Infer(infer::InferArgs),
     /// Read a lab's past recordings (APDM Opal HDF5) into peaks for `fit --peaks`.
     #[command(subcommand)]
     Import(import::ImportCommand),
@@ -113,6 +116,7 @@ impl Command {
             Command::Import(command) => import::exec(command),
             Command::Report(args) => report::exec(args),
             Command::Verify(args) => verify::exec(args),
+            Command::Infer(args) => infer::exec(args),
         }
     }
 }

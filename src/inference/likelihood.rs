@@ -1,0 +1,187 @@
+//! The exact likelihood of a session's movement times and peaks under the simulated infant.
+//!
+//! The `learning` infant's process is explicit: between two movements it moves at its base
+//! rate × the engagement's rate factor (given up or not, times the reward memory's
+//! `1 + gain · m`, m decaying exponentially), never within the dead time after a movement;
+//! each peak is `floor + vigour · (draw − floor)`, the draw from its peak distribution. The
+//! engagement's state is a function of the outcomes the infant was told, and the record holds
+//! every outcome (the gate's decision is a function of the peak and the segment's θ, so
+//! conditioning on it loses nothing). So the likelihood of a session is a point process's:
+//!
+//! log L = Σᵢ [log λ(tᵢ) + log f((pᵢ − floor)/vᵢ + floor) − log vᵢ] − ∫ λ(t) dt,
+//!
+//! with the integral over the time the leg was free to move. The infant hears each outcome
+//! [`Session::heard_after_s`] after the movement's peak (at once for the segment-level
+//! simulated infant; when the reward window closes for the hardware simulator's). The
+//! engagement models of the `contingency-model` crate carry the state, so the dynamics are
+//! the simulator's own.
+
+use super::params::Infant;
+use super::sessions::Session;
+use contingency_model::infant::{Contingent, Engagement, Learning, MIN_STEP_S, RarelyRewarded};
+use std::collections::VecDeque;
+
+/// The log-likelihood of `session` for `infant`, with `dead_s` of dead time after each
+/// movement; −∞ where the data are impossible for it.
+pub fn log_likelihood(infant: &Infant, session: &Session, dead_s: f64) -> f64 {
+    let p = &infant.engagement;
+    let mut state = State {
+        vigour: Learning::new(p.vigour_gain, p.vigour_rate),
+        gives_up: RarelyRewarded::new(p.patience, p.give_up_factor, p.rest_s),
+        memory: Contingent::new(p.rate_gain, p.rate_step, p.rate_memory_s),
+    };
+    let floor = infant.peaks.floor();
+    let rate = infant.rate_per_s;
+    let (mut ll, mut t, mut free_at) = (0.0, 0.0, 0.0);
+    let stepped = session.stepped;
+    // Outcomes told but not yet heard: when, and whether rewarded.
+    let mut pending: VecDeque<(f64, bool)> = VecDeque::new();
+    for m in &session.movements {
+        while let Some(&(at, rewarded)) = pending.front()
+            && at <= m.t_s
+        {
+            ll -= rate * state.live(t, at, free_at, stepped);
+            t = at;
+            state.hear(rewarded);
+            pending.pop_front();
+        }
+        ll -= rate * state.live(t, m.t_s, free_at, stepped);
+        t = m.t_s;
+        let lambda = rate * state.rate_factor();
+        let v = state.vigour.vigor();
+        let density = infant.peaks.density(floor + (m.peak - floor).max(1e-6) / v) / v;
+        if !(lambda > 0.0 && density > 0.0) {
+            return f64::NEG_INFINITY;
+        }
+        ll += lambda.ln() + density.ln();
+        if m.told {
+            pending.push_back((t + session.heard_after_s, m.rewarded));
+        }
+        free_at = t + dead_s;
+    }
+    let end = session.end_s.max(t);
+    for (at, rewarded) in pending {
+        if at <= end {
+            ll -= rate * state.live(t, at, free_at, stepped);
+            t = at;
+            state.hear(rewarded);
+        }
+    }
+    ll - rate * state.live(t, end, free_at, stepped)
+}
+
+/// Segment length of the segment-level simulated infant, s.
+const SEGMENT_S: f64 = 40.0;
+
+/// The engagement of the `learning` model, in its three parts.
+struct State {
+    vigour: Learning,
+    gives_up: RarelyRewarded,
+    memory: Contingent,
+}
+
+impl State {
+    /// The infant hears a movement's outcome.
+    fn hear(&mut self, rewarded: bool) {
+        self.vigour.movement(rewarded);
+        self.gives_up.movement(rewarded);
+        self.memory.movement(rewarded);
+    }
+
+    fn rate_factor(&self) -> f64 {
+        self.gives_up.rate_factor() * self.memory.rate_factor()
+    }
+
+    /// Lives from `from` to `to` without a movement and returns the rate factor's integral
+    /// over the part from `free_at` on. Giving up is constant until its rest ends, so time
+    /// goes in pieces that end there; within a piece the memory's decay is integrated
+    /// exactly, or, `stepped`, held as the segment-level simulated infant holds it (for
+    /// [`Engagement::steady_for_s`] at a time from each movement, dead time's end and segment
+    /// start), so that its sessions have their own exact likelihood.
+    fn live(&mut self, from: f64, to: f64, free_at: f64, stepped: bool) -> f64 {
+        let (mut t, mut integral) = (from, 0.0);
+        while t < to {
+            let mut h = (to - t).min(self.gives_up.steady_for_s().max(MIN_STEP_S));
+            if stepped {
+                let segment_end = ((t / SEGMENT_S).floor() + 1.0) * SEGMENT_S;
+                h = h
+                    .min(segment_end - t)
+                    .min(self.memory.steady_for_s().max(MIN_STEP_S));
+                if t < free_at {
+                    h = h.min(free_at - t);
+                } else {
+                    integral += self.rate_factor() * h;
+                }
+                self.memory.elapsed(h);
+            } else {
+                let exposed_from = free_at.clamp(t, t + h);
+                self.memory.elapsed(exposed_from - t);
+                let exposed = t + h - exposed_from;
+                integral += self.gives_up.rate_factor() * self.memory.integral(exposed);
+                self.memory.elapsed(exposed);
+            }
+            self.gives_up.elapsed(h);
+            t += h;
+        }
+        integral
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::inference::params::{Param, Space};
+    use crate::inference::simulate::{Schedule, simulate};
+    use contingency_model::profile::Profile;
+
+    fn profile() -> Profile {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants");
+        Profile::load(&dir.join("U05.toml")).expect("profile")
+    }
+
+    #[test]
+    fn the_likelihood_peaks_near_the_vigour_gain_that_made_the_data() {
+        // Three sessions at a known gain; the log-likelihood over a grid of gains, everything
+        // else at the truth, is highest near it and falls away on both sides.
+        let space = Space::new(profile(), &[Param::VigourGain], &[]);
+        let truth = space.infant(&[17.3, 0.0, 0.0, 1.2]);
+        let schedule = Schedule::levels(&profile().gamma(), &[1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 3, 3]);
+        let sessions: Vec<Session> = (0..3)
+            .map(|seed| simulate(&truth, &schedule, 0.0, 40 + seed, "test"))
+            .collect();
+        let ll = |gain: f64| {
+            let infant = space.infant(&[17.3, 0.0, 0.0, gain]);
+            sessions
+                .iter()
+                .map(|s| log_likelihood(&infant, s, 0.0))
+                .sum::<f64>()
+        };
+        let grid: Vec<f64> = (0..=30).map(|i| f64::from(i) * 0.1).collect();
+        let best = grid
+            .iter()
+            .copied()
+            .max_by(|a, b| ll(*a).total_cmp(&ll(*b)))
+            .expect("a grid");
+        assert!((best - 1.2).abs() <= 0.4, "best {best}");
+        assert!(ll(best) > ll(0.0) + 5.0 && ll(best) > ll(3.0) + 5.0);
+    }
+
+    #[test]
+    fn a_rate_that_rises_under_reward_is_seen_in_the_times() {
+        let space = Space::new(profile(), &[Param::RateGain], &[]);
+        let truth = space.infant(&[17.3, 0.0, 0.0, 1.5]);
+        let schedule = Schedule::levels(&profile().gamma(), &[0; 12]);
+        let sessions: Vec<Session> = (0..3)
+            .map(|seed| simulate(&truth, &schedule, 0.0, 50 + seed, "test"))
+            .collect();
+        let ll = |gain: f64| {
+            let infant = space.infant(&[17.3, 0.0, 0.0, gain]);
+            sessions
+                .iter()
+                .map(|s| log_likelihood(&infant, s, 0.0))
+                .sum::<f64>()
+        };
+        assert!(ll(1.5) > ll(0.0) + 10.0, "{} vs {}", ll(1.5), ll(0.0));
+        assert!(ll(1.5) > ll(3.0), "{} vs {}", ll(1.5), ll(3.0));
+    }
+}

@@ -1,0 +1,236 @@
+//! One session as inference sees it: the rewarded leg's movements in time, with what each
+//! was to the infant, and the phases and segments around them; read from a record, or lived
+//! by the simulated infant.
+
+use crate::pipeline::Outcome as GateOutcome;
+use crate::report::record::{Record, RecordReadError};
+use crate::session::info::Ended;
+use crate::session::phases::Phase;
+use crate::session::rows::KickKind;
+use contingency_model::infant::Movement;
+use std::path::{Path, PathBuf};
+
+/// A session's data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Session {
+    /// Where it came from: the record's directory, or a simulation's name.
+    pub source: String,
+    /// The infant's id.
+    pub infant: String,
+    /// The rewarded leg's movements, in time order; time from the baseline's start.
+    pub movements: Vec<Movement>,
+    /// Where the baseline ends and the contingency starts and ends, s (the demonstration, if
+    /// any, lies between the first two).
+    pub phases: PhaseTimes,
+    /// The observation's end, s.
+    pub end_s: f64,
+    /// Each contingency segment, in order.
+    pub segments: Vec<Segment>,
+    /// Whether the rate's changes were followed in the segment-level simulated infant's
+    /// steps ([`contingency_model::infant::SimulatedInfant`]: held a second at a time,
+    /// restarted at each 40 s segment) rather than continuously (a recorded infant, the
+    /// hardware simulator's).
+    pub stepped: bool,
+    /// How long after a movement's peak the infant hears its outcome, s.
+    pub heard_after_s: f64,
+}
+
+/// A reward kick belongs to the rewarded movement whose peak follows its trigger within
+/// this, µs (the gate fires as the signal crosses θ, before the peak).
+const FAILED_KICK_MATCH_US: u64 = 1_000_000;
+
+/// The triggers of the reward kicks that did not reach the infant as rewards: those the
+/// robot did not carry out, and those it started later than `window_us` after the trigger.
+/// A kick's start is its end less the kick's length (`config.robot.kick`): a robot slow to
+/// answer (a loaded link, a simulator behind its time) shows as kicks ending late.
+fn unanswered(record: &Record, window_us: u64) -> Vec<u64> {
+    let length =
+        crate::session::config::micros(f64::from(record.info.config.robot.kick.duration_s()));
+    record
+        .rewards
+        .iter()
+        .filter(|r| r.kind == KickKind::Reward)
+        .filter(|r| {
+            let start = r.end_us.saturating_sub(length);
+            !r.result.is_ok() || start.saturating_sub(r.trigger_us) > window_us
+        })
+        .map(|r| r.trigger_us)
+        .collect()
+}
+
+/// How long after its peak a recorded movement's outcome reaches the infant, s: the reward
+/// window of the hardware simulator's infant (a robot motion starting within a second of the
+/// peak is the kick's reward, and either outcome is settled when that second ends). For a
+/// real infant this is a modelling choice; `infer --heard-after-s` sets another.
+pub const RECORD_HEARD_AFTER_S: f64 = 1.0;
+
+/// Phase boundaries, s from the baseline's start.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhaseTimes {
+    /// The baseline's end.
+    pub baseline_end_s: f64,
+    /// The contingency's start.
+    pub contingency_s: f64,
+    /// The contingency's end (the extinction's start, or the observation's end).
+    pub contingency_end_s: f64,
+}
+
+/// One contingency segment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Segment {
+    /// Its θ, m/s².
+    pub threshold: f32,
+    /// Movements.
+    pub hits: u32,
+    /// Movements beating θ.
+    pub successes: u32,
+}
+
+/// Why a record cannot be inferred from.
+#[derive(Debug, thiserror::Error)]
+pub enum SessionError {
+    /// It could not be read.
+    #[error(transparent)]
+    Read(#[from] RecordReadError),
+    /// It never reached the contingency: nothing in it answers to reward.
+    #[error(
+        "{0}: the record has no contingency phase, so nothing in it tells how the infant answers reward"
+    )]
+    NoContingency(PathBuf),
+    /// It was resumed: between its runs the infant moved unrecorded.
+    #[error(
+        "{0}: the record was resumed; between its runs the infant moved unrecorded, so its state when the record goes on is unknown"
+    )]
+    Resumed(PathBuf),
+    /// It is still being recorded.
+    #[error("{0}: the session is still running")]
+    Running(PathBuf),
+    /// It holds another infant than the first record.
+    #[error("{dir}: the record is of infant {found}, not {expected} as the first one")]
+    OtherInfant {
+        /// The record.
+        dir: PathBuf,
+        /// Its infant.
+        found: String,
+        /// The first record's.
+        expected: String,
+    },
+}
+
+impl Session {
+    /// The session recorded in `dir`. A completed or interrupted record counts for the time
+    /// it covers (the likelihood is that of what was observed, whenever it stopped); a
+    /// running, resumed or contingency-less one is refused. A movement counts as rewarded
+    /// when the gate fired for it and the robot carried the kick out in time
+    /// ([`RECORD_HEARD_AFTER_S`]).
+    pub fn from_record(dir: &Path) -> Result<Session, SessionError> {
+        let record = Record::load(dir)?;
+        let info = &record.info;
+        if info.ended == Ended::Running {
+            return Err(SessionError::Running(dir.to_owned()));
+        }
+        if info.resumes > 0 {
+            return Err(SessionError::Resumed(dir.to_owned()));
+        }
+        let events = record.runs.iter().flat_map(|r| &r.events);
+        let phase_at = |name: &str| {
+            events
+                .clone()
+                .find(|e| e.event == "phase" && e.phase.as_deref() == Some(name))
+                .map(|e| e.sensor_us)
+        };
+        let (Some(start), Some(contingency)) = (phase_at("baseline"), phase_at("contingency"))
+        else {
+            return Err(SessionError::NoContingency(dir.to_owned()));
+        };
+        let seconds = |us: u64| us.saturating_sub(start) as f64 * 1e-6;
+        let last = record.runs.last().map_or(start, |r| r.end_us);
+        let extinction = phase_at("extinction");
+        let planned_end =
+            extinction.map(|e| e + crate::session::config::micros(info.config.phases.extinction_s));
+        let end_us = match (info.ended, planned_end) {
+            (Ended::Completed, Some(planned)) => last.max(planned),
+            _ => last,
+        };
+        let late = unanswered(
+            &record,
+            crate::session::config::micros(RECORD_HEARD_AFTER_S),
+        );
+        let answered = |t_peak: u64| {
+            !late
+                .iter()
+                .any(|&trigger| trigger <= t_peak && t_peak - trigger <= FAILED_KICK_MATCH_US)
+        };
+        let movements = record
+            .movements
+            .iter()
+            .filter(|m| m.sensor == info.target_sensor && m.t_peak_us >= start)
+            .map(|m| Movement {
+                t_s: seconds(m.t_peak_us),
+                peak: f64::from(m.peak_mps2),
+                told: m.phase != Phase::Baseline,
+                rewarded: m.outcome == GateOutcome::Rewarded && answered(m.t_peak_us),
+            })
+            .collect();
+        let demonstration = phase_at("demonstration").unwrap_or(contingency);
+        Ok(Session {
+            source: dir.display().to_string(),
+            infant: info.infant.clone(),
+            movements,
+            phases: PhaseTimes {
+                baseline_end_s: seconds(demonstration),
+                contingency_s: seconds(contingency),
+                contingency_end_s: seconds(extinction.unwrap_or(end_us)),
+            },
+            end_s: seconds(end_us),
+            segments: record
+                .segments
+                .iter()
+                .map(|s| Segment {
+                    threshold: s.threshold,
+                    hits: s.count_hits,
+                    successes: s.count_succ_hits,
+                })
+                .collect(),
+            stepped: false,
+            heard_after_s: RECORD_HEARD_AFTER_S,
+        })
+    }
+
+    /// The records in `dirs`, all of one infant.
+    pub fn from_records(dirs: &[PathBuf]) -> Result<Vec<Session>, SessionError> {
+        let mut sessions: Vec<Session> = Vec::new();
+        for dir in dirs {
+            let session = Session::from_record(dir)?;
+            if let Some(first) = sessions.first()
+                && first.infant != session.infant
+            {
+                return Err(SessionError::OtherInfant {
+                    dir: dir.clone(),
+                    found: session.infant,
+                    expected: first.infant.clone(),
+                });
+            }
+            sessions.push(session);
+        }
+        Ok(sessions)
+    }
+
+    /// The shortest time between two of the leg's movements, s: the dead time after each
+    /// movement the data show (a leg's kick and rest, the detector's pause), at most 1 s.
+    pub fn shortest_gap_s(&self) -> f64 {
+        self.movements
+            .windows(2)
+            .map(|w| w[1].t_s - w[0].t_s)
+            .fold(f64::INFINITY, f64::min)
+            .clamp(0.0, 1.0)
+    }
+}
+
+/// The dead time of `sessions` together: their shortest gap.
+pub fn dead_time_s(sessions: &[Session]) -> f64 {
+    sessions
+        .iter()
+        .map(Session::shortest_gap_s)
+        .fold(1.0, f64::min)
+}

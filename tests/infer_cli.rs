@@ -1,0 +1,218 @@
+//! `contingency infer` on the whole path: sessions recorded by `contingency run` on the
+//! built-in simulator (through the drivers and the detector) with a profile whose
+//! `[engagement]` sets known values, inferred back; the files it writes; the records it
+//! refuses; `study --model` on its posterior.
+
+mod common;
+
+use common::{contingency, ok, said, tmp};
+use std::path::{Path, PathBuf};
+
+/// U05's profile with `vigour_gain` and `rate_gain` set.
+fn profile(dir: &Path, vigour_gain: f64) -> PathBuf {
+    let base = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants/U05.toml"),
+    )
+    .unwrap();
+    let path = dir.join(format!("U05-{vigour_gain}.toml"));
+    let text = format!("{base}\n[engagement]\nvigour_gain = {vigour_gain}\nrate_gain = 1.0\n");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// Records three full sessions (12 × 40 s contingency) at 20× with `profile`, in parallel.
+fn record(dir: &Path, profile: &Path, name: &str) -> Vec<PathBuf> {
+    let runs: Vec<(PathBuf, std::process::Child)> = (1..=3)
+        .map(|seed| {
+            let out = dir.join(format!("{name}-{seed}"));
+            let child = contingency()
+                .args([
+                    "run",
+                    "--quiet",
+                    "--speed",
+                    "20",
+                    "--seed",
+                    &seed.to_string(),
+                ])
+                .arg("--profile")
+                .arg(profile)
+                .arg("--out")
+                .arg(&out)
+                .stdout(std::process::Stdio::null())
+                .spawn()
+                .unwrap();
+            (out, child)
+        })
+        .collect();
+    runs.into_iter()
+        .map(|(out, mut child)| {
+            let status = child.wait().unwrap();
+            assert!(
+                status.success() || status.code() == Some(3),
+                "{}: {status}",
+                out.display()
+            );
+            out
+        })
+        .collect()
+}
+
+fn infer(sessions: &[PathBuf], out: &Path) -> serde_json::Value {
+    let output = contingency()
+        .arg("infer")
+        .args(sessions)
+        .arg("--out")
+        .arg(out)
+        .arg("--json")
+        .output()
+        .unwrap();
+    serde_json::from_str(&ok(&output)).unwrap()
+}
+
+fn interval(json: &serde_json::Value, name: &str) -> (f64, f64, f64) {
+    let p = &json["parameters"][name];
+    (
+        p["median"].as_f64().unwrap(),
+        p["ci90"][0].as_f64().unwrap(),
+        p["ci90"][1].as_f64().unwrap(),
+    )
+}
+
+#[test]
+fn the_vigour_gain_a_profile_sets_is_inferred_back_from_recorded_sessions() {
+    let dir = tmp("infer-whole-path");
+    let (low, high) = (0.2, 1.5);
+    let low_sessions = record(&dir, &profile(&dir, low), "low");
+    let high_sessions = record(&dir, &profile(&dir, high), "high");
+    let low_json = infer(&low_sessions, &dir.join("post-low"));
+    let high_json = infer(&high_sessions, &dir.join("post-high"));
+    for (json, truth) in [(&low_json, low), (&high_json, high)] {
+        let (median, lo, hi) = interval(json, "vigour_gain");
+        assert!(
+            lo <= truth && truth <= hi,
+            "{truth} outside [{lo}, {hi}] (median {median})"
+        );
+        let (_, lo, hi) = interval(json, "rate_gain");
+        assert!(lo <= 1.0 && 1.0 <= hi, "rate gain 1.0 outside [{lo}, {hi}]");
+        assert_eq!(json["infant"], "U05");
+        assert_eq!(json["sessions"].as_array().unwrap().len(), 3);
+        assert_eq!(json["draws"], 1000);
+        for key in [
+            "baseline_rate",
+            "learning_ratio",
+            "peak_q50",
+            "success_share_0",
+        ] {
+            let check = &json["ppc"][key];
+            assert!(
+                check["ci90"][0].as_f64().unwrap() <= check["ci90"][1].as_f64().unwrap(),
+                "{key}: {check}"
+            );
+        }
+    }
+    let (low_median, _, _) = interval(&low_json, "vigour_gain");
+    let (high_median, _, _) = interval(&high_json, "vigour_gain");
+    assert!(low_median < high_median, "{low_median} vs {high_median}");
+    // The draws: a header of the parameters' names, one row per draw, owner-only.
+    let csv = std::fs::read_to_string(dir.join("post-high/posterior.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert!(
+        header.contains(&"vigour_gain") && header.contains(&"base_rate"),
+        "{header:?}"
+    );
+    assert_eq!(lines.count(), 1000);
+    use std::os::unix::fs::PermissionsExt;
+    let mode = std::fs::metadata(dir.join("post-high/posterior.csv"))
+        .unwrap()
+        .permissions()
+        .mode();
+    assert_eq!(mode & 0o077, 0, "owner-only");
+    // The study runs U05's sessions from the posterior, and says so.
+    let out = contingency()
+        .args([
+            "study",
+            "--seeds",
+            "10",
+            "--no-plots",
+            "--json",
+            "--policies",
+            "fixed-floor,staircase",
+        ])
+        .arg("--profiles")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants"))
+        .arg("--model")
+        .arg(dir.join("post-high"))
+        .arg("--out")
+        .arg(dir.join("study"))
+        .arg("--sessions-csv")
+        .arg(dir.join("sessions.csv"))
+        .output()
+        .unwrap();
+    let report: serde_json::Value = serde_json::from_str(&ok(&out)).unwrap();
+    assert_eq!(report["models"][0]["infant"], "U05");
+    let sessions = std::fs::read_to_string(dir.join("sessions.csv")).unwrap();
+    let u05: Vec<&str> = sessions.lines().filter(|l| l.starts_with("U05,")).collect();
+    assert_eq!(u05.len(), 2 * 10);
+    assert!(
+        u05.iter()
+            .all(|l| l.split(',').nth(3).is_some_and(|d| !d.is_empty())),
+        "a draw per session"
+    );
+    // A record of another infant among them is refused, by name.
+    let other = tmp("infer-other-infant");
+    let mut args = vec!["run", "--quiet", "--profile"];
+    let u07 = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants/U07.toml");
+    args.push(u07.to_str().unwrap());
+    args.extend(common::SHORT_SESSION);
+    let run = contingency()
+        .args(&args)
+        .arg("--out")
+        .arg(other.join("s"))
+        .output()
+        .unwrap();
+    assert!(
+        run.status.code().is_some_and(|c| c == 0 || c == 3),
+        "{}",
+        said(&run)
+    );
+    let mixed = contingency()
+        .arg("infer")
+        .arg(&low_sessions[0])
+        .arg(other.join("s"))
+        .arg("--out")
+        .arg(other.join("post"))
+        .output()
+        .unwrap();
+    assert_eq!(mixed.status.code(), Some(2));
+    let text = said(&mixed);
+    assert!(text.contains("infant U07, not U05"), "{text}");
+}
+
+#[test]
+fn options_that_make_no_sense_are_refused_by_name() {
+    let dir = tmp("infer-bad-options");
+    for (args, expected) in [
+        (vec!["--params", "vigour"], "`vigour` is not a parameter"),
+        (vec!["--prior", "vigour_gain=uniform:2:1"], "LO < HI"),
+        (
+            vec!["--prior", "vigour_gain=normal:0:1"],
+            "neither uniform nor log-uniform",
+        ),
+        (
+            vec!["--prior", "rate_memory_s=log-uniform:0:10"],
+            "not above 0",
+        ),
+        (vec!["--particles", "10"], "--particles 10"),
+    ] {
+        let out = contingency()
+            .arg("infer")
+            .arg(dir.join("nowhere"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let text = said(&out);
+        assert!(text.contains(expected), "{args:?}: {text}");
+    }
+}
