@@ -42,8 +42,8 @@ fn main() {
         .unwrap_or(5)
         .max(1);
     let profiles = profiles();
-    let five = StudyPlan::new(TrainSettings::CALIBRATED, &Policy::ALL[..5]);
-    let six = StudyPlan::new(TrainSettings::CALIBRATED, &Policy::ALL);
+    let five = StudyPlan::new(TrainSettings::CALIBRATED, &Policy::DEFAULT[..5]);
+    let six = StudyPlan::new(TrainSettings::CALIBRATED, &Policy::DEFAULT);
     let study5 = median_s(rounds, || {
         black_box(study(&five, &profiles));
     });

@@ -160,6 +160,10 @@ fn the_optimum_by_value_iteration_is_stay_low_for_an_infant_that_does_not_react(
         // Monte Carlo noise; above, each level costs a segment at a higher θ.
         assert!((v[0] - v[1]).abs() < 0.01 * v[0], "{v:?}");
         assert!(v[1] > v[2] && v[2] > v[3] && v[3] > v[4], "{v:?}");
+        // Far-sighted, as γ = 0.93 makes it: from high the optimum loses only the few
+        // segments it takes to come down (a myopic, γ = 0 optimum would value high at a
+        // single segment there, a fraction of low's).
+        assert!(v[4] > 0.7 * v[0], "{v:?}");
         assert_eq!(o["segments"], 2000 * 20);
         let c = &infant["q_learning_vs_optimal"];
         let share = c["policy_match_share"].as_f64().unwrap();

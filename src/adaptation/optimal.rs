@@ -46,20 +46,64 @@ pub struct Mdp {
 /// Estimates the MDP of `profile`'s simulated infant under `settings` (engagement, reward,
 /// session length, start level, γ) from `sessions` exploring sessions seeded by `seed`.
 pub fn estimate(settings: &TrainSettings, profile: &Profile, sessions: u32, seed: u64) -> Mdp {
+    let mut counts = Counts::default();
+    explore(settings, profile, sessions, seed, |_, s, a, r, next| {
+        counts.add(s, a, r, next)
+    });
+    counts.mdp(settings.gamma)
+}
+
+/// Transitions counted: reward sums, successors and draws of each state–action.
+#[derive(Debug, Clone)]
+struct Counts {
+    sum: [[f64; 3]; STATES],
+    to: [[[u64; STATES]; 3]; STATES],
+    draws: [[u64; 3]; STATES],
+}
+
+impl Default for Counts {
+    fn default() -> Counts {
+        Counts {
+            sum: [[0.0; 3]; STATES],
+            to: [[[0; STATES]; 3]; STATES],
+            draws: [[0; 3]; STATES],
+        }
+    }
+}
+
+impl Counts {
+    fn add(&mut self, s: usize, a: usize, reward: f64, next: usize) {
+        self.sum[s][a] += reward;
+        self.to[s][a][next] += 1;
+        self.draws[s][a] += 1;
+    }
+
+    fn mdp(&self, gamma: f64) -> Mdp {
+        from_counts(&self.sum, &self.to, self.draws, gamma)
+    }
+}
+
+/// `sessions` exploring sessions of `settings.steps` segments from the start state, every
+/// segment's action drawn uniformly from the available ones; `step` hears each segment's
+/// index, state, action, reward and next state.
+fn explore(
+    settings: &TrainSettings,
+    profile: &Profile,
+    sessions: u32,
+    seed: u64,
+    mut step: impl FnMut(u32, usize, usize, f64, usize),
+) {
     let mut infant = TrainSettings { seed, ..*settings }.simulated_infant(profile);
     let reward_fn = settings.reward.build();
     let gamma_levels = profile.gamma();
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x0977);
-    let mut sum = [[0.0; 3]; STATES];
-    let mut to = [[[0u64; STATES]; 3]; STATES];
-    let mut draws = [[0u64; 3]; STATES];
     for _ in 0..sessions {
         infant.reset();
         let mut state = State {
             disengaged: false,
             level: settings.start_level,
         };
-        for _ in 0..settings.steps {
+        for t in 0..settings.steps {
             let choices = state.actions().count();
             let pick = rng.random_range(0..choices);
             let action = state.actions().nth(pick).unwrap_or(Action::Stay);
@@ -69,14 +113,76 @@ pub fn estimate(settings: &TrainSettings, profile: &Profile, sessions: u32, seed
                 disengaged: record.disengaged,
                 level,
             };
-            let (s, a) = (state.index(), action.index());
-            sum[s][a] += reward_fn.reward(&record);
-            to[s][a][next.index()] += 1;
-            draws[s][a] += 1;
+            let reward = reward_fn.reward(&record);
+            step(t, state.index(), action.index(), reward, next.index());
             state = next;
         }
     }
-    from_counts(&sum, &to, draws, settings.gamma)
+}
+
+/// The optimum of the return a study reports: `horizon` segments, undiscounted, the
+/// segment's index part of the state. The estimate is one MDP per index (what the infant's
+/// memory has made of the earlier segments differs along a session), from exploring
+/// sessions of exactly the horizon; backward induction gives π*ₜ and V*ₜ. Unlike the
+/// discounted optimum of the training's approximation, this is the best any policy over the
+/// levels can do on the estimate for that return, so a study's policy beating it beyond its
+/// interval means the estimate is off.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HorizonOptimum {
+    /// π*ₜ, one rule per segment index: the action after segment t closes.
+    pub rules: Vec<[Action; STATES]>,
+    /// V*₀(s): the expected return over the horizon from each state.
+    pub v_start: [f64; STATES],
+    /// Exploring sessions behind the estimate.
+    pub sessions: u32,
+    /// (index, state) cells where a second, independent estimate picks another action.
+    pub unstable: Vec<(usize, usize)>,
+}
+
+/// The finite-horizon optimum of `profile`'s infant for `horizon` segments, from `sessions`
+/// exploring sessions (and a second, independent estimate of the same size).
+pub fn horizon_optimum(
+    settings: &TrainSettings,
+    profile: &Profile,
+    horizon: u32,
+    sessions: u32,
+) -> HorizonOptimum {
+    let solve = |seed: u64| {
+        let settings = TrainSettings {
+            steps: horizon,
+            ..*settings
+        };
+        let mut counts = vec![Counts::default(); horizon as usize];
+        explore(&settings, profile, sessions, seed, |t, s, a, r, next| {
+            counts[t as usize].add(s, a, r, next)
+        });
+        let steps: Vec<Mdp> = counts.iter().map(|c| c.mdp(1.0)).collect();
+        backward(&steps)
+    };
+    let (v_start, rules) = solve(settings.seed);
+    let (_, again) = solve(settings.seed ^ 0x5EED_5EED);
+    let unstable = (0..rules.len())
+        .flat_map(|t| (0..STATES).map(move |s| (t, s)))
+        .filter(|&(t, s)| rules[t][s] != again[t][s])
+        .collect();
+    HorizonOptimum {
+        rules,
+        v_start,
+        sessions,
+        unstable,
+    }
+}
+
+/// Backward induction over `steps` (one MDP per index, undiscounted): V*₀ and the rules.
+fn backward(steps: &[Mdp]) -> ([f64; STATES], Vec<[Action; STATES]>) {
+    let mut v = [0.0; STATES];
+    let mut rules = vec![[Action::Stay; STATES]; steps.len()];
+    for (t, mdp) in steps.iter().enumerate().rev() {
+        let best: [(Action, f64); STATES] = std::array::from_fn(|s| mdp.best(s, &v));
+        rules[t] = best.map(|b| b.0);
+        v = best.map(|b| b.1);
+    }
+    (v, rules)
 }
 
 /// The same level with the other engagement, whose estimate an untried move borrows.
@@ -381,6 +487,50 @@ mod tests {
         let start = State::from_index(0);
         assert!((optimum.regret(&stay, start) - 2.0).abs() < 1e-9);
         assert!(optimum.regret(&policy, start).abs() < 1e-9);
+    }
+
+    /// A toy where the best level costs a segment to reach: at level 0 staying pays 1, the
+    /// move up pays 0, and level 1 then pays 3 a segment.
+    fn detour(gamma: f64) -> Mdp {
+        let mut sum = [[0.0; 3]; STATES];
+        let mut to = [[[0u64; STATES]; 3]; STATES];
+        let mut draws = [[0u64; 3]; STATES];
+        for level in 0..contingency_model::LEVELS {
+            let s = State {
+                disengaged: false,
+                level,
+            };
+            for action in s.actions() {
+                let next = action.apply(level).unwrap();
+                let pay = match (level, next) {
+                    (0, 0) => 1.0,
+                    (1, 1) => 3.0,
+                    _ => 0.0,
+                };
+                let (i, a) = (s.index(), action.index());
+                sum[i][a] = pay;
+                draws[i][a] = 1;
+                to[i][a][State { level: next, ..s }.index()] = 1;
+            }
+        }
+        from_counts(&sum, &to, draws, gamma)
+    }
+
+    #[test]
+    fn a_far_sighted_optimum_pays_a_segment_to_reach_the_better_level_and_a_myopic_one_does_not() {
+        // Discounted: γ = 0 stays (1 now beats 0 now); γ = 0.93 goes up (3 / 0.07 later).
+        assert_eq!(detour(0.0).solve().1[0], Action::Stay);
+        assert_eq!(detour(0.93).solve().1[0], Action::Up);
+        // Finite horizon, undiscounted: with one segment left, stay; with two or more, go up
+        // (0 + 3 beats 1 + 1), and at the last segment stay whatever comes.
+        let steps = |n: usize| vec![detour(1.0); n];
+        let (v1, rules1) = backward(&steps(1));
+        assert_eq!(rules1[0][0], Action::Stay);
+        assert!((v1[0] - 1.0).abs() < 1e-12);
+        let (v12, rules12) = backward(&steps(12));
+        assert_eq!(rules12[0][0], Action::Up);
+        assert_eq!(rules12[11][0], Action::Stay);
+        assert!((v12[0] - 33.0).abs() < 1e-12, "0 then 11 × 3: {}", v12[0]);
     }
 
     #[test]

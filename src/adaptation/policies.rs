@@ -1,6 +1,6 @@
 //! Threshold policies that `contingency study` sets against the paper's agent: a staircase on
-//! the success share, a fixed policy over the levels (the optimum by value iteration), and a
-//! wrapper that pays a learning agent another reward than Eq. 3 in the session.
+//! the success share, a fixed policy over the levels (the discounted optimum by value
+//! iteration), one rule per segment (the finite-horizon optimum), and a wrapper that pays a learning agent another reward than Eq. 3 in the session.
 //!
 //! Each is a [`ThresholdPolicy`], the interface a live session's contingency phase drives,
 //! so the study runs them through the same per-segment step as the agent of a session.
@@ -88,6 +88,85 @@ impl ThresholdPolicy for OverLevels<[Action; STATES]> {
             level: self.level,
         };
         let action = self.rule[state.index()];
+        self.level = action.apply(self.level).unwrap_or(self.level);
+        self.threshold()
+    }
+}
+
+/// One rule per segment, as backward induction gives them: after segment t closes, the
+/// action of `rules[t + 1]` (past the last rule, stay).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Timed {
+    /// The rules, by segment index.
+    pub rules: Vec<[Action; STATES]>,
+    /// The index of the rule for the next segment.
+    pub next: usize,
+}
+
+impl OverLevels<Timed> {
+    /// Follows `rules` over Γ = `thresholds` from `start_level`: the first segment's level is
+    /// rule 0's choice from the engaged start.
+    pub fn timed(
+        rules: Vec<[Action; STATES]>,
+        thresholds: [f32; LEVELS],
+        start_level: usize,
+    ) -> Self {
+        let start = State {
+            disengaged: false,
+            level: start_level.min(LEVELS - 1),
+        };
+        let level = rules
+            .first()
+            .and_then(|rule| rule[start.index()].apply(start.level))
+            .unwrap_or(start.level);
+        OverLevels::new(Timed { rules, next: 1 }, thresholds, level)
+    }
+}
+
+impl ThresholdPolicy for OverLevels<Timed> {
+    fn next_threshold(&mut self, closed: &SegmentRecord) -> f32 {
+        let state = State {
+            disengaged: closed.disengaged,
+            level: self.level,
+        };
+        let action = self
+            .rule
+            .rules
+            .get(self.rule.next)
+            .map_or(Action::Stay, |rule| rule[state.index()]);
+        self.rule.next += 1;
+        self.level = action.apply(self.level).unwrap_or(self.level);
+        self.threshold()
+    }
+}
+
+/// A move drawn uniformly from the available ones after every segment, from its own seeded
+/// stream: the control any rule must beat.
+#[derive(Debug, Clone)]
+pub struct Random {
+    rng: rand_chacha::ChaCha8Rng,
+}
+
+impl Random {
+    /// A random rule seeded by `seed`.
+    pub fn new(seed: u64) -> Random {
+        use rand::SeedableRng;
+        Random {
+            rng: rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x7A4D_0000),
+        }
+    }
+}
+
+impl ThresholdPolicy for OverLevels<Random> {
+    fn next_threshold(&mut self, closed: &SegmentRecord) -> f32 {
+        use rand::RngExt;
+        let state = State {
+            disengaged: closed.disengaged,
+            level: self.level,
+        };
+        let choices = state.actions().count();
+        let pick = self.rule.rng.random_range(0..choices);
+        let action = state.actions().nth(pick).unwrap_or(Action::Stay);
         self.level = action.apply(self.level).unwrap_or(self.level);
         self.threshold()
     }

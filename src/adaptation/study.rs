@@ -13,12 +13,12 @@
 //! are trained per seed with the calibrated settings (docs/adaptation.md) before their
 //! session, as a session that trains its starting table would be.
 
-use super::agent::{Action, STATES};
-use super::interval::mean95;
+use super::agent::Agent;
+use super::interval::{mean95, wilson95};
 use super::live::AdaptivePolicy;
-use super::optimal::optimum;
+use super::optimal::{HorizonOptimum, horizon_optimum};
 use super::per_infant::per_infant;
-use super::policies::{OverLevels, Repaid, Staircase};
+use super::policies::{OverLevels, Random, Repaid, Staircase};
 use super::settings::{RewardModel, TrainSettings};
 use crate::pipeline::ThresholdPolicy;
 use contingency_model::LEVELS;
@@ -38,14 +38,35 @@ pub enum Policy {
     QEq3,
     /// Q-learning on the harder-kicks reward, in training and in the session.
     QHarder,
-    /// The optimal policy of the infant's estimated MDP (value iteration on Eq. 3,
-    /// [`super::optimal`]): what the best fixed rule over the levels can do.
+    /// The finite-horizon optimum of the infant's estimated MDP for the study's return
+    /// (Eq. 3 summed over the contingency's segments, undiscounted, the segment's index in
+    /// the state; [`super::optimal::horizon_optimum`]): on the estimate, no policy over the
+    /// levels does better, so one that does beyond its paired interval shows the estimate
+    /// is off.
     Optimal,
+    /// The paper's agent from an untrained table, learning in the session only: what the
+    /// training adds.
+    QUntrained,
+    /// A level move (down, stay or up) drawn uniformly after every segment: what any rule
+    /// must beat.
+    Random,
 }
 
 impl Policy {
     /// Every policy, in the order of the tables.
-    pub const ALL: [Policy; 6] = [
+    pub const ALL: [Policy; 8] = [
+        Policy::FixedFloor,
+        Policy::FixedLevel,
+        Policy::Staircase,
+        Policy::QEq3,
+        Policy::QHarder,
+        Policy::Optimal,
+        Policy::QUntrained,
+        Policy::Random,
+    ];
+
+    /// Those `study` compares unless told: all but the two controls.
+    pub const DEFAULT: [Policy; 6] = [
         Policy::FixedFloor,
         Policy::FixedLevel,
         Policy::Staircase,
@@ -53,6 +74,12 @@ impl Policy {
         Policy::QHarder,
         Policy::Optimal,
     ];
+
+    /// Whether every θ the policy sets is one of the infant's levels: the class the optimum
+    /// is the best of.
+    pub const fn over_levels(self) -> bool {
+        !matches!(self, Policy::FixedFloor)
+    }
 
     /// The spelling on the command line and in the files.
     pub const fn name(self) -> &'static str {
@@ -63,6 +90,8 @@ impl Policy {
             Policy::QEq3 => "q-eq3",
             Policy::QHarder => "q-harder",
             Policy::Optimal => "optimal",
+            Policy::QUntrained => "q-untrained",
+            Policy::Random => "random",
         }
     }
 }
@@ -190,6 +219,14 @@ pub struct StudyPlan {
     pub online: bool,
     /// Exploring sessions behind the `optimal` policy's estimate.
     pub optimal_sessions: u32,
+    /// The policy every row is compared with, session by session on the same seeds.
+    pub reference: Policy,
+    /// The kick rate ratio (contingency ÷ baseline) at or above which a session counts as
+    /// learned: the lab's criterion.
+    pub learned_ratio: f64,
+    /// Infants whose sessions draw their parameters from a posterior of `infer` (one draw per
+    /// seed), so that the outcomes carry the uncertainty of what was measured.
+    pub models: Vec<InfantModel>,
 }
 
 impl StudyPlan {
@@ -209,8 +246,23 @@ impl StudyPlan {
             staircase: Staircase::DEFAULT,
             online: true,
             optimal_sessions: 10_000,
+            reference: Policy::FixedFloor,
+            learned_ratio: 1.5,
+            models: Vec::new(),
         }
     }
+}
+
+/// One infant as measured: its profile at each posterior draw (`contingency infer`), and the
+/// dead time after each movement its records show.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InfantModel {
+    /// The infant.
+    pub infant: String,
+    /// The profile at each draw.
+    pub draws: Vec<Profile>,
+    /// Dead time after each movement, s.
+    pub dead_s: f64,
 }
 
 /// What one simulated session showed, in [`Outcome::ALL`]'s order (`None`: not defined for
@@ -341,6 +393,79 @@ pub struct StudyRow {
     pub sessions: u32,
     /// Each outcome's estimate, in [`Outcome::ALL`]'s order.
     pub estimates: [Option<Estimate>; Outcome::ALL.len()],
+    /// Each session's outcomes, in seed order.
+    pub sessions_seen: Vec<Seen>,
+    /// Each outcome's difference from the reference policy, paired by seed.
+    pub vs_reference: [Option<Paired>; Outcome::ALL.len()],
+    /// The share of sessions meeting the learning criterion.
+    pub learned_share: Share,
+}
+
+/// One simulated session as `--sessions-csv` lists it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Seen {
+    /// Its seed.
+    pub seed: u64,
+    /// The posterior draw its infant was, under `--model`.
+    pub draw: Option<usize>,
+    /// What it showed.
+    pub outcome: SessionOutcome,
+}
+
+/// A difference from the reference, session by session.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Paired {
+    /// Mean of policy − reference.
+    pub mean: f64,
+    /// Its 95 % interval (normal approximation over the pairs).
+    pub ci95: [f64; 2],
+    /// Share of pairs in which the policy's value is above the reference's (ties half).
+    pub p_beats: f64,
+    /// Pairs behind it.
+    pub n: usize,
+}
+
+impl Paired {
+    /// The paired comparison of `ours` with `theirs`, over the seeds where both are defined.
+    fn of(ours: &[Option<f64>], theirs: &[Option<f64>]) -> Option<Paired> {
+        let diffs: Vec<f64> = ours
+            .iter()
+            .zip(theirs)
+            .filter_map(|(a, b)| Some((*a)? - (*b)?))
+            .collect();
+        (!diffs.is_empty()).then(|| {
+            let (mean, ci95) = mean95(&diffs);
+            let wins: f64 = diffs
+                .iter()
+                .map(|d| {
+                    if *d > 0.0 {
+                        1.0
+                    } else if *d == 0.0 {
+                        0.5
+                    } else {
+                        0.0
+                    }
+                })
+                .sum();
+            Paired {
+                mean,
+                ci95,
+                p_beats: wins / diffs.len() as f64,
+                n: diffs.len(),
+            }
+        })
+    }
+}
+
+/// A share of sessions with its Wilson 95 % interval.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Share {
+    /// The share.
+    pub share: f64,
+    /// Its 95 % interval.
+    pub ci95: [f64; 2],
+    /// Sessions behind it (those with a defined ratio).
+    pub n: usize,
 }
 
 /// One line of `study.csv`: one row's estimate of one outcome.
@@ -387,6 +512,57 @@ pub fn csv_rows(rows: &[StudyRow]) -> Vec<CsvRow> {
     lines
 }
 
+/// One line of `--sessions-csv`: one simulated session under one policy.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SessionCsvRow {
+    /// The infant.
+    pub infant: String,
+    /// The policy's name.
+    pub policy: &'static str,
+    /// The session's seed.
+    pub seed: u64,
+    /// The posterior draw its infant was (`--model`), else empty.
+    pub draw: Option<usize>,
+    /// [`Outcome::KickRateRatio`].
+    pub kick_rate_ratio: Option<f64>,
+    /// [`Outcome::MeanPeak`].
+    pub mean_peak_mps2: Option<f64>,
+    /// [`Outcome::EngagedShare`].
+    pub engaged_share: Option<f64>,
+    /// [`Outcome::Eq3Return`].
+    pub eq3_return: Option<f64>,
+    /// [`Outcome::FinalLevel`].
+    pub final_level: Option<f64>,
+    /// [`Outcome::FinalThreshold`].
+    pub final_threshold_mps2: Option<f64>,
+    /// [`Outcome::ExtinctionRateRatio`].
+    pub extinction_rate_ratio: Option<f64>,
+}
+
+/// The lines of `--sessions-csv`: every row's sessions in seed order.
+pub fn session_rows(rows: &[StudyRow]) -> Vec<SessionCsvRow> {
+    rows.iter()
+        .flat_map(|row| {
+            row.sessions_seen.iter().map(|s| {
+                let o = s.outcome;
+                SessionCsvRow {
+                    infant: row.infant.clone(),
+                    policy: row.policy.name(),
+                    seed: s.seed,
+                    draw: s.draw,
+                    kick_rate_ratio: o[0],
+                    mean_peak_mps2: o[1],
+                    engaged_share: o[2],
+                    eq3_return: o[3],
+                    final_level: o[4],
+                    final_threshold_mps2: o[5],
+                    extinction_rate_ratio: o[6],
+                }
+            })
+        })
+        .collect()
+}
+
 impl StudyRow {
     /// The estimate of `outcome`.
     pub fn estimate(&self, outcome: Outcome) -> Option<&Estimate> {
@@ -394,42 +570,81 @@ impl StudyRow {
         self.estimates[i].as_ref()
     }
 
-    fn of(infant: &str, policy: Policy, sessions: &[SessionOutcome]) -> StudyRow {
+    fn of(infant: &str, policy: Policy, sessions: Vec<Seen>, learned_ratio: f64) -> StudyRow {
         let estimates = std::array::from_fn(|i| {
-            let values: Vec<f64> = sessions.iter().filter_map(|s| s[i]).collect();
+            let values: Vec<f64> = sessions.iter().filter_map(|s| s.outcome[i]).collect();
             Estimate::of(&values)
         });
+        let ratios: Vec<f64> = sessions.iter().filter_map(|s| s.outcome[0]).collect();
+        let learned = ratios.iter().filter(|r| **r >= learned_ratio).count();
+        let n = ratios.len();
         StudyRow {
             infant: infant.to_owned(),
             policy,
             sessions: sessions.len() as u32,
             estimates,
+            sessions_seen: sessions,
+            vs_reference: [None; Outcome::ALL.len()],
+            learned_share: Share {
+                share: if n > 0 {
+                    learned as f64 / n as f64
+                } else {
+                    0.0
+                },
+                ci95: wilson95(learned as u64, n as u64),
+                n,
+            },
         }
+    }
+
+    /// Each outcome of this session set, seed by seed.
+    fn column(&self, i: usize) -> Vec<Option<f64>> {
+        self.sessions_seen.iter().map(|s| s.outcome[i]).collect()
+    }
+
+    /// Fills `vs_reference` against `reference`'s row.
+    fn compare_with(&mut self, reference: &StudyRow) {
+        self.vs_reference =
+            std::array::from_fn(|i| Paired::of(&self.column(i), &reference.column(i)));
     }
 }
 
-/// `{"infant", "policy", "sessions", "kick_rate_ratio": {"mean", "ci95", "n"}, …}`, an
-/// outcome defined in no session being `null`.
+/// `{"infant", "policy", "sessions", "kick_rate_ratio": {"mean", "ci95", "n"}, …,
+/// "vs_reference": {OUTCOME: {"mean", "ci95", "p_beats", "n"}}, "learned_share": {"share",
+/// "ci95", "n"}}`, an outcome defined in no session being `null`.
 impl Serialize for StudyRow {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let mut map = serializer.serialize_map(Some(3 + Outcome::ALL.len()))?;
+        let mut map = serializer.serialize_map(Some(5 + Outcome::ALL.len()))?;
         map.serialize_entry("infant", &self.infant)?;
         map.serialize_entry("policy", self.policy.name())?;
         map.serialize_entry("sessions", &self.sessions)?;
         for (outcome, estimate) in Outcome::ALL.iter().zip(&self.estimates) {
             map.serialize_entry(outcome.key(), estimate)?;
         }
+        let paired: serde_json::Map<String, serde_json::Value> = Outcome::ALL
+            .iter()
+            .zip(&self.vs_reference)
+            .map(|(o, p)| {
+                (
+                    o.key().to_owned(),
+                    serde_json::to_value(p).unwrap_or_default(),
+                )
+            })
+            .collect();
+        map.serialize_entry("vs_reference", &paired)?;
+        map.serialize_entry("learned_share", &self.learned_share)?;
         map.end()
     }
 }
 
-/// Builds `policy`'s session policy for `seed` and its first θ.
+/// Builds `policy`'s session policy for `seed` and its first θ; `optimal` gives the
+/// infant's optimum (computed once, when first asked for).
 fn policy_for(
     plan: &StudyPlan,
     profile: &Profile,
     policy: Policy,
     seed: u64,
-    optimal: Option<&[Action; STATES]>,
+    optimal: &dyn Fn() -> HorizonOptimum,
 ) -> (Box<dyn ThresholdPolicy>, f32) {
     let gamma = profile.gamma();
     let start = plan.train.start_level;
@@ -470,7 +685,19 @@ fn policy_for(
             )
         }
         Policy::Optimal => {
-            let rule = optimal.copied().unwrap_or([Action::Stay; STATES]);
+            let follow = OverLevels::timed(optimal().rules, gamma, start);
+            let theta = follow.threshold();
+            (Box::new(follow), theta)
+        }
+        Policy::QUntrained => {
+            let settings = TrainSettings { seed, ..plan.train };
+            let agent = Agent::new(settings.learning(profile), seed);
+            let agent = AdaptivePolicy::new(agent, gamma, start, true);
+            let theta = agent.threshold();
+            (Box::new(agent), theta)
+        }
+        Policy::Random => {
+            let rule = Random::new(seed);
             let follow = OverLevels::new(rule, gamma, start);
             let theta = follow.threshold();
             (Box::new(follow), theta)
@@ -478,44 +705,155 @@ fn policy_for(
     }
 }
 
-/// One infant's rows: every policy of the plan over every seed.
-pub fn study_infant(plan: &StudyPlan, profile: &Profile) -> Vec<StudyRow> {
-    let optimal = plan.policies.contains(&Policy::Optimal).then(|| {
-        let settings = TrainSettings {
-            seed: plan.first_seed,
-            reward: RewardModel::Eq3,
-            ..plan.train
-        };
-        optimum(&settings, profile, plan.optimal_sessions).policy
-    });
-    let gamma = profile.gamma();
-    plan.policies
-        .iter()
-        .map(|&policy| {
-            let sessions: Vec<SessionOutcome> = (0..u64::from(plan.seeds))
-                .map(|i| {
-                    let seed = plan.first_seed + i;
-                    let (mut rule, theta) =
-                        policy_for(plan, profile, policy, seed, optimal.as_ref());
-                    let mut infant = TrainSettings {
-                        seed: session_seed(seed),
-                        ..plan.train
-                    }
-                    .simulated_infant(profile);
-                    session(&mut infant, rule.as_mut(), theta, &plan.phases, &gamma)
-                })
-                .collect();
-            StudyRow::of(&profile.infant, policy, &sessions)
-        })
-        .collect()
+/// One infant's part of a study.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InfantStudy {
+    /// Its rows, in the plan's policy order.
+    pub rows: Vec<StudyRow>,
+    /// Its optimum and how the policies fared against it, if `optimal` was studied.
+    pub optimum: Option<OptimumCheck>,
 }
 
-/// Every infant's rows, one thread per infant, in the order of `profiles`.
-pub fn study(plan: &StudyPlan, profiles: &[Profile]) -> Vec<StudyRow> {
+/// The finite-horizon optimum of one infant, checked against the policies.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct OptimumCheck {
+    /// The infant.
+    pub infant: String,
+    /// What it is.
+    pub kind: &'static str,
+    /// V*₀ at the engaged start: the optimum's expected Eq. 3 return on the estimate.
+    pub v_start: f64,
+    /// Exploring sessions behind each of the two estimates.
+    pub sessions: u32,
+    /// Whether the second, independent estimate gives the same rule in every cell.
+    pub stable: bool,
+    /// (segment, state) cells where it does not.
+    pub unstable_cells: Vec<(usize, usize)>,
+    /// Cells in all.
+    pub cells: usize,
+    /// Policies over the levels whose Eq. 3 return beats the optimum's beyond the paired 95 %
+    /// interval: none, unless the estimate is off. (`fixed-floor`'s θ is not one of the
+    /// levels, so the optimum is no bound for it.)
+    pub beaten_by: Vec<(&'static str, Paired)>,
+}
+
+/// One infant's rows: every policy of the plan over every seed, each compared with the
+/// reference policy's row seed by seed, and the optimum checked against them.
+pub fn study_infant(plan: &StudyPlan, profile: &Profile) -> InfantStudy {
+    let cell = std::cell::OnceCell::new();
+    let optimal = || {
+        cell.get_or_init(|| {
+            let settings = TrainSettings {
+                seed: plan.first_seed,
+                reward: RewardModel::Eq3,
+                ..plan.train
+            };
+            horizon_optimum(
+                &settings,
+                profile,
+                plan.phases.contingency,
+                plan.optimal_sessions,
+            )
+        })
+        .clone()
+    };
+    let gamma = profile.gamma();
+    let model = plan.models.iter().find(|m| m.infant == profile.infant);
+    let mut rows: Vec<StudyRow> = plan
+        .policies
+        .iter()
+        .map(|&policy| {
+            let sessions: Vec<Seen> = (0..u64::from(plan.seeds))
+                .map(|i| {
+                    let seed = plan.first_seed + i;
+                    let (mut rule, theta) = policy_for(plan, profile, policy, seed, &optimal);
+                    let (mut infant, draw) = session_infant(plan, profile, model, seed);
+                    let outcome = session(&mut infant, rule.as_mut(), theta, &plan.phases, &gamma);
+                    Seen {
+                        seed,
+                        draw,
+                        outcome,
+                    }
+                })
+                .collect();
+            StudyRow::of(&profile.infant, policy, sessions, plan.learned_ratio)
+        })
+        .collect();
+    if let Some(reference) = rows.iter().find(|r| r.policy == plan.reference).cloned() {
+        for row in &mut rows {
+            row.compare_with(&reference);
+        }
+    }
+    let start = super::agent::State {
+        disengaged: false,
+        level: plan.train.start_level,
+    };
+    let optimum = cell
+        .get()
+        .map(|o| check_optimum(&profile.infant, o, o.v_start[start.index()], &rows));
+    InfantStudy { rows, optimum }
+}
+
+/// How `rows` fared against the optimum `o`'s row, on Eq. 3's return, seed by seed.
+fn check_optimum(
+    infant: &str,
+    o: &HorizonOptimum,
+    v_start: f64,
+    rows: &[StudyRow],
+) -> OptimumCheck {
+    let eq3 = Outcome::ALL
+        .iter()
+        .position(|&x| x == Outcome::Eq3Return)
+        .unwrap_or(3);
+    let optimal = rows.iter().find(|r| r.policy == Policy::Optimal);
+    let beaten_by = rows
+        .iter()
+        .filter(|r| r.policy != Policy::Optimal && r.policy.over_levels())
+        .filter_map(|r| {
+            let paired = Paired::of(&r.column(eq3), &optimal?.column(eq3))?;
+            (paired.ci95[0] > 0.0).then_some((r.policy.name(), paired))
+        })
+        .collect();
+    OptimumCheck {
+        infant: infant.to_owned(),
+        kind: "finite-horizon optimum over the levels of the estimated MDP: Eq. 3 summed over the contingency, undiscounted, segment index in the state",
+        v_start,
+        sessions: o.sessions,
+        stable: o.unstable.is_empty(),
+        unstable_cells: o.unstable.clone(),
+        cells: o.rules.len() * o.v_start.len(),
+        beaten_by,
+    }
+}
+
+/// The simulated infant of seed `seed`'s sessions: the profile's, or under a model one
+/// posterior draw's (picked by the seed, the same for every policy), with its dead time.
+fn session_infant(
+    plan: &StudyPlan,
+    profile: &Profile,
+    model: Option<&InfantModel>,
+    seed: u64,
+) -> (Infant, Option<usize>) {
+    let settings = TrainSettings {
+        seed: session_seed(seed),
+        ..plan.train
+    };
+    match model {
+        None => (settings.simulated_infant(profile), None),
+        Some(model) => {
+            let draw = (session_seed(seed).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as usize
+                % model.draws.len();
+            let infant = settings
+                .simulated_infant(&model.draws[draw])
+                .with_dead_time(model.dead_s);
+            (infant, Some(draw))
+        }
+    }
+}
+
+/// Every infant's part, one thread per infant, in the order of `profiles`.
+pub fn study(plan: &StudyPlan, profiles: &[Profile]) -> Vec<InfantStudy> {
     per_infant(profiles, |profile| study_infant(plan, profile))
-        .into_iter()
-        .flatten()
-        .collect()
 }
 
 #[cfg(test)]
@@ -536,7 +874,7 @@ mod tests {
         StudyPlan {
             seeds,
             optimal_sessions: 200,
-            ..StudyPlan::new(train, &Policy::ALL)
+            ..StudyPlan::new(train, &Policy::DEFAULT)
         }
     }
 
@@ -544,10 +882,10 @@ mod tests {
     fn a_study_is_the_same_for_the_same_seeds_and_has_every_policy() {
         let u05 = profile("U05");
         let plan = plan(EngagementModel::Learning, 4);
-        let rows = study_infant(&plan, &u05);
-        assert_eq!(rows, study_infant(&plan, &u05));
+        let rows = study_infant(&plan, &u05).rows;
+        assert_eq!(rows, study_infant(&plan, &u05).rows);
         let names: Vec<&str> = rows.iter().map(|r| r.policy.name()).collect();
-        assert_eq!(names, Policy::ALL.map(Policy::name));
+        assert_eq!(names, Policy::DEFAULT.map(Policy::name));
         assert!(rows.iter().all(|r| r.sessions == 4));
     }
 
@@ -557,7 +895,7 @@ mod tests {
         // is 1 within its interval, and Eq. 3, which falls as θ rises for such an infant, pays
         // the fixed floor most.
         let u07 = profile("U07");
-        let rows = study_infant(&plan(EngagementModel::None, 40), &u07);
+        let rows = study_infant(&plan(EngagementModel::None, 40), &u07).rows;
         for row in &rows {
             let ratio = row.estimate(Outcome::KickRateRatio).expect("a ratio");
             assert!(ratio.ci95[0] < 1.0 && 1.0 < ratio.ci95[1], "{row:?}");

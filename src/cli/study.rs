@@ -9,7 +9,8 @@ use super::train::EngagementOptions;
 use crate::adaptation::policies::Staircase;
 use crate::adaptation::settings::TrainSettings;
 use crate::adaptation::study::{
-    Outcome, Policy, StudyPhases, StudyPlan, StudyRow, csv_rows, study,
+    InfantModel, OptimumCheck, Outcome, Policy, StudyPhases, StudyPlan, StudyRow, csv_rows,
+    session_rows, study,
 };
 use crate::adaptation::sweep::held_out;
 use crate::cli::output::OutputError;
@@ -30,8 +31,11 @@ use std::path::{Path, PathBuf};
 /// level after a segment with a high success share, down after a low one), `q-eq3` (the
 /// paper's agent, trained per seed with the calibrated settings, learning on in the session),
 /// `q-harder` (the same trained and paid on the harder-kicks reward) and `optimal` (the
-/// optimal policy of value iteration on the infant's estimated MDP). Every policy of a seed
-/// meets the same infant stream. Reports per infant and policy, each as a mean with its 95 %
+/// finite-horizon optimum of the infant's estimated MDP for Eq. 3's return over the
+/// contingency; a policy beating it beyond its paired interval is reported loudly); and, when
+/// named, the controls `q-untrained` (the agent from an untrained table) and `random` (a
+/// uniformly drawn move per segment). Every policy of a seed meets the same infant stream,
+/// and every row is compared with `--reference` session by session. Reports per infant and policy, each as a mean with its 95 %
 /// interval over the seeds: the kick rate in the contingency relative to the baseline, the
 /// mean peak, the share of segments engaged, Eq. 3's return, the level and θ at the end, and
 /// the kick rate in the extinction relative to the baseline. Writes `study.json`,
@@ -91,6 +95,24 @@ pub struct StudyArgs {
     /// Exploring sessions behind the `optimal` policy's estimate of each infant's MDP.
     #[arg(long, default_value_t = defaults().optimal_sessions, value_parser = clap::value_parser!(u32).range(10..=100_000))]
     pub optimal_sessions: u32,
+    /// The policy every row is compared with, session by session on the same seeds
+    /// (`vs_reference`: mean difference, its 95 % interval, the share of sessions it beats).
+    /// It must be one of `--policies`.
+    #[arg(long, default_value_t = defaults().reference)]
+    pub reference: Policy,
+    /// The kick rate ratio (contingency ÷ baseline) at or above which a session counts as
+    /// learned: `learned_share` is the share of sessions meeting it, with a Wilson interval.
+    #[arg(long, default_value_t = defaults().learned_ratio)]
+    pub learned_ratio: f64,
+    /// A posterior `contingency infer --out` wrote: that infant's sessions draw their
+    /// parameters from it, one draw per seed (the same for every policy). Repeatable, one per
+    /// infant.
+    #[arg(long, value_name = "DIR")]
+    pub model: Vec<PathBuf>,
+    /// Also write one row per simulated session and policy (infant, policy, seed, posterior
+    /// draw, each outcome) to this CSV file.
+    #[arg(long, value_name = "FILE")]
+    pub sessions_csv: Option<PathBuf>,
     /// Directory for `study.json`, `study.csv` and the figures.
     #[arg(long, default_value = "study")]
     pub out: PathBuf,
@@ -104,7 +126,7 @@ pub struct StudyArgs {
 
 /// The plan's defaults, which the options show.
 fn defaults() -> StudyPlan {
-    StudyPlan::new(TrainSettings::CALIBRATED, &Policy::ALL)
+    StudyPlan::new(TrainSettings::CALIBRATED, &Policy::DEFAULT)
 }
 
 /// Why `study` stopped.
@@ -132,6 +154,28 @@ pub enum StudyError {
     /// A policy named twice.
     #[error("--policies names {0} twice")]
     Repeated(Policy),
+    /// The reference is not studied.
+    #[error("--reference {0} is not one of --policies")]
+    Reference(Policy),
+    /// The criterion is no ratio.
+    #[error("--learned-ratio {0} is not a ratio above 0")]
+    Criterion(f64),
+    /// A `--model`.
+    #[error("--model {dir}: {source}")]
+    Model {
+        /// The directory.
+        dir: PathBuf,
+        /// What is wrong with it.
+        source: Box<crate::inference::ModelError>,
+    },
+    /// A `--model` of an infant not studied, or two of one.
+    #[error("--model {dir}: {why}")]
+    ModelInfant {
+        /// The directory.
+        dir: PathBuf,
+        /// Why.
+        why: String,
+    },
     /// A figure could not be drawn (`--no-plots` skips them).
     #[error("{0} (or pass --no-plots)")]
     Plot(#[from] PlotError),
@@ -151,12 +195,31 @@ pub struct StudyReport {
     pub held_out: bool,
     /// Segments per phase.
     pub phases: StudyPhases,
+    /// The policy the rows are compared with.
+    pub reference: &'static str,
+    /// The learning criterion behind `learned_share`.
+    pub learned_ratio: f64,
+    /// The infants whose sessions drew from a posterior, and its draws.
+    pub models: Vec<ModelUsed>,
     /// The policies, in order.
     pub policies: Vec<&'static str>,
     /// One row per infant and policy.
     pub rows: Vec<StudyRow>,
+    /// Each infant's finite-horizon optimum, its stability and any policy beating it.
+    pub optimum: Vec<OptimumCheck>,
     /// Files written into the output directory (names within it).
     pub files: Vec<PathBuf>,
+}
+
+/// A `--model` as the report names it.
+#[derive(Debug, Serialize)]
+pub struct ModelUsed {
+    /// The infant.
+    pub infant: String,
+    /// Posterior draws available.
+    pub draws: usize,
+    /// The dead time after each movement, s.
+    pub dead_time_s: f64,
 }
 
 /// `contingency study`: the exit status, the error on standard error.
@@ -183,6 +246,13 @@ fn plan(args: &StudyArgs) -> Result<StudyPlan, StudyError> {
             return Err(StudyError::Repeated(*p));
         }
     }
+    if !args.policies.contains(&args.reference) {
+        return Err(StudyError::Reference(args.reference));
+    }
+    if !(args.learned_ratio.is_finite() && args.learned_ratio > 0.0) {
+        return Err(StudyError::Criterion(args.learned_ratio));
+    }
+    let models = models(&args.model)?;
     let train = TrainSettings {
         engagement: args.engagement,
         engagement_params: args.engagement_params.overrides(),
@@ -207,7 +277,31 @@ fn plan(args: &StudyArgs) -> Result<StudyPlan, StudyError> {
         },
         online: !args.offline,
         optimal_sessions: args.optimal_sessions,
+        reference: args.reference,
+        learned_ratio: args.learned_ratio,
+        models,
     })
+}
+
+/// The `--model` posteriors, at most one per infant.
+fn models(dirs: &[PathBuf]) -> Result<Vec<InfantModel>, StudyError> {
+    let mut models: Vec<InfantModel> = Vec::new();
+    for dir in dirs {
+        let model = crate::inference::Posterior::load(dir)
+            .map_err(|source| StudyError::Model {
+                dir: dir.clone(),
+                source: Box::new(source),
+            })?
+            .model();
+        if models.iter().any(|m| m.infant == model.infant) {
+            return Err(StudyError::ModelInfant {
+                dir: dir.clone(),
+                why: format!("a second posterior of infant {}", model.infant),
+            });
+        }
+        models.push(model);
+    }
+    Ok(models)
 }
 
 /// `contingency study`.
@@ -216,7 +310,26 @@ fn run(args: &StudyArgs, plan: &StudyPlan, out: &mut dyn Write) -> Result<(), St
         crate::plots::font()?;
     }
     let profiles = super::profiles::load(&args.profiles, None)?;
-    let rows = study(plan, &profiles);
+    for (model, dir) in plan.models.iter().zip(&args.model) {
+        if !profiles.iter().any(|p| p.infant == model.infant) {
+            return Err(StudyError::ModelInfant {
+                dir: dir.clone(),
+                why: format!(
+                    "infant {} has no profile in {}",
+                    model.infant,
+                    args.profiles.display()
+                ),
+            });
+        }
+    }
+    let parts = study(plan, &profiles);
+    let optimum: Vec<OptimumCheck> = parts.iter().filter_map(|p| p.optimum.clone()).collect();
+    let rows: Vec<StudyRow> = parts.into_iter().flat_map(|p| p.rows).collect();
+    warn_beaten(&optimum);
+    if let Some(path) = &args.sessions_csv {
+        crate::files::write_csv_owner_only(path, &session_rows(&rows))
+            .map_err(OutputError::file(path))?;
+    }
     crate::files::reuse_private_dir(&args.out).map_err(OutputError::file(&args.out))?;
     let csv = args.out.join("study.csv");
     crate::files::write_csv_owner_only(&csv, &csv_rows(&rows)).map_err(OutputError::file(&csv))?;
@@ -234,8 +347,20 @@ fn run(args: &StudyArgs, plan: &StudyPlan, out: &mut dyn Write) -> Result<(), St
         seeds: (plan.first_seed, last),
         held_out: held_out(plan.first_seed, last),
         phases: plan.phases,
+        reference: plan.reference.name(),
+        learned_ratio: plan.learned_ratio,
+        models: plan
+            .models
+            .iter()
+            .map(|m| ModelUsed {
+                infant: m.infant.clone(),
+                draws: m.draws.len(),
+                dead_time_s: m.dead_s,
+            })
+            .collect(),
         policies: plan.policies.iter().map(|p| p.name()).collect(),
         rows,
+        optimum,
         files,
     };
     let json = serde_json::to_string_pretty(&report).expect("the report serializes");
@@ -249,6 +374,28 @@ fn run(args: &StudyArgs, plan: &StudyPlan, out: &mut dyn Write) -> Result<(), St
     }
     out.flush()?;
     Ok(())
+}
+
+/// Says loudly, on standard error, where a policy beat the optimum beyond its interval: the
+/// estimate behind the optimum is then off (too few exploring sessions, or a model whose
+/// memory the per-segment MDP does not capture).
+fn warn_beaten(checks: &[OptimumCheck]) {
+    for check in checks {
+        for (policy, paired) in &check.beaten_by {
+            eprintln!(
+                "WARNING: {policy} beats the optimum of {} on Eq. 3's return by {:.2} [{:.2}, {:.2}]: the estimated MDP is off (raise --optimal-sessions)",
+                check.infant, paired.mean, paired.ci95[0], paired.ci95[1]
+            );
+        }
+        if !check.stable {
+            eprintln!(
+                "note: the optimum of {} differs between two estimates in {} of {} cells",
+                check.infant,
+                check.unstable_cells.len(),
+                check.cells
+            );
+        }
+    }
 }
 
 /// One figure per outcome: `study-OUTCOME.png` and `.svg`.
@@ -353,7 +500,7 @@ mod tests {
         // `--policies`' default is spelled out, comma-separated as a user types it, for
         // `--help`: it must still be every policy.
         let cli = Cli::try_parse_from(["study"]).unwrap();
-        assert_eq!(cli.args.policies, Policy::ALL);
+        assert_eq!(cli.args.policies, Policy::DEFAULT);
         assert_eq!(plan(&cli.args).unwrap(), defaults());
     }
 }
