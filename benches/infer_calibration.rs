@@ -11,7 +11,7 @@
 //!
 //! `cargo bench --bench infer_calibration` (SBC_N datasets at 3 sessions, default 100;
 //! WIDTH_N datasets at 1, 3 and 10 sessions for the widths, default 20; PARTICLES, default
-//! 400).
+//! 250).
 //! The last line is JSON: `{"sbc": {NAME: {"coverage90", "rank_chi2"}}, "width":
 //! {"1": {NAME: mean width}, …}, "seconds_per_dataset"}`.
 
@@ -119,7 +119,7 @@ fn main() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants");
     let profile = Profile::load(&dir.join("U05.toml")).expect("shipped profile");
     let space = Space::new(profile, &Param::DEFAULT, &[]);
-    let (n, width_n, steps) = (env("SBC_N", 100), env("WIDTH_N", 20), env("PARTICLES", 400));
+    let (n, width_n, steps) = (env("SBC_N", 100), env("WIDTH_N", 20), env("PARTICLES", 250));
     let names: Vec<&str> = space.params.iter().map(|p| p.name()).collect();
     let start = Instant::now();
     let sbc: Vec<Outcome> = (0..n as u64)

@@ -128,7 +128,12 @@ fn the_vigour_gain_a_profile_sets_is_inferred_back_from_recorded_sessions() {
         .permissions()
         .mode();
     assert_eq!(mode & 0o077, 0, "owner-only");
-    // The study runs U05's sessions from the posterior, and says so.
+    study_runs_from(&dir.join("post-high"), &dir);
+    another_infant_is_refused(&low_sessions[0]);
+}
+
+/// The study runs U05's sessions from the posterior in `model`, and says so.
+fn study_runs_from(model: &Path, dir: &Path) {
     let out = contingency()
         .args([
             "study",
@@ -142,7 +147,7 @@ fn the_vigour_gain_a_profile_sets_is_inferred_back_from_recorded_sessions() {
         .arg("--profiles")
         .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants"))
         .arg("--model")
-        .arg(dir.join("post-high"))
+        .arg(model)
         .arg("--out")
         .arg(dir.join("study"))
         .arg("--sessions-csv")
@@ -159,7 +164,10 @@ fn the_vigour_gain_a_profile_sets_is_inferred_back_from_recorded_sessions() {
             .all(|l| l.split(',').nth(3).is_some_and(|d| !d.is_empty())),
         "a draw per session"
     );
-    // A record of another infant among them is refused, by name.
+}
+
+/// A record of another infant beside `session` is refused, by name.
+fn another_infant_is_refused(session: &Path) {
     let other = tmp("infer-other-infant");
     let mut args = vec!["run", "--quiet", "--profile"];
     let u07 = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants/U07.toml");
@@ -178,7 +186,7 @@ fn the_vigour_gain_a_profile_sets_is_inferred_back_from_recorded_sessions() {
     );
     let mixed = contingency()
         .arg("infer")
-        .arg(&low_sessions[0])
+        .arg(session)
         .arg(other.join("s"))
         .arg("--out")
         .arg(other.join("post"))

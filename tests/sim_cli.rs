@@ -163,7 +163,7 @@ fn the_optimum_by_value_iteration_is_stay_low_for_an_infant_that_does_not_react(
         // Far-sighted, as γ = 0.93 makes it: from high the optimum loses only the few
         // segments it takes to come down (a myopic, γ = 0 optimum would value high at a
         // single segment there, a fraction of low's).
-        assert!(v[4] > 0.7 * v[0], "{v:?}");
+        assert!(v[4] > 0.8 * v[0], "{v:?}");
         assert_eq!(o["segments"], 2000 * 20);
         let c = &infant["q_learning_vs_optimal"];
         let share = c["policy_match_share"].as_f64().unwrap();

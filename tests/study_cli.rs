@@ -67,6 +67,35 @@ fn a_hundred_seeds_give_every_infant_and_policy_with_an_interval_for_every_outco
             "{infant}"
         );
     }
+    // Paired with the reference (fixed-floor) seed by seed: itself at 0, the staircase's
+    // harder kicks beyond the paired interval; the learned share within its Wilson interval,
+    // which is a proper one (not [0, 1]).
+    for row in rows {
+        let vs = &row["vs_reference"]["mean_peak_mps2"];
+        if row["policy"] == "fixed-floor" {
+            assert_eq!(vs["mean"], 0.0, "{row}");
+            assert_eq!(vs["p_beats"], 0.5, "{row}");
+        }
+        if row["policy"] == "staircase" {
+            assert!(vs["ci95"][0].as_f64().unwrap() > 0.0, "{row}");
+        }
+        let learned = &row["learned_share"];
+        let (share, lo, hi) = (
+            learned["share"].as_f64().unwrap(),
+            learned["ci95"][0].as_f64().unwrap(),
+            learned["ci95"][1].as_f64().unwrap(),
+        );
+        assert!(lo <= share && share <= hi && hi - lo < 0.25, "{row}");
+    }
+    // No policy over the levels beats the optimum, for any infant.
+    let optimum = report["optimum"].as_array().unwrap();
+    assert_eq!(optimum.len(), 8);
+    assert!(
+        optimum
+            .iter()
+            .all(|o| o["beaten_by"].as_array().unwrap().is_empty()),
+        "{optimum:?}"
+    );
     let csv = std::fs::read_to_string(dir.join("study.csv")).unwrap();
     assert!(csv.starts_with("infant,policy,outcome,mean,ci95_lo,ci95_hi,n\n"));
     assert_eq!(csv.lines().count(), 1 + 8 * 6 * OUTCOMES.len() - 8, "{csv}");
@@ -121,6 +150,15 @@ fn bad_options_are_refused_by_name() {
         (&["--floor-threshold", "0"][..], "--floor-threshold 0"),
         (&["--fixed-level", "5"][..], "--fixed-level"),
         (&["--seeds", "0"][..], "--seeds"),
+        (
+            &["--policies", "q-eq3,staircase"][..],
+            "--reference fixed-floor is not one of --policies",
+        ),
+        (&["--learned-ratio", "0"][..], "--learned-ratio 0"),
+        (
+            &["--model", "/nowhere"][..],
+            "--model /nowhere: cannot read",
+        ),
     ] {
         let out = study(&dir, args);
         assert_eq!(out.status.code(), Some(2), "{args:?}");

@@ -282,7 +282,7 @@ fn print_table(
         };
         writeln!(
             out,
-            "{name:<16} {:>10.3} {interval:>22}  {}:{}:{}{note}",
+            "{name:<16} {:>10.3} {interval:>22}  {}:{:.4}:{:.4}{note}",
             e.median,
             e.prior.kind.name(),
             e.prior.lo,

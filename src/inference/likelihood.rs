@@ -45,9 +45,10 @@ pub fn log_likelihood(infant: &Infant, session: &Session, dead_s: f64) -> f64 {
             state.hear(rewarded);
             pending.pop_front();
         }
-        ll -= rate * state.live(t, m.t_s, free_at, stepped);
+        let (exposure, factor) = state.live_to(t, m.t_s, free_at, stepped);
+        ll -= rate * exposure;
         t = m.t_s;
-        let lambda = rate * state.rate_factor();
+        let lambda = rate * factor;
         let v = state.vigour.vigor();
         let density = infant.peaks.density(floor + (m.peak - floor).max(1e-6) / v) / v;
         if !(lambda > 0.0 && density > 0.0) {
@@ -92,6 +93,15 @@ impl State {
         self.gives_up.rate_factor() * self.memory.rate_factor()
     }
 
+    /// Lives from `from` to a movement at `to`: the rate factor's integral, as [`State::live`],
+    /// and the factor the movement came at (in the simulator's steps, the one held since the
+    /// last step began).
+    fn live_to(&mut self, from: f64, to: f64, free_at: f64, stepped: bool) -> (f64, f64) {
+        let mut held = self.rate_factor();
+        let integral = self.live_with(from, to, free_at, stepped, &mut held);
+        (integral, if stepped { held } else { self.rate_factor() })
+    }
+
     /// Lives from `from` to `to` without a movement and returns the rate factor's integral
     /// over the part from `free_at` on. Giving up is constant until its rest ends, so time
     /// goes in pieces that end there; within a piece the memory's decay is integrated
@@ -99,6 +109,19 @@ impl State {
     /// [`Engagement::steady_for_s`] at a time from each movement, dead time's end and segment
     /// start), so that its sessions have their own exact likelihood.
     fn live(&mut self, from: f64, to: f64, free_at: f64, stepped: bool) -> f64 {
+        let mut held = 0.0;
+        self.live_with(from, to, free_at, stepped, &mut held)
+    }
+
+    /// [`State::live`], leaving in `held` the factor of the last step begun.
+    fn live_with(
+        &mut self,
+        from: f64,
+        to: f64,
+        free_at: f64,
+        stepped: bool,
+        held: &mut f64,
+    ) -> f64 {
         let (mut t, mut integral) = (from, 0.0);
         while t < to {
             let mut h = (to - t).min(self.gives_up.steady_for_s().max(MIN_STEP_S));
@@ -107,10 +130,11 @@ impl State {
                 h = h
                     .min(segment_end - t)
                     .min(self.memory.steady_for_s().max(MIN_STEP_S));
+                *held = self.rate_factor();
                 if t < free_at {
                     h = h.min(free_at - t);
                 } else {
-                    integral += self.rate_factor() * h;
+                    integral += *held * h;
                 }
                 self.memory.elapsed(h);
             } else {

@@ -132,13 +132,7 @@ impl Session {
         if info.resumes > 0 {
             return Err(SessionError::Resumed(dir.to_owned()));
         }
-        let events = record.runs.iter().flat_map(|r| &r.events);
-        let phase_at = |name: &str| {
-            events
-                .clone()
-                .find(|e| e.event == "phase" && e.phase.as_deref() == Some(name))
-                .map(|e| e.sensor_us)
-        };
+        let phase_at = |name: &str| phase_start(&record, name);
         let (Some(start), Some(contingency)) = (phase_at("baseline"), phase_at("contingency"))
         else {
             return Err(SessionError::NoContingency(dir.to_owned()));
@@ -225,6 +219,16 @@ impl Session {
             .fold(f64::INFINITY, f64::min)
             .clamp(0.0, 1.0)
     }
+}
+
+/// Sensor time the record's phase `name` started, µs.
+fn phase_start(record: &Record, name: &str) -> Option<u64> {
+    record
+        .runs
+        .iter()
+        .flat_map(|r| &r.events)
+        .find(|e| e.event == "phase" && e.phase.as_deref() == Some(name))
+        .map(|e| e.sensor_us)
 }
 
 /// The dead time of `sessions` together: their shortest gap.
