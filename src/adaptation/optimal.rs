@@ -435,9 +435,9 @@ impl Optimum {
 mod tests {
     use super::*;
 
-    /// A two-level toy written into the estimate directly: staying at level 1 pays 2, level
-    /// 0 pays 1; every move keeps the infant engaged.
-    fn toy() -> Mdp {
+    /// A toy written into the estimate directly: every move keeps the infant engaged and pays
+    /// `pay(level, next level)`.
+    fn toy_paying(pay: impl Fn(usize, usize) -> f64, gamma: f64) -> Mdp {
         let mut sum = [[0.0; 3]; STATES];
         let mut to = [[[0u64; STATES]; 3]; STATES];
         let mut draws = [[0u64; 3]; STATES];
@@ -448,14 +448,18 @@ mod tests {
             };
             for action in s.actions() {
                 let next = action.apply(level).unwrap();
-                let pay = if next == 1 { 2.0 } else { 1.0 };
                 let (i, a) = (s.index(), action.index());
-                sum[i][a] = pay * 10.0;
+                sum[i][a] = pay(level, next) * 10.0;
                 draws[i][a] = 10;
                 to[i][a][State { level: next, ..s }.index()] = 10;
             }
         }
-        from_counts(&sum, &to, draws, 0.5)
+        from_counts(&sum, &to, draws, gamma)
+    }
+
+    /// Staying at level 1 pays 2, level 0 pays 1.
+    fn toy() -> Mdp {
+        toy_paying(|_, next| if next == 1 { 2.0 } else { 1.0 }, 0.5)
     }
 
     #[test]
@@ -492,28 +496,12 @@ mod tests {
     /// A toy where the best level costs a segment to reach: at level 0 staying pays 1, the
     /// move up pays 0, and level 1 then pays 3 a segment.
     fn detour(gamma: f64) -> Mdp {
-        let mut sum = [[0.0; 3]; STATES];
-        let mut to = [[[0u64; STATES]; 3]; STATES];
-        let mut draws = [[0u64; 3]; STATES];
-        for level in 0..contingency_model::LEVELS {
-            let s = State {
-                disengaged: false,
-                level,
-            };
-            for action in s.actions() {
-                let next = action.apply(level).unwrap();
-                let pay = match (level, next) {
-                    (0, 0) => 1.0,
-                    (1, 1) => 3.0,
-                    _ => 0.0,
-                };
-                let (i, a) = (s.index(), action.index());
-                sum[i][a] = pay;
-                draws[i][a] = 1;
-                to[i][a][State { level: next, ..s }.index()] = 1;
-            }
-        }
-        from_counts(&sum, &to, draws, gamma)
+        let pay = |level, next| match (level, next) {
+            (0, 0) => 1.0,
+            (1, 1) => 3.0,
+            _ => 0.0,
+        };
+        toy_paying(pay, gamma)
     }
 
     #[test]

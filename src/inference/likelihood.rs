@@ -163,23 +163,34 @@ mod tests {
         Profile::load(&dir.join("U05.toml")).expect("profile")
     }
 
-    #[test]
-    fn the_likelihood_peaks_near_the_vigour_gain_that_made_the_data() {
-        // Three sessions at a known gain; the log-likelihood over a grid of gains, everything
-        // else at the truth, is highest near it and falls away on both sides.
-        let space = Space::new(profile(), &[Param::VigourGain], &[]);
-        let truth = space.infant(&[17.3, 0.0, 0.0, 1.2]);
-        let schedule = Schedule::levels(&profile().gamma(), &[1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 3, 3]);
+    /// Three sessions of U05 at `levels` with `param` at `truth` (the rest at the profile's),
+    /// and the log-likelihood of them as a function of `param`'s value.
+    fn likelihood_of(param: Param, truth: f64, levels: &[usize], seed: u64) -> impl Fn(f64) -> f64 {
+        let space = Space::new(profile(), &[param], &[]);
+        let infant = space.infant(&[17.3, 0.0, 0.0, truth]);
+        let schedule = Schedule::levels(&profile().gamma(), levels);
         let sessions: Vec<Session> = (0..3)
-            .map(|seed| simulate(&truth, &schedule, 0.0, 40 + seed, "test"))
+            .map(|k| simulate(&infant, &schedule, 0.0, seed + k, "test"))
             .collect();
-        let ll = |gain: f64| {
-            let infant = space.infant(&[17.3, 0.0, 0.0, gain]);
+        move |value| {
+            let infant = space.infant(&[17.3, 0.0, 0.0, value]);
             sessions
                 .iter()
                 .map(|s| log_likelihood(&infant, s, 0.0))
                 .sum::<f64>()
-        };
+        }
+    }
+
+    #[test]
+    fn the_likelihood_peaks_near_the_vigour_gain_that_made_the_data() {
+        // Three sessions at a known gain; the log-likelihood over a grid of gains, everything
+        // else at the truth, is highest near it and falls away on both sides.
+        let ll = likelihood_of(
+            Param::VigourGain,
+            1.2,
+            &[1, 1, 2, 2, 2, 2, 3, 3, 3, 3, 3, 3],
+            40,
+        );
         let grid: Vec<f64> = (0..=30).map(|i| f64::from(i) * 0.1).collect();
         let best = grid
             .iter()
@@ -192,19 +203,7 @@ mod tests {
 
     #[test]
     fn a_rate_that_rises_under_reward_is_seen_in_the_times() {
-        let space = Space::new(profile(), &[Param::RateGain], &[]);
-        let truth = space.infant(&[17.3, 0.0, 0.0, 1.5]);
-        let schedule = Schedule::levels(&profile().gamma(), &[0; 12]);
-        let sessions: Vec<Session> = (0..3)
-            .map(|seed| simulate(&truth, &schedule, 0.0, 50 + seed, "test"))
-            .collect();
-        let ll = |gain: f64| {
-            let infant = space.infant(&[17.3, 0.0, 0.0, gain]);
-            sessions
-                .iter()
-                .map(|s| log_likelihood(&infant, s, 0.0))
-                .sum::<f64>()
-        };
+        let ll = likelihood_of(Param::RateGain, 1.5, &[0; 12], 50);
         assert!(ll(1.5) > ll(0.0) + 10.0, "{} vs {}", ll(1.5), ll(0.0));
         assert!(ll(1.5) > ll(3.0), "{} vs {}", ll(1.5), ll(3.0));
     }
