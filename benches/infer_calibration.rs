@@ -15,10 +15,10 @@
 //! The last line is JSON: `{"sbc": {NAME: {"coverage90", "rank_chi2"}}, "width":
 //! {"1": {NAME: mean width}, …}, "seconds_per_dataset"}`.
 
-use contingency::inference::mcmc::Settings;
 use contingency::inference::params::{Param, Space};
 use contingency::inference::posterior;
 use contingency::inference::simulate::{Schedule, simulate};
+use contingency::inference::smc::Settings;
 use contingency_model::profile::Profile;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -4,7 +4,7 @@
 use crate::cli::output::OutputError;
 use crate::inference::params::{Param, Prior, Space};
 use crate::inference::sessions::{Session, SessionError};
-use crate::inference::{Estimate, Posterior, mcmc};
+use crate::inference::{Estimate, Posterior, smc};
 use crate::session::verify::{Damaged, verified_first};
 use contingency_model::profile::{Profile, ProfileError};
 use serde::Serialize;
@@ -47,8 +47,10 @@ pub struct InferArgs {
     /// rate (`base_rate`, movements per 40 s) included.
     #[arg(long, value_name = "NAME=KIND:LO:HI")]
     pub prior: Vec<String>,
-    /// How long after a movement's peak the infant hears its outcome, s (0 to 10): the
-    /// simulated infant's reward window by default; a real infant's is a modelling choice.
+    /// How long after a movement's peak the infant hears its outcome, s (0 to 10); a reward
+    /// kick the robot started later than this after its trigger is no reward to the infant.
+    /// The hardware simulator's reward window by default; a real infant's is a modelling
+    /// choice.
     #[arg(long, default_value_t = crate::inference::sessions::RECORD_HEARD_AFTER_S)]
     pub heard_after_s: f64,
     /// Where posterior.csv and infer.json go (made owner-only if missing).
@@ -61,7 +63,7 @@ pub struct InferArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Particles of the sampler: the posterior draws written.
-    #[arg(long, default_value_t = mcmc::Settings::DEFAULT.particles)]
+    #[arg(long, default_value_t = smc::Settings::DEFAULT.particles)]
     pub particles: usize,
     /// Infer from a record that does not verify (`contingency verify`) anyway; the JSON
     /// names it under `unverified`.
@@ -147,10 +149,7 @@ fn run(args: &InferArgs) -> Result<(), InferError> {
             unverified.push(dir.display().to_string());
         }
     }
-    let mut sessions = Session::from_records(&args.sessions)?;
-    for session in &mut sessions {
-        session.heard_after_s = args.heard_after_s;
-    }
+    let sessions = Session::from_records(&args.sessions, args.heard_after_s)?;
     let profile = match &args.profile {
         Some(path) => Profile::load(path)?,
         None => {
@@ -160,10 +159,10 @@ fn run(args: &InferArgs) -> Result<(), InferError> {
         }
     };
     let space = Space::new(profile, &args.params, &overrides);
-    let settings = mcmc::Settings {
+    let settings = smc::Settings {
         particles: args.particles,
         seed: args.seed,
-        ..mcmc::Settings::DEFAULT
+        ..smc::Settings::DEFAULT
     };
     let posterior = crate::inference::posterior(space, &sessions, &settings);
     let estimates = posterior.estimates();

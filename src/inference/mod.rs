@@ -1,15 +1,15 @@
 //! The simulated infant's parameters measured from recorded sessions (`contingency infer`):
 //! an exact likelihood ([`likelihood`]), named priors ([`params`]), a tempered sequential
-//! Monte Carlo sampler ([`mcmc`]), and a posterior predictive check ([`ppc`]) on sessions the simulated infant
-//! lives with the posterior's values ([`simulate`]). docs/inference.md says why this method,
-//! and how well it is calibrated.
+//! Monte Carlo sampler ([`smc`]), and a posterior predictive check ([`ppc`]) on sessions the
+//! simulated infant lives with the posterior's values ([`simulate`]). docs/inference.md says
+//! why this method, and how well it is calibrated.
 
 pub mod likelihood;
-pub mod mcmc;
 pub mod params;
 pub mod ppc;
 pub mod sessions;
 pub mod simulate;
+pub mod smc;
 
 use params::{Param, Prior, Space};
 use serde::Serialize;
@@ -171,7 +171,7 @@ pub fn log_likelihood(space: &Space, sessions: &[Session], dead_s: f64, z: &[f64
 }
 
 /// The posterior of `space` given `sessions`.
-pub fn posterior(space: Space, sessions: &[Session], settings: &mcmc::Settings) -> Posterior {
+pub fn posterior(space: Space, sessions: &[Session], settings: &smc::Settings) -> Posterior {
     let dead_s = sessions::dead_time_s(sessions);
     let like = |z: &[f64]| log_likelihood(&space, sessions, dead_s, z);
     let dim = space.params.len();
@@ -184,12 +184,12 @@ pub fn posterior(space: Space, sessions: &[Session], settings: &mcmc::Settings) 
             })
             .collect()
     };
-    let target = mcmc::Target {
+    let target = smc::Target {
         log_prior: &log_prior,
         log_likelihood: &like,
         prior_draw: &prior_draw,
     };
-    let draws = mcmc::sample(dim, &target, settings);
+    let draws = smc::sample(dim, &target, settings);
     Posterior {
         draws: draws.z.iter().map(|z| space.values(z)).collect(),
         space,
@@ -286,7 +286,7 @@ mod tests {
         let sessions: Vec<Session> = (0..3)
             .map(|k| simulate::simulate(&infant, &schedule, 0.0, 300 + k, "test"))
             .collect();
-        let post = posterior(space, &sessions, &mcmc::Settings::DEFAULT);
+        let post = posterior(space, &sessions, &smc::Settings::DEFAULT);
         let estimates = post.estimates();
         let (_, gain) = estimates
             .iter()

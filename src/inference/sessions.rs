@@ -122,8 +122,9 @@ impl Session {
     /// it covers (the likelihood is that of what was observed, whenever it stopped); a
     /// running, resumed or contingency-less one is refused. A movement counts as rewarded
     /// when the gate fired for it and the robot carried the kick out in time
-    /// ([`RECORD_HEARD_AFTER_S`]).
-    pub fn from_record(dir: &Path) -> Result<Session, SessionError> {
+    /// (`heard_after_s` after the trigger: the infant hears outcomes then, and a later kick
+    /// is no answer to it; [`RECORD_HEARD_AFTER_S`] by default).
+    pub fn from_record(dir: &Path, heard_after_s: f64) -> Result<Session, SessionError> {
         let record = Record::load(dir)?;
         let info = &record.info;
         if info.ended == Ended::Running {
@@ -146,10 +147,7 @@ impl Session {
             (Ended::Completed, Some(planned)) => last.max(planned),
             _ => last,
         };
-        let late = unanswered(
-            &record,
-            crate::session::config::micros(RECORD_HEARD_AFTER_S),
-        );
+        let late = unanswered(&record, crate::session::config::micros(heard_after_s));
         let answered = |t_peak: u64| {
             !late
                 .iter()
@@ -187,15 +185,18 @@ impl Session {
                 })
                 .collect(),
             stepped: false,
-            heard_after_s: RECORD_HEARD_AFTER_S,
+            heard_after_s,
         })
     }
 
-    /// The records in `dirs`, all of one infant.
-    pub fn from_records(dirs: &[PathBuf]) -> Result<Vec<Session>, SessionError> {
+    /// The records in `dirs`, all of one infant ([`Session::from_record`]).
+    pub fn from_records(
+        dirs: &[PathBuf],
+        heard_after_s: f64,
+    ) -> Result<Vec<Session>, SessionError> {
         let mut sessions: Vec<Session> = Vec::new();
         for dir in dirs {
-            let session = Session::from_record(dir)?;
+            let session = Session::from_record(dir, heard_after_s)?;
             if let Some(first) = sessions.first()
                 && first.infant != session.infant
             {
