@@ -7,8 +7,8 @@
 //! proposal is the particles' own covariance, until a few moves per particle were accepted.
 //! Unlike one chain from a mode, the particles cover the prior first, so a posterior with a
 //! long ridge (a reward memory the data barely touch when the rate gain is small) or several
-//! modes (a whole-number patience) is still found whole; docs/inference.md shows the
-//! calibration an adaptive Metropolis chain missed.
+//! modes (a whole-number patience) is still found whole; docs/inference.md has its
+//! calibration.
 
 use nalgebra::{DMatrix, DVector};
 use rand::{RngExt, SeedableRng};
