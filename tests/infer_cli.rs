@@ -103,11 +103,12 @@ fn the_vigour_gain_a_profile_sets_is_inferred_back_from_recorded_sessions() {
             "peak_q50",
             "success_share_0",
         ] {
+            // The model reproduces what it was recorded with: no summary lies in the
+            // predictive distribution's extreme percent (a wrong schedule or phase layout in
+            // the check puts the rates there).
             let check = &json["ppc"][key];
-            assert!(
-                check["ci90"][0].as_f64().unwrap() <= check["ci90"][1].as_f64().unwrap(),
-                "{key}: {check}"
-            );
+            let p = check["p"].as_f64().unwrap();
+            assert!((0.01..=0.99).contains(&p), "{key}: {check}");
         }
     }
     let (low_median, _, _) = interval(&low_json, "vigour_gain");

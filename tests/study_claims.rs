@@ -24,10 +24,7 @@ fn learning() -> TrainSettings {
 
 /// Mean and 95 % interval of `a − b` on Eq. 3's return, seed by seed.
 fn paired_eq3(a: &StudyRow, b: &StudyRow) -> (f64, f64, f64) {
-    let eq3 = Outcome::ALL
-        .iter()
-        .position(|&o| o == Outcome::Eq3Return)
-        .unwrap();
+    let eq3 = Outcome::Eq3Return.index();
     let d: Vec<f64> = a
         .sessions_seen
         .iter()
@@ -66,7 +63,7 @@ fn the_papers_agent_beats_an_untrained_table_and_a_random_rule_on_its_own_return
             );
         }
         // The study's own paired figure says the same.
-        let vs = trained.vs_reference[3].expect("paired with random");
+        let vs = trained.vs_reference[Outcome::Eq3Return.index()].expect("paired with random");
         assert!(vs.ci95[0] > 0.0 && vs.p_beats > 0.5, "{id}: {vs:?}");
     }
 }

@@ -148,6 +148,11 @@ impl Outcome {
         Outcome::ExtinctionRateRatio,
     ];
 
+    /// Its place in [`Outcome::ALL`], and so in a [`SessionOutcome`] and a row's estimates.
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
     /// The key in the JSON rows and the CSV, and the figure's name.
     pub const fn key(self) -> &'static str {
         match self {
@@ -389,8 +394,6 @@ pub struct StudyRow {
     pub infant: String,
     /// The policy.
     pub policy: Policy,
-    /// Sessions simulated.
-    pub sessions: u32,
     /// Each outcome's estimate, in [`Outcome::ALL`]'s order.
     pub estimates: [Option<Estimate>; Outcome::ALL.len()],
     /// Each session's outcomes, in seed order.
@@ -544,19 +547,19 @@ pub fn session_rows(rows: &[StudyRow]) -> Vec<SessionCsvRow> {
     rows.iter()
         .flat_map(|row| {
             row.sessions_seen.iter().map(|s| {
-                let o = s.outcome;
+                let o = |outcome: Outcome| s.outcome[outcome.index()];
                 SessionCsvRow {
                     infant: row.infant.clone(),
                     policy: row.policy.name(),
                     seed: s.seed,
                     draw: s.draw,
-                    kick_rate_ratio: o[0],
-                    mean_peak_mps2: o[1],
-                    engaged_share: o[2],
-                    eq3_return: o[3],
-                    final_level: o[4],
-                    final_threshold_mps2: o[5],
-                    extinction_rate_ratio: o[6],
+                    kick_rate_ratio: o(Outcome::KickRateRatio),
+                    mean_peak_mps2: o(Outcome::MeanPeak),
+                    engaged_share: o(Outcome::EngagedShare),
+                    eq3_return: o(Outcome::Eq3Return),
+                    final_level: o(Outcome::FinalLevel),
+                    final_threshold_mps2: o(Outcome::FinalThreshold),
+                    extinction_rate_ratio: o(Outcome::ExtinctionRateRatio),
                 }
             })
         })
@@ -566,8 +569,7 @@ pub fn session_rows(rows: &[StudyRow]) -> Vec<SessionCsvRow> {
 impl StudyRow {
     /// The estimate of `outcome`.
     pub fn estimate(&self, outcome: Outcome) -> Option<&Estimate> {
-        let i = Outcome::ALL.iter().position(|&o| o == outcome)?;
-        self.estimates[i].as_ref()
+        self.estimates[outcome.index()].as_ref()
     }
 
     fn of(infant: &str, policy: Policy, sessions: Vec<Seen>, learned_ratio: f64) -> StudyRow {
@@ -575,13 +577,13 @@ impl StudyRow {
             let values: Vec<f64> = sessions.iter().filter_map(|s| s.outcome[i]).collect();
             Estimate::of(&values)
         });
-        let ratios: Vec<f64> = sessions.iter().filter_map(|s| s.outcome[0]).collect();
+        let ratio = Outcome::KickRateRatio.index();
+        let ratios: Vec<f64> = sessions.iter().filter_map(|s| s.outcome[ratio]).collect();
         let learned = ratios.iter().filter(|r| **r >= learned_ratio).count();
         let n = ratios.len();
         StudyRow {
             infant: infant.to_owned(),
             policy,
-            sessions: sessions.len() as u32,
             estimates,
             sessions_seen: sessions,
             vs_reference: [None; Outcome::ALL.len()],
@@ -617,7 +619,7 @@ impl Serialize for StudyRow {
         let mut map = serializer.serialize_map(Some(5 + Outcome::ALL.len()))?;
         map.serialize_entry("infant", &self.infant)?;
         map.serialize_entry("policy", self.policy.name())?;
-        map.serialize_entry("sessions", &self.sessions)?;
+        map.serialize_entry("sessions", &self.sessions_seen.len())?;
         for (outcome, estimate) in Outcome::ALL.iter().zip(&self.estimates) {
             map.serialize_entry(outcome.key(), estimate)?;
         }
@@ -801,10 +803,7 @@ fn check_optimum(
     v_start: f64,
     rows: &[StudyRow],
 ) -> OptimumCheck {
-    let eq3 = Outcome::ALL
-        .iter()
-        .position(|&x| x == Outcome::Eq3Return)
-        .unwrap_or(3);
+    let eq3 = Outcome::Eq3Return.index();
     let optimal = rows.iter().find(|r| r.policy == Policy::Optimal);
     let beaten_by = rows
         .iter()
@@ -886,7 +885,11 @@ mod tests {
         assert_eq!(rows, study_infant(&plan, &u05).rows);
         let names: Vec<&str> = rows.iter().map(|r| r.policy.name()).collect();
         assert_eq!(names, Policy::DEFAULT.map(Policy::name));
-        assert!(rows.iter().all(|r| r.sessions == 4));
+        assert!(rows.iter().all(|r| r.sessions_seen.len() == 4));
+        assert!(
+            Outcome::ALL.iter().enumerate().all(|(i, o)| o.index() == i),
+            "index() is the place in ALL"
+        );
     }
 
     #[test]

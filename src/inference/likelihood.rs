@@ -202,6 +202,31 @@ mod tests {
     }
 
     #[test]
+    fn the_integral_of_the_rate_is_the_number_of_movements_on_average() {
+        // The compensator Λ = ∫λ dt of a point process has the movement count's mean. With
+        // λ a base rate times a factor, log L(2 · rate) − log L(rate) = N ln 2 − Λ gives Λ.
+        // A fast-changing memory (gain 2.5, 15 s) is where holding the rate a second at a
+        // time, as the simulator does, differs from decaying it continuously.
+        let space = Space::new(profile(), &[Param::RateGain, Param::RateMemory], &[]);
+        let infant = space.infant(&[17.3, 0.0, 0.0, 2.5, 15.0]);
+        let mut doubled = infant;
+        doubled.rate_per_s *= 2.0;
+        let schedule = Schedule::levels(&profile().gamma(), &[0, 1, 1, 2, 2, 2, 3, 3, 3, 4, 4, 4]);
+        let (mut n, mut lambda) = (0.0, 0.0);
+        for k in 0..100 {
+            let s = simulate(&infant, &schedule, 0.0, 1000 + k, "test");
+            let count = s.movements.len() as f64;
+            n += count;
+            lambda += count * 2f64.ln()
+                - (log_likelihood(&doubled, &s, 0.0) - log_likelihood(&infant, &s, 0.0));
+        }
+        assert!(
+            (lambda - n).abs() < 3.0 * n.sqrt(),
+            "Λ {lambda:.1} against {n} movements"
+        );
+    }
+
+    #[test]
     fn a_rate_that_rises_under_reward_is_seen_in_the_times() {
         let ll = likelihood_of(Param::RateGain, 1.5, &[0; 12], 50);
         assert!(ll(1.5) > ll(0.0) + 10.0, "{} vs {}", ll(1.5), ll(0.0));
