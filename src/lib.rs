@@ -30,6 +30,7 @@ pub mod inference;
 pub mod logging;
 pub mod markers;
 pub mod pipeline;
+pub mod planning;
 pub mod plots;
 pub mod report;
 pub mod session;

@@ -16,6 +16,7 @@ use plotters::style::FontStyle;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+pub mod plan;
 pub mod study;
 
 /// The environment variable naming a TrueType font for the figures.

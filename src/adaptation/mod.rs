@@ -15,6 +15,7 @@
 
 pub mod agent;
 pub mod evaluation;
+pub mod first_visit;
 pub mod interval;
 pub mod live;
 pub mod optimal;

@@ -14,6 +14,7 @@
 //! session, as a session that trains its starting table would be.
 
 use super::agent::Agent;
+use super::first_visit::FirstVisit;
 use super::interval::{mean95, wilson95};
 use super::live::AdaptivePolicy;
 use super::optimal::{HorizonOptimum, horizon_optimum};
@@ -21,9 +22,11 @@ use super::per_infant::per_infant;
 use super::policies::{OverLevels, Random, Repaid, Staircase};
 use super::settings::{RewardModel, TrainSettings};
 use crate::pipeline::ThresholdPolicy;
+use crate::planning::population::Population;
 use contingency_model::LEVELS;
 use contingency_model::profile::Profile;
 use serde::ser::{Serialize, SerializeMap, Serializer};
+use std::sync::Arc;
 
 /// The policies a study compares.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,11 +53,14 @@ pub enum Policy {
     /// A level move (down, stay or up) drawn uniformly after every segment: what any rule
     /// must beat.
     Random,
+    /// For an infant never recorded: Γ from its own baseline shrunk towards the population,
+    /// each level by Thompson sampling on Eq. 3's expected reward ([`FirstVisit`]).
+    FirstVisit,
 }
 
 impl Policy {
     /// Every policy, in the order of the tables.
-    pub const ALL: [Policy; 8] = [
+    pub const ALL: [Policy; 9] = [
         Policy::FixedFloor,
         Policy::FixedLevel,
         Policy::Staircase,
@@ -63,6 +69,7 @@ impl Policy {
         Policy::Optimal,
         Policy::QUntrained,
         Policy::Random,
+        Policy::FirstVisit,
     ];
 
     /// Those `study` compares unless told: all but the two controls.
@@ -76,9 +83,9 @@ impl Policy {
     ];
 
     /// Whether every θ the policy sets is one of the infant's levels: the class the optimum
-    /// is the best of.
+    /// is the best of. (`first-visit` sets its own levels, from the baseline.)
     pub const fn over_levels(self) -> bool {
-        !matches!(self, Policy::FixedFloor)
+        !matches!(self, Policy::FixedFloor | Policy::FirstVisit)
     }
 
     /// The spelling on the command line and in the files.
@@ -92,6 +99,7 @@ impl Policy {
             Policy::Optimal => "optimal",
             Policy::QUntrained => "q-untrained",
             Policy::Random => "random",
+            Policy::FirstVisit => "first-visit",
         }
     }
 }
@@ -99,6 +107,20 @@ impl Policy {
 impl std::fmt::Display for Policy {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
+    }
+}
+
+/// A policy in files is its name.
+impl serde::Serialize for Policy {
+    fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Policy {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Policy, D::Error> {
+        let name = String::deserialize(deserializer)?;
+        name.parse().map_err(serde::de::Error::custom)
     }
 }
 
@@ -232,6 +254,8 @@ pub struct StudyPlan {
     /// Infants whose sessions draw their parameters from a posterior of `infer` (one draw per
     /// seed), so that the outcomes carry the uncertainty of what was measured.
     pub models: Vec<InfantModel>,
+    /// The population `first-visit` shrinks a baseline towards.
+    pub population: Arc<Population>,
 }
 
 impl StudyPlan {
@@ -254,6 +278,7 @@ impl StudyPlan {
             reference: Policy::FixedFloor,
             learned_ratio: 1.5,
             models: Vec::new(),
+            population: Arc::new(Population::built_in()),
         }
     }
 }
@@ -313,20 +338,36 @@ type Infant = contingency_model::infant::SimulatedInfant<
     contingency_model::engagement::ModelEngagement,
 >;
 
-/// Lives one session: baseline, contingency under `policy` from θ = `first_theta`, extinction.
+/// A session's policy as the contingency begins: the rule, its first θ and the levels its θ
+/// are.
+pub struct Started {
+    /// The rule.
+    pub policy: Box<dyn ThresholdPolicy>,
+    /// θ of the first contingency segment.
+    pub theta: f32,
+    /// The levels.
+    pub gamma: [f32; LEVELS],
+}
+
+/// Lives one session: baseline, contingency under the policy `start` gives from the
+/// baseline's peaks, extinction.
 fn session(
     infant: &mut Infant,
-    policy: &mut dyn ThresholdPolicy,
-    first_theta: f32,
+    start: impl FnOnce(&[f64]) -> Started,
     phases: &StudyPhases,
-    gamma: &[f32; LEVELS],
 ) -> SessionOutcome {
     infant.reset();
     let mut baseline = PhaseTally::default();
     for _ in 0..phases.baseline {
         baseline.add(&infant.segment_before_contingency());
     }
-    let (mut contingency, mut theta, mut last) = (PhaseTally::default(), first_theta, None);
+    let peaks: Vec<f64> = infant.take_log().iter().map(|m| m.peak).collect();
+    let Started {
+        mut policy,
+        theta,
+        gamma,
+    } = start(&peaks);
+    let (mut contingency, mut theta, mut last) = (PhaseTally::default(), theta, None);
     for _ in 0..phases.contingency {
         let record = infant.segment(theta);
         contingency.add(&record);
@@ -345,6 +386,7 @@ fn session(
         .rate()
         .map(|_| f64::from(contingency.engaged) / f64::from(contingency.segments));
     let level = last.and_then(|t| gamma.iter().position(|&g| g == t));
+    infant.take_log();
     [
         contingency.rate_ratio(&baseline),
         mean_peak,
@@ -402,6 +444,10 @@ pub struct StudyRow {
     pub vs_reference: [Option<Paired>; Outcome::ALL.len()],
     /// The share of sessions meeting the learning criterion.
     pub learned_share: Share,
+    /// A `first-visit` row's differences from the agent trained on the infant's own profile
+    /// (`q-eq3`, an oracle with past data) and from `fixed-floor`, paired by seed, where
+    /// those were studied; empty for the other rows.
+    pub gaps: Vec<(Policy, [Option<Paired>; Outcome::ALL.len()])>,
 }
 
 /// One simulated session as `--sessions-csv` lists it.
@@ -587,6 +633,7 @@ impl StudyRow {
             estimates,
             sessions_seen: sessions,
             vs_reference: [None; Outcome::ALL.len()],
+            gaps: Vec::new(),
             learned_share: Share {
                 share: if n > 0 {
                     learned as f64 / n as f64
@@ -604,50 +651,78 @@ impl StudyRow {
         self.sessions_seen.iter().map(|s| s.outcome[i]).collect()
     }
 
+    /// Each outcome's difference from `other`'s row, seed by seed.
+    fn paired_with(&self, other: &StudyRow) -> [Option<Paired>; Outcome::ALL.len()] {
+        std::array::from_fn(|i| Paired::of(&self.column(i), &other.column(i)))
+    }
+
     /// Fills `vs_reference` against `reference`'s row.
     fn compare_with(&mut self, reference: &StudyRow) {
-        self.vs_reference =
-            std::array::from_fn(|i| Paired::of(&self.column(i), &reference.column(i)));
+        self.vs_reference = self.paired_with(reference);
     }
+
+    /// Fills a `first-visit` row's `gaps` from the other rows of its infant.
+    fn fill_gaps(&mut self, rows: &[StudyRow]) {
+        if self.policy != Policy::FirstVisit {
+            return;
+        }
+        self.gaps = [Policy::QEq3, Policy::FixedFloor]
+            .into_iter()
+            .filter_map(|to| rows.iter().find(|r| r.policy == to))
+            .map(|other| (other.policy, self.paired_with(other)))
+            .collect();
+    }
+}
+
+/// `{OUTCOME: {"mean", "ci95", "p_beats", "n"}}`, `null` where no pair is defined.
+fn paired_map(paired: &[Option<Paired>]) -> serde_json::Map<String, serde_json::Value> {
+    Outcome::ALL
+        .iter()
+        .zip(paired)
+        .map(|(o, p)| {
+            (
+                o.key().to_owned(),
+                serde_json::to_value(p).unwrap_or_default(),
+            )
+        })
+        .collect()
 }
 
 /// `{"infant", "policy", "sessions", "kick_rate_ratio": {"mean", "ci95", "n"}, …,
 /// "vs_reference": {OUTCOME: {"mean", "ci95", "p_beats", "n"}}, "learned_share": {"share",
-/// "ci95", "n"}}`, an outcome defined in no session being `null`.
+/// "ci95", "n"}, "gaps": {POLICY: {OUTCOME: …}}}`, an outcome defined in no session being
+/// `null`.
 impl Serialize for StudyRow {
     fn serialize<S: Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
-        let mut map = serializer.serialize_map(Some(5 + Outcome::ALL.len()))?;
+        let mut map = serializer.serialize_map(Some(6 + Outcome::ALL.len()))?;
         map.serialize_entry("infant", &self.infant)?;
         map.serialize_entry("policy", self.policy.name())?;
         map.serialize_entry("sessions", &self.sessions_seen.len())?;
         for (outcome, estimate) in Outcome::ALL.iter().zip(&self.estimates) {
             map.serialize_entry(outcome.key(), estimate)?;
         }
-        let paired: serde_json::Map<String, serde_json::Value> = Outcome::ALL
-            .iter()
-            .zip(&self.vs_reference)
-            .map(|(o, p)| {
-                (
-                    o.key().to_owned(),
-                    serde_json::to_value(p).unwrap_or_default(),
-                )
-            })
-            .collect();
-        map.serialize_entry("vs_reference", &paired)?;
+        map.serialize_entry("vs_reference", &paired_map(&self.vs_reference))?;
         map.serialize_entry("learned_share", &self.learned_share)?;
+        let gaps: serde_json::Map<String, serde_json::Value> = self
+            .gaps
+            .iter()
+            .map(|(to, paired)| (to.name().to_owned(), paired_map(paired).into()))
+            .collect();
+        map.serialize_entry("gaps", &gaps)?;
         map.end()
     }
 }
 
-/// Builds `policy`'s session policy for `seed` and its first θ; `optimal` gives the
-/// infant's optimum (computed once, when first asked for).
+/// Builds `policy`'s session policy for `seed` once the baseline gave `baseline` peaks;
+/// `optimal` gives the infant's optimum (computed once, when first asked for).
 fn policy_for(
     plan: &StudyPlan,
     profile: &Profile,
     policy: Policy,
     seed: u64,
     optimal: &dyn Fn() -> HorizonOptimum,
-) -> (Box<dyn ThresholdPolicy>, f32) {
+    baseline: &[f64],
+) -> Started {
     let gamma = profile.gamma();
     let start = plan.train.start_level;
     let trained = |reward| {
@@ -658,27 +733,34 @@ fn policy_for(
         };
         AdaptivePolicy::new(settings.train(profile, |_| {}), gamma, start, plan.online)
     };
+    let fixed = |theta: f32| Started {
+        policy: Box::new(theta),
+        theta,
+        gamma,
+    };
+    let over = |policy: Box<dyn ThresholdPolicy>, theta: f32| Started {
+        policy,
+        theta,
+        gamma,
+    };
     match policy {
-        Policy::FixedFloor => (Box::new(plan.floor_threshold), plan.floor_threshold),
-        Policy::FixedLevel => {
-            let theta = gamma[plan.fixed_level.min(LEVELS - 1)];
-            (Box::new(theta), theta)
-        }
+        Policy::FixedFloor => fixed(plan.floor_threshold),
+        Policy::FixedLevel => fixed(gamma[plan.fixed_level.min(LEVELS - 1)]),
         Policy::Staircase => {
             let stairs = OverLevels::new(plan.staircase, gamma, start);
             let theta = stairs.threshold();
-            (Box::new(stairs), theta)
+            over(Box::new(stairs), theta)
         }
         Policy::QEq3 => {
             let agent = trained(RewardModel::Eq3);
             let theta = agent.threshold();
-            (Box::new(agent), theta)
+            over(Box::new(agent), theta)
         }
         Policy::QHarder => {
             let agent = trained(RewardModel::HarderKicks);
             let theta = agent.threshold();
             let reward = RewardModel::HarderKicks.build();
-            (
+            over(
                 Box::new(Repaid {
                     policy: agent,
                     reward,
@@ -689,21 +771,47 @@ fn policy_for(
         Policy::Optimal => {
             let follow = OverLevels::timed(optimal().rules, gamma, start);
             let theta = follow.threshold();
-            (Box::new(follow), theta)
+            over(Box::new(follow), theta)
         }
         Policy::QUntrained => {
             let settings = TrainSettings { seed, ..plan.train };
             let agent = Agent::new(settings.learning(profile), seed);
             let agent = AdaptivePolicy::new(agent, gamma, start, true);
             let theta = agent.threshold();
-            (Box::new(agent), theta)
+            over(Box::new(agent), theta)
         }
         Policy::Random => {
-            let rule = Random::new(seed);
-            let follow = OverLevels::new(rule, gamma, start);
+            let follow = OverLevels::new(Random::new(seed), gamma, start);
             let theta = follow.threshold();
-            (Box::new(follow), theta)
+            over(Box::new(follow), theta)
         }
+        Policy::FirstVisit => {
+            let first = FirstVisit::new(baseline, &plan.population.typical, start, seed);
+            Started {
+                theta: first.threshold(),
+                gamma: first.gamma(),
+                policy: Box::new(first),
+            }
+        }
+    }
+}
+
+/// One session of `profile` (or of a draw of its `model`) under `policy` on `seed`.
+pub fn one_session(
+    plan: &StudyPlan,
+    profile: &Profile,
+    model: Option<&InfantModel>,
+    policy: Policy,
+    seed: u64,
+    optimal: &dyn Fn() -> HorizonOptimum,
+) -> Seen {
+    let (mut infant, draw) = session_infant(plan, profile, model, seed);
+    let start = |peaks: &[f64]| policy_for(plan, profile, policy, seed, optimal, peaks);
+    let outcome = session(&mut infant, start, &plan.phases);
+    Seen {
+        seed,
+        draw,
+        outcome,
     }
 }
 
@@ -759,24 +867,13 @@ pub fn study_infant(plan: &StudyPlan, profile: &Profile) -> InfantStudy {
         })
         .clone()
     };
-    let gamma = profile.gamma();
     let model = plan.models.iter().find(|m| m.infant == profile.infant);
     let mut rows: Vec<StudyRow> = plan
         .policies
         .iter()
         .map(|&policy| {
             let sessions: Vec<Seen> = (0..u64::from(plan.seeds))
-                .map(|i| {
-                    let seed = plan.first_seed + i;
-                    let (mut rule, theta) = policy_for(plan, profile, policy, seed, &optimal);
-                    let (mut infant, draw) = session_infant(plan, profile, model, seed);
-                    let outcome = session(&mut infant, rule.as_mut(), theta, &plan.phases, &gamma);
-                    Seen {
-                        seed,
-                        draw,
-                        outcome,
-                    }
-                })
+                .map(|i| one_session(plan, profile, model, policy, plan.first_seed + i, &optimal))
                 .collect();
             StudyRow::of(&profile.infant, policy, sessions, plan.learned_ratio)
         })
@@ -785,6 +882,10 @@ pub fn study_infant(plan: &StudyPlan, profile: &Profile) -> InfantStudy {
         for row in &mut rows {
             row.compare_with(&reference);
         }
+    }
+    let others = rows.clone();
+    for row in &mut rows {
+        row.fill_gaps(&others);
     }
     let start = super::agent::State {
         disengaged: false,
@@ -837,7 +938,7 @@ fn session_infant(
         seed: session_seed(seed),
         ..plan.train
     };
-    match model {
+    let (infant, draw) = match model {
         None => (settings.simulated_infant(profile), None),
         Some(model) => {
             let draw = (session_seed(seed).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11) as usize
@@ -847,7 +948,9 @@ fn session_infant(
                 .with_dead_time(model.dead_s);
             (infant, Some(draw))
         }
-    }
+    };
+    // The baseline's peaks are what `first-visit` starts from.
+    (infant.with_log(), draw)
 }
 
 /// Every infant's part, one thread per infant, in the order of `profiles`.

@@ -194,16 +194,7 @@ fn run(args: &InferArgs) -> Result<(), InferError> {
 fn priors(texts: &[String]) -> Result<Vec<(Param, Prior)>, InferError> {
     texts
         .iter()
-        .map(|text| {
-            let (name, spec) = text
-                .split_once('=')
-                .ok_or_else(|| InferError::Prior(format!("`{text}` is not NAME=KIND:LO:HI")))?;
-            let param = match name.trim() {
-                "base_rate" => Param::BaseRate,
-                other => other.parse().map_err(InferError::Prior)?,
-            };
-            Ok((param, Prior::parse(param, spec).map_err(InferError::Prior)?))
-        })
+        .map(|text| crate::inference::params::parse_named_prior(text).map_err(InferError::Prior))
         .collect()
 }
 

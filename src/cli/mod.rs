@@ -11,8 +11,10 @@ pub mod imu;
 pub mod infer;
 pub mod monitor;
 pub mod output;
+pub mod plan;
+pub mod population;
 pub mod ports;
-mod profiles;
+pub mod profiles;
 pub mod replay;
 pub mod report;
 pub mod robot;
@@ -95,6 +97,12 @@ pub enum Command {
     /// Read a lab's past recordings (APDM Opal HDF5) into peaks for `fit --peaks`.
     #[command(subcommand)]
     Import(import::ImportCommand),
+    /// Fit a population of infants (how infants differ) to profiles, for `plan`.
+    Population(population::PopulationArgs),
+    /// How many infants does a study need? Power against N from simulated studies.
+    Plan(plan::PlanArgs),
+    /// Join the shard outputs of `plan --shard K/N` into what the unsharded run writes.
+    Merge(plan::MergeArgs),
 }
 
 impl Command {
@@ -117,6 +125,9 @@ impl Command {
             Command::Report(args) => report::exec(args),
             Command::Verify(args) => verify::exec(args),
             Command::Infer(args) => infer::exec(args),
+            Command::Population(args) => population::exec(args),
+            Command::Plan(args) => plan::exec(args),
+            Command::Merge(args) => plan::exec_merge(args),
         }
     }
 }

@@ -14,6 +14,7 @@ use crate::adaptation::study::{
 };
 use crate::adaptation::sweep::held_out;
 use crate::cli::output::OutputError;
+use crate::planning::population::Population;
 use crate::plots::PlotError;
 use crate::plots::study::{Bar, StudyFigure, study_bars};
 use contingency_model::LEVELS;
@@ -109,6 +110,10 @@ pub struct StudyArgs {
     /// infant.
     #[arg(long, value_name = "DIR")]
     pub model: Vec<PathBuf>,
+    /// The population `first-visit` shrinks an infant's baseline towards (`contingency
+    /// population --out`); default: the built-in one.
+    #[arg(long, value_name = "POP")]
+    pub population: Option<PathBuf>,
     /// Also write one row per simulated session and policy (infant, policy, seed, posterior
     /// draw, each outcome) to this CSV file.
     #[arg(long, value_name = "FILE")]
@@ -176,6 +181,9 @@ pub enum StudyError {
         /// Why.
         why: String,
     },
+    /// The `--population`.
+    #[error(transparent)]
+    Population(#[from] crate::planning::population::PopulationError),
     /// A figure could not be drawn (`--no-plots` skips them).
     #[error("{0} (or pass --no-plots)")]
     Plot(#[from] PlotError),
@@ -280,6 +288,10 @@ fn plan(args: &StudyArgs) -> Result<StudyPlan, StudyError> {
         reference: args.reference,
         learned_ratio: args.learned_ratio,
         models,
+        population: std::sync::Arc::new(match &args.population {
+            Some(path) => Population::load(path)?,
+            None => Population::built_in(),
+        }),
     })
 }
 

@@ -259,6 +259,19 @@ impl Prior {
     }
 }
 
+/// Reads `NAME=KIND:LO:HI` (`--prior vigour_gain=uniform:0:2`): any response parameter, or
+/// `base_rate`.
+pub fn parse_named_prior(text: &str) -> Result<(Param, Prior), String> {
+    let (name, spec) = text
+        .split_once('=')
+        .ok_or_else(|| format!("`{text}` is not NAME=KIND:LO:HI"))?;
+    let param = match name.trim() {
+        "base_rate" => Param::BaseRate,
+        other => other.parse()?,
+    };
+    Ok((param, Prior::parse(param, spec)?))
+}
+
 impl Param {
     /// The widest range a prior may take: the simulated infant's own limits
     /// ([`EngagementParams::check`]).
