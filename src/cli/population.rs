@@ -99,7 +99,12 @@ pub fn exec(args: &PopulationArgs) -> std::process::ExitCode {
 fn run(args: &PopulationArgs, out: &mut dyn Write) -> Result<(), PopulationCliError> {
     let profiles = super::profiles::load(&args.profiles, None)?;
     let (response, dead_s) = response(args)?;
-    let source = format!("{} profiles in {}", profiles.len(), args.profiles.display());
+    // The infants are listed beside it; a path here would make the file depend on the
+    // directory it was run from.
+    let source = format!(
+        "fitted by contingency population to {} profiles",
+        profiles.len()
+    );
     let population = Population::fit(&profiles, response, dead_s, source)?;
     crate::files::write_owner_only(&args.out, &population.to_toml())
         .map_err(OutputError::file(&args.out))?;

@@ -1,0 +1,233 @@
+//! `contingency population`, `plan` and `merge` as a lab planning a study uses them: the
+//! population reproduces the profiles, the test's error rate under the null is α within its
+//! interval, shards merge into the unsharded run's bytes, and misfit options are refused by
+//! name.
+
+mod common;
+
+use common::{contingency, ok, said, tmp};
+use std::path::{Path, PathBuf};
+
+fn profiles() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants")
+}
+
+fn plan(out: &Path, extra: &[&str]) -> std::process::Output {
+    contingency()
+        .args(["plan", "--out", out.to_str().unwrap()])
+        .args(extra)
+        .output()
+        .expect("run contingency plan")
+}
+
+#[test]
+fn the_population_reproduces_the_profiles_and_is_the_built_in_one() {
+    let dir = tmp("population");
+    let pop = dir.join("pop.toml");
+    let json = ok(&contingency()
+        .args(["population", "--profiles", profiles().to_str().unwrap()])
+        .args(["--out", pop.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap());
+    let report: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let check = report["check"].as_array().unwrap();
+    assert_eq!(check.len(), 7, "Table 1's N, mean, sd, quartiles and max");
+    for stat in check {
+        // The population is fitted to these 8: most of them lie in its central 90 %.
+        assert!(stat["inside"].as_u64().unwrap() >= 7, "{stat}");
+    }
+    use std::os::unix::fs::PermissionsExt;
+    let mode = std::fs::metadata(&pop).unwrap().permissions().mode();
+    assert_eq!(mode & 0o077, 0, "owner-only");
+    let built_in = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/population.toml"),
+    )
+    .unwrap();
+    assert_eq!(
+        std::fs::read_to_string(&pop).unwrap(),
+        built_in,
+        "fixtures/population.toml is what `population` writes"
+    );
+}
+
+#[test]
+fn under_the_null_the_rejection_rate_is_alpha_within_its_interval() {
+    for (design, outcome) in [("within", "mean_peak"), ("between", "learning_ratio")] {
+        let dir = tmp(&format!("plan-null-{design}"));
+        let json = ok(&plan(
+            &dir,
+            &[
+                "--policies",
+                "fixed-floor,fixed-floor",
+                "--design",
+                design,
+                "--outcome",
+                outcome,
+                "--n",
+                "8,16",
+                "--studies",
+                "400",
+                "--json",
+                "--no-plots",
+            ],
+        ));
+        let report: serde_json::Value = serde_json::from_str(&json).unwrap();
+        for row in report["rows"].as_array().unwrap() {
+            assert_eq!(row["alpha_inside"], true, "{design}: {row}");
+            let effect = &row["effect"];
+            assert!(
+                effect["ci95"][0].as_f64().unwrap() < 0.0
+                    && effect["ci95"][1].as_f64().unwrap() > 0.0,
+                "{row}"
+            );
+        }
+    }
+}
+
+#[test]
+fn an_effect_the_model_implies_is_found_and_the_smallest_n_named() {
+    let dir = tmp("plan-effect");
+    let json = ok(&plan(
+        &dir,
+        &[
+            "--policies",
+            "fixed-floor,q-eq3",
+            "--outcome",
+            "mean_peak",
+            "--n",
+            "4,8",
+            "--studies",
+            "60",
+            "--json",
+        ],
+    ));
+    let report: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(report["test"], "paired-t");
+    assert_eq!(report["design"], "within");
+    let rows = report["rows"].as_array().unwrap();
+    assert!(rows[1]["power"].as_f64().unwrap() >= 0.8, "{rows:?}");
+    assert!(
+        rows[1]["effect"]["mean"].as_f64().unwrap() > 0.5,
+        "harder kicks under the agent"
+    );
+    assert!(report["n_for_power"].as_u64().unwrap() <= 8);
+    for f in ["plan.json", "plan-power.png", "plan-power.svg"] {
+        assert!(dir.join(f).is_file(), "{f}");
+    }
+    let learned = ok(&plan(
+        &tmp("plan-learned"),
+        &[
+            "--policies",
+            "fixed-floor,q-eq3",
+            "--outcome",
+            "learned_share",
+            "--n",
+            "8",
+            "--studies",
+            "20",
+            "--json",
+            "--no-plots",
+        ],
+    ));
+    assert!(learned.contains("\"test\": \"mcnemar\""), "{learned}");
+}
+
+#[test]
+fn four_shards_merge_into_the_unsharded_run_byte_for_byte() {
+    let args = [
+        "--policies",
+        "fixed-floor,first-visit",
+        "--n",
+        "6,10",
+        "--studies",
+        "30",
+    ];
+    let whole = tmp("plan-whole");
+    ok(&plan(&whole, &args));
+    let shards = tmp("plan-shards");
+    for k in 0..4 {
+        ok(&plan(
+            &shards,
+            &[&args[..], &["--shard", &format!("{k}/4"), "--threads", "1"]].concat(),
+        ));
+    }
+    let merged = tmp("plan-merged");
+    ok(&contingency()
+        .args([
+            "merge",
+            shards.to_str().unwrap(),
+            "--out",
+            merged.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap());
+    for f in ["plan.json", "plan-power.png", "plan-power.svg"] {
+        assert_eq!(
+            std::fs::read(whole.join(f)).unwrap(),
+            std::fs::read(merged.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    // A shard missing, or one of another run, is refused by name.
+    std::fs::remove_file(shards.join("plan-shard-2-of-4.json")).unwrap();
+    let out = contingency()
+        .args([
+            "merge",
+            shards.to_str().unwrap(),
+            "--out",
+            tmp("plan-m2").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        !out.status.success() && said(&out).contains("shards 2 of 4 are missing"),
+        "{}",
+        said(&out)
+    );
+    ok(&plan(
+        &shards,
+        &[&args[..], &["--shard", "2/4", "--seed", "2"]].concat(),
+    ));
+    let out = contingency()
+        .args([
+            "merge",
+            shards.to_str().unwrap(),
+            "--out",
+            tmp("plan-m3").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        !out.status.success() && said(&out).contains("different runs"),
+        "{}",
+        said(&out)
+    );
+}
+
+#[test]
+fn a_test_that_does_not_fit_the_design_or_outcome_is_refused_by_name() {
+    let dir = tmp("plan-refused");
+    for (extra, want) in [
+        (
+            &["--test", "welch"][..],
+            "--test welch does not fit the within design; paired-t does",
+        ),
+        (
+            &["--outcome", "learned_share", "--test", "paired-t"][..],
+            "--test paired-t does not fit the outcome",
+        ),
+        (
+            &["--policies", "fixed-floor,optimal"][..],
+            "--policies optimal",
+        ),
+        (&["--policies", "q-eq3"][..], "a plan compares two"),
+        (&["--shard", "4/4"][..], "not K/N"),
+    ] {
+        let out = plan(&dir, extra);
+        assert!(
+            !out.status.success() && said(&out).contains(want),
+            "{extra:?}: {}",
+            said(&out)
+        );
+    }
+}
