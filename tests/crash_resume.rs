@@ -17,15 +17,14 @@ const MAX_LOSS_US: u64 = 10_000_000;
 const MOVEMENT_US: u64 = 3_000_000;
 
 fn start(record: &Path) -> Child {
+    start_with(record, &["run"])
+}
+
+/// A session with the options `extra` besides the short protocol.
+fn start_with(record: &Path, extra: &[&str]) -> Child {
     contingency()
-        .args([
-            "run",
-            "--quiet",
-            "--baseline-s",
-            "3",
-            "--demonstration-kicks",
-            "2",
-        ])
+        .args(extra)
+        .args(["--quiet", "--baseline-s", "3", "--demonstration-kicks", "2"])
         .args(["--segments", &SEGMENTS.to_string(), "--segment-s", "3"])
         .args(["--extinction-s", "3", "--speed", "5", "--out"])
         .arg(record)
@@ -155,6 +154,38 @@ fn killed_at_ten_points_a_session_keeps_its_record_resumes_and_replays_the_same(
         let out = resume(&record).wait_with_output().unwrap();
         assert!(out.status.success(), "{name}: {}", said(&out));
         check_completed(&record, &scratch, name, 1);
+    }
+}
+
+#[test]
+fn a_first_visit_session_killed_in_its_baseline_or_contingency_resumes_with_the_same_levels() {
+    let scratch = tmp("crash-first-visit");
+    for (name, sign, after_ms) in [
+        ("fv-baseline-late", Sign::Phase("baseline"), 450),
+        ("fv-segment-1-mid", Sign::Segments(1), 300),
+    ] {
+        let record = scratch.join(name);
+        kill_at(
+            start_with(&record, &["run", "--policy", "first-visit"]),
+            &record,
+            sign,
+            after_ms,
+        );
+        check_killed(&record, &scratch, name);
+        let out = resume(&record).wait_with_output().unwrap();
+        assert!(out.status.success(), "{name}: {}", said(&out));
+        check_completed(&record, &scratch, name, 1);
+        let events = std::fs::read_to_string(record.join("events.jsonl")).unwrap();
+        let levels: Vec<&str> = events
+            .lines()
+            .filter(|l| l.contains("\"event\":\"levels\""))
+            .collect();
+        assert_eq!(
+            levels.len(),
+            1,
+            "{name}: Γ is set once, from the baseline: {levels:?}"
+        );
+        assert!(record.join("population.toml").is_file() && !record.join("policy.csv").exists());
     }
 }
 

@@ -411,3 +411,80 @@ fn a_session_at_the_fastest_speed_ends_and_the_process_exits() {
     let info = std::fs::read_to_string(dir.join("session/session.toml")).unwrap();
     assert!(info.contains("ended = \"completed\""), "{info}");
 }
+
+#[test]
+fn a_first_visit_session_takes_its_levels_from_its_baseline_and_replays_the_same() {
+    let dir = tmp("run-first-visit");
+    let record = dir.join("session");
+    let out = contingency()
+        .args([
+            "run",
+            "--policy",
+            "first-visit",
+            "--quiet",
+            "--speed",
+            "40",
+            "--out",
+        ])
+        .arg(&record)
+        .output()
+        .unwrap();
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    let events = std::fs::read_to_string(record.join("events.jsonl")).unwrap();
+    let levels: serde_json::Value = events
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+        .find(|e| e["event"] == "levels")
+        .expect("the levels the baseline gave");
+    assert!(
+        levels["baseline_movements"].as_u64().unwrap() > 10,
+        "{levels}"
+    );
+    let gamma: Vec<f32> = levels["gamma_mps2"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap() as f32)
+        .collect();
+    let segments = std::fs::read_to_string(record.join("segments.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = segments
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 12, "the whole contingency phase: {segments}");
+    let mut last = None;
+    for row in &rows {
+        let (level, theta): (usize, f32) = (row[3].parse().unwrap(), row[4].parse().unwrap());
+        assert_eq!(theta, gamma[level], "θ is the baseline's level: {row:?}");
+        if let Some(last) = last {
+            assert!(level.abs_diff(last) <= 1, "one step at a time: {segments}");
+        }
+        last = Some(level);
+    }
+    assert!(record.join("population.toml").is_file() && !record.join("policy.csv").exists());
+    let verified = contingency().arg("verify").arg(&record).output().unwrap();
+    assert!(verified.status.success(), "{:?}", text(&verified));
+    replays_the_same(&record, &dir.join("replay"), "a first-visit session");
+    for (extra, want) in [
+        (
+            &["--population", "fixtures/population.toml"][..],
+            "give --policy first-visit",
+        ),
+        (&["--policy", "first-visit", "--offline"][..], "--offline"),
+    ] {
+        let out = contingency()
+            .arg("run")
+            .args(extra)
+            .arg("--out")
+            .arg(dir.join("refused"))
+            .output()
+            .unwrap();
+        assert!(
+            !out.status.success() && text(&out).1.contains(want),
+            "{extra:?}: {:?}",
+            text(&out)
+        );
+    }
+}

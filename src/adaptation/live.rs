@@ -41,6 +41,11 @@ impl AdaptivePolicy {
         self.thresholds[self.level]
     }
 
+    /// Γ.
+    pub fn thresholds(&self) -> [f32; LEVELS] {
+        self.thresholds
+    }
+
     /// The level of the segment running now.
     pub fn level(&self) -> usize {
         self.level

@@ -22,6 +22,7 @@ pub mod optimal;
 pub mod per_infant;
 pub mod policies;
 pub mod qtable;
+pub mod session_policy;
 pub mod settings;
 pub mod study;
 pub mod sweep;

@@ -9,6 +9,7 @@ use crate::session::config::{ConfigError, SessionConfig};
 use crate::session::events::Observers;
 use crate::session::info::Ended;
 use crate::session::live::{self, Attached, RunError, RunRequest};
+use crate::session::setup::PolicyChoice;
 use crate::session::setup::SessionSummary;
 use crate::session::steering::SteeringInbox;
 use std::io::{self, Write};
@@ -50,9 +51,16 @@ pub struct RunArgs {
     #[arg(long)]
     pub profile: Option<PathBuf>,
     /// The infant's trained Q-table (`contingency train --out`); default: trained from the
-    /// profile now with `train`'s defaults and `--seed`.
-    #[arg(long)]
+    /// profile now with `train`'s defaults and `--seed`. Or `first-visit`, for an infant
+    /// never recorded: no past data, Γ from this session's baseline (shrunk towards
+    /// `--population`), each level by Thompson sampling on Eq. 3's expected reward
+    /// (docs/adaptation.md); the record keeps the population as `population.toml`.
+    #[arg(long, value_name = "FILE|first-visit")]
     pub policy: Option<PathBuf>,
+    /// The population the first-visit policy's prior comes from (`contingency population
+    /// --out`); default: the built-in one. Only with `--policy first-visit`.
+    #[arg(long, value_name = "POP")]
+    pub population: Option<PathBuf>,
     /// The session record's directory (must be new or empty); default:
     /// `sessions/YYYYMMDD-HHMMSS-INFANT`.
     #[arg(long)]
@@ -124,7 +132,7 @@ pub struct RunArgs {
     /// complete segments). Its files are cut to what was synced and appended to, and this
     /// run records a new capture (imu-2.pcapng, ...) beside the first.
     #[arg(long, value_name = "SESSION_DIR", conflicts_with_all = [
-        "config", "profile", "policy", "out", "seed", "baseline_s", "demonstration_kicks",
+        "config", "profile", "policy", "population", "out", "seed", "baseline_s", "demonstration_kicks",
         "segments", "segment_s", "extinction_s", "no_extinction", "offline",
     ])]
     pub resume: Option<PathBuf>,
@@ -165,9 +173,33 @@ impl RunArgs {
     }
 }
 
+impl RunArgs {
+    /// The policy `--policy` and `--population` ask for.
+    fn policy_choice(&self) -> Result<PolicyChoice, RunCommandError> {
+        let first_visit = self.policy.as_deref() == Some(std::path::Path::new(FIRST_VISIT));
+        match (&self.policy, &self.population) {
+            _ if first_visit && self.offline => Err(RunCommandError::Option(
+                "--offline: the first-visit policy has no trained table to follow; it always updates".into(),
+            )),
+            _ if first_visit => Ok(PolicyChoice::FirstVisit(self.population.clone())),
+            (_, Some(_)) => Err(RunCommandError::Option(
+                "--population is the first-visit policy's prior: give --policy first-visit".into(),
+            )),
+            (Some(path), None) => Ok(PolicyChoice::Table(path.clone())),
+            (None, None) => Ok(PolicyChoice::Trained),
+        }
+    }
+}
+
+/// `--policy`'s name for the first-visit policy.
+const FIRST_VISIT: &str = "first-visit";
+
 /// Why `run` stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum RunCommandError {
+    /// Options that do not go together.
+    #[error("{0}")]
+    Option(String),
     /// The settings.
     #[error(transparent)]
     Config(#[from] ConfigError),
@@ -293,7 +325,7 @@ pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCo
         imu,
         robot: args.robot.clone(),
         profile: args.profile.clone(),
-        policy: args.policy.clone(),
+        policy: args.policy_choice()?,
         out: args.out.clone(),
         speed: args.speed,
         seed: args.seed.unwrap_or(1),

@@ -51,8 +51,8 @@ pub enum Item {
         threshold: f32,
         /// Cut short by a pause or the end.
         interrupted: bool,
-        /// Q[state][up, stay, down] after it.
-        q: [[f64; 3]; STATES],
+        /// Q[state][up, stay, down] after it (none: the first-visit policy has no table).
+        q: Option<[[f64; 3]; STATES]>,
     },
     /// The robot's state changed.
     Robot {
@@ -317,7 +317,7 @@ impl State {
                     threshold_mps2: threshold,
                     interrupted,
                 });
-                self.picture.q = Some(q.to_vec());
+                self.picture.q = q.map(|q| q.to_vec());
             }
             Item::Robot { state, kicking } => {
                 self.picture.robot = match state {

@@ -9,7 +9,7 @@
 //! same checkpoint with the next.
 
 use super::phases::Course;
-use crate::adaptation::live::AdaptivePolicy;
+use crate::adaptation::session_policy::SessionPolicy;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -56,9 +56,14 @@ pub struct Checkpoint {
     pub at_us: u64,
     /// The protocol.
     pub course: Course,
-    /// The agent, whole: table, visit counts, ε, its random stream's position, the level
-    /// and the decision that chose the running segment.
-    pub policy: AdaptivePolicy,
+    /// The policy, whole: the agent's table, visit counts, ε, its random stream's position,
+    /// the level and the decision that chose the running segment; or the first-visit
+    /// policy's beliefs and stream.
+    pub policy: SessionPolicy,
+    /// The rewarded leg's baseline peaks, m/s² (the first-visit policy's Γ comes from them
+    /// when the contingency begins; absent before it).
+    #[serde(default)]
+    pub baseline_peaks: Vec<f64>,
     /// The next kick's number.
     pub next_kick: u32,
     /// Reward kicks ordered.

@@ -129,8 +129,8 @@ pub enum SessionEvent {
     Segment {
         /// Its row.
         row: SegmentRow,
-        /// The agent's Q[state][up, stay, down] after it.
-        q: [[f64; 3]; STATES],
+        /// The agent's Q[state][up, stay, down] after it (none: the first-visit policy).
+        q: Option<[[f64; 3]; STATES]>,
     },
     /// What `events.jsonl` records: a phase entered, an experimenter's command, a gap, a
     /// device's event.

@@ -26,7 +26,9 @@ use super::phases::Phase;
 use super::record::FIRST_CAPTURE;
 use super::record_error::RecordError;
 use super::rows::{KickResult, RewardRow, read_rows};
-use super::setup::{Devices, Ending, Session, SessionPlan, SessionSummary, SetupError};
+use super::setup::{
+    Devices, Ending, PolicyChoice, Session, SessionPlan, SessionSummary, SetupError,
+};
 use super::streams::{Streams, TargetNotStreaming};
 use crate::pipeline::ImuSample;
 use contingency_drivers::capture::{Chunk, read_capture};
@@ -336,7 +338,10 @@ fn of_capture(
     let plan = SessionPlan::new(
         config,
         request.profile.as_deref(),
-        request.policy.as_deref(),
+        &request
+            .policy
+            .clone()
+            .map_or(PolicyChoice::Trained, PolicyChoice::Table),
         seed,
     )?;
     let mut sensors: Vec<u16> = Vec::new();

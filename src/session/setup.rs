@@ -15,7 +15,9 @@ use super::streams::{Streams, TargetNotStreaming};
 use crate::adaptation::agent::{Agent, QTable};
 use crate::adaptation::live::AdaptivePolicy;
 use crate::adaptation::qtable::{self, QTableFileError};
+use crate::adaptation::session_policy::{FirstVisitSession, SessionPolicy};
 use crate::adaptation::settings::TrainSettings;
+use crate::planning::population::Population;
 use contingency_model::profile::{Profile, ProfileError};
 use std::path::{Path, PathBuf};
 
@@ -34,6 +36,9 @@ pub enum SetupError {
     /// The starting Q-table.
     #[error(transparent)]
     Policy(#[from] QTableFileError),
+    /// The first-visit policy's population.
+    #[error(transparent)]
+    Population(#[from] crate::planning::population::PopulationError),
     /// A recorded session's `session.toml`.
     #[error(transparent)]
     Info(#[from] InfoError),
@@ -74,15 +79,42 @@ pub struct Devices {
     pub speed: f64,
 }
 
-/// The settings, profile, starting table and seed of a session.
+/// The policy a new session is asked for.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum PolicyChoice {
+    /// The paper's agent, its table trained from the profile now.
+    #[default]
+    Trained,
+    /// The paper's agent from the Q-table file (`contingency train --out`).
+    Table(PathBuf),
+    /// The first-visit policy (no past data: Γ from the baseline) with the prior of the
+    /// population file, or of the built-in population.
+    FirstVisit(Option<PathBuf>),
+}
+
+/// What the session's policy starts from.
+#[derive(Debug, Clone)]
+pub enum Starting {
+    /// The agent from this table.
+    Table(QTable),
+    /// The first-visit policy with this population (its file's text, kept in the record as
+    /// `population.toml`).
+    FirstVisit(String),
+}
+
+/// The record's copy of the first-visit policy's population.
+pub const POPULATION_FILE: &str = "population.toml";
+
+/// The settings, profile, starting policy and seed of a session.
 #[derive(Debug, Clone)]
 pub struct SessionPlan {
     /// The protocol's settings.
     pub config: SessionConfig,
-    /// The infant's profile.
+    /// The infant's profile (the first-visit policy uses none of it; the simulated infant
+    /// does).
     pub profile: Profile,
-    /// The Q-table the agent starts from.
-    pub table: QTable,
+    /// What the policy starts from.
+    pub starting: Starting,
     /// Where it came from.
     pub policy_source: String,
     /// Seed of the agent's exploration.
@@ -90,22 +122,25 @@ pub struct SessionPlan {
 }
 
 impl SessionPlan {
-    /// A new session's plan: the profile at `profile` (the built-in U05 if `None`), the table
-    /// at `policy` (trained from the profile now with `train`'s calibrated settings and `seed`
-    /// if `None`).
+    /// A new session's plan: the profile at `profile` (the built-in U05 if `None`), the
+    /// policy `policy` (the agent's table trained from the profile now with `train`'s
+    /// calibrated settings and `seed`, read from a file, or the first-visit policy).
     pub fn new(
         config: SessionConfig,
         profile: Option<&Path>,
-        policy: Option<&Path>,
+        policy: &PolicyChoice,
         seed: u64,
     ) -> Result<SessionPlan, SetupError> {
         let profile = match profile {
             Some(p) => Profile::load(p)?,
             None => Profile::parse(DEFAULT_PROFILE, "the built-in profile U05")?,
         };
-        let (table, policy_source) = match policy {
-            Some(path) => (qtable::read(path)?, path.display().to_string()),
-            None => {
+        let (starting, policy_source) = match policy {
+            PolicyChoice::Table(path) => (
+                Starting::Table(qtable::read(path)?),
+                path.display().to_string(),
+            ),
+            PolicyChoice::Trained => {
                 let settings = TrainSettings {
                     seed,
                     ..TrainSettings::CALIBRATED
@@ -113,13 +148,34 @@ impl SessionPlan {
                 let agent = settings.train(&profile, |_| {});
                 let source =
                     format!("trained from the profile in-process (train defaults, seed {seed})");
-                (agent.table().clone(), source)
+                (Starting::Table(agent.table().clone()), source)
+            }
+            PolicyChoice::FirstVisit(population) => {
+                let (text, name) = match population {
+                    Some(path) => (
+                        std::fs::read_to_string(path).map_err(|source| {
+                            crate::planning::population::PopulationError::Io {
+                                what: "read",
+                                path: path.display().to_string(),
+                                source,
+                            }
+                        })?,
+                        path.display().to_string(),
+                    ),
+                    None => (
+                        crate::planning::BUILT_IN_POPULATION.to_owned(),
+                        "the built-in population".to_owned(),
+                    ),
+                };
+                Population::parse(&text, &name)?;
+                let source = format!("first-visit (Γ from the baseline; the prior of {name})");
+                (Starting::FirstVisit(text), source)
             }
         };
         Ok(SessionPlan {
             config,
             profile,
-            table,
+            starting,
             policy_source,
             seed,
         })
@@ -129,29 +185,56 @@ impl SessionPlan {
     /// table (`policy.csv`) and seed; with its `session.toml`.
     pub fn of_record(dir: &Path) -> Result<(SessionPlan, SessionInfo), SetupError> {
         let info = SessionInfo::load(dir)?;
-        let policy = dir.join("policy.csv");
+        let population = dir.join(POPULATION_FILE);
+        let (starting, policy_source) = if population.exists() {
+            let text =
+                std::fs::read_to_string(&population).map_err(RecordError::at(&population))?;
+            Population::parse(&text, &population.display().to_string())?;
+            (Starting::FirstVisit(text), info.policy.clone())
+        } else {
+            let policy = dir.join("policy.csv");
+            (
+                Starting::Table(qtable::read(&policy)?),
+                policy.display().to_string(),
+            )
+        };
         let plan = SessionPlan {
             config: info.config.clone(),
             profile: info.profile.clone(),
-            table: qtable::read(&policy)?,
-            policy_source: policy.display().to_string(),
+            starting,
+            policy_source,
             seed: info.seed,
         };
         Ok((plan, info))
     }
 
-    /// The session's agent: goes on from the table, exploring at the calibrated lowest ε when
-    /// learning online, seeded from the seed.
-    fn agent(&self) -> AdaptivePolicy {
-        let mut learning = TrainSettings::CALIBRATED.learning(&self.profile);
-        learning.epsilon = learning.epsilon_min;
-        let agent = Agent::from_table(learning, self.table.clone(), self.seed ^ 0x5E55_1011);
-        AdaptivePolicy::new(
-            agent,
-            self.profile.gamma(),
-            self.config.adaptation.start_level,
-            self.config.adaptation.online,
-        )
+    /// The session's policy: the agent going on from the table, exploring at the calibrated
+    /// lowest ε when learning online, seeded from the seed; or the first-visit policy, its
+    /// draws seeded from the seed.
+    fn policy(&self) -> SessionPolicy {
+        let start_level = self.config.adaptation.start_level;
+        match &self.starting {
+            Starting::Table(table) => {
+                let mut learning = TrainSettings::CALIBRATED.learning(&self.profile);
+                learning.epsilon = learning.epsilon_min;
+                let agent = Agent::from_table(learning, table.clone(), self.seed ^ 0x5E55_1011);
+                SessionPolicy::Agent(AdaptivePolicy::new(
+                    agent,
+                    self.profile.gamma(),
+                    start_level,
+                    self.config.adaptation.online,
+                ))
+            }
+            Starting::FirstVisit(text) => SessionPolicy::FirstVisit(FirstVisitSession {
+                // Checked when the plan was made.
+                typical: Population::parse(text, POPULATION_FILE)
+                    .map(|p| p.typical)
+                    .unwrap_or(Population::built_in().typical),
+                start_level,
+                seed: self.seed,
+                first_visit: None,
+            }),
+        }
     }
 
     /// Begins the session in `dir` (existing, owner-only, empty): writes `policy.csv` and a
@@ -162,9 +245,17 @@ impl SessionPlan {
         streams: Streams,
         devices: Devices,
     ) -> Result<Session, SetupError> {
-        let policy = dir.join("policy.csv");
         let gamma = self.profile.thresholds.values;
-        qtable::write(&policy, &self.table, &gamma).map_err(RecordError::at(&policy))?;
+        match &self.starting {
+            Starting::Table(table) => {
+                let policy = dir.join("policy.csv");
+                qtable::write(&policy, table, &gamma).map_err(RecordError::at(&policy))?;
+            }
+            Starting::FirstVisit(text) => {
+                let path = dir.join(POPULATION_FILE);
+                crate::files::write_owner_only(&path, text).map_err(RecordError::at(&path))?;
+            }
+        }
         let info = SessionInfo {
             format: FORMAT,
             program: program(),
@@ -198,7 +289,7 @@ impl SessionPlan {
             &self.config,
             &streams,
             self.profile.gamma(),
-            self.agent(),
+            self.policy(),
             record,
             run,
         );

@@ -2,23 +2,23 @@
 //! the agent made kept until its segment's row is written.
 
 use crate::adaptation::agent::Action;
-use crate::adaptation::live::AdaptivePolicy;
+use crate::adaptation::session_policy::SessionPolicy;
 use crate::pipeline::ThresholdPolicy;
 use contingency_model::LEVELS;
 use contingency_model::segment::SegmentRecord;
 use std::collections::VecDeque;
 
-/// The agent as the core sees it: each decision kept for the segment's row.
+/// The policy as the core sees it: each decision kept for the segment's row.
 #[derive(Debug)]
 pub(super) struct Deciding {
-    pub(super) policy: AdaptivePolicy,
+    pub(super) policy: SessionPolicy,
     /// (action, level chosen) after complete segments whose rows are not written yet, oldest
     /// first.
     pub(super) decisions: VecDeque<(Action, usize)>,
 }
 
 impl Deciding {
-    pub(super) fn new(policy: AdaptivePolicy) -> Deciding {
+    pub(super) fn new(policy: SessionPolicy) -> Deciding {
         Deciding {
             policy,
             decisions: VecDeque::with_capacity(8),

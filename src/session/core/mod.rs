@@ -17,7 +17,7 @@ mod levels;
 mod output;
 mod parts;
 
-use crate::adaptation::live::AdaptivePolicy;
+use crate::adaptation::session_policy::SessionPolicy;
 use crate::pipeline::{ImuSample, Pipeline};
 use crate::session::checkpoint::{Checkpoint, GapCounts};
 use crate::session::config::SessionConfig;
@@ -56,13 +56,14 @@ pub struct SessionCore {
 }
 
 impl SessionCore {
-    /// A session over `sensors` (rewarded leg `target`) at `rate_hz`, choosing θ from Γ =
-    /// `gamma` with `policy`, writing into `record`.
+    /// A session over `sensors` (rewarded leg `target`) at `rate_hz`, choosing θ with
+    /// `policy` from its Γ (`gamma` until the policy has one of its own), writing into
+    /// `record`.
     pub fn new(
         config: &SessionConfig,
         streams: &Streams,
         gamma: [f32; LEVELS],
-        policy: AdaptivePolicy,
+        policy: SessionPolicy,
         record: SessionRecord,
         run: Run,
     ) -> SessionCore {
@@ -70,6 +71,7 @@ impl SessionCore {
             config.pipeline(streams.rate_hz, streams.target),
             &streams.sensors,
         );
+        let gamma = policy.gamma().unwrap_or(gamma);
         SessionCore {
             pipeline,
             agent: Deciding::new(policy),
@@ -84,6 +86,7 @@ impl SessionCore {
                 kicks: Kicks::new(),
                 levels: Levels::new(gamma),
                 out: Output::new(record),
+                baseline_peaks: Vec::with_capacity(parts::BASELINE_PEAKS),
             },
         }
     }
@@ -111,6 +114,8 @@ impl SessionCore {
         p.out.movements = from.movements;
         p.out.gaps = from.gaps;
         p.out.segments = segments;
+        p.baseline_peaks
+            .extend(from.baseline_peaks.iter().take(parts::BASELINE_PEAKS));
         core.start_paused = from.course.paused;
         core
     }
@@ -177,6 +182,7 @@ impl SessionCore {
             at_us: p.clock.last_us(),
             course: p.clock.course(),
             policy: self.agent.policy.clone(),
+            baseline_peaks: p.baseline_peaks.clone(),
             next_kick: p.kicks.next_index(),
             rewards: p.kicks.rewards(),
             movements: p.out.movements,
@@ -447,6 +453,7 @@ impl SessionCore {
                     return;
                 }
                 Next::StartContingency => {
+                    self.levels_for_contingency(t_us);
                     let segments = self.parts.clock.segments();
                     let first = self.parts.out.segments.len() as u32;
                     let level = self.agent.policy.level();
@@ -466,6 +473,24 @@ impl SessionCore {
                     self.note(entered);
                 }
             }
+        }
+    }
+
+    /// The policy's Γ for the contingency beginning at `t_us`: the profile's, or the
+    /// first-visit policy's from the baseline, which `events.jsonl` records (`levels`).
+    fn levels_for_contingency(&mut self, t_us: u64) {
+        let gamma = self
+            .agent
+            .policy
+            .begin_contingency(&self.parts.baseline_peaks);
+        if gamma != self.parts.levels.gamma {
+            self.parts.levels.gamma = gamma;
+            let detail = serde_json::json!({
+                "policy": "first-visit",
+                "gamma_mps2": gamma,
+                "baseline_movements": self.parts.baseline_peaks.len(),
+            });
+            self.parts.out.event(t_us, "levels", detail);
         }
     }
 
@@ -547,7 +572,7 @@ impl SessionCore {
             };
             let written = self.parts.out.record.segment(&row);
             self.parts.out.keep(written);
-            let q = self.agent.policy.table().q;
+            let q = self.agent.policy.table().map(|t| t.q);
             self.parts.out.emit(|| SessionEvent::Segment {
                 row: row.clone(),
                 q,
@@ -557,8 +582,9 @@ impl SessionCore {
         // Keep the vector's room for the next segment end.
         self.parts.levels.closed = closed;
         self.parts.levels.closed.clear();
-        let table = self.agent.policy.table();
-        self.parts.out.record.write_qtable(table);
+        if let Some(table) = self.agent.policy.table() {
+            self.parts.out.record.write_qtable(table);
+        }
         self.sync(self.parts.clock.last_us());
     }
 

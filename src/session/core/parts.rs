@@ -6,7 +6,7 @@ use super::output::Output;
 use crate::pipeline::{Gap, Movement, Outcome, PipelineSink, RewardCommand};
 use crate::session::events::SessionEvent;
 use crate::session::kicks::{KickEnd, KickOrder, Kicks, RobotPort};
-use crate::session::phases::PhaseClock;
+use crate::session::phases::{Phase, PhaseClock};
 use crate::session::rows::{KickKind, MovementRow};
 use contingency_model::segment::SegmentRecord;
 
@@ -24,7 +24,13 @@ pub(super) struct Parts {
     pub(super) kicks: Kicks,
     pub(super) levels: Levels,
     pub(super) out: Output,
+    /// The rewarded leg's peaks in the baseline, m/s² (what the first-visit policy takes Γ
+    /// from), up to [`BASELINE_PEAKS`]; room made before the first sample.
+    pub(super) baseline_peaks: Vec<f64>,
 }
+
+/// Baseline peaks kept: far more than a baseline of minutes holds (some 20 a minute).
+pub(super) const BASELINE_PEAKS: usize = 4096;
 
 /// The pipeline's sink: movement rows, reward kicks, closed segments.
 pub(super) struct Sink<'a, R: RobotPort> {
@@ -36,16 +42,20 @@ impl<R: RobotPort> PipelineSink for Sink<'_, R> {
     fn movement(&mut self, m: &Movement, outcome: Option<Outcome>, segment: Option<u32>) {
         let p = &mut *self.parts;
         let rewarded_leg = m.sensor_id == p.target;
+        let phase = p.clock.phase_at(m.peak_us);
         if rewarded_leg {
             p.out.movements += 1;
             p.out.last_peak = Some(m.peak_mps2);
+            if phase == Phase::Baseline && p.baseline_peaks.len() < BASELINE_PEAKS {
+                p.baseline_peaks.push(f64::from(m.peak_mps2));
+            }
         }
         let in_segment = segment.and_then(|s| Some((s, p.levels.of(s)?.1)));
         let row = MovementRow {
             t_peak_us: m.peak_us,
             sensor: m.sensor_id,
             peak_mps2: m.peak_mps2,
-            phase: p.clock.phase_at(m.peak_us),
+            phase,
             segment: in_segment.map(|(s, _)| s),
             threshold: in_segment.map(|(_, t)| t),
             outcome: outcome.unwrap_or(Outcome::OutsideContingency),

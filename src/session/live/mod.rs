@@ -69,8 +69,9 @@ pub struct RunRequest {
     pub robot: Option<String>,
     /// The infant's profile; the built-in U05 if `None`.
     pub profile: Option<PathBuf>,
-    /// The starting Q-table; trained from the profile if `None`.
-    pub policy: Option<PathBuf>,
+    /// The policy: the agent from a Q-table file or trained from the profile, or the
+    /// first-visit policy.
+    pub policy: super::setup::PolicyChoice,
     /// The record's directory; a new one under `sessions/` if `None`.
     pub out: Option<PathBuf>,
     /// Speed of the simulated world; [`DEFAULT_SIM_SPEED`] when all is simulated, else 1.
@@ -126,7 +127,7 @@ pub fn run(
         None => Start::New(Box::new(SessionPlan::new(
             request.config.clone(),
             request.profile.as_deref(),
-            request.policy.as_deref(),
+            &request.policy,
             request.seed,
         )?)),
     };
