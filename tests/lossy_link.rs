@@ -43,7 +43,7 @@ fn lossy_session(name: &str, damage: f64, config: SessionConfig) -> (PathBuf, Ve
         imu: Some(format!("serial:{}", world.imu.path().display())),
         robot: Some(format!("serial:{}", world.nao.path().display())),
         profile: Some(profile_path()),
-        policy: None,
+        policy: contingency::session::setup::PolicyChoice::Trained,
         out: Some(dir.clone()),
         speed: Some(SPEED),
         seed: 1,

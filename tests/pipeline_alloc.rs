@@ -158,7 +158,13 @@ fn core_allocations(
         "pipeline_alloc.rs",
     )
     .unwrap();
-    let plan = SessionPlan::new(config, None, None, 1).unwrap();
+    let plan = SessionPlan::new(
+        config,
+        None,
+        &contingency::session::setup::PolicyChoice::Trained,
+        1,
+    )
+    .unwrap();
     let streams = Streams::choose(vec![0, 1, 2, 3], 0, 128.0).unwrap();
     let devices = Devices {
         imu: "synthetic".into(),

@@ -153,7 +153,7 @@ pub fn spawn_session(
         imu: Some(imu),
         robot: Some(format!("serial:{nao_path}")),
         profile: None,
-        policy: None,
+        policy: contingency::session::setup::PolicyChoice::Trained,
         out: Some(dir),
         speed: None,
         seed: 1,

@@ -32,9 +32,9 @@ pub struct FirstVisitSession {
 #[serde(untagged)]
 pub enum SessionPolicy {
     /// The paper's agent, over the profile's Γ.
-    Agent(AdaptivePolicy),
+    Agent(Box<AdaptivePolicy>),
     /// The first-visit policy.
-    FirstVisit(FirstVisitSession),
+    FirstVisit(Box<FirstVisitSession>),
 }
 
 /// Read by its keys: the agent's form has `agent`. (Not serde's untagged reading, whose
@@ -47,11 +47,11 @@ impl<'de> Deserialize<'de> for SessionPolicy {
         let value = serde_json::Value::deserialize(deserializer)?;
         if value.get("agent").is_some() {
             serde_json::from_value(value)
-                .map(SessionPolicy::Agent)
+                .map(|a| SessionPolicy::Agent(Box::new(a)))
                 .map_err(D::Error::custom)
         } else {
             serde_json::from_value(value)
-                .map(SessionPolicy::FirstVisit)
+                .map(|f| SessionPolicy::FirstVisit(Box::new(f)))
                 .map_err(D::Error::custom)
         }
     }

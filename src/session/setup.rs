@@ -96,7 +96,7 @@ pub enum PolicyChoice {
 #[derive(Debug, Clone)]
 pub enum Starting {
     /// The agent from this table.
-    Table(QTable),
+    Table(Box<QTable>),
     /// The first-visit policy with this population (its file's text, kept in the record as
     /// `population.toml`).
     FirstVisit(String),
@@ -137,7 +137,7 @@ impl SessionPlan {
         };
         let (starting, policy_source) = match policy {
             PolicyChoice::Table(path) => (
-                Starting::Table(qtable::read(path)?),
+                Starting::Table(Box::new(qtable::read(path)?)),
                 path.display().to_string(),
             ),
             PolicyChoice::Trained => {
@@ -148,7 +148,7 @@ impl SessionPlan {
                 let agent = settings.train(&profile, |_| {});
                 let source =
                     format!("trained from the profile in-process (train defaults, seed {seed})");
-                (Starting::Table(agent.table().clone()), source)
+                (Starting::Table(Box::new(agent.table().clone())), source)
             }
             PolicyChoice::FirstVisit(population) => {
                 let (text, name) = match population {
@@ -194,7 +194,7 @@ impl SessionPlan {
         } else {
             let policy = dir.join("policy.csv");
             (
-                Starting::Table(qtable::read(&policy)?),
+                Starting::Table(Box::new(qtable::read(&policy)?)),
                 policy.display().to_string(),
             )
         };
@@ -217,15 +217,15 @@ impl SessionPlan {
             Starting::Table(table) => {
                 let mut learning = TrainSettings::CALIBRATED.learning(&self.profile);
                 learning.epsilon = learning.epsilon_min;
-                let agent = Agent::from_table(learning, table.clone(), self.seed ^ 0x5E55_1011);
-                SessionPolicy::Agent(AdaptivePolicy::new(
+                let agent = Agent::from_table(learning, (**table).clone(), self.seed ^ 0x5E55_1011);
+                SessionPolicy::Agent(Box::new(AdaptivePolicy::new(
                     agent,
                     self.profile.gamma(),
                     start_level,
                     self.config.adaptation.online,
-                ))
+                )))
             }
-            Starting::FirstVisit(text) => SessionPolicy::FirstVisit(FirstVisitSession {
+            Starting::FirstVisit(text) => SessionPolicy::FirstVisit(Box::new(FirstVisitSession {
                 // Checked when the plan was made.
                 typical: Population::parse(text, POPULATION_FILE)
                     .map(|p| p.typical)
@@ -233,7 +233,7 @@ impl SessionPlan {
                 start_level,
                 seed: self.seed,
                 first_visit: None,
-            }),
+            })),
         }
     }
 
