@@ -174,3 +174,45 @@ fn bad_options_are_refused_by_name() {
         .unwrap();
     assert!(String::from_utf8_lossy(&out.stderr).contains("no profiles (*.toml)"));
 }
+
+#[test]
+fn first_visit_stands_beside_the_oracle_and_the_floor_with_paired_gaps_for_every_infant() {
+    let dir = tmp("study-first-visit");
+    let json = ok(&study(
+        &dir,
+        &[
+            "--policies",
+            "fixed-floor,q-eq3,first-visit",
+            "--seeds",
+            "100",
+            "--json",
+            "--no-plots",
+        ],
+    ));
+    let report: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let rows = report["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 8 * 3);
+    for row in rows.iter().filter(|r| r["policy"] == "first-visit") {
+        let gaps = &row["gaps"];
+        let (oracle, floor) = (
+            &gaps["q-eq3"]["mean_peak_mps2"],
+            &gaps["fixed-floor"]["mean_peak_mps2"],
+        );
+        assert_eq!(oracle["n"], 100, "{row}");
+        // Harder kicks than the floor teaches, from no past data at all …
+        assert!(
+            floor["ci95"][0].as_f64().unwrap() > 0.5,
+            "{}: {floor}",
+            row["infant"]
+        );
+        // … and within 1 m/s² of the agent trained on the infant's own past peaks.
+        assert!(
+            oracle["mean"].as_f64().unwrap().abs() < 1.0,
+            "{}: {oracle}",
+            row["infant"]
+        );
+    }
+    for row in rows.iter().filter(|r| r["policy"] != "first-visit") {
+        assert_eq!(row["gaps"], serde_json::json!({}), "{row}");
+    }
+}

@@ -20,7 +20,6 @@
 
 use super::agent::{Action, State};
 use crate::pipeline::ThresholdPolicy;
-use crate::planning::population::Typical;
 use contingency_model::LEVELS;
 use contingency_model::kmeans::kmeans_1d;
 use contingency_model::segment::SegmentRecord;
@@ -33,6 +32,54 @@ pub const SHRINK_MOVEMENTS: f64 = 20.0;
 
 /// The prior's worth, in movements, at each level.
 pub const PRIOR_MOVEMENTS: f64 = 1.0;
+
+/// What an infant of the population looks like before its own data: what the first-visit
+/// policy shrinks an infant's few baseline movements towards.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Typical {
+    /// Median of the virtual infants' Γ, level by level, m/s².
+    pub gamma: [f64; LEVELS],
+    /// Median share of peaks above each level.
+    pub above: [f64; LEVELS],
+    /// Median mean peak of the peaks above each level, m/s².
+    pub mean_above: [f64; LEVELS],
+}
+
+/// The built-in population (`fixtures/population.toml`): the paper's 8 infants with the
+/// default response priors, what `contingency population` writes with its defaults.
+pub const BUILT_IN_POPULATION: &str = include_str!("../../fixtures/population.toml");
+
+impl Typical {
+    /// The `[typical]` table of a population file (`contingency population --out`): all of
+    /// it the policy uses. `name` says where the text came from in errors.
+    pub fn of_population(text: &str, name: &str) -> Result<Typical, String> {
+        #[derive(serde::Deserialize)]
+        struct File {
+            typical: Typical,
+        }
+        let file: File =
+            toml::from_str(text).map_err(|e| format!("population {name} is not valid: {e}"))?;
+        let t = file.typical;
+        let finite = t
+            .gamma
+            .iter()
+            .chain(&t.above)
+            .chain(&t.mean_above)
+            .all(|v| v.is_finite());
+        if !finite || t.gamma.windows(2).any(|w| w[0] >= w[1]) || t.gamma[0] <= 0.0 {
+            return Err(format!(
+                "population {name} is not valid: typical.gamma must be increasing thresholds above 0, every value finite"
+            ));
+        }
+        Ok(t)
+    }
+
+    /// The built-in population's (checked by a test, so a broken one cannot ship).
+    pub fn built_in() -> Typical {
+        Typical::of_population(BUILT_IN_POPULATION, "built-in").unwrap_or_else(|e| panic!("{e}"))
+    }
+}
 
 /// What the policy believes of one level.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]

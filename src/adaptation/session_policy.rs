@@ -5,10 +5,9 @@
 //! first-visit policy hold, so their checkpoints read unchanged.
 
 use super::agent::{Action, QTable, State};
-use super::first_visit::FirstVisit;
+use super::first_visit::{FirstVisit, Typical};
 use super::live::AdaptivePolicy;
 use crate::pipeline::ThresholdPolicy;
-use crate::planning::population::Typical;
 use contingency_model::LEVELS;
 use contingency_model::segment::SegmentRecord;
 use serde::{Deserialize, Serialize};

@@ -14,7 +14,7 @@
 //! session, as a session that trains its starting table would be.
 
 use super::agent::Agent;
-use super::first_visit::FirstVisit;
+use super::first_visit::{FirstVisit, Typical};
 use super::interval::{mean95, wilson95};
 use super::live::AdaptivePolicy;
 use super::optimal::{HorizonOptimum, horizon_optimum};
@@ -22,11 +22,9 @@ use super::per_infant::per_infant;
 use super::policies::{OverLevels, Random, Repaid, Staircase};
 use super::settings::{RewardModel, TrainSettings};
 use crate::pipeline::ThresholdPolicy;
-use crate::planning::population::Population;
 use contingency_model::LEVELS;
 use contingency_model::profile::Profile;
 use serde::ser::{Serialize, SerializeMap, Serializer};
-use std::sync::Arc;
 
 /// The policies a study compares.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -254,8 +252,8 @@ pub struct StudyPlan {
     /// Infants whose sessions draw their parameters from a posterior of `infer` (one draw per
     /// seed), so that the outcomes carry the uncertainty of what was measured.
     pub models: Vec<InfantModel>,
-    /// The population `first-visit` shrinks a baseline towards.
-    pub population: Arc<Population>,
+    /// The population's typical infant, which `first-visit` shrinks a baseline towards.
+    pub first_visit_prior: Typical,
 }
 
 impl StudyPlan {
@@ -278,7 +276,7 @@ impl StudyPlan {
             reference: Policy::FixedFloor,
             learned_ratio: 1.5,
             models: Vec::new(),
-            population: Arc::new(Population::built_in()),
+            first_visit_prior: Typical::built_in(),
         }
     }
 }
@@ -786,7 +784,7 @@ fn policy_for(
             over(Box::new(follow), theta)
         }
         Policy::FirstVisit => {
-            let first = FirstVisit::new(baseline, &plan.population.typical, start, seed);
+            let first = FirstVisit::new(baseline, &plan.first_visit_prior, start, seed);
             Started {
                 theta: first.threshold(),
                 gamma: first.gamma(),

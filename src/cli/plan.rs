@@ -16,7 +16,6 @@ use crate::plots::plan::{PowerFigure, power_curve};
 use sha2::Digest;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 /// How many infants does a study need? Power against N from simulated studies.
 ///
@@ -210,7 +209,7 @@ fn spec(args: &PlanArgs, name: String, digest: String) -> Result<PlanSpec, PlanC
 fn sessions(population: &Population, spec: &PlanSpec) -> StudyPlan {
     StudyPlan {
         learned_ratio: spec.learned_ratio,
-        population: Arc::new(population.clone()),
+        first_visit_prior: population.typical,
         ..StudyPlan::new(TrainSettings::CALIBRATED, &spec.policies)
     }
 }

@@ -181,7 +181,13 @@ impl RunArgs {
             _ if first_visit && self.offline => Err(RunCommandError::Option(
                 "--offline: the first-visit policy has no trained table to follow; it always updates".into(),
             )),
-            _ if first_visit => Ok(PolicyChoice::FirstVisit(self.population.clone())),
+            _ if first_visit => {
+                // The whole file checked here, each key named; the session reads its prior.
+                if let Some(path) = &self.population {
+                    crate::planning::population::Population::load(path)?;
+                }
+                Ok(PolicyChoice::FirstVisit(self.population.clone()))
+            }
             (_, Some(_)) => Err(RunCommandError::Option(
                 "--population is the first-visit policy's prior: give --policy first-visit".into(),
             )),
@@ -200,6 +206,9 @@ pub enum RunCommandError {
     /// Options that do not go together.
     #[error("{0}")]
     Option(String),
+    /// The `--population` file.
+    #[error(transparent)]
+    Population(#[from] crate::planning::population::PopulationError),
     /// The settings.
     #[error(transparent)]
     Config(#[from] ConfigError),

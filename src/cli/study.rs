@@ -6,6 +6,7 @@
 
 use super::profiles::ProfilesError;
 use super::train::EngagementOptions;
+use crate::adaptation::first_visit::Typical;
 use crate::adaptation::policies::Staircase;
 use crate::adaptation::settings::TrainSettings;
 use crate::adaptation::study::{
@@ -288,10 +289,10 @@ fn plan(args: &StudyArgs) -> Result<StudyPlan, StudyError> {
         reference: args.reference,
         learned_ratio: args.learned_ratio,
         models,
-        population: std::sync::Arc::new(match &args.population {
-            Some(path) => Population::load(path)?,
-            None => Population::built_in(),
-        }),
+        first_visit_prior: match &args.population {
+            Some(path) => Population::load(path)?.typical,
+            None => Typical::built_in(),
+        },
     })
 }
 

@@ -8,9 +8,7 @@ pub mod plan;
 pub mod population;
 pub mod shard;
 
-/// The built-in population (`fixtures/population.toml`): the paper's 8 infants with the
-/// default response priors, what `contingency population` writes with its defaults.
-pub const BUILT_IN_POPULATION: &str = include_str!("../../fixtures/population.toml");
+pub use crate::adaptation::first_visit::BUILT_IN_POPULATION;
 
 impl population::Population {
     /// The built-in population; the file is checked by a test, so a broken one cannot ship.

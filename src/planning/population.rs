@@ -12,6 +12,7 @@
 //! draw of one measured infant. Peaks are one group: a hard group (U07's) is not part of the
 //! population, which the Table-1 check shows.
 
+use crate::adaptation::first_visit::Typical;
 use crate::inference::params::{Param, Prior};
 use contingency_model::LEVELS;
 use contingency_model::engagement::EngagementParams;
@@ -116,19 +117,6 @@ pub struct Between {
     pub mean_log: [f64; 3],
     /// Covariance of their logarithms.
     pub cov_log: [[f64; 3]; 3],
-}
-
-/// What an infant of the population looks like before its own data: what the first-visit
-/// policy shrinks an infant's few baseline movements towards.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Typical {
-    /// Median of the virtual infants' Γ, level by level, m/s².
-    pub gamma: [f64; LEVELS],
-    /// Median share of peaks above each level.
-    pub above: [f64; LEVELS],
-    /// Median mean peak of the peaks above each level, m/s².
-    pub mean_above: [f64; LEVELS],
 }
 
 /// A population of infants (`POP.toml`).
@@ -608,6 +596,13 @@ mod tests {
             (mean - p.between.mean_log[0]).abs() < 4.0 * sd / 4000f64.sqrt(),
             "{mean}"
         );
+    }
+
+    #[test]
+    fn the_built_in_population_is_valid_and_its_prior_is_its_typical_infant() {
+        let built_in = Population::built_in();
+        assert_eq!(Typical::built_in(), built_in.typical);
+        assert_eq!(built_in.infants.len(), 8);
     }
 
     #[test]

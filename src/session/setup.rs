@@ -13,11 +13,11 @@ use super::record_error::RecordError;
 use super::rows::{RowsError, SegmentRow, read_rows};
 use super::streams::{Streams, TargetNotStreaming};
 use crate::adaptation::agent::{Agent, QTable};
+use crate::adaptation::first_visit::{BUILT_IN_POPULATION, Typical};
 use crate::adaptation::live::AdaptivePolicy;
 use crate::adaptation::qtable::{self, QTableFileError};
 use crate::adaptation::session_policy::{FirstVisitSession, SessionPolicy};
 use crate::adaptation::settings::TrainSettings;
-use crate::planning::population::Population;
 use contingency_model::profile::{Profile, ProfileError};
 use std::path::{Path, PathBuf};
 
@@ -36,9 +36,9 @@ pub enum SetupError {
     /// The starting Q-table.
     #[error(transparent)]
     Policy(#[from] QTableFileError),
-    /// The first-visit policy's population.
-    #[error(transparent)]
-    Population(#[from] crate::planning::population::PopulationError),
+    /// The first-visit policy's population file.
+    #[error("{0}")]
+    Population(String),
     /// A recorded session's `session.toml`.
     #[error(transparent)]
     Info(#[from] InfoError),
@@ -97,9 +97,13 @@ pub enum PolicyChoice {
 pub enum Starting {
     /// The agent from this table.
     Table(Box<QTable>),
-    /// The first-visit policy with this population (its file's text, kept in the record as
-    /// `population.toml`).
-    FirstVisit(String),
+    /// The first-visit policy with the prior of a population.
+    FirstVisit {
+        /// The population file's text, kept in the record as `population.toml`.
+        text: String,
+        /// Its typical infant, the prior.
+        typical: Typical,
+    },
 }
 
 /// The record's copy of the first-visit policy's population.
@@ -153,23 +157,19 @@ impl SessionPlan {
             PolicyChoice::FirstVisit(population) => {
                 let (text, name) = match population {
                     Some(path) => (
-                        std::fs::read_to_string(path).map_err(|source| {
-                            crate::planning::population::PopulationError::Io {
-                                what: "read",
-                                path: path.display().to_string(),
-                                source,
-                            }
+                        std::fs::read_to_string(path).map_err(|e| {
+                            SetupError::Population(format!("cannot read {}: {e}", path.display()))
                         })?,
                         path.display().to_string(),
                     ),
-                    None => (
-                        crate::planning::BUILT_IN_POPULATION.to_owned(),
-                        "the built-in population".to_owned(),
-                    ),
+                    None => (BUILT_IN_POPULATION.to_owned(), "built-in".to_owned()),
                 };
-                Population::parse(&text, &name)?;
-                let source = format!("first-visit (Γ from the baseline; the prior of {name})");
-                (Starting::FirstVisit(text), source)
+                let typical =
+                    Typical::of_population(&text, &name).map_err(SetupError::Population)?;
+                let source = format!(
+                    "first-visit (Γ from the baseline; the prior of the {name} population)"
+                );
+                (Starting::FirstVisit { text, typical }, source)
             }
         };
         Ok(SessionPlan {
@@ -189,8 +189,9 @@ impl SessionPlan {
         let (starting, policy_source) = if population.exists() {
             let text =
                 std::fs::read_to_string(&population).map_err(RecordError::at(&population))?;
-            Population::parse(&text, &population.display().to_string())?;
-            (Starting::FirstVisit(text), info.policy.clone())
+            let typical = Typical::of_population(&text, &population.display().to_string())
+                .map_err(SetupError::Population)?;
+            (Starting::FirstVisit { text, typical }, info.policy.clone())
         } else {
             let policy = dir.join("policy.csv");
             (
@@ -225,15 +226,14 @@ impl SessionPlan {
                     self.config.adaptation.online,
                 )))
             }
-            Starting::FirstVisit(text) => SessionPolicy::FirstVisit(Box::new(FirstVisitSession {
-                // Checked when the plan was made.
-                typical: Population::parse(text, POPULATION_FILE)
-                    .map(|p| p.typical)
-                    .unwrap_or(Population::built_in().typical),
-                start_level,
-                seed: self.seed,
-                first_visit: None,
-            })),
+            Starting::FirstVisit { typical, .. } => {
+                SessionPolicy::FirstVisit(Box::new(FirstVisitSession {
+                    typical: *typical,
+                    start_level,
+                    seed: self.seed,
+                    first_visit: None,
+                }))
+            }
         }
     }
 
@@ -251,7 +251,7 @@ impl SessionPlan {
                 let policy = dir.join("policy.csv");
                 qtable::write(&policy, table, &gamma).map_err(RecordError::at(&policy))?;
             }
-            Starting::FirstVisit(text) => {
+            Starting::FirstVisit { text, .. } => {
                 let path = dir.join(POPULATION_FILE);
                 crate::files::write_owner_only(&path, text).map_err(RecordError::at(&path))?;
             }
