@@ -9,7 +9,8 @@
 
 use contingency::adaptation::optimal::{estimate, optimum};
 use contingency::adaptation::settings::TrainSettings;
-use contingency::adaptation::study::{Policy, StudyPlan, study};
+use contingency::adaptation::study::{InfantStudy, Policy, StudyPlan, assemble, study};
+use contingency::shard::Shard;
 use contingency_model::profile::Profile;
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -23,6 +24,12 @@ fn profiles() -> Vec<Profile> {
 }
 
 /// The median of `rounds` timings of `f`, s.
+/// The whole study: every infant's sessions, assembled into its rows.
+fn whole(plan: &StudyPlan, profiles: &[Profile]) -> Vec<InfantStudy> {
+    let parts = study(plan, profiles, Shard::WHOLE);
+    parts.into_iter().map(|p| assemble(plan, p)).collect()
+}
+
 fn median_s(rounds: usize, mut f: impl FnMut()) -> f64 {
     let mut times: Vec<f64> = (0..rounds)
         .map(|_| {
@@ -45,11 +52,11 @@ fn main() {
     let five = StudyPlan::new(TrainSettings::CALIBRATED, &Policy::DEFAULT[..5]);
     let six = StudyPlan::new(TrainSettings::CALIBRATED, &Policy::DEFAULT);
     let study5 = median_s(rounds, || {
-        black_box(study(&five, &profiles));
+        black_box(whole(&five, &profiles));
     });
     println!("study, 8 infants × 5 policies × 100 seeds: median {study5:.2} s of {rounds}");
     let study6 = median_s(rounds, || {
-        black_box(study(&six, &profiles));
+        black_box(whole(&six, &profiles));
     });
     println!("study, 8 infants × 6 policies (with optimal) × 100 seeds: median {study6:.2} s");
     let settings = TrainSettings::CALIBRATED;

@@ -34,4 +34,5 @@ pub mod planning;
 pub mod plots;
 pub mod report;
 pub mod session;
+pub mod shard;
 pub mod text;

@@ -231,3 +231,77 @@ fn a_test_that_does_not_fit_the_design_or_outcome_is_refused_by_name() {
         );
     }
 }
+
+/// Every file in `a` is in `b` with the same bytes, and the other way round.
+fn same_files(a: &Path, b: &Path) {
+    let names = |d: &Path| {
+        let mut v: Vec<_> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        v.sort();
+        v
+    };
+    assert_eq!(names(a), names(b));
+    for name in names(a) {
+        assert_eq!(
+            std::fs::read(a.join(&name)).unwrap(),
+            std::fs::read(b.join(&name)).unwrap(),
+            "{name:?}"
+        );
+    }
+}
+
+#[test]
+fn study_and_sim_shards_merge_into_the_unsharded_runs_byte_for_byte() {
+    let profiles = profiles();
+    let profiles = profiles.to_str().unwrap();
+    let study = [
+        "study",
+        "--profiles",
+        profiles,
+        "--seeds",
+        "12",
+        "--policies",
+        "fixed-floor,q-eq3,first-visit,optimal",
+        "--optimal-sessions",
+        "200",
+    ];
+    let sim = [
+        "sim",
+        "--profiles",
+        profiles,
+        "--seeds",
+        "9",
+        "--optimal",
+        "--optimal-sessions",
+        "200",
+    ];
+    for (name, args) in [("study", &study[..]), ("sim", &sim[..])] {
+        let whole = tmp(&format!("{name}-whole"));
+        ok(&contingency()
+            .args(args)
+            .arg("--out")
+            .arg(&whole)
+            .output()
+            .unwrap());
+        let shards = tmp(&format!("{name}-shards"));
+        for k in 0..3 {
+            ok(&contingency()
+                .args(args)
+                .args(["--shard", &format!("{k}/3"), "--out"])
+                .arg(&shards)
+                .output()
+                .unwrap());
+        }
+        let merged = tmp(&format!("{name}-merged"));
+        ok(&contingency()
+            .arg("merge")
+            .arg(&shards)
+            .arg("--out")
+            .arg(&merged)
+            .output()
+            .unwrap());
+        same_files(&whole, &merged);
+    }
+}

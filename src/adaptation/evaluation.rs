@@ -3,12 +3,13 @@
 //! training, and, if asked, the optimum by value iteration and the sweep's policies against
 //! it; and the sweep's rows for `sweep.csv`.
 
-use super::agent::{Agent, QTable, State};
+use super::agent::{Action, Agent, QTable, STATES, State};
 use super::optimal::{Comparison, OptimalReport, greedy_policy, optimum};
 use super::qtable::{self, TableReport};
 use super::settings::TrainSettings;
 use super::sweep::{Frequencies, SeedOutcome, paper_q};
 use crate::decimal;
+use crate::shard::Shard;
 use contingency_model::profile::Profile;
 use contingency_model::{LEVEL_NAMES, LEVELS};
 use serde::Serialize;
@@ -66,29 +67,43 @@ fn untrained(profile: &Profile, train: &TrainSettings, paper: Option<(f64, f64)>
     }
 }
 
-/// Trains, sweeps and measures one infant.
-/// The table shown is the sweep's first seed's (`--seeds` is at least 1), trained once.
-pub fn evaluate(
+/// One seed of the sweep: what its trained agent shows, and its greedy policy.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+pub struct SeedRun {
+    /// What it shows.
+    pub outcome: SeedOutcome,
+    /// Its greedy action in each state.
+    pub policy: [Action; STATES],
+}
+
+/// The sweep's seeds of `shard` (seed index i is shard i mod N's), from `train.seed`: one
+/// training each.
+pub fn sweep(profile: &Profile, train: &TrainSettings, seeds: u32, shard: Shard) -> Vec<SeedRun> {
+    (0..u64::from(seeds))
+        .filter(|i| shard.owns(*i as usize))
+        .map(|i| {
+            let seed = train.seed.wrapping_add(i);
+            let agent = TrainSettings { seed, ..*train }.train(profile, |_| {});
+            SeedRun {
+                outcome: SeedOutcome::of(&agent, seed),
+                policy: greedy_policy(agent.table()),
+            }
+        })
+        .collect()
+}
+
+/// Measures one infant from its sweep's `runs` (every seed, in order). The table shown is
+/// the first seed's, trained again (as the sweep trained it: the same table).
+pub fn assemble(
     profile: &Profile,
     train: &TrainSettings,
-    seeds: u32,
+    runs: Vec<SeedRun>,
     optimal: Option<u32>,
 ) -> InfantResult {
-    let first = train.seed;
     let paper = paper_q(&profile.infant);
-    let mut qtable = None;
-    let mut policies = Vec::new();
-    let sweep: Vec<SeedOutcome> = (0..u64::from(seeds))
-        .map(|i| {
-            let seed = first.wrapping_add(i);
-            let one = TrainSettings { seed, ..*train };
-            let agent = one.train(profile, |_| {});
-            qtable.get_or_insert_with(|| agent.table().clone());
-            policies.push(greedy_policy(agent.table()));
-            SeedOutcome::of(&agent, seed)
-        })
-        .collect();
-    let qtable = qtable.unwrap_or_default();
+    let qtable = train.train(profile, |_| {}).table().clone();
+    let policies: Vec<[Action; STATES]> = runs.iter().map(|r| r.policy).collect();
+    let sweep: Vec<SeedOutcome> = runs.into_iter().map(|r| r.outcome).collect();
     let optimum = optimal.map(|sessions| optimum(train, profile, sessions));
     let start = State {
         disengaged: false,

@@ -13,7 +13,8 @@ use contingency_model::limits::{OutOfRange, out_of_range};
 use contingency_model::profile::Profile;
 
 /// What the agent is paid.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum RewardModel {
     /// Eq. 3 of the paper.
     Eq3,

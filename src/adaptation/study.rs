@@ -22,6 +22,7 @@ use super::per_infant::per_infant;
 use super::policies::{OverLevels, Random, Repaid, Staircase};
 use super::settings::{RewardModel, TrainSettings};
 use crate::pipeline::ThresholdPolicy;
+use crate::shard::Shard;
 use contingency_model::LEVELS;
 use contingency_model::profile::Profile;
 use serde::ser::{Serialize, SerializeMap, Serializer};
@@ -449,7 +450,7 @@ pub struct StudyRow {
 }
 
 /// One simulated session as `--sessions-csv` lists it.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Seen {
     /// Its seed.
     pub seed: u64,
@@ -848,6 +849,37 @@ pub struct OptimumCheck {
 /// One infant's rows: every policy of the plan over every seed, each compared with the
 /// reference policy's row seed by seed, and the optimum checked against them.
 pub fn study_infant(plan: &StudyPlan, profile: &Profile) -> InfantStudy {
+    assemble(plan, infant_sessions(plan, profile, Shard::WHOLE))
+}
+
+/// What one infant's sessions showed, over the seeds of one shard: the part of a study a
+/// shard computes and a merge joins ([`merge_sessions`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct InfantSessions {
+    /// The infant.
+    pub infant: String,
+    /// Each policy's sessions (in the plan's order), in seed order.
+    pub sessions: Vec<Vec<Seen>>,
+    /// Its optimum, if `optimal` was studied.
+    pub optimum: Option<OptimumFacts>,
+}
+
+/// What the check of the optimum needs of it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct OptimumFacts {
+    /// V*₀ at the engaged start level.
+    pub v_start: f64,
+    /// Exploring sessions behind each estimate.
+    pub sessions: u32,
+    /// (segment, state) cells where the second estimate differs.
+    pub unstable: Vec<(usize, usize)>,
+    /// Cells in all.
+    pub cells: usize,
+}
+
+/// Every policy's sessions of `profile` over the seeds `shard` owns (seed index i is shard
+/// i mod N's), and the infant's optimum if a policy asked for it.
+pub fn infant_sessions(plan: &StudyPlan, profile: &Profile, shard: Shard) -> InfantSessions {
     let cell = std::cell::OnceCell::new();
     let optimal = || {
         cell.get_or_init(|| {
@@ -866,15 +898,44 @@ pub fn study_infant(plan: &StudyPlan, profile: &Profile) -> InfantStudy {
         .clone()
     };
     let model = plan.models.iter().find(|m| m.infant == profile.infant);
-    let mut rows: Vec<StudyRow> = plan
+    let seeds: Vec<u64> = (0..u64::from(plan.seeds))
+        .filter(|i| shard.owns(*i as usize))
+        .map(|i| plan.first_seed + i)
+        .collect();
+    let sessions = plan
         .policies
         .iter()
         .map(|&policy| {
-            let sessions: Vec<Seen> = (0..u64::from(plan.seeds))
-                .map(|i| one_session(plan, profile, model, policy, plan.first_seed + i, &optimal))
-                .collect();
-            StudyRow::of(&profile.infant, policy, sessions, plan.learned_ratio)
+            seeds
+                .iter()
+                .map(|&seed| one_session(plan, profile, model, policy, seed, &optimal))
+                .collect()
         })
+        .collect();
+    let start = super::agent::State {
+        disengaged: false,
+        level: plan.train.start_level,
+    };
+    InfantSessions {
+        infant: profile.infant.clone(),
+        sessions,
+        optimum: cell.get().map(|o| OptimumFacts {
+            v_start: o.v_start[start.index()],
+            sessions: o.sessions,
+            unstable: o.unstable.clone(),
+            cells: o.rules.len() * o.v_start.len(),
+        }),
+    }
+}
+
+/// One infant's rows from its sessions: each compared with the reference policy's seed by
+/// seed, `first-visit`'s gaps, and the optimum checked against them.
+pub fn assemble(plan: &StudyPlan, part: InfantSessions) -> InfantStudy {
+    let mut rows: Vec<StudyRow> = plan
+        .policies
+        .iter()
+        .zip(part.sessions)
+        .map(|(&policy, sessions)| StudyRow::of(&part.infant, policy, sessions, plan.learned_ratio))
         .collect();
     if let Some(reference) = rows.iter().find(|r| r.policy == plan.reference).cloned() {
         for row in &mut rows {
@@ -885,23 +946,49 @@ pub fn study_infant(plan: &StudyPlan, profile: &Profile) -> InfantStudy {
     for row in &mut rows {
         row.fill_gaps(&others);
     }
-    let start = super::agent::State {
-        disengaged: false,
-        level: plan.train.start_level,
-    };
-    let optimum = cell
-        .get()
-        .map(|o| check_optimum(&profile.infant, o, o.v_start[start.index()], &rows));
+    let optimum = part.optimum.map(|o| check_optimum(&part.infant, &o, &rows));
     InfantStudy { rows, optimum }
 }
 
+/// Joins the shards' parts of a study (each shard's parts in the order of the profiles)
+/// into every infant's sessions in seed order; an error names what does not fit.
+pub fn merge_sessions(
+    plan: &StudyPlan,
+    shards: Vec<Vec<InfantSessions>>,
+) -> Result<Vec<InfantSessions>, String> {
+    let mut merged: Vec<InfantSessions> = Vec::new();
+    for part in shards.into_iter().flatten() {
+        match merged.iter_mut().find(|m| m.infant == part.infant) {
+            None => merged.push(part),
+            Some(m) => {
+                if m.optimum != part.optimum || m.sessions.len() != part.sessions.len() {
+                    return Err(format!("the shards disagree on infant {}", part.infant));
+                }
+                for (all, more) in m.sessions.iter_mut().zip(part.sessions) {
+                    all.extend(more);
+                }
+            }
+        }
+    }
+    let want: Vec<u64> = (0..u64::from(plan.seeds))
+        .map(|i| plan.first_seed + i)
+        .collect();
+    for m in &mut merged {
+        for sessions in &mut m.sessions {
+            sessions.sort_by_key(|s| s.seed);
+            if sessions.iter().map(|s| s.seed).ne(want.iter().copied()) {
+                return Err(format!(
+                    "infant {}'s sessions are not every seed once",
+                    m.infant
+                ));
+            }
+        }
+    }
+    Ok(merged)
+}
+
 /// How `rows` fared against the optimum `o`'s row, on Eq. 3's return, seed by seed.
-fn check_optimum(
-    infant: &str,
-    o: &HorizonOptimum,
-    v_start: f64,
-    rows: &[StudyRow],
-) -> OptimumCheck {
+fn check_optimum(infant: &str, o: &OptimumFacts, rows: &[StudyRow]) -> OptimumCheck {
     let eq3 = Outcome::Eq3Return.index();
     let optimal = rows.iter().find(|r| r.policy == Policy::Optimal);
     let beaten_by = rows
@@ -915,11 +1002,11 @@ fn check_optimum(
     OptimumCheck {
         infant: infant.to_owned(),
         kind: "finite-horizon optimum over the levels of the estimated MDP: Eq. 3 summed over the contingency, undiscounted, segment index in the state",
-        v_start,
+        v_start: o.v_start,
         sessions: o.sessions,
         stable: o.unstable.is_empty(),
         unstable_cells: o.unstable.clone(),
-        cells: o.rules.len() * o.v_start.len(),
+        cells: o.cells,
         beaten_by,
     }
 }
@@ -951,9 +1038,10 @@ fn session_infant(
     (infant.with_log(), draw)
 }
 
-/// Every infant's part, one thread per infant, in the order of `profiles`.
-pub fn study(plan: &StudyPlan, profiles: &[Profile]) -> Vec<InfantStudy> {
-    per_infant(profiles, |profile| study_infant(plan, profile))
+/// Every infant's sessions over the seeds of `shard`, one thread per infant, in the order
+/// of `profiles`.
+pub fn study(plan: &StudyPlan, profiles: &[Profile], shard: Shard) -> Vec<InfantSessions> {
+    per_infant(profiles, |profile| infant_sessions(plan, profile, shard))
 }
 
 #[cfg(test)]

@@ -44,7 +44,7 @@ pub fn held_out(first: u64, last: u64) -> bool {
 }
 
 /// What one trained agent shows.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SeedOutcome {
     /// The seed it was trained with.
     pub seed: u64,

@@ -9,6 +9,7 @@ pub mod fit;
 pub mod import;
 pub mod imu;
 pub mod infer;
+pub mod merge;
 pub mod monitor;
 pub mod output;
 pub mod plan;
@@ -101,8 +102,9 @@ pub enum Command {
     Population(population::PopulationArgs),
     /// How many infants does a study need? Power against N from simulated studies.
     Plan(plan::PlanArgs),
-    /// Join the shard outputs of `plan --shard K/N` into what the unsharded run writes.
-    Merge(plan::MergeArgs),
+    /// Join the shard outputs of `plan`, `study` or `sim --shard K/N` into what the unsharded
+    /// run writes.
+    Merge(merge::MergeArgs),
 }
 
 impl Command {
@@ -127,7 +129,7 @@ impl Command {
             Command::Infer(args) => infer::exec(args),
             Command::Population(args) => population::exec(args),
             Command::Plan(args) => plan::exec(args),
-            Command::Merge(args) => plan::exec_merge(args),
+            Command::Merge(args) => merge::exec(args),
         }
     }
 }

@@ -6,13 +6,14 @@ use crate::adaptation::settings::TrainSettings;
 use crate::adaptation::study::{Policy, StudyPlan};
 use crate::cli::output::OutputError;
 use crate::planning::hypothesis::Test;
+use crate::planning::merge::PlanShard;
 use crate::planning::plan::{
     Design, PlanError, PlanOutcome, PlanReport, PlanSpec, StudyResult, report, run_units,
 };
 use crate::planning::population::Population;
-use crate::planning::shard::{PlanShard, Shard};
 use crate::plots::PlotError;
 use crate::plots::plan::{PowerFigure, power_curve};
+use crate::shard::Shard;
 use sha2::Digest;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
@@ -111,7 +112,7 @@ pub enum PlanCliError {
     },
     /// The shards.
     #[error(transparent)]
-    Merge(#[from] crate::planning::shard::MergeError),
+    Merge(#[from] crate::planning::merge::MergeError),
     /// The figure (`--no-plots` skips it).
     #[error("{0} (or pass --no-plots)")]
     Plot(#[from] PlotError),
@@ -246,9 +247,9 @@ fn run(args: &PlanArgs, out: &mut dyn Write) -> Result<(), PlanCliError> {
             spec,
             results,
         };
-        let path = args.out.join(shard.file_name("plan"));
-        let json = serde_json::to_string(&part).unwrap_or_default() + "\n";
-        crate::files::write_owner_only(&path, &json).map_err(OutputError::file(&path))?;
+        let path = part
+            .write(&args.out)
+            .map_err(OutputError::file(&args.out))?;
         writeln!(
             out,
             "wrote {} ({} studies)",
@@ -358,47 +359,17 @@ fn print_table(report: &PlanReport, out: &mut dyn Write) -> io::Result<()> {
     }
 }
 
-/// Joins shard outputs (`plan --shard K/N`) into what the unsharded run writes.
-///
-/// Each path is a shard file or a directory holding them. The shards must be of one run
-/// (the same options), each once, none missing; the merged `plan.json` and figure are then
-/// byte for byte the unsharded run's.
-#[derive(Debug, Clone, clap::Args)]
-pub struct MergeArgs {
-    /// The shard files, or directories holding them.
-    #[arg(required = true)]
-    pub paths: Vec<PathBuf>,
-    /// Directory for the merged files.
-    #[arg(long, default_value = "plan")]
-    pub out: PathBuf,
-    /// Do not draw the figure.
-    #[arg(long)]
-    pub no_plots: bool,
-    /// Print the report as JSON.
-    #[arg(long)]
-    pub json: bool,
-}
-
-/// `contingency merge`.
-pub fn exec_merge(args: &MergeArgs) -> std::process::ExitCode {
-    let mut stdout = io::BufWriter::new(io::stdout().lock());
-    let result = (|| {
-        if !args.no_plots {
-            crate::plots::font()?;
-        }
-        let files = crate::planning::shard::shard_files(&args.paths)?;
-        let (spec, results) = crate::planning::shard::merge_plan(&files)?;
-        write_report(
-            &spec,
-            &results,
-            &args.out,
-            !args.no_plots,
-            args.json,
-            &mut stdout,
-        )
-    })();
-    super::exit(result, |e| match e {
-        PlanCliError::Output(e) => Some(e),
-        _ => None,
-    })
+/// Merges `plan` shards into `dir`: the files and report of the unsharded run.
+pub fn merge(
+    files: &[PathBuf],
+    dir: &Path,
+    plots: bool,
+    json: bool,
+    out: &mut dyn Write,
+) -> Result<(), PlanCliError> {
+    if plots {
+        crate::plots::font()?;
+    }
+    let (spec, results) = crate::planning::merge::merge_plan(files)?;
+    write_report(&spec, &results, dir, plots, json, out)
 }

@@ -8,13 +8,15 @@
 use super::profiles::ProfilesError;
 use super::train::{TrainError, TrainOptions, q_cell};
 use crate::adaptation::agent::{Action, STATES, State};
-use crate::adaptation::evaluation::{InfantResult, evaluate, sweep_rows};
+use crate::adaptation::evaluation::{InfantResult, SeedRun, assemble, sweep, sweep_rows};
 use crate::adaptation::per_infant::per_infant;
 use crate::adaptation::qtable;
 use crate::adaptation::settings::TrainSettings;
 use crate::adaptation::sweep::{CALIBRATION_SEEDS, Frequencies, held_out};
 use crate::cli::output::OutputError;
+use crate::planning::merge::{ShardFile, read_shards};
 use crate::plots::{PeakFigure, PlotError, QFigure, peak_histogram, qtable_heatmap};
+use crate::shard::Shard;
 use contingency_model::kmeans::{KMeansError, kmeans_1d};
 use contingency_model::profile::Profile;
 use contingency_model::{LEVEL_NAMES, LEVELS};
@@ -23,7 +25,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::Distribution;
 use serde::Serialize;
 use std::io::{self, Write};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The infants of the paper's simulation evaluation.
 pub const PAPER_INFANTS: [&str; 2] = ["U05", "U07"];
@@ -38,7 +40,7 @@ pub const PAPER_INFANTS: [&str; 2] = ["U05", "U07"];
 /// `qtable-ID.csv`, `sweep.csv`, `summary.json` and, per infant, `peaks-ID` (histogram
 /// of simulated peaks, fitted density, k-means clusters, Γ) and `qtable-ID` (heatmap) as
 /// PNG and SVG into `--out`, created owner-only.
-#[derive(Debug, Clone, clap::Args)]
+#[derive(Debug, Clone, PartialEq, clap::Args, serde::Serialize, serde::Deserialize)]
 pub struct SimArgs {
     /// Directory holding the profiles `U05.toml`, `U07.toml`, ...
     #[arg(long, default_value = "fixtures/infants")]
@@ -76,6 +78,53 @@ pub struct SimArgs {
     /// Training options (the seed is the first of the sweep and that of the shown tables).
     #[command(flatten)]
     pub train: TrainOptions,
+    /// Run only shard K of N (K from 0) of the sweep: seed i (counted from the first) is
+    /// shard i mod N's, for every infant. Writes `sim-shard-K-of-N.json` into `--out` for
+    /// `contingency merge`, which writes what the unsharded run does (the tables, the
+    /// optimum and the figures are made there).
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
+}
+
+impl SimArgs {
+    /// The options as a shard records them: what decides the results.
+    fn as_spec(&self) -> SimArgs {
+        SimArgs {
+            out: PathBuf::new(),
+            json: false,
+            no_plots: false,
+            shard: None,
+            ..self.clone()
+        }
+    }
+
+    /// The request the options make, the training settings checked.
+    fn request(&self) -> Result<SimRequest, SimError> {
+        let mut train = self.train.settings()?;
+        let mut seeds = self.seeds;
+        if let Some((first, last)) = self.eval_seeds {
+            train.seed = first;
+            seeds = (last - first + 1) as u32;
+        }
+        Ok(SimRequest {
+            profiles: self.profiles.clone(),
+            all: self.all,
+            seeds,
+            out: self.out.clone(),
+            no_plots: self.no_plots,
+            train,
+            optimal: self.optimal.then_some(self.optimal_sessions),
+        })
+    }
+}
+
+/// One infant's part of a sharded sweep.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SimPart {
+    /// The infant.
+    pub infant: String,
+    /// Its seeds of the shard, in order.
+    pub runs: Vec<SeedRun>,
 }
 
 /// What `sim` is asked: the options with the training settings checked.
@@ -107,26 +156,8 @@ fn parse_seed_range(text: &str) -> Result<(u64, u64), String> {
 pub fn exec(args: &SimArgs) -> std::process::ExitCode {
     let mut stdout = io::BufWriter::new(io::stdout().lock());
     let result = args
-        .train
-        .settings()
-        .map_err(SimError::from)
-        .and_then(|mut train| {
-            let mut seeds = args.seeds;
-            if let Some((first, last)) = args.eval_seeds {
-                train.seed = first;
-                seeds = (last - first + 1) as u32;
-            }
-            let request = SimRequest {
-                profiles: args.profiles.clone(),
-                all: args.all,
-                seeds,
-                out: args.out.clone(),
-                no_plots: args.no_plots,
-                train,
-                optimal: args.optimal.then_some(args.optimal_sessions),
-            };
-            run(&request, args.json, &mut stdout)
-        });
+        .request()
+        .and_then(|request| run(args, &request, &mut stdout));
     super::exit(result, |e| match e {
         SimError::Output(e) => Some(e),
         _ => None,
@@ -151,6 +182,12 @@ pub enum SimError {
     /// The sample for the cluster figure could not be clustered.
     #[error("{0}")]
     Clustering(#[from] KMeansError),
+    /// Shards that do not merge.
+    #[error(transparent)]
+    Shards(#[from] crate::planning::merge::MergeError),
+    /// Shards whose sweeps do not fit together.
+    #[error("the shards do not merge: {0}")]
+    Merge(String),
     /// What the command writes could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
@@ -218,17 +255,101 @@ fn draw(
     Ok(files)
 }
 
-/// `contingency sim`.
-fn run(request: &SimRequest, json: bool, out: &mut dyn Write) -> Result<(), SimError> {
+/// `contingency sim`: the sweep (or the shard of it asked for), then the files.
+fn run(args: &SimArgs, request: &SimRequest, out: &mut dyn Write) -> Result<(), SimError> {
     if request.seeds == 0 {
         return Err(SimError::NoSeeds);
     }
-    if !request.no_plots {
+    if !request.no_plots && args.shard.is_none() {
         crate::plots::font()?;
     }
     let profiles = profiles(request)?;
-    let results = per_infant(&profiles, |p| {
-        evaluate(p, &request.train, request.seeds, request.optimal)
+    let shard = args.shard.unwrap_or(Shard::WHOLE);
+    let parts: Vec<SimPart> = per_infant(&profiles, |p| SimPart {
+        infant: p.infant.clone(),
+        runs: sweep(p, &request.train, request.seeds, shard),
+    });
+    if args.shard.is_none() {
+        return write_sim(request, &profiles, parts, args.json, out);
+    }
+    crate::files::reuse_private_dir(&request.out).map_err(OutputError::file(&request.out))?;
+    let file = ShardFile {
+        command: "sim".into(),
+        shard,
+        spec: args.as_spec(),
+        results: parts,
+    };
+    let path = file
+        .write(&request.out)
+        .map_err(OutputError::file(&request.out))?;
+    writeln!(out, "wrote {}", path.display())?;
+    out.flush()?;
+    Ok(())
+}
+
+/// Merges `sim` shards into `dir`: the files and report of the unsharded run.
+pub fn merge(
+    files: &[PathBuf],
+    dir: &Path,
+    plots: bool,
+    json: bool,
+    out: &mut dyn Write,
+) -> Result<(), SimError> {
+    let shards = read_shards::<SimArgs, SimPart>(files)?;
+    let args = SimArgs {
+        out: dir.to_owned(),
+        json,
+        no_plots: !plots,
+        ..shards[0].1.spec.clone()
+    };
+    let request = args.request()?;
+    if plots {
+        crate::plots::font()?;
+    }
+    let profiles = profiles(&request)?;
+    let mut parts: Vec<SimPart> = profiles
+        .iter()
+        .map(|p| SimPart {
+            infant: p.infant.clone(),
+            runs: Vec::new(),
+        })
+        .collect();
+    for part in shards.into_iter().flat_map(|(_, s)| s.results) {
+        let Some(all) = parts.iter_mut().find(|p| p.infant == part.infant) else {
+            return Err(SimError::Merge(format!(
+                "infant {} has no profile",
+                part.infant
+            )));
+        };
+        all.runs.extend(part.runs);
+    }
+    let first = request.train.seed;
+    for part in &mut parts {
+        part.runs.sort_by_key(|r| r.outcome.seed);
+        let every = (0..u64::from(request.seeds)).map(|i| first.wrapping_add(i));
+        if part.runs.iter().map(|r| r.outcome.seed).ne(every) {
+            return Err(SimError::Merge(format!(
+                "infant {}'s sweep is not every seed once",
+                part.infant
+            )));
+        }
+    }
+    write_sim(&request, &profiles, parts, args.json, out)
+}
+
+/// Writes the tables, the sweep, the figures and the summary from every infant's whole
+/// sweep, and prints the report: what an unsharded run and a merge both end with.
+fn write_sim(
+    request: &SimRequest,
+    profiles: &[Profile],
+    parts: Vec<SimPart>,
+    json: bool,
+    out: &mut dyn Write,
+) -> Result<(), SimError> {
+    let results = per_infant(profiles, |p| {
+        let runs = parts.iter().find(|q| q.infant == p.infant);
+        let runs = runs.map(|q| q.runs.clone()).unwrap_or_default();
+        assemble(p, &request.train, runs, request.optimal)
     });
     crate::files::reuse_private_dir(&request.out).map_err(OutputError::file(&request.out))?;
     let mut files = Vec::new();

@@ -10,14 +10,16 @@ use crate::adaptation::first_visit::Typical;
 use crate::adaptation::policies::Staircase;
 use crate::adaptation::settings::TrainSettings;
 use crate::adaptation::study::{
-    InfantModel, OptimumCheck, Outcome, Policy, StudyPhases, StudyPlan, StudyRow, csv_rows,
-    session_rows, study,
+    InfantModel, InfantSessions, OptimumCheck, Outcome, Policy, StudyPhases, StudyPlan, StudyRow,
+    assemble, csv_rows, merge_sessions, session_rows, study,
 };
 use crate::adaptation::sweep::held_out;
 use crate::cli::output::OutputError;
+use crate::planning::merge::{MergeError, ShardFile, read_shards};
 use crate::planning::population::Population;
 use crate::plots::PlotError;
 use crate::plots::study::{Bar, StudyFigure, study_bars};
+use crate::shard::Shard;
 use contingency_model::LEVELS;
 use contingency_model::engagement::EngagementModel;
 use serde::Serialize;
@@ -43,7 +45,7 @@ use std::path::{Path, PathBuf};
 /// the kick rate in the extinction relative to the baseline. Writes `study.json`,
 /// `study.csv` and `study-OUTCOME` (PNG and SVG) into `--out`, created owner-only. The same
 /// seeds give the same files, byte for byte.
-#[derive(Debug, Clone, clap::Args)]
+#[derive(Debug, Clone, PartialEq, clap::Args, serde::Serialize, serde::Deserialize)]
 pub struct StudyArgs {
     /// Directory of infant profiles: every `*.toml` in it is studied.
     #[arg(long, default_value = "fixtures/infants")]
@@ -128,6 +130,50 @@ pub struct StudyArgs {
     /// Print the report as one JSON object (the one in `study.json`) instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Run only shard K of N (K from 0): seed i (counted from `--first-seed`) is shard
+    /// i mod N's, for every infant and policy. Writes `study-shard-K-of-N.json` into `--out`
+    /// for `contingency merge`, which writes what the unsharded run does. A shard computes
+    /// the optimum itself when `optimal` is studied.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
+}
+
+impl StudyArgs {
+    /// The options as a shard records them: what decides the results (not where they go,
+    /// how they are printed, or which shard).
+    fn as_spec(&self) -> StudyArgs {
+        StudyArgs {
+            out: PathBuf::new(),
+            json: false,
+            no_plots: false,
+            shard: None,
+            ..self.clone()
+        }
+    }
+}
+
+/// Merges `study` shards into `dir`: the files and report of the unsharded run.
+pub fn merge(
+    files: &[PathBuf],
+    dir: &Path,
+    plots: bool,
+    json: bool,
+    out: &mut dyn Write,
+) -> Result<(), StudyError> {
+    let shards = read_shards::<StudyArgs, InfantSessions>(files)?;
+    let args = StudyArgs {
+        out: dir.to_owned(),
+        json,
+        no_plots: !plots,
+        ..shards[0].1.spec.clone()
+    };
+    if plots {
+        crate::plots::font()?;
+    }
+    let plan = plan(&args)?;
+    let parts = merge_sessions(&plan, shards.into_iter().map(|(_, s)| s.results).collect())
+        .map_err(StudyError::Merge)?;
+    write_study(&args, &plan, parts, out)
 }
 
 /// The plan's defaults, which the options show.
@@ -188,6 +234,12 @@ pub enum StudyError {
     /// A figure could not be drawn (`--no-plots` skips them).
     #[error("{0} (or pass --no-plots)")]
     Plot(#[from] PlotError),
+    /// Shards that do not merge.
+    #[error(transparent)]
+    Shards(#[from] MergeError),
+    /// Shards whose sessions do not fit together.
+    #[error("the shards do not merge: {0}")]
+    Merge(String),
     /// What the command writes could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
@@ -335,7 +387,35 @@ fn run(args: &StudyArgs, plan: &StudyPlan, out: &mut dyn Write) -> Result<(), St
             });
         }
     }
-    let parts = study(plan, &profiles);
+    let shard = args.shard.unwrap_or(Shard::WHOLE);
+    let parts = study(plan, &profiles, shard);
+    if args.shard.is_some() {
+        crate::files::reuse_private_dir(&args.out).map_err(OutputError::file(&args.out))?;
+        let file = ShardFile {
+            command: "study".into(),
+            shard,
+            spec: args.as_spec(),
+            results: parts,
+        };
+        let path = file
+            .write(&args.out)
+            .map_err(OutputError::file(&args.out))?;
+        writeln!(out, "wrote {}", path.display())?;
+        out.flush()?;
+        return Ok(());
+    }
+    write_study(args, plan, parts, out)
+}
+
+/// Writes the study's files from every infant's sessions and prints the report: what an
+/// unsharded run and a merge of its shards both end with.
+pub fn write_study(
+    args: &StudyArgs,
+    plan: &StudyPlan,
+    parts: Vec<InfantSessions>,
+    out: &mut dyn Write,
+) -> Result<(), StudyError> {
+    let parts: Vec<_> = parts.into_iter().map(|p| assemble(plan, p)).collect();
     let optimum: Vec<OptimumCheck> = parts.iter().filter_map(|p| p.optimum.clone()).collect();
     let rows: Vec<StudyRow> = parts.into_iter().flat_map(|p| p.rows).collect();
     warn_beaten(&optimum);

@@ -38,7 +38,7 @@ pub struct TrainArgs {
 
 /// How to train: the options `train` and `sim` share, defaulting to
 /// [`TrainSettings::CALIBRATED`].
-#[derive(Debug, Clone, PartialEq, clap::Args)]
+#[derive(Debug, Clone, PartialEq, clap::Args, serde::Serialize, serde::Deserialize)]
 pub struct TrainOptions {
     /// Episodes (simulated sessions); episodes × steps is at most 1 000 000 segments.
     #[arg(long, default_value_t = TrainSettings::CALIBRATED.episodes)]
@@ -92,7 +92,9 @@ pub struct TrainOptions {
 
 /// The engagement models' parameters, each over the profile's `[engagement]` value (or the
 /// calibrated one, shown): what each is and why it has its value is in docs/adaptation.md.
-#[derive(Debug, Clone, Copy, PartialEq, Default, clap::Args)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Default, clap::Args, serde::Serialize, serde::Deserialize,
+)]
 pub struct EngagementOptions {
     /// `rarely-rewarded`, `learning`: unrewarded movements in a row after which the infant
     /// gives up [calibrated: 30].

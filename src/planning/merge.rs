@@ -1,76 +1,58 @@
-//! A deterministic partition of a command's work (`--shard K/N`) and the merge of the parts
-//! (`contingency merge`) into what the unsharded run writes.
-//!
-//! Unit i of the work (in the command's own order, seeds fixed per unit) belongs to shard
-//! i mod N, so every shard gets a like share whatever N, and the results of a unit do not
-//! depend on which shard or thread ran it. A shard writes its units' results with the whole
+//! The merge of the parts a sharded run wrote (`contingency merge`) into what the unsharded
+//! run writes. A shard ([`crate::shard::Shard`]) writes its units' results with the whole
 //! specification of the run; the merge refuses shards of different runs, a shard twice or
 //! one missing, and then makes the report from the results in unit order, by the same code
 //! the unsharded run uses.
 
 use super::plan::{PlanSpec, StudyResult};
+use crate::shard::Shard;
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-/// Shard K of N (K from 0, as Slurm's `$SLURM_ARRAY_TASK_ID` of `--array=0-(N-1)`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Shard {
-    /// This shard, 0 to N − 1.
-    pub k: u32,
-    /// Shards in all.
-    pub of: u32,
-}
-
-impl Shard {
-    /// The whole work as one shard.
-    pub const WHOLE: Shard = Shard { k: 0, of: 1 };
-
-    /// Whether unit `i` is this shard's.
-    pub fn owns(self, i: usize) -> bool {
-        i % self.of as usize == self.k as usize
-    }
-
-    /// The file a shard writes into its directory.
-    pub fn file_name(self, command: &str) -> String {
-        format!("{command}-shard-{}-of-{}.json", self.k, self.of)
-    }
-}
-
-impl std::str::FromStr for Shard {
-    type Err = String;
-
-    fn from_str(text: &str) -> Result<Shard, String> {
-        let bad = || format!("`{text}` is not K/N with 0 ≤ K < N ≤ 100000 (say 0/4)");
-        let (k, of) = text.split_once('/').ok_or_else(bad)?;
-        let (k, of): (u32, u32) = (
-            k.trim().parse().map_err(|_| bad())?,
-            of.trim().parse().map_err(|_| bad())?,
-        );
-        if of == 0 || k >= of || of > 100_000 {
-            return Err(bad());
-        }
-        Ok(Shard { k, of })
-    }
-}
-
-impl std::fmt::Display for Shard {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}/{}", self.k, self.of)
-    }
-}
-
-/// What one shard of `plan` wrote.
+/// What one shard of a command wrote: the run's specification `S` and its units' results.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct PlanShard {
-    /// The command, `plan`.
+pub struct ShardFile<S, R> {
+    /// The command (`plan`, `study`, `sim`).
     pub command: String,
     /// Which shard.
     pub shard: Shard,
     /// The whole run's specification.
-    pub spec: PlanSpec,
+    pub spec: S,
     /// This shard's units' results, in unit order.
-    pub results: Vec<StudyResult>,
+    pub results: Vec<R>,
+}
+
+/// What one shard of `plan` wrote.
+pub type PlanShard = ShardFile<PlanSpec, StudyResult>;
+
+impl<S: Serialize, R: Serialize> ShardFile<S, R> {
+    /// Writes it as `COMMAND-shard-K-of-N.json` into `dir` (owner-only); returns the file.
+    pub fn write(&self, dir: &Path) -> std::io::Result<PathBuf> {
+        let path = dir.join(self.shard.file_name(&self.command));
+        let json = serde_json::to_string(self).map_err(std::io::Error::other)? + "\n";
+        crate::files::write_owner_only(&path, &json)?;
+        Ok(path)
+    }
+}
+
+/// The command whose shard `path` is (its `command`), to pick the merge.
+pub fn command_of(path: &Path) -> Result<String, MergeError> {
+    #[derive(Deserialize)]
+    struct Command {
+        command: String,
+    }
+    let text = std::fs::read_to_string(path).map_err(|source| MergeError::Read {
+        path: path.to_owned(),
+        source,
+    })?;
+    serde_json::from_str::<Command>(&text)
+        .map(|c| c.command)
+        .map_err(|e| MergeError::NotShard {
+            path: path.to_owned(),
+            message: e.to_string(),
+        })
 }
 
 /// Why shards could not be merged.
@@ -161,8 +143,13 @@ pub fn shard_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, MergeError> {
     Ok(files)
 }
 
+/// A shard with the file it came from.
+pub type Named<S, R> = (PathBuf, ShardFile<S, R>);
+
 /// Reads one shard file.
-fn read_shard(path: &Path) -> Result<PlanShard, MergeError> {
+fn read_shard<S: DeserializeOwned, R: DeserializeOwned>(
+    path: &Path,
+) -> Result<ShardFile<S, R>, MergeError> {
     let text = std::fs::read_to_string(path).map_err(|source| MergeError::Read {
         path: path.to_owned(),
         source,
@@ -173,33 +160,36 @@ fn read_shard(path: &Path) -> Result<PlanShard, MergeError> {
     })
 }
 
-/// Merges the plan shards in `files`: the specification and every unit's result in order.
-pub fn merge_plan(files: &[PathBuf]) -> Result<(PlanSpec, Vec<StudyResult>), MergeError> {
+/// Reads the shards in `files`: all of one run (the same command, specification and N),
+/// each once, none missing; in shard order, each with its file.
+pub fn read_shards<S: DeserializeOwned + PartialEq, R: DeserializeOwned>(
+    files: &[PathBuf],
+) -> Result<Vec<Named<S, R>>, MergeError> {
     let shards = files
         .iter()
-        .map(|f| read_shard(f).map(|s| (f, s)))
+        .map(|f| read_shard::<S, R>(f).map(|s| (f.clone(), s)))
         .collect::<Result<Vec<_>, _>>()?;
     let Some((first_path, first)) = shards.first() else {
         return Err(MergeError::None("the paths given".into()));
     };
     let of = first.shard.of;
-    let mut by_k: Vec<Option<(&PathBuf, &PlanShard)>> = vec![None; of as usize];
-    for (path, shard) in &shards {
+    let mut by_k: Vec<Option<usize>> = vec![None; of as usize];
+    for (i, (path, shard)) in shards.iter().enumerate() {
         if shard.spec != first.spec || shard.shard.of != of || shard.command != first.command {
             return Err(MergeError::Different {
-                a: (*first_path).clone(),
-                b: (*path).clone(),
+                a: first_path.clone(),
+                b: path.clone(),
             });
         }
         let slot = &mut by_k[shard.shard.k as usize];
-        if let Some((other, _)) = slot {
+        if let Some(other) = *slot {
             return Err(MergeError::Twice {
                 shard: shard.shard,
-                a: (*other).clone(),
-                b: (*path).clone(),
+                a: shards[other].0.clone(),
+                b: path.clone(),
             });
         }
-        *slot = Some((path, shard));
+        *slot = Some(i);
     }
     let missing: Vec<String> = by_k
         .iter()
@@ -213,12 +203,26 @@ pub fn merge_plan(files: &[PathBuf]) -> Result<(PlanSpec, Vec<StudyResult>), Mer
             of,
         });
     }
+    let mut shards: Vec<Option<Named<S, R>>> = shards.into_iter().map(Some).collect();
+    Ok(by_k
+        .into_iter()
+        .filter_map(|i| i.and_then(|i| shards[i].take()))
+        .collect())
+}
+
+/// Merges the plan shards in `files`: the specification and every unit's result in order.
+pub fn merge_plan(files: &[PathBuf]) -> Result<(PlanSpec, Vec<StudyResult>), MergeError> {
+    let shards = read_shards::<PlanSpec, StudyResult>(files)?;
+    let of = shards.len();
+    let by_k: Vec<Option<(&PathBuf, &PlanShard)>> =
+        shards.iter().map(|(p, s)| Some((p, s))).collect();
+    let first = &shards[0].1;
     let spec = first.spec.clone();
     let units: Vec<(usize, u32)> = spec.units().collect();
-    let mut cursors = vec![0usize; of as usize];
+    let mut cursors = vec![0usize; of];
     let mut results = Vec::with_capacity(units.len());
     for (i, (n_index, study)) in units.iter().enumerate() {
-        let k = i % of as usize;
+        let k = i % of;
         let Some((path, shard)) = by_k[k] else {
             continue;
         };
@@ -229,27 +233,10 @@ pub fn merge_plan(files: &[PathBuf]) -> Result<(PlanSpec, Vec<StudyResult>), Mer
         }
         cursors[k] += 1;
     }
-    if let Some(k) =
-        (0..of as usize).find(|&k| by_k[k].is_some_and(|(_, s)| s.results.len() != cursors[k]))
+    if let Some(k) = (0..of).find(|&k| by_k[k].is_some_and(|(_, s)| s.results.len() != cursors[k]))
     {
         let path = by_k[k].map(|(p, _)| p.clone()).unwrap_or_default();
         return Err(MergeError::Incomplete { path });
     }
     Ok((spec, results))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn shards_partition_the_units_and_are_read_as_k_of_n() {
-        let shards: Vec<Shard> = (0..4).map(|k| format!("{k}/4").parse().unwrap()).collect();
-        for i in 0..100 {
-            assert_eq!(shards.iter().filter(|s| s.owns(i)).count(), 1);
-        }
-        for bad in ["4/4", "1", "-1/4", "0/0", "a/b"] {
-            assert!(bad.parse::<Shard>().is_err(), "{bad}");
-        }
-    }
 }
