@@ -152,15 +152,7 @@ fn four_shards_merge_into_the_unsharded_run_byte_for_byte() {
         ));
     }
     let merged = tmp("plan-merged");
-    ok(&contingency()
-        .args([
-            "merge",
-            shards.to_str().unwrap(),
-            "--out",
-            merged.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap());
+    common::merge(&shards, &merged);
     for f in ["plan.json", "plan-power.png", "plan-power.svg"] {
         assert_eq!(
             std::fs::read(whole.join(f)).unwrap(),
@@ -295,13 +287,7 @@ fn study_and_sim_shards_merge_into_the_unsharded_runs_byte_for_byte() {
                 .unwrap());
         }
         let merged = tmp(&format!("{name}-merged"));
-        ok(&contingency()
-            .arg("merge")
-            .arg(&shards)
-            .arg("--out")
-            .arg(&merged)
-            .output()
-            .unwrap());
+        common::merge(&shards, &merged);
         same_files(&whole, &merged);
     }
 }

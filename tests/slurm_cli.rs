@@ -144,15 +144,7 @@ fn a_four_task_slurm_array_of_plan_shards_merges_into_the_unsharded_run() {
         std::fs::read_to_string(dir.join("slurm-0.out")).unwrap_or_default()
     );
     let merged = dir.join("merged");
-    ok(&contingency()
-        .args([
-            "merge",
-            shards.to_str().unwrap(),
-            "--out",
-            merged.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap());
+    common::merge(&shards, &merged);
     let whole = dir.join("whole");
     ok(&contingency()
         .arg("plan")

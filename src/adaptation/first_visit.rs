@@ -250,21 +250,13 @@ impl ThresholdPolicy for FirstVisit {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use contingency_model::segment::SegmentTally;
+    use crate::adaptation::closed_segment as closed;
 
     const TYPICAL: Typical = Typical {
         gamma: [3.5, 5.0, 7.5, 11.0, 18.0],
         above: [0.55, 0.3, 0.15, 0.06, 0.02],
         mean_above: [6.0, 8.0, 11.0, 15.0, 23.0],
     };
-
-    fn closed(theta: f32, peaks: &[f32]) -> SegmentRecord {
-        let mut tally = SegmentTally::new(theta);
-        for p in peaks {
-            tally.add(*p);
-        }
-        tally.close(0, 0, 40_000_000)
-    }
 
     #[test]
     fn few_baseline_movements_give_the_population_and_many_the_infants_own() {

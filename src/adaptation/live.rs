@@ -86,7 +86,7 @@ impl ThresholdPolicy for AdaptivePolicy {
 mod tests {
     use super::*;
     use crate::adaptation::agent::QLearningConfig;
-    use contingency_model::segment::SegmentTally;
+    use crate::adaptation::closed_segment as segment;
 
     const GAMMA: [f32; LEVELS] = [3.4, 5.0, 7.9, 12.2, 20.9];
 
@@ -100,15 +100,6 @@ mod tests {
             epsilon_min: epsilon,
             initial_q: 0.0,
         }
-    }
-
-    /// A closed segment at θ with these peaks.
-    fn segment(theta: f32, peaks: &[f32]) -> SegmentRecord {
-        let mut tally = SegmentTally::new(theta);
-        for p in peaks {
-            tally.add(*p);
-        }
-        tally.close(0, 0, 40_000_000)
     }
 
     #[test]

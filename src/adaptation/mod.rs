@@ -27,3 +27,17 @@ pub mod settings;
 pub mod study;
 pub mod sweep;
 pub mod train;
+
+/// A closed segment at θ = `theta` holding movements with `peaks`: what the policies' tests
+/// feed them.
+#[cfg(test)]
+pub(crate) fn closed_segment(
+    theta: f32,
+    peaks: &[f32],
+) -> contingency_model::segment::SegmentRecord {
+    let mut tally = contingency_model::segment::SegmentTally::new(theta);
+    for p in peaks {
+        tally.add(*p);
+    }
+    tally.close(0, 0, 40_000_000)
+}

@@ -12,12 +12,17 @@ pub fn per_infant<T: Send>(profiles: &[Profile], work: impl Fn(&Profile) -> T + 
             .iter()
             .map(|profile| scope.spawn(move || work(profile)))
             .collect();
-        running
-            .into_iter()
-            .map(|t| {
-                t.join()
-                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
-            })
-            .collect()
+        join_all(running)
     })
+}
+
+/// The results of `running`, in order; a thread's panic goes on in the caller.
+pub fn join_all<T>(running: Vec<std::thread::ScopedJoinHandle<'_, T>>) -> Vec<T> {
+    running
+        .into_iter()
+        .map(|t| {
+            t.join()
+                .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+        })
+        .collect()
 }

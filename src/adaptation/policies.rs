@@ -195,17 +195,9 @@ impl<P: ThresholdPolicy> ThresholdPolicy for Repaid<P> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use contingency_model::segment::SegmentTally;
+    use crate::adaptation::closed_segment as closed;
 
     const GAMMA: [f32; LEVELS] = [4.0, 6.0, 8.0, 10.0, 12.0];
-
-    fn closed(theta: f32, peaks: &[f32]) -> SegmentRecord {
-        let mut tally = SegmentTally::new(theta);
-        for p in peaks {
-            tally.add(*p);
-        }
-        tally.close(0, 0, 40_000_000)
-    }
 
     #[test]
     fn the_staircase_climbs_on_success_descends_on_failure_and_stays_between() {

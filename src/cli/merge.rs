@@ -28,6 +28,17 @@ pub struct MergeArgs {
     pub json: bool,
 }
 
+/// Where a merge writes, and how it reports: what every command's merge is handed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MergeTo {
+    /// The directory for the merged files.
+    pub dir: PathBuf,
+    /// Whether the figures are drawn.
+    pub plots: bool,
+    /// Whether the report is printed as JSON.
+    pub json: bool,
+}
+
 /// Why `merge` stopped: the shards, or the merged command's own error.
 #[derive(Debug, thiserror::Error)]
 pub enum MergeCliError {
@@ -66,12 +77,15 @@ fn run(args: &MergeArgs, out: &mut dyn Write) -> Result<(), MergeCliError> {
         .first()
         .ok_or_else(|| MergeError::None("the paths given".into()))?;
     let command = command_of(first)?;
-    let dir = args.out.clone().unwrap_or_else(|| PathBuf::from(&command));
-    let plots = !args.no_plots;
+    let to = MergeTo {
+        dir: args.out.clone().unwrap_or_else(|| PathBuf::from(&command)),
+        plots: !args.no_plots,
+        json: args.json,
+    };
     match command.as_str() {
-        "plan" => super::plan::merge(&files, &dir, plots, args.json, out)?,
-        "study" => super::study::merge(&files, &dir, plots, args.json, out)?,
-        "sim" => super::sim::merge(&files, &dir, plots, args.json, out)?,
+        "plan" => super::plan::merge(&files, &to, out)?,
+        "study" => super::study::merge(&files, &to, out)?,
+        "sim" => super::sim::merge(&files, &to, out)?,
         other => {
             return Err(MergeCliError::Command(format!(
                 "{} is `{other}`",

@@ -4,6 +4,7 @@
 
 use crate::adaptation::settings::TrainSettings;
 use crate::adaptation::study::{Policy, StudyPlan};
+use crate::cli::merge::MergeTo;
 use crate::cli::output::OutputError;
 use crate::planning::hypothesis::Test;
 use crate::planning::merge::PlanShard;
@@ -360,16 +361,10 @@ fn print_table(report: &PlanReport, out: &mut dyn Write) -> io::Result<()> {
 }
 
 /// Merges `plan` shards into `dir`: the files and report of the unsharded run.
-pub fn merge(
-    files: &[PathBuf],
-    dir: &Path,
-    plots: bool,
-    json: bool,
-    out: &mut dyn Write,
-) -> Result<(), PlanCliError> {
-    if plots {
+pub fn merge(files: &[PathBuf], to: &MergeTo, out: &mut dyn Write) -> Result<(), PlanCliError> {
+    if to.plots {
         crate::plots::font()?;
     }
     let (spec, results) = crate::planning::merge::merge_plan(files)?;
-    write_report(&spec, &results, dir, plots, json, out)
+    write_report(&spec, &results, &to.dir, to.plots, to.json, out)
 }

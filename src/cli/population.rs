@@ -160,7 +160,11 @@ fn response(args: &PopulationArgs) -> Result<(Response, f64), PopulationCliError
         dead += posterior.dead_s / args.model.len() as f64;
         for d in &posterior.draws {
             let e = posterior.space.profile_for(d).engagement();
-            draws.push(Param::ENGAGEMENT.map(|p| engagement_value(&e, p)).to_vec());
+            draws.push(
+                Param::ENGAGEMENT
+                    .map(|p| p.of(&e).unwrap_or(f64::NAN))
+                    .to_vec(),
+            );
         }
     }
     let response = Response::Posterior {
@@ -169,21 +173,6 @@ fn response(args: &PopulationArgs) -> Result<(Response, f64), PopulationCliError
         draws,
     };
     Ok((response, dead))
-}
-
-/// The value of response parameter `p` in `e`.
-fn engagement_value(e: &contingency_model::engagement::EngagementParams, p: Param) -> f64 {
-    match p {
-        Param::VigourGain => e.vigour_gain,
-        Param::VigourRate => e.vigour_rate,
-        Param::RateGain => e.rate_gain,
-        Param::RateStep => e.rate_step,
-        Param::RateMemory => e.rate_memory_s,
-        Param::Patience => f64::from(e.patience),
-        Param::GiveUpFactor => e.give_up_factor,
-        Param::Rest => e.rest_s,
-        _ => f64::NAN,
-    }
 }
 
 /// The check as a table: per statistic the population's median and 90 % range, and the

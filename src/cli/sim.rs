@@ -13,6 +13,7 @@ use crate::adaptation::per_infant::per_infant;
 use crate::adaptation::qtable;
 use crate::adaptation::settings::TrainSettings;
 use crate::adaptation::sweep::{CALIBRATION_SEEDS, Frequencies, held_out};
+use crate::cli::merge::MergeTo;
 use crate::cli::output::OutputError;
 use crate::planning::merge::{ShardFile, read_shards};
 use crate::plots::{PeakFigure, PlotError, QFigure, peak_histogram, qtable_heatmap};
@@ -25,7 +26,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::Distribution;
 use serde::Serialize;
 use std::io::{self, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// The infants of the paper's simulation evaluation.
 pub const PAPER_INFANTS: [&str; 2] = ["U05", "U07"];
@@ -288,22 +289,16 @@ fn run(args: &SimArgs, request: &SimRequest, out: &mut dyn Write) -> Result<(), 
 }
 
 /// Merges `sim` shards into `dir`: the files and report of the unsharded run.
-pub fn merge(
-    files: &[PathBuf],
-    dir: &Path,
-    plots: bool,
-    json: bool,
-    out: &mut dyn Write,
-) -> Result<(), SimError> {
+pub fn merge(files: &[PathBuf], to: &MergeTo, out: &mut dyn Write) -> Result<(), SimError> {
     let shards = read_shards::<SimArgs, SimPart>(files)?;
     let args = SimArgs {
-        out: dir.to_owned(),
-        json,
-        no_plots: !plots,
+        out: to.dir.clone(),
+        json: to.json,
+        no_plots: !to.plots,
         ..shards[0].1.spec.clone()
     };
     let request = args.request()?;
-    if plots {
+    if to.plots {
         crate::plots::font()?;
     }
     let profiles = profiles(&request)?;

@@ -14,6 +14,7 @@ use crate::adaptation::study::{
     assemble, csv_rows, merge_sessions, session_rows, study,
 };
 use crate::adaptation::sweep::held_out;
+use crate::cli::merge::MergeTo;
 use crate::cli::output::OutputError;
 use crate::planning::merge::{MergeError, ShardFile, read_shards};
 use crate::planning::population::Population;
@@ -153,21 +154,15 @@ impl StudyArgs {
 }
 
 /// Merges `study` shards into `dir`: the files and report of the unsharded run.
-pub fn merge(
-    files: &[PathBuf],
-    dir: &Path,
-    plots: bool,
-    json: bool,
-    out: &mut dyn Write,
-) -> Result<(), StudyError> {
+pub fn merge(files: &[PathBuf], to: &MergeTo, out: &mut dyn Write) -> Result<(), StudyError> {
     let shards = read_shards::<StudyArgs, InfantSessions>(files)?;
     let args = StudyArgs {
-        out: dir.to_owned(),
-        json,
-        no_plots: !plots,
+        out: to.dir.clone(),
+        json: to.json,
+        no_plots: !to.plots,
         ..shards[0].1.spec.clone()
     };
-    if plots {
+    if to.plots {
         crate::plots::font()?;
     }
     let plan = plan(&args)?;

@@ -259,6 +259,40 @@ impl Prior {
     }
 }
 
+impl Param {
+    /// Sets this response parameter in `e` to `v` (patience rounded, at least 1); false if it
+    /// is not one (the rate and the peaks' parameters live in the profile).
+    pub fn set(self, e: &mut EngagementParams, v: f64) -> bool {
+        match self {
+            Param::VigourGain => e.vigour_gain = v,
+            Param::VigourRate => e.vigour_rate = v,
+            Param::RateGain => e.rate_gain = v,
+            Param::RateStep => e.rate_step = v,
+            Param::RateMemory => e.rate_memory_s = v,
+            Param::Patience => e.patience = v.round().max(1.0) as u32,
+            Param::GiveUpFactor => e.give_up_factor = v,
+            Param::Rest => e.rest_s = v,
+            _ => return false,
+        }
+        true
+    }
+
+    /// This response parameter's value in `e`; none if it is not one.
+    pub fn of(self, e: &EngagementParams) -> Option<f64> {
+        Some(match self {
+            Param::VigourGain => e.vigour_gain,
+            Param::VigourRate => e.vigour_rate,
+            Param::RateGain => e.rate_gain,
+            Param::RateStep => e.rate_step,
+            Param::RateMemory => e.rate_memory_s,
+            Param::Patience => f64::from(e.patience),
+            Param::GiveUpFactor => e.give_up_factor,
+            Param::Rest => e.rest_s,
+            _ => return None,
+        })
+    }
+}
+
 /// Reads `NAME=KIND:LO:HI` (`--prior vigour_gain=uniform:0:2`): any response parameter, or
 /// `base_rate`.
 pub fn parse_named_prior(text: &str) -> Result<(Param, Prior), String> {
@@ -379,14 +413,9 @@ impl Space {
                 Param::HardShare => hard_share = v,
                 Param::HardShape => hard[0] = v,
                 Param::HardScale => hard[1] = v,
-                Param::VigourGain => engagement.vigour_gain = v,
-                Param::VigourRate => engagement.vigour_rate = v,
-                Param::RateGain => engagement.rate_gain = v,
-                Param::RateStep => engagement.rate_step = v,
-                Param::RateMemory => engagement.rate_memory_s = v,
-                Param::Patience => engagement.patience = v.round().max(1.0) as u32,
-                Param::GiveUpFactor => engagement.give_up_factor = v,
-                Param::Rest => engagement.rest_s = v,
+                response => {
+                    response.set(&mut engagement, v);
+                }
             }
         }
         profile.distribution = profile.distribution.moved(&main);

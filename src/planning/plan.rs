@@ -16,6 +16,7 @@ use super::hypothesis::{self, Test};
 use super::population::{Population, PopulationError};
 use crate::adaptation::interval::wilson95;
 use crate::adaptation::optimal::horizon_optimum;
+use crate::adaptation::per_infant::join_all;
 use crate::adaptation::settings::{RewardModel, TrainSettings};
 use crate::adaptation::study::{Outcome, Policy, SessionOutcome, StudyPlan, one_session};
 use contingency_model::profile::Profile;
@@ -305,13 +306,7 @@ pub fn run_units(
     };
     let parts: Vec<Result<Vec<(usize, StudyResult)>, PlanError>> = std::thread::scope(|scope| {
         let running: Vec<_> = (0..threads.max(1)).map(|_| scope.spawn(work)).collect();
-        running
-            .into_iter()
-            .map(|t| {
-                t.join()
-                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
-            })
-            .collect()
+        join_all(running)
     });
     let mut all = Vec::with_capacity(units.len());
     for part in parts {

@@ -394,16 +394,8 @@ fn between_logs(p: &Profile) -> Result<Vector3<f64>, PopulationError> {
 fn engagement_of(params: &[Param], values: &[f64]) -> Result<EngagementParams, String> {
     let mut e = EngagementParams::default();
     for (param, &v) in params.iter().zip(values) {
-        match param {
-            Param::VigourGain => e.vigour_gain = v,
-            Param::VigourRate => e.vigour_rate = v,
-            Param::RateGain => e.rate_gain = v,
-            Param::RateStep => e.rate_step = v,
-            Param::RateMemory => e.rate_memory_s = v,
-            Param::Patience => e.patience = v.round().max(1.0) as u32,
-            Param::GiveUpFactor => e.give_up_factor = v,
-            Param::Rest => e.rest_s = v,
-            other => return Err(format!("{} is not a response parameter", other.name())),
+        if !param.set(&mut e, v) {
+            return Err(format!("{} is not a response parameter", param.name()));
         }
     }
     e.check(|key| key.to_owned()).map_err(|e| e.to_string())?;

@@ -169,3 +169,14 @@ pub const SHORT_SESSION: [&str; 10] = [
     "--speed",
     "10",
 ];
+
+/// `contingency merge SHARDS --out OUT`, which must succeed.
+pub fn merge(shards: &Path, out: &Path) {
+    ok(&contingency()
+        .arg("merge")
+        .arg(shards)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("run contingency merge"));
+}
