@@ -132,13 +132,21 @@ pub(crate) fn both_formats<F: Figure>(stem: &Path, figure: &F) -> Result<[PathBu
     Ok([png, svg])
 }
 
-/// Draws the series' legend in the upper right corner, as every figure does.
+/// Draws the series' legend in the upper right corner, as most figures do.
 pub(crate) fn legend<'a, DB: DrawingBackend + 'a>(
     chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
 ) -> Result<(), DrawFailed> {
+    legend_at(chart, SeriesLabelPosition::UpperRight)
+}
+
+/// Draws the series' legend at `position`.
+pub(crate) fn legend_at<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    position: SeriesLabelPosition,
+) -> Result<(), DrawFailed> {
     chart
         .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
+        .position(position)
         .label_font((FAMILY, 14))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)

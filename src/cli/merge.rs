@@ -1,7 +1,7 @@
 //! `contingency merge`: the shards a sharded `plan`, `study` or `sim` wrote, joined into what
 //! the unsharded run writes (docs/cluster.md).
 
-use crate::planning::merge::{MergeError, command_of, shard_files};
+use crate::planning::merge::{MergeError, MergeTo, command_of, shard_files};
 use std::io::{self, Write};
 use std::path::PathBuf;
 
@@ -25,17 +25,6 @@ pub struct MergeArgs {
     pub no_plots: bool,
     /// Print the report as JSON.
     #[arg(long)]
-    pub json: bool,
-}
-
-/// Where a merge writes, and how it reports: what every command's merge is handed.
-#[derive(Debug, Clone, PartialEq)]
-pub struct MergeTo {
-    /// The directory for the merged files.
-    pub dir: PathBuf,
-    /// Whether the figures are drawn.
-    pub plots: bool,
-    /// Whether the report is printed as JSON.
     pub json: bool,
 }
 

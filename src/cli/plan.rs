@@ -4,10 +4,9 @@
 
 use crate::adaptation::settings::TrainSettings;
 use crate::adaptation::study::{Policy, StudyPlan};
-use crate::cli::merge::MergeTo;
 use crate::cli::output::OutputError;
 use crate::planning::hypothesis::Test;
-use crate::planning::merge::PlanShard;
+use crate::planning::merge::{MergeTo, PlanShard};
 use crate::planning::plan::{
     Design, PlanError, PlanOutcome, PlanReport, PlanSpec, StudyResult, report, run_units,
 };

@@ -14,9 +14,8 @@ use crate::adaptation::study::{
     assemble, csv_rows, merge_sessions, session_rows, study,
 };
 use crate::adaptation::sweep::held_out;
-use crate::cli::merge::MergeTo;
 use crate::cli::output::OutputError;
-use crate::planning::merge::{MergeError, ShardFile, read_shards};
+use crate::planning::merge::{MergeError, MergeTo, ShardFile, read_shards};
 use crate::planning::population::Population;
 use crate::plots::PlotError;
 use crate::plots::study::{Bar, StudyFigure, study_bars};

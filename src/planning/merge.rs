@@ -55,6 +55,17 @@ pub fn command_of(path: &Path) -> Result<String, MergeError> {
         })
 }
 
+/// Where a merge writes, and how it reports: what every command's merge is handed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MergeTo {
+    /// The directory for the merged files.
+    pub dir: PathBuf,
+    /// Whether the figures are drawn.
+    pub plots: bool,
+    /// Whether the report is printed as JSON.
+    pub json: bool,
+}
+
 /// Why shards could not be merged.
 #[derive(Debug, thiserror::Error)]
 pub enum MergeError {

@@ -1,7 +1,7 @@
 //! The figure of `contingency plan`: power against the number of infants, each point with
 //! its Wilson 95 % interval, the power sought and α as dashed lines.
 
-use super::{FAMILY, Figure, PlotError, both_formats, legend};
+use super::{FAMILY, Figure, PlotError, both_formats, legend_at};
 use crate::plots::DrawFailed;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -35,6 +35,7 @@ impl Figure for PowerFigure<'_> {
             .map_err(|x| e(&x))?;
         chart
             .configure_mesh()
+            .x_label_formatter(&|x| format!("{x:.0}"))
             .x_desc("infants (per arm, between)")
             .y_desc("power")
             .label_style((FAMILY, 14))
@@ -83,7 +84,8 @@ impl Figure for PowerFigure<'_> {
         chart
             .draw_series(points.iter().map(|p| Circle::new(*p, 4, blue.filled())))
             .map_err(|x| e(&x))?;
-        legend(&mut chart)
+        // Middle right: a power curve runs along the top or, under the null, the bottom.
+        legend_at(&mut chart, SeriesLabelPosition::MiddleRight)
     }
 }
 
