@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 /// Shard K of N (K from 0, as Slurm's `$SLURM_ARRAY_TASK_ID` of `--array=0-(N-1)`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(try_from = "ShardForm")]
 pub struct Shard {
     /// This shard, 0 to N − 1.
     pub k: u32,
@@ -15,7 +16,32 @@ pub struct Shard {
     pub of: u32,
 }
 
+/// A shard as a file spells it, checked before it is one ([`Shard::new`]).
+#[derive(Deserialize)]
+struct ShardForm {
+    k: u32,
+    of: u32,
+}
+
+impl TryFrom<ShardForm> for Shard {
+    type Error = String;
+
+    fn try_from(form: ShardForm) -> Result<Shard, String> {
+        Shard::new(form.k, form.of)
+    }
+}
+
 impl Shard {
+    /// Shard `k` of `of`, if 0 ≤ k < of ≤ 100 000.
+    pub fn new(k: u32, of: u32) -> Result<Shard, String> {
+        if of == 0 || k >= of || of > 100_000 {
+            return Err(format!(
+                "{k}/{of} is not K/N with 0 ≤ K < N ≤ 100000 (say 0/4)"
+            ));
+        }
+        Ok(Shard { k, of })
+    }
+
     /// The whole work as one shard.
     pub const WHOLE: Shard = Shard { k: 0, of: 1 };
 
@@ -36,14 +62,8 @@ impl std::str::FromStr for Shard {
     fn from_str(text: &str) -> Result<Shard, String> {
         let bad = || format!("`{text}` is not K/N with 0 ≤ K < N ≤ 100000 (say 0/4)");
         let (k, of) = text.split_once('/').ok_or_else(bad)?;
-        let (k, of): (u32, u32) = (
-            k.trim().parse().map_err(|_| bad())?,
-            of.trim().parse().map_err(|_| bad())?,
-        );
-        if of == 0 || k >= of || of > 100_000 {
-            return Err(bad());
-        }
-        Ok(Shard { k, of })
+        let number = |s: &str| s.trim().parse::<u32>().map_err(|_| bad());
+        Shard::new(number(k)?, number(of)?).map_err(|_| bad())
     }
 }
 
@@ -66,5 +86,12 @@ mod tests {
         for bad in ["4/4", "1", "-1/4", "0/0", "a/b"] {
             assert!(bad.parse::<Shard>().is_err(), "{bad}");
         }
+        // A file's shard is checked as the command line's is.
+        assert!(serde_json::from_str::<Shard>(r#"{"k": 4, "of": 4}"#).is_err());
+        assert!(serde_json::from_str::<Shard>(r#"{"k": 0, "of": 0}"#).is_err());
+        assert_eq!(
+            serde_json::from_str::<Shard>(r#"{"k": 1, "of": 4}"#).unwrap(),
+            shards[1]
+        );
     }
 }

@@ -291,3 +291,49 @@ fn study_and_sim_shards_merge_into_the_unsharded_runs_byte_for_byte() {
         same_files(&whole, &merged);
     }
 }
+
+#[test]
+fn a_shard_file_cut_short_or_edited_is_refused_naming_it() {
+    let shards = tmp("plan-hostile");
+    let args = [
+        "--policies",
+        "fixed-floor,fixed-floor",
+        "--n",
+        "4",
+        "--studies",
+        "6",
+        "--no-plots",
+    ];
+    for k in 0..2 {
+        ok(&plan(
+            &shards,
+            &[&args[..], &["--shard", &format!("{k}/2")]].concat(),
+        ));
+    }
+    let file = shards.join("plan-shard-1-of-2.json");
+    let text = std::fs::read_to_string(&file).unwrap();
+    for (bad, want) in [
+        (text[..text.len() / 2].to_owned(), "is not a shard"),
+        (text.replace("\"k\":1", "\"k\":7"), "is not a shard"),
+        (
+            text.replace("\"study\":1,", "\"study\":2,"),
+            "does not hold the results of its units",
+        ),
+    ] {
+        std::fs::write(&file, bad).unwrap();
+        let out = contingency()
+            .arg("merge")
+            .arg(&shards)
+            .arg("--out")
+            .arg(tmp("plan-hostile-out"))
+            .output()
+            .unwrap();
+        assert!(
+            !out.status.success()
+                && said(&out).contains(want)
+                && said(&out).contains("plan-shard-1-of-2.json"),
+            "{}",
+            said(&out)
+        );
+    }
+}

@@ -958,6 +958,14 @@ pub fn merge_sessions(
 ) -> Result<Vec<InfantSessions>, String> {
     let mut merged: Vec<InfantSessions> = Vec::new();
     for part in shards.into_iter().flatten() {
+        if part.sessions.len() != plan.policies.len() {
+            return Err(format!(
+                "infant {} has the sessions of {} policies, the options name {}",
+                part.infant,
+                part.sessions.len(),
+                plan.policies.len()
+            ));
+        }
         match merged.iter_mut().find(|m| m.infant == part.infant) {
             None => merged.push(part),
             Some(m) => {

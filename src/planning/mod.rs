@@ -9,11 +9,3 @@ pub mod plan;
 pub mod population;
 
 pub use crate::adaptation::first_visit::BUILT_IN_POPULATION;
-
-impl population::Population {
-    /// The built-in population; the file is checked by a test, so a broken one cannot ship.
-    pub fn built_in() -> population::Population {
-        population::Population::parse(BUILT_IN_POPULATION, "the built-in population")
-            .unwrap_or_else(|e| panic!("{e}"))
-    }
-}

@@ -3,7 +3,7 @@
 //! apply; the power at each N is the share of studies that reject at α.
 //!
 //! A study is one unit of work, seeded by (seed, N, study), so that any partition of the
-//! units ([`super::shard`]) gives the same results, and the report is made from the units'
+//! units ([`crate::shard`]) gives the same results, and the report is made from the units'
 //! results alone: a sharded run merged and an unsharded one write the same bytes.
 //!
 //! Within infants, each infant has a session under each policy, in counterbalanced order
