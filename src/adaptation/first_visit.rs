@@ -4,8 +4,8 @@
 //! Every other policy over levels needs Γ from past peaks. Here Γ is the exact k-means of
 //! the baseline's movements (the robot inactive, so the peaks are the infant's own), shrunk
 //! towards the population's typical Γ by weight n ÷ (n + [`SHRINK_MOVEMENTS`]) for n baseline
-//! movements: a baseline of 20 movements counts half, one of 5 distinct peaks or fewer not
-//! at all.
+//! movements: a baseline of 20 movements counts half, one with fewer than 5 distinct peaks
+//! not at all.
 //!
 //! The level of each contingency segment is then chosen by Thompson sampling on the
 //! objective **Eq. 3's expected reward of a segment at the level**, p·m, where p is the
@@ -115,11 +115,6 @@ impl LevelBelief {
             .map_or(self.mean, |n| n.sample(rng));
         p * m.max(0.0)
     }
-
-    /// Eq. 3's expected reward at the posterior means.
-    pub fn expected(&self) -> f64 {
-        self.alpha / (self.alpha + self.beta) * self.mean
-    }
 }
 
 /// The first-visit policy over the Γ its baseline gave.
@@ -212,11 +207,6 @@ impl FirstVisit {
     /// The move that chose the segment running now, with the state it was made in.
     pub fn last_decision(&self) -> Option<(State, Action)> {
         self.last
-    }
-
-    /// What it believes of each level.
-    pub fn beliefs(&self) -> &[LevelBelief; LEVELS] {
-        &self.beliefs
     }
 }
 
