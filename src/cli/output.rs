@@ -46,3 +46,22 @@ macro_rules! stdout_error {
     };
 }
 pub(crate) use stdout_error;
+
+/// Writes a shard's file into `dir` (made owner-only if new) and says so on `out`: how every
+/// `--shard` run ends.
+pub fn write_shard<S: serde::Serialize, R: serde::Serialize>(
+    file: &crate::planning::merge::ShardFile<S, R>,
+    dir: &Path,
+    out: &mut dyn io::Write,
+) -> Result<(), OutputError> {
+    crate::files::reuse_private_dir(dir).map_err(OutputError::file(dir))?;
+    let path = file.write(dir).map_err(OutputError::file(dir))?;
+    writeln!(
+        out,
+        "wrote {} ({} units)",
+        path.display(),
+        file.results.len()
+    )?;
+    out.flush()?;
+    Ok(())
+}

@@ -239,7 +239,6 @@ fn run(args: &PlanArgs, out: &mut dyn Write) -> Result<(), PlanCliError> {
         &units,
         threads,
     )?;
-    crate::files::reuse_private_dir(&args.out).map_err(OutputError::file(&args.out))?;
     if args.shard.is_some() {
         let part = PlanShard {
             command: "plan".into(),
@@ -247,17 +246,7 @@ fn run(args: &PlanArgs, out: &mut dyn Write) -> Result<(), PlanCliError> {
             spec,
             results,
         };
-        let path = part
-            .write(&args.out)
-            .map_err(OutputError::file(&args.out))?;
-        writeln!(
-            out,
-            "wrote {} ({} studies)",
-            path.display(),
-            part.results.len()
-        )?;
-        out.flush()?;
-        return Ok(());
+        return Ok(crate::cli::output::write_shard(&part, &args.out, out)?);
     }
     write_report(&spec, &results, &args.out, !args.no_plots, args.json, out)
 }

@@ -272,19 +272,13 @@ fn run(args: &SimArgs, request: &SimRequest, out: &mut dyn Write) -> Result<(), 
     if args.shard.is_none() {
         return write_sim(request, &profiles, parts, args.json, out);
     }
-    crate::files::reuse_private_dir(&request.out).map_err(OutputError::file(&request.out))?;
     let file = ShardFile {
         command: "sim".into(),
         shard,
         spec: args.as_spec(),
         results: parts,
     };
-    let path = file
-        .write(&request.out)
-        .map_err(OutputError::file(&request.out))?;
-    writeln!(out, "wrote {}", path.display())?;
-    out.flush()?;
-    Ok(())
+    Ok(crate::cli::output::write_shard(&file, &request.out, out)?)
 }
 
 /// Merges `sim` shards into `dir`: the files and report of the unsharded run.

@@ -384,19 +384,13 @@ fn run(args: &StudyArgs, plan: &StudyPlan, out: &mut dyn Write) -> Result<(), St
     let shard = args.shard.unwrap_or(Shard::WHOLE);
     let parts = study(plan, &profiles, shard);
     if args.shard.is_some() {
-        crate::files::reuse_private_dir(&args.out).map_err(OutputError::file(&args.out))?;
         let file = ShardFile {
             command: "study".into(),
             shard,
             spec: args.as_spec(),
             results: parts,
         };
-        let path = file
-            .write(&args.out)
-            .map_err(OutputError::file(&args.out))?;
-        writeln!(out, "wrote {}", path.display())?;
-        out.flush()?;
-        return Ok(());
+        return Ok(crate::cli::output::write_shard(&file, &args.out, out)?);
     }
     write_study(args, plan, parts, out)
 }

@@ -149,8 +149,11 @@ impl Population {
     /// The built-in population (`fixtures/population.toml`); the file is checked by a test,
     /// so a broken one cannot ship.
     pub fn built_in() -> Population {
-        Population::parse(crate::adaptation::first_visit::BUILT_IN_POPULATION, "built-in")
-            .unwrap_or_else(|e| panic!("{e}"))
+        Population::parse(
+            crate::adaptation::first_visit::BUILT_IN_POPULATION,
+            "built-in",
+        )
+        .unwrap_or_else(|e| panic!("{e}"))
     }
 
     /// Fits the between-infant model to `profiles`, the response from `response`.
