@@ -114,6 +114,34 @@ fn an_effect_the_model_implies_is_found_and_the_smallest_n_named() {
     for f in ["plan.json", "plan-power.png", "plan-power.svg"] {
         assert!(dir.join(f).is_file(), "{f}");
     }
+    // The pairing is what a within design buys: the same N between infants (per arm) has
+    // far less power, the infants' own differences in the way. A broken pairing would lose it.
+    let between = ok(&plan(
+        &tmp("plan-between"),
+        &[
+            "--policies",
+            "fixed-floor,q-eq3",
+            "--design",
+            "between",
+            "--outcome",
+            "mean_peak",
+            "--n",
+            "4",
+            "--studies",
+            "60",
+            "--json",
+            "--no-plots",
+        ],
+    ));
+    let between: serde_json::Value = serde_json::from_str(&between).unwrap();
+    let (within_power, between_power) = (
+        rows[0]["power"].as_f64().unwrap(),
+        between["rows"][0]["power"].as_f64().unwrap(),
+    );
+    assert!(
+        within_power > between_power + 0.25,
+        "within {within_power}, between {between_power}"
+    );
     let learned = ok(&plan(
         &tmp("plan-learned"),
         &[
