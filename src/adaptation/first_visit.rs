@@ -58,21 +58,26 @@ impl Typical {
         struct File {
             typical: Typical,
         }
-        let file: File =
-            toml::from_str(text).map_err(|e| format!("population {name} is not valid: {e}"))?;
-        let t = file.typical;
-        let finite = t
+        let invalid = |e: &dyn std::fmt::Display| format!("population {name} is not valid: {e}");
+        let file: File = toml::from_str(text).map_err(|e| invalid(&e))?;
+        file.typical.check().map_err(|e| invalid(&e))?;
+        Ok(file.typical)
+    }
+
+    /// The rules a typical infant meets, naming the key.
+    pub fn check(&self) -> Result<(), String> {
+        let finite = self
             .gamma
             .iter()
-            .chain(&t.above)
-            .chain(&t.mean_above)
+            .chain(&self.above)
+            .chain(&self.mean_above)
             .all(|v| v.is_finite());
-        if !finite || t.gamma.windows(2).any(|w| w[0] >= w[1]) || t.gamma[0] <= 0.0 {
-            return Err(format!(
-                "population {name} is not valid: typical.gamma must be increasing thresholds above 0, every value finite"
-            ));
+        if !finite || self.gamma.windows(2).any(|w| w[0] >= w[1]) || self.gamma[0] <= 0.0 {
+            return Err(
+                "typical.gamma must be increasing thresholds above 0, every value finite".into(),
+            );
         }
-        Ok(t)
+        Ok(())
     }
 
     /// The built-in population's (checked by a test, so a broken one cannot ship).

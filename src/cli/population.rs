@@ -106,7 +106,7 @@ fn run(args: &PopulationArgs, out: &mut dyn Write) -> Result<(), PopulationCliEr
         profiles.len()
     );
     let population = Population::fit(&profiles, response, dead_s, source)?;
-    crate::files::write_owner_only(&args.out, &population.to_toml())
+    crate::files::write_owner_only(&args.out, &population.to_toml()?)
         .map_err(OutputError::file(&args.out))?;
     let check = table1_check(&population, &profiles, args.check, args.seed)?;
     let kind = match population.response {

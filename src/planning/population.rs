@@ -203,13 +203,13 @@ impl Population {
                 mean_above: [0.0; LEVELS],
             },
         };
-        population
-            .check()
-            .map_err(|message| PopulationError::Invalid {
-                path: "the fitted population".into(),
-                message,
-            })?;
+        let invalid = |message| PopulationError::Invalid {
+            path: "the fitted population".into(),
+            message,
+        };
+        population.check_model().map_err(invalid)?;
         population.typical = population.typical_infant()?;
+        population.typical.check().map_err(invalid)?;
         Ok(population)
     }
 
@@ -236,12 +236,18 @@ impl Population {
     }
 
     /// The population as TOML.
-    pub fn to_toml(&self) -> String {
-        toml::to_string(self).unwrap_or_default()
+    pub fn to_toml(&self) -> Result<String, PopulationError> {
+        toml::to_string(self).map_err(|e| self.invalid(e.to_string()))
     }
 
     /// The rules a population must meet, each naming its key.
     fn check(&self) -> Result<(), String> {
+        self.check_model()?;
+        self.typical.check()
+    }
+
+    /// The rules of the model a population's infants are drawn from.
+    fn check_model(&self) -> Result<(), String> {
         if self.between.names != BETWEEN {
             return Err(format!("between.names must be {BETWEEN:?}"));
         }
@@ -566,7 +572,7 @@ mod tests {
     #[test]
     fn a_population_round_trips_and_draws_the_same_infant_for_the_same_seed() {
         let p = population();
-        let back = Population::parse(&p.to_toml(), "back").expect("parse");
+        let back = Population::parse(&p.to_toml().unwrap(), "back").expect("parse");
         assert_eq!(back, p);
         assert_eq!(p.infant(7, "V").unwrap(), back.infant(7, "V").unwrap());
         assert_ne!(p.infant(7, "V").unwrap(), p.infant(8, "V").unwrap());
@@ -609,7 +615,7 @@ mod tests {
 
     #[test]
     fn a_bad_population_is_refused_by_key() {
-        let text = population().to_toml().replace(
+        let text = population().to_toml().unwrap().replace(
             "vigour_gain = \"uniform:0.2:1\"",
             "vigour_gain = \"uniform:2:1\"",
         );
@@ -620,7 +626,7 @@ mod tests {
         );
         let mut p = population();
         p.between.cov_log[0][0] = -1.0;
-        let err = Population::parse(&p.to_toml(), "p.toml")
+        let err = Population::parse(&p.to_toml().unwrap(), "p.toml")
             .unwrap_err()
             .to_string();
         assert!(err.contains("cov_log"), "{err}");
