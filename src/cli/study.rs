@@ -38,7 +38,10 @@ use std::path::{Path, PathBuf};
 /// finite-horizon optimum of the infant's estimated MDP for Eq. 3's return over the
 /// contingency; a policy beating it beyond its paired interval is reported loudly); and, when
 /// named, the controls `q-untrained` (the agent from an untrained table) and `random` (a
-/// uniformly drawn move per segment). Every policy of a seed meets the same infant stream,
+/// uniformly drawn move per segment), and `first-visit` (no past data: Γ from the session's
+/// own baseline shrunk towards `--population`, each level by Thompson sampling on Eq. 3's
+/// expected reward; its rows carry `gaps`, the paired differences from `q-eq3` and
+/// `fixed-floor`). Every policy of a seed meets the same infant stream,
 /// and every row is compared with `--reference` session by session. Reports per infant and policy, each as a mean with its 95 %
 /// interval over the seeds: the kick rate in the contingency relative to the baseline, the
 /// mean peak, the share of segments engaged, Eq. 3's return, the level and θ at the end, and
