@@ -60,9 +60,9 @@ pub struct Checkpoint {
     /// the level and the decision that chose the running segment; or the first-visit
     /// policy's beliefs and stream.
     pub policy: SessionPolicy,
-    /// The rewarded leg's baseline peaks, m/s² (the first-visit policy's Γ comes from them
-    /// when the contingency begins; absent before it).
-    #[serde(default)]
+    /// The rewarded leg's baseline peaks, m/s², while the first-visit policy still needs them
+    /// (its Γ comes from them when the contingency begins); absent otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub baseline_peaks: Vec<f64>,
     /// The next kick's number.
     pub next_kick: u32,

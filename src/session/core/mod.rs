@@ -182,7 +182,11 @@ impl SessionCore {
             at_us: p.clock.last_us(),
             course: p.clock.course(),
             policy: self.agent.policy.clone(),
-            baseline_peaks: p.baseline_peaks.clone(),
+            // Only the first-visit policy before its contingency still needs them.
+            baseline_peaks: match self.agent.policy.gamma() {
+                None => p.baseline_peaks.clone(),
+                Some(_) => Vec::new(),
+            },
             next_kick: p.kicks.next_index(),
             rewards: p.kicks.rewards(),
             movements: p.out.movements,
