@@ -32,13 +32,23 @@ fn free_port() -> u16 {
         .port()
 }
 
-fn daemon(program: &str, args: &[&str], log: &Path) -> Child {
-    Command::new(program)
+/// `name` from Debian's `sbin` (not on every user's PATH) where it is there, else from PATH.
+fn program(name: &str) -> Command {
+    let sbin = Path::new("/usr/sbin").join(name);
+    Command::new(if sbin.exists() {
+        sbin
+    } else {
+        PathBuf::from(name)
+    })
+}
+
+fn daemon(name: &str, args: &[&str], log: &Path) -> Child {
+    program(name)
         .args(args)
         .stdout(std::fs::File::create(log).unwrap())
         .stderr(std::fs::File::create(log.with_extension("err")).unwrap())
         .spawn()
-        .unwrap_or_else(|e| panic!("{program}: {e} (install munge and slurm-wlm; .ci/run does)"))
+        .unwrap_or_else(|e| panic!("{name}: {e} (install munge and slurm-wlm; .ci/run does)"))
 }
 
 /// munged, slurmctld and slurmd in `dir`, on free loopback ports.
@@ -51,7 +61,7 @@ fn start(dir: &Path) -> Cluster {
     }
     std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700)).unwrap();
     let key = p("munge/munge.key");
-    let made = Command::new("mungekey").args(["-c", "-k", &key]).status();
+    let made = program("mungekey").args(["-c", "-k", &key]).status();
     assert!(
         made.is_ok_and(|s| s.success()),
         "mungekey (install munge; .ci/run does)"
