@@ -273,10 +273,7 @@ pub fn write_report(
                 b.name(),
                 a.name(),
                 spec.design,
-                serde_json::to_value(spec.outcome)
-                    .unwrap_or_default()
-                    .as_str()
-                    .unwrap_or(""),
+                spec.outcome.key(),
                 spec.test.name()
             )
             .to_lowercase(),
@@ -309,7 +306,7 @@ fn print_table(report: &PlanReport, out: &mut dyn Write) -> io::Result<()> {
         report.policies[1].name(),
         report.policies[0].name(),
         report.design,
-        serde_json::to_value(report.outcome).unwrap_or_default(),
+        report.outcome.key(),
         report.test.name(),
         report.alpha,
         report.studies

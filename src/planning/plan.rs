@@ -52,6 +52,18 @@ pub enum PlanOutcome {
 }
 
 impl PlanOutcome {
+    /// Its name on the command line and in `plan.json`.
+    pub const fn key(self) -> &'static str {
+        match self {
+            PlanOutcome::LearningRatio => "learning_ratio",
+            PlanOutcome::MeanPeak => "mean_peak",
+            PlanOutcome::LearnedShare => "learned_share",
+            PlanOutcome::EngagedShare => "engaged_share",
+            PlanOutcome::Eq3Return => "eq3_return",
+            PlanOutcome::ExtinctionRatio => "extinction_ratio",
+        }
+    }
+
     /// Whether it is yes/no.
     pub const fn binary(self) -> bool {
         matches!(self, PlanOutcome::LearnedShare)
@@ -150,10 +162,7 @@ impl PlanSpec {
         if self.test.binary() != self.outcome.binary() {
             return Err(PlanError::Test {
                 test: self.test.name(),
-                what: format!(
-                    "the outcome {}",
-                    serde_json::to_value(self.outcome).unwrap_or_default()
-                ),
+                what: format!("the outcome {}", self.outcome.key()),
                 fits: fits.name(),
             });
         }
@@ -416,4 +425,19 @@ fn effect_of(sorted: &[f64]) -> Option<Effect> {
         mean: sorted.iter().sum::<f64>() / sorted.len() as f64,
         ci95: [q(0.025), q(0.975)],
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_outcome_s_key_is_its_spelling_in_the_files_and_on_the_command_line() {
+        use clap::ValueEnum;
+        for o in PlanOutcome::value_variants() {
+            let json = serde_json::to_value(o).unwrap();
+            assert_eq!(json.as_str(), Some(o.key()));
+            assert_eq!(o.to_possible_value().unwrap().get_name(), o.key());
+        }
+    }
 }
