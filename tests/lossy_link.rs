@@ -51,6 +51,7 @@ fn lossy_session(name: &str, damage: f64, config: SessionConfig) -> (PathBuf, Ve
         without_robot: false,
         ignore_disk_space: false,
         resume: None,
+        realtime: contingency_drivers::realtime::RealTime::Off,
     };
     let summary = run(
         &request,

@@ -103,6 +103,7 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
         without_robot: false,
         ignore_disk_space: false,
         resume: None,
+        realtime: contingency_drivers::realtime::RealTime::Off,
     };
     let summary = run(
         &request,
@@ -347,6 +348,7 @@ fn faulty_session(name: &str, script: &str, seed: u64) -> (PathBuf, SessionSumma
         without_robot: false,
         ignore_disk_space: false,
         resume: None,
+        realtime: contingency_drivers::realtime::RealTime::Off,
     };
     let summary = run(
         &request,

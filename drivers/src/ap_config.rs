@@ -1,6 +1,7 @@
 //! What the host asks an access point for: the output rate and sensors, and how patient the
 //! handshake and the reader are. The access-point driver and the LSL bridge both take it.
 
+use crate::realtime::RealTime;
 use contingency_protocol::imu::OutputRate;
 use std::time::Duration;
 
@@ -19,6 +20,9 @@ pub struct ApConfig {
     pub attempts: u32,
     /// Record every byte read, with its arrival time, into this pcapng capture.
     pub capture: Option<std::path::PathBuf>,
+    /// The reader thread's scheduling: real-time when a reward waits on it (a session),
+    /// normal otherwise.
+    pub realtime: RealTime,
 }
 
 impl Default for ApConfig {
@@ -30,6 +34,7 @@ impl Default for ApConfig {
             answer_timeout: Duration::from_millis(300),
             attempts: 3,
             capture: None,
+            realtime: RealTime::Off,
         }
     }
 }

@@ -18,6 +18,7 @@
 //! - [`capture`]: pcapng captures of a device's bytes with their arrival times.
 //! - [`imu_ap`]: the IMU access-point driver: handshake, a reader thread, per-sensor counts,
 //!   reopening a vanished device.
+//! - [`realtime`]: `SCHED_FIFO` for the reward's threads, and memory locked, where allowed.
 //! - [`wake`]: the consumer of a reader's samples woken together with the reader.
 //! - [`lsl`]: Lab Streaming Layer streams read as an access point's sensors (`lsl:NAME`).
 
@@ -28,6 +29,7 @@ pub mod link;
 pub mod lsl;
 pub mod nao;
 pub mod qi;
+pub mod realtime;
 pub mod supervisor;
 pub mod transport;
 pub mod wake;

@@ -12,6 +12,7 @@ use crate::session::live::{self, Attached, RunError, RunRequest};
 use crate::session::setup::PolicyChoice;
 use crate::session::setup::SessionSummary;
 use crate::session::steering::SteeringInbox;
+use contingency_drivers::realtime::RealTime;
 use std::io::{self, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -125,6 +126,14 @@ pub struct RunArgs {
     /// filesystem with less free space, naming both figures.
     #[arg(long)]
     pub ignore_disk_space: bool,
+    /// Real-time scheduling (`SCHED_FIFO`) at this priority for the two threads a reward
+    /// passes through, the access point's reader and the processing thread, and the
+    /// program's memory locked, so that a busy PC (a video recorder, LabRecorder, a browser)
+    /// does not delay a reward; `off` for normal scheduling. Needs root, `CAP_SYS_NICE` or
+    /// an `rtprio` limit for the user (docs/session.md gives the one line); refused, the
+    /// session runs at normal priority and says so once.
+    #[arg(long, value_name = "1-99|off", default_value_t = RealTime::default())]
+    pub rt_priority: RealTime,
     /// Go on with the session in SESSION_DIR that stopped without ending (killed, the
     /// power lost): its own config, profile, policy and seed; the Q-table, level and the
     /// agent's random stream as at its last sync; the phase it stopped in (a baseline or
@@ -342,6 +351,7 @@ pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCo
         without_robot: args.without_robot,
         ignore_disk_space: args.ignore_disk_space,
         resume: args.resume.clone(),
+        realtime: args.rt_priority,
     };
     let summary = live::run(&request, attachments.attached, &stop)?;
     let _ = write_summary(out, &summary);

@@ -23,6 +23,7 @@ pub use sink::SampleSink;
 
 use crate::ap_config::ApConfig;
 use crate::capture::CaptureWriter;
+use crate::realtime::promote_this_thread;
 use crate::transport::Address;
 use reader::Reader;
 use std::sync::Arc;
@@ -64,6 +65,7 @@ impl AccessPointDriver {
         let thread = std::thread::Builder::new()
             .name("imu-ap-reader".into())
             .spawn(move || {
+                let _realtime = promote_this_thread(config.realtime, "access point's reader");
                 let mut reader = Reader {
                     address: &address,
                     config: &config,

@@ -7,6 +7,7 @@ use super::stillness::{Stillness, WakeFloor};
 use crate::pipeline::{ImuSample, SampleConsumer, SampleProducer, sample_ring};
 use contingency_drivers::ap_config::ApConfig;
 use contingency_drivers::imu_ap::{AccessPointDriver, ApEvent, CaptureProgress, SampleSink};
+use contingency_drivers::realtime::RealTime;
 use contingency_drivers::transport::Address;
 use contingency_drivers::wake::Wake;
 use std::path::Path;
@@ -69,19 +70,21 @@ impl SampleSink for ToRing {
 }
 
 impl ImuSide {
-    /// Starts the driver on `address`, recording into `capture`; its connection events go
-    /// to `events`.
+    /// Starts the driver on `address`, recording into `capture`, its reader scheduled as
+    /// `realtime` asks; its connection events go to `events`.
     pub(super) fn open(
         address: &str,
         capture: &Path,
         events: mpsc::Sender<DeviceEvent>,
         processing: Arc<Wake>,
         floor: WakeFloor,
+        realtime: RealTime,
     ) -> Result<ImuSide, RunError> {
         let (producer, samples) = sample_ring(1 << 14);
         let address: Address = address.parse()?;
         let mut config = ApConfig {
             capture: Some(capture.to_owned()),
+            realtime,
             ..ApConfig::default()
         };
         let mut rate_hz = f32::from(config.rate.hz());

@@ -43,6 +43,7 @@ use super::info::Totals;
 use super::record::default_dir;
 use super::setup::{Ending, Session, SessionPlan, SessionSummary, Unfinished};
 use super::steering::SteeringInbox;
+use contingency_drivers::realtime::{RealTime, lock_memory, promote_this_thread};
 use control::ControlSocket;
 use device_events::{DeviceEvent, note_event};
 use imu::ImuSide;
@@ -90,6 +91,9 @@ pub struct RunRequest {
     /// config, profile, policy and seed; `config`, `profile`, `policy`, `out` and `seed`
     /// are not used).
     pub resume: Option<PathBuf>,
+    /// The scheduling the reward's two threads (the access point's reader, the processing
+    /// thread) ask for, and whether memory is locked ([`contingency_drivers::realtime`]).
+    pub realtime: RealTime,
 }
 
 /// What the caller attaches to a session: who observes it and the inbox its commands come
@@ -117,6 +121,7 @@ pub fn run(
     attached: Attached,
     stop: &AtomicBool,
 ) -> Result<SessionSummary, RunError> {
+    lock_memory(request.realtime);
     let resumed_lock = request
         .resume
         .as_deref()
@@ -213,6 +218,7 @@ fn run_on(
         imu_tx,
         Arc::clone(processing),
         floor,
+        request.realtime,
     )?;
     let sensors = imu.wait_streaming(&imu_events, stop)?;
     let mut described = devices.described();
@@ -254,7 +260,9 @@ fn run_on(
         simulator: SimulatorWatch::new(devices.sim_overflowed()),
     };
     let status = StatusLine::new(request.status, keys.is_some());
+    let realtime = promote_this_thread(request.realtime, "processing");
     let ended = live.process(&mut session.core, status, stop);
+    drop(realtime);
     drop(keys);
     live.let_kick_end(&mut session.core, plan, devices.speed);
     live.simulator.note(&mut session.core);

@@ -1,0 +1,159 @@
+//! `contingency run --rt-priority`: exactly the two threads a reward passes through (the
+//! access point's reader, the processing thread) run under `SCHED_FIFO`, and nothing else in
+//! the process does, the built-in simulator's threads included; refused, the session runs at
+//! normal priority and says so in one line; `off` asks nothing. Read from /proc while a
+//! simulated session runs.
+
+mod common;
+
+use common::{SHORT_SESSION, contingency, tmp};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// One thread of the session's process: its name, whether it is the main thread, its policy
+/// (1 is `SCHED_FIFO`) and real-time priority.
+#[derive(Debug, Clone, PartialEq)]
+struct Thread {
+    name: String,
+    main: bool,
+    policy: u32,
+    rt_priority: u32,
+}
+
+fn threads(pid: u32) -> Vec<Thread> {
+    let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+        return Vec::new();
+    };
+    tasks
+        .filter_map(Result::ok)
+        .filter_map(|task| {
+            let stat = std::fs::read_to_string(task.path().join("stat")).ok()?;
+            let name = std::fs::read_to_string(task.path().join("comm")).ok()?;
+            // proc(5): after the name, `state` is field 3; rt_priority 40, policy 41.
+            let f: Vec<&str> = stat.rsplit(')').next()?.split_whitespace().collect();
+            Some(Thread {
+                name: name.trim().to_owned(),
+                main: task.file_name().to_str() == Some(&pid.to_string()),
+                rt_priority: f.get(37)?.parse().ok()?,
+                policy: f.get(38)?.parse().ok()?,
+            })
+        })
+        .collect()
+}
+
+/// Runs a short simulated session under `wrap` (a command line before `contingency`, or
+/// none) with `rt`; returns the threads seen under `SCHED_FIFO` at any time, every thread
+/// seen, and standard error.
+fn observed(wrap: &[&str], rt: &str, name: &str) -> (Vec<Thread>, Vec<String>, String) {
+    let dir = tmp(name);
+    let binary = contingency().get_program().to_owned();
+    let mut command = match wrap.split_first() {
+        Some((program, args)) => {
+            let mut c = Command::new(program);
+            c.args(args).arg(&binary);
+            c
+        }
+        None => Command::new(&binary),
+    };
+    let mut child = command
+        .args(["run", "--quiet", "--rt-priority", rt])
+        .args(SHORT_SESSION)
+        .arg("--out")
+        .arg(dir.join("session"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("contingency run");
+    let (mut fifo, mut names) = (Vec::<Thread>::new(), Vec::<String>::new());
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while child.try_wait().expect("the session").is_none() && Instant::now() < deadline {
+        for t in threads(child.id()) {
+            if t.policy != 0 && !fifo.contains(&t) {
+                fifo.push(t.clone());
+            }
+            if !names.contains(&t.name) {
+                names.push(t.name);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = child.wait_with_output().expect("the session's end");
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{stderr}");
+    (fifo, names, stderr)
+}
+
+/// Whether this process may ask for `SCHED_FIFO` at all (root, `CAP_SYS_NICE`, an rtprio
+/// limit): the `chrt` of util-linux, tried.
+fn fifo_permitted() -> bool {
+    Command::new("chrt")
+        .args(["-f", "20", "true"])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+const REFUSED: &str = "real-time scheduling (SCHED_FIFO 20) refused";
+
+#[test]
+fn only_the_reader_and_the_processing_thread_run_at_real_time_priority() {
+    let (fifo, names, stderr) = observed(&[], "20", "realtime-default");
+    if !fifo_permitted() {
+        // This machine refuses: the fallback, said once.
+        assert!(fifo.is_empty(), "{fifo:?}");
+        assert_eq!(stderr.matches(REFUSED).count(), 1, "{stderr}");
+        return;
+    }
+    // The simulator's threads, the robot's, the record's syncer and the control socket's
+    // ran beside them, at normal priority.
+    assert!(names.len() >= 6, "{names:?}");
+    let mut promoted: Vec<(String, bool, u32, u32)> = fifo
+        .into_iter()
+        .map(|t| (t.name, t.main, t.policy, t.rt_priority))
+        .collect();
+    promoted.sort();
+    assert_eq!(
+        promoted,
+        [
+            ("contingency".to_owned(), true, 1, 20),
+            ("imu-ap-reader".to_owned(), false, 1, 20),
+        ],
+        "threads seen: {names:?}"
+    );
+    assert!(!stderr.contains("refused"), "{stderr}");
+}
+
+#[test]
+fn off_asks_for_nothing() {
+    let (fifo, _, stderr) = observed(&[], "off", "realtime-off");
+    assert!(fifo.is_empty(), "{fifo:?}");
+    assert!(!stderr.contains("real-time"), "{stderr}");
+}
+
+/// With the right to real-time scheduling taken away (no `CAP_SYS_NICE`, an rtprio limit of
+/// 0), the session completes at normal priority and says why in one line.
+#[test]
+fn refused_the_session_runs_at_normal_priority_and_says_so_once() {
+    let wrap = [
+        "prlimit",
+        "--rtprio=0:0",
+        "setpriv",
+        "--inh-caps=-sys_nice",
+        "--bounding-set=-sys_nice",
+        "--",
+    ];
+    let can_wrap = Command::new("setpriv")
+        .args(&wrap[3..])
+        .arg("true")
+        .status()
+        .is_ok_and(|s| s.success());
+    if !can_wrap && !fifo_permitted() {
+        // Refused anyway: the first test checks the fallback.
+        return;
+    }
+    assert!(can_wrap, "setpriv (util-linux) could not drop CAP_SYS_NICE");
+    let (fifo, _, stderr) = observed(&wrap, "20", "realtime-refused");
+    assert!(fifo.is_empty(), "{fifo:?}");
+    assert_eq!(stderr.matches(REFUSED).count(), 1, "{stderr}");
+    assert!(stderr.contains("docs/session.md"), "{stderr}");
+}
