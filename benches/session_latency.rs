@@ -1,30 +1,43 @@
 //! End-to-end reward latency over ptys: from the last byte of the threshold-crossing sample
 //! frame written into the access point's pty to the first byte of the robot's
 //! `angleInterpolation` Call read on the robot's side, through the whole live session
-//! (driver reader thread, ring, session core, ring, robot thread, qi client). Measured in the
-//! same run and over the same bytes, its peers: a bare pty-to-pty relay thread in Rust (the
-//! floor), the same relay in C (`benches/peers/relay.c`, compiled here with the system's C
-//! compiler), and the whole job as a lab would write it in Python (`benches/peers/
-//! lab_loop.py`: the access point's handshake, `struct` parsing, CRC-32C with the `crc32c`
-//! package, installed into `target/peers/py`). A peer that cannot run is skipped with a
-//! message. Prints p50, p99 and max of each, then one JSON line.
+//! (driver reader thread, ring, session core, the armed kick's Call written by the processing
+//! thread, qi over the robot's pty). Measured in the same run and over the same bytes, its
+//! peers: a bare pty-to-pty relay thread in Rust (the floor), the same relay in C
+//! (`benches/peers/relay.c`, compiled here with the system's C compiler), and the whole job as
+//! a lab would write it in Python (`benches/peers/lab_loop.py`: the access point's handshake,
+//! `struct` parsing, CRC-32C with the `crc32c` package, installed into `target/peers/py`). A
+//! peer that cannot run is skipped with a message. Prints p50, p99 and max of each, then one
+//! JSON line.
 //!
-//! `cargo bench --bench session_latency` (KICKS=N to change the 1000 kicks;
-//! LATENCY_STILL_TICKS=N for N resting ticks before each kick instead of 20; LATENCY_TAIL=1
-//! for the slowest kicks;
-//! LATENCY_DASHBOARD=1 to measure the session a second time in the same run, serving its
-//! dashboard with a client reading the event stream); the last line is JSON: `{"kicks",
-//! "dashboard_p50_us", "dashboard_p99_us", "p50_us", "p99_us", "max_us", "floor_p99_us", "c_relay_p99_us",
-//! "python_peer_p50_us", "python_peer_p99_us"}` (a skipped peer's figures null).
+//! `cargo bench --bench session_latency`, with
+//! - KICKS=N: steady kicks (20 resting ticks before each), default 1000;
+//! - LATENCY_STILL_KICKS=N (default 100) kicks after LATENCY_STILL_TICKS=N resting ticks (default
+//!   140: 1.1 s, the legs counted as still, the crossing the first frame above the wake floor),
+//!   measured after the steady ones, also alternating with the Python peer;
+//! - LATENCY_LOAD=N: N busy processes of the bench's own (its binary again, spinning) run
+//!   beside the whole measurement, the program's and the Python peer's kicks alike;
+//! - RT_PRIORITY=1-99|off: what the session's reward threads ask for (default the program's);
+//! - LATENCY_TAIL=1 for the slowest kicks; LATENCY_DASHBOARD=1 to measure the session a second
+//!   time in the same run, serving its dashboard with a client reading the event stream.
+//!
+//! The last line is JSON: `{"kicks", "load", "realtime", "p50_us", "p99_us", "max_us",
+//! "first_after_still_p50_us", "first_after_still_p99_us", "program_cpu_percent",
+//! "floor_p99_us", "c_relay_p99_us", "python_peer_p50_us", "python_peer_p99_us",
+//! "python_peer_first_after_still_p99_us", "python_peer_cpu_percent", "dashboard_p50_us",
+//! "dashboard_p99_us"}` (a skipped peer's figures null; `realtime` is the scheduling the
+//! reader thread had, read from /proc: "SCHED_FIFO N" or "normal").
 
 #[path = "common/latency.rs"]
 mod latency;
 #[path = "../tests/support/pip.rs"]
 mod pip;
+#[path = "common/procstat.rs"]
+mod procstat;
 #[path = "common/sse.rs"]
 mod sse;
 
-use latency::{percentiles, pty, spawn_fake_nao, spawn_session};
+use latency::{SESSION_THREADS, percentiles, pty, spawn_fake_nao, spawn_session};
 
 use contingency_protocol::imu::ApMode;
 use contingency_protocol::imu::{MAX_FRAME_LEN, Repr, SampleRepr, SampleStatus};
@@ -129,23 +142,27 @@ impl Feed {
         }
     }
 
-    /// One kick: resting ticks, `arm()`, a crossing frame, and the time until `answered`
+    /// One kick: `resting` ticks, `arm()`, a crossing frame, and the time until `answered`
     /// (given the ns since `base` the frame was written) says the robot's side heard it
     /// (`None`: it never did); then the movement ends.
     fn kick(
         &mut self,
+        resting: usize,
         base: Instant,
         arm: impl FnOnce(),
         answered: impl FnOnce(u64) -> Option<Duration>,
     ) -> Option<Duration> {
-        for _ in 0..still_ticks() {
+        for _ in 0..resting {
             self.tick(false);
         }
         std::thread::sleep(Duration::from_millis(3));
         arm();
         let crossing = frame(SENSORS[0], self.counter, 50.0);
+        // Stamped before the write: a bench thread preempted on its way out of the write
+        // (the woken program's threads, a load) would stamp after the answer.
+        let written = base.elapsed().as_nanos() as u64;
         self.master.write_all(&crossing).expect("crossing frame");
-        let latency = answered(base.elapsed().as_nanos() as u64);
+        let latency = answered(written);
         self.tick(true);
         // The movement ends, the 12 ms kick ends and its end reaches the gate.
         for _ in 0..20 {
@@ -156,14 +173,62 @@ impl Feed {
     }
 }
 
-/// Resting ticks before each kick: LATENCY_STILL_TICKS, default 20 (156 ms of sensor time).
-/// With 140 (1.1 s) the session has counted the legs as still before every kick, and the
-/// crossing frame is the first above the wake floor: the slow way (docs/session.md).
-fn still_ticks() -> usize {
-    std::env::var("LATENCY_STILL_TICKS")
+/// Resting ticks before a steady kick: 156 ms of sensor time, the legs still moving for the
+/// session.
+const STEADY_TICKS: usize = 20;
+
+/// A number from the environment, or `default`.
+fn env_number(name: &str, default: usize) -> usize {
+    std::env::var(name)
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(20)
+        .unwrap_or(default)
+}
+
+/// Resting ticks before each kick after stillness: LATENCY_STILL_TICKS, default 140 (1.1 s):
+/// the session has counted the legs as still, and the crossing frame is the first above the
+/// wake floor: the slow way (docs/session.md).
+fn still_ticks() -> usize {
+    env_number("LATENCY_STILL_TICKS", 140)
+}
+
+/// The environment variable that makes the bench's binary a busy process of LATENCY_LOAD.
+const BUSY_CHILD: &str = "LATENCY_BUSY_CHILD";
+
+/// LATENCY_LOAD=N busy processes beside the measurement (the bench's own binary, spinning),
+/// killed when dropped.
+struct Load(Vec<Child>);
+
+impl Load {
+    fn start(n: usize) -> Load {
+        let exe = std::env::current_exe().expect("the bench's binary");
+        let spawn = |_| {
+            Command::new(&exe)
+                .env(BUSY_CHILD, "1")
+                .stdin(Stdio::null())
+                .stdout(Stdio::null())
+                .spawn()
+                .expect("a busy process")
+        };
+        Load((0..n).map(spawn).collect())
+    }
+}
+
+impl Drop for Load {
+    fn drop(&mut self) {
+        for child in &mut self.0 {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+/// A busy process of LATENCY_LOAD: all the CPU it is given, until killed.
+fn busy() -> ! {
+    let mut x = 1u64;
+    loop {
+        x = std::hint::black_box(x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1));
+    }
 }
 
 /// A relay's latency: a frame written into pty `a`, the first of its bytes read back from pty
@@ -174,8 +239,8 @@ fn relayed(kicks: usize, a: &mut TTYPort, b: &mut TTYPort) -> Vec<Duration> {
     let mut buf = [0u8; 4096];
     let mut out = Vec::with_capacity(kicks);
     for _ in 0..kicks {
-        a.write_all(&bytes).expect("write");
         let t0 = Instant::now();
+        a.write_all(&bytes).expect("write");
         let mut got = b.read(&mut buf).expect("relayed bytes");
         out.push(t0.elapsed());
         // Drain the rest of the frame.
@@ -281,7 +346,7 @@ struct PythonPeer {
     feed: Feed,
     robot: TTYPort,
     call_len: usize,
-    _process: Peer,
+    process: Peer,
 }
 
 impl PythonPeer {
@@ -319,14 +384,20 @@ impl PythonPeer {
             feed,
             robot,
             call_len: call.len(),
-            _process: process,
+            process,
         })
     }
 
-    /// One kick through the peer.
-    fn kick(&mut self, base: Instant) -> Option<Duration> {
+    /// The CPU seconds the peer's process has used.
+    fn cpu_s(&self) -> f64 {
+        procstat::cpu_s(self.process.0.id())
+    }
+
+    /// One kick through the peer, after `resting` ticks.
+    fn kick(&mut self, resting: usize, base: Instant) -> Option<Duration> {
         let (robot, call_len) = (&mut self.robot, self.call_len);
         self.feed.kick(
+            resting,
             base,
             || {},
             |t0| {
@@ -367,16 +438,57 @@ fn peer_figures(name: &str, run: Result<Vec<Duration>, Skipped>) -> Option<(f64,
     }
 }
 
-/// Latencies of kicks through the program and, alternating with them (the same machine,
-/// the same moment), through the Python peer, if it runs.
-struct Kicks {
+/// One set of kicks: the program's latencies and, alternating with them (the same machine,
+/// the same moment), the Python peer's, if it runs.
+#[derive(Default)]
+struct Set {
     program: Vec<Duration>,
+    python: Vec<Duration>,
     missed: usize,
-    python: Result<Vec<Duration>, Skipped>,
 }
 
-/// `kicks` kicks through the session on the fake NAO, alternating with the Python peer's;
-/// with `dashboard`, the session serves its dashboard and a client reads its event stream.
+/// What one measurement found.
+struct Kicks {
+    steady: Set,
+    /// Kicks after the legs were still (LATENCY_STILL_TICKS).
+    still: Set,
+    /// Why the Python peer did not run, if it did not.
+    python_skipped: Option<Skipped>,
+    /// The reward threads' scheduling, as /proc told it during the kicks.
+    scheduling: String,
+    /// The session's threads' CPU over the kicks, % of a core.
+    program_cpu_percent: f64,
+    /// The Python peer's CPU over the same kicks, % of a core.
+    python_cpu_percent: Option<f64>,
+}
+
+/// CPU seconds of the session's threads in this process.
+fn session_cpu_s() -> f64 {
+    procstat::threads(std::process::id())
+        .iter()
+        .filter(|t| SESSION_THREADS.contains(&t.name.as_str()))
+        .map(|t| t.user + t.system)
+        .sum()
+}
+
+/// How the session's reader and processing threads are scheduled now ("SCHED_FIFO N",
+/// "normal", or both if they differ).
+fn scheduling() -> String {
+    let mut seen: Vec<String> = procstat::threads(std::process::id())
+        .iter()
+        .filter(|t| matches!(t.name.as_str(), "imu-ap-reader" | "processing"))
+        .map(|t| match t.policy {
+            1 => format!("SCHED_FIFO {}", t.rt_priority),
+            _ => "normal".to_owned(),
+        })
+        .collect();
+    seen.dedup();
+    seen.join(" / ")
+}
+
+/// `kicks` steady kicks, then LATENCY_STILL_KICKS after stillness, through the session on the
+/// fake NAO, each alternating with the Python peer's; with `dashboard`, the session serves
+/// its dashboard and a client reads its event stream.
 fn measure(kicks: usize, base: Instant, dashboard: bool) -> Kicks {
     let (nao_path, first_ns, seen_rx, copy) = spawn_fake_nao(base);
     let (imu_master, imu_path) = pty();
@@ -396,69 +508,131 @@ fn measure(kicks: usize, base: Instant, dashboard: bool) -> Kicks {
     });
     // Past the baseline, and the robot ready (it prepares while the baseline runs).
     feed.rest(1000);
-    let program_kick = |feed: &mut Feed| {
+    let program_kick = |feed: &mut Feed, resting: usize| {
         let arm = || first_ns.store(0, Ordering::SeqCst);
-        feed.kick(base, arm, |t0| {
+        feed.kick(resting, base, arm, |t0| {
             let t1 = seen_rx.recv_timeout(Duration::from_millis(500)).ok()?;
             (t1 > t0).then(|| Duration::from_nanos(t1 - t0))
         })
     };
     // The first kick's Call, for the Python peer.
     *copy.lock().unwrap() = Some(Vec::new());
-    let first = program_kick(&mut feed);
+    let first = program_kick(&mut feed, STEADY_TICKS);
     let call = copy.lock().unwrap().take().and_then(|b| first_message(&b));
     let mut python = match call {
         Some(call) => PythonPeer::start(&call),
         None => Err(Skipped::because("no Call was captured".into())),
     };
-    let mut out = Kicks {
+    let alternate =
+        |feed: &mut Feed, python: &mut Result<PythonPeer, Skipped>, set: &mut Set, n, resting| {
+            for _ in 0..n {
+                match program_kick(feed, resting) {
+                    Some(latency) => set.program.push(latency),
+                    None => set.missed += 1,
+                }
+                if let Ok(peer) = python {
+                    set.python.extend(peer.kick(resting, base));
+                }
+            }
+        };
+    let (t0, cpu0) = (Instant::now(), session_cpu_s());
+    let python0 = python.as_ref().map(PythonPeer::cpu_s).ok();
+    let mut steady = Set {
         program: first.into_iter().collect(),
         missed: usize::from(first.is_none()),
-        python: Ok(Vec::with_capacity(kicks)),
+        ..Set::default()
     };
-    for _ in 1..kicks {
-        match program_kick(&mut feed) {
-            Some(latency) => out.program.push(latency),
-            None => out.missed += 1,
-        }
-        if let (Ok(peer), Ok(latencies)) = (&mut python, &mut out.python) {
-            latencies.extend(peer.kick(base));
-        }
-    }
-    if let Err(why) = python {
-        out.python = Err(why);
-    }
+    alternate(
+        &mut feed,
+        &mut python,
+        &mut steady,
+        kicks.saturating_sub(1),
+        STEADY_TICKS,
+    );
+    let mut still = Set::default();
+    let still_kicks = env_number("LATENCY_STILL_KICKS", 100);
+    alternate(
+        &mut feed,
+        &mut python,
+        &mut still,
+        still_kicks,
+        still_ticks(),
+    );
+    let wall = t0.elapsed().as_secs_f64();
+    let percent = |cpu: f64| cpu / wall * 100.0;
+    let kicks = Kicks {
+        steady,
+        still,
+        scheduling: scheduling(),
+        program_cpu_percent: percent(session_cpu_s() - cpu0),
+        python_cpu_percent: python0
+            .and_then(|c0| Some(percent(python.as_ref().ok()?.cpu_s() - c0))),
+        python_skipped: python.err(),
+    };
     stop.store(true, Ordering::SeqCst);
     let _ = session.join();
-    out
+    kicks
+}
+
+/// p50, p99 and max of a set's kicks through the program, and the Python peer's p50 and p99
+/// (`None`: skipped, or no answer).
+struct Figures {
+    program: Option<(Duration, Duration, Duration)>,
+    python: Option<(f64, f64)>,
+}
+
+/// The figures of one set, printed under `name`.
+fn figures(name: &str, set: Set, skipped: &Option<Skipped>) -> Figures {
+    println!("{name}: missed kicks: {}", set.missed);
+    let program = (!set.program.is_empty())
+        .then(|| percentiles(&format!("session, {name}: crossing -> Call"), set.program));
+    let python = match skipped {
+        Some(why) => Err(Skipped::because(why.to_string())),
+        None => Ok(set.python),
+    };
+    let python = peer_figures(&format!("Python peer, {name}, alternating"), python);
+    Figures { program, python }
 }
 
 fn main() {
+    if std::env::var_os(BUSY_CHILD).is_some() {
+        busy();
+    }
     let kicks = latency::kicks();
     contingency::logging::init_logging();
+    let load = env_number("LATENCY_LOAD", 0);
+    let _load = Load::start(load);
     let base = Instant::now();
 
     let measured = measure(kicks, base, false);
-    println!("missed kicks: {}", measured.missed);
-    let (p50, p99, max) = percentiles("session: crossing frame -> robot Call", measured.program);
+    let skipped = &measured.python_skipped;
+    let steady = figures("steady", measured.steady, skipped);
+    let still = figures("first after stillness", measured.still, skipped);
+    let (p50, p99, max) = steady.program.expect("no kick reached the robot");
     // In the same run, when LATENCY_DASHBOARD=1: the session again, serving its dashboard
     // with a client reading the event stream.
     let with_dashboard = std::env::var("LATENCY_DASHBOARD")
         .is_ok_and(|v| v == "1")
         .then(|| {
             let again = measure(kicks, base, true);
-            println!("missed kicks with the dashboard: {}", again.missed);
-            let name = "session with the dashboard and a client: crossing frame -> robot Call";
-            percentiles(name, again.program)
-        });
-    let python = peer_figures("Python peer: the whole job, alternating", measured.python);
+            figures("with the dashboard and a client", again.steady, &None).program
+        })
+        .flatten();
     let (_, floor_p99, _) = percentiles("floor: pty -> thread -> pty relay", floor(kicks));
     let c = peer_figures("C relay: pty -> process -> pty", c_relay(kicks));
+    println!(
+        "load: {load} busy processes; reward threads: {}; CPU: session {:.2} %, Python peer {}",
+        measured.scheduling,
+        measured.program_cpu_percent,
+        measured
+            .python_cpu_percent
+            .map_or("-".into(), |c| format!("{c:.2} %")),
+    );
     println!(
         "p99 ratio session/floor: {:.2}",
         p99.as_secs_f64() / floor_p99.as_secs_f64()
     );
-    if let Some((_, py99)) = python {
+    if let Some((_, py99)) = steady.python {
         println!(
             "p99 ratio session/python peer: {:.2}",
             p99.as_secs_f64() * 1e6 / py99
@@ -467,15 +641,23 @@ fn main() {
     let us = |d: Duration| d.as_secs_f64() * 1e6;
     let line = serde_json::json!({
         "kicks": kicks,
-        "dashboard_p50_us": with_dashboard.map(|(p50, _, _)| us(p50)),
-        "dashboard_p99_us": with_dashboard.map(|(_, p99, _)| us(p99)),
+        "load": load,
+        "realtime": measured.scheduling,
         "p50_us": us(p50),
         "p99_us": us(p99),
         "max_us": us(max),
+        "first_after_still_p50_us": still.program.map(|(p50, _, _)| us(p50)),
+        "first_after_still_p99_us": still.program.map(|(_, p99, _)| us(p99)),
+        "still_ticks": still_ticks(),
+        "program_cpu_percent": measured.program_cpu_percent,
         "floor_p99_us": us(floor_p99),
         "c_relay_p99_us": c.map(|(_, p)| p),
-        "python_peer_p50_us": python.map(|(p, _)| p),
-        "python_peer_p99_us": python.map(|(_, p)| p),
+        "python_peer_p50_us": steady.python.map(|(p, _)| p),
+        "python_peer_p99_us": steady.python.map(|(_, p)| p),
+        "python_peer_first_after_still_p99_us": still.python.map(|(_, p)| p),
+        "python_peer_cpu_percent": measured.python_cpu_percent,
+        "dashboard_p50_us": with_dashboard.map(|(p50, _, _)| us(p50)),
+        "dashboard_p99_us": with_dashboard.map(|(_, p99, _)| us(p99)),
     });
     println!("{line}");
 }

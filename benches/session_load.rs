@@ -5,10 +5,14 @@
 //! The real-time session runs without and with `--dashboard` (a client reading its event
 //! stream throughout), in alternation, DASHBOARD_ROUNDS times (default 1).
 //!
-//! `cargo bench --bench session_load` (SESSION_SECONDS=N for the real-time part, default 60);
+//! `cargo bench --bench session_load` (SESSION_SECONDS=N for the real-time part, default 60;
+//! RT_PRIORITY=1-99|off for the session's `--rt-priority`, default the program's own; each
+//! thread's line says which ran under `SCHED_FIFO`);
 //! the last line is JSON: `{"cpu_percent", "cpu_percent_dashboard",
 //! "dashboard_extra_percent", "rss_mib", "replay_x_realtime"}` (medians over the rounds).
 
+#[path = "common/procstat.rs"]
+mod procstat;
 #[path = "common/sse.rs"]
 mod sse;
 
@@ -21,6 +25,7 @@ use hw_sim::access_point::AccessPoint;
 use hw_sim::devices::ImuSetup;
 use hw_sim::infant::{InfantSetup, KickingInfant};
 use hw_sim::world::SimWorld;
+use procstat::{ThreadStat, cpu_s, peak_rss_mib, threads};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -29,78 +34,30 @@ fn profile() -> Profile {
         .expect("U05")
 }
 
-/// Clock ticks a second, for /proc's times.
-fn clock_ticks() -> f64 {
-    std::process::Command::new("getconf")
-        .arg("CLK_TCK")
-        .output()
-        .ok()
-        .and_then(|o| {
-            String::from_utf8_lossy(&o.stdout)
-                .trim()
-                .parse::<f64>()
-                .ok()
-        })
-        .unwrap_or(100.0)
-}
-
-/// CPU seconds in user and in kernel mode of a process or thread, from its `stat` file.
-fn times(stat: &Path) -> (f64, f64) {
-    let stat = std::fs::read_to_string(stat).unwrap_or_default();
-    // Fields after the command's closing parenthesis: utime and stime are the 12th and 13th.
-    let rest = stat.rsplit(')').next().unwrap_or("");
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let field = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
-    let hz = clock_ticks();
-    (field(11) / hz, field(12) / hz)
-}
-
-/// CPU seconds (user + system) of a process.
-fn cpu_s(pid: u32) -> f64 {
-    let (user, system) = times(Path::new(&format!("/proc/{pid}/stat")));
-    user + system
-}
-
-/// Each thread of a process: its name, CPU seconds in user and in kernel mode.
-fn threads(pid: u32) -> Vec<(String, f64, f64)> {
-    let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
-        return Vec::new();
-    };
-    let mut out: Vec<(String, f64, f64)> = tasks
-        .filter_map(Result::ok)
-        .map(|task| {
-            let name = std::fs::read_to_string(task.path().join("comm")).unwrap_or_default();
-            let (user, system) = times(&task.path().join("stat"));
-            (name.trim().to_owned(), user, system)
-        })
-        .collect();
-    out.sort_by(|a, b| a.0.cmp(&b.0));
-    out
-}
-
 /// Prints each thread's share of a core over `wall` seconds, user and kernel apart.
-fn print_threads(before: &[(String, f64, f64)], after: &[(String, f64, f64)], wall: f64) {
-    for (name, user, system) in after {
+fn print_threads(before: &[ThreadStat], after: &[ThreadStat], wall: f64) {
+    for t in after {
         let (u0, s0) = before
             .iter()
-            .find(|(n, ..)| n == name)
-            .map_or((0.0, 0.0), |(_, u, s)| (*u, *s));
+            .find(|b| b.name == t.name)
+            .map_or((0.0, 0.0), |b| (b.user, b.system));
+        let fifo = if t.policy == 1 {
+            format!("  SCHED_FIFO {}", t.rt_priority)
+        } else {
+            String::new()
+        };
         println!(
-            "  thread {name:<16} user {:.2} %  kernel {:.2} %",
-            (user - u0) / wall * 100.0,
-            (system - s0) / wall * 100.0
+            "  thread {:<16} user {:.2} %  kernel {:.2} %{fifo}",
+            t.name,
+            (t.user - u0) / wall * 100.0,
+            (t.system - s0) / wall * 100.0
         );
     }
 }
 
-/// Peak resident memory of a process, MiB.
-fn peak_rss_mib(pid: u32) -> f64 {
-    std::fs::read_to_string(format!("/proc/{pid}/status"))
-        .unwrap_or_default()
-        .lines()
-        .find_map(|l| l.strip_prefix("VmHWM:"))
-        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
-        .map_or(0.0, |kb| kb / 1024.0)
+/// RT_PRIORITY (1-99 or off) for `run --rt-priority`, if set.
+fn rt_priority() -> Option<String> {
+    std::env::var("RT_PRIORITY").ok()
 }
 
 /// CPU share (% of a core) and peak RSS (MiB) of a real-time session; with `dashboard`, the
@@ -123,6 +80,7 @@ fn real_time(seconds: u64, tmp: &Path, dashboard: bool) -> (f64, f64) {
         .arg("--out")
         .arg(tmp.join("record"))
         .args(dashboard.then_some("--dashboard"))
+        .args(rt_priority().map(|rt| format!("--rt-priority={rt}")))
         .stdout(std::process::Stdio::piped())
         .spawn()
         .expect("contingency run");

@@ -7,12 +7,33 @@ use contingency::cli::run::{RunCommandError, attach};
 use contingency::dashboard::DashboardAt;
 use contingency::session::config::SessionConfig;
 use contingency::session::live::{RunRequest, run};
+use contingency_drivers::realtime::RealTime;
 use hw_sim::nao::{MotionWatcher, Robot, serve_stream};
 use serialport::{SerialPort, TTYPort};
 use std::io::Read;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
+
+/// What the session's reward threads ask for: RT_PRIORITY (1-99 or off), default the
+/// program's own (`contingency run --rt-priority`).
+pub fn realtime() -> RealTime {
+    match std::env::var("RT_PRIORITY") {
+        Ok(v) => v.parse().unwrap_or_else(|e| panic!("RT_PRIORITY: {e}")),
+        Err(_) => RealTime::default(),
+    }
+}
+
+/// The threads of the session under test in the bench's process, by name: the processing
+/// thread (named here) and those the session starts.
+pub const SESSION_THREADS: [&str; 6] = [
+    "processing",
+    "imu-ap-reader",
+    "robot",
+    "qi-reader",
+    "record-sync",
+    "control",
+];
 
 /// Kicks to measure: KICKS, default 1000.
 pub fn kicks() -> usize {
@@ -161,6 +182,7 @@ pub fn spawn_session(
         without_robot: false,
         ignore_disk_space: false,
         resume: None,
+        realtime: realtime(),
     };
     let at = DashboardAt {
         addr: "127.0.0.1:0".parse().expect("an address"),
@@ -168,23 +190,25 @@ pub fn spawn_session(
     };
     let stop = Arc::new(AtomicBool::new(false));
     let s = Arc::clone(&stop);
-    let session = std::thread::spawn(move || {
-        let attachments = attach(
-            dashboard.is_some().then_some(&at),
-            None,
-            request.imu.as_deref(),
-        )
-        .map_err(Box::new)?;
-        if let (Some(announce), Some(server)) = (&dashboard, &attachments.dashboard) {
-            let _ = announce.send(server.url.clone());
-        }
-        let result = run(&request, attachments.attached, &s)
-            .map(|_| ())
-            .map_err(|e| Box::new(RunCommandError::from(e)));
-        if let Err(e) = &result {
-            eprintln!("session failed: {e}");
-        }
-        result
-    });
-    (stop, session)
+    let session = std::thread::Builder::new()
+        .name("processing".into())
+        .spawn(move || {
+            let attachments = attach(
+                dashboard.is_some().then_some(&at),
+                None,
+                request.imu.as_deref(),
+            )
+            .map_err(Box::new)?;
+            if let (Some(announce), Some(server)) = (&dashboard, &attachments.dashboard) {
+                let _ = announce.send(server.url.clone());
+            }
+            let result = run(&request, attachments.attached, &s)
+                .map(|_| ())
+                .map_err(|e| Box::new(RunCommandError::from(e)));
+            if let Err(e) = &result {
+                eprintln!("session failed: {e}");
+            }
+            result
+        });
+    (stop, session.expect("the session's thread"))
 }
