@@ -1,5 +1,5 @@
-//! End-to-end reward latency over ptys: from the last byte of the threshold-crossing sample
-//! frame written into the access point's pty to the first byte of the robot's
+//! End-to-end reward latency over ptys: from the write of the threshold-crossing sample frame
+//! into the access point's pty (stamped as the write begins) to the first byte of the robot's
 //! `angleInterpolation` Call read on the robot's side, through the whole live session
 //! (driver reader thread, ring, session core, the armed kick's Call written by the processing
 //! thread, qi over the robot's pty). Measured in the same run and over the same bytes, its
@@ -12,9 +12,10 @@
 //!
 //! `cargo bench --bench session_latency`, with
 //! - KICKS=N: steady kicks (20 resting ticks before each), default 1000;
-//! - LATENCY_STILL_KICKS=N (default 100) kicks after LATENCY_STILL_TICKS=N resting ticks (default
-//!   140: 1.1 s, the legs counted as still, the crossing the first frame above the wake floor),
-//!   measured after the steady ones, also alternating with the Python peer;
+//! - LATENCY_STILL_KICKS=N (default 60) kicks after LATENCY_STILL_TICKS=N resting ticks 2 ms
+//!   apart (default 140: 1.1 s of sensor time, the legs counted as still, the crossing the first
+//!   frame above the wake floor), measured after the steady ones, also alternating with the
+//!   Python peer;
 //! - LATENCY_LOAD=N: N busy processes of the bench's own (its binary again, spinning) run
 //!   beside the whole measurement, the program's and the Python peer's kicks alike;
 //! - RT_PRIORITY=1-99|off: what the session's reward threads ask for (default the program's);
@@ -142,18 +143,19 @@ impl Feed {
         }
     }
 
-    /// One kick: `resting` ticks, `arm()`, a crossing frame, and the time until `answered`
+    /// One kick: the `resting` ticks, `arm()`, a crossing frame, and the time until `answered`
     /// (given the ns since `base` the frame was written) says the robot's side heard it
     /// (`None`: it never did); then the movement ends.
     fn kick(
         &mut self,
-        resting: usize,
+        resting: Resting,
         base: Instant,
         arm: impl FnOnce(),
         answered: impl FnOnce(u64) -> Option<Duration>,
     ) -> Option<Duration> {
-        for _ in 0..resting {
-            self.tick(false);
+        match resting {
+            Resting::Burst(ticks) => (0..ticks).for_each(|_| self.tick(false)),
+            Resting::Paced(ticks) => self.rest(ticks),
         }
         std::thread::sleep(Duration::from_millis(3));
         arm();
@@ -173,9 +175,17 @@ impl Feed {
     }
 }
 
-/// Resting ticks before a steady kick: 156 ms of sensor time, the legs still moving for the
-/// session.
-const STEADY_TICKS: usize = 20;
+/// The resting ticks before a kick.
+#[derive(Debug, Clone, Copy)]
+enum Resting {
+    /// Written at once (the bench's stream is faster than real time).
+    Burst(usize),
+    /// 2 ms apart: a stream the reader follows, as it follows a device's.
+    Paced(usize),
+}
+
+/// Before a steady kick: 156 ms of sensor time at once, the legs still moving for the session.
+const STEADY: Resting = Resting::Burst(20);
 
 /// A number from the environment, or `default`.
 fn env_number(name: &str, default: usize) -> usize {
@@ -185,9 +195,11 @@ fn env_number(name: &str, default: usize) -> usize {
         .unwrap_or(default)
 }
 
-/// Resting ticks before each kick after stillness: LATENCY_STILL_TICKS, default 140 (1.1 s):
-/// the session has counted the legs as still, and the crossing frame is the first above the
-/// wake floor: the slow way (docs/session.md).
+/// Resting ticks before each kick after stillness: LATENCY_STILL_TICKS, default 140 (1.1 s
+/// of sensor time, 0.28 s of the bench's), paced so that the reader follows them as it would a
+/// device's (a burst of them would fill the terminal's buffer and turn the reader's pauses
+/// into a backlog's): the session has counted the legs as still, and the crossing frame is
+/// the first above the wake floor, the slow way (docs/session.md).
 fn still_ticks() -> usize {
     env_number("LATENCY_STILL_TICKS", 140)
 }
@@ -394,7 +406,7 @@ impl PythonPeer {
     }
 
     /// One kick through the peer, after `resting` ticks.
-    fn kick(&mut self, resting: usize, base: Instant) -> Option<Duration> {
+    fn kick(&mut self, resting: Resting, base: Instant) -> Option<Duration> {
         let (robot, call_len) = (&mut self.robot, self.call_len);
         self.feed.kick(
             resting,
@@ -508,7 +520,7 @@ fn measure(kicks: usize, base: Instant, dashboard: bool) -> Kicks {
     });
     // Past the baseline, and the robot ready (it prepares while the baseline runs).
     feed.rest(1000);
-    let program_kick = |feed: &mut Feed, resting: usize| {
+    let program_kick = |feed: &mut Feed, resting: Resting| {
         let arm = || first_ns.store(0, Ordering::SeqCst);
         feed.kick(resting, base, arm, |t0| {
             let t1 = seen_rx.recv_timeout(Duration::from_millis(500)).ok()?;
@@ -517,7 +529,7 @@ fn measure(kicks: usize, base: Instant, dashboard: bool) -> Kicks {
     };
     // The first kick's Call, for the Python peer.
     *copy.lock().unwrap() = Some(Vec::new());
-    let first = program_kick(&mut feed, STEADY_TICKS);
+    let first = program_kick(&mut feed, STEADY);
     let call = copy.lock().unwrap().take().and_then(|b| first_message(&b));
     let mut python = match call {
         Some(call) => PythonPeer::start(&call),
@@ -547,16 +559,16 @@ fn measure(kicks: usize, base: Instant, dashboard: bool) -> Kicks {
         &mut python,
         &mut steady,
         kicks.saturating_sub(1),
-        STEADY_TICKS,
+        STEADY,
     );
     let mut still = Set::default();
-    let still_kicks = env_number("LATENCY_STILL_KICKS", 100);
+    let still_kicks = env_number("LATENCY_STILL_KICKS", 60);
     alternate(
         &mut feed,
         &mut python,
         &mut still,
         still_kicks,
-        still_ticks(),
+        Resting::Paced(still_ticks()),
     );
     let wall = t0.elapsed().as_secs_f64();
     let percent = |cpu: f64| cpu / wall * 100.0;
