@@ -28,9 +28,8 @@ use std::str::FromStr;
 use std::sync::Once;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// The priority the reward's threads ask for unless told otherwise: above the kernel's
-/// default for threaded interrupts' neighbours in user space (audio servers use 10–20,
-/// `rtkit` grants at most 20), below the kernel's interrupt threads (50).
+/// The priority the reward's threads ask for unless told otherwise: where audio servers run
+/// their clients (`rtkit` grants at most 20), below the kernel's threaded interrupts (50).
 pub const DEFAULT_RT_PRIORITY: u8 = 20;
 
 /// What the reward's threads ask the scheduler for.
@@ -124,8 +123,8 @@ pub fn promote_this_thread(rt: RealTime, role: &str) -> Promoted {
     let param = libc::sched_param {
         sched_priority: libc::c_int::from(priority),
     };
-    // SAFETY: as in `Drop`: the call reads `param`; pid 0 is the calling thread.
     let policy = libc::SCHED_FIFO | libc::SCHED_RESET_ON_FORK;
+    // SAFETY: as in `Drop`: the call reads `param`; pid 0 is the calling thread.
     let asked = unsafe { libc::sched_setscheduler(0, policy, &param) };
     let granted = if asked == 0 {
         tracing::debug!(role, priority, "SCHED_FIFO");
@@ -149,8 +148,9 @@ fn this_thread_policy() -> (libc::c_int, libc::sched_param) {
         libc::sched_getparam(0, &mut param);
         libc::sched_getscheduler(0)
     };
+    // An error (-1) reads as normal scheduling.
     (
-        policy.max(libc::SCHED_OTHER) & !libc::SCHED_RESET_ON_FORK,
+        (policy & !libc::SCHED_RESET_ON_FORK).max(libc::SCHED_OTHER),
         param,
     )
 }

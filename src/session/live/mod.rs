@@ -10,9 +10,11 @@
 //! reader, runs the [`SessionCore`](crate::session::core::SessionCore), and when the gate
 //! fires it writes the armed kick's Call itself, without waiting (`robot`). Nothing on that
 //! path takes a lock or allocates; the record's waits on the disk run on a thread of their
-//! own ([`crate::session::syncer`]). A session runs in four steps: open the access point,
-//! start the robot (a kick its limits forbid fails here, before the baseline), process until
-//! the protocol ends or a stop is asked for, shut down.
+//! own ([`crate::session::syncer`]). The reader and the processing thread, and no other,
+//! run under `SCHED_FIFO` while the session processes, where the machine allows it
+//! ([`contingency_drivers::realtime`], `run --rt-priority`). A session runs in four steps:
+//! open the access point, start the robot (a kick its limits forbid fails here, before the
+//! baseline), process until the protocol ends or a stop is asked for, shut down.
 //!
 //! Who observes the session (the dashboard, LSL markers) and commands it (the dashboard's
 //! handle) is the caller's choice, handed in as [`Attached`]: the session itself opens only
