@@ -33,7 +33,7 @@
 mod latency;
 #[path = "../tests/support/pip.rs"]
 mod pip;
-#[path = "common/procstat.rs"]
+#[path = "../tests/support/procstat.rs"]
 mod procstat;
 #[path = "common/sse.rs"]
 mod sse;

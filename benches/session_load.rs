@@ -11,7 +11,7 @@
 //! the last line is JSON: `{"cpu_percent", "cpu_percent_dashboard",
 //! "dashboard_extra_percent", "rss_mib", "replay_x_realtime"}` (medians over the rounds).
 
-#[path = "common/procstat.rs"]
+#[path = "../tests/support/procstat.rs"]
 mod procstat;
 #[path = "common/sse.rs"]
 mod sse;

@@ -2,49 +2,30 @@
 //! access point's reader, the processing thread) run under `SCHED_FIFO`, and nothing else in
 //! the process does, the built-in simulator's threads included; refused, the session runs at
 //! normal priority and says so in one line; `off` asks nothing. Read from /proc while a
-//! simulated session runs.
+//! simulated session runs (`support/procstat.rs`, which the benches read it with too).
 
 mod common;
+#[path = "support/procstat.rs"]
+mod procstat;
 
 use common::{SHORT_SESSION, contingency, tmp};
+use procstat::{ThreadStat, threads};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// One thread of the session's process: its name, whether it is the main thread, its policy
-/// (1 is `SCHED_FIFO`) and real-time priority.
-#[derive(Debug, Clone, PartialEq)]
-struct Thread {
-    name: String,
-    main: bool,
-    policy: u32,
-    rt_priority: u32,
-}
-
-fn threads(pid: u32) -> Vec<Thread> {
-    let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
-        return Vec::new();
-    };
-    tasks
-        .filter_map(Result::ok)
-        .filter_map(|task| {
-            let stat = std::fs::read_to_string(task.path().join("stat")).ok()?;
-            let name = std::fs::read_to_string(task.path().join("comm")).ok()?;
-            // proc(5): after the name, `state` is field 3; rt_priority 40, policy 41.
-            let f: Vec<&str> = stat.rsplit(')').next()?.split_whitespace().collect();
-            Some(Thread {
-                name: name.trim().to_owned(),
-                main: task.file_name().to_str() == Some(&pid.to_string()),
-                rt_priority: f.get(37)?.parse().ok()?,
-                policy: f.get(38)?.parse().ok()?,
-            })
-        })
-        .collect()
+/// What /proc showed of a session while it ran.
+struct Observed {
+    /// The threads seen under a real-time policy at any time.
+    fifo: Vec<ThreadStat>,
+    /// The name of every thread seen.
+    names: Vec<String>,
+    stderr: String,
+    pid: u32,
 }
 
 /// Runs a short simulated session under `wrap` (a command line before `contingency`, or
-/// none) with `rt`; returns the threads seen under `SCHED_FIFO` at any time, every thread
-/// seen, and standard error.
-fn observed(wrap: &[&str], rt: &str, name: &str) -> (Vec<Thread>, Vec<String>, String) {
+/// none) with `rt`, reading its threads from /proc throughout.
+fn observed(wrap: &[&str], rt: &str, name: &str) -> Observed {
     let dir = tmp(name);
     let binary = contingency().get_program().to_owned();
     let mut command = match wrap.split_first() {
@@ -64,11 +45,12 @@ fn observed(wrap: &[&str], rt: &str, name: &str) -> (Vec<Thread>, Vec<String>, S
         .stderr(Stdio::piped())
         .spawn()
         .expect("contingency run");
-    let (mut fifo, mut names) = (Vec::<Thread>::new(), Vec::<String>::new());
+    let (mut fifo, mut names) = (Vec::<ThreadStat>::new(), Vec::<String>::new());
+    let pid = child.id();
     let deadline = Instant::now() + Duration::from_secs(60);
     while child.try_wait().expect("the session").is_none() && Instant::now() < deadline {
-        for t in threads(child.id()) {
-            if t.policy != 0 && !fifo.contains(&t) {
+        for t in threads(pid) {
+            if t.policy != 0 && !fifo.iter().any(|f| f.tid == t.tid) {
                 fifo.push(t.clone());
             }
             if !names.contains(&t.name) {
@@ -80,7 +62,12 @@ fn observed(wrap: &[&str], rt: &str, name: &str) -> (Vec<Thread>, Vec<String>, S
     let out = child.wait_with_output().expect("the session's end");
     let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(out.status.success(), "{stderr}");
-    (fifo, names, stderr)
+    Observed {
+        fifo,
+        names,
+        stderr,
+        pid,
+    }
 }
 
 /// Whether this process may ask for `SCHED_FIFO` at all (root, `CAP_SYS_NICE`, an rtprio
@@ -97,7 +84,12 @@ const REFUSED: &str = "real-time scheduling (SCHED_FIFO 20) refused";
 
 #[test]
 fn only_the_reader_and_the_processing_thread_run_at_real_time_priority() {
-    let (fifo, names, stderr) = observed(&[], "20", "realtime-default");
+    let Observed {
+        fifo,
+        names,
+        stderr,
+        pid,
+    } = observed(&[], "20", "realtime-default");
     if !fifo_permitted() {
         // This machine refuses: the fallback, said once.
         assert!(fifo.is_empty(), "{fifo:?}");
@@ -109,7 +101,7 @@ fn only_the_reader_and_the_processing_thread_run_at_real_time_priority() {
     assert!(names.len() >= 6, "{names:?}");
     let mut promoted: Vec<(String, bool, u32, u32)> = fifo
         .into_iter()
-        .map(|t| (t.name, t.main, t.policy, t.rt_priority))
+        .map(|t| (t.name, t.tid == pid, t.policy, t.rt_priority))
         .collect();
     promoted.sort();
     assert_eq!(
@@ -125,7 +117,7 @@ fn only_the_reader_and_the_processing_thread_run_at_real_time_priority() {
 
 #[test]
 fn off_asks_for_nothing() {
-    let (fifo, _, stderr) = observed(&[], "off", "realtime-off");
+    let Observed { fifo, stderr, .. } = observed(&[], "off", "realtime-off");
     assert!(fifo.is_empty(), "{fifo:?}");
     assert!(!stderr.contains("real-time"), "{stderr}");
 }
@@ -154,7 +146,7 @@ fn refused_the_session_runs_at_normal_priority_and_says_so_once() {
         eprintln!("not run: setpriv (util-linux) cannot drop CAP_SYS_NICE here");
         return;
     }
-    let (fifo, _, stderr) = observed(&wrap, "20", "realtime-refused");
+    let Observed { fifo, stderr, .. } = observed(&wrap, "20", "realtime-refused");
     assert!(fifo.is_empty(), "{fifo:?}");
     assert_eq!(stderr.matches(REFUSED).count(), 1, "{stderr}");
     assert!(stderr.contains("docs/session.md"), "{stderr}");

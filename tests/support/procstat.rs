@@ -1,6 +1,6 @@
-//! What the benches read of a process and its threads in /proc: CPU seconds, scheduling
-//! policy, peak memory.
-// Each bench uses its own part of this module.
+//! What the benches and tests read of a process and its threads in /proc: CPU seconds,
+//! scheduling policy, peak memory.
+// Each bench and test uses its own part of this module.
 #![allow(dead_code)]
 
 use std::path::Path;
@@ -30,6 +30,8 @@ fn stat_fields(stat: &Path) -> Vec<String> {
 /// One thread as /proc tells it.
 #[derive(Debug, Clone)]
 pub struct ThreadStat {
+    /// Its thread id (the process id for the main thread).
+    pub tid: u32,
     /// Its name (`comm`).
     pub name: String,
     /// CPU seconds in user mode.
@@ -48,6 +50,11 @@ fn thread_stat(task: &Path, hz: f64) -> ThreadStat {
     let name = std::fs::read_to_string(task.join("comm")).unwrap_or_default();
     // Counted from `state` (field 3 of proc(5)): utime 14, stime 15, rt_priority 40, policy 41.
     ThreadStat {
+        tid: task
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| n.parse().ok())
+            .unwrap_or(0),
         name: name.trim().to_owned(),
         user: field(11) / hz,
         system: field(12) / hz,
