@@ -4,7 +4,7 @@
 
 use std::io::{self, Read, Write};
 use std::net::{Shutdown, TcpStream, ToSocketAddrs};
-use std::os::fd::{AsFd, OwnedFd};
+use std::os::fd::OwnedFd;
 use std::time::Duration;
 
 /// How long a read of any link waits before it returns [`io::ErrorKind::TimedOut`], so that
@@ -55,10 +55,6 @@ pub struct Link {
     pub writer: Option<Box<dyn LinkWriter>>,
     /// Ends the link: a blocked TCP read returns at once; serial reads at their next timeout.
     pub close: Box<dyn Fn() + Send + Sync>,
-    /// A copy of the reading half's descriptor, for a consumer that waits for bytes together
-    /// with the reader ([`crate::wake::Wake::watch`]); none where readiness is not a
-    /// descriptor's (LSL reads in liblsl's threads).
-    pub ready: Option<OwnedFd>,
 }
 
 impl std::fmt::Debug for Link {
@@ -75,7 +71,6 @@ pub fn serial_link(path: &str, baud: u32) -> io::Result<Link> {
         .map_err(io::Error::from)?;
     let reader = SerialReader::new(owned_fd(port.try_clone_native()?))?;
     Ok(Link {
-        ready: Some(reader.0.try_clone()?),
         reader: Box::new(reader),
         writer: Some(Box::new(port)),
         close: Box::new(|| {}),
@@ -96,7 +91,6 @@ pub fn tcp_link(hp: &str, connect_timeout: Duration) -> io::Result<Link> {
     let reader = stream.try_clone()?;
     let closer = stream.try_clone()?;
     Ok(Link {
-        ready: Some(reader.as_fd().try_clone_to_owned()?),
         reader: Box::new(TcpReader(reader)),
         writer: Some(Box::new(stream)),
         close: Box::new(move || {

@@ -10,7 +10,6 @@ use crate::capture::CaptureWriter;
 use crate::link::Link;
 use crate::transport::Address;
 use contingency_protocol::imu::{Decoder, Event, OutputRate, Repr, SAMPLE_FRAME_LEN, StreamFlow};
-use std::os::fd::AsFd;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -97,9 +96,6 @@ impl Reader<'_> {
                         reopened,
                     });
                     backoff = FIRST_BACKOFF;
-                    if let Some(ready) = &link.ready {
-                        self.on_sample.streaming_on(ready.as_fd());
-                    }
                     for s in &early {
                         self.counters.sample(s);
                         self.on_sample.sample(s);

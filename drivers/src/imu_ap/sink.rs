@@ -16,9 +16,6 @@ pub trait SampleSink: Send + 'static {
     fn unhurried(&self) -> bool {
         false
     }
-    /// A link was opened and streams: bytes arriving on `ready` are what the reader will
-    /// read next (for a consumer that waits together with the reader; see [`crate::wake`]).
-    fn streaming_on(&mut self, _ready: std::os::fd::BorrowedFd<'_>) {}
 }
 
 impl<F: FnMut(&SampleRepr) + Send + 'static> SampleSink for F {

@@ -352,7 +352,6 @@ pub fn open(source: &LslSource, timeout: Duration) -> io::Result<Link> {
         reader: Box::new(reader),
         writer: Some(Box::new(Writer { commands })),
         close: Box::new(|| {}),
-        ready: None,
     })
 }
 

@@ -2,6 +2,7 @@
 //! it fills, and the waking of the processing thread.
 
 use super::device_events::DeviceEvent;
+use super::early::EarlyJudge;
 use super::error::RunError;
 use super::stillness::{Stillness, WakeFloor};
 use crate::pipeline::{ImuSample, SampleConsumer, SampleProducer, sample_ring};
@@ -28,13 +29,11 @@ pub(super) struct ImuSide {
     captured: Arc<CaptureProgress>,
 }
 
-/// The reader thread's end of the sample ring. The processing thread waits on the link's
-/// descriptor as well, so arriving bytes wake it together with the reader
-/// ([`contingency_drivers::wake`]); the reader still wakes it once per read that delivered
-/// samples (not once per sample), a system call only if it went back to sleep first. Waking
-/// it only for samples that could cross a threshold would save a third of the session's CPU,
-/// but a thread woken from a long sleep answers slowly: the measured p99 latency tripled
-/// (BENCHMARKS.md).
+/// The reader thread's end of the sample ring. Each sample pushed is judged on the early
+/// terms, and the reward's Call sent from here where the gate will fire ([`super::early`]):
+/// the processing thread is not on the reward's way, so the reader wakes it once per read
+/// that delivered samples (not once per sample), a system call only if it went back to sleep
+/// first.
 struct ToRing {
     producer: SampleProducer,
     processing: Arc<Wake>,
@@ -42,13 +41,19 @@ struct ToRing {
     /// wakes the processing thread ([`stillness`]).
     stillness: Stillness,
     moving: bool,
+    /// The reward sent from here, where the gate will fire ([`super::early`]).
+    early: EarlyJudge,
 }
 
 impl SampleSink for ToRing {
     fn sample(&mut self, sample: &contingency_protocol::imu::SampleRepr) {
         let sample = ImuSample::from(sample);
         self.moving |= self.stillness.note(&sample);
-        self.producer.push(sample);
+        if self.producer.push(sample) {
+            self.early.judge(&sample);
+        } else {
+            self.early.lost();
+        }
     }
 
     fn end_of_read(&mut self) {
@@ -61,17 +66,12 @@ impl SampleSink for ToRing {
     fn unhurried(&self) -> bool {
         self.processing.quiet()
     }
-
-    fn streaming_on(&mut self, ready: std::os::fd::BorrowedFd<'_>) {
-        if let Err(e) = self.processing.watch(ready) {
-            tracing::warn!(%e, "the processing thread waits for the reader alone");
-        }
-    }
 }
 
 impl ImuSide {
     /// Starts the driver on `address`, recording into `capture`, its reader scheduled as
-    /// `realtime` asks; its connection events go to `events`.
+    /// `realtime` asks and judging samples for `early`; its connection events go to
+    /// `events`.
     pub(super) fn open(
         address: &str,
         capture: &Path,
@@ -79,6 +79,7 @@ impl ImuSide {
         processing: Arc<Wake>,
         floor: WakeFloor,
         realtime: RealTime,
+        early: EarlyJudge,
     ) -> Result<ImuSide, RunError> {
         let (producer, samples) = sample_ring(1 << 14);
         let address: Address = address.parse()?;
@@ -101,6 +102,7 @@ impl ImuSide {
             processing,
             stillness: Stillness::new(floor),
             moving: false,
+            early,
         };
         let name = address.to_string();
         let driver = AccessPointDriver::start(address, config, sink, move |e| {

@@ -2,15 +2,18 @@
 //!
 //! ```text
 //! IMU reader thread ──ring (SPSC)──► processing thread (this one) ──rings──► robot thread
-//!   (driver, capture)                 core: phases, pipeline, record, writes the kick's Call
+//!   (driver, capture,   ◄─early slot─  core: phases, pipeline, record
+//!    sends the kick's Call)
 //! ```
 //!
-//! The reader pushes every sample into a wait-free ring (`imu`); the processing thread
-//! (`process`), woken by the same arriving bytes ([`contingency_drivers::wake`]) or by the
-//! reader, runs the [`SessionCore`](crate::session::core::SessionCore), and when the gate
-//! fires it writes the armed kick's Call itself, without waiting (`robot`). Nothing on that
-//! path takes a lock or allocates; the record's waits on the disk run on a thread of their
-//! own ([`crate::session::syncer`]). The reader and the processing thread, and no other,
+//! The reader pushes every sample into a wait-free ring (`imu`) and judges it on the early
+//! terms the processing thread armed (`early`): where the gate will fire, it writes the armed
+//! kick's Call there, one wake-up after the bytes came. The processing thread (`process`),
+//! woken by the reader once per read ([`contingency_drivers::wake`]), runs the
+//! [`SessionCore`](crate::session::core::SessionCore), which fires at the same sample and
+//! takes the kick that was sent, or writes the Call itself where the reader could not decide
+//! (`robot`). Nothing on that path waits for a lock or allocates; the record's waits on the
+//! disk run on a thread of their own ([`crate::session::syncer`]). The reader and the processing thread, and no other,
 //! run under `SCHED_FIFO` while the session processes, where the machine allows it
 //! ([`contingency_drivers::realtime`], `run --rt-priority`). A session runs in four steps:
 //! open the access point, start the robot (a kick its limits forbid fails here, before the
@@ -24,6 +27,7 @@ pub mod control;
 mod device_events;
 mod devices;
 pub mod disk;
+mod early;
 mod error;
 mod imu;
 mod keys;
@@ -201,6 +205,7 @@ fn run_on(
     // Two channels, so that waiting for the access point loses none of the robot's events.
     let (imu_tx, imu_events) = mpsc::channel::<DeviceEvent>();
     let (robot_tx, robot_events) = mpsc::channel::<DeviceEvent>();
+    let (early_arm, early_judge) = early::early_slot();
     let r = &plan.config.robot;
     let ready_within = Duration::try_from_secs_f64(r.ready_within_s).unwrap_or(Duration::ZERO);
     let mut robot = RobotSide::spawn(
@@ -210,6 +215,7 @@ fn run_on(
         devices.speed,
         robot_tx,
         Arc::clone(processing),
+        early_arm,
     )
     .map_err(RunError::Thread)?;
     let capture = dir.join(start.capture());
@@ -221,6 +227,7 @@ fn run_on(
         Arc::clone(processing),
         floor,
         request.realtime,
+        early_judge,
     )?;
     let sensors = imu.wait_streaming(&imu_events, stop)?;
     let mut described = devices.described();

@@ -9,7 +9,7 @@
 //! [`STILL_AFTER_US`] of sensor time, the reader, which sees every sample first, says the
 //! processing thread may be quiet ([`Wake::set_quiet`]): it then takes the samples at its
 //! idle timeout (50 ms), and the reader wakes it at once for a read with a sample above the
-//! wake floor, after which it follows the link again. The robot thread wakes it for a kick's
+//! wake floor, after which it is woken for every read again. The robot thread wakes it for a kick's
 //! end, and the experimenter's commands do too, so neither waits.
 
 use crate::pipeline::ImuSample;
