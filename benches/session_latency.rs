@@ -38,7 +38,7 @@ mod procstat;
 #[path = "common/sse.rs"]
 mod sse;
 
-use latency::{SESSION_THREADS, percentiles, pty, spawn_fake_nao, spawn_session};
+use latency::{Endpoint, SESSION_THREADS, percentiles, pty, spawn_fake_nao, spawn_session};
 
 use contingency_protocol::imu::ApMode;
 use contingency_protocol::imu::{MAX_FRAME_LEN, Repr, SampleRepr, SampleStatus};
@@ -245,20 +245,17 @@ fn busy() -> ! {
 
 /// A relay's latency: a frame written into pty `a`, the first of its bytes read back from pty
 /// `b`, `kicks` times.
-fn relayed(kicks: usize, a: &mut TTYPort, b: &mut TTYPort) -> Vec<Duration> {
-    let _ = b.set_timeout(Duration::from_secs(1));
+fn relayed(kicks: usize, a: &mut TTYPort, b: TTYPort) -> Vec<Duration> {
+    let base = Instant::now();
+    let b = Endpoint::spawn(b, base);
     let bytes = frame(1201, 0, 50.0);
-    let mut buf = [0u8; 4096];
     let mut out = Vec::with_capacity(kicks);
     for _ in 0..kicks {
-        let t0 = Instant::now();
+        b.arm(bytes.len());
+        let t0 = base.elapsed().as_nanos() as u64;
         a.write_all(&bytes).expect("write");
-        let mut got = b.read(&mut buf).expect("relayed bytes");
-        out.push(t0.elapsed());
-        // Drain the rest of the frame.
-        while got < bytes.len() {
-            got += b.read(&mut buf).unwrap_or(0);
-        }
+        let t1 = b.wait(Duration::from_secs(1)).expect("relayed bytes");
+        out.push(Duration::from_nanos(t1.saturating_sub(t0)));
         std::thread::sleep(Duration::from_millis(2));
     }
     out
@@ -267,7 +264,7 @@ fn relayed(kicks: usize, a: &mut TTYPort, b: &mut TTYPort) -> Vec<Duration> {
 /// The floor: a Rust thread reading one pty and writing another.
 fn floor(kicks: usize) -> Vec<Duration> {
     let (mut a_master, a_path) = pty();
-    let (mut b_master, b_path) = pty();
+    let (b_master, b_path) = pty();
     let stop = Arc::new(AtomicBool::new(false));
     let s = Arc::clone(&stop);
     let relay = std::thread::spawn(move || {
@@ -288,7 +285,7 @@ fn floor(kicks: usize) -> Vec<Duration> {
         }
     });
     std::thread::sleep(Duration::from_millis(200));
-    let out = relayed(kicks, &mut a_master, &mut b_master);
+    let out = relayed(kicks, &mut a_master, b_master);
     stop.store(true, Ordering::SeqCst);
     let _ = relay.join();
     out
@@ -332,14 +329,14 @@ fn c_relay(kicks: usize) -> Result<Vec<Duration>, Skipped> {
         ));
     }
     let (mut a_master, a_path) = pty();
-    let (mut b_master, b_path) = pty();
+    let (b_master, b_path) = pty();
     let child = Command::new(&binary)
         .args([&a_path, &b_path])
         .spawn()
         .map_err(Skipped::of)?;
     let _relay = Peer(child);
     std::thread::sleep(Duration::from_millis(200));
-    Ok(relayed(kicks, &mut a_master, &mut b_master))
+    Ok(relayed(kicks, &mut a_master, b_master))
 }
 
 /// `crc32c` from PyPI in `target/peers/py` (once), for the Python peer.
@@ -356,19 +353,19 @@ fn python_packages() -> Result<PathBuf, Skipped> {
 /// The Python peer, streaming from its own access point and writing to its own robot pty.
 struct PythonPeer {
     feed: Feed,
-    robot: TTYPort,
+    robot: Endpoint,
     call_len: usize,
     process: Peer,
 }
 
 impl PythonPeer {
     /// Starts the peer with the program's Call bytes, or says why it cannot run.
-    fn start(call: &[u8]) -> Result<PythonPeer, Skipped> {
+    fn start(call: &[u8], base: Instant) -> Result<PythonPeer, Skipped> {
         let packages = python_packages()?;
         let call_file = peers_dir().join("call.bin");
         std::fs::write(&call_file, call).map_err(Skipped::of)?;
         let (imu_master, imu_path) = pty();
-        let (mut robot, robot_path) = pty();
+        let (robot, robot_path) = pty();
         let mut child = Command::new("python3")
             .arg(source("lab_loop.py"))
             .args([&imu_path, &robot_path])
@@ -391,10 +388,9 @@ impl PythonPeer {
             ));
         }
         feed.rest(200);
-        let _ = robot.set_timeout(Duration::from_millis(500));
         Ok(PythonPeer {
             feed,
-            robot,
+            robot: Endpoint::spawn(robot, base),
             call_len: call.len(),
             process,
         })
@@ -407,19 +403,14 @@ impl PythonPeer {
 
     /// One kick through the peer, after `resting` ticks.
     fn kick(&mut self, resting: Resting, base: Instant) -> Option<Duration> {
-        let (robot, call_len) = (&mut self.robot, self.call_len);
+        let (robot, call_len) = (&self.robot, self.call_len);
         self.feed.kick(
             resting,
             base,
-            || {},
+            || robot.arm(call_len),
             |t0| {
-                let mut buf = [0u8; 4096];
-                let mut got = robot.read(&mut buf).ok()?;
-                let t1 = base.elapsed().as_nanos() as u64;
-                while got < call_len {
-                    got += robot.read(&mut buf).unwrap_or(0).max(1);
-                }
-                Some(Duration::from_nanos(t1.saturating_sub(t0)))
+                let t1 = robot.wait(Duration::from_millis(500))?;
+                (t1 > t0).then(|| Duration::from_nanos(t1 - t0))
             },
         )
     }
@@ -532,7 +523,7 @@ fn measure(kicks: usize, base: Instant, dashboard: bool) -> Kicks {
     let first = program_kick(&mut feed, STEADY);
     let call = copy.lock().unwrap().take().and_then(|b| first_message(&b));
     let mut python = match call {
-        Some(call) => PythonPeer::start(&call),
+        Some(call) => PythonPeer::start(&call, base),
         None => Err(Skipped::because("no Call was captured".into())),
     };
     let alternate =

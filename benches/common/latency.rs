@@ -11,7 +11,7 @@ use contingency_drivers::realtime::RealTime;
 use hw_sim::nao::{MotionWatcher, Robot, serve_stream};
 use serialport::{SerialPort, TTYPort};
 use std::io::Read;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
 
@@ -81,6 +81,79 @@ impl<R: Read> Read for Stamping<R> {
             }
         }
         Ok(n)
+    }
+}
+
+/// A peer's robot side, read as the fake NAO reads the program's: by a thread of its own
+/// blocked on the pty (the same 20 ms timeout), stamping the first bytes that come after each
+/// [`Endpoint::arm`]. Read by the bench's own thread, which had just written the crossing, a
+/// peer's answer met a thread that was hardly asleep, the program's a thread asleep since the
+/// last kick: the endpoints differed, not only the peers.
+pub struct Endpoint {
+    first_ns: Arc<AtomicU64>,
+    /// Bytes still to come of the answer armed for.
+    awaited: Arc<AtomicUsize>,
+    seen: mpsc::Receiver<u64>,
+    stop: Arc<AtomicBool>,
+}
+
+impl Endpoint {
+    /// Reads `port` in a thread of its own, stamping in ns since `base`.
+    pub fn spawn(port: TTYPort, base: Instant) -> Endpoint {
+        let (first_ns, awaited) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicUsize::new(0)));
+        let (seen_tx, seen) = mpsc::channel();
+        let stop = Arc::new(AtomicBool::new(false));
+        let (f, a, s) = (
+            Arc::clone(&first_ns),
+            Arc::clone(&awaited),
+            Arc::clone(&stop),
+        );
+        let mut reader = Stamping {
+            inner: port,
+            base,
+            first_ns: Arc::clone(&first_ns),
+            copy: Arc::new(Mutex::new(None)),
+        };
+        let _ = reader.inner.set_timeout(Duration::from_millis(20));
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 4096];
+            while !s.load(Ordering::SeqCst) {
+                let Ok(n) = reader.read(&mut buf) else {
+                    continue;
+                };
+                let left = a.load(Ordering::SeqCst);
+                if left > 0 && n > 0 {
+                    a.store(left.saturating_sub(n), Ordering::SeqCst);
+                    if left <= n {
+                        let _ = seen_tx.send(f.load(Ordering::SeqCst));
+                    }
+                }
+            }
+        });
+        Endpoint {
+            first_ns,
+            awaited,
+            seen,
+            stop,
+        }
+    }
+
+    /// Awaits an answer of `len` bytes: the next bytes are stamped.
+    pub fn arm(&self, len: usize) {
+        while self.seen.try_recv().is_ok() {}
+        self.first_ns.store(0, Ordering::SeqCst);
+        self.awaited.store(len, Ordering::SeqCst);
+    }
+
+    /// When the answer armed for began to arrive (ns since `base`), once it has all come.
+    pub fn wait(&self, timeout: Duration) -> Option<u64> {
+        self.seen.recv_timeout(timeout).ok()
+    }
+}
+
+impl Drop for Endpoint {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::SeqCst);
     }
 }
 
