@@ -175,26 +175,31 @@ pub(super) struct EarlyJudge {
 
 impl EarlyJudge {
     /// Judges `sample`, just pushed into the ring, if terms are armed; sends the kick where
-    /// the gate will fire.
+    /// the gate will fire. Whether the kick's whole Call went (nothing is left for the robot
+    /// thread to write).
     #[inline]
-    pub(super) fn judge(&mut self, sample: &ImuSample) {
+    pub(super) fn judge(&mut self, sample: &ImuSample) -> bool {
         let Some(mut contents) = self.contents() else {
-            return;
+            return false;
         };
         let verdict = contents
             .terms
             .as_mut()
             .map_or(Verdict::Void, |t| t.judge(sample));
         if verdict == Verdict::Pass {
-            return;
+            return false;
         }
         contents.terms = None;
         self.slot.armed.store(false, Ordering::Release);
         if verdict == Verdict::Fire
             && let Some(kick) = contents.kick.take()
         {
-            contents.fired = Some(send(kick, sample.t_us));
+            let fired = send(kick, sample.t_us);
+            let whole = matches!(fired.progress, Ok(SendProgress::Sent));
+            contents.fired = Some(fired);
+            return whole;
         }
+        false
     }
 
     /// A sample did not go into the ring (it was full): the terms no longer follow the core.

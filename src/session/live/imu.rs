@@ -43,6 +43,8 @@ struct ToRing {
     moving: bool,
     /// The reward sent from here, where the gate will fire ([`super::early`]).
     early: EarlyJudge,
+    /// Whether this read's samples sent a reward's whole Call.
+    sent_whole: bool,
 }
 
 impl SampleSink for ToRing {
@@ -50,15 +52,25 @@ impl SampleSink for ToRing {
         let sample = ImuSample::from(sample);
         self.moving |= self.stillness.note(&sample);
         if self.producer.push(sample) {
-            self.early.judge(&sample);
+            self.sent_whole |= self.early.judge(&sample);
         } else {
             self.early.lost();
         }
     }
 
+    /// Wakes the processing thread for the read's samples, unless they sent a reward's whole
+    /// Call: then it takes them (and the kick) at the next read, or at its idle timeout, so
+    /// that it does not take a CPU while the robot's side is receiving the Call (woken at
+    /// once, it measured 20–30 µs more at the median beside a busy process; BENCHMARKS.md,
+    /// issue 31). A Call the link took only part of is finished by the robot thread, which
+    /// the processing thread tells at once.
     fn end_of_read(&mut self) {
         self.stillness.tell(&self.processing);
-        if std::mem::take(&mut self.moving) || !self.processing.quiet() {
+        let moving = std::mem::take(&mut self.moving);
+        if std::mem::take(&mut self.sent_whole) {
+            return;
+        }
+        if moving || !self.processing.quiet() {
             self.processing.wake();
         }
     }
@@ -103,6 +115,7 @@ impl ImuSide {
             stillness: Stillness::new(floor),
             moving: false,
             early,
+            sent_whole: false,
         };
         let name = address.to_string();
         let driver = AccessPointDriver::start(address, config, sink, move |e| {
