@@ -1,9 +1,10 @@
 //! End-to-end reward latency over ptys: from the write of the threshold-crossing sample frame
 //! into the access point's pty (stamped as the write begins) to the first byte of the robot's
 //! `angleInterpolation` Call read on the robot's side, through the whole live session
-//! (driver reader thread, ring, session core, the armed kick's Call written by the processing
-//! thread, qi over the robot's pty). Measured in the same run and over the same bytes, its
-//! peers: a bare pty-to-pty relay thread in Rust (the floor), the same relay in C
+//! (driver reader thread, the early terms, the armed kick's Call written by the reader where
+//! the gate will fire, qi over the robot's pty). Measured in the same run and over the same
+//! bytes, its peers, each with its robot side read by a thread of its own as the fake NAO
+//! reads the program's: a bare pty-to-pty relay thread in Rust (the floor), the same relay in C
 //! (`benches/peers/relay.c`, compiled here with the system's C compiler), and the whole job as
 //! a lab would write it in Python (`benches/peers/lab_loop.py`: the access point's handshake,
 //! `struct` parsing, CRC-32C with the `crc32c` package, installed into `target/peers/py`). A

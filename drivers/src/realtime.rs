@@ -3,8 +3,9 @@
 //! On a busy lab PC (a video recorder, LabRecorder, a browser with the dashboard) a thread
 //! woken by arriving bytes waits for the CPU behind whatever else is runnable; a thread under
 //! `SCHED_FIFO` runs at once, ahead of every normal thread, as audio and robot-control
-//! programs' threads do. The session asks it for exactly the two threads a reward passes
-//! through: the access point's reader and the processing thread, each for itself
+//! programs' threads do. The session asks it for exactly two threads: the access point's
+//! reader, which sends a reward, and the processing thread, which sends it where the reader
+//! cannot decide, each for itself
 //! ([`promote_this_thread`]); every other thread stays normal, and so does any thread those
 //! two start: they ask with `SCHED_RESET_ON_FORK`, so the kernel starts a new thread of theirs
 //! at normal priority rather than letting it inherit theirs.

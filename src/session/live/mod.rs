@@ -13,11 +13,12 @@
 //! [`SessionCore`](crate::session::core::SessionCore), which fires at the same sample and
 //! takes the kick that was sent, or writes the Call itself where the reader could not decide
 //! (`robot`). Nothing on that path waits for a lock or allocates; the record's waits on the
-//! disk run on a thread of their own ([`crate::session::syncer`]). The reader and the processing thread, and no other,
-//! run under `SCHED_FIFO` while the session processes, where the machine allows it
-//! ([`contingency_drivers::realtime`], `run --rt-priority`). A session runs in four steps:
-//! open the access point, start the robot (a kick its limits forbid fails here, before the
-//! baseline), process until the protocol ends or a stop is asked for, shut down.
+//! disk run on a thread of their own ([`crate::session::syncer`]). The reader and the
+//! processing thread, and no other, run under `SCHED_FIFO` while the session processes, where
+//! the machine allows it ([`contingency_drivers::realtime`], `run --rt-priority`). A session
+//! runs in four steps: open the access point, start the robot (a kick its limits forbid fails
+//! here, before the baseline), process until the protocol ends or a stop is asked for, shut
+//! down.
 //!
 //! Who observes the session (the dashboard, LSL markers) and commands it (the dashboard's
 //! handle) is the caller's choice, handed in as [`Attached`]: the session itself opens only
