@@ -21,7 +21,7 @@ use crate::pipeline::{EarlyTerms, ImuSample, Verdict};
 use crate::session::record::unix_us;
 use contingency_drivers::nao::{ArmedKick, NaoError};
 use contingency_drivers::qi::connection::SendProgress;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 use std::time::Instant;
 
@@ -53,8 +53,9 @@ struct Contents {
 
 #[derive(Debug, Default)]
 struct Slot {
-    /// Whether terms are armed (the reader's look before it tries the mutex).
-    armed: AtomicBool,
+    /// The sensor whose samples the armed terms judge, plus one; 0 while none are armed (the
+    /// reader's look before it tries the mutex: other sensors' samples never move the gate).
+    armed_for: AtomicU32,
     contents: Mutex<Contents>,
 }
 
@@ -128,7 +129,8 @@ impl EarlyArm {
         if taken_back && let Some(kick) = held.take() {
             contents.terms = Some(terms);
             contents.kick = Some(kick);
-            self.slot.armed.store(true, Ordering::Release);
+            let sensor = u32::from(terms.target) + 1;
+            self.slot.armed_for.store(sensor, Ordering::Release);
         }
     }
 
@@ -136,7 +138,7 @@ impl EarlyArm {
     /// nothing until the slot is armed again.
     pub(super) fn take_back(&mut self) -> TakenBack {
         let mut contents = self.contents();
-        self.slot.armed.store(false, Ordering::Release);
+        self.slot.armed_for.store(0, Ordering::Release);
         contents.terms = None;
         match (contents.fired.take(), contents.kick.take()) {
             (Some(fired), _) => TakenBack::Fired(fired),
@@ -174,12 +176,13 @@ pub(super) struct EarlyJudge {
 }
 
 impl EarlyJudge {
-    /// Judges `sample`, just pushed into the ring, if terms are armed; sends the kick where
-    /// the gate will fire. Whether the kick's whole Call went (nothing is left for the robot
-    /// thread to write).
+    /// Judges `sample`, just pushed into the ring, if terms are armed for its sensor; sends
+    /// the kick where the gate will fire. Whether the kick's whole Call went (nothing is left
+    /// for the robot thread to write). A sample the ring had no room for is never judged: the
+    /// next one's counter voids the terms.
     #[inline]
     pub(super) fn judge(&mut self, sample: &ImuSample) -> bool {
-        let Some(mut contents) = self.contents() else {
+        let Some(mut contents) = self.contents(sample.sensor_id) else {
             return false;
         };
         let verdict = contents
@@ -190,7 +193,7 @@ impl EarlyJudge {
             return false;
         }
         contents.terms = None;
-        self.slot.armed.store(false, Ordering::Release);
+        self.slot.armed_for.store(0, Ordering::Release);
         if verdict == Verdict::Fire
             && let Some(kick) = contents.kick.take()
         {
@@ -202,18 +205,11 @@ impl EarlyJudge {
         false
     }
 
-    /// A sample did not go into the ring (it was full): the terms no longer follow the core.
-    pub(super) fn lost(&mut self) {
-        if let Some(mut contents) = self.contents() {
-            contents.terms = None;
-            self.slot.armed.store(false, Ordering::Release);
-        }
-    }
-
-    /// The contents, if terms are armed and the processing thread is not taking them back.
+    /// The contents, if terms are armed for `sensor` and the processing thread is not taking
+    /// them back.
     #[inline]
-    fn contents(&self) -> Option<MutexGuard<'_, Contents>> {
-        if !self.slot.armed.load(Ordering::Acquire) {
+    fn contents(&self, sensor: u16) -> Option<MutexGuard<'_, Contents>> {
+        if self.slot.armed_for.load(Ordering::Acquire) != u32::from(sensor) + 1 {
             return None;
         }
         match self.slot.contents.try_lock() {
@@ -247,6 +243,7 @@ mod tests {
     use hw_sim::nao::{Robot, SharedRobot, serve};
     use std::net::TcpListener;
     use std::sync::Mutex;
+    use std::sync::atomic::AtomicBool;
     use std::time::Duration;
 
     /// A fake NAO on loopback, and a link to it, prepared.

@@ -53,8 +53,6 @@ impl SampleSink for ToRing {
         self.moving |= self.stillness.note(&sample);
         if self.producer.push(sample) {
             self.sent_whole |= self.early.judge(&sample);
-        } else {
-            self.early.lost();
         }
     }
 
