@@ -6,6 +6,7 @@
 
 use super::config::SessionConfig;
 use contingency_model::profile::Profile;
+use contingency_protocol::imu::AckRead;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -276,6 +277,23 @@ impl SessionInfo {
         let profile = toml::to_string(&info.profile)?;
         Profile::parse(&profile, "its profile").map_err(|e| invalid(e.to_string()))?;
         Ok(info)
+    }
+
+    /// The captures of its runs, in order: `imu.pcapng`, then each resume's.
+    pub fn captures(&self) -> Vec<String> {
+        std::iter::once(super::record::FIRST_CAPTURE.to_owned())
+            .chain(self.resumed.iter().map(|r| r.capture.clone()))
+            .collect()
+    }
+
+    /// The rule of the driver that wrote its captures (format 1's dropped the samples read
+    /// with the acknowledgement of `start`).
+    pub fn capture_rule(&self) -> AckRead {
+        if self.format < 2 {
+            AckRead::Drops
+        } else {
+            AckRead::HandsOn
+        }
     }
 
     /// Writes it as `dir/session.toml`, owner-only and synced, replaced whole (a crash

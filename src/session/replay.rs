@@ -32,7 +32,9 @@ use super::setup::{
 use super::streams::{Streams, TargetNotStreaming};
 use crate::pipeline::ImuSample;
 use contingency_drivers::capture::{Chunk, read_capture};
-use contingency_protocol::imu::{AckRead, Decoder, Event, OutputRate, ReadEnd, Repr, StreamFlow};
+use contingency_protocol::imu::{
+    AckRead, Decoder, Event, OutputRate, ReadEnd, Repr, SampleRepr, StreamFlow,
+};
 use std::collections::{HashMap, VecDeque};
 use std::path::{Path, PathBuf};
 
@@ -243,7 +245,7 @@ impl RobotPort for ReplayRobot {
 /// The samples the driver handed on live, from the capture's chunks: its own rule
 /// ([`StreamFlow`], by `rule`), and an identity frame in the stream, the trace a reopened
 /// device's handshake leaves in a capture, beginning a handshake again.
-pub fn capture_samples(chunks: &[Chunk], rule: AckRead, mut on_sample: impl FnMut(ImuSample)) {
+pub fn capture_samples(chunks: &[Chunk], rule: AckRead, mut on_sample: impl FnMut(&SampleRepr)) {
     // A raw capture is one chunk with no reads to go by: its samples follow the ack.
     let raw = chunks.iter().any(|c| c.arrival.is_none());
     let mut flow = StreamFlow::new(None, if raw { AckRead::HandsOn } else { rule });
@@ -259,7 +261,7 @@ pub fn capture_samples(chunks: &[Chunk], rule: AckRead, mut on_sample: impl FnMu
                 reopened = true;
             }
             if let (true, Repr::Sample(s)) = (flow.frame(&repr), &repr) {
-                on_sample(ImuSample::from(s));
+                on_sample(s);
             }
         });
         if flow.end_of_read() == ReadEnd::Restart || reopened {
@@ -415,7 +417,7 @@ fn read_samples(path: &Path, rule: AckRead) -> Result<(String, Vec<ImuSample>), 
         tracing::warn!(capture = %path.display(), "{damage}");
     }
     let mut samples = Vec::new();
-    capture_samples(&capture.chunks, rule, |s| samples.push(s));
+    capture_samples(&capture.chunks, rule, |s| samples.push(ImuSample::from(s)));
     if samples.is_empty() {
         return Err(ReplayError::NoSamples {
             path: path.to_owned(),
@@ -447,10 +449,9 @@ pub fn replay(
         None
     };
     // A session's record says which driver wrote its capture; a bare one is today's.
-    let rule = match &recorded {
-        Some((_, info)) if info.format < 2 => AckRead::Drops,
-        _ => AckRead::HandsOn,
-    };
+    let rule = recorded
+        .as_ref()
+        .map_or(AckRead::HandsOn, |(_, info)| info.capture_rule());
     let (address, samples) = read_samples(&capture, rule)?;
     let replayed = match recorded {
         Some((plan, info)) => of_session(source, plan, info, &address)?,

@@ -324,15 +324,8 @@ impl Check {
             return;
         }
         let closed = settled(info.ended);
-        // The rule of the driver that wrote them (format 1's dropped the read of the ack).
-        let rule = if info.format < 2 {
-            AckRead::Drops
-        } else {
-            AckRead::HandsOn
-        };
-        let names: Vec<String> = std::iter::once(FIRST_CAPTURE.to_owned())
-            .chain(info.resumed.iter().map(|r| r.capture.clone()))
-            .collect();
+        let rule = info.capture_rule();
+        let names = info.captures();
         let mut samples = 0u64;
         for (i, name) in names.iter().enumerate() {
             // A run that a resume went on from was killed or failed: its capture may be cut.
