@@ -7,7 +7,8 @@
 //! - [`session`]: a study session, live or replayed, its record, the events it emits and
 //!   the handle that commands it.
 //! - [`dashboard`] and [`markers`]: observers of a session (the live page, LSL markers).
-//! - [`report`]: a record read back into what a researcher asks; [`plots`], the figures.
+//! - [`report`]: a record read back into what a researcher asks; [`plots`], the figures;
+//!   [`bids`]: records exported as a BIDS dataset of motion data.
 //! - [`fitting`]: an infant's profile fitted to its peaks; [`import`]: past recordings
 //!   read in and the detector run over them; [`inference`]: the simulated infant's
 //!   parameters measured from session records.
@@ -19,6 +20,7 @@
 //! infants) are the `contingency-model` crate.
 
 pub mod adaptation;
+pub mod bids;
 pub mod civil;
 pub mod cli;
 pub mod dashboard;

@@ -5,6 +5,7 @@
 pub mod ctl;
 pub mod decode;
 pub mod detect;
+pub mod export;
 pub mod fit;
 pub mod import;
 pub mod imu;
@@ -98,6 +99,9 @@ pub enum Command {
     /// Read a lab's past recordings (APDM Opal HDF5) into peaks for `fit --peaks`.
     #[command(subcommand)]
     Import(import::ImportCommand),
+    /// Write session records in a format other tools read (BIDS motion data).
+    #[command(subcommand)]
+    Export(export::ExportCommand),
     /// Fit a population of infants (how infants differ) to profiles, for `plan`.
     Population(population::PopulationArgs),
     /// How many infants does a study need? Power against N from simulated studies.
@@ -124,6 +128,7 @@ impl Command {
             Command::Study(args) => study::exec(args),
             Command::Detect(args) => detect::exec(args),
             Command::Import(command) => import::exec(command),
+            Command::Export(command) => export::exec(command),
             Command::Report(args) => report::exec(args),
             Command::Verify(args) => verify::exec(args),
             Command::Infer(args) => infer::exec(args),

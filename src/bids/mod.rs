@@ -1,0 +1,344 @@
+//! `contingency export bids`: session records as a BIDS dataset of motion data (BIDS 1.10's
+//! `motion` datatype, BEP029), for labs that publish and archive in BIDS (docs/bids.md).
+//!
+//! - [`labels`]: the entities' labels; [`error`]: why an export stops; [`motion`]: a run's samples, channels and sidecar;
+//!   [`events`]: a run's events; [`dataset`]: the root and its tables.
+//!
+//! Each record becomes `sub-<infant>/ses-<NN>/motion/`: one run per recording (a resumed
+//! session has several), each its `_motion.tsv`, `_channels.tsv`, `_motion.json` and
+//! `_events.tsv`, with the session's `_scans.tsv`; its captures and Q-tables go under
+//! `sourcedata/`. A session is written aside and renamed into place, so an export that fails
+//! leaves no half session; one exported before (the same subject and start) is left as it is.
+
+pub mod dataset;
+pub mod error;
+pub mod events;
+pub mod labels;
+pub mod motion;
+
+use crate::report::record::Record;
+use crate::session::info::SessionInfo;
+use crate::session::verify::verified_first;
+use dataset::Root;
+pub use error::BidsError;
+use events::{Carried, RunClock};
+use labels::Label;
+use motion::Recording;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+/// The tracking system's label in file names: the IMUs.
+pub const TRACKSYS: &str = "imu";
+
+/// What to export, and where.
+#[derive(Debug, Clone)]
+pub struct BidsRequest<'a> {
+    /// Session directories.
+    pub sessions: &'a [PathBuf],
+    /// The dataset's root.
+    pub root: &'a Path,
+    /// The subject's label for every record (else each record's infant id).
+    pub subject: Option<&'a str>,
+    /// The session's label (one record only; else the next number).
+    pub session: Option<&'a str>,
+    /// The task's label.
+    pub task: &'a str,
+    /// Export records that do not verify.
+    pub accept_damaged: bool,
+}
+
+/// What became of one record.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Exported {
+    /// Its directory.
+    pub source: PathBuf,
+    /// Its subject.
+    pub subject: Label,
+    /// Its session.
+    pub session: Label,
+    /// Its runs (recordings).
+    pub runs: usize,
+    /// Whether it was added (else it was in the dataset already, and left as it is).
+    pub added: bool,
+}
+
+/// Exports `request`'s records into its root, each verified first, in order of their start.
+pub fn export(request: &BidsRequest<'_>) -> Result<Vec<Exported>, BidsError> {
+    let task = Label::new("--task", request.task)?;
+    let subject = request
+        .subject
+        .map(|s| Label::new("--subject", s))
+        .transpose()?;
+    let session = request
+        .session
+        .map(|s| Label::new("--session", s))
+        .transpose()?;
+    if session.is_some() && request.sessions.len() != 1 {
+        return Err(BidsError::SessionForMany(request.sessions.len()));
+    }
+    let mut records = Vec::new();
+    for dir in request.sessions {
+        verified_first(dir, request.accept_damaged)?;
+        records.push(Record::load(dir)?);
+    }
+    records.sort_by_key(|r| r.info.started_unix_us);
+    let mut root = Root::open(request.root)?;
+    let mut done = Vec::new();
+    for record in &records {
+        let subject = match &subject {
+            Some(label) => label.clone(),
+            None => {
+                let what = format!("infant of {}", record.dir.join("session.toml").display());
+                Label::of_infant(&what, &record.info.infant)?
+            }
+        };
+        done.push(export_one(
+            &mut root,
+            record,
+            &subject,
+            session.as_ref(),
+            &task,
+        )?);
+    }
+    root.complete(&task)?;
+    Ok(done)
+}
+
+/// Adds one record as a session of `subject`, unless it is there already.
+fn export_one(
+    root: &mut Root,
+    record: &Record,
+    subject: &Label,
+    session: Option<&Label>,
+    task: &Label,
+) -> Result<Exported, BidsError> {
+    let mut sessions = root.subject(subject)?;
+    let acq_time = acq_time(record.info.started_unix_us);
+    let runs = record.info.captures().len();
+    if let Some(found) = sessions.exported_at(&acq_time) {
+        return Ok(Exported {
+            source: record.dir.clone(),
+            subject: subject.clone(),
+            session: Label::new("sessions.tsv", found)?,
+            runs,
+            added: false,
+        });
+    }
+    let label = session.cloned().unwrap_or_else(|| sessions.next_label());
+    if sessions.has(&label) {
+        return Err(BidsError::SessionTaken {
+            dir: root.dir.clone(),
+            subject: subject.clone(),
+            session: label,
+        });
+    }
+    let recordings = recordings(record)?;
+    let names = Names {
+        subject,
+        session: &label,
+        task,
+        runs: recordings.len(),
+    };
+    // The session's directory last of its files: whatever it needs is in place by then.
+    write_sourcedata(&root.dir, record, &names)?;
+    write_session(&sessions.dir, record, &recordings, &names)?;
+    let info = &record.info;
+    sessions.add(
+        &label,
+        [
+            acq_time,
+            info.ended.as_str().to_owned(),
+            recordings.len().to_string(),
+            info.resumes.to_string(),
+        ],
+    )?;
+    root.add_participant(subject)?;
+    Ok(Exported {
+        source: record.dir.clone(),
+        subject: subject.clone(),
+        session: label,
+        runs: recordings.len(),
+        added: true,
+    })
+}
+
+/// Every run's recording, decoded from its capture.
+fn recordings(record: &Record) -> Result<Vec<Recording>, BidsError> {
+    let info: &SessionInfo = &record.info;
+    info.captures()
+        .iter()
+        .map(|name| {
+            let path = record.dir.join(name);
+            Ok(Recording::read(
+                &path,
+                info.capture_rule(),
+                &info.sensors,
+                info.rate_hz,
+            )?)
+        })
+        .collect()
+}
+
+/// The entities of one session's files.
+struct Names<'a> {
+    subject: &'a Label,
+    session: &'a Label,
+    task: &'a Label,
+    runs: usize,
+}
+
+impl Names<'_> {
+    /// `sub-…_ses-…`.
+    fn prefix(&self) -> String {
+        format!("sub-{}_ses-{}", self.subject, self.session)
+    }
+
+    /// The run entity of run `i` (none when the session has one run).
+    fn run(&self, i: usize) -> String {
+        if self.runs > 1 {
+            format!("_run-{}", i + 1)
+        } else {
+            String::new()
+        }
+    }
+
+    /// A motion file's stem, without its suffix.
+    fn motion(&self, i: usize) -> String {
+        format!(
+            "{}_task-{}_tracksys-{TRACKSYS}{}",
+            self.prefix(),
+            self.task,
+            self.run(i)
+        )
+    }
+
+    /// The events file's name.
+    fn events(&self, i: usize) -> String {
+        format!(
+            "{}_task-{}{}_events.tsv",
+            self.prefix(),
+            self.task,
+            self.run(i)
+        )
+    }
+}
+
+/// Writes the session's directory aside (`.ses-<label>.partial`), then renames it into
+/// place.
+fn write_session(
+    subject_dir: &Path,
+    record: &Record,
+    recordings: &[Recording],
+    names: &Names<'_>,
+) -> Result<(), BidsError> {
+    let aside = fresh_aside(subject_dir, names.session)?;
+    let motion = aside.join("motion");
+    crate::files::create_private_dir(&motion).map_err(BidsError::io(&motion))?;
+    let mut scans = String::from("filename\tacq_time\n");
+    let mut carried = Carried::default();
+    let info = &record.info;
+    for (i, recording) in recordings.iter().enumerate() {
+        let stem = motion.join(names.motion(i));
+        let tsv = with_suffix(&stem, "_motion.tsv");
+        write_with(&tsv, |out| recording.write_tsv(out))?;
+        let channels =
+            recording.channels_tsv(info.target_sensor, info.config.quality.max_lost_share);
+        write_text(&with_suffix(&stem, "_channels.tsv"), &channels)?;
+        let sidecar = recording.sidecar(names.task.as_str(), &info.program, info.simulated);
+        write_text(
+            &with_suffix(&stem, "_motion.json"),
+            &format!("{sidecar:#}\n"),
+        )?;
+        let clock = RunClock {
+            t0_us: recording.t0_us,
+            end_us: recording.last_us,
+        };
+        let rows = events::run_events(record, i, clock, &mut carried);
+        write_text(&motion.join(names.events(i)), &events::events_tsv(&rows))?;
+        let started = recording
+            .first_read
+            .map_or(record.info.started_unix_us, |d| d.as_micros() as u64);
+        scans.push_str(&format!(
+            "motion/{}_motion.tsv\t{}\n",
+            names.motion(i),
+            acq_time(started)
+        ));
+    }
+    write_text(&aside.join(format!("{}_scans.tsv", names.prefix())), &scans)?;
+    let place = subject_dir.join(format!("ses-{}", names.session));
+    std::fs::rename(&aside, &place).map_err(BidsError::io(&place))
+}
+
+/// Copies what BIDS has no place for into `sourcedata/sub-…/ses-…/`: the captures, the
+/// Q-tables, a first visit's population.
+fn write_sourcedata(root: &Path, record: &Record, names: &Names<'_>) -> Result<(), BidsError> {
+    let subject_dir = root
+        .join("sourcedata")
+        .join(format!("sub-{}", names.subject));
+    let aside = fresh_aside(&subject_dir, names.session)?;
+    let mut files = record.info.captures();
+    files.extend(["policy.csv", "qtable.csv", "population.toml"].map(str::to_owned));
+    for name in files {
+        let from = record.dir.join(&name);
+        if !from.exists() {
+            continue;
+        }
+        let to = aside.join(&name);
+        copy_owner_only(&from, &to)?;
+    }
+    let place = subject_dir.join(format!("ses-{}", names.session));
+    std::fs::rename(&aside, &place).map_err(BidsError::io(&place))
+}
+
+/// `.ses-<label>.partial` in `dir`, new and owner-only (one an export that failed left is
+/// removed first).
+fn fresh_aside(dir: &Path, session: &Label) -> Result<PathBuf, BidsError> {
+    let aside = dir.join(format!(".ses-{session}.partial"));
+    if aside.exists() {
+        std::fs::remove_dir_all(&aside).map_err(BidsError::io(&aside))?;
+    }
+    crate::files::create_private_dir(&aside).map_err(BidsError::io(&aside))?;
+    Ok(aside)
+}
+
+fn with_suffix(stem: &Path, suffix: &str) -> PathBuf {
+    let mut name = stem.as_os_str().to_owned();
+    name.push(suffix);
+    PathBuf::from(name)
+}
+
+fn write_text(path: &Path, text: &str) -> Result<(), BidsError> {
+    crate::files::write_owner_only(path, text).map_err(BidsError::io(path))
+}
+
+fn write_with(
+    path: &Path,
+    write: impl FnOnce(&mut BufWriter<std::fs::File>) -> std::io::Result<()>,
+) -> Result<(), BidsError> {
+    let io = BidsError::io(path);
+    let file = crate::files::create_owner_only(path).map_err(&io)?;
+    let mut out = BufWriter::new(file);
+    write(&mut out).map_err(&io)?;
+    let file = out.into_inner().map_err(|e| io(e.into_error()))?;
+    file.sync_data().map_err(io)
+}
+
+fn copy_owner_only(from: &Path, to: &Path) -> Result<(), BidsError> {
+    let mut source = std::fs::File::open(from).map_err(BidsError::io(from))?;
+    write_with(to, |out| std::io::copy(&mut source, out).map(|_| ()))
+}
+
+/// BIDS's `acq_time` of a Unix time in µs: UTC, to the µs.
+pub fn acq_time(unix_us: u64) -> String {
+    let c = crate::civil::Civil::of_unix_s(unix_us / 1_000_000);
+    format!(
+        "{:04}-{:02}-{:02}T{:02}:{:02}:{:02}.{:06}Z",
+        c.year,
+        c.month,
+        c.day,
+        c.hour,
+        c.minute,
+        c.second,
+        unix_us % 1_000_000
+    )
+}

@@ -1,0 +1,99 @@
+//! `contingency export bids`: session records into a BIDS dataset (src/bids/, docs/bids.md).
+
+use crate::bids::{BidsError, BidsRequest, Exported, export};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Formats other tools read.
+#[derive(Debug, clap::Subcommand)]
+pub enum ExportCommand {
+    /// Session records as a BIDS dataset of motion data (BIDS 1.10, `motion`), which the
+    /// official validator accepts.
+    ///
+    /// Each SESSION_DIR becomes `sub-<infant>/ses-<NN>/motion/`: per recording (a resumed
+    /// session has one per run) `_motion.tsv` with every sample of every sensor (acceleration
+    /// m/s², angular velocity rad/s, magnetic field µT, temperature °C, sensor time s), a row
+    /// per tick, `n/a` where a record was lost; `_channels.tsv`; `_motion.json`; and
+    /// `_events.tsv` (phases, pauses, marks, every movement with its peak and outcome, every
+    /// kick with when it was sent and ended, every segment's threshold). The captures and
+    /// Q-tables go under `sourcedata/`. Only the infant's label leaves the record:
+    /// `participants.tsv` has nothing else.
+    ///
+    /// Several sessions of one infant become sessions of one subject, numbered in order of
+    /// their start after those already in BIDS_ROOT; exporting again adds, never overwrites
+    /// (a record exported before is named and left as it is). Each record is verified first
+    /// (`contingency verify`) and refused if it does not verify, unless --accept-damaged.
+    Bids(BidsArgs),
+}
+
+/// `export bids`'s arguments.
+#[derive(Debug, Clone, clap::Args)]
+pub struct BidsArgs {
+    /// Session directories (records of `run`, also resumed or interrupted ones).
+    #[arg(required = true, value_name = "SESSION_DIR")]
+    pub sessions: Vec<PathBuf>,
+    /// The dataset's root: made owner-only if missing; an existing one must be a BIDS
+    /// dataset (it has a dataset_description.json) or empty.
+    #[arg(long, value_name = "BIDS_ROOT")]
+    pub out: PathBuf,
+    /// The subject's label for every record (letters and digits); default: each record's
+    /// infant id.
+    #[arg(long, value_name = "LABEL")]
+    pub subject: Option<String>,
+    /// The session's label (one record only); default: the next number, 01, 02, …
+    #[arg(long, value_name = "LABEL")]
+    pub session: Option<String>,
+    /// The task's label.
+    #[arg(long, value_name = "LABEL", default_value = "contingency")]
+    pub task: String,
+    /// Export a record that does not verify anyway.
+    #[arg(long)]
+    pub accept_damaged: bool,
+}
+
+/// `contingency export`: the exit status, the error on standard error.
+pub fn exec(command: &ExportCommand) -> std::process::ExitCode {
+    match command {
+        ExportCommand::Bids(args) => super::exit(export_bids(args), |_: &BidsError| None),
+    }
+}
+
+fn export_bids(args: &BidsArgs) -> Result<(), BidsError> {
+    let exported = export(&BidsRequest {
+        sessions: &args.sessions,
+        root: &args.out,
+        subject: args.subject.as_deref(),
+        session: args.session.as_deref(),
+        task: &args.task,
+        accept_damaged: args.accept_damaged,
+    })?;
+    let mut out = std::io::stdout().lock();
+    for e in &exported {
+        let _ = writeln!(out, "{}", line(e));
+    }
+    Ok(())
+}
+
+/// What became of one record, as a line.
+fn line(e: &Exported) -> String {
+    let runs = if e.runs == 1 {
+        "1 run".to_owned()
+    } else {
+        format!("{} runs", e.runs)
+    };
+    if e.added {
+        format!(
+            "{} -> sub-{}/ses-{} ({runs})",
+            e.source.display(),
+            e.subject,
+            e.session
+        )
+    } else {
+        format!(
+            "{}: already exported as sub-{}/ses-{}; left as it is",
+            e.source.display(),
+            e.subject,
+            e.session
+        )
+    }
+}

@@ -1,0 +1,417 @@
+//! `contingency export bids` on two simulated infants × two sessions — one session killed and
+//! resumed (two recordings), one ended early by the experimenter — checked by the official
+//! BIDS validator (`bids-validator-deno` from PyPI, installed into the build's scratch space):
+//! 0 errors over every row, and only the warnings docs/bids.md lists. The motion files read
+//! back to the captures' samples, as `decode imu` decodes them, for every sensor; a second
+//! export into the same root adds nothing and changes nothing.
+
+mod common;
+
+use common::{contingency, ctl, events, ok, pip_package, said, tmp, wait_for};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// The validator's warnings an export leaves, each explained in docs/bids.md.
+const EXPECTED_WARNINGS: [&str; 4] = [
+    "TOO_FEW_AUTHORS",
+    "NO_AUTHORS",
+    "JSON_KEY_RECOMMENDED",
+    "SIDECAR_KEY_RECOMMENDED",
+];
+
+fn profile(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("fixtures/infants/{name}.toml"))
+}
+
+/// A short session of infant `profile` into `record`.
+fn start(record: &Path, profile: &str) -> Child {
+    contingency()
+        .args([
+            "run",
+            "--quiet",
+            "--baseline-s",
+            "3",
+            "--demonstration-kicks",
+            "2",
+        ])
+        .args(["--segments", "3", "--segment-s", "3", "--extinction-s", "3"])
+        .args(["--speed", "5", "--profile"])
+        .arg(self::profile(profile))
+        .arg("--out")
+        .arg(record)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+fn finished(child: Child) {
+    let out = child.wait_with_output().unwrap();
+    assert!(
+        out.status.code().is_some_and(|c| c == 0 || c == 4),
+        "{}",
+        said(&out)
+    );
+}
+
+fn segments_written(record: &Path) -> usize {
+    std::fs::read_to_string(record.join("segments.csv")).map_or(0, |s| s.lines().count())
+}
+
+/// Infant U05's second session: killed after its first segment, then resumed to its end.
+fn killed_and_resumed(record: &Path) {
+    let mut child = start(record, "U05");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while segments_written(record) < 2 {
+        assert!(Instant::now() < deadline, "no segment came");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(100));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let out = contingency()
+        .args(["run", "--quiet", "--speed", "5", "--resume"])
+        .arg(record)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", said(&out));
+}
+
+/// Infant U07's first session: ended by the experimenter in its contingency phase.
+fn ended_early(record: &Path) {
+    let child = start(record, "U07");
+    wait_for("the contingency phase", || {
+        events(record)
+            .iter()
+            .any(|e| e["event"] == "phase" && e["phase"] == "contingency")
+    });
+    assert!(ctl(record, &["end"]).status.success());
+    finished(child);
+}
+
+/// The four records, in order of their start: U05 ×2 (the second resumed), U07 ×2 (the
+/// first interrupted).
+fn four_sessions(scratch: &Path) -> Vec<PathBuf> {
+    let dirs: Vec<PathBuf> = ["u05-a", "u07-a", "u05-b", "u07-b"]
+        .iter()
+        .map(|n| scratch.join(n))
+        .collect();
+    finished(start(&dirs[0], "U05"));
+    ended_early(&dirs[1]);
+    killed_and_resumed(&dirs[2]);
+    finished(start(&dirs[3], "U07"));
+    dirs
+}
+
+fn export(sessions: &[PathBuf], root: &Path, extra: &[&str]) -> std::process::Output {
+    contingency()
+        .args(["export", "bids"])
+        .args(sessions)
+        .arg("--out")
+        .arg(root)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// The validator's issues by severity: code → count.
+fn validate(root: &Path) -> BTreeMap<(String, String), usize> {
+    let dir = pip_package(
+        "bids-validator",
+        "bids_validator_deno",
+        "bids-validator-deno==3.0.2",
+    );
+    let out = Command::new("python3")
+        .args([
+            "-c",
+            "import sys; from bids_validator_deno import cli; cli()",
+        ])
+        .arg(root)
+        .args(["--format", "json", "--max-rows", "-1"])
+        .env("PYTHONPATH", &dir)
+        .output()
+        .unwrap();
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("validator said no JSON ({e}): {}", said(&out)));
+    let mut issues = BTreeMap::new();
+    for issue in report["issues"]["issues"].as_array().unwrap() {
+        let key = (
+            issue["severity"].as_str().unwrap().to_owned(),
+            issue["code"].as_str().unwrap().to_owned(),
+        );
+        if key.0 == "error" {
+            eprintln!("{issue}");
+        }
+        *issues.entry(key).or_insert(0) += 1;
+    }
+    issues
+}
+
+/// A sample as `decode imu --json` prints it.
+#[derive(Debug, Deserialize)]
+struct Decoded {
+    sensor_id: u16,
+    timestamp_us: u64,
+    accel: [f32; 3],
+    gyro: [f32; 3],
+    mag: [f32; 3],
+    temperature_cdeg: i16,
+}
+
+fn decoded_samples(capture: &Path) -> Vec<Decoded> {
+    let out = contingency()
+        .args(["decode", "imu", "--json"])
+        .arg(capture)
+        .output()
+        .unwrap();
+    ok(&out)
+        .lines()
+        .filter(|l| l.contains("\"kind\":\"sample\""))
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+/// The motion file's rows, cells split.
+fn motion_rows(path: &Path) -> Vec<Vec<String>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| l.split('\t').map(str::to_owned).collect())
+        .collect()
+}
+
+/// The channels file's column names, in order.
+fn channel_names(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split('\t').next().unwrap().to_owned())
+        .collect()
+}
+
+/// Every sample of `capture` is in the motion file at its tick, every value as decoded,
+/// and every other cell of its sensor is `n/a`.
+fn reads_back(capture: &Path, motion: &Path, channels: &Path) {
+    let samples = decoded_samples(capture);
+    let rows = motion_rows(motion);
+    let names = channel_names(channels);
+    let t0 = samples.iter().map(|s| s.timestamp_us).min().unwrap();
+    let column = |sensor: u16, suffix: &str| {
+        names
+            .iter()
+            .position(|n| *n == format!("sensor{sensor}_{suffix}"))
+            .unwrap()
+    };
+    let mut held = 0;
+    for s in &samples {
+        let row = &rows[((s.timestamp_us - t0) as f64 * 128.0 / 1e6).round() as usize];
+        let since = s.timestamp_us - t0;
+        let t = format!("{}.{:06}", since / 1_000_000, since % 1_000_000);
+        assert_eq!(row[column(s.sensor_id, "t")], t);
+        let values = s.accel.iter().chain(&s.gyro).chain(&s.mag);
+        let suffixes = ["acc_x", "acc_y", "acc_z", "gyr_x", "gyr_y", "gyr_z"]
+            .into_iter()
+            .chain(["mag_x", "mag_y", "mag_z"]);
+        for (value, suffix) in values.zip(suffixes) {
+            let cell: f32 = row[column(s.sensor_id, suffix)].parse().unwrap();
+            assert_eq!(cell.to_bits(), value.to_bits(), "{suffix} at {t}");
+        }
+        let temp: f64 = row[column(s.sensor_id, "temp")].parse().unwrap();
+        assert_eq!((temp * 100.0).round() as i16, s.temperature_cdeg);
+        held += 1;
+    }
+    let cells: usize = rows
+        .iter()
+        .map(|r| r.iter().step_by(11).filter(|c| *c != "n/a").count())
+        .sum();
+    assert_eq!(cells, held, "a sample in the table that no capture holds");
+    assert!(rows.iter().all(|r| r.len() == names.len()));
+}
+
+/// Every file under `root` with its bytes.
+fn tree(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut files = BTreeMap::new();
+    let mut todo = vec![root.to_owned()];
+    while let Some(dir) = todo.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap().flatten() {
+            let path = entry.path();
+            if path.is_dir() {
+                todo.push(path);
+            } else {
+                files.insert(path.clone(), std::fs::read(&path).unwrap());
+            }
+        }
+    }
+    files
+}
+
+/// Every run's samples read back, for every sensor.
+fn check_samples(root: &Path, sessions: &[PathBuf]) {
+    let runs = [
+        (&sessions[0], "imu.pcapng", "sub-U05/ses-01", ""),
+        (&sessions[2], "imu.pcapng", "sub-U05/ses-02", "_run-1"),
+        (&sessions[2], "imu-2.pcapng", "sub-U05/ses-02", "_run-2"),
+        (&sessions[1], "imu.pcapng", "sub-U07/ses-01", ""),
+    ];
+    for (record, capture, dir, run) in runs {
+        let prefix = dir.replace('/', "_");
+        let stem = root
+            .join(dir)
+            .join("motion")
+            .join(format!("{prefix}_task-contingency_tracksys-imu{run}"));
+        let path = |suffix: &str| PathBuf::from(format!("{}{suffix}", stem.display()));
+        reads_back(
+            &record.join(capture),
+            &path("_motion.tsv"),
+            &path("_channels.tsv"),
+        );
+    }
+}
+
+/// The events hold every kick, movement and segment of a record, and its phases in order.
+fn check_events(root: &Path, record: &Path) {
+    let events = std::fs::read_to_string(
+        root.join("sub-U07/ses-02/motion/sub-U07_ses-02_task-contingency_events.tsv"),
+    )
+    .unwrap();
+    let count = |file: &str| {
+        std::fs::read_to_string(record.join(file))
+            .unwrap()
+            .lines()
+            .count()
+            - 1
+    };
+    let rows = |kind: &str| {
+        events
+            .lines()
+            .filter(|l| l.split('\t').nth(2) == Some(kind))
+            .count()
+    };
+    assert_eq!(rows("movement"), count("movements.csv"));
+    assert_eq!(rows("segment"), count("segments.csv"));
+    assert_eq!(
+        rows("reward_kick") + rows("demonstration_kick"),
+        count("rewards.csv")
+    );
+    let phases: Vec<&str> = events
+        .lines()
+        .filter(|l| l.split('\t').nth(2) == Some("phase"))
+        .filter_map(|l| l.split('\t').nth(3))
+        .collect();
+    let protocol = [
+        "baseline",
+        "demonstration",
+        "contingency",
+        "extinction",
+        "done",
+    ];
+    assert_eq!(phases, protocol, "{events}");
+}
+
+/// Nothing about the infant but its label, and only the owner reads it: the tree as it is.
+fn check_private(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let all = tree(root);
+    for (path, bytes) in &all {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(path).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o600, "{}", path.display());
+        assert!(
+            !String::from_utf8_lossy(bytes).contains("[profile"),
+            "{}",
+            path.display()
+        );
+    }
+    all
+}
+
+#[test]
+fn two_infants_two_sessions_each_export_as_bids_the_validator_accepts() {
+    let scratch = tmp("bids");
+    let sessions = four_sessions(&scratch);
+    let root = scratch.join("dataset");
+    let said = ok(&export(&sessions, &root, &[]));
+    for line in ["-> sub-U05/ses-01 (1 run)", "-> sub-U05/ses-02 (2 runs)"] {
+        assert!(said.contains(line), "{said}");
+    }
+    for line in ["-> sub-U07/ses-01 (1 run)", "-> sub-U07/ses-02 (1 run)"] {
+        assert!(said.contains(line), "{said}");
+    }
+
+    let issues = validate(&root);
+    assert!(!issues.keys().any(|(s, _)| s == "error"), "{issues:?}");
+    for (_, code) in issues.keys() {
+        assert!(
+            EXPECTED_WARNINGS.contains(&code.as_str()),
+            "{code}: {issues:?}"
+        );
+    }
+
+    let participants = std::fs::read_to_string(root.join("participants.tsv")).unwrap();
+    assert_eq!(participants, "participant_id\nsub-U05\nsub-U07\n");
+    let resumed = root.join("sub-U05/ses-02/motion");
+    for run in ["run-1", "run-2"] {
+        let stem = format!("sub-U05_ses-02_task-contingency_tracksys-imu_{run}");
+        assert!(resumed.join(format!("{stem}_motion.tsv")).exists(), "{run}");
+    }
+    let sessions_tsv = std::fs::read_to_string(root.join("sub-U07/sub-U07_sessions.tsv")).unwrap();
+    assert!(
+        sessions_tsv.contains("\tinterrupted\t1\t0\n"),
+        "{sessions_tsv}"
+    );
+
+    check_samples(&root, &sessions);
+    check_events(&root, &sessions[3]);
+    let all = check_private(&root);
+    // Again: nothing added, nothing changed.
+    let again = ok(&export(&sessions, &root, &[]));
+    assert_eq!(again.matches("already exported as").count(), 4, "{again}");
+    assert_eq!(tree(&root), all);
+}
+
+#[test]
+fn a_label_bids_refuses_and_a_taken_session_are_named() {
+    let scratch = tmp("bids-refused");
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sessions/format2-51c4116");
+    let root = scratch.join("dataset");
+    let out = export(
+        std::slice::from_ref(&fixture),
+        &root,
+        &["--subject", "U-07"],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        said(&out).contains("--subject `U-07` is not a BIDS label"),
+        "{}",
+        said(&out)
+    );
+
+    ok(&export(
+        std::slice::from_ref(&fixture),
+        &root,
+        &["--session", "pre"],
+    ));
+    let other = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sessions/format1-U07");
+    let out = export(std::slice::from_ref(&other), &root, &["--session", "pre"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        said(&out).contains("sub-U07/ses-pre exists already"),
+        "{}",
+        said(&out)
+    );
+    // Numbered on after the labels in use.
+    assert!(ok(&export(&[other], &root, &[])).contains("-> sub-U07/ses-01"));
+
+    let elsewhere = scratch.join("not-bids");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    std::fs::write(elsewhere.join("notes.txt"), "mine").unwrap();
+    let out = export(&[fixture], &elsewhere, &[]);
+    assert!(
+        said(&out).contains("not a BIDS dataset to add to"),
+        "{}",
+        said(&out)
+    );
+}
