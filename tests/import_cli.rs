@@ -1,10 +1,12 @@
 //! `contingency import apdm` on APDM Opal recordings written by h5py in the APDM layout
 //! (`tests/apdm/write_apdm.py`: two sensors, NUL-padded labels, a gap of missing samples):
-//! the known peaks come back, `fit` takes the result, and broken files are refused by name.
+//! the known peaks come back, from contiguous and chunked, gzip-compressed datasets, in file
+//! format 5's layout and the older one, in HDF5's oldest and newest formats; `fit` takes the
+//! result; broken and damaged files are refused by name, never with a panic. No HDF5
+//! library is involved on the program's side: every build reads them.
 //!
 //! h5py is installed with pip into `target/tmp/h5py` (once), or taken from the interpreter
 //! named by `CONTINGENCY_H5PY_PYTHON`.
-#![cfg(feature = "apdm")]
 
 mod common;
 
@@ -201,4 +203,82 @@ fn broken_recordings_are_refused_naming_what_is_missing() {
         !out.join("peaks.csv").exists(),
         "nothing is written for a refused import"
     );
+}
+
+#[test]
+fn every_layout_and_storage_an_apdm_file_uses_reads_the_same_peaks() {
+    let dir = tmp("import-layouts");
+    let variants: [(&str, &[&str]); 5] = [
+        ("chunked-gzip", &["--chunked"]),
+        ("old-layout", &["--old-layout"]),
+        ("old-layout-chunked", &["--old-layout", "--chunked"]),
+        ("hdf5-1.10", &["--chunked", "--libver", "v110"]),
+        ("hdf5-latest", &["--chunked", "--libver", "latest"]),
+    ];
+    for (name, args) in variants {
+        let file = dir.join(format!("{name}.h5"));
+        let written = write_recording(&file, args);
+        let out = dir.join(name);
+        let done = import(&[&file], &["--sensor", "Right Foot"], &out);
+        assert!(done.status.success(), "{name}: {}", said(&done));
+        assert_recovers(&peaks(&out), &written.right);
+        let refused = import(&[&file], &[], &out);
+        assert!(
+            said(&refused).contains("XI-000102 (\"Left Foot\")"),
+            "{name}: {}",
+            said(&refused)
+        );
+    }
+}
+
+#[test]
+fn a_damaged_recording_is_refused_never_a_panic() {
+    let dir = tmp("import-damaged");
+    let file = dir.join("whole.h5");
+    write_recording(&file, &["--chunked", "--kicks", "8"]);
+    let bytes = std::fs::read(&file).unwrap();
+    // A seeded walk over the damage a disk or a transfer does: bytes overwritten in the
+    // metadata at the front and anywhere, the file cut short.
+    let mut state = 0x2545_f491_4f6c_dd1d_u64;
+    let mut next = |below: usize| {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state % below as u64) as usize
+    };
+    let out = dir.join("out");
+    for i in 0..60 {
+        let mut damaged = bytes.clone();
+        match i % 3 {
+            0 => {
+                for _ in 0..1 + next(16) {
+                    let at = next(4096.min(damaged.len()));
+                    damaged[at] = next(256) as u8;
+                }
+            }
+            1 => damaged.truncate(next(damaged.len())),
+            _ => {
+                let at = next(damaged.len() - 8);
+                for b in &mut damaged[at..at + 8] {
+                    *b = next(256) as u8;
+                }
+            }
+        }
+        let path = dir.join(format!("damaged-{i}.h5"));
+        std::fs::write(&path, &damaged).unwrap();
+        let done = import(&[&path], &["--sensor", "Right Foot"], &out);
+        let code = done.status.code();
+        assert!(
+            matches!(code, Some(0) | Some(2)),
+            "{i}: {code:?} {}",
+            said(&done)
+        );
+        if code == Some(2) {
+            assert!(
+                said(&done).contains(&format!("damaged-{i}.h5")),
+                "{}",
+                said(&done)
+            );
+        }
+    }
 }

@@ -23,8 +23,9 @@ pub enum ImportCommand {
     /// `Label 0` ("Right Foot"; case ignored). A file with one sensor needs none; otherwise
     /// the error lists what the file has. The chosen sensor's accelerometer and gyroscope go
     /// through the same movement detector as a live session, at the file's rate; several
-    /// files (past sessions of one infant) go into one peaks file. Needs a build with the
-    /// `apdm` feature (the HDF5 library, Debian's libhdf5-dev).
+    /// files (past sessions of one infant) go into one peaks file. Both of APDM's layouts
+    /// read (file format 5's `/Sensors/<case id>/…` and the older `/<case id>/Calibrated/…`),
+    /// contiguous or chunked, gzip-compressed or not; no HDF5 library is needed.
     Apdm(ApdmArgs),
 }
 
@@ -56,15 +57,8 @@ pub fn exec(command: &ImportCommand) -> std::process::ExitCode {
 #[derive(Debug, thiserror::Error)]
 pub enum ImportError {
     /// A recording could not be read.
-    #[cfg(feature = "apdm")]
     #[error(transparent)]
     Apdm(#[from] crate::import::apdm::ApdmError),
-    /// This build cannot read HDF5.
-    #[cfg(not(feature = "apdm"))]
-    #[error(
-        "this build reads no HDF5: build with `--features apdm` (needs the HDF5 library, Debian's libhdf5-dev)"
-    )]
-    NoHdf5,
     /// A recording with fewer than two samples of the sensor.
     #[error("{path}: sensor {sensor} has {found} samples; at least 2 are needed")]
     TooFewSamples {
@@ -138,7 +132,6 @@ struct Recorded {
     samples: Vec<ImuSample>,
 }
 
-#[cfg(feature = "apdm")]
 fn read_apdm(path: &Path, sensor: Option<&str>) -> Result<Recorded, ImportError> {
     let recording = crate::import::apdm::Recording::open(path)?;
     let chosen = recording.choose(sensor)?;
@@ -149,11 +142,6 @@ fn read_apdm(path: &Path, sensor: Option<&str>) -> Result<Recorded, ImportError>
         label: chosen.label,
         samples,
     })
-}
-
-#[cfg(not(feature = "apdm"))]
-fn read_apdm(_: &Path, _: Option<&str>) -> Result<Recorded, ImportError> {
-    Err(ImportError::NoHdf5)
 }
 
 fn import_apdm(args: &ApdmArgs) -> Result<(), ImportError> {

@@ -1,14 +1,20 @@
-//! APDM Opal recordings (HDF5, the layout the APDM software writes, file format 5):
-//! `/Sensors/<case id>/Accelerometer` (N × 3, m/s²), `Gyroscope` (N × 3, rad/s), `Time` (N,
-//! µs since the Unix epoch) and `/Sensors/<case id>/Configuration`, whose attributes hold
-//! `Label 0` (where the sensor was worn; fixed-length and often padded with NUL bytes) and
-//! `Sample Rate`. `Processed` and `Annotations` beside `Sensors` are not read.
+//! APDM Opal recordings (HDF5, as the APDM software writes them), in either layout:
 //!
-//! Read through the HDF5 C library (the `hdf5-metno` binding), so this module is in builds
-//! with the `apdm` feature only.
+//! - **file format 5** (today's Motion Studio and Mobility Lab): `/Sensors/<case id>/`
+//!   `Accelerometer` (N × 3, m/s²), `Gyroscope` (N × 3, rad/s) and `Time` (N, µs since the
+//!   Unix epoch); `/Sensors/<case id>/Configuration`'s attributes hold `Label 0` (where the
+//!   sensor was worn; fixed-length and often padded with NUL bytes) and `Sample Rate`.
+//!   `Processed` and `Annotations` beside `Sensors` are not read.
+//! - **formats 1–3** (older software): `/<case id>/Calibrated/Accelerometers`, `Gyroscopes`
+//!   and `/<case id>/Time`, the attributes on the `/<case id>` group itself.
+//!
+//! Read with `rust-hdf5`, a reader in Rust: no HDF5 library is needed, so every build reads
+//! them. Contiguous and chunked datasets, gzip-compressed chunks, and the object headers of
+//! HDF5 1.8 to 2.0 all read (docs/devices.md, "Past recordings"). A file it cannot read is
+//! refused with what the reader said, never a panic.
 
 use crate::pipeline::ImuSample;
-use hdf5::types::{FixedAscii, FixedUnicode, TypeDescriptor, VarLenAscii, VarLenUnicode};
+use rust_hdf5::{H5Attribute, H5File, H5Group};
 use std::path::{Path, PathBuf};
 
 /// A sensor of a recording.
@@ -20,6 +26,39 @@ pub struct SensorInfo {
     pub label: String,
     /// `Sample Rate`, Hz, when given.
     pub rate_hz: Option<f64>,
+    /// Where its datasets are.
+    layout: Layout,
+}
+
+/// Which of APDM's layouts a file has.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Layout {
+    /// File format 5: `/Sensors/<case id>/…`.
+    Sensors,
+    /// Formats 1–3: `/<case id>/Calibrated/…`.
+    Cases,
+}
+
+impl Layout {
+    /// The group of `case_id`'s datasets, and its accelerometer's and gyroscope's names.
+    fn datasets(self, case_id: &str) -> (String, &'static str, &'static str) {
+        match self {
+            Layout::Sensors => (format!("/Sensors/{case_id}"), "Accelerometer", "Gyroscope"),
+            Layout::Cases => (
+                format!("/{case_id}"),
+                "Calibrated/Accelerometers",
+                "Calibrated/Gyroscopes",
+            ),
+        }
+    }
+
+    /// The group whose attributes describe `case_id`.
+    fn configuration(self, case_id: &str) -> String {
+        match self {
+            Layout::Sensors => format!("/Sensors/{case_id}/Configuration"),
+            Layout::Cases => format!("/{case_id}"),
+        }
+    }
 }
 
 impl std::fmt::Display for SensorInfo {
@@ -34,12 +73,12 @@ impl std::fmt::Display for SensorInfo {
 /// Why a recording could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum ApdmError {
-    /// Not an HDF5 file, or one the library cannot open.
-    #[error("{path}: not an HDF5 file the HDF5 library can open ({reason})")]
+    /// Not an HDF5 file, or one the reader cannot open.
+    #[error("{path}: not an HDF5 file this program can read ({reason})")]
     NotHdf5 {
         /// The file.
         path: PathBuf,
-        /// What the library said.
+        /// What the reader said.
         reason: String,
     },
     /// A group, dataset or attribute the layout needs is missing or unreadable.
@@ -49,7 +88,7 @@ pub enum ApdmError {
         path: PathBuf,
         /// The object, as an HDF5 path.
         what: String,
-        /// What the library said.
+        /// What the reader said.
         reason: String,
     },
     /// A dataset of the wrong shape.
@@ -90,7 +129,7 @@ pub enum ApdmError {
 
 fn list(sensors: &[SensorInfo]) -> String {
     if sensors.is_empty() {
-        return "no sensors under /Sensors".into();
+        return "no sensors (no /Sensors/<case id> and no /<case id>/Calibrated)".into();
     }
     let names: Vec<String> = sensors.iter().map(ToString::to_string).collect();
     names.join(", ")
@@ -99,13 +138,13 @@ fn list(sensors: &[SensorInfo]) -> String {
 /// An open recording.
 pub struct Recording {
     path: PathBuf,
-    file: hdf5::File,
+    file: H5File,
 }
 
 impl Recording {
     /// Opens `path` read-only.
     pub fn open(path: &Path) -> Result<Recording, ApdmError> {
-        let file = hdf5::File::open(path).map_err(|e| ApdmError::NotHdf5 {
+        let file = H5File::open(path).map_err(|e| ApdmError::NotHdf5 {
             path: path.to_owned(),
             reason: e.to_string(),
         })?;
@@ -115,7 +154,7 @@ impl Recording {
         })
     }
 
-    fn missing(&self, what: &str) -> impl FnOnce(hdf5::Error) -> ApdmError + '_ {
+    fn missing(&self, what: &str) -> impl FnOnce(rust_hdf5::Hdf5Error) -> ApdmError + '_ {
         let what = what.to_owned();
         move |e| ApdmError::Missing {
             path: self.path.clone(),
@@ -124,31 +163,64 @@ impl Recording {
         }
     }
 
-    /// The sensors under `/Sensors`, in the file's order.
-    pub fn sensors(&self) -> Result<Vec<SensorInfo>, ApdmError> {
-        let group = self
-            .file
-            .group("Sensors")
-            .map_err(self.missing("/Sensors"))?;
-        let names = group.member_names().map_err(self.missing("/Sensors"))?;
-        names.into_iter().map(|id| self.sensor(&id)).collect()
+    fn group(&self, at: &str) -> Result<H5Group, ApdmError> {
+        let root = self.file.root_group();
+        match at.trim_start_matches('/') {
+            "" => Ok(root),
+            inner => root.group(inner).map_err(self.missing(at)),
+        }
     }
 
-    fn sensor(&self, case_id: &str) -> Result<SensorInfo, ApdmError> {
-        let at = format!("/Sensors/{case_id}/Configuration");
-        let conf = self.file.group(&at).map_err(self.missing(&at))?;
-        let label = match conf.attr("Label 0") {
-            Ok(attr) => read_text(&attr).map_err(self.missing(&format!("{at} `Label 0`")))?,
-            Err(_) => String::new(),
+    /// The sensors, in the file's order: under `/Sensors` (format 5), or else the root's
+    /// groups that hold `Calibrated` data (formats 1–3).
+    pub fn sensors(&self) -> Result<Vec<SensorInfo>, ApdmError> {
+        let root = self.group("/")?;
+        let top = root.group_names().map_err(self.missing("/"))?;
+        if top.iter().any(|g| g == "Sensors") {
+            let sensors = self.group("/Sensors")?;
+            let names = sensors.group_names().map_err(self.missing("/Sensors"))?;
+            return names
+                .iter()
+                .map(|id| self.sensor(id, Layout::Sensors))
+                .collect();
+        }
+        let mut found = Vec::new();
+        for id in &top {
+            let holds = self
+                .group(&format!("/{id}"))
+                .and_then(|g| g.group_names().map_err(self.missing(&format!("/{id}"))))?;
+            if holds.iter().any(|g| g == "Calibrated") {
+                found.push(self.sensor(id, Layout::Cases)?);
+            }
+        }
+        Ok(found)
+    }
+
+    fn sensor(&self, case_id: &str, layout: Layout) -> Result<SensorInfo, ApdmError> {
+        let at = layout.configuration(case_id);
+        let conf = self.group(&at)?;
+        let names = conf.attr_names().map_err(self.missing(&at))?;
+        let attr = |name: &str| {
+            names
+                .iter()
+                .any(|n| n == name)
+                .then(|| conf.attr(name))
+                .transpose()
+                .map_err(self.missing(&format!("{at} `{name}`")))
         };
-        let rate_hz = conf
-            .attr("Sample Rate")
-            .and_then(|a| a.read_scalar::<f64>())
-            .ok();
+        let label = match attr("Label 0")? {
+            Some(a) => read_text(&a).map_err(self.missing(&format!("{at} `Label 0`")))?,
+            None => String::new(),
+        };
+        let rate = match attr("Sample Rate")? {
+            Some(a) => Some(a),
+            None => attr("SampleRate")?,
+        };
         Ok(SensorInfo {
             case_id: case_id.to_owned(),
             label,
-            rate_hz,
+            rate_hz: rate.as_ref().and_then(read_number),
+            layout,
         })
     }
 
@@ -188,10 +260,10 @@ impl Recording {
     /// The samples of `sensor`, in the file's order, counters numbered from time (so a
     /// stretch the radio lost is a gap, as in a live session).
     pub fn samples(&self, sensor: &SensorInfo) -> Result<Vec<ImuSample>, ApdmError> {
-        let base = format!("/Sensors/{}", sensor.case_id);
+        let (base, accel_at, gyro_at) = sensor.layout.datasets(&sensor.case_id);
         let time: Vec<u64> = self.dataset(&format!("{base}/Time"), None)?;
-        let accel = self.dataset::<f64>(&format!("{base}/Accelerometer"), Some(time.len()))?;
-        let gyro = self.dataset::<f64>(&format!("{base}/Gyroscope"), Some(time.len()))?;
+        let accel = self.dataset::<f64>(&format!("{base}/{accel_at}"), Some(time.len()))?;
+        let gyro = self.dataset::<f64>(&format!("{base}/{gyro_at}"), Some(time.len()))?;
         let value = |dataset: &str, row: usize, problem: String| ApdmError::Value {
             path: self.path.clone(),
             dataset: format!("{base}/{dataset}"),
@@ -205,9 +277,9 @@ impl Recording {
         let mut samples = Vec::with_capacity(time.len());
         for (row, &t_us) in time.iter().enumerate() {
             let a = reading(&accel[row * 3..row * 3 + 3])
-                .ok_or_else(|| value("Accelerometer", row, not_a_reading(&accel, row)))?;
+                .ok_or_else(|| value(accel_at, row, not_a_reading(&accel, row)))?;
             let g = reading(&gyro[row * 3..row * 3 + 3])
-                .ok_or_else(|| value("Gyroscope", row, not_a_reading(&gyro, row)))?;
+                .ok_or_else(|| value(gyro_at, row, not_a_reading(&gyro, row)))?;
             samples.push(ImuSample {
                 sensor_id: 0,
                 counter: 0,
@@ -219,11 +291,21 @@ impl Recording {
         Ok(samples)
     }
 
-    /// A dataset's values in memory order: N values, or N × 3 when `rows` is given (N must
-    /// be `rows`).
-    fn dataset<T: hdf5::H5Type>(&self, at: &str, rows: Option<usize>) -> Result<Vec<T>, ApdmError> {
+    /// A dataset's values in memory order, converted to `T` (a float dataset of either
+    /// width as `f64`; an integer one as `u64`): N values, or N × 3 when `rows` is given (N
+    /// must be `rows`).
+    fn dataset<T: rust_hdf5::dataset::ReadNumeric>(
+        &self,
+        at: &str,
+        rows: Option<usize>,
+    ) -> Result<Vec<T>, ApdmError> {
         let ds = self.file.dataset(at).map_err(self.missing(at))?;
-        let shape = ds.shape();
+        let shape: Vec<usize> = ds
+            .shape()
+            .map_err(self.missing(at))?
+            .into_iter()
+            .map(|d| usize::try_from(d).unwrap_or(usize::MAX))
+            .collect();
         let expected = match rows {
             None => (shape.len() == 1).then_some(()).ok_or("N".to_owned()),
             Some(n) => (shape == [n, 3]).then_some(()).ok_or(format!("{n} × 3")),
@@ -236,7 +318,7 @@ impl Recording {
                 expected,
             });
         }
-        ds.read_raw::<T>().map_err(self.missing(at))
+        ds.read_numeric_as::<T>().map_err(self.missing(at))
     }
 }
 
@@ -256,15 +338,23 @@ fn not_a_reading(values: &[f64], row: usize) -> String {
 }
 
 /// A string attribute of any of HDF5's string types, NUL bytes and spaces stripped.
-fn read_text(attr: &hdf5::Attribute) -> hdf5::Result<String> {
-    let text = match attr.dtype()?.to_descriptor()? {
-        TypeDescriptor::FixedAscii(_) => attr.read_scalar::<FixedAscii<1024>>()?.to_string(),
-        TypeDescriptor::FixedUnicode(_) => attr.read_scalar::<FixedUnicode<1024>>()?.to_string(),
-        TypeDescriptor::VarLenAscii => attr.read_scalar::<VarLenAscii>()?.to_string(),
-        TypeDescriptor::VarLenUnicode => attr.read_scalar::<VarLenUnicode>()?.to_string(),
-        other => return Err(format!("is {other}, not a string").into()),
-    };
+fn read_text(attr: &H5Attribute) -> rust_hdf5::Result<String> {
+    let text = attr.read_string()?;
     Ok(text
         .trim_matches(|c: char| c == '\0' || c.is_whitespace())
         .to_owned())
+}
+
+/// A numeric attribute's one value, integer or float, as `f64`.
+fn read_number(attr: &H5Attribute) -> Option<f64> {
+    let one = |v: Vec<f64>| (v.len() == 1).then(|| v[0]);
+    match attr.read_numeric_as::<f64>() {
+        Ok(v) => one(v),
+        Err(_) => one(attr
+            .read_numeric_as::<u64>()
+            .ok()?
+            .into_iter()
+            .map(|x| x as f64)
+            .collect()),
+    }
 }

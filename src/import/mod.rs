@@ -1,8 +1,7 @@
 //! Recordings a lab already has, read into the program's own samples: APDM Opal HDF5 files
-//! ([`apdm`], in builds with the `apdm` feature) and CSVs of raw samples, and the live
+//! ([`apdm`]) and CSVs of raw samples, and the live
 //! movement detector run over them ([`detect`]): `contingency import` and
 //! `contingency detect`.
 
-#[cfg(feature = "apdm")]
 pub mod apdm;
 pub mod detect;

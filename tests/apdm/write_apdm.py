@@ -10,9 +10,14 @@ gap of missing samples; "Left Foot" kicks less. Prints, as JSON, what the file h
 
     python3 write_apdm.py OUT.h5 [--start-unix-s S] [--kicks N] [--seed K]
                               [--drop DATASET] [--left-label LABEL]
+                              [--chunked] [--old-layout] [--libver earliest|v110|latest]
 
 `--drop` leaves a dataset of the right foot out (a broken file); `--left-label` gives the
-left sensor another label ("Right Foot" makes the label ambiguous).
+left sensor another label ("Right Foot" makes the label ambiguous). `--chunked` stores every
+dataset in chunks compressed with gzip (Time shuffled first), as the APDM software may;
+`--old-layout` writes file format 3's layout instead: `/<case id>/Calibrated/
+{Accelerometers, Gyroscopes, Magnetometers}`, `/<case id>/Time`, the attributes on the case
+group; `--libver` the HDF5 format's version bounds (`latest`: HDF5 2.0's newest layout).
 """
 
 import argparse
@@ -41,7 +46,18 @@ def padded(size):
     return h5py.Datatype(tid)
 
 
-def sensor(group, case_id, label, n_samples, t0_us, centres, peaks, gap):
+def store(group, name, data, chunked):
+    """A dataset, in chunks compressed with gzip when `chunked`."""
+    if chunked:
+        rows = (min(256, len(data)),) + data.shape[1:]
+        group.create_dataset(
+            name, data=data, chunks=rows, compression="gzip", shuffle=name == "Time"
+        )
+    else:
+        group.create_dataset(name, data=data)
+
+
+def sensor(group, case_id, label, n_samples, t0_us, centres, peaks, gap, opts):
     """One sensor's datasets: gravity on z plus a half-sine kick on z at each centre, whose
     top sample is exactly g + peak; `gap` = (first, count) samples left out of every
     dataset, as a radio dropout leaves them out."""
@@ -62,12 +78,20 @@ def sensor(group, case_id, label, n_samples, t0_us, centres, peaks, gap):
     if gap is not None:
         keep[gap[0] : gap[0] + gap[1]] = False
     s = group.create_group(case_id)
-    s.create_dataset("Accelerometer", data=accel[keep])
-    s.create_dataset("Gyroscope", data=gyro[keep])
-    s.create_dataset("Magnetometer", data=np.full((keep.sum(), 3), 30.0))
-    s.create_dataset("Temperature", data=np.full(keep.sum(), 31.5))
-    s.create_dataset("Time", data=t[keep])
-    conf = s.create_group("Configuration")
+    mag = np.full((keep.sum(), 3), 30.0)
+    if opts.old_layout:
+        cal = s.create_group("Calibrated")
+        store(cal, "Accelerometers", accel[keep], opts.chunked)
+        store(cal, "Gyroscopes", gyro[keep], opts.chunked)
+        store(cal, "Magnetometers", mag, opts.chunked)
+        conf = s
+    else:
+        store(s, "Accelerometer", accel[keep], opts.chunked)
+        store(s, "Gyroscope", gyro[keep], opts.chunked)
+        store(s, "Magnetometer", mag, opts.chunked)
+        store(s, "Temperature", np.full(keep.sum(), 31.5), opts.chunked)
+        conf = s.create_group("Configuration")
+    store(s, "Time", t[keep], opts.chunked)
     conf.attrs.create("Label 0", np.array(label.encode(), dtype="S32"), dtype=padded(32))
     conf.attrs["Sample Rate"] = np.uint16(RATE)
     conf.attrs["Case ID"] = np.bytes_(case_id.encode())
@@ -82,22 +106,33 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--drop")
     ap.add_argument("--left-label", default="Left Foot")
+    ap.add_argument("--chunked", action="store_true")
+    ap.add_argument("--old-layout", action="store_true")
+    ap.add_argument("--libver", default="earliest")
     args = ap.parse_args()
     rng = np.random.default_rng(args.seed)
     seconds = 4 * args.kicks
     n = seconds * RATE
     t0 = args.start_unix_s * 1_000_000
-    with h5py.File(args.out, "w") as f:
-        f.attrs["FileFormatVersion"] = np.int32(5)
-        sensors = f.create_group("Sensors")
-        f.create_group("Processed")
-        f.create_group("Annotations")
+    with h5py.File(args.out, "w", libver=args.libver) as f:
+        if args.old_layout:
+            f.attrs["FileFormatVersion"] = np.int32(3)
+            sensors = f
+        else:
+            f.attrs["FileFormatVersion"] = np.int32(5)
+            sensors = f.create_group("Sensors")
+            f.create_group("Processed")
+            f.create_group("Annotations")
         right_c, right_p = kicks(rng, args.kicks, seconds)
         # The gap: two seconds missing between the first two kicks.
         gap = (int(right_c[0] + RATE // 2), 2 * RATE)
-        right = sensor(sensors, "XI-000101", "Right Foot", n, t0, right_c, right_p, gap)
+        right = sensor(
+            sensors, "XI-000101", "Right Foot", n, t0, right_c, right_p, gap, args
+        )
         left_c, left_p = kicks(rng, args.kicks // 4, seconds)
-        left = sensor(sensors, "XI-000102", args.left_label, n, t0, left_c, left_p, None)
+        left = sensor(
+            sensors, "XI-000102", args.left_label, n, t0, left_c, left_p, None, args
+        )
         if args.drop:
             del sensors["XI-000101"][args.drop]
     print(json.dumps({"right": right, "left": left}))
