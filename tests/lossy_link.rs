@@ -42,6 +42,7 @@ fn lossy_session(name: &str, damage: f64, config: SessionConfig) -> (PathBuf, Ve
         config,
         imu: Some(format!("serial:{}", world.imu.path().display())),
         robot: Some(format!("serial:{}", world.nao.path().display())),
+        robot_security: Default::default(),
         profile: Some(profile_path()),
         policy: contingency::session::setup::PolicyChoice::Trained,
         out: Some(dir.clone()),

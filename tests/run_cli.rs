@@ -488,3 +488,46 @@ fn a_first_visit_session_takes_its_levels_from_its_baseline_and_replays_the_same
         );
     }
 }
+
+#[test]
+fn a_session_rewards_through_a_robot_over_tls() {
+    let dir = tmp("run-tls-robot");
+    let listener = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let nao = format!("tcps://{}", listener.local_addr().unwrap());
+    let fake = std::sync::Arc::new(std::sync::Mutex::new(hw_sim::nao::Robot::new(&nao, 10.0)));
+    let served = std::sync::Arc::clone(&fake);
+    let (certificate, key) = hw_sim::nao::self_signed(vec!["127.0.0.1".into()]).unwrap();
+    let print = contingency_drivers::tls::fingerprint::Fingerprint::of_der(&certificate);
+    let config = contingency_drivers::tls::server::server_config(certificate, key).unwrap();
+    std::thread::spawn(move || hw_sim::nao::serve_tls(listener, served, config));
+    let record = dir.join("session");
+    let out = contingency()
+        .arg("run")
+        .args(SHORT_SESSION)
+        .args([
+            "--quiet",
+            "--robot",
+            &nao,
+            "--robot-cert-sha256",
+            &print.to_string(),
+        ])
+        .args(["--demonstration-kicks", "1", "--out"])
+        .arg(&record)
+        .output()
+        .unwrap();
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    let rewards = std::fs::read_to_string(record.join("rewards.csv")).unwrap();
+    assert!(
+        rewards.lines().skip(1).any(|l| l.ends_with(",ok")),
+        "{rewards}"
+    );
+    let kicks = fake
+        .lock()
+        .unwrap()
+        .log()
+        .iter()
+        .filter(|c| c.call.contains("angleInterpolation"))
+        .count();
+    assert_eq!(kicks, rewards.lines().count() - 1, "{rewards}");
+}

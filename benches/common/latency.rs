@@ -246,6 +246,7 @@ pub fn spawn_session(
         config,
         imu: Some(imu),
         robot: Some(format!("serial:{nao_path}")),
+        robot_security: Default::default(),
         profile: None,
         policy: contingency::session::setup::PolicyChoice::Trained,
         out: Some(dir),

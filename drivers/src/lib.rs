@@ -11,8 +11,10 @@
 //! - [`nao`]: the robot as the study drives it; motion only after the kick has been checked
 //!   against the joint limits the robot reported.
 //! - [`supervisor`]: the robot kept connected: reconnects with back-off and prepares again.
+//! - [`tls`]: qi over TLS (`tcps://`, NAOqi 2.9): rustls, a robot's self-signed certificate
+//!   pinned by fingerprint (`known_robots`, trust on first use), the fake NAO's side.
 //!
-//! - [`transport`]: `serial:PATH[:BAUD]`, `tcp://HOST:PORT` and `lsl:NAME` addresses, one code
+//! - [`transport`]: `serial:PATH[:BAUD]`, `tcp://HOST:PORT`, `tcps://HOST:PORT` and `lsl:NAME` addresses, one code
 //!   path for hardware and simulation, each opening as a [`link::Link`].
 //! - [`ap_config`]: what the host asks an access point for.
 //! - [`capture`]: pcapng captures of a device's bytes with their arrival times.
@@ -31,5 +33,6 @@ pub mod nao;
 pub mod qi;
 pub mod realtime;
 pub mod supervisor;
+pub mod tls;
 pub mod transport;
 pub mod wake;

@@ -37,12 +37,17 @@ impl LinkWriter for serialport::TTYPort {
 
 impl LinkWriter for TcpStream {
     fn try_write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        use rustix::net::{SendFlags, send};
-        match send(&*self, buf, SendFlags::DONTWAIT | SendFlags::NOSIGNAL) {
-            Ok(n) => Ok(n),
-            Err(e) if e == rustix::io::Errno::WOULDBLOCK => Ok(0),
-            Err(e) => Err(e.into()),
-        }
+        send_now(self, buf)
+    }
+}
+
+/// Sends as much of `buf` as `stream` takes now, without waiting: 0 when it takes nothing.
+pub(crate) fn send_now(stream: &TcpStream, buf: &[u8]) -> io::Result<usize> {
+    use rustix::net::{SendFlags, send};
+    match send(stream, buf, SendFlags::DONTWAIT | SendFlags::NOSIGNAL) {
+        Ok(n) => Ok(n),
+        Err(e) if e == rustix::io::Errno::WOULDBLOCK => Ok(0),
+        Err(e) => Err(e.into()),
     }
 }
 

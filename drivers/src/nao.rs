@@ -7,8 +7,15 @@
 
 use crate::qi::connection::{CallError, Connection, SendProgress, Target};
 use crate::qi::session::{self, Credentials, Service, SessionError};
+use crate::tls::{
+    self,
+    client::{TlsError, Trust},
+    fingerprint::Fingerprint,
+    known_robots,
+};
 use crate::transport::{Address, AddressError};
 use contingency_protocol::qi::{Type, Value};
+use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 /// One joint's path in a kick: angles (rad) reached at times (s from the kick's start).
@@ -51,10 +58,16 @@ impl NaoError {
     /// trajectory, an address that is none, unusable credentials.
     pub fn is_permanent(&self) -> bool {
         match self {
-            NaoError::OutOfLimits { .. } | NaoError::Trajectory(_) => true,
-            NaoError::Connect { reason, .. } => {
-                matches!(reason, ConnectError::Address(_) | ConnectError::ReadOnly)
-            }
+            NaoError::OutOfLimits { .. }
+            | NaoError::Trajectory(_)
+            | NaoError::PlainCredentials { .. } => true,
+            NaoError::Connect { reason, .. } => match reason {
+                ConnectError::Address(_) | ConnectError::ReadOnly => true,
+                ConnectError::Tls(e) => {
+                    matches!(**e, TlsError::Changed { .. } | TlsError::KnownRobots(_))
+                }
+                ConnectError::Open(_) | ConnectError::NotYet => false,
+            },
             NaoError::Session(e) => matches!(
                 e,
                 SessionError::CredentialsRead { .. } | SessionError::CredentialsFormat { .. }
@@ -100,6 +113,9 @@ pub enum ConnectError {
     /// The link is down and the next attempt is not due yet.
     #[error("not connected yet")]
     NotYet,
+    /// The TLS connection was not made (a changed certificate among the reasons).
+    #[error(transparent)]
+    Tls(Box<TlsError>),
 }
 
 /// Why the robot did not do what was asked.
@@ -146,6 +162,16 @@ pub enum NaoError {
         /// What came.
         detail: String,
     },
+    /// Credentials were configured for a robot reached over plain TCP.
+    #[error(
+        "credentials are configured (CONTINGENCY_NAO_USER/_TOKEN or CONTINGENCY_NAO_CREDENTIALS) \
+         and {endpoint} is plain TCP, where anyone on the network reads them: reach the robot \
+         over TLS (tcps://HOST:9503), or send them in the clear with --allow-plain-credentials"
+    )]
+    PlainCredentials {
+        /// The robot.
+        endpoint: String,
+    },
 }
 
 /// Timeouts of the robot's calls.
@@ -173,6 +199,74 @@ impl Default for Timeouts {
     }
 }
 
+/// How the link to the robot is secured.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Security {
+    /// The certificate a `tcps://` robot must present (`--robot-cert-sha256`); without it,
+    /// the one `known_robots` pins for it, trusted on first use ([`crate::tls`]).
+    pub cert_sha256: Option<Fingerprint>,
+    /// `known_robots` elsewhere than its default place.
+    pub known_robots: Option<PathBuf>,
+    /// Send credentials over plain TCP (`--allow-plain-credentials`).
+    pub allow_plain_credentials: bool,
+}
+
+impl Security {
+    /// How a `tcps://` robot's certificate is trusted.
+    pub fn trust(&self) -> Result<Trust, TlsError> {
+        Ok(match (self.cert_sha256, &self.known_robots) {
+            (Some(f), _) => Trust::Pinned(f),
+            (None, Some(path)) => Trust::KnownRobots(path.clone()),
+            (None, None) => Trust::KnownRobots(known_robots::default_path()?),
+        })
+    }
+}
+
+/// An open link to the robot, and whether it crosses a network unencrypted.
+struct Opened {
+    link: crate::link::Link,
+    plain_network: bool,
+    fingerprint: Option<Fingerprint>,
+}
+
+impl Opened {
+    fn open(address: &str, timeouts: Timeouts, security: &Security) -> Result<Opened, NaoError> {
+        let failed = |reason: ConnectError| NaoError::Connect {
+            endpoint: address.to_owned(),
+            reason,
+        };
+        let parsed: Address = address
+            .parse()
+            .map_err(|e: AddressError| failed(e.into()))?;
+        if let Address::Tcps(endpoint) = &parsed {
+            let tls_failed = |e: TlsError| failed(ConnectError::Tls(Box::new(e)));
+            let trust = security.trust().map_err(tls_failed)?;
+            let tls =
+                tls::client::connect(endpoint, &trust, timeouts.connect).map_err(tls_failed)?;
+            if tls.first_use {
+                tracing::warn!(
+                    robot = %address,
+                    sha256 = %tls.fingerprint,
+                    "robot's certificate trusted on first use and pinned in known_robots"
+                );
+            }
+            return Ok(Opened {
+                link: tls.link,
+                plain_network: false,
+                fingerprint: Some(tls.fingerprint),
+            });
+        }
+        let link = parsed
+            .open(timeouts.connect)
+            .map_err(|e| failed(ConnectError::Open(std::sync::Arc::new(e))))?;
+        Ok(Opened {
+            link,
+            plain_network: matches!(parsed, Address::Tcp(_)),
+            fingerprint: None,
+        })
+    }
+}
+
 impl Timeouts {
     /// How long to wait for a motion of `motion_s` seconds (robot time) to end: the motion
     /// and the margin, scaled to wall time.
@@ -193,6 +287,8 @@ pub struct Nao {
     connection: Connection,
     motion: Service,
     timeouts: Timeouts,
+    /// The certificate of a robot reached over TLS.
+    fingerprint: Option<Fingerprint>,
 }
 
 /// A NAO whose kick has been checked against the limits it reported: the only state in which
@@ -297,36 +393,57 @@ fn series_arg(series: &[&[f32]]) -> Value {
 }
 
 impl Nao {
-    /// Connects to `tcp://HOST:PORT` (a robot; NAOqi listens on 9559) or `serial:PATH[:BAUD]`
-    /// (the simulator's pty; 115200 baud unless given), authenticates with the configured
-    /// credentials (if any) and resolves ALMotion.
+    /// Connects to `tcp://HOST:PORT` (a robot; NAOqi listens on 9559), `tcps://HOST:PORT`
+    /// (NAOqi 2.9 over TLS, on 9503) or `serial:PATH[:BAUD]` (the simulator's pty; 115200
+    /// baud unless given), authenticates with the configured credentials (if any) and
+    /// resolves ALMotion, with the default [`Security`].
     pub fn connect(address: &str, timeouts: Timeouts) -> Result<Nao, NaoError> {
+        Nao::connect_secured(address, timeouts, &Security::default())
+    }
+
+    /// [`Nao::connect`], the link secured as `security` says.
+    pub fn connect_secured(
+        address: &str,
+        timeouts: Timeouts,
+        security: &Security,
+    ) -> Result<Nao, NaoError> {
+        let opened = Opened::open(address, timeouts, security)?;
+        let credentials = Credentials::from_environment()?;
+        if credentials.is_some() && opened.plain_network && !security.allow_plain_credentials {
+            return Err(NaoError::PlainCredentials {
+                endpoint: address.to_owned(),
+            });
+        }
+        let (link, fingerprint) = (opened.link, opened.fingerprint);
         let failed = |reason: ConnectError| NaoError::Connect {
             endpoint: address.to_owned(),
             reason,
         };
-        let parsed: Address = address
-            .parse()
-            .map_err(|e: AddressError| failed(e.into()))?;
-        let link = parsed
-            .open(timeouts.connect)
-            .map_err(|e| failed(ConnectError::Open(std::sync::Arc::new(e))))?;
         let writer = link.writer.ok_or_else(|| failed(ConnectError::ReadOnly))?;
-        Nao::over(
-            Connection::over(address.to_owned(), link.reader, writer, link.close),
-            timeouts,
-        )
+        let connection = Connection::over(address.to_owned(), link.reader, writer, link.close);
+        let mut nao = Nao::over(connection, credentials.as_ref(), timeouts)?;
+        nao.fingerprint = fingerprint;
+        Ok(nao)
     }
 
-    /// Sets a session up on an open connection (TCP, or a pty for the simulator).
-    pub fn over(connection: Connection, timeouts: Timeouts) -> Result<Nao, NaoError> {
-        let credentials = Credentials::from_environment()?;
-        session::authenticate(&connection, credentials.as_ref(), timeouts.call)?;
+    /// The SHA-256 of the certificate a robot reached over TLS presented.
+    pub fn certificate_sha256(&self) -> Option<Fingerprint> {
+        self.fingerprint
+    }
+
+    /// Sets a session up on an open connection (TCP, TLS, or a pty for the simulator).
+    pub fn over(
+        connection: Connection,
+        credentials: Option<&Credentials>,
+        timeouts: Timeouts,
+    ) -> Result<Nao, NaoError> {
+        session::authenticate(&connection, credentials, timeouts.call)?;
         let motion = session::service(&connection, "ALMotion", timeouts.call)?;
         Ok(Nao {
             connection,
             motion,
             timeouts,
+            fingerprint: None,
         })
     }
 

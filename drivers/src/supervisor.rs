@@ -3,7 +3,8 @@
 //! read the limits, check the kick — with back-off, without restarting the program.
 
 use crate::nao::{
-    ArmedKick, ConnectError, KickTiming, KickTrajectory, Nao, NaoError, ReadyNao, Timeouts,
+    ArmedKick, ConnectError, KickTiming, KickTrajectory, Nao, NaoError, ReadyNao, Security,
+    Timeouts,
 };
 use crate::qi::connection::CallError;
 use std::time::{Duration, Instant};
@@ -19,6 +20,7 @@ pub struct RobotLink {
     address: String,
     kick: KickTrajectory,
     timeouts: Timeouts,
+    security: Security,
     ready: Option<ReadyNao>,
     backoff: Duration,
     next_attempt: Instant,
@@ -33,11 +35,18 @@ impl RobotLink {
             address: address.to_owned(),
             kick,
             timeouts,
+            security: Security::default(),
             ready: None,
             backoff: FIRST_BACKOFF,
             next_attempt: Instant::now(),
             last_error: None,
         }
+    }
+
+    /// The link secured as `security` says (`tcps://` trust, credentials over plain TCP).
+    pub fn secured(mut self, security: Security) -> RobotLink {
+        self.security = security;
+        self
     }
 
     /// The prepared robot, connecting first if the link is down and an attempt is due.
@@ -46,7 +55,7 @@ impl RobotLink {
             if Instant::now() < self.next_attempt {
                 return Err(self.last_error.clone().unwrap_or_else(|| self.not_yet()));
             }
-            match Nao::connect(&self.address, self.timeouts)
+            match Nao::connect_secured(&self.address, self.timeouts, &self.security)
                 .and_then(|n| n.prepare(self.kick.clone()))
             {
                 Ok(ready) => {

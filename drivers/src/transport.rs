@@ -1,6 +1,7 @@
 //! Transports named by address strings, one code path for hardware and simulation:
 //! `serial:PATH[:BAUD]` (a USB serial port or the simulator's pty: raw 8N1, exclusive),
-//! `tcp://HOST:PORT`, and `lsl:NAME` (Lab Streaming Layer streams, read as an access
+//! `tcp://HOST:PORT`, `tcps://HOST:PORT` (a robot over TLS, opened by the robot driver), and
+//! `lsl:NAME` (Lab Streaming Layer streams, read as an access
 //! point's sensors: [`crate::lsl`]). An address opens as a [`Link`] ([`crate::link`]).
 //! A recorded capture is no device: `replay` reads it ([`crate::capture`]).
 
@@ -23,6 +24,8 @@ pub enum Address {
     },
     /// A TCP endpoint, `HOST:PORT`.
     Tcp(String),
+    /// A TLS endpoint over TCP, `HOST:PORT` (a NAOqi 2.9 robot: [`crate::tls`]).
+    Tcps(String),
     /// Lab Streaming Layer streams.
     Lsl(crate::lsl::LslSource),
 }
@@ -32,6 +35,7 @@ impl std::fmt::Display for Address {
         match self {
             Address::Serial { path, baud } => write!(f, "serial:{path}:{baud}"),
             Address::Tcp(hp) => write!(f, "tcp://{hp}"),
+            Address::Tcps(hp) => write!(f, "tcps://{hp}"),
             Address::Lsl(source) => write!(f, "{source}"),
         }
     }
@@ -40,7 +44,7 @@ impl std::fmt::Display for Address {
 /// An address that is not one.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "{address:?} is not an address: use serial:PATH[:BAUD], tcp://HOST:PORT or lsl:NAME ({why})"
+    "{address:?} is not an address: use serial:PATH[:BAUD], tcp://HOST:PORT, tcps://HOST:PORT or lsl:NAME ({why})"
 )]
 pub struct AddressError {
     /// What was given.
@@ -74,11 +78,18 @@ impl std::str::FromStr for Address {
                 baud,
             });
         }
-        if let Some(hp) = text.strip_prefix("tcp://") {
-            if !hp.contains(':') {
-                return Err(bad("no port"));
+        for (scheme, tls) in [("tcp://", false), ("tcps://", true)] {
+            if let Some(hp) = text.strip_prefix(scheme) {
+                if !hp.contains(':') {
+                    return Err(bad("no port"));
+                }
+                let hp = hp.to_owned();
+                return Ok(if tls {
+                    Address::Tcps(hp)
+                } else {
+                    Address::Tcp(hp)
+                });
             }
-            return Ok(Address::Tcp(hp.to_owned()));
         }
         if text.starts_with("file:") {
             return Err(bad(
@@ -100,6 +111,11 @@ impl Address {
         match self {
             Address::Serial { path, baud } => serial_link(path, *baud),
             Address::Tcp(hp) => tcp_link(hp, connect_timeout),
+            // Only a robot speaks TLS here, and its trust is the robot driver's to decide.
+            Address::Tcps(_) => Err(io::Error::new(
+                io::ErrorKind::Unsupported,
+                "tcps:// is a robot's address (NAOqi 2.9): the robot driver opens it",
+            )),
             Address::Lsl(source) => crate::lsl::ap::open(source, connect_timeout),
         }
     }

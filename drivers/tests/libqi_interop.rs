@@ -2,7 +2,11 @@
 //! - our robot driver against a libqi server hosting a fake ALMotion: the server must receive
 //!   exactly the names, angles and times we sent;
 //! - a libqi client against our fake NAO: `services()`, `getLimits`, a kick that blocks for
-//!   its motion time, and an out-of-limit kick that libqi raises as an error.
+//!   its motion time, and an out-of-limit kick that libqi raises as an error;
+//! - both over TLS (`tcps://`): libqi's client against the fake NAO's TLS listener, and our
+//!   driver against the libqi server behind Debian's socat as its TLS end (libqi's Python
+//!   binding cannot give a server a certificate), its certificate pinned on first use and a
+//!   changed one refused.
 //!
 //! The tests install `qi` themselves with pip into `target/tmp/libqi` (once; later runs reuse
 //! it), or use the interpreter named by `CONTINGENCY_LIBQI_PYTHON` if that can `import qi`.
@@ -12,7 +16,8 @@
 #[path = "../../tests/support/pip.rs"]
 mod pip;
 
-use contingency_drivers::nao::{KickTrajectory, Nao, Timeouts};
+use contingency_drivers::nao::{KickTrajectory, Nao, Security, Timeouts};
+use contingency_drivers::tls::fingerprint::Fingerprint;
 use hw_sim::nao::{Robot, serve};
 use std::io::{BufRead, BufReader, Write};
 use std::net::TcpListener;
@@ -255,9 +260,27 @@ fn a_libqi_client_drives_our_fake_nao() {
     let robot = Arc::new(Mutex::new(Robot::new(&endpoint, 1.0)));
     let served = Arc::clone(&robot);
     std::thread::spawn(move || serve(listener, served));
+    libqi_client_drives(&libqi, &endpoint, &robot);
+}
 
+#[test]
+fn a_libqi_client_drives_our_fake_nao_over_tls() {
+    let Some(libqi) = libqi() else { return };
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let endpoint = format!("tcps://{}", listener.local_addr().unwrap());
+    let robot = Arc::new(Mutex::new(Robot::new(&endpoint, 1.0)));
+    let served = Arc::clone(&robot);
+    let (certificate, key) = hw_sim::nao::self_signed(vec!["127.0.0.1".into()]).unwrap();
+    let config = contingency_drivers::tls::server::server_config(certificate, key).unwrap();
+    std::thread::spawn(move || hw_sim::nao::serve_tls(listener, served, config));
+    libqi_client_drives(&libqi, &endpoint, &robot);
+}
+
+/// libqi's client at `endpoint`: the services, the limits, a kick that blocks for its
+/// motion, an out-of-limit kick raised as an error, all as `robot` saw them.
+fn libqi_client_drives(libqi: &Libqi, endpoint: &str, robot: &Arc<Mutex<Robot>>) {
     let mut command = libqi.command("nao_client.py");
-    command.arg(&endpoint);
+    command.arg(endpoint);
     let client = Peer::spawn(command);
     let result: serde_json::Value = loop {
         let line = client.next_line().expect("no result from the libqi client");
@@ -296,4 +319,122 @@ fn a_libqi_client_drives_our_fake_nao() {
         "{log:?}"
     );
     std::io::stderr().flush().ok();
+}
+
+/// A TLS terminator from Debian (`socat`) in front of a libqi server's plain port, with a new
+/// self-signed certificate (`openssl`): libqi 3.1.5's Python binding cannot give its server
+/// a certificate (it has no `setIdentity`), so the TLS end is socat's, the qi end libqi's.
+struct Terminator {
+    child: Child,
+    port: u16,
+    fingerprint: Fingerprint,
+}
+
+impl Drop for Terminator {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// On `port`, or a free one when `None`.
+fn tls_terminator(plain_port: u16, port: Option<u16>) -> Terminator {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("tls-{plain_port}-{port:?}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (cert, key) = (dir.join("robot.crt"), dir.join("robot.key"));
+    let made = Command::new("openssl")
+        .args([
+            "req",
+            "-x509",
+            "-newkey",
+            "ec",
+            "-pkeyopt",
+            "ec_paramgen_curve:prime256v1",
+        ])
+        .args(["-nodes", "-subj", "/CN=127.0.0.1", "-days", "2", "-keyout"])
+        .arg(&key)
+        .arg("-out")
+        .arg(&cert)
+        .output()
+        .expect("openssl (Debian's openssl, which .ci/run installs)");
+    assert!(
+        made.status.success(),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
+    let printed = Command::new("openssl")
+        .args(["x509", "-noout", "-fingerprint", "-sha256", "-in"])
+        .arg(&cert)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&printed.stdout);
+    let fingerprint = text.trim().rsplit('=').next().unwrap().parse().unwrap();
+    let port = port.unwrap_or_else(free_port);
+    let child = Command::new("socat")
+        .arg(format!(
+            "OPENSSL-LISTEN:{port},bind=127.0.0.1,reuseaddr,fork,verify=0,cert={},key={}",
+            cert.display(),
+            key.display()
+        ))
+        .arg(format!("TCP:127.0.0.1:{plain_port}"))
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("socat (Debian's socat, which .ci/run installs)");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(std::time::Instant::now() < deadline, "socat did not listen");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    Terminator {
+        child,
+        port,
+        fingerprint,
+    }
+}
+
+#[test]
+fn our_driver_kicks_a_libqi_almotion_over_tls_and_pins_its_certificate() {
+    let Some(libqi) = libqi() else { return };
+    let (server, plain_port) = almotion_server(&libqi, &[]);
+    let tls = tls_terminator(plain_port, None);
+    let known = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("known-{}", tls.port));
+    let _ = std::fs::remove_file(&known);
+    let security = Security {
+        known_robots: Some(known.clone()),
+        ..Security::default()
+    };
+    let endpoint = format!("tcps://127.0.0.1:{}", tls.port);
+    let nao = Nao::connect_secured(&endpoint, Timeouts::default(), &security).unwrap();
+    assert_eq!(nao.certificate_sha256(), Some(tls.fingerprint));
+    let ready = nao.prepare(KickTrajectory::default()).unwrap();
+    ready.reward_kick().unwrap();
+    ready.rest().unwrap();
+    let calls: Vec<String> = std::iter::from_fn(|| server.next_line())
+        .filter_map(|l| l.strip_prefix("CALL ").map(str::to_owned))
+        .take(5)
+        .collect();
+    assert!(
+        calls[3].starts_with(r#"["angleInterpolation", ["RKneePitch"]"#),
+        "{calls:?}"
+    );
+    let pinned = std::fs::read_to_string(&known).unwrap();
+    assert_eq!(
+        pinned,
+        format!("127.0.0.1:{} {}\n", tls.port, tls.fingerprint)
+    );
+
+    // The same robot, its certificate made anew: refused, naming both and the file.
+    let (port, first) = (tls.port, tls.fingerprint);
+    drop(tls);
+    let other = tls_terminator(plain_port, Some(port));
+    let refused = Nao::connect_secured(&endpoint, Timeouts::default(), &security).unwrap_err();
+    let text = refused.to_string();
+    for part in [
+        other.fingerprint.to_string(),
+        first.to_string(),
+        format!("delete line 1 of {}", known.display()),
+    ] {
+        assert!(text.contains(&part), "{part} missing from: {text}");
+    }
+    assert!(refused.is_permanent());
 }

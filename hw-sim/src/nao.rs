@@ -652,6 +652,40 @@ pub fn serve(listener: TcpListener, robot: SharedRobot) {
     }
 }
 
+/// Serves `robot` on `listener` over TLS with `config` (NAOqi 2.9's `tcps://`): one thread
+/// per connection, each beginning with the handshake.
+pub fn serve_tls(
+    listener: TcpListener,
+    robot: SharedRobot,
+    config: Arc<contingency_drivers::tls::server::ServerConfig>,
+) {
+    for stream in listener.incoming().flatten() {
+        let (robot, config) = (Arc::clone(&robot), Arc::clone(&config));
+        let _ = std::thread::Builder::new()
+            .name("fake-nao-tls".into())
+            .spawn(move || {
+                let _ = stream.set_nodelay(true);
+                if let Ok((reader, writer)) =
+                    contingency_drivers::tls::server::accept(&config, stream)
+                {
+                    serve_stream(
+                        Box::new(reader),
+                        Box::new(writer),
+                        &robot,
+                        &AtomicBool::new(false),
+                    );
+                }
+            });
+    }
+}
+
+/// A self-signed certificate for `names` (host names or addresses) and its PKCS #8 key, both
+/// DER: a fake NAO's TLS identity, new at every start, as a robot's is its own.
+pub fn self_signed(names: Vec<String>) -> Result<(Vec<u8>, Vec<u8>), rcgen::Error> {
+    let made = rcgen::generate_simple_self_signed(names)?;
+    Ok((made.cert.der().to_vec(), made.signing_key.serialize_der()))
+}
+
 fn send(writer: &Mutex<Box<dyn Write + Send>>, header: HeaderRepr, payload: &[u8]) {
     let mut message = header.to_bytes().to_vec();
     message.extend_from_slice(payload);

@@ -6,8 +6,9 @@
 
 use crate::cli::output::OutputError;
 use contingency_drivers::nao::{
-    KickTrajectory, Nao, NaoError, Timeouts, check_limits, check_shape,
+    KickTrajectory, Nao, NaoError, Security, Timeouts, check_limits, check_shape,
 };
+use contingency_drivers::tls::fingerprint::Fingerprint;
 use std::io::{self, Write};
 use std::time::Instant;
 
@@ -22,21 +23,64 @@ pub enum RobotCommand {
     /// (CONTINGENCY_NAO_USER and CONTINGENCY_NAO_TOKEN) or from the file named by
     /// CONTINGENCY_NAO_CREDENTIALS (user on the first line, token on the second), never from
     /// the command line.
+    ///
+    /// A robot over TLS (`tcps://`) has its certificate's SHA-256 printed, to compare with
+    /// the robot's own and to give to `--robot-cert-sha256`.
     Check {
-        /// The robot: tcp://HOST:PORT (a NAO listens on port 9559; `hw-sim robot` anywhere).
+        /// The robot: tcp://HOST:PORT (a NAO listens on port 9559), tcps://HOST:PORT (NAOqi
+        /// 2.9 over TLS, port 9503), or `hw-sim robot`'s address.
         #[arg(long)]
         robot: String,
         /// Do everything but move the robot: no wake-up, no kick, no rest.
         #[arg(long)]
         dry_run: bool,
+        /// The link's security.
+        #[command(flatten)]
+        security: RobotSecurityArgs,
     },
+}
+
+/// How the link to the robot is secured: the options of every command that talks to one.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct RobotSecurityArgs {
+    /// The SHA-256 of the certificate a tcps:// robot must present (64 hexadecimal digits,
+    /// colons allowed; `robot check` prints it). Without it, the certificate known_robots
+    /// pins for the robot (~/.config/contingency/known_robots, or CONTINGENCY_KNOWN_ROBOTS):
+    /// on the first connection, the one the robot presents is trusted and pinned there; a
+    /// changed one is refused.
+    #[arg(long, value_name = "HEX")]
+    pub robot_cert_sha256: Option<Fingerprint>,
+    /// Send the robot's credentials over plain TCP (tcp://), where anyone on the network
+    /// can read them. Without it, credentials go over tcps:// (or the simulator's pty) only.
+    #[arg(long)]
+    pub allow_plain_credentials: bool,
+}
+
+impl RobotSecurityArgs {
+    /// The driver's settings.
+    pub fn security(&self) -> Security {
+        Security {
+            cert_sha256: self.robot_cert_sha256,
+            known_robots: None,
+            allow_plain_credentials: self.allow_plain_credentials,
+        }
+    }
 }
 
 /// `contingency robot`: the exit status, the error on standard error.
 pub fn exec(command: &RobotCommand) -> std::process::ExitCode {
     crate::logging::init_logging();
-    let RobotCommand::Check { robot, dry_run } = command;
-    let result = check(robot, *dry_run, &mut io::stdout().lock());
+    let RobotCommand::Check {
+        robot,
+        dry_run,
+        security,
+    } = command;
+    let result = check(
+        robot,
+        *dry_run,
+        &security.security(),
+        &mut io::stdout().lock(),
+    );
     super::exit(result, |e| match e {
         RobotCheckError::Output(e) => Some(e),
         RobotCheckError::Robot(_) => None,
@@ -54,18 +98,26 @@ pub enum RobotCheckError {
     Output(#[from] OutputError),
 }
 
-/// Runs the check against `address` with the default kick.
-pub fn check(address: &str, dry_run: bool, out: &mut dyn Write) -> Result<(), RobotCheckError> {
+/// Runs the check against `address`, secured as `security` says, with the default kick.
+pub fn check(
+    address: &str,
+    dry_run: bool,
+    security: &Security,
+    out: &mut dyn Write,
+) -> Result<(), RobotCheckError> {
     let kick = KickTrajectory::default();
     check_shape(&kick)?;
     writeln!(out, "robot {address}")?;
     let started = Instant::now();
-    let nao = Nao::connect(address, Timeouts::default())?;
+    let nao = Nao::connect_secured(address, Timeouts::default(), security)?;
     writeln!(
         out,
         "  connected and authenticated in {} ms, ALMotion resolved",
         started.elapsed().as_millis()
     )?;
+    if let Some(fingerprint) = nao.certificate_sha256() {
+        writeln!(out, "  TLS certificate SHA-256 {fingerprint}")?;
+    }
     let services = nao.services()?;
     writeln!(
         out,

@@ -43,9 +43,11 @@ pub struct RunArgs {
     /// The IMU (see below).
     #[command(flatten)]
     pub imu: super::imu::ImuArgs,
-    /// The robot: `tcp://HOST:9559` or `serial:PATH`. Without it the simulator's fake NAO.
-    /// Credentials, if the robot asks, come from CONTINGENCY_NAO_USER/CONTINGENCY_NAO_TOKEN
-    /// or the file named by CONTINGENCY_NAO_CREDENTIALS, never from the command line.
+    /// The robot: `tcp://HOST:9559`, `tcps://HOST:9503` (NAOqi 2.9 over TLS) or
+    /// `serial:PATH`. Without it the simulator's fake NAO. Credentials, if the robot asks,
+    /// come from CONTINGENCY_NAO_USER/CONTINGENCY_NAO_TOKEN or the file named by
+    /// CONTINGENCY_NAO_CREDENTIALS, never from the command line, and go over tcps:// only
+    /// (see --allow-plain-credentials).
     #[arg(long)]
     pub robot: Option<String>,
     /// The infant's profile (`contingency fit --out`); default: the built-in U05.
@@ -120,6 +122,9 @@ pub struct RunArgs {
     /// kick the robot's limits forbid, or an address that is none, still fails the run.
     #[arg(long)]
     pub without_robot: bool,
+    /// The robot link's security (tcps:// certificate, credentials over plain TCP).
+    #[command(flatten)]
+    pub robot_security: super::robot::RobotSecurityArgs,
     /// Begin even if the record's filesystem has less free space than the session needs.
     /// Before the baseline the session estimates its record's size (the capture and rows
     /// of the planned protocol: about 100 bytes a sample, × 1.5) and refuses to start on a
@@ -350,6 +355,7 @@ pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCo
         seed: args.seed.unwrap_or(1),
         status: !args.quiet,
         without_robot: args.without_robot,
+        robot_security: args.robot_security.security(),
         ignore_disk_space: args.ignore_disk_space,
         resume: args.resume.clone(),
         realtime: args.rt_priority,

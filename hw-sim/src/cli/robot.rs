@@ -4,7 +4,8 @@ use super::Failure;
 use super::args::parse_speed;
 use std::io::{self, Write};
 
-/// Run a fake NAO that speaks qi messaging, as a real robot does on TCP 9559.
+/// Run a fake NAO that speaks qi messaging, as a real robot does on TCP 9559 (or over TLS,
+/// as NAOqi 2.9 does on 9503).
 ///
 /// It serves the ServiceDirectory a libqi client asks for on connect and an ALMotion with
 /// NAOqi's names and signatures (wakeUp, rest, robotIsWakeUp, setStiffnesses,
@@ -12,10 +13,14 @@ use std::io::{self, Write};
 /// getAngles, getLimits) over NAO V5's leg joints: blocking calls reply when the motion
 /// would end, out-of-limit or malformed commands get an Error reply, and every command is
 /// printed with its time. It listens only where `--listen` says; runs until stopped.
+///
+/// With `tcps://`, it makes a self-signed certificate at start (a new one each time, as a
+/// robot reinstalled has) and prints its SHA-256 on the second line, for
+/// `contingency robot check --robot-cert-sha256`.
 #[derive(Debug, Clone, clap::Args)]
 pub struct RobotArgs {
-    /// Where to listen: `tcp://127.0.0.1:PORT` (port 0 picks a free one; the address is
-    /// printed on the first line).
+    /// Where to listen: `tcp://127.0.0.1:PORT` or `tcps://127.0.0.1:PORT` (port 0 picks a
+    /// free one; the address is printed on the first line).
     #[arg(long)]
     pub listen: String,
     /// Motion runs this many times faster than a real robot's.
@@ -29,11 +34,16 @@ pub struct RobotArgs {
 /// `hw-sim robot`: serves a fake NAO until stopped, printing its commands.
 pub fn run(args: &RobotArgs) -> Result<(), Failure> {
     let listen = &args.listen;
-    let address = super::tcp_address("--listen", listen)?;
+    let (scheme, address) = match listen.strip_prefix("tcps://") {
+        Some(address) => ("tcps", address.to_owned()),
+        None => ("tcp", super::tcp_address("--listen", listen)?),
+    };
     let cannot_listen = || Failure::io(format!("cannot listen on {listen}"));
     let listener = std::net::TcpListener::bind(&address).map_err(cannot_listen())?;
-    let endpoint = format!("tcp://{}", listener.local_addr().map_err(cannot_listen())?);
+    let local = listener.local_addr().map_err(cannot_listen())?;
+    let endpoint = format!("{scheme}://{local}");
     println!("fake NAO listening on {endpoint}");
+    let tls = (scheme == "tcps").then(|| tls_config(local)).transpose()?;
     let mut fake = hw_sim::nao::Robot::new(&endpoint, args.speed);
     fake.stall_after(args.stall_after);
     let robot = std::sync::Arc::new(std::sync::Mutex::new(fake));
@@ -56,6 +66,23 @@ pub fn run(args: &RobotArgs) -> Result<(), Failure> {
             let _ = io::stdout().flush();
         }
     });
-    hw_sim::nao::serve(listener, robot);
+    match tls {
+        Some(config) => hw_sim::nao::serve_tls(listener, robot, config),
+        None => hw_sim::nao::serve(listener, robot),
+    }
     Ok(())
+}
+
+/// A new self-signed identity for `local` (and `localhost`), its fingerprint printed.
+fn tls_config(
+    local: std::net::SocketAddr,
+) -> Result<std::sync::Arc<contingency_drivers::tls::server::ServerConfig>, Failure> {
+    let names = vec!["localhost".to_owned(), local.ip().to_string()];
+    let failed =
+        |e: String| Failure::io("cannot make a TLS certificate".into())(io::Error::other(e));
+    let (certificate, key) = hw_sim::nao::self_signed(names).map_err(|e| failed(e.to_string()))?;
+    let fingerprint = contingency_drivers::tls::fingerprint::Fingerprint::of_der(&certificate);
+    println!("certificate SHA-256 {fingerprint}");
+    contingency_drivers::tls::server::server_config(certificate, key)
+        .map_err(|e| failed(e.to_string()))
 }

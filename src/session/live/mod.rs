@@ -50,7 +50,9 @@ use super::info::Totals;
 use super::record::default_dir;
 use super::setup::{Ending, Session, SessionPlan, SessionSummary, Unfinished};
 use super::steering::SteeringInbox;
+use contingency_drivers::nao::Timeouts;
 use contingency_drivers::realtime::{RealTime, lock_memory, promote_this_thread};
+use contingency_drivers::supervisor::RobotLink;
 use control::ControlSocket;
 use device_events::{DeviceEvent, note_event};
 use imu::ImuSide;
@@ -73,8 +75,12 @@ pub struct RunRequest {
     pub config: SessionConfig,
     /// The access point (`serial:PATH`), or `None` for the simulator's.
     pub imu: Option<String>,
-    /// The robot (`tcp://HOST:PORT` or `serial:PATH`), or `None` for the simulator's.
+    /// The robot (`tcp://HOST:PORT`, `tcps://HOST:PORT` or `serial:PATH`), or `None` for
+    /// the simulator's.
     pub robot: Option<String>,
+    /// How the link to the robot is secured: a `tcps://` robot's certificate, credentials
+    /// over plain TCP.
+    pub robot_security: contingency_drivers::nao::Security,
     /// The infant's profile; the built-in U05 if `None`.
     pub profile: Option<PathBuf>,
     /// The policy: the agent from a Q-table file or trained from the profile, or the
@@ -209,11 +215,17 @@ fn run_on(
     let (early_arm, early_judge) = early::early_slot();
     let r = &plan.config.robot;
     let ready_within = Duration::try_from_secs_f64(r.ready_within_s).unwrap_or(Duration::ZERO);
+    // Motions take the simulator's speed times less wall time than robot time, and so do
+    // their timeouts.
+    let timeouts = Timeouts {
+        time_scale: devices.speed,
+        ..Timeouts::default()
+    };
+    let link = RobotLink::new(&devices.robot, r.kick.clone(), timeouts)
+        .secured(request.robot_security.clone());
     let mut robot = RobotSide::spawn(
-        &devices.robot,
-        r.kick.clone(),
+        link,
         ready_within,
-        devices.speed,
         robot_tx,
         Arc::clone(processing),
         early_arm,

@@ -20,7 +20,7 @@ use crate::pipeline::EarlyTerms;
 use crate::session::kicks::{KickEnd, KickOrder, KickWall, RobotPort};
 use crate::session::record::unix_us;
 use crate::session::rows::KickResult;
-use contingency_drivers::nao::{ArmedKick, KickTrajectory, NaoError, Timeouts};
+use contingency_drivers::nao::{ArmedKick, NaoError};
 use contingency_drivers::qi::connection::{CallError, SendProgress};
 use contingency_drivers::supervisor::RobotLink;
 use contingency_drivers::wake::Wake;
@@ -189,15 +189,12 @@ pub struct RobotSide {
 }
 
 impl RobotSide {
-    /// Starts the robot thread on `address` for `kick`: it connects, prepares the robot
-    /// (limits read, kick checked) within `ready_within`, then keeps it ready; its
-    /// connection changes go to `events`. Motions take `time_scale` times less wall time
-    /// than robot time (the simulator's speed), and so do their timeouts.
+    /// Starts the robot thread on `link` (not connected yet): it connects, prepares the
+    /// robot (limits read, kick checked) within `ready_within`, then keeps it ready; its
+    /// connection changes go to `events`.
     pub fn spawn(
-        address: &str,
-        kick: KickTrajectory,
+        link: RobotLink,
         ready_within: Duration,
-        time_scale: f64,
         events: mpsc::Sender<DeviceEvent>,
         processing: Arc<Wake>,
         early: EarlyArm,
@@ -207,15 +204,11 @@ impl RobotSide {
         let (ends_tx, ends) = rtrb::RingBuffer::<KickEnd>::new(16);
         let (first_tx, first) = mpsc::channel();
         let shared = Arc::new(Shared::default());
-        let (address, thread_shared) = (address.to_owned(), Arc::clone(&shared));
+        let thread_shared = Arc::clone(&shared);
         let thread = std::thread::Builder::new()
             .name("robot".into())
             .spawn(move || {
-                let timeouts = Timeouts {
-                    time_scale,
-                    ..Timeouts::default()
-                };
-                let mut link = RobotLink::new(&address, kick, timeouts);
+                let mut link = link;
                 let stopped = || thread_shared.stop.load(Ordering::SeqCst);
                 let ready = link.wait_ready_unless(ready_within, stopped).map(drop);
                 let _ = first_tx.send(ready.clone());
