@@ -129,6 +129,23 @@ fn io_error(path: &Path, e: &std::io::Error) -> KnownRobotsError {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// Whatever a known_robots file holds, a look-up answers (a pin, none, or the line at
+        /// fault), and a pin it finds is one its line says.
+        #[test]
+        fn any_file_is_read_or_refused_by_line(text in "(([a-z0-9.:]{0,12}|#[ -~]{0,8}) ?[0-9a-f:]{0,66}\n){0,6}") {
+            let path = std::env::temp_dir().join(format!("known-robots-prop-{}", std::process::id()));
+            std::fs::write(&path, &text).unwrap();
+            match lookup(&path, "nao:9503") {
+                Ok(Some(p)) => prop_assert!(text.lines().nth(p.line - 1).unwrap().starts_with("nao:9503")),
+                Ok(None) => {}
+                Err(KnownRobotsError::Line { line, .. }) => prop_assert!(line >= 1 && line <= text.lines().count()),
+                Err(e) => prop_assert!(false, "{e}"),
+            }
+        }
+    }
 
     #[test]
     fn a_robot_is_pinned_once_and_found_by_its_endpoint() {
