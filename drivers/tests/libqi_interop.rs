@@ -255,25 +255,33 @@ fn our_driver_commands_a_libqi_almotion_exactly() {
 #[test]
 fn a_libqi_client_drives_our_fake_nao() {
     let Some(libqi) = libqi() else { return };
-    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    let endpoint = format!("tcp://{}", listener.local_addr().unwrap());
-    let robot = Arc::new(Mutex::new(Robot::new(&endpoint, 1.0)));
-    let served = Arc::clone(&robot);
-    std::thread::spawn(move || serve(listener, served));
+    let (endpoint, robot) = fake_nao(false);
     libqi_client_drives(&libqi, &endpoint, &robot);
 }
 
 #[test]
 fn a_libqi_client_drives_our_fake_nao_over_tls() {
     let Some(libqi) = libqi() else { return };
+    let (endpoint, robot) = fake_nao(true);
+    libqi_client_drives(&libqi, &endpoint, &robot);
+}
+
+/// Our fake NAO on a free port, over TLS (a certificate made now) or plain TCP: its
+/// endpoint and its robot.
+fn fake_nao(tls: bool) -> (String, Arc<Mutex<Robot>>) {
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    let endpoint = format!("tcps://{}", listener.local_addr().unwrap());
+    let scheme = if tls { "tcps" } else { "tcp" };
+    let endpoint = format!("{scheme}://{}", listener.local_addr().unwrap());
     let robot = Arc::new(Mutex::new(Robot::new(&endpoint, 1.0)));
     let served = Arc::clone(&robot);
-    let (certificate, key) = hw_sim::nao::self_signed(vec!["127.0.0.1".into()]).unwrap();
-    let config = contingency_drivers::tls::server::server_config(certificate, key).unwrap();
-    std::thread::spawn(move || hw_sim::nao::serve_tls(listener, served, config));
-    libqi_client_drives(&libqi, &endpoint, &robot);
+    if tls {
+        let (certificate, key) = hw_sim::nao::self_signed(vec!["127.0.0.1".into()]).unwrap();
+        let config = contingency_drivers::tls::server::server_config(certificate, key).unwrap();
+        std::thread::spawn(move || hw_sim::nao::serve_tls(listener, served, config));
+    } else {
+        std::thread::spawn(move || serve(listener, served));
+    }
+    (endpoint, robot)
 }
 
 /// libqi's client at `endpoint`: the services, the limits, a kick that blocks for its
