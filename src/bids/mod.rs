@@ -60,6 +60,8 @@ pub struct Exported {
     pub runs: usize,
     /// Whether it was added (else it was in the dataset already, and left as it is).
     pub added: bool,
+    /// Whether the record verified (else it was exported with `--accept-damaged`).
+    pub verified: bool,
 }
 
 /// Exports `request`'s records into its root, each verified first, in order of their start.
@@ -78,13 +80,13 @@ pub fn export(request: &BidsRequest<'_>) -> Result<Vec<Exported>, BidsError> {
     }
     let mut records = Vec::new();
     for dir in request.sessions {
-        verified_first(dir, request.accept_damaged)?;
-        records.push(Record::load(dir)?);
+        let verified = verified_first(dir, request.accept_damaged)?.verified;
+        records.push((Record::load(dir)?, verified));
     }
-    records.sort_by_key(|r| r.info.started_unix_us);
+    records.sort_by_key(|(r, _)| r.info.started_unix_us);
     let mut root = Root::open(request.root)?;
     let mut done = Vec::new();
-    for record in &records {
+    for (record, verified) in &records {
         let subject = match &subject {
             Some(label) => label.clone(),
             None => {
@@ -92,13 +94,9 @@ pub fn export(request: &BidsRequest<'_>) -> Result<Vec<Exported>, BidsError> {
                 Label::of_infant(&what, &record.info.infant)?
             }
         };
-        done.push(export_one(
-            &mut root,
-            record,
-            &subject,
-            session.as_ref(),
-            &task,
-        )?);
+        let mut exported = export_one(&mut root, record, &subject, session.as_ref(), &task)?;
+        exported.verified = *verified;
+        done.push(exported);
     }
     root.complete(&task)?;
     Ok(done)
@@ -122,6 +120,7 @@ fn export_one(
             session: Label::new("sessions.tsv", found)?,
             runs,
             added: false,
+            verified: true,
         });
     }
     let label = session.cloned().unwrap_or_else(|| sessions.next_label());
@@ -159,6 +158,7 @@ fn export_one(
         session: label,
         runs: recordings.len(),
         added: true,
+        verified: true,
     })
 }
 
