@@ -1,15 +1,16 @@
 //! A TLS connection over TCP as a link's two halves: the reader thread and the writers share
 //! the TLS state under a lock that no one holds while waiting on the socket. The reader
 //! waits for bytes with the lock free, then decrypts them under it; a writer encrypts under
-//! it and writes the records. A write that must not wait ([`LinkWriter::try_write`]) takes
-//! only what the socket takes now; records it could not write wait in the TLS state and go
-//! out with the next write, or from the reader, which passes them on at every read (at
+//! it and writes what records the socket takes, waiting for room with the lock free. A
+//! write that must not wait ([`LinkWriter::try_write`]) takes nothing if the lock is held,
+//! and only what the socket takes now; records it could not write wait in the TLS state and
+//! go out with the next write, or from the reader, which passes them on at every read (at
 //! least every [`crate::link::READ_TIMEOUT`]).
 
 use crate::link::LinkWriter;
 use std::io::{self, Read, Write};
 use std::net::TcpStream;
-use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError, TryLockError};
 
 /// The TLS state both halves share.
 type Shared = Arc<Mutex<rustls::Connection>>;
@@ -87,26 +88,30 @@ pub struct TlsWriter {
 
 impl Write for TlsWriter {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        let mut tls = lock(&self.tls);
-        let n = tls.writer().write(buf)?;
-        while tls.wants_write() {
-            tls.write_tls(&mut self.tcp)?;
-        }
+        let n = lock(&self.tls).writer().write(buf)?;
+        self.flush()?;
         Ok(n)
     }
 
+    /// Writes every record out, waiting for room in the socket with the lock free (so the
+    /// reader goes on taking replies meanwhile).
     fn flush(&mut self) -> io::Result<()> {
-        let mut tls = lock(&self.tls);
-        while tls.wants_write() {
-            tls.write_tls(&mut self.tcp)?;
+        while !flush_without_waiting(&mut lock(&self.tls), &self.tcp)? {
+            wait_for_room(&self.tcp)?;
         }
-        self.tcp.flush()
+        Ok(())
     }
 }
 
 impl LinkWriter for TlsWriter {
+    /// Takes `buf` only if no one holds the TLS state (the reader decrypting a reply) and
+    /// the records before it are out: 0 otherwise, as a socket that takes nothing now.
     fn try_write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        let mut tls = lock(&self.tls);
+        let mut tls = match self.tls.try_lock() {
+            Ok(tls) => tls,
+            Err(TryLockError::Poisoned(p)) => p.into_inner(),
+            Err(TryLockError::WouldBlock) => return Ok(0),
+        };
         if !flush_without_waiting(&mut tls, &self.tcp)? {
             return Ok(0);
         }
@@ -114,6 +119,14 @@ impl LinkWriter for TlsWriter {
         flush_without_waiting(&mut tls, &self.tcp)?;
         Ok(n)
     }
+}
+
+/// Waits until the socket takes bytes again (or has failed, which the next write says).
+fn wait_for_room(tcp: &TcpStream) -> io::Result<()> {
+    use rustix::event::{PollFd, PollFlags, poll};
+    let mut fds = [PollFd::new(tcp, PollFlags::OUT)];
+    poll(&mut fds, None)?;
+    Ok(())
 }
 
 /// Writes what records the socket takes now; whether none is left.
