@@ -45,7 +45,9 @@ impl Root {
         let dir = self.dir.join(format!("sub-{label}"));
         let path = dir.join(format!("sub-{label}_sessions.tsv"));
         let table = Table::read(&path, SESSION_COLUMNS)?;
-        let mut labels: Vec<String> = table.column(0);
+        let mut labels: Vec<String> = (table.column(0).iter())
+            .map(|id| id.trim_start_matches("ses-").to_owned())
+            .collect();
         if let Ok(entries) = std::fs::read_dir(&dir) {
             for entry in entries.flatten() {
                 if let Some(name) = entry
@@ -150,7 +152,7 @@ impl Subject {
         let highest = self
             .labels
             .iter()
-            .filter_map(|l| l.trim_start_matches("ses-").parse::<u32>().ok())
+            .filter_map(|l| l.parse::<u32>().ok())
             .max()
             .unwrap_or(0);
         Label::numbered(highest + 1)

@@ -119,7 +119,8 @@ impl EventRow {
     }
 
     /// The cell of `column`, if it has one.
-    pub fn cell(&self, column: Column) -> Option<&str> {
+    #[cfg(test)]
+    fn cell(&self, column: Column) -> Option<&str> {
         self.cells[column as usize].as_deref()
     }
 }

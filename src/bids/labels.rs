@@ -52,11 +52,6 @@ impl Label {
     pub fn numbered(n: u32) -> Label {
         Label(format!("{n:02}"))
     }
-
-    /// The number of a label [`Label::numbered`] made, if it is one.
-    pub fn number(&self) -> Option<u32> {
-        self.0.parse().ok()
-    }
 }
 
 impl fmt::Display for Label {
@@ -87,10 +82,8 @@ mod tests {
     }
 
     #[test]
-    fn numbered_labels_sort_and_read_back() {
+    fn numbered_labels_sort_until_the_hundredth() {
         assert_eq!(Label::numbered(3).as_str(), "03");
-        assert_eq!(Label::numbered(3).number(), Some(3));
         assert_eq!(Label::numbered(120).as_str(), "120");
-        assert_eq!(Label::new("s", "pre").unwrap().number(), None);
     }
 }

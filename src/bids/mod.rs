@@ -94,21 +94,20 @@ pub fn export(request: &BidsRequest<'_>) -> Result<Vec<Exported>, BidsError> {
                 Label::of_infant(&what, &record.info.infant)?
             }
         };
-        let mut exported = export_one(&mut root, record, &subject, session.as_ref(), &task)?;
-        exported.verified = *verified;
-        done.push(exported);
+        let names = (&subject, session.as_ref(), &task);
+        done.push(export_one(&mut root, record, *verified, names)?);
     }
     root.complete(&task)?;
     Ok(done)
 }
 
-/// Adds one record as a session of `subject`, unless it is there already.
+/// Adds one record (`verified` or not) as a session of `subject` (labelled `session`, or
+/// numbered on) in `task`, unless it is there already.
 fn export_one(
     root: &mut Root,
     record: &Record,
-    subject: &Label,
-    session: Option<&Label>,
-    task: &Label,
+    verified: bool,
+    (subject, session, task): (&Label, Option<&Label>, &Label),
 ) -> Result<Exported, BidsError> {
     let mut sessions = root.subject(subject)?;
     let acq_time = acq_time(record.info.started_unix_us);
@@ -120,7 +119,7 @@ fn export_one(
             session: Label::new("sessions.tsv", found)?,
             runs,
             added: false,
-            verified: true,
+            verified,
         });
     }
     let label = session.cloned().unwrap_or_else(|| sessions.next_label());
@@ -158,7 +157,7 @@ fn export_one(
         session: label,
         runs: recordings.len(),
         added: true,
-        verified: true,
+        verified,
     })
 }
 
@@ -241,6 +240,13 @@ fn write_session(
         let stem = motion.join(names.motion(i));
         let tsv = with_suffix(&stem, "_motion.tsv");
         write_with(&tsv, |out| recording.write_tsv(out))?;
+        if recording.collisions > 0 {
+            tracing::warn!(
+                capture = %record.dir.join(&info.captures()[i]).display(),
+                samples = recording.collisions,
+                "samples on a tick their sensor already had (its clock stepped back): left out"
+            );
+        }
         let channels =
             recording.channels_tsv(info.target_sensor, info.config.quality.max_lost_share);
         write_text(&with_suffix(&stem, "_channels.tsv"), &channels)?;

@@ -160,7 +160,7 @@ impl Recording {
         self.rows.len() as f64 / f64::from(self.rate_hz)
     }
 
-    /// Samples of `sensor` on the grid.
+    /// Samples of the sensor in `column` on the grid.
     pub fn samples_of(&self, column: usize) -> usize {
         self.rows.iter().filter(|r| r[column].is_some()).count()
     }
@@ -300,8 +300,8 @@ impl Recording {
         sidecar
     }
 
-    /// Samples per second of sensor time over the recording, all sensors taken together
-    /// per tracked point.
+    /// Samples per second of sensor time over the recording, on average over the tracked
+    /// points.
     fn effective_rate(&self) -> f64 {
         let held: usize = (0..self.sensors.len()).map(|c| self.samples_of(c)).sum();
         let per_sensor = held as f64 / self.sensors.len().max(1) as f64;

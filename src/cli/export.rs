@@ -53,6 +53,7 @@ pub struct BidsArgs {
 
 /// `contingency export`: the exit status, the error on standard error.
 pub fn exec(command: &ExportCommand) -> std::process::ExitCode {
+    crate::logging::init_logging();
     match command {
         ExportCommand::Bids(args) => super::exit(export_bids(args), |_: &BidsError| None),
     }
