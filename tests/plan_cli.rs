@@ -320,6 +320,24 @@ fn study_and_sim_shards_merge_into_the_unsharded_runs_byte_for_byte() {
     }
 }
 
+/// A shard's text with its first result's `effect` written as `value`.
+fn first_effect_as(text: &str, value: &str) -> String {
+    let at = text.find("\"effect\":").unwrap() + "\"effect\":".len();
+    let end = at + text[at..].find('}').unwrap();
+    format!("{}{value}{}", &text[..at], &text[end..])
+}
+
+/// A shard's text with its `sha256` made again over the rest, as `merge` computes it: the
+/// JSON of everything before the digests.
+fn resealed(text: &str) -> String {
+    use sha2::Digest;
+    let body = &text[..text.find(",\"spec_sha256\"").unwrap()];
+    let digest = format!("{:x}", sha2::Sha256::digest(format!("{body}}}").as_bytes()));
+    let spec_digest = &text[text.find("\"spec_sha256\":").unwrap()..];
+    let spec_digest = &spec_digest[..spec_digest.find(',').unwrap()];
+    format!("{body},{spec_digest},\"sha256\":\"{digest}\"}}\n")
+}
+
 #[test]
 fn a_shard_file_cut_short_or_edited_is_refused_naming_it() {
     let shards = tmp("plan-hostile");
@@ -343,9 +361,23 @@ fn a_shard_file_cut_short_or_edited_is_refused_naming_it() {
     for (bad, want) in [
         (text[..text.len() / 2].to_owned(), "is not a shard"),
         (text.replace("\"k\":1", "\"k\":7"), "is not a shard"),
+        // A result edited (2.02 → 2.52 in the review): the digest of the whole disagrees.
+        (
+            first_effect_as(&text, "2.52"),
+            "its results are not what the shard wrote",
+        ),
         (
             text.replace("\"study\":1,", "\"study\":2,"),
-            "does not hold the results of its units",
+            "its results are not what the shard wrote",
+        ),
+        // The parameters edited, and the digest of the whole made again to match.
+        (
+            resealed(&text.replace("\"studies\":6", "\"studies\":7")),
+            "the run's parameters are not what the shard wrote",
+        ),
+        (
+            text[..text.find(",\"spec_sha256\"").unwrap()].to_owned() + "}",
+            "carries no digest",
         ),
     ] {
         std::fs::write(&file, bad).unwrap();

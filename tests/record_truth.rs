@@ -191,6 +191,125 @@ fn a_flipped_capture_byte_and_a_removed_file_are_each_named() {
     );
 }
 
+/// The manifest made again from the record's files as they are, as `sha256sum` makes it.
+fn rehash_manifest(record: &Path) {
+    let names: Vec<String> = std::fs::read_dir(record)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| !["manifest-sha256.txt", "tagmanifest-sha256.txt", "session.lock"].contains(&n.as_str()))
+        .collect();
+    let made = Command::new("sha256sum")
+        .args(&names)
+        .current_dir(record)
+        .output()
+        .unwrap();
+    assert!(made.status.success(), "{}", said(&made));
+    std::fs::write(record.join("manifest-sha256.txt"), made.stdout).unwrap();
+}
+
+/// One byte of `file` in `record` changed, its length kept.
+fn change_a_byte(record: &Path, file: &str) {
+    let path = record.join(file);
+    let mut bytes = std::fs::read(&path).unwrap();
+    let at = bytes.len() - 3;
+    bytes[at] = if bytes[at] == b'1' { b'2' } else { b'1' };
+    std::fs::write(&path, bytes).unwrap();
+}
+
+/// `verify` of `record` fails, naming `file` with `words`.
+fn flagged(record: &Path, file: &str, words: &str) {
+    let out = verify(record);
+    assert_eq!(out.status.code(), Some(1), "{}", said(&out));
+    let line = format!("  {file}: ");
+    assert!(
+        said(&out)
+            .lines()
+            .any(|l| l.starts_with(&line) && l.contains(words)),
+        "{file} {words:?} not in {}",
+        said(&out)
+    );
+}
+
+#[test]
+fn an_edit_is_flagged_though_the_manifest_was_made_again_or_lost_its_line() {
+    let dir = tmp("truth-rehash");
+    // Edited, then the manifest made again: the checkpoint and the tag manifest still hold
+    // the hashes the session wrote.
+    let rehashed = dir.join("rehashed");
+    copy_record(&clean_record(), &rehashed);
+    change_a_byte(&rehashed, "rewards.csv");
+    rehash_manifest(&rehashed);
+    flagged(&rehashed, "rewards.csv", "not what the checkpoint hashed");
+    flagged(&rehashed, "manifest-sha256.txt", "not the tag manifest's");
+    // Its manifest line deleted, then edited to the same length.
+    let unlisted = dir.join("unlisted");
+    copy_record(&clean_record(), &unlisted);
+    let manifest = std::fs::read_to_string(unlisted.join("manifest-sha256.txt")).unwrap();
+    let kept: String = manifest
+        .lines()
+        .filter(|l| !l.ends_with("  segments.csv"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(unlisted.join("manifest-sha256.txt"), kept).unwrap();
+    change_a_byte(&unlisted, "segments.csv");
+    flagged(&unlisted, "segments.csv", "not in the manifest");
+    flagged(&unlisted, "segments.csv", "not what the checkpoint hashed");
+    // The checkpoint edited and the manifest made again: the tag manifest holds it.
+    let checkpoint = dir.join("checkpoint");
+    copy_record(&clean_record(), &checkpoint);
+    let path = checkpoint.join("checkpoint.json");
+    let text = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, text.replacen("\"rewards\": ", "\"rewards\": 1", 1)).unwrap();
+    rehash_manifest(&checkpoint);
+    flagged(&checkpoint, "checkpoint.json", "not the tag manifest's");
+}
+
+#[test]
+fn a_closed_record_without_its_manifests_or_with_a_link_or_fifo_in_it_is_flagged() {
+    let dir = tmp("truth-shapes");
+    let bare = dir.join("bare");
+    copy_record(&clean_record(), &bare);
+    std::fs::remove_file(bare.join("manifest-sha256.txt")).unwrap();
+    flagged(&bare, "manifest-sha256.txt", "missing: a closed format-");
+    std::fs::remove_file(bare.join("tagmanifest-sha256.txt")).unwrap();
+    flagged(&bare, "tagmanifest-sha256.txt", "missing: a closed format-");
+    // A link to the very bytes the session wrote is still not the record's file.
+    let linked = dir.join("linked");
+    copy_record(&clean_record(), &linked);
+    let aside = dir.join("segments.csv");
+    std::fs::rename(linked.join("segments.csv"), &aside).unwrap();
+    std::os::unix::fs::symlink(&aside, linked.join("segments.csv")).unwrap();
+    flagged(&linked, "segments.csv", "a symbolic link, not a regular file");
+    // A FIFO: named, and never opened (a read would wait for a writer forever).
+    let fifo = dir.join("fifo");
+    copy_record(&clean_record(), &fifo);
+    std::fs::remove_file(fifo.join("rewards.csv")).unwrap();
+    let made = Command::new("mkfifo").arg(fifo.join("rewards.csv")).status();
+    assert!(made.unwrap().success());
+    let out = dir.join("out");
+    for args in [
+        vec!["verify"],
+        vec!["report", "--accept-damaged", "--out"],
+        vec!["replay", "--accept-damaged", "--out"],
+    ] {
+        let mut command = contingency();
+        command.args(&args);
+        if args.len() > 1 {
+            command.arg(&out);
+        }
+        let mut child = command
+            .arg(&fifo)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        wait_for(&format!("{args:?} to end beside a FIFO"), || {
+            child.try_wait().unwrap().is_some()
+        });
+    }
+    flagged(&fifo, "rewards.csv", "a FIFO (named pipe), not a regular file");
+}
+
 #[test]
 fn a_speed_the_simulator_cannot_keep_up_with_is_refused() {
     let dir = tmp("truth-speed");

@@ -225,7 +225,7 @@ pub struct Capture {
 /// reported in [`Capture::damage`]. A file that starts with the pcapng magic but has no
 /// valid section header is raw bytes.
 pub fn read_capture(path: &Path) -> io::Result<Capture> {
-    let all = std::fs::read(path)?;
+    let all = crate::regular::read(path)?;
     let parsed = all
         .starts_with(&PCAPNG_MAGIC)
         .then(|| PcapNgParser::new(&all).ok())

@@ -23,6 +23,7 @@
 //! - [`realtime`]: `SCHED_FIFO` for the reward's threads, and memory locked, where allowed.
 //! - [`wake`]: the consumer of a reader's samples woken together with the reader.
 //! - [`lsl`]: Lab Streaming Layer streams read as an access point's sensors (`lsl:NAME`).
+//! - [`regular`]: files read only when they are regular files (no FIFO, device or link).
 
 pub mod ap_config;
 pub mod capture;
@@ -32,6 +33,7 @@ pub mod lsl;
 pub mod nao;
 pub mod qi;
 pub mod realtime;
+pub mod regular;
 pub mod supervisor;
 pub mod tls;
 pub mod transport;

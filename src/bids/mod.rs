@@ -330,7 +330,7 @@ fn write_with(
 }
 
 fn copy_owner_only(from: &Path, to: &Path) -> Result<(), BidsError> {
-    let mut source = std::fs::File::open(from).map_err(BidsError::io(from))?;
+    let mut source = contingency_drivers::regular::open(from).map_err(BidsError::io(from))?;
     write_with(to, |out| std::io::copy(&mut source, out).map(|_| ()))
 }
 

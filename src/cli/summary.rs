@@ -51,5 +51,6 @@ pub fn write_summary(out: &mut impl Write, s: &SessionSummary) -> io::Result<()>
         )?;
     }
     writeln!(out, "record: {}", s.dir.display())?;
+    writeln!(out, "digest: {} (SHA-256 of its tag manifest)", s.digest)?;
     out.flush()
 }

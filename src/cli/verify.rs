@@ -6,10 +6,15 @@ use std::io::{self, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Check a session record: its files against the manifest (`manifest-sha256.txt`, written at
-/// every checkpoint and when the session closed; a crashed session's files as far as its
-/// last checkpoint trusts them), the totals of `session.toml` against the rows, every file
-/// read, every capture decoded, the checkpoint against the rows it counts.
+/// Check a session record: its files against every hash it holds, the manifest
+/// (`manifest-sha256.txt`, written at every checkpoint and when the session closed), the
+/// checkpoint's list (a crashed session's files as far as its last checkpoint trusts them) and
+/// the tag manifest (`tagmanifest-sha256.txt`: the manifest's, `session.toml`'s and the
+/// checkpoint's hashes); the totals of `session.toml` against the rows, every file read,
+/// every capture decoded, the checkpoint against the rows it counts. A link, FIFO or device
+/// in the record is a finding and is not opened. Prints the record's digest (the tag
+/// manifest's SHA-256): the same as `run` printed when the session closed, unless every hash
+/// in the record was remade.
 ///
 /// Exits 0 when every check holds (notes, such as the rows a crash left after its last
 /// checkpoint, are printed but do not count), 1 when something does not, naming each file
@@ -18,7 +23,8 @@ use std::process::ExitCode;
 pub struct VerifyArgs {
     /// The session record's directory.
     pub session_dir: PathBuf,
-    /// Print the findings as one JSON object (`verified`, `ended`, `findings`, `notes`).
+    /// Print the findings as one JSON object (`verified`, `ended`, `findings`, `notes`,
+    /// `digest`).
     #[arg(long)]
     pub json: bool,
 }
@@ -75,6 +81,9 @@ fn print(out: &mut impl Write, v: &Verification) -> io::Result<()> {
     }
     for n in &v.notes {
         writeln!(out, "  note: {n}")?;
+    }
+    if let Some(digest) = &v.digest {
+        writeln!(out, "  digest: {digest} (as `run` printed when the session closed)")?;
     }
     Ok(())
 }

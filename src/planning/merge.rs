@@ -1,13 +1,15 @@
 //! The merge of the parts a sharded run wrote (`contingency merge`) into what the unsharded
 //! run writes. A shard ([`crate::shard::Shard`]) writes its units' results with the whole
-//! specification of the run; the merge refuses shards of different runs, a shard twice or
-//! one missing, and then makes the report from the results in unit order, by the same code
-//! the unsharded run uses.
+//! specification of the run and two SHA-256 digests, of the parameters and of the whole; the
+//! merge refuses a shard whose digests are not of what it holds (edited, or damaged), shards
+//! of different runs, a shard twice or one missing, and then makes the report from the
+//! results in unit order, by the same code the unsharded run uses.
 
 use super::plan::{PlanSpec, StudyResult};
 use crate::shard::Shard;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
 /// What one shard of a command wrote: the run's specification `S` and its units' results.
@@ -27,12 +29,64 @@ pub struct ShardFile<S, R> {
 /// What one shard of `plan` wrote.
 pub type PlanShard = ShardFile<PlanSpec, StudyResult>;
 
+/// What a shard's digests cover: its whole content (`sha256`), and the run's parameters
+/// alone (`spec_sha256`), each as the JSON the file holds.
+#[derive(Serialize)]
+struct Body<'a, S, R> {
+    command: &'a str,
+    shard: Shard,
+    spec: &'a S,
+    results: &'a [R],
+}
+
+impl<S: Serialize, R: Serialize> Body<'_, S, R> {
+    /// SHA-256 of the parameters' JSON and of the whole content's, lowercase hex.
+    fn digests(&self) -> serde_json::Result<(String, String)> {
+        let sha256 = |json: String| format!("{:x}", Sha256::digest(json.as_bytes()));
+        Ok((
+            sha256(serde_json::to_string(self.spec)?),
+            sha256(serde_json::to_string(self)?),
+        ))
+    }
+}
+
+/// A shard as its file holds it: the content and its digests (absent in a file written
+/// before shards carried them).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Stored<S, R> {
+    command: String,
+    shard: Shard,
+    spec: S,
+    results: Vec<R>,
+    #[serde(default)]
+    spec_sha256: Option<String>,
+    #[serde(default)]
+    sha256: Option<String>,
+}
+
 impl<S: Serialize, R: Serialize> ShardFile<S, R> {
-    /// Writes it as `COMMAND-shard-K-of-N.json` into `dir` (owner-only); returns the file.
+    fn body(&self) -> Body<'_, S, R> {
+        Body {
+            command: &self.command,
+            shard: self.shard,
+            spec: &self.spec,
+            results: &self.results,
+        }
+    }
+
+    /// Writes it as `COMMAND-shard-K-of-N.json` into `dir` (owner-only), with its digests;
+    /// returns the file.
     pub fn write(&self, dir: &Path) -> std::io::Result<PathBuf> {
         let path = dir.join(self.shard.file_name(&self.command));
-        let json = serde_json::to_string(self).map_err(std::io::Error::other)? + "\n";
-        crate::files::write_owner_only(&path, &json)?;
+        let body = self.body();
+        let (spec_sha256, sha256) = body.digests().map_err(std::io::Error::other)?;
+        let mut json = serde_json::to_value(&body).map_err(std::io::Error::other)?;
+        if let Some(fields) = json.as_object_mut() {
+            fields.insert("spec_sha256".into(), spec_sha256.into());
+            fields.insert("sha256".into(), sha256.into());
+        }
+        crate::files::write_owner_only(&path, &format!("{json}\n"))?;
         Ok(path)
     }
 }
@@ -114,6 +168,26 @@ pub enum MergeError {
         /// Shards in all.
         of: u32,
     },
+    /// A shard whose content is not what its digest was made of.
+    #[error(
+        "{path}: {what} are not what the shard wrote (its digest disagrees): edited or damaged \
+         since; run that shard again"
+    )]
+    Edited {
+        /// The file.
+        path: PathBuf,
+        /// What disagrees.
+        what: &'static str,
+    },
+    /// A shard without digests.
+    #[error(
+        "{path} carries no digest (written before shards did, or they were removed): run that \
+         shard again"
+    )]
+    Unsealed {
+        /// The file.
+        path: PathBuf,
+    },
     /// A shard whose results are not its units'.
     #[error("{path} does not hold the results of its units (it was cut short or edited)")]
     Incomplete {
@@ -157,23 +231,45 @@ pub fn shard_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, MergeError> {
 /// A shard with the file it came from.
 pub type Named<S, R> = (PathBuf, ShardFile<S, R>);
 
-/// Reads one shard file.
-fn read_shard<S: DeserializeOwned, R: DeserializeOwned>(
+/// Reads one shard file, its digests checked against what it holds.
+fn read_shard<S: DeserializeOwned + Serialize, R: DeserializeOwned + Serialize>(
     path: &Path,
 ) -> Result<ShardFile<S, R>, MergeError> {
-    let text = std::fs::read_to_string(path).map_err(|source| MergeError::Read {
-        path: path.to_owned(),
-        source,
+    let text = contingency_drivers::regular::read_to_string(path).map_err(|source| {
+        MergeError::Read {
+            path: path.to_owned(),
+            source,
+        }
     })?;
-    serde_json::from_str(&text).map_err(|e| MergeError::NotShard {
+    let not_shard = |message: String| MergeError::NotShard {
         path: path.to_owned(),
-        message: e.to_string(),
-    })
+        message,
+    };
+    let stored: Stored<S, R> = serde_json::from_str(&text).map_err(|e| not_shard(e.to_string()))?;
+    let shard = ShardFile {
+        command: stored.command,
+        shard: stored.shard,
+        spec: stored.spec,
+        results: stored.results,
+    };
+    let (spec_sha256, sha256) = shard.body().digests().map_err(|e| not_shard(e.to_string()))?;
+    let edited = |what: &'static str| MergeError::Edited {
+        path: path.to_owned(),
+        what,
+    };
+    match (stored.spec_sha256, stored.sha256) {
+        (Some(spec), Some(whole)) if spec == spec_sha256 && whole == sha256 => Ok(shard),
+        (Some(spec), Some(_)) if spec != spec_sha256 => Err(edited("the run's parameters")),
+        (Some(_), Some(_)) => Err(edited("its results")),
+        _ => Err(MergeError::Unsealed {
+            path: path.to_owned(),
+        }),
+    }
 }
 
 /// Reads the shards in `files`: all of one run (the same command, specification and N),
 /// each once, none missing; in shard order, each with its file.
-pub fn read_shards<S: DeserializeOwned + PartialEq, R: DeserializeOwned>(
+pub fn read_shards<S: DeserializeOwned + Serialize + PartialEq, R: DeserializeOwned + Serialize>(
     files: &[PathBuf],
 ) -> Result<Vec<Named<S, R>>, MergeError> {
     let shards = files

@@ -175,7 +175,7 @@ impl Record {
 /// The rows of each file a checkpoint's byte lengths hold (lines after the header).
 fn rows_at(dir: &Path, checkpoint: &Checkpoint) -> RowCounts {
     let rows = |file: &str, len: u64| {
-        let bytes = std::fs::read(dir.join(file)).unwrap_or_default();
+        let bytes = contingency_drivers::regular::read(&dir.join(file)).unwrap_or_default();
         let end = (len as usize).min(bytes.len());
         bytes[..end]
             .iter()
@@ -194,7 +194,7 @@ fn rows_at(dir: &Path, checkpoint: &Checkpoint) -> RowCounts {
 /// The events of `path`; a torn last line is dropped, any other bad line refused. A record
 /// without the file has none.
 fn read_events(path: &Path) -> Result<Vec<Event>, RecordReadError> {
-    let text = match std::fs::read_to_string(path) {
+    let text = match contingency_drivers::regular::read_to_string(path) {
         Ok(text) => text,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
         Err(source) => {

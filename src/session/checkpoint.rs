@@ -115,7 +115,7 @@ impl Checkpoint {
 
     /// Reads the checkpoint at `path`.
     pub fn load(path: &Path) -> Result<Checkpoint, CheckpointError> {
-        let text = std::fs::read_to_string(path).map_err(|source| CheckpointError::Io {
+        let text = contingency_drivers::regular::read_to_string(path).map_err(|source| CheckpointError::Io {
             path: path.to_owned(),
             source,
         })?;

@@ -11,8 +11,8 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The record format this program writes (3: `ended` is one of four words, with a `reason`;
-/// the manifest).
-pub const FORMAT: u32 = 3;
+/// the manifest; 4: a closed record's tag manifest).
+pub const FORMAT: u32 = 4;
 
 /// How a session ended, as `session.toml` says in `ended`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -253,7 +253,7 @@ impl SessionInfo {
     /// Reads and checks a session directory's `session.toml`.
     pub fn load(dir: &Path) -> Result<SessionInfo, InfoError> {
         let path = dir.join("session.toml");
-        let text = std::fs::read_to_string(&path).map_err(|source| InfoError::Read {
+        let text = contingency_drivers::regular::read_to_string(&path).map_err(|source| InfoError::Read {
             path: path.clone(),
             source,
         })?;

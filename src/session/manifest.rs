@@ -10,6 +10,16 @@
 //! matches its manifest byte for byte; a crashed one matches its checkpoint's list, and what
 //! lies beyond it is the crash's torn tail, which `run --resume` drops.
 //!
+//! A closed record has a third: `tagmanifest-sha256.txt` (BagIt's tag manifest), written
+//! last, holds the hashes of the manifest, `session.toml` and the checkpoint. So every byte
+//! the session wrote is under two hashes that are written apart: a data file under the
+//! manifest's and the checkpoint's, `session.toml` and the checkpoint under the manifest's
+//! and the tag manifest's, the manifest under the tag manifest's. A file edited and the
+//! manifest made again from the files (`sha256sum * > manifest-sha256.txt`) still disagrees
+//! with the other. What no record can prove on its own is a forgery that remakes every hash
+//! in it; against that, the tag manifest's own SHA-256 (the record's digest, which `run`
+//! and `verify` print) is what a lab notes outside the record.
+//!
 //! Hashing is incremental: a growing file's bytes are read once, on the record's syncing
 //! thread, as they reach the disk.
 
@@ -46,9 +56,23 @@ pub struct FileEntry {
     pub sha256: String,
 }
 
-/// Whether `name` is the directory's housekeeping rather than the record: never listed.
+/// The tag manifest's file: the hashes of [`TAGGED`], written when the record closes.
+pub const TAG_FILE: &str = "tagmanifest-sha256.txt";
+
+/// The files the tag manifest lists, in its order.
+pub const TAGGED: [&str; 3] = [super::checkpoint::FILE, FILE, "session.toml"];
+
+/// Whether `name` is the directory's housekeeping rather than the record (the lock, the
+/// space held, the control socket, a file written aside): not the session's data, never
+/// listed nor checked.
 pub fn is_housekeeping(name: &str) -> bool {
-    matches!(name, FILE | LOCK | RESERVE | super::control::CONTROL_SOCKET) || name.ends_with(".new")
+    matches!(name, LOCK | RESERVE | super::control::CONTROL_SOCKET) || name.ends_with(".new")
+}
+
+/// Whether the manifest lists `name`: every file of the record but housekeeping and the
+/// manifests themselves.
+fn is_listed(name: &str) -> bool {
+    !is_housekeeping(name) && name != FILE && name != TAG_FILE
 }
 
 /// How far a file is listed at a checkpoint.
@@ -69,7 +93,7 @@ pub fn record_files(dir: &Path) -> io::Result<Vec<String>> {
     for entry in std::fs::read_dir(dir)? {
         let entry = entry?;
         let name = entry.file_name().to_string_lossy().into_owned();
-        if entry.file_type()?.is_file() && !is_housekeeping(&name) {
+        if entry.file_type()?.is_file() && is_listed(&name) {
             names.push(name);
         }
     }
@@ -103,7 +127,7 @@ fn hex(digest: &[u8]) -> String {
 
 /// SHA-256 of the first `bytes` bytes of `path`.
 pub fn hash_prefix(path: &Path, bytes: u64) -> io::Result<String> {
-    let mut file = File::open(path)?;
+    let mut file = contingency_drivers::regular::open(path)?;
     let mut hasher = Sha256::new();
     feed(&mut file, bytes, &mut hasher)?;
     Ok(hex(&hasher.finalize()))
@@ -221,15 +245,47 @@ pub fn write_at_checkpoint(dir: &Path, listed: &[FileEntry], whole: &[&str]) -> 
     replace_owner_only(&dir.join(FILE), &text(&entries))
 }
 
-/// Writes the manifest of the closed record in `dir`: every file whole.
-pub fn write_closed(dir: &Path) -> Result<(), super::record_error::RecordError> {
+/// Writes the manifests of the closed record in `dir`: every file whole, then the tag
+/// manifest over the manifest, `session.toml` and the checkpoint. Returns the record's
+/// digest: the tag manifest's SHA-256.
+pub fn write_closed(dir: &Path) -> Result<String, super::record_error::RecordError> {
     let path = dir.join(FILE);
     let at = |e| super::record_error::RecordError::at(&path)(e);
     let mut entries = Vec::new();
     for name in record_files(dir).map_err(at)? {
         entries.push(hash_whole(&dir.join(&name)).map_err(at)?);
     }
-    replace_owner_only(&path, &text(&entries)).map_err(at)
+    replace_owner_only(&path, &text(&entries)).map_err(at)?;
+    let tag_path = dir.join(TAG_FILE);
+    let at = |e| super::record_error::RecordError::at(&tag_path)(e);
+    let mut tagged = Vec::new();
+    for name in TAGGED {
+        let path = dir.join(name);
+        if path.exists() {
+            tagged.push(hash_whole(&path).map_err(at)?);
+        }
+    }
+    let tag_text = text(&tagged);
+    replace_owner_only(&tag_path, &tag_text).map_err(at)?;
+    Ok(hex(&Sha256::digest(tag_text.as_bytes())))
+}
+
+/// Removes a closed record's tag manifest, as a resume reopens it: until it closes again its
+/// checkpoint, not a tag manifest, says what it trusts.
+pub fn remove_tag(dir: &Path) -> io::Result<()> {
+    match std::fs::remove_file(dir.join(TAG_FILE)) {
+        Err(e) if e.kind() != io::ErrorKind::NotFound => Err(e),
+        _ => Ok(()),
+    }
+}
+
+/// The record's digest: the SHA-256 of its tag manifest, or `None` if it has none.
+pub fn digest(dir: &Path) -> io::Result<Option<String>> {
+    match contingency_drivers::regular::read(&dir.join(TAG_FILE)) {
+        Ok(bytes) => Ok(Some(hex(&Sha256::digest(&bytes)))),
+        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(e),
+    }
 }
 
 /// One line of a manifest that is not `HASH  path`.
@@ -293,7 +349,7 @@ mod tests {
     #[test]
     fn housekeeping_is_never_listed_and_lines_read_back() {
         let dir = scratch("house");
-        for name in ["policy.csv", LOCK, RESERVE, "qtable.csv.new", FILE] {
+        for name in ["policy.csv", LOCK, RESERVE, "qtable.csv.new", FILE, TAG_FILE] {
             std::fs::write(dir.join(name), name).unwrap();
         }
         assert_eq!(record_files(&dir).unwrap(), ["policy.csv"]);

@@ -137,7 +137,7 @@ pub enum ReplayError {
 /// no JSON object (one torn by a crash) is skipped; a record without the file has none.
 fn read_controls(dir: &Path) -> Result<Vec<Controls>, ReplayError> {
     let path = dir.join("events.jsonl");
-    let text = match std::fs::read_to_string(&path) {
+    let text = match contingency_drivers::regular::read_to_string(&path) {
         Ok(text) => text,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(vec![Controls::new()]),
         Err(source) => return Err(ReplayError::Events { path, source }),

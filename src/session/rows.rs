@@ -266,7 +266,7 @@ pub fn read_rows_within<R: Row>(dir: &Path, bytes: Option<u64>) -> Result<Vec<R>
         source,
     };
     let within = bytes;
-    let mut bytes = std::fs::read(&path).map_err(|e| read(e.into()))?;
+    let mut bytes = contingency_drivers::regular::read(&path).map_err(|e| read(e.into()))?;
     if let Some(len) = within {
         bytes.truncate(usize::try_from(len).unwrap_or(usize::MAX));
     }

@@ -188,7 +188,8 @@ impl SessionPlan {
         let population = dir.join(POPULATION_FILE);
         let (starting, policy_source) = if population.exists() {
             let text =
-                std::fs::read_to_string(&population).map_err(RecordError::at(&population))?;
+                contingency_drivers::regular::read_to_string(&population)
+                    .map_err(RecordError::at(&population))?;
             let typical = Typical::of_population(&text, &population.display().to_string())
                 .map_err(SetupError::Population)?;
             (Starting::FirstVisit { text, typical }, info.policy.clone())
@@ -391,6 +392,7 @@ impl Unfinished {
             wall_lost_s,
         });
         info.write(dir)?;
+        super::manifest::remove_tag(dir).map_err(RecordError::at(dir))?;
         let detail = serde_json::json!({
             "resume": n, "capture": capture, "phase": from.course.phase.name(),
             "paused": from.course.paused, "wall_lost_s": wall_lost_s,
@@ -472,6 +474,8 @@ pub struct SessionSummary {
     pub wall_s: f64,
     /// The segments' rows, as written.
     pub segments: Vec<super::rows::SegmentRow>,
+    /// The record's digest: its tag manifest's SHA-256, for a lab's log outside the record.
+    pub digest: String,
 }
 
 /// A session begun: its core and its `session.toml` as it will be closed.
@@ -523,8 +527,9 @@ impl Session {
         }
         self.info.totals = totals;
         self.info.write(&self.dir)?;
-        super::manifest::write_closed(&self.dir).map_err(SetupError::Record)?;
+        let digest = super::manifest::write_closed(&self.dir).map_err(SetupError::Record)?;
         Ok(SessionSummary {
+            digest,
             sensor_s: self.core.status().elapsed_s,
             segments: self.core.segments().to_vec(),
             dir: self.dir,

@@ -1,9 +1,10 @@
 //! `contingency verify`: whether a session record is what the session wrote.
 //!
-//! A record is checked against its own account of itself: the manifest (a closed record's
-//! files byte for byte; a crashed one's as far as its last checkpoint trusts them), the
-//! totals of `session.toml` against the rows, every file read, every capture decoded, the
-//! checkpoint against the rows it counts. What a crash leaves (rows or capture bytes after
+//! A record is checked against its own account of itself, every hash it holds against the
+//! files and so against each other ([`manifest`]'s three lists: the manifest, the tag
+//! manifest and the checkpoint's), the totals of `session.toml` against the rows, every file
+//! read (a regular file only: a link, FIFO or device in the record is a finding, never
+//! opened), every capture decoded, the checkpoint against the rows it counts. What a crash leaves (rows or capture bytes after
 //! the last checkpoint, which `run --resume` drops) is a note, not damage; anything else that
 //! does not hold is a finding, naming the file. `report` and `replay` refuse a record with
 //! findings unless told to go on.
@@ -14,6 +15,7 @@ use super::manifest::{self, FileEntry};
 use super::record::{FIRST_CAPTURE, QTABLE};
 use super::rows::{MovementRow, RewardRow, Row, SegmentRow, read_rows_within};
 use contingency_drivers::capture::{CaptureDamage, read_capture};
+use contingency_drivers::regular;
 use contingency_protocol::imu::AckRead;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -46,6 +48,10 @@ pub struct Verification {
     pub findings: Vec<Finding>,
     /// What was expected and is fine: a crash's torn tail, a record older than manifests.
     pub notes: Vec<Finding>,
+    /// The record's digest (its tag manifest's SHA-256, which `run` printed when the session
+    /// closed), if it has one: what proves the record against a forgery that remade every
+    /// hash in it.
+    pub digest: Option<String>,
 }
 
 impl Verification {
@@ -85,6 +91,7 @@ pub fn verify(dir: &Path) -> Verification {
         dir: dir.to_owned(),
         findings: Vec::new(),
         notes: Vec::new(),
+        unread: Vec::new(),
     };
     let info = match SessionInfo::load(dir) {
         Ok(info) => Some(info),
@@ -93,8 +100,9 @@ pub fn verify(dir: &Path) -> Verification {
             None
         }
     };
+    check.entries();
     let checkpoint = check.checkpoint(info.as_ref());
-    check.files(info.as_ref(), checkpoint.as_ref());
+    check.hashes(info.as_ref(), checkpoint.as_ref());
     if let Some(info) = &info {
         check.rows(info, checkpoint.as_ref());
         check.captures(info, checkpoint.as_ref());
@@ -105,6 +113,7 @@ pub fn verify(dir: &Path) -> Verification {
         verified: check.findings.is_empty(),
         findings: check.findings,
         notes: check.notes,
+        digest: manifest::digest(dir).ok().flatten(),
     }
 }
 
@@ -113,10 +122,15 @@ struct Check {
     dir: PathBuf,
     findings: Vec<Finding>,
     notes: Vec<Finding>,
+    /// Entries that are not regular files: named once, and nothing more said of them.
+    unread: Vec<String>,
 }
 
 impl Check {
     fn finding(&mut self, file: &str, problem: impl Into<String>) {
+        if self.unread.iter().any(|name| name == file) {
+            return;
+        }
         self.findings.push(Finding {
             file: file.to_owned(),
             problem: problem.into(),
@@ -167,61 +181,204 @@ impl Check {
         Some(checkpoint)
     }
 
-    /// The files against the manifest (a closed record) or the checkpoint's list (one that
-    /// stopped without closing).
-    fn files(&mut self, info: Option<&SessionInfo>, checkpoint: Option<&Checkpoint>) {
-        let closed = info.is_some_and(|i| i.ended != Ended::Running);
-        let listed = self.dir.join(manifest::FILE);
-        if closed && listed.exists() {
-            self.against_manifest(&listed);
-        } else if let Some(c) = checkpoint.filter(|c| !c.files.is_empty()) {
-            for entry in &c.files {
-                self.against_entry(entry, closed);
+    /// Every entry of the directory that is not a regular file (a link, a FIFO, a device, a
+    /// directory) where the record's files are: none of them is read.
+    fn entries(&mut self) {
+        let Ok(entries) = std::fs::read_dir(&self.dir) else {
+            return self.finding(".", "the directory cannot be read");
+        };
+        for entry in entries.flatten() {
+            let name = entry.file_name().to_string_lossy().into_owned();
+            let Ok(file_type) = entry.file_type() else {
+                continue;
+            };
+            if !file_type.is_file() && !manifest::is_housekeeping(&name) {
+                let kind = regular::kind_of(file_type);
+                let problem = format!(
+                    "{kind}, not a regular file: a record's files are the files the session \
+                     wrote, never links or devices; not read"
+                );
+                self.finding(&name, problem);
+                self.unread.push(name);
             }
-        } else if info.is_some_and(|i| i.format < 3) {
-            let format = info.map_or(0, |i| i.format);
-            self.note(
-                manifest::FILE,
-                format!("a format-{format} record, from before manifests: no hashes to check"),
-            );
-        } else {
-            self.finding(manifest::FILE, "missing, and the checkpoint lists no files");
         }
     }
 
-    /// Every file the manifest lists has its hash, and every file of the record is listed.
-    fn against_manifest(&mut self, path: &Path) {
-        let lines = match std::fs::read_to_string(path).map(|t| manifest::parse(&t)) {
-            Ok(Ok(lines)) => lines,
-            Ok(Err(bad)) => return self.finding(manifest::FILE, bad.to_string()),
-            Err(e) => return self.finding(manifest::FILE, e.to_string()),
-        };
-        for (hash, name) in &lines {
-            match manifest::hash_whole(&self.dir.join(name)) {
-                Ok(entry) if &entry.sha256 == hash => {}
-                Ok(entry) => self.finding(
-                    name,
-                    format!(
-                        "its SHA-256 is not the manifest's ({} bytes now): changed or damaged \
-                         since the session closed",
-                        entry.bytes
-                    ),
-                ),
-                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                    self.finding(name, "missing (the manifest lists it)");
-                }
-                Err(e) => self.finding(name, e.to_string()),
+    /// The record's hashes, each against the files and against the others: a closed record's
+    /// manifest and tag manifest, and the checkpoint's list (of any record that has one).
+    fn hashes(&mut self, info: Option<&SessionInfo>, checkpoint: Option<&Checkpoint>) {
+        let closed = info.is_some_and(|i| i.ended != Ended::Running);
+        let format = info.map_or(0, |i| i.format);
+        if let Some(c) = checkpoint {
+            for entry in &c.files {
+                self.against_entry(entry, info.map(|i| i.ended));
             }
         }
+        let listed = self.manifest();
+        match &listed {
+            Some(lines) if closed => self.closed_manifest(lines, info, checkpoint),
+            Some(lines) => self.checkpoint_manifest(lines, checkpoint),
+            None if format < 3 => self.note(
+                manifest::FILE,
+                format!("a format-{format} record, from before manifests: no hashes to check"),
+            ),
+            None if closed => self.finding(
+                manifest::FILE,
+                format!("missing: a closed format-{format} record has one"),
+            ),
+            None if checkpoint.is_some_and(|c| !c.files.is_empty()) => self.note(
+                manifest::FILE,
+                "missing: the session stopped before it wrote its first one; the checkpoint's \
+                 list is checked",
+            ),
+            None => self.finding(manifest::FILE, "missing, and the checkpoint lists no files"),
+        }
+        self.tag_manifest(closed, format);
+    }
+
+    /// The manifest's lines, if it is there; one that does not read is a finding.
+    fn manifest(&mut self) -> Option<Vec<(String, String)>> {
+        let text = match regular::read_to_string(&self.dir.join(manifest::FILE)) {
+            Ok(text) => text,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return None,
+            Err(e) => {
+                self.finding(manifest::FILE, e.to_string());
+                return Some(Vec::new());
+            }
+        };
+        match manifest::parse(&text) {
+            Ok(lines) => Some(lines),
+            Err(bad) => {
+                self.finding(manifest::FILE, bad.to_string());
+                Some(Vec::new())
+            }
+        }
+    }
+
+    /// A closed record against its manifest: every file listed has its hash, every file the
+    /// record must have is listed (the checkpoint's, `session.toml`, the checkpoint itself, each
+    /// run's capture), and any other file is a note.
+    fn closed_manifest(
+        &mut self,
+        lines: &[(String, String)],
+        info: Option<&SessionInfo>,
+        checkpoint: Option<&Checkpoint>,
+    ) {
+        self.against_lines(lines, "manifest");
+        let mut required: Vec<String> = ["session.toml", checkpoint::FILE]
+            .map(str::to_owned)
+            .to_vec();
+        required.extend(info.map(SessionInfo::captures).unwrap_or_default());
+        required.extend(checkpoint.iter().flat_map(|c| c.files.iter().map(|e| e.path.clone())));
         for name in manifest::record_files(&self.dir).unwrap_or_default() {
-            if !lines.iter().any(|(_, listed)| *listed == name) {
+            if lines.iter().any(|(_, listed)| *listed == name) {
+                continue;
+            }
+            if required.contains(&name) {
+                self.finding(&name, "not in the manifest, which lists every file the session wrote");
+            } else {
                 self.note(&name, "not in the manifest: added after the session closed");
             }
         }
     }
 
-    /// A file holds the bytes the checkpoint trusts; what follows them is a crash's tail.
-    fn against_entry(&mut self, entry: &FileEntry, closed: bool) {
+    /// Every file `lines` (of the `of`: "manifest", "tag manifest") lists has that hash,
+    /// whole.
+    fn against_lines(&mut self, lines: &[(String, String)], of: &str) {
+        for (hash, name) in lines {
+            match manifest::hash_whole(&self.dir.join(name)) {
+                Ok(entry) if &entry.sha256 == hash => {}
+                Ok(entry) => self.finding(
+                    name,
+                    format!(
+                        "its SHA-256 is not the {of}'s ({} bytes now): changed or damaged \
+                         since the session closed",
+                        entry.bytes
+                    ),
+                ),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                    self.finding(name, format!("missing (the {of} lists it)"));
+                }
+                Err(e) => self.finding(name, e.to_string()),
+            }
+        }
+    }
+
+    /// A record that has not closed: the manifest written with its last checkpoint holds the
+    /// checkpoint's hashes and those of the checkpoint and `session.toml` themselves. One a
+    /// sync behind (a crash between the checkpoint and the manifest) is a note.
+    fn checkpoint_manifest(&mut self, lines: &[(String, String)], checkpoint: Option<&Checkpoint>) {
+        let hash_of = |name: &str| lines.iter().find(|(_, n)| n == name).map(|(h, _)| h);
+        let current = manifest::hash_whole(&self.dir.join(checkpoint::FILE)).ok();
+        if current.is_none() || current.as_ref().map(|e| &e.sha256) != hash_of(checkpoint::FILE) {
+            return self.note(
+                manifest::FILE,
+                "written before the last checkpoint (a crash between the two): the \
+                 checkpoint's list is checked",
+            );
+        }
+        let tagged = ["session.toml", checkpoint::FILE];
+        let whole: Vec<(String, String)> = (lines.iter())
+            .filter(|(_, name)| tagged.contains(&name.as_str()))
+            .cloned()
+            .collect();
+        self.against_lines(&whole, "manifest");
+        for entry in checkpoint.map(|c| c.files.as_slice()).unwrap_or_default() {
+            if hash_of(&entry.path) != Some(&entry.sha256) {
+                let problem = "the manifest's SHA-256 is not the one the checkpoint it was \
+                               written with holds";
+                self.finding(&entry.path, problem);
+            }
+        }
+    }
+
+    /// The tag manifest: a closed record's (from format 4) lists the manifest, `session.toml`
+    /// and the checkpoint, each with its hash; a record still open has none.
+    fn tag_manifest(&mut self, closed: bool, format: u32) {
+        let path = self.dir.join(manifest::TAG_FILE);
+        let lines = match regular::read_to_string(&path).map(|t| manifest::parse(&t)) {
+            Ok(Ok(lines)) => lines,
+            Ok(Err(bad)) => return self.finding(manifest::TAG_FILE, bad.to_string()),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                return match (closed, format) {
+                    (false, _) => {}
+                    (true, 4..) => self.finding(
+                        manifest::TAG_FILE,
+                        format!("missing: a closed format-{format} record has one"),
+                    ),
+                    (true, _) => self.note(
+                        manifest::TAG_FILE,
+                        format!(
+                            "a format-{format} record, from before the tag manifest: the \
+                             manifest's own hash is not checked"
+                        ),
+                    ),
+                };
+            }
+            Err(e) => return self.finding(manifest::TAG_FILE, e.to_string()),
+        };
+        if !closed {
+            return self.note(
+                manifest::TAG_FILE,
+                "left from before a resume (a crash just after it began): not checked",
+            );
+        }
+        let names: Vec<&str> = lines.iter().map(|(_, n)| n.as_str()).collect();
+        if names != manifest::TAGGED {
+            let problem = format!(
+                "lists {}, not {}",
+                names.join(", "),
+                manifest::TAGGED.join(", ")
+            );
+            self.finding(manifest::TAG_FILE, problem);
+        }
+        self.against_lines(&lines, "tag manifest");
+    }
+
+    /// A file holds the bytes the checkpoint trusts; what follows them in a record that has
+    /// not closed is a crash's tail.
+    fn against_entry(&mut self, entry: &FileEntry, ended: Option<Ended>) {
+        let closed = ended.is_some_and(|e| e != Ended::Running);
         let path = self.dir.join(&entry.path);
         let Ok(meta) = std::fs::metadata(&path) else {
             return self.finding(&entry.path, "missing (the checkpoint lists it)");
@@ -236,9 +393,9 @@ impl Check {
         }
         match manifest::hash_prefix(&path, entry.bytes) {
             Ok(hash) if hash == entry.sha256 => {}
-            // Replaced whole at each segment's sync, just before the checkpoint: a crash
-            // between the two leaves it a segment ahead (a resume rewrites it).
-            Ok(_) if !closed && entry.path == QTABLE => self.note(
+            // Replaced whole at each segment's sync, just before the checkpoint: a crash (or a
+            // failed write) between the two leaves it a segment ahead (a resume rewrites it).
+            Ok(_) if !ended.is_some_and(settled) && entry.path == QTABLE => self.note(
                 QTABLE,
                 "replaced after the last checkpoint (a crash between the two); a resume \
                  writes it again",
@@ -246,7 +403,7 @@ impl Check {
             Ok(_) => self.finding(
                 &entry.path,
                 format!(
-                    "its first {} bytes are not what the checkpoint hashed: damaged",
+                    "its first {} bytes are not what the checkpoint hashed: changed or damaged",
                     entry.bytes
                 ),
             ),
@@ -303,7 +460,7 @@ impl Check {
     /// row.
     fn read<R: Row>(&mut self, bytes: Option<u64>, closed: bool) -> Option<Vec<R>> {
         let path = self.dir.join(R::FILE);
-        let whole = std::fs::read(&path).ok()?;
+        let whole = regular::read(&path).ok()?;
         if closed && bytes.is_none() && whole.last().is_some_and(|b| *b != b'\n') {
             let at = whole.iter().rposition(|b| *b == b'\n').map_or(0, |i| i + 1);
             self.finding(R::FILE, format!("its last row is cut off at byte {at}"));
