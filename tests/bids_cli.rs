@@ -241,7 +241,8 @@ fn tree(root: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
             let path = entry.path();
             if path.is_dir() {
                 todo.push(path);
-            } else {
+            } else if entry.file_name() != ".contingency-export.lock" {
+                // (The lock names the last export's process: not the dataset.)
                 files.insert(path.clone(), std::fs::read(&path).unwrap());
             }
         }
@@ -414,4 +415,100 @@ fn a_label_bids_refuses_and_a_taken_session_are_named() {
         "{}",
         said(&out)
     );
+}
+
+/// The two fixture records of infant U07, in order of their start.
+fn fixture_records() -> [PathBuf; 2] {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sessions");
+    ["format1-U07", "format2-51c4116"].map(|n| fixtures.join(n))
+}
+
+/// The session directory an export's output line names for `record`, under `root`.
+fn exported_as(said: &str, root: &Path) -> PathBuf {
+    let line = said.lines().find(|l| l.contains(" -> sub-")).unwrap();
+    let at = line.find(" -> ").unwrap() + 4;
+    let name = line[at..].split_whitespace().next().unwrap();
+    root.join(name)
+}
+
+#[test]
+fn two_exports_into_one_root_never_mix_their_records() {
+    let scratch = tmp("bids-concurrent");
+    let records = fixture_records();
+    for attempt in 0..8 {
+        let root = scratch.join(format!("dataset-{attempt}"));
+        let children: Vec<Child> = records
+            .iter()
+            .map(|record| {
+                contingency()
+                    .args(["export", "bids"])
+                    .arg(record)
+                    .arg("--out")
+                    .arg(&root)
+                    .stdout(Stdio::piped())
+                    .stderr(Stdio::piped())
+                    .spawn()
+                    .unwrap()
+            })
+            .collect();
+        let outs: Vec<_> = children
+            .into_iter()
+            .map(|c| c.wait_with_output().unwrap())
+            .collect();
+        let mut added = 0;
+        for (record, out) in records.iter().zip(&outs) {
+            if out.status.code() != Some(0) {
+                // The loser is told who holds the root, and wrote nothing.
+                assert_eq!(out.status.code(), Some(2), "{}", said(out));
+                assert!(
+                    said(out).contains("is being added to by another export (process "),
+                    "{}",
+                    said(out)
+                );
+                continue;
+            }
+            added += 1;
+            let session = exported_as(&said(out), &root);
+            let source = root
+                .join("sourcedata/sub-U07")
+                .join(session.file_name().unwrap());
+            for file in ["imu.pcapng", "qtable.csv"] {
+                assert_eq!(
+                    std::fs::read(source.join(file)).unwrap(),
+                    std::fs::read(record.join(file)).unwrap(),
+                    "{file} of {} is not its record's",
+                    session.display()
+                );
+            }
+        }
+        assert!(added >= 1, "neither export added");
+        let table = std::fs::read_to_string(root.join("sub-U07/sub-U07_sessions.tsv")).unwrap();
+        assert_eq!(table.lines().count(), 1 + added, "{table}");
+    }
+}
+
+#[test]
+fn an_export_that_stopped_after_its_session_was_in_place_is_finished_by_the_next() {
+    let scratch = tmp("bids-stopped");
+    let [first, second] = fixture_records();
+    let root = scratch.join("dataset");
+    ok(&export(std::slice::from_ref(&first), &root, &[]));
+    // The row of the next session cannot be written: the export stops with the session
+    // renamed into place and no row for it.
+    let blocker = root.join("sub-U07/sub-U07_sessions.tsv.new");
+    std::fs::create_dir_all(blocker.join("in-the-way")).unwrap();
+    let out = export(std::slice::from_ref(&second), &root, &[]);
+    assert_eq!(out.status.code(), Some(2), "{}", said(&out));
+    assert!(root.join("sub-U07/ses-02").is_dir());
+    std::fs::remove_dir_all(&blocker).unwrap();
+    // The next export adds the row it lacked, and knows the record for exported.
+    let again = ok(&export(std::slice::from_ref(&second), &root, &[]));
+    assert!(
+        again.contains("already exported as sub-U07/ses-02"),
+        "{again}"
+    );
+    assert!(!root.join("sub-U07/ses-03").exists(), "{again}");
+    let table = std::fs::read_to_string(root.join("sub-U07/sub-U07_sessions.tsv")).unwrap();
+    assert_eq!(table.lines().count(), 3, "{table}");
+    assert!(!root.join(".contingency-export-pending.json").exists());
 }

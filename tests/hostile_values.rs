@@ -383,7 +383,18 @@ fn a_config_whose_movements_would_never_end_is_refused() {
 
 /// The format-1 fixture copied into `dir/name`, with `edit` applied to its file `file`.
 fn spoiled_record(dir: &Path, name: &str, file: &str, edit: impl Fn(String) -> String) -> PathBuf {
-    let from = fixtures().join("sessions/format1-U07");
+    spoiled_record_of("format1-U07", dir, name, file, edit)
+}
+
+/// The fixture record `fixture` copied into `dir/name`, with `edit` applied to its `file`.
+fn spoiled_record_of(
+    fixture: &str,
+    dir: &Path,
+    name: &str,
+    file: &str,
+    edit: impl Fn(String) -> String,
+) -> PathBuf {
+    let from = fixtures().join("sessions").join(fixture);
     let to = dir.join(name);
     std::fs::create_dir_all(&to).unwrap();
     for entry in std::fs::read_dir(&from).unwrap() {
@@ -465,4 +476,114 @@ fn a_bare_capture_is_replayed_at_the_rate_its_timestamps_show() {
     );
     let info = std::fs::read_to_string(out.join("session.toml")).unwrap();
     assert!(info.contains("rate_hz = 1280.0"), "{info}");
+}
+
+/// What a value in a record's row may be at its most hostile: the largest integer, zero, not a
+/// number, negative.
+const EXTREMES: [&str; 4] = ["18446744073709551615", "0", "NaN", "-1"];
+
+/// The address space every command gets here: 1 GiB (`prlimit --as`).
+const ADDRESS_SPACE: &str = "--as=1073741824";
+
+/// `text` (a CSV file) with column `column` of its first row set to `value`.
+fn with_cell(text: &str, column: usize, value: &str) -> String {
+    let mut lines: Vec<String> = text.lines().map(str::to_owned).collect();
+    let mut cells: Vec<&str> = lines[1].split(',').collect();
+    cells[column] = value;
+    lines[1] = cells.join(",");
+    lines.join("\n") + "\n"
+}
+
+/// Runs the commands that read a record on `record` (`--accept-damaged`: past `verify`, to
+/// what each reads), all at once, each under the address-space limit and killed if it runs
+/// past a minute; each must exit with a status of its own (no signal, no abort, no panic),
+/// and one that refuses names what it refused.
+fn read_within_limits(record: &Path, scratch: &Path, what: &str) {
+    let r = record.to_str().unwrap();
+    let out = |name: &str| scratch.join(name).to_str().unwrap().to_owned();
+    let commands: [Vec<String>; 4] = [
+        strings(&["infer", r, "--particles", "100", "--out", &out("infer")]),
+        strings(&["report", r, "--out", &out("report")]),
+        strings(&["replay", r, "--out", &out("replay")]),
+        strings(&["export", "bids", r, "--out", &out("bids")]),
+    ];
+    let children: Vec<_> = commands
+        .iter()
+        .map(|args| {
+            let child = Command::new("prlimit")
+                .args([ADDRESS_SPACE, "--", CONTINGENCY])
+                .args(args)
+                .arg("--accept-damaged")
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped())
+                .spawn()
+                .unwrap();
+            (args, child)
+        })
+        .collect();
+    let deadline = Instant::now() + Duration::from_secs(60);
+    for (args, mut child) in children {
+        while child.try_wait().unwrap().is_none() {
+            if Instant::now() > deadline {
+                let _ = child.kill();
+                panic!("{what}: {args:?} hangs");
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        let done = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&done.stderr);
+        let code = done.status.code();
+        assert!(
+            code.is_some_and(|c| (0..=4).contains(&c)),
+            "{what}: {args:?} ended {:?}: {stderr}",
+            done.status
+        );
+        assert!(
+            !stderr.contains("panicked"),
+            "{what}: {args:?} panicked: {stderr}"
+        );
+        if code != Some(0) {
+            assert!(
+                stderr.contains("error"),
+                "{what}: {args:?} said nothing: {stderr}"
+            );
+        }
+    }
+}
+
+#[test]
+fn extreme_values_in_any_column_are_read_or_refused_within_a_gigabyte_never_aborted() {
+    let dir = tmp("extremes");
+    let fixture = "format2-51c4116";
+    for file in ["movements.csv", "segments.csv", "rewards.csv"] {
+        let text =
+            std::fs::read_to_string(fixtures().join("sessions").join(fixture).join(file)).unwrap();
+        let columns: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        for (i, column) in columns.iter().enumerate() {
+            for value in EXTREMES {
+                let name = format!("{file}-{column}-{value}");
+                let record =
+                    spoiled_record_of(fixture, &dir, &name, file, |t| with_cell(&t, i, value));
+                let scratch = dir.join(format!("{name}-out"));
+                read_within_limits(&record, &scratch, &format!("{file} {column} = {value}"));
+                let _ = std::fs::remove_dir_all(&scratch);
+                let _ = std::fs::remove_dir_all(&record);
+            }
+        }
+    }
+    // The events' times: the contingency phase's start.
+    for key in ["sensor_us", "unix_us"] {
+        for value in EXTREMES {
+            let name = format!("events-{key}-{value}");
+            let record = spoiled_record_of(fixture, &dir, &name, "events.jsonl", |t| {
+                let at = t.find("\"phase\":\"contingency\"").unwrap();
+                let line = t[..at].rfind('\n').unwrap() + 1;
+                let field = line + t[line..].find(&format!("\"{key}\":")).unwrap() + key.len() + 3;
+                let end = field + t[field..].find(',').unwrap();
+                format!("{}{value}{}", &t[..field], &t[end..])
+            });
+            let scratch = dir.join(format!("{name}-out"));
+            read_within_limits(&record, &scratch, &format!("events.jsonl {key} = {value}"));
+        }
+    }
 }

@@ -225,3 +225,72 @@ fn options_that_make_no_sense_are_refused_by_name() {
         assert!(text.contains(expected), "{args:?}: {text}");
     }
 }
+
+/// A short session on the simulator into `record`, of `segments` 3 s segments.
+fn short_record(record: &Path, segments: &str) {
+    let out = contingency()
+        .args(["run", "--quiet", "--baseline-s", "2", "--segment-s", "3"])
+        .args([
+            "--extinction-s",
+            "1",
+            "--speed",
+            "10",
+            "--segments",
+            segments,
+        ])
+        .arg("--out")
+        .arg(record)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", said(&out));
+}
+
+/// `contingency infer RECORDS… EXTRA…` into `out`, refused: what it said.
+fn refused(records: &[&Path], extra: &[&str], out: &Path) -> String {
+    let run = contingency()
+        .arg("infer")
+        .args(records)
+        .args(extra)
+        .args(["--particles", "100", "--out"])
+        .arg(out)
+        .output()
+        .unwrap();
+    assert_eq!(run.status.code(), Some(2), "{}", said(&run));
+    assert!(!out.exists(), "a refused infer wrote {}", out.display());
+    said(&run)
+}
+
+#[test]
+fn a_record_twice_one_that_rewarded_nothing_and_priors_never_used_are_refused() {
+    let dir = tmp("infer-refusals");
+    let record = dir.join("session");
+    short_record(&record, "2");
+    // The same record under two paths is one session, not two.
+    let copy = dir.join("copy");
+    std::fs::create_dir_all(&copy).unwrap();
+    for entry in std::fs::read_dir(&record).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), copy.join(entry.file_name())).unwrap();
+    }
+    let out = dir.join("out");
+    let text = refused(&[&record, &record], &[], &out);
+    assert!(text.contains("each session counts once"), "{text}");
+    let text = refused(&[&record, &copy], &[], &out);
+    assert!(text.contains("is the record"), "{text}");
+    // A protocol of no segment: its contingency phase began and ended at once.
+    let none = dir.join("no-segments");
+    short_record(&none, "0");
+    let text = refused(&[&none], &[], &out);
+    assert!(text.contains("has no contingency phase"), "{text}");
+    // A prior for a parameter not estimated would be ignored; two for one, one of them.
+    let text = refused(&[&record], &["--prior", "rest_s=uniform:0:10"], &out);
+    assert!(text.contains("rest_s: not estimated here"), "{text}");
+    let twice = [
+        "--prior",
+        "patience=uniform:2:50",
+        "--prior",
+        "patience=uniform:3:40",
+    ];
+    let text = refused(&[&record], &twice, &out);
+    assert!(text.contains("a second prior for patience"), "{text}");
+}

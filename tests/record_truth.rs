@@ -196,7 +196,14 @@ fn rehash_manifest(record: &Path) {
     let names: Vec<String> = std::fs::read_dir(record)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| !["manifest-sha256.txt", "tagmanifest-sha256.txt", "session.lock"].contains(&n.as_str()))
+        .filter(|n| {
+            ![
+                "manifest-sha256.txt",
+                "tagmanifest-sha256.txt",
+                "session.lock",
+            ]
+            .contains(&n.as_str())
+        })
         .collect();
     let made = Command::new("sha256sum")
         .args(&names)
@@ -279,12 +286,18 @@ fn a_closed_record_without_its_manifests_or_with_a_link_or_fifo_in_it_is_flagged
     let aside = dir.join("segments.csv");
     std::fs::rename(linked.join("segments.csv"), &aside).unwrap();
     std::os::unix::fs::symlink(&aside, linked.join("segments.csv")).unwrap();
-    flagged(&linked, "segments.csv", "a symbolic link, not a regular file");
+    flagged(
+        &linked,
+        "segments.csv",
+        "a symbolic link, not a regular file",
+    );
     // A FIFO: named, and never opened (a read would wait for a writer forever).
     let fifo = dir.join("fifo");
     copy_record(&clean_record(), &fifo);
     std::fs::remove_file(fifo.join("rewards.csv")).unwrap();
-    let made = Command::new("mkfifo").arg(fifo.join("rewards.csv")).status();
+    let made = Command::new("mkfifo")
+        .arg(fifo.join("rewards.csv"))
+        .status();
     assert!(made.unwrap().success());
     let out = dir.join("out");
     for args in [
@@ -307,7 +320,11 @@ fn a_closed_record_without_its_manifests_or_with_a_link_or_fifo_in_it_is_flagged
             child.try_wait().unwrap().is_some()
         });
     }
-    flagged(&fifo, "rewards.csv", "a FIFO (named pipe), not a regular file");
+    flagged(
+        &fifo,
+        "rewards.csv",
+        "a FIFO (named pipe), not a regular file",
+    );
 }
 
 #[test]

@@ -7,37 +7,123 @@ use super::error::BidsError;
 use super::events::INSTRUMENT_EVENTS;
 use super::labels::Label;
 use crate::files;
+use crate::session::dir_lock::{Taken, take_lock};
+use serde::{Deserialize, Serialize};
 use serde_json::json;
 use std::path::{Path, PathBuf};
 
 /// Columns of a subject's `sessions.tsv`.
 const SESSION_COLUMNS: &str = "session_id\tacq_time\tended\truns\tresumes";
 
-/// A dataset root that is being added to.
+/// The lock an export holds on the root (`flock`), so that two exports never add to one
+/// root at once: they would take the same session label and write into each other's files.
+pub const LOCK: &str = ".contingency-export.lock";
+
+/// The session an export is adding, written before its first file and removed after its
+/// row: an export that stopped in between (a crash, a failed write) is finished or undone by
+/// the next one ([`Root::open`]).
+pub const PENDING: &str = ".contingency-export-pending.json";
+
+/// What [`PENDING`] says: the session's subject and label, and its `sessions.tsv` row.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Pending {
+    /// The subject's label.
+    pub subject: String,
+    /// The session's label.
+    pub session: String,
+    /// The row's cells after `session_id`: `acq_time`, `ended`, `runs`, `resumes`.
+    pub cells: [String; 4],
+}
+
+/// A dataset root that is being added to, locked for this export.
 #[derive(Debug)]
 pub struct Root {
     /// The directory.
     pub dir: PathBuf,
     participants: Vec<String>,
+    _lock: std::fs::File,
 }
 
 impl Root {
-    /// Opens `dir` as a BIDS root: made owner-only if missing; an existing one must be empty
-    /// or have a `dataset_description.json`.
+    /// Opens `dir` as a BIDS root and locks it: made owner-only if missing; an existing one
+    /// must be empty or have a `dataset_description.json`. One that another export holds is
+    /// refused naming its process. What an export that stopped left half done is finished
+    /// (its session in place: the row added) or undone (not in place: its source data
+    /// removed).
     pub fn open(dir: &Path) -> Result<Root, BidsError> {
         let io = BidsError::io(dir);
         if !dir.exists() {
             files::create_private_dir(dir).map_err(io)?;
-        } else if !dir.join("dataset_description.json").exists()
-            && std::fs::read_dir(dir).map_err(io)?.next().is_some()
-        {
-            return Err(BidsError::NotBids(dir.to_owned()));
         }
+        // An export's root is locked before it is looked at (another may be adding to it);
+        // any other directory is looked at first, so that no lock file is left in it.
+        let lock = match dir.join(LOCK).exists() {
+            true => lock_root(dir)?,
+            false => {
+                refuse_other_dirs(dir)?;
+                lock_root(dir)?
+            }
+        };
+        refuse_other_dirs(dir)?;
         let table = Table::read(&dir.join("participants.tsv"), "participant_id")?;
-        Ok(Root {
+        let mut root = Root {
             dir: dir.to_owned(),
             participants: table.column(0),
-        })
+            _lock: lock,
+        };
+        root.recover()?;
+        Ok(root)
+    }
+
+    /// Records that `pending` is being added ([`PENDING`]).
+    pub fn begin(&self, pending: &Pending) -> Result<(), BidsError> {
+        let path = self.dir.join(PENDING);
+        let text = serde_json::to_string_pretty(pending).map_err(std::io::Error::from);
+        text.and_then(|text| files::replace_owner_only(&path, &text))
+            .map_err(BidsError::io(&path))
+    }
+
+    /// Records that the session begun is in place with its row.
+    pub fn done(&self) -> Result<(), BidsError> {
+        let path = self.dir.join(PENDING);
+        std::fs::remove_file(&path).map_err(BidsError::io(&path))
+    }
+
+    /// Finishes or undoes the session a stopped export left pending.
+    fn recover(&mut self) -> Result<(), BidsError> {
+        let path = self.dir.join(PENDING);
+        let text = match contingency_drivers::regular::read_to_string(&path) {
+            Ok(text) => text,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+            Err(e) => return Err(BidsError::io(&path)(e)),
+        };
+        let pending: Pending = serde_json::from_str(&text).map_err(|e| BidsError::Table {
+            path: path.clone(),
+            problem: format!("not what an export writes ({e}); remove it if no export runs"),
+        })?;
+        let subject = Label::new(PENDING, &pending.subject)?;
+        let session = Label::new(PENDING, &pending.session)?;
+        let mut sessions = self.subject(&subject)?;
+        let placed = sessions.dir.join(format!("ses-{session}"));
+        if placed.is_dir() {
+            if sessions.exported_at(&pending.cells[0]).is_none() {
+                sessions.add(&session, pending.cells.clone())?;
+            }
+            self.add_participant(&subject)?;
+            tracing::warn!(session = %placed.display(), "an earlier export stopped before this session's row: added now");
+        } else {
+            let sources = self.dir.join("sourcedata").join(format!("sub-{subject}"));
+            let half_done = [
+                sources.join(format!("ses-{session}")),
+                sources.join(format!(".ses-{session}.partial")),
+                sessions.dir.join(format!(".ses-{session}.partial")),
+            ];
+            for dir in half_done.iter().filter(|d| d.exists()) {
+                std::fs::remove_dir_all(dir).map_err(BidsError::io(dir))?;
+            }
+            tracing::warn!(session = %placed.display(), "an earlier export stopped before this session was in place: undone");
+        }
+        self.done()
     }
 
     /// The subject `label`'s sessions so far.
@@ -218,6 +304,33 @@ impl Table {
     }
 }
 
+/// The export's lock on the root `dir`, or the refusal naming the export that holds it.
+fn lock_root(dir: &Path) -> Result<std::fs::File, BidsError> {
+    let path = dir.join(LOCK);
+    take_lock(&path).map_err(|taken| match taken {
+        Taken::Held { holder } => BidsError::Busy {
+            dir: dir.to_owned(),
+            holder,
+        },
+        Taken::Io(e) => BidsError::io(&path)(e),
+    })
+}
+
+/// Refuses a directory that is not empty and not a BIDS dataset (an export's own lock and
+/// pending note aside: another export may just have made the root).
+fn refuse_other_dirs(dir: &Path) -> Result<(), BidsError> {
+    if dir.join("dataset_description.json").exists() {
+        return Ok(());
+    }
+    for entry in std::fs::read_dir(dir).map_err(BidsError::io(dir))? {
+        let name = entry.map_err(BidsError::io(dir))?.file_name();
+        if name != LOCK && name != PENDING {
+            return Err(BidsError::NotBids(dir.to_owned()));
+        }
+    }
+    Ok(())
+}
+
 fn pretty(value: &serde_json::Value) -> String {
     let mut text = serde_json::to_string_pretty(value).unwrap_or_default();
     text.push('\n');
@@ -317,4 +430,6 @@ visit's policy came from: what BIDS has no place for.
 const BIDSIGNORE: &str = "\
 # What BIDS has no place for is under sourcedata/ (captures, Q-tables).
 sourcedata/
+# The export's lock, and its note of a session it is adding.
+.contingency-export*
 ";

@@ -25,6 +25,19 @@ pub enum BidsError {
     /// A capture.
     #[error(transparent)]
     Motion(#[from] MotionError),
+    /// Another export is adding to the root.
+    #[error(
+        "{} is being added to by another export (process {holder} holds its {}); wait for it to \
+         end, then export again",
+        .dir.display(),
+        super::dataset::LOCK
+    )]
+    Busy {
+        /// The root.
+        dir: PathBuf,
+        /// The holder's process id, as the lock file says.
+        holder: String,
+    },
     /// The root is some other directory.
     #[error("{0} is not empty and has no dataset_description.json: not a BIDS dataset to add to")]
     NotBids(PathBuf),

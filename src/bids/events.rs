@@ -345,7 +345,10 @@ fn kicks(record: &Record, range: std::ops::Range<usize>, clock: RunClock) -> Vec
                 .with(Column::Result, &k.result);
             if let Some(latency) = k.latency_us {
                 row = row
-                    .with(Column::Sent, seconds(clock.onset(k.trigger_us + latency)))
+                    .with(
+                        Column::Sent,
+                        seconds(clock.onset(k.trigger_us.saturating_add(latency))),
+                    )
                     .with(Column::LatencyMs, latency as f64 / 1e3);
             }
             row

@@ -137,20 +137,24 @@ fn export_one(
         task,
         runs: recordings.len(),
     };
-    // The session's directory last of its files: whatever it needs is in place by then.
-    write_sourcedata(&root.dir, record, &names)?;
-    write_session(&sessions.dir, record, &recordings, &names)?;
     let info = &record.info;
-    sessions.add(
-        &label,
-        [
+    let pending = dataset::Pending {
+        subject: subject.to_string(),
+        session: label.to_string(),
+        cells: [
             acq_time,
             info.ended.as_str().to_owned(),
             recordings.len().to_string(),
             info.resumes.to_string(),
         ],
-    )?;
+    };
+    root.begin(&pending)?;
+    // The session's directory last of its files: whatever it needs is in place by then.
+    write_sourcedata(&root.dir, record, &names)?;
+    write_session(&sessions.dir, record, &recordings, &names)?;
+    sessions.add(&label, pending.cells)?;
     root.add_participant(subject)?;
+    root.done()?;
     Ok(Exported {
         source: record.dir.clone(),
         subject: subject.clone(),

@@ -159,6 +159,7 @@ fn run(args: &InferArgs) -> Result<(), InferError> {
         }
     };
     let space = Space::new(profile, &args.params, &overrides);
+    priors_estimated(&space, &overrides)?;
     let settings = smc::Settings {
         particles: args.particles,
         seed: args.seed,
@@ -190,12 +191,37 @@ fn run(args: &InferArgs) -> Result<(), InferError> {
     Ok(())
 }
 
-/// The `--prior` overrides.
+/// The `--prior` overrides, each parameter once.
 fn priors(texts: &[String]) -> Result<Vec<(Param, Prior)>, InferError> {
-    texts
-        .iter()
-        .map(|text| crate::inference::params::parse_named_prior(text).map_err(InferError::Prior))
-        .collect()
+    let mut priors: Vec<(Param, Prior)> = Vec::new();
+    for text in texts {
+        let (param, prior) =
+            crate::inference::params::parse_named_prior(text).map_err(InferError::Prior)?;
+        if priors.iter().any(|(p, _)| *p == param) {
+            return Err(InferError::Prior(format!(
+                "{text}: a second prior for {}; give each parameter one",
+                param.name()
+            )));
+        }
+        priors.push((param, prior));
+    }
+    Ok(priors)
+}
+
+/// Refuses a `--prior` for a parameter `space` does not estimate (it would be ignored).
+fn priors_estimated(space: &Space, overrides: &[(Param, Prior)]) -> Result<(), InferError> {
+    match overrides.iter().find(|(p, _)| !space.params.contains(p)) {
+        None => Ok(()),
+        Some((param, _)) => {
+            let estimated: Vec<&str> = space.params.iter().map(|p| p.name()).collect();
+            Err(InferError::Prior(format!(
+                "{}: not estimated here, so its prior would be ignored (estimated: {}; add it \
+                 to --params)",
+                param.name(),
+                estimated.join(", ")
+            )))
+        }
+    }
 }
 
 /// Each parameter's estimate, by name.

@@ -83,7 +83,10 @@ fn print(out: &mut impl Write, v: &Verification) -> io::Result<()> {
         writeln!(out, "  note: {n}")?;
     }
     if let Some(digest) = &v.digest {
-        writeln!(out, "  digest: {digest} (as `run` printed when the session closed)")?;
+        writeln!(
+            out,
+            "  digest: {digest} (as `run` printed when the session closed)"
+        )?;
     }
     Ok(())
 }

@@ -105,6 +105,19 @@ pub enum SessionError {
     /// It is still being recorded.
     #[error("{0}: the session is still running")]
     Running(PathBuf),
+    /// A record given twice (by its start and infant, whatever its path).
+    #[error(
+        "{second} is the record {first} is (infant {infant}, started at the same µs): each \
+         session counts once"
+    )]
+    Twice {
+        /// The first path it was given at.
+        first: PathBuf,
+        /// The second.
+        second: PathBuf,
+        /// Its infant.
+        infant: String,
+    },
     /// It holds another infant than the first record.
     #[error("{dir}: the record is of infant {found}, not {expected} as the first one")]
     OtherInfant {
@@ -138,6 +151,10 @@ impl Session {
         else {
             return Err(SessionError::NoContingency(dir.to_owned()));
         };
+        // A contingency phase with no segment (a protocol of none) told the infant nothing.
+        if record.segments.is_empty() {
+            return Err(SessionError::NoContingency(dir.to_owned()));
+        }
         let seconds = |us: u64| us.saturating_sub(start) as f64 * 1e-6;
         let last = record.runs.last().map_or(start, |r| r.end_us);
         let extinction = phase_at("extinction");
@@ -189,12 +206,13 @@ impl Session {
         })
     }
 
-    /// The records in `dirs`, all of one infant ([`Session::from_record`]).
+    /// The records in `dirs`, all of one infant and each once ([`Session::from_record`]).
     pub fn from_records(
         dirs: &[PathBuf],
         heard_after_s: f64,
     ) -> Result<Vec<Session>, SessionError> {
         let mut sessions: Vec<Session> = Vec::new();
+        let mut started: Vec<(u64, &PathBuf)> = Vec::new();
         for dir in dirs {
             let session = Session::from_record(dir, heard_after_s)?;
             if let Some(first) = sessions.first()
@@ -206,6 +224,18 @@ impl Session {
                     expected: first.infant.clone(),
                 });
             }
+            // One infant's records are one record when they began at the same µs.
+            let at = crate::session::info::SessionInfo::load(dir)
+                .map_err(|e| SessionError::Read(e.into()))?
+                .started_unix_us;
+            if let Some((_, first)) = started.iter().find(|(s, _)| *s == at) {
+                return Err(SessionError::Twice {
+                    first: (*first).clone(),
+                    second: dir.clone(),
+                    infant: session.infant,
+                });
+            }
+            started.push((at, dir));
             sessions.push(session);
         }
         Ok(sessions)

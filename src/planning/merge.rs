@@ -235,12 +235,11 @@ pub type Named<S, R> = (PathBuf, ShardFile<S, R>);
 fn read_shard<S: DeserializeOwned + Serialize, R: DeserializeOwned + Serialize>(
     path: &Path,
 ) -> Result<ShardFile<S, R>, MergeError> {
-    let text = contingency_drivers::regular::read_to_string(path).map_err(|source| {
-        MergeError::Read {
+    let text =
+        contingency_drivers::regular::read_to_string(path).map_err(|source| MergeError::Read {
             path: path.to_owned(),
             source,
-        }
-    })?;
+        })?;
     let not_shard = |message: String| MergeError::NotShard {
         path: path.to_owned(),
         message,
@@ -252,7 +251,10 @@ fn read_shard<S: DeserializeOwned + Serialize, R: DeserializeOwned + Serialize>(
         spec: stored.spec,
         results: stored.results,
     };
-    let (spec_sha256, sha256) = shard.body().digests().map_err(|e| not_shard(e.to_string()))?;
+    let (spec_sha256, sha256) = shard
+        .body()
+        .digests()
+        .map_err(|e| not_shard(e.to_string()))?;
     let edited = |what: &'static str| MergeError::Edited {
         path: path.to_owned(),
         what,

@@ -84,6 +84,21 @@ pub enum RecordReadError {
         /// What the system said.
         source: std::io::Error,
     },
+    /// Its times span more than its protocol can.
+    #[error(
+        "{dir}: its times span {span_s:.0} s of sensor time, more than its protocol and pauses \
+         allow ({allowed_s:.0} s): a time in {file} is wrong (the record is damaged)"
+    )]
+    Span {
+        /// The record.
+        dir: PathBuf,
+        /// The span its times give, s.
+        span_s: f64,
+        /// The most its protocol, its pauses and [`SPAN_SLACK_S`] allow, s.
+        allowed_s: f64,
+        /// The file that holds the latest time.
+        file: &'static str,
+    },
     /// A line of `events.jsonl` that is not an event (not the last one, which a crash may
     /// have torn).
     #[error("{path}:{line}: not an event: {reason}")]
@@ -119,6 +134,7 @@ impl Record {
             runs: Vec::new(),
         };
         record.runs = record.split_runs(events, &resumes);
+        within_protocol(&record, record.first_us())?;
         Ok(record)
     }
 
@@ -166,6 +182,21 @@ impl Record {
         movements.chain(segments).chain(rewards).max().unwrap_or(0)
     }
 
+    /// Sensor time the record begins at, µs: its first phase's start (the baseline), or its
+    /// earliest time if it has none.
+    fn first_us(&self) -> u64 {
+        let events = self.runs.iter().flat_map(|r| &r.events);
+        let phase = events
+            .clone()
+            .find(|e| e.event == "phase")
+            .map(|e| e.sensor_us);
+        let times = (events.map(|e| e.sensor_us))
+            .chain(self.movements.iter().map(|m| m.t_peak_us))
+            .chain(self.segments.iter().map(|s| s.start_us))
+            .chain(self.rewards.iter().map(|r| r.trigger_us));
+        phase.unwrap_or_else(|| times.filter(|&t| t > 0).min().unwrap_or(0))
+    }
+
     /// Whether the session ran to its end.
     pub fn completed(&self) -> bool {
         self.info.ended == crate::session::info::Ended::Completed
@@ -189,6 +220,86 @@ fn rows_at(dir: &Path, checkpoint: &Checkpoint) -> RowCounts {
         segments: rows("segments.csv", l.segments),
         rewards: rows("rewards.csv", l.rewards),
     }
+}
+
+/// What a record's span may exceed its protocol and pauses by, s: a session ended while
+/// paused, the last rows' wait for the robot.
+pub const SPAN_SLACK_S: f64 = 3600.0;
+
+/// Refuses a record whose times (every row's, every event's) span more from `start` than its
+/// protocol ([`crate::session::config::Phases::planned_s`], itself bounded by the config's
+/// checks), its pauses and [`SPAN_SLACK_S`] allow: what the tools draw, simulate and allocate
+/// follows from that span, so a damaged time (`u64::MAX`) must not reach them.
+fn within_protocol(record: &Record, start: u64) -> Result<(), RecordReadError> {
+    let config = &record.info.config;
+    let planned = config
+        .phases
+        .planned_s(f64::from(config.robot.kick.duration_s()));
+    let allowed_s = planned + paused_s(record) + SPAN_SLACK_S;
+    let latest = |times: &mut dyn Iterator<Item = u64>| times.max().unwrap_or(start);
+    let files: [(&'static str, u64); 4] = [
+        (
+            "movements.csv",
+            latest(&mut record.movements.iter().map(|m| m.t_peak_us)),
+        ),
+        (
+            "segments.csv",
+            latest(&mut record.segments.iter().map(|s| s.end_us.max(s.start_us))),
+        ),
+        (
+            "rewards.csv",
+            latest(&mut record.rewards.iter().map(|r| {
+                let sent = r.trigger_us.saturating_add(r.latency_us.unwrap_or(0));
+                r.end_us.max(sent)
+            })),
+        ),
+        (
+            "events.jsonl",
+            latest(
+                &mut record
+                    .runs
+                    .iter()
+                    .flat_map(|r| &r.events)
+                    .map(|e| e.sensor_us),
+            ),
+        ),
+    ];
+    let (file, last) = files
+        .into_iter()
+        .max_by_key(|(_, t)| *t)
+        .unwrap_or(("events.jsonl", start));
+    let span_s = last.saturating_sub(start) as f64 * 1e-6;
+    if span_s > allowed_s {
+        return Err(RecordReadError::Span {
+            dir: record.dir.clone(),
+            span_s,
+            allowed_s,
+            file,
+        });
+    }
+    Ok(())
+}
+
+/// The most paused time a record's span is allowed, s: a day.
+pub const MAX_PAUSED_S: f64 = 86_400.0;
+
+/// Sensor time the record spent paused, s: each `pause` to the `resume` after it (the paused
+/// time a session ended in is within [`SPAN_SLACK_S`]), at most [`MAX_PAUSED_S`].
+fn paused_s(record: &Record) -> f64 {
+    let mut paused_us = 0u64;
+    let mut since = None;
+    for event in record.runs.iter().flat_map(|r| &r.events) {
+        match event.event.as_str() {
+            "pause" => since = since.or(Some(event.sensor_us)),
+            "resume" => {
+                if let Some(at) = since.take() {
+                    paused_us = paused_us.saturating_add(event.sensor_us.saturating_sub(at));
+                }
+            }
+            _ => {}
+        }
+    }
+    (paused_us as f64 * 1e-6).min(MAX_PAUSED_S)
 }
 
 /// The events of `path`; a torn last line is dropped, any other bad line refused. A record

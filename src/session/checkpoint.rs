@@ -115,9 +115,11 @@ impl Checkpoint {
 
     /// Reads the checkpoint at `path`.
     pub fn load(path: &Path) -> Result<Checkpoint, CheckpointError> {
-        let text = contingency_drivers::regular::read_to_string(path).map_err(|source| CheckpointError::Io {
-            path: path.to_owned(),
-            source,
+        let text = contingency_drivers::regular::read_to_string(path).map_err(|source| {
+            CheckpointError::Io {
+                path: path.to_owned(),
+                source,
+            }
         })?;
         serde_json::from_str(&text).map_err(|source| CheckpointError::Syntax {
             path: path.to_owned(),

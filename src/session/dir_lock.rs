@@ -76,36 +76,56 @@ impl DirLock {
 
     fn take(dir: &Path) -> Result<DirLock, LockError> {
         let path = dir.join(LOCK);
-        let io = |source| LockError::Io {
-            path: path.clone(),
-            source,
-        };
-        let mut file = OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .mode(0o600)
-            .open(&path)
-            .map_err(io)?;
-        match file.try_lock() {
-            Ok(()) => {}
-            Err(TryLockError::WouldBlock) => {
-                let mut holder = String::new();
-                let _ = file.read_to_string(&mut holder);
-                return Err(LockError::InUse {
-                    dir: dir.to_owned(),
-                    holder: holder.trim().to_owned(),
-                });
-            }
-            Err(TryLockError::Error(e)) => return Err(io(e)),
+        match take_lock(&path) {
+            Ok(file) => Ok(DirLock { _file: file }),
+            Err(Taken::Held { holder }) => Err(LockError::InUse {
+                dir: dir.to_owned(),
+                holder,
+            }),
+            Err(Taken::Io(source)) => Err(LockError::Io { path, source }),
         }
-        file.set_len(0)
-            .and_then(|()| file.rewind())
-            .and_then(|()| writeln!(file, "{}", std::process::id()))
-            .map_err(io)?;
-        Ok(DirLock { _file: file })
     }
+}
+
+/// Why a lock file's lock was not had.
+#[derive(Debug)]
+pub(crate) enum Taken {
+    /// Another process holds it: its process id, as the file says.
+    Held {
+        /// The holder's process id.
+        holder: String,
+    },
+    /// The file could not be made, read or locked.
+    Io(io::Error),
+}
+
+/// An exclusive lock (`flock`) on the file at `path` (made owner-only if missing), held while
+/// the file returned stays open; the file then holds this process's id, for the message the
+/// next one gets. The system lets it go when the process dies.
+pub(crate) fn take_lock(path: &Path) -> Result<File, Taken> {
+    let mut file = OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .mode(0o600)
+        .open(path)
+        .map_err(Taken::Io)?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(TryLockError::WouldBlock) => {
+            let mut holder = String::new();
+            let _ = file.read_to_string(&mut holder);
+            let holder = holder.trim().to_owned();
+            return Err(Taken::Held { holder });
+        }
+        Err(TryLockError::Error(e)) => return Err(Taken::Io(e)),
+    }
+    file.set_len(0)
+        .and_then(|()| file.rewind())
+        .and_then(|()| writeln!(file, "{}", std::process::id()))
+        .map_err(Taken::Io)?;
+    Ok(file)
 }
 
 /// Whether `dir` holds nothing but a lock file.

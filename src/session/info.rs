@@ -253,9 +253,11 @@ impl SessionInfo {
     /// Reads and checks a session directory's `session.toml`.
     pub fn load(dir: &Path) -> Result<SessionInfo, InfoError> {
         let path = dir.join("session.toml");
-        let text = contingency_drivers::regular::read_to_string(&path).map_err(|source| InfoError::Read {
-            path: path.clone(),
-            source,
+        let text = contingency_drivers::regular::read_to_string(&path).map_err(|source| {
+            InfoError::Read {
+                path: path.clone(),
+                source,
+            }
         })?;
         let info = parse(&text).map_err(|source| InfoError::Syntax {
             path: path.clone(),

@@ -349,7 +349,14 @@ mod tests {
     #[test]
     fn housekeeping_is_never_listed_and_lines_read_back() {
         let dir = scratch("house");
-        for name in ["policy.csv", LOCK, RESERVE, "qtable.csv.new", FILE, TAG_FILE] {
+        for name in [
+            "policy.csv",
+            LOCK,
+            RESERVE,
+            "qtable.csv.new",
+            FILE,
+            TAG_FILE,
+        ] {
             std::fs::write(dir.join(name), name).unwrap();
         }
         assert_eq!(record_files(&dir).unwrap(), ["policy.csv"]);

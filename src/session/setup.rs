@@ -187,9 +187,8 @@ impl SessionPlan {
         let info = SessionInfo::load(dir)?;
         let population = dir.join(POPULATION_FILE);
         let (starting, policy_source) = if population.exists() {
-            let text =
-                contingency_drivers::regular::read_to_string(&population)
-                    .map_err(RecordError::at(&population))?;
+            let text = contingency_drivers::regular::read_to_string(&population)
+                .map_err(RecordError::at(&population))?;
             let typical = Typical::of_population(&text, &population.display().to_string())
                 .map_err(SetupError::Population)?;
             (Starting::FirstVisit { text, typical }, info.policy.clone())

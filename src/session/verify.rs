@@ -269,13 +269,20 @@ impl Check {
             .map(str::to_owned)
             .to_vec();
         required.extend(info.map(SessionInfo::captures).unwrap_or_default());
-        required.extend(checkpoint.iter().flat_map(|c| c.files.iter().map(|e| e.path.clone())));
+        required.extend(
+            checkpoint
+                .iter()
+                .flat_map(|c| c.files.iter().map(|e| e.path.clone())),
+        );
         for name in manifest::record_files(&self.dir).unwrap_or_default() {
             if lines.iter().any(|(_, listed)| *listed == name) {
                 continue;
             }
             if required.contains(&name) {
-                self.finding(&name, "not in the manifest, which lists every file the session wrote");
+                self.finding(
+                    &name,
+                    "not in the manifest, which lists every file the session wrote",
+                );
             } else {
                 self.note(&name, "not in the manifest: added after the session closed");
             }
