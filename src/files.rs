@@ -48,6 +48,29 @@ pub fn reuse_private_dir(dir: &Path) -> io::Result<()> {
     std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700))
 }
 
+/// Readies `dir` for a tool's results ([`reuse_private_dir`]), refusing a path that is a
+/// file, and a session record (a directory with a `session.toml`): results written there
+/// would mix with, or replace, what the session wrote.
+pub fn results_dir(dir: &Path) -> io::Result<()> {
+    check_results_dir(dir)?;
+    reuse_private_dir(dir)
+}
+
+/// What [`results_dir`] refuses, checked before a long computation; nothing is made.
+pub fn check_results_dir(dir: &Path) -> io::Result<()> {
+    let refuse = |what: &str| Err(io::Error::new(io::ErrorKind::InvalidInput, what.to_owned()));
+    match std::fs::metadata(dir) {
+        Ok(meta) if !meta.is_dir() => {
+            refuse("it is a file, not a directory: name a directory for the results")
+        }
+        Ok(_) if dir.join("session.toml").exists() => refuse(
+            "it is a session record (it holds session.toml): a tool's results never go into a \
+             record; name another directory",
+        ),
+        _ => Ok(()),
+    }
+}
+
 /// Makes a file another library wrote (a figure) owner-only.
 pub fn make_owner_only(path: &Path) -> io::Result<()> {
     std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o600))

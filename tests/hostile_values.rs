@@ -587,3 +587,137 @@ fn extreme_values_in_any_column_are_read_or_refused_within_a_gigabyte_never_abor
         }
     }
 }
+
+#[test]
+fn a_population_whose_infants_differ_beyond_any_infant_is_refused_naming_the_entry() {
+    let dir = tmp("population");
+    let text = std::fs::read_to_string(fixtures().join("population.toml")).unwrap();
+    let at = text.find("cov_log = [[").unwrap() + "cov_log = [[".len();
+    let end = at + text[at..].find(',').unwrap();
+    let spoiled = dir.join("population.toml");
+    std::fs::write(&spoiled, format!("{}1e300{}", &text[..at], &text[end..])).unwrap();
+    let out = dir.join("plan");
+    check(&case(
+        &[
+            "plan",
+            "--population",
+            spoiled.to_str().unwrap(),
+            "--policies",
+            "fixed-floor,q-eq3",
+            "--n",
+            "4",
+            "--studies",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "between.cov_log[0][0] = 1e300",
+        vec![out.clone()],
+    ));
+}
+
+/// `contingency ARGS…` with `env` set: its output.
+fn with_env(args: &[&str], env: (&str, &str)) -> Output {
+    Command::new(CONTINGENCY)
+        .args(args)
+        .env(env.0, env.1)
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn each_misuse_is_told_what_was_done_and_what_to_do() {
+    let dir = tmp("misuse");
+    let record = fixtures().join("sessions/format2-51c4116");
+    let r = record.to_str().unwrap();
+    let out = dir.join("out");
+    let o = out.to_str().unwrap();
+    // A replay's pace, refused before the dashboard opens (no URL, no token printed).
+    for speed in ["0", "NaN"] {
+        let args = ["replay", r, "--dashboard", "--speed", speed, "--out", o];
+        let run = output(CONTINGENCY, &strings(&args));
+        let said = String::from_utf8_lossy(&run.stderr);
+        assert!(said.contains("must be above 0 and at most 1000"), "{said}");
+        assert!(!said.contains("http://") && run.stdout.is_empty(), "{said}");
+        assert!(!out.exists());
+    }
+    // A report's --out that is a file, or another session's record.
+    let file = dir.join("a-file");
+    std::fs::write(&file, "mine").unwrap();
+    let f = file.to_str().unwrap();
+    check(&case(
+        &["report", r, "--out", f],
+        "it is a file, not a directory",
+        vec![],
+    ));
+    let other = fixtures().join("sessions/format1-U07");
+    let before = std::fs::read_dir(&other).unwrap().count();
+    check(&case(
+        &["report", r, "--out", other.to_str().unwrap()],
+        "it is a session record",
+        vec![],
+    ));
+    assert_eq!(std::fs::read_dir(&other).unwrap().count(), before);
+    // Resuming a directory that holds no record.
+    let missing = dir.join("never-recorded");
+    check(&case(
+        &["run", "--resume", missing.to_str().unwrap()],
+        "holds no session record (no session.toml): nothing to resume",
+        vec![missing.join("session.lock")],
+    ));
+    // A BIDS label longer than a file name can hold.
+    let long = "a".repeat(300);
+    check(&case(
+        &["export", "bids", r, "--out", o, "--subject", &long],
+        "at most 64 letters and digits",
+        vec![],
+    ));
+    // CONTINGENCY_KNOWN_ROBOTS empty, or in a directory that does not exist.
+    let robot = ["robot", "check", "--robot", "tcps://127.0.0.1:9"];
+    let empty = with_env(&robot, ("CONTINGENCY_KNOWN_ROBOTS", ""));
+    assert!(
+        said_err(&empty).contains("CONTINGENCY_KNOWN_ROBOTS=: empty"),
+        "{}",
+        said_err(&empty)
+    );
+    let nowhere = dir.join("no-such-dir/known_robots");
+    let lost = with_env(
+        &robot,
+        ("CONTINGENCY_KNOWN_ROBOTS", nowhere.to_str().unwrap()),
+    );
+    assert!(
+        said_err(&lost).contains("its directory does not exist"),
+        "{}",
+        said_err(&lost)
+    );
+    assert!(!nowhere.parent().unwrap().exists());
+}
+
+#[test]
+fn tls_to_a_server_that_never_answers_says_the_handshake_failed() {
+    let silent = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = silent.local_addr().unwrap().port();
+    let holder = std::thread::spawn(move || {
+        let held = silent.accept();
+        std::thread::sleep(Duration::from_secs(8));
+        drop(held);
+    });
+    let dir = tmp("tls-silent");
+    let known = dir.join("known_robots");
+    let address = format!("tcps://127.0.0.1:{port}");
+    let run = with_env(
+        &["robot", "check", "--robot", &address],
+        ("CONTINGENCY_KNOWN_ROBOTS", known.to_str().unwrap()),
+    );
+    let said = said_err(&run);
+    assert!(!run.status.success());
+    assert!(said.contains("TLS handshake with 127.0.0.1:"), "{said}");
+    assert!(said.contains("no answer within"), "{said}");
+    assert!(said.contains("tcp://HOST:9559"), "{said}");
+    assert!(!known.exists(), "nothing is pinned");
+    holder.join().unwrap();
+}
+
+fn said_err(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}

@@ -3,18 +3,24 @@
 
 use std::fmt;
 
+/// The longest label, bytes: the subject's, session's and task's with the rest of a motion
+/// file's name stay within a file name's 255 bytes.
+const MAX_LEN: usize = 64;
+
 /// A label BIDS accepts.
 #[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct Label(String);
 
 /// Text that is no BIDS label.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{what} `{text}` is not a BIDS label: letters and digits only (A–Z, a–z, 0–9){hint}")]
+#[error("{what} `{text}` is not a BIDS label: {problem}{hint}")]
 pub struct LabelError {
     /// Where it came from: the option, or the record's key.
     pub what: String,
     /// The text.
     pub text: String,
+    /// What is wrong with it.
+    pub problem: &'static str,
     /// What to do instead.
     pub hint: &'static str,
 }
@@ -31,15 +37,19 @@ impl Label {
     }
 
     fn checked(what: &str, text: &str, hint: &'static str) -> Result<Label, LabelError> {
-        if !text.is_empty() && text.bytes().all(|b| b.is_ascii_alphanumeric()) {
-            Ok(Label(text.to_owned()))
+        let problem = if text.is_empty() || !text.bytes().all(|b| b.is_ascii_alphanumeric()) {
+            "letters and digits only (A–Z, a–z, 0–9)"
+        } else if text.len() > MAX_LEN {
+            "at most 64 letters and digits (a file name holds three labels in its 255 bytes)"
         } else {
-            Err(LabelError {
-                what: what.to_owned(),
-                text: text.to_owned(),
-                hint,
-            })
-        }
+            return Ok(Label(text.to_owned()));
+        };
+        Err(LabelError {
+            what: what.to_owned(),
+            text: text.to_owned(),
+            problem,
+            hint,
+        })
     }
 
     /// The label.

@@ -18,7 +18,7 @@ pub mod motion;
 
 use crate::report::record::Record;
 use crate::session::info::SessionInfo;
-use crate::session::verify::verified_first;
+use crate::session::verify::{Verification, verified_first};
 use dataset::Root;
 pub use error::BidsError;
 use events::{Carried, RunClock};
@@ -26,6 +26,9 @@ use labels::Label;
 use motion::Recording;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+
+/// The file in a session's `sourcedata/` that says its record did not verify.
+pub const UNVERIFIED: &str = "UNVERIFIED.txt";
 
 /// The tracking system's label in file names: the IMUs.
 pub const TRACKSYS: &str = "imu";
@@ -80,13 +83,13 @@ pub fn export(request: &BidsRequest<'_>) -> Result<Vec<Exported>, BidsError> {
     }
     let mut records = Vec::new();
     for dir in request.sessions {
-        let verified = verified_first(dir, request.accept_damaged)?.verified;
-        records.push((Record::load(dir)?, verified));
+        let verification = verified_first(dir, request.accept_damaged)?;
+        records.push((Record::load(dir)?, verification));
     }
     records.sort_by_key(|(r, _)| r.info.started_unix_us);
     let mut root = Root::open(request.root)?;
     let mut done = Vec::new();
-    for (record, verified) in &records {
+    for (record, verification) in &records {
         let subject = match &subject {
             Some(label) => label.clone(),
             None => {
@@ -95,20 +98,21 @@ pub fn export(request: &BidsRequest<'_>) -> Result<Vec<Exported>, BidsError> {
             }
         };
         let names = (&subject, session.as_ref(), &task);
-        done.push(export_one(&mut root, record, *verified, names)?);
+        done.push(export_one(&mut root, record, verification, names)?);
     }
     root.complete(&task)?;
     Ok(done)
 }
 
-/// Adds one record (`verified` or not) as a session of `subject` (labelled `session`, or
-/// numbered on) in `task`, unless it is there already.
+/// Adds one record (as `verification` found it) as a session of `subject` (labelled
+/// `session`, or numbered on) in `task`, unless it is there already.
 fn export_one(
     root: &mut Root,
     record: &Record,
-    verified: bool,
+    verification: &Verification,
     (subject, session, task): (&Label, Option<&Label>, &Label),
 ) -> Result<Exported, BidsError> {
+    let verified = verification.verified;
     let mut sessions = root.subject(subject)?;
     let acq_time = acq_time(record.info.started_unix_us);
     let runs = record.info.captures().len();
@@ -150,7 +154,7 @@ fn export_one(
     };
     root.begin(&pending)?;
     // The session's directory last of its files: whatever it needs is in place by then.
-    write_sourcedata(&root.dir, record, &names)?;
+    write_sourcedata(&root.dir, record, verification, &names)?;
     write_session(&sessions.dir, record, &recordings, &names)?;
     sessions.add(&label, pending.cells)?;
     root.add_participant(subject)?;
@@ -280,8 +284,15 @@ fn write_session(
 }
 
 /// Copies what BIDS has no place for into `sourcedata/sub-…/ses-…/`: the captures, the
-/// Q-tables, a first visit's population.
-fn write_sourcedata(root: &Path, record: &Record, names: &Names<'_>) -> Result<(), BidsError> {
+/// Q-tables, a first visit's population; and, for a record exported though it did not
+/// verify (`--accept-damaged`), [`UNVERIFIED`] with its findings, so that the mark travels
+/// with the dataset.
+fn write_sourcedata(
+    root: &Path,
+    record: &Record,
+    verification: &Verification,
+    names: &Names<'_>,
+) -> Result<(), BidsError> {
     let subject_dir = root
         .join("sourcedata")
         .join(format!("sub-{}", names.subject));
@@ -295,6 +306,14 @@ fn write_sourcedata(root: &Path, record: &Record, names: &Names<'_>) -> Result<(
         }
         let to = aside.join(&name);
         copy_owner_only(&from, &to)?;
+    }
+    if !verification.verified {
+        let text = format!(
+            "{} did not verify (contingency verify) and was exported with --accept-damaged:\n{}\n",
+            record.dir.display(),
+            verification.listed()
+        );
+        write_text(&aside.join(UNVERIFIED), &text)?;
     }
     let place = subject_dir.join(format!("ses-{}", names.session));
     std::fs::rename(&aside, &place).map_err(BidsError::io(&place))

@@ -82,9 +82,19 @@ fn line(e: &Exported) -> String {
     } else {
         format!("{} runs", e.runs)
     };
+    let unverified = if e.verified {
+        String::new()
+    } else {
+        format!(
+            " UNVERIFIED: its findings are in sourcedata/sub-{}/ses-{}/{}",
+            e.subject,
+            e.session,
+            crate::bids::UNVERIFIED
+        )
+    };
     if e.added {
         format!(
-            "{} -> sub-{}/ses-{} ({runs})",
+            "{} -> sub-{}/ses-{} ({runs}){unverified}",
             e.source.display(),
             e.subject,
             e.session

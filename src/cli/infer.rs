@@ -142,6 +142,7 @@ fn run(args: &InferArgs) -> Result<(), InferError> {
     if !(0.0..=10.0).contains(&args.heard_after_s) {
         return Err(InferError::HeardAfter(args.heard_after_s));
     }
+    crate::files::check_results_dir(&args.out).map_err(OutputError::file(&args.out))?;
     let overrides = priors(&args.prior)?;
     let mut unverified = Vec::new();
     for dir in &args.sessions {
@@ -243,9 +244,7 @@ fn write_files(
     posterior: &Posterior,
     json: &InferJson,
 ) -> Result<(), InferError> {
-    if !args.out.exists() {
-        crate::files::create_private_dir(&args.out).map_err(OutputError::file(&args.out))?;
-    }
+    crate::files::results_dir(&args.out).map_err(OutputError::file(&args.out))?;
     let names: Vec<&str> = posterior.space.params.iter().map(|p| p.name()).collect();
     let mut csv = names.join(",");
     csv.push('\n');

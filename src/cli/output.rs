@@ -54,7 +54,7 @@ pub fn write_shard<S: serde::Serialize, R: serde::Serialize>(
     dir: &Path,
     out: &mut dyn io::Write,
 ) -> Result<(), OutputError> {
-    crate::files::reuse_private_dir(dir).map_err(OutputError::file(dir))?;
+    crate::files::results_dir(dir).map_err(OutputError::file(dir))?;
     let path = file.write(dir).map_err(OutputError::file(dir))?;
     writeln!(
         out,

@@ -261,7 +261,7 @@ pub fn write_report(
     json: bool,
     out: &mut dyn Write,
 ) -> Result<(), PlanCliError> {
-    crate::files::reuse_private_dir(dir).map_err(OutputError::file(dir))?;
+    crate::files::results_dir(dir).map_err(OutputError::file(dir))?;
     let report = report(spec, results);
     if plots {
         let points: Vec<(u32, f64, [f64; 2])> =
@@ -330,6 +330,15 @@ fn print_table(report: &PlanReport, out: &mut dyn Write) -> io::Result<()> {
             "{:>6} {:>7.3} [{:.3}, {:.3}] {:>10.3} [{:>9.3}, {:>9.3}]{null}",
             r.n, r.power, r.ci95[0], r.ci95[1], mean, lo, hi
         )?;
+    }
+    if report.policies[0] == report.policies[1] {
+        // The null check (docs/plan.md): no power to reach, an error rate to hold.
+        return writeln!(
+            out,
+            "the same policy in both arms: the null, so \"power\" is the test's error rate, \
+             which must hold α = {} inside its interval",
+            report.alpha
+        );
     }
     match report.n_for_power {
         Some(n) => writeln!(

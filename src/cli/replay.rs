@@ -79,6 +79,9 @@ pub fn exec(args: &ReplayArgs) -> ExitCode {
 
 /// The replay, then its summary on `out`.
 pub fn run(args: &ReplayArgs, out: &mut impl Write) -> Result<(), ReplayCommandError> {
+    if args.dashboard.is_some() {
+        replay::check_pace(args.speed)?;
+    }
     if args.source.is_dir() {
         let verification = verified_first(&args.source, args.accept_damaged)?;
         for finding in &verification.findings {

@@ -98,9 +98,7 @@ fn run(args: &ReportArgs) -> Result<(), ReportError> {
         .iter()
         .map(|d| Record::load(d))
         .collect::<Result<Vec<_>, _>>()?;
-    if !args.out.exists() {
-        crate::files::create_private_dir(&args.out).map_err(OutputError::file(&args.out))?;
-    }
+    crate::files::results_dir(&args.out).map_err(OutputError::file(&args.out))?;
     let mut reports = Vec::new();
     let mut figures = Vec::new();
     for (i, (record, verification)) in records.iter().zip(&verified).enumerate() {

@@ -339,7 +339,7 @@ fn write_sim(
         let runs = runs.map(|q| q.runs.clone()).unwrap_or_default();
         assemble(p, &request.train, runs, request.optimal)
     });
-    crate::files::reuse_private_dir(&request.out).map_err(OutputError::file(&request.out))?;
+    crate::files::results_dir(&request.out).map_err(OutputError::file(&request.out))?;
     let mut files = Vec::new();
     for r in &results {
         let path = request.out.join(format!("qtable-{}.csv", r.infant));

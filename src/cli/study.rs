@@ -414,7 +414,7 @@ pub fn write_study(
         crate::files::write_csv_owner_only(path, &session_rows(&rows))
             .map_err(OutputError::file(path))?;
     }
-    crate::files::reuse_private_dir(&args.out).map_err(OutputError::file(&args.out))?;
+    crate::files::results_dir(&args.out).map_err(OutputError::file(&args.out))?;
     let csv = args.out.join("study.csv");
     crate::files::write_csv_owner_only(&csv, &csv_rows(&rows)).map_err(OutputError::file(&csv))?;
     let mut files = vec![PathBuf::from("study.csv")];

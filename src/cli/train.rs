@@ -265,9 +265,8 @@ pub fn run(args: &TrainArgs, out: &mut dyn Write) -> Result<(), TrainError> {
     let gamma = profile.thresholds.values;
     let report = qtable::report(agent.table(), &gamma);
     let csv_path = args.out.join("qtable.csv");
-    crate::files::reuse_private_dir(&args.out)
-        .and_then(|()| qtable::write(&csv_path, agent.table(), &gamma))
-        .map_err(OutputError::file(&csv_path))?;
+    crate::files::results_dir(&args.out).map_err(OutputError::file(&args.out))?;
+    qtable::write(&csv_path, agent.table(), &gamma).map_err(OutputError::file(&csv_path))?;
     let json = args.json;
     if json {
         serde_json::to_writer(&mut *out, &report).map_err(io::Error::from)?;

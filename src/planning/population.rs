@@ -51,6 +51,10 @@ pub const DEFAULT_PRIORS: [(Param, Prior); 5] = [
     (Param::Patience, Prior::uniform(15.0, 45.0)),
 ];
 
+/// The largest variance of a quantity's logarithm between infants: a standard deviation of 5,
+/// infants a factor e^5 (about 150) apart at one standard deviation.
+pub const MAX_LOG_VARIANCE: f64 = 25.0;
+
 /// Why a population could not be fitted, read or used.
 #[derive(Debug, thiserror::Error)]
 pub enum PopulationError {
@@ -246,7 +250,8 @@ impl Population {
         self.typical.check()
     }
 
-    /// The rules of the model a population's infants are drawn from.
+    /// The rules of the model a population's infants are drawn from (its covariance bounded
+    /// by [`MAX_LOG_VARIANCE`]).
     fn check_model(&self) -> Result<(), String> {
         if self.between.names != BETWEEN {
             return Err(format!("between.names must be {BETWEEN:?}"));
@@ -256,6 +261,13 @@ impl Population {
         }
         if self.cholesky().is_none() {
             return Err("between.cov_log is not a positive definite covariance".into());
+        }
+        let variances = (0..3).map(|i| self.between.cov_log[i][i]);
+        if let Some((i, v)) = variances.enumerate().find(|(_, v)| *v > MAX_LOG_VARIANCE) {
+            return Err(format!(
+                "between.cov_log[{i}][{i}] = {v:e}: infants that differ by more than a factor \
+                 e^5 (a variance of the logarithm above {MAX_LOG_VARIANCE}) are no population"
+            ));
         }
         if !(self.dead_s.is_finite() && (0.0..10.0).contains(&self.dead_s)) {
             return Err(format!("dead_s {} is not from 0 to 10 s", self.dead_s));

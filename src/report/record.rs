@@ -226,16 +226,23 @@ fn rows_at(dir: &Path, checkpoint: &Checkpoint) -> RowCounts {
 /// paused, the last rows' wait for the robot.
 pub const SPAN_SLACK_S: f64 = 3600.0;
 
+/// The most time one resume may say the session was down for, s: a week.
+pub const MAX_DOWN_S: f64 = 7.0 * 86_400.0;
+
 /// Refuses a record whose times (every row's, every event's) span more from `start` than its
 /// protocol ([`crate::session::config::Phases::planned_s`], itself bounded by the config's
-/// checks), its pauses and [`SPAN_SLACK_S`] allow: what the tools draw, simulate and allocate
+/// checks), its pauses, the time it was down before each resume and [`SPAN_SLACK_S`] allow: what the tools draw, simulate and allocate
 /// follows from that span, so a damaged time (`u64::MAX`) must not reach them.
 fn within_protocol(record: &Record, start: u64) -> Result<(), RecordReadError> {
     let config = &record.info.config;
     let planned = config
         .phases
         .planned_s(f64::from(config.robot.kick.duration_s()));
-    let allowed_s = planned + paused_s(record) + SPAN_SLACK_S;
+    // The sensors' clocks ran on while a crashed session was down, before each resume.
+    let down_s: f64 = (record.info.resumed.iter())
+        .map(|r| r.wall_lost_s.clamp(0.0, MAX_DOWN_S))
+        .sum();
+    let allowed_s = planned + paused_s(record) + down_s + SPAN_SLACK_S;
     let latest = |times: &mut dyn Iterator<Item = u64>| times.max().unwrap_or(start);
     let files: [(&'static str, u64); 4] = [
         (

@@ -23,6 +23,15 @@ pub enum LockError {
         /// The holder's process id, as its lock file says.
         holder: String,
     },
+    /// A directory to resume that holds no record.
+    #[error(
+        "{dir} holds no session record (no session.toml): nothing to resume; name the record's \
+         directory as `run` printed it"
+    )]
+    NoRecord {
+        /// The directory.
+        dir: PathBuf,
+    },
     /// A new session's directory that already holds a record or other files.
     #[error("{dir} exists and is not empty")]
     NotEmpty {
@@ -71,6 +80,11 @@ impl DirLock {
 
     /// The existing record in `dir`, locked (to resume it).
     pub fn existing(dir: &Path) -> Result<DirLock, LockError> {
+        if !dir.join("session.toml").is_file() {
+            return Err(LockError::NoRecord {
+                dir: dir.to_owned(),
+            });
+        }
         DirLock::take(dir)
     }
 
@@ -147,13 +161,16 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("dir-lock-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let held = DirLock::new_record(&dir).unwrap();
+        // No record yet: nothing to resume.
+        let none = DirLock::existing(&dir).unwrap_err();
+        assert!(matches!(none, LockError::NoRecord { .. }), "{none}");
+        std::fs::write(dir.join("session.toml"), "").unwrap();
         let second = DirLock::existing(&dir).unwrap_err();
         let said = second.to_string();
         assert!(said.contains(&std::process::id().to_string()), "{said}");
         assert!(matches!(second, LockError::InUse { .. }));
         drop(held);
         DirLock::existing(&dir).unwrap();
-        std::fs::write(dir.join("session.toml"), "").unwrap();
         assert!(matches!(
             DirLock::new_record(&dir),
             Err(LockError::NotEmpty { .. })

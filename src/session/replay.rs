@@ -58,6 +58,16 @@ pub struct ReplayRequest {
     pub pace: Option<f64>,
 }
 
+/// Refuses a dashboard replay's pace that is not in (0, 1000]: checked before anything
+/// starts (the dashboard, the verification).
+pub fn check_pace(speed: f64) -> Result<(), ReplayError> {
+    if speed.is_finite() && speed > 0.0 && speed <= 1000.0 {
+        Ok(())
+    } else {
+        Err(ReplayError::Speed(speed))
+    }
+}
+
 /// Paces a replay shown on the dashboard: sample by sample, at `speed` × sensor time.
 struct Pace {
     speed: f64,
@@ -65,15 +75,11 @@ struct Pace {
 }
 
 impl Pace {
-    /// The pace of `speed` × sensor time, if one is asked for and in (0, 1000].
+    /// The pace of `speed` × sensor time, if one is asked for ([`check_pace`]).
     fn of(speed: Option<f64>) -> Result<Option<Pace>, ReplayError> {
-        match speed {
-            None => Ok(None),
-            Some(speed) if speed.is_finite() && speed > 0.0 && speed <= 1000.0 => {
-                Ok(Some(Pace { speed, start: None }))
-            }
-            Some(speed) => Err(ReplayError::Speed(speed)),
-        }
+        speed
+            .map(|speed| check_pace(speed).map(|()| Pace { speed, start: None }))
+            .transpose()
     }
 
     /// Waits until `t_us` is due.
@@ -94,7 +100,10 @@ pub enum ReplayError {
     #[error(transparent)]
     Setup(#[from] SetupError),
     /// A pace outside (0, 1000].
-    #[error("--speed {0} is not from 0 to 1000")]
+    #[error(
+        "--speed {0}: the dashboard replay's pace must be above 0 and at most 1000 (× sensor \
+         time; 1 is real time)"
+    )]
     Speed(f64),
     /// An option for a bare capture given with a session directory, which replays with its
     /// own settings.

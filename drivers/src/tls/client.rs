@@ -82,9 +82,20 @@ pub enum TlsError {
     /// The trust file.
     #[error(transparent)]
     KnownRobots(#[from] KnownRobotsError),
-    /// No TCP connection, or no TLS handshake.
+    /// No TCP connection.
     #[error("{0}")]
     Io(Arc<std::io::Error>),
+    /// A TCP connection, but no TLS handshake over it.
+    #[error(
+        "TLS handshake with {endpoint} failed: {reason}. tcps:// is a NAOqi 2.9 robot's TLS \
+         port (9503); a robot without TLS is tcp://HOST:9559"
+    )]
+    Handshake {
+        /// The robot.
+        endpoint: String,
+        /// What went wrong.
+        reason: String,
+    },
     /// The endpoint names no host rustls accepts.
     #[error("{0:?} names no host")]
     Host(String),
@@ -132,7 +143,19 @@ pub fn connect(endpoint: &str, trust: &Trust, timeout: Duration) -> Result<TlsLi
                 pinned_by,
             });
         }
-        (Err(e), ..) => return Err(io(e)),
+        (Err(e), ..) => {
+            let reason = match e.kind() {
+                std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut => {
+                    format!("no answer within {:.1} s", timeout.as_secs_f64())
+                }
+                std::io::ErrorKind::UnexpectedEof => "it closed the connection".to_owned(),
+                _ => e.to_string(),
+            };
+            return Err(TlsError::Handshake {
+                endpoint: endpoint.to_owned(),
+                reason,
+            });
+        }
         (Ok(halves), ..) => halves,
     };
     let fingerprint = presented.ok_or_else(|| other("no certificate"))?;

@@ -33,6 +33,14 @@ pub enum KnownRobotsError {
         /// What is wrong.
         problem: String,
     },
+    /// `CONTINGENCY_KNOWN_ROBOTS` names no file the program may use.
+    #[error("CONTINGENCY_KNOWN_ROBOTS={value}: {problem}")]
+    Variable {
+        /// What it says.
+        value: String,
+        /// Why it is not used.
+        problem: &'static str,
+    },
     /// No place for it: no home directory to put it in.
     #[error("no known_robots file: set CONTINGENCY_KNOWN_ROBOTS or HOME")]
     NoPlace,
@@ -50,7 +58,7 @@ pub struct Pinned {
 /// The file's place, as the module says.
 pub fn default_path() -> Result<PathBuf, KnownRobotsError> {
     if let Some(path) = std::env::var_os("CONTINGENCY_KNOWN_ROBOTS") {
-        return Ok(PathBuf::from(path));
+        return named_path(PathBuf::from(path));
     }
     let config = match std::env::var_os("XDG_CONFIG_HOME") {
         Some(dir) if !dir.is_empty() => PathBuf::from(dir),
@@ -58,6 +66,28 @@ pub fn default_path() -> Result<PathBuf, KnownRobotsError> {
             .join(".config"),
     };
     Ok(config.join("contingency").join("known_robots"))
+}
+
+/// The file `CONTINGENCY_KNOWN_ROBOTS` names, if it is one to use: not empty, and in a
+/// directory that exists (one that does not is more likely a typo than a place to make).
+fn named_path(path: PathBuf) -> Result<PathBuf, KnownRobotsError> {
+    let refuse = |problem| KnownRobotsError::Variable {
+        value: path.display().to_string(),
+        problem,
+    };
+    if path.as_os_str().is_empty() {
+        return Err(refuse(
+            "empty: name the known_robots file, or unset it for the default \
+             (~/.config/contingency/known_robots)",
+        ));
+    }
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty());
+    if dir.is_some_and(|d| !d.is_dir()) {
+        return Err(refuse(
+            "its directory does not exist (a typo?): make it, or name a file in one that does",
+        ));
+    }
+    Ok(path)
 }
 
 /// The pin of `endpoint` (`HOST:PORT`) in `path`, if the file has one (a missing file has

@@ -1,6 +1,6 @@
 //! The session's control socket, `control.sock` in the session directory: `contingency ctl`
 //! writes one command line and reads one answer line, `ok: …` once the session has acted
-//! or `error: …`. The socket is owner-only (in an owner-only directory), listens only while
+//! or `error: …`; a client that sends more than one line at once is refused whole. The socket is owner-only (in an owner-only directory), listens only while
 //! the session runs, and is removed at its end.
 //!
 //! A thread accepts connections and hands each command to the processing thread, which
@@ -88,10 +88,17 @@ fn serve(stream: UnixStream, steering: &Steering) {
     let _ = stream.set_read_timeout(Some(READ_TIMEOUT));
     let _ = stream.set_write_timeout(Some(READ_TIMEOUT));
     let mut line = String::new();
-    let read = BufReader::new((&stream).take(MAX_LINE)).read_line(&mut line);
+    let mut reader = BufReader::new((&stream).take(MAX_LINE));
+    let read = reader.read_line(&mut line);
     let outcome = match read {
         Err(e) => Err(format!("cannot read the command: {e}")),
         Ok(0) => return,
+        // A second line sent with the first would be lost: neither is run.
+        Ok(_) if !reader.buffer().is_empty() => Err(
+            "more than one line: one command per connection (`contingency ctl` sends one); \
+             nothing was done"
+                .to_owned(),
+        ),
         Ok(_) => match line.parse::<Command>() {
             Err(e) => Err(e.to_string()),
             Ok(command) => steering.ask(command).map_err(|e| e.to_string()),
@@ -108,14 +115,34 @@ fn serve(stream: UnixStream, steering: &Steering) {
 mod tests {
     use super::*;
 
-    /// A socket in a fresh directory of its own.
-    fn open(name: &str) -> (PathBuf, ControlSocket) {
+    use crate::session::steering::SteeringInbox;
+
+    /// A socket in a fresh directory of its own, and the inbox its commands go to.
+    fn open_with_inbox(name: &str) -> (PathBuf, ControlSocket, SteeringInbox) {
         let dir = std::env::temp_dir().join(format!("control-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
-        let inbox = crate::session::steering::SteeringInbox::new().unwrap();
+        let inbox = SteeringInbox::new().unwrap();
         let socket = ControlSocket::open(&dir, inbox.handle()).unwrap();
-        (dir.join(CONTROL_SOCKET), socket)
+        (dir.join(CONTROL_SOCKET), socket, inbox)
+    }
+
+    /// A socket in a fresh directory of its own.
+    fn open(name: &str) -> (PathBuf, ControlSocket) {
+        let (path, socket, _) = open_with_inbox(name);
+        (path, socket)
+    }
+
+    #[test]
+    fn two_lines_in_one_write_are_refused_whole() {
+        let (path, socket, inbox) = open_with_inbox("two-lines");
+        let mut client = UnixStream::connect(&path).unwrap();
+        client.write_all(b"mark x\npause\n").unwrap();
+        let mut answer = String::new();
+        BufReader::new(&client).read_line(&mut answer).unwrap();
+        assert!(answer.starts_with("error: more than one line"), "{answer}");
+        assert_eq!(inbox.waiting().count(), 0, "a command was handed on");
+        assert!(dropped(socket));
     }
 
     /// Drops `socket` on a thread of its own; whether that ended within a generous bound
