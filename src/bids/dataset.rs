@@ -310,6 +310,7 @@ fn lock_root(dir: &Path) -> Result<std::fs::File, BidsError> {
     take_lock(&path).map_err(|taken| match taken {
         Taken::Held { holder } => BidsError::Busy {
             dir: dir.to_owned(),
+            lock: path.clone(),
             holder,
         },
         Taken::Io(e) => BidsError::io(&path)(e),

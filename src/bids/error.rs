@@ -27,14 +27,16 @@ pub enum BidsError {
     Motion(#[from] MotionError),
     /// Another export is adding to the root.
     #[error(
-        "{} is being added to by another export (process {holder} holds its {}); wait for it to \
+        "{} is being added to by another export (process {holder} holds {}); wait for it to \
          end, then export again",
         .dir.display(),
-        super::dataset::LOCK
+        .lock.display()
     )]
     Busy {
         /// The root.
         dir: PathBuf,
+        /// Its lock file.
+        lock: PathBuf,
         /// The holder's process id, as the lock file says.
         holder: String,
     },

@@ -12,9 +12,9 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
-/// What one shard of a command wrote: the run's specification `S` and its units' results.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// What one shard of a command wrote: the run's specification `S` and its units' results
+/// (its file holds them with their digests: [`ShardFile::write`]).
+#[derive(Debug, Clone, PartialEq)]
 pub struct ShardFile<S, R> {
     /// The command (`plan`, `study`, `sim`).
     pub command: String,

@@ -127,3 +127,11 @@ impl Checkpoint {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_tag_manifest_lists_the_checkpoint_by_its_name() {
+        assert_eq!(super::super::manifest::TAGGED[0], super::FILE);
+    }
+}

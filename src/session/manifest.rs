@@ -59,8 +59,9 @@ pub struct FileEntry {
 /// The tag manifest's file: the hashes of [`TAGGED`], written when the record closes.
 pub const TAG_FILE: &str = "tagmanifest-sha256.txt";
 
-/// The files the tag manifest lists, in its order.
-pub const TAGGED: [&str; 3] = [super::checkpoint::FILE, FILE, "session.toml"];
+/// The files the tag manifest lists, in its order: the checkpoint (`checkpoint::FILE`), the
+/// manifest and `session.toml`.
+pub const TAGGED: [&str; 3] = ["checkpoint.json", FILE, "session.toml"];
 
 /// Whether `name` is the directory's housekeeping rather than the record (the lock, the
 /// space held, the control socket, a file written aside): not the session's data, never
