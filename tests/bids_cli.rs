@@ -512,3 +512,32 @@ fn an_export_that_stopped_after_its_session_was_in_place_is_finished_by_the_next
     assert_eq!(table.lines().count(), 3, "{table}");
     assert!(!root.join(".contingency-export-pending.json").exists());
 }
+
+#[test]
+fn a_record_exported_though_it_did_not_verify_carries_the_mark_into_the_dataset() {
+    let scratch = tmp("bids-unverified");
+    let [record, _] = fixture_records();
+    let damaged = scratch.join("damaged");
+    std::fs::create_dir_all(&damaged).unwrap();
+    for entry in std::fs::read_dir(&record).unwrap() {
+        let entry = entry.unwrap();
+        std::fs::copy(entry.path(), damaged.join(entry.file_name())).unwrap();
+    }
+    // Its capture cut short: a finding, and still exported with what it holds.
+    let capture = damaged.join("imu.pcapng");
+    let len = std::fs::metadata(&capture).unwrap().len();
+    std::fs::File::options()
+        .write(true)
+        .open(&capture)
+        .unwrap()
+        .set_len(len - 7)
+        .unwrap();
+    let root = scratch.join("dataset");
+    let refused = export(std::slice::from_ref(&damaged), &root, &[]);
+    assert_eq!(refused.status.code(), Some(2), "{}", said(&refused));
+    let said = ok(&export(&[damaged], &root, &["--accept-damaged"]));
+    assert!(said.contains("UNVERIFIED"), "{said}");
+    let mark = root.join("sourcedata/sub-U07/ses-01/UNVERIFIED.txt");
+    let text = std::fs::read_to_string(&mark).unwrap();
+    assert!(text.contains("imu.pcapng"), "{text}");
+}

@@ -82,6 +82,24 @@ fn under_the_null_the_rejection_rate_is_alpha_within_its_interval() {
             );
         }
     }
+    // The table says what the same policy twice is for, not a power missed.
+    let dir = tmp("plan-null-table");
+    let table = ok(&plan(
+        &dir,
+        &[
+            "--policies",
+            "q-eq3,q-eq3",
+            "--n",
+            "4",
+            "--studies",
+            "4",
+            "--no-plots",
+        ],
+    ));
+    assert!(
+        table.contains("the same policy in both arms: the null") && !table.contains("not reached"),
+        "{table}"
+    );
 }
 
 #[test]

@@ -297,17 +297,20 @@ pub struct BadLine {
     pub line: usize,
 }
 
-/// A manifest's lines read back: (hash, path) in order.
+/// A manifest's lines read back: (hash, path) in order. Only the form [`text`] writes (and
+/// `sha256sum` prints) is read: lowercase hex, two spaces, a name, a newline; so that no byte
+/// of a manifest can change and leave it reading the same.
 pub fn parse(text: &str) -> Result<Vec<(String, String)>, BadLine> {
     let mut lines = Vec::new();
-    for (i, line) in text.lines().enumerate() {
+    for (i, whole) in text.split_inclusive('\n').enumerate() {
         let bad = BadLine { line: i + 1 };
+        let line = whole.strip_suffix('\n').ok_or(bad.clone())?;
         let (hash, path) = line.split_once("  ").ok_or(bad.clone())?;
-        let hex = hash.len() == 64 && hash.bytes().all(|b| b.is_ascii_hexdigit());
-        if !hex || path.is_empty() || path.contains('/') {
+        let hex = hash.len() == 64 && hash.bytes().all(|b| matches!(b, b'0'..=b'9' | b'a'..=b'f'));
+        if !hex || path.is_empty() || path.contains('/') || path.contains('\r') {
             return Err(bad);
         }
-        lines.push((hash.to_ascii_lowercase(), path.to_owned()));
+        lines.push((hash.to_owned(), path.to_owned()));
     }
     Ok(lines)
 }
@@ -366,5 +369,9 @@ mod tests {
         assert_eq!(lines.len(), 1);
         assert_eq!(lines[0].1, "policy.csv");
         assert_eq!(parse("abc  x\n"), Err(BadLine { line: 1 }));
+        // Only the written form: a line without its newline, or a hash in capitals, is not.
+        let text = std::fs::read_to_string(dir.join(FILE)).unwrap();
+        assert_eq!(parse(text.trim_end()), Err(BadLine { line: 1 }));
+        assert_eq!(parse(&text.to_uppercase()), Err(BadLine { line: 1 }));
     }
 }

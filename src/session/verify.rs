@@ -192,14 +192,22 @@ impl Check {
             let Ok(file_type) = entry.file_type() else {
                 continue;
             };
-            if !file_type.is_file() && !manifest::is_housekeeping(&name) {
-                let kind = regular::kind_of(file_type);
+            if file_type.is_file() || manifest::is_housekeeping(&name) {
+                continue;
+            }
+            let kind = regular::kind_of(file_type);
+            if is_record_name(&name) {
                 let problem = format!(
                     "{kind}, not a regular file: a record's files are the files the session \
                      wrote, never links or devices; not read"
                 );
                 self.finding(&name, problem);
                 self.unread.push(name);
+            } else {
+                self.note(
+                    &name,
+                    format!("{kind}, not one of the record's files: not read"),
+                );
             }
         }
     }
@@ -532,6 +540,31 @@ impl Check {
         super::replay::capture_samples(&capture.chunks, rule, |_| samples += 1);
         samples
     }
+}
+
+/// Whether `name` is one a record's file has (`docs/session.md`'s table): the rows, the
+/// events, the Q-tables, the population, the captures, the checkpoints and the manifests.
+fn is_record_name(name: &str) -> bool {
+    let numbered = |prefix: &str, suffix: &str| {
+        name.strip_prefix(prefix)
+            .and_then(|rest| rest.strip_suffix(suffix))
+            .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+    };
+    let named = [
+        "session.toml",
+        checkpoint::FILE,
+        manifest::FILE,
+        manifest::TAG_FILE,
+        MovementRow::FILE,
+        SegmentRow::FILE,
+        RewardRow::FILE,
+        "events.jsonl",
+        QTABLE,
+        "policy.csv",
+        super::setup::POPULATION_FILE,
+        FIRST_CAPTURE,
+    ];
+    named.contains(&name) || numbered("imu-", ".pcapng") || numbered("resume-", ".json")
 }
 
 /// Whether a session ended so that every file is whole: completed or interrupted (a failed
