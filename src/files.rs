@@ -51,13 +51,13 @@ pub fn reuse_private_dir(dir: &Path) -> io::Result<()> {
 /// Readies `dir` for a tool's results ([`reuse_private_dir`]), refusing a path that is a
 /// file, and a session record (a directory with a `session.toml`): results written there
 /// would mix with, or replace, what the session wrote.
-pub fn results_dir(dir: &Path) -> io::Result<()> {
+pub(crate) fn results_dir(dir: &Path) -> io::Result<()> {
     check_results_dir(dir)?;
     reuse_private_dir(dir)
 }
 
 /// What [`results_dir`] refuses, checked before a long computation; nothing is made.
-pub fn check_results_dir(dir: &Path) -> io::Result<()> {
+pub(crate) fn check_results_dir(dir: &Path) -> io::Result<()> {
     let refuse = |what: &str| Err(io::Error::new(io::ErrorKind::InvalidInput, what.to_owned()));
     match std::fs::metadata(dir) {
         Ok(meta) if !meta.is_dir() => {

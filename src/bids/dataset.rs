@@ -17,22 +17,22 @@ const SESSION_COLUMNS: &str = "session_id\tacq_time\tended\truns\tresumes";
 
 /// The lock an export holds on the root (`flock`), so that two exports never add to one
 /// root at once: they would take the same session label and write into each other's files.
-pub const LOCK: &str = ".contingency-export.lock";
+pub(crate) const LOCK: &str = ".contingency-export.lock";
 
 /// The session an export is adding, written before its first file and removed after its
 /// row: an export that stopped in between (a crash, a failed write) is finished or undone by
 /// the next one ([`Root::open`]).
-pub const PENDING: &str = ".contingency-export-pending.json";
+pub(crate) const PENDING: &str = ".contingency-export-pending.json";
 
 /// What [`PENDING`] says: the session's subject and label, and its `sessions.tsv` row.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Pending {
+pub(crate) struct Pending {
     /// The subject's label.
-    pub subject: String,
+    pub(crate) subject: String,
     /// The session's label.
-    pub session: String,
+    pub(crate) session: String,
     /// The row's cells after `session_id`: `acq_time`, `ended`, `runs`, `resumes`.
-    pub cells: [String; 4],
+    pub(crate) cells: [String; 4],
 }
 
 /// A dataset root that is being added to, locked for this export.
@@ -57,13 +57,10 @@ impl Root {
         }
         // An export's root is locked before it is looked at (another may be adding to it);
         // any other directory is looked at first, so that no lock file is left in it.
-        let lock = match dir.join(LOCK).exists() {
-            true => lock_root(dir)?,
-            false => {
-                refuse_other_dirs(dir)?;
-                lock_root(dir)?
-            }
-        };
+        if !dir.join(LOCK).exists() {
+            refuse_other_dirs(dir)?;
+        }
+        let lock = lock_root(dir)?;
         refuse_other_dirs(dir)?;
         let table = Table::read(&dir.join("participants.tsv"), "participant_id")?;
         let mut root = Root {
@@ -76,7 +73,7 @@ impl Root {
     }
 
     /// Records that `pending` is being added ([`PENDING`]).
-    pub fn begin(&self, pending: &Pending) -> Result<(), BidsError> {
+    pub(crate) fn begin(&self, pending: &Pending) -> Result<(), BidsError> {
         let path = self.dir.join(PENDING);
         let text = serde_json::to_string_pretty(pending).map_err(std::io::Error::from);
         text.and_then(|text| files::replace_owner_only(&path, &text))
@@ -84,7 +81,7 @@ impl Root {
     }
 
     /// Records that the session begun is in place with its row.
-    pub fn done(&self) -> Result<(), BidsError> {
+    pub(crate) fn done(&self) -> Result<(), BidsError> {
         let path = self.dir.join(PENDING);
         std::fs::remove_file(&path).map_err(BidsError::io(&path))
     }

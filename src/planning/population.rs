@@ -53,7 +53,7 @@ pub const DEFAULT_PRIORS: [(Param, Prior); 5] = [
 
 /// The largest variance of a quantity's logarithm between infants: a standard deviation of 5,
 /// infants a factor e^5 (about 150) apart at one standard deviation.
-pub const MAX_LOG_VARIANCE: f64 = 25.0;
+pub(crate) const MAX_LOG_VARIANCE: f64 = 25.0;
 
 /// Why a population could not be fitted, read or used.
 #[derive(Debug, thiserror::Error)]

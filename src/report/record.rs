@@ -224,10 +224,10 @@ fn rows_at(dir: &Path, checkpoint: &Checkpoint) -> RowCounts {
 
 /// What a record's span may exceed its protocol and pauses by, s: a session ended while
 /// paused, the last rows' wait for the robot.
-pub const SPAN_SLACK_S: f64 = 3600.0;
+pub(crate) const SPAN_SLACK_S: f64 = 3600.0;
 
 /// The most time one resume may say the session was down for, s: a week.
-pub const MAX_DOWN_S: f64 = 7.0 * 86_400.0;
+pub(crate) const MAX_DOWN_S: f64 = 7.0 * 86_400.0;
 
 /// Refuses a record whose times (every row's, every event's) span more from `start` than its
 /// protocol ([`crate::session::config::Phases::planned_s`], itself bounded by the config's
@@ -288,7 +288,7 @@ fn within_protocol(record: &Record, start: u64) -> Result<(), RecordReadError> {
 }
 
 /// The most paused time a record's span is allowed, s: a day.
-pub const MAX_PAUSED_S: f64 = 86_400.0;
+pub(crate) const MAX_PAUSED_S: f64 = 86_400.0;
 
 /// Sensor time the record spent paused, s: each `pause` to the `resume` after it (the paused
 /// time a session ended in is within [`SPAN_SLACK_S`]), at most [`MAX_PAUSED_S`].

@@ -273,7 +273,7 @@ pub fn write_closed(dir: &Path) -> Result<String, super::record_error::RecordErr
 
 /// Removes a closed record's tag manifest, as a resume reopens it: until it closes again its
 /// checkpoint, not a tag manifest, says what it trusts.
-pub fn remove_tag(dir: &Path) -> io::Result<()> {
+pub(crate) fn remove_tag(dir: &Path) -> io::Result<()> {
     match std::fs::remove_file(dir.join(TAG_FILE)) {
         Err(e) if e.kind() != io::ErrorKind::NotFound => Err(e),
         _ => Ok(()),
@@ -281,7 +281,7 @@ pub fn remove_tag(dir: &Path) -> io::Result<()> {
 }
 
 /// The record's digest: the SHA-256 of its tag manifest, or `None` if it has none.
-pub fn digest(dir: &Path) -> io::Result<Option<String>> {
+pub(crate) fn digest(dir: &Path) -> io::Result<Option<String>> {
     match contingency_drivers::regular::read(&dir.join(TAG_FILE)) {
         Ok(bytes) => Ok(Some(hex(&Sha256::digest(&bytes)))),
         Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(None),

@@ -60,7 +60,7 @@ pub struct ReplayRequest {
 
 /// Refuses a dashboard replay's pace that is not in (0, 1000]: checked before anything
 /// starts (the dashboard, the verification).
-pub fn check_pace(speed: f64) -> Result<(), ReplayError> {
+pub(crate) fn check_pace(speed: f64) -> Result<(), ReplayError> {
     if speed.is_finite() && speed > 0.0 && speed <= 1000.0 {
         Ok(())
     } else {

@@ -3,10 +3,10 @@
 //! A record is checked against its own account of itself, every hash it holds against the
 //! files and so against each other ([`manifest`]'s three lists: the manifest, the tag
 //! manifest and the checkpoint's), the totals of `session.toml` against the rows, every file
-//! read (a regular file only: a link, FIFO or device in the record is a finding, never
-//! opened), every capture decoded, the checkpoint against the rows it counts. What a crash leaves (rows or capture bytes after
-//! the last checkpoint, which `run --resume` drops) is a note, not damage; anything else that
-//! does not hold is a finding, naming the file. `report` and `replay` refuse a record with
+//! read (a regular file only: a link, FIFO or device in a record file's place is a finding,
+//! never opened), every capture decoded, the checkpoint against the rows it counts. What a
+//! crash leaves (rows or capture bytes after the last checkpoint, which `run --resume` drops)
+//! is a note, not damage; anything else that does not hold is a finding, naming the file. `report` and `replay` refuse a record with
 //! findings unless told to go on.
 
 use super::checkpoint::{self, Checkpoint};
