@@ -131,14 +131,14 @@ pub enum SessionError {
 }
 
 impl Session {
-    /// The session recorded in `dir`. A completed or interrupted record counts for the time
+    /// The session `record` holds. A completed or interrupted record counts for the time
     /// it covers (the likelihood is that of what was observed, whenever it stopped); a
     /// running, resumed or contingency-less one is refused. A movement counts as rewarded
     /// when the gate fired for it and the robot carried the kick out in time
     /// (`heard_after_s` after the trigger: the infant hears outcomes then, and a later kick
     /// is no answer to it; [`RECORD_HEARD_AFTER_S`] by default).
-    pub fn from_record(dir: &Path, heard_after_s: f64) -> Result<Session, SessionError> {
-        let record = Record::load(dir)?;
+    pub fn from_record(record: &Record, heard_after_s: f64) -> Result<Session, SessionError> {
+        let dir: &Path = &record.dir;
         let info = &record.info;
         if info.ended == Ended::Running {
             return Err(SessionError::Running(dir.to_owned()));
@@ -146,7 +146,7 @@ impl Session {
         if info.resumes > 0 {
             return Err(SessionError::Resumed(dir.to_owned()));
         }
-        let phase_at = |name: &str| phase_start(&record, name);
+        let phase_at = |name: &str| phase_start(record, name);
         let (Some(start), Some(contingency)) = (phase_at("baseline"), phase_at("contingency"))
         else {
             return Err(SessionError::NoContingency(dir.to_owned()));
@@ -164,7 +164,7 @@ impl Session {
             (Ended::Completed, Some(planned)) => last.max(planned),
             _ => last,
         };
-        let late = unanswered(&record, crate::session::config::micros(heard_after_s));
+        let late = unanswered(record, crate::session::config::micros(heard_after_s));
         let answered = |t_peak: u64| {
             !late
                 .iter()
@@ -214,7 +214,8 @@ impl Session {
         let mut sessions: Vec<Session> = Vec::new();
         let mut started: Vec<(u64, &PathBuf)> = Vec::new();
         for dir in dirs {
-            let session = Session::from_record(dir, heard_after_s)?;
+            let record = Record::load(dir)?;
+            let session = Session::from_record(&record, heard_after_s)?;
             if let Some(first) = sessions.first()
                 && first.infant != session.infant
             {
@@ -225,9 +226,7 @@ impl Session {
                 });
             }
             // One infant's records are one record when they began at the same µs.
-            let at = crate::session::info::SessionInfo::load(dir)
-                .map_err(|e| SessionError::Read(e.into()))?
-                .started_unix_us;
+            let at = record.info.started_unix_us;
             if let Some((_, first)) = started.iter().find(|(s, _)| *s == at) {
                 return Err(SessionError::Twice {
                     first: (*first).clone(),

@@ -134,7 +134,7 @@ impl Record {
             runs: Vec::new(),
         };
         record.runs = record.split_runs(events, &resumes);
-        within_protocol(&record, record.first_us())?;
+        within_protocol(&record)?;
         Ok(record)
     }
 
@@ -229,11 +229,12 @@ pub(crate) const SPAN_SLACK_S: f64 = 3600.0;
 /// The most time one resume may say the session was down for, s: a week.
 pub(crate) const MAX_DOWN_S: f64 = 7.0 * 86_400.0;
 
-/// Refuses a record whose times (every row's, every event's) span more from `start` than its
-/// protocol ([`crate::session::config::Phases::planned_s`], itself bounded by the config's
-/// checks), its pauses, the time it was down before each resume and [`SPAN_SLACK_S`] allow: what the tools draw, simulate and allocate
-/// follows from that span, so a damaged time (`u64::MAX`) must not reach them.
-fn within_protocol(record: &Record, start: u64) -> Result<(), RecordReadError> {
+/// Refuses a record whose times (every row's, every event's) span more from its first phase
+/// than its protocol ([`crate::session::config::Phases::planned_s`], itself bounded by the
+/// config's checks), its pauses, the time it was down before each resume and
+/// [`SPAN_SLACK_S`] allow: what the tools draw, simulate and allocate follows from that span,
+/// so a damaged time (`u64::MAX`) must not reach them.
+fn within_protocol(record: &Record) -> Result<(), RecordReadError> {
     let config = &record.info.config;
     let planned = config
         .phases
@@ -243,38 +244,38 @@ fn within_protocol(record: &Record, start: u64) -> Result<(), RecordReadError> {
         .map(|r| r.wall_lost_s.clamp(0.0, MAX_DOWN_S))
         .sum();
     let allowed_s = planned + paused_s(record) + down_s + SPAN_SLACK_S;
-    let latest = |times: &mut dyn Iterator<Item = u64>| times.max().unwrap_or(start);
-    let files: [(&'static str, u64); 4] = [
+    let sent = |r: &RewardRow| r.trigger_us.saturating_add(r.latency_us.unwrap_or(0));
+    let latest: [(&'static str, Option<u64>); 4] = [
         (
             "movements.csv",
-            latest(&mut record.movements.iter().map(|m| m.t_peak_us)),
+            record.movements.iter().map(|m| m.t_peak_us).max(),
         ),
         (
             "segments.csv",
-            latest(&mut record.segments.iter().map(|s| s.end_us.max(s.start_us))),
+            record
+                .segments
+                .iter()
+                .map(|s| s.end_us.max(s.start_us))
+                .max(),
         ),
         (
             "rewards.csv",
-            latest(&mut record.rewards.iter().map(|r| {
-                let sent = r.trigger_us.saturating_add(r.latency_us.unwrap_or(0));
-                r.end_us.max(sent)
-            })),
+            record.rewards.iter().map(|r| r.end_us.max(sent(r))).max(),
         ),
         (
             "events.jsonl",
-            latest(
-                &mut record
-                    .runs
-                    .iter()
-                    .flat_map(|r| &r.events)
-                    .map(|e| e.sensor_us),
-            ),
+            record
+                .runs
+                .iter()
+                .flat_map(|r| &r.events)
+                .map(|e| e.sensor_us)
+                .max(),
         ),
     ];
-    let (file, last) = files
-        .into_iter()
-        .max_by_key(|(_, t)| *t)
-        .unwrap_or(("events.jsonl", start));
+    let start = record.first_us();
+    let Some((file, Some(last))) = latest.into_iter().max_by_key(|(_, t)| *t) else {
+        return Ok(());
+    };
     let span_s = last.saturating_sub(start) as f64 * 1e-6;
     if span_s > allowed_s {
         return Err(RecordReadError::Span {

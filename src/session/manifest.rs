@@ -268,7 +268,7 @@ pub fn write_closed(dir: &Path) -> Result<String, super::record_error::RecordErr
     }
     let tag_text = text(&tagged);
     replace_owner_only(&tag_path, &tag_text).map_err(at)?;
-    Ok(hex(&Sha256::digest(tag_text.as_bytes())))
+    Ok(digest_of(&tag_text))
 }
 
 /// Removes a closed record's tag manifest, as a resume reopens it: until it closes again its
@@ -280,13 +280,9 @@ pub(crate) fn remove_tag(dir: &Path) -> io::Result<()> {
     }
 }
 
-/// The record's digest: the SHA-256 of its tag manifest, or `None` if it has none.
-pub(crate) fn digest(dir: &Path) -> io::Result<Option<String>> {
-    match contingency_drivers::regular::read(&dir.join(TAG_FILE)) {
-        Ok(bytes) => Ok(Some(hex(&Sha256::digest(&bytes)))),
-        Err(e) if e.kind() == io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(e),
-    }
+/// The record's digest of its tag manifest's text: its SHA-256, lowercase hex.
+pub(crate) fn digest_of(tag_text: &str) -> String {
+    hex(&Sha256::digest(tag_text.as_bytes()))
 }
 
 /// One line of a manifest that is not `HASH  path`.

@@ -92,6 +92,7 @@ pub fn verify(dir: &Path) -> Verification {
         findings: Vec::new(),
         notes: Vec::new(),
         unread: Vec::new(),
+        digest: None,
     };
     let info = match SessionInfo::load(dir) {
         Ok(info) => Some(info),
@@ -113,7 +114,7 @@ pub fn verify(dir: &Path) -> Verification {
         verified: check.findings.is_empty(),
         findings: check.findings,
         notes: check.notes,
-        digest: manifest::digest(dir).ok().flatten(),
+        digest: check.digest,
     }
 }
 
@@ -124,6 +125,8 @@ struct Check {
     notes: Vec<Finding>,
     /// Entries that are not regular files: named once, and nothing more said of them.
     unread: Vec<String>,
+    /// The tag manifest's digest, once read.
+    digest: Option<String>,
 }
 
 impl Check {
@@ -222,7 +225,7 @@ impl Check {
                 self.against_entry(entry, info.map(|i| i.ended));
             }
         }
-        let listed = self.manifest();
+        let listed = self.listing(manifest::FILE).map(|(_, lines)| lines);
         match &listed {
             Some(lines) if closed => self.closed_manifest(lines, info, checkpoint),
             Some(lines) => self.checkpoint_manifest(lines, checkpoint),
@@ -244,23 +247,22 @@ impl Check {
         self.tag_manifest(closed, format);
     }
 
-    /// The manifest's lines, if it is there; one that does not read is a finding.
-    fn manifest(&mut self) -> Option<Vec<(String, String)>> {
-        let text = match regular::read_to_string(&self.dir.join(manifest::FILE)) {
+    /// The text and lines of the listing `file` (the manifest, the tag manifest), if it is
+    /// there; one that does not read is a finding, with no lines.
+    fn listing(&mut self, file: &str) -> Option<(String, Vec<(String, String)>)> {
+        let text = match regular::read_to_string(&self.dir.join(file)) {
             Ok(text) => text,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return None,
             Err(e) => {
-                self.finding(manifest::FILE, e.to_string());
-                return Some(Vec::new());
+                self.finding(file, e.to_string());
+                return Some((String::new(), Vec::new()));
             }
         };
-        match manifest::parse(&text) {
-            Ok(lines) => Some(lines),
-            Err(bad) => {
-                self.finding(manifest::FILE, bad.to_string());
-                Some(Vec::new())
-            }
-        }
+        let lines = manifest::parse(&text).unwrap_or_else(|bad| {
+            self.finding(file, bad.to_string());
+            Vec::new()
+        });
+        Some((text, lines))
     }
 
     /// A closed record against its manifest: every file listed has its hash, every file the
@@ -350,28 +352,24 @@ impl Check {
     /// The tag manifest: a closed record's (from format 4) lists the manifest, `session.toml`
     /// and the checkpoint, each with its hash; a record still open has none.
     fn tag_manifest(&mut self, closed: bool, format: u32) {
-        let path = self.dir.join(manifest::TAG_FILE);
-        let lines = match regular::read_to_string(&path).map(|t| manifest::parse(&t)) {
-            Ok(Ok(lines)) => lines,
-            Ok(Err(bad)) => return self.finding(manifest::TAG_FILE, bad.to_string()),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-                return match (closed, format) {
-                    (false, _) => {}
-                    (true, 4..) => self.finding(
-                        manifest::TAG_FILE,
-                        format!("missing: a closed format-{format} record has one"),
+        let Some((text, lines)) = self.listing(manifest::TAG_FILE) else {
+            return match (closed, format) {
+                (false, _) => {}
+                (true, 4..) => self.finding(
+                    manifest::TAG_FILE,
+                    format!("missing: a closed format-{format} record has one"),
+                ),
+                (true, _) => self.note(
+                    manifest::TAG_FILE,
+                    format!(
+                        "a format-{format} record, from before the tag manifest: the \
+                         manifest's own hash is not checked"
                     ),
-                    (true, _) => self.note(
-                        manifest::TAG_FILE,
-                        format!(
-                            "a format-{format} record, from before the tag manifest: the \
-                             manifest's own hash is not checked"
-                        ),
-                    ),
-                };
-            }
-            Err(e) => return self.finding(manifest::TAG_FILE, e.to_string()),
+                ),
+            };
         };
+        // (No text: it did not read, a finding already.)
+        self.digest = (!text.is_empty()).then(|| manifest::digest_of(&text));
         if !closed {
             return self.note(
                 manifest::TAG_FILE,
