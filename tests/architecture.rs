@@ -68,7 +68,7 @@ fn modules(src: &Path) -> BTreeMap<Vec<String>, PathBuf> {
     found
 }
 
-/// The source without comments and `#[cfg(test)] mod … { … }` blocks.
+/// The source without comments (line and block) and `#[cfg(test)] mod … { … }` blocks.
 fn code(source: &str) -> String {
     let mut out = String::new();
     let mut rest = source;
@@ -98,6 +98,10 @@ fn code(source: &str) -> String {
         rest = &after[end..];
     }
     out.push_str(rest);
+    while let Some(open) = out.find("/*") {
+        let close = out[open..].find("*/").map_or(out.len(), |c| open + c + 2);
+        out.replace_range(open..close, " ");
+    }
     out.lines()
         .map(|line| line.split("//").next().unwrap_or(""))
         .collect::<Vec<_>>()
@@ -323,4 +327,302 @@ fn the_session_knows_nothing_of_its_observers() {
         }
     }
     assert!(files > 20, "{files} files under src/session");
+}
+
+/// The bodies of every `fn name` defined in `source` (comments and tests left out; a
+/// declaration without a body has none).
+fn bodies(source: &str, name: &str) -> Vec<String> {
+    // Braces in char literals would unbalance the count.
+    let code = code(source).replace("'{'", "' '").replace("'}'", "' '");
+    let mut found = Vec::new();
+    for (at, m) in code.match_indices(&format!("fn {name}")) {
+        let after = &code[at + m.len()..];
+        if !matches!(after.chars().next(), Some('(' | '<')) {
+            continue;
+        }
+        let (Some(open), semi) = (after.find('{'), after.find(';')) else {
+            continue;
+        };
+        if semi.is_some_and(|s| s < open) {
+            continue;
+        }
+        let mut depth = 0;
+        for (i, c) in after[open..].char_indices() {
+            depth += match c {
+                '{' => 1,
+                '}' => -1,
+                _ => 0,
+            };
+            if depth == 0 {
+                found.push(after[open..open + i + 1].to_owned());
+                break;
+            }
+        }
+    }
+    found
+}
+
+/// Whether `body` calls a function or method named `name` (`name(`, `.name(`, `::name(`,
+/// `name::<`).
+fn calls(body: &str, name: &str) -> bool {
+    body.match_indices(name).any(|(at, _)| {
+        let before = body[..at].chars().next_back();
+        let after = &body[at + name.len()..];
+        let word_starts = !before.is_some_and(|c| c.is_alphanumeric() || c == '_');
+        word_starts && (after.starts_with('(') || after.starts_with("::<"))
+    })
+}
+
+/// One step of the sample's way: its depth in the list, its file and its function.
+#[derive(Debug, Clone)]
+struct Hop {
+    depth: usize,
+    file: String,
+    function: String,
+}
+
+/// The steps of ARCHITECTURE.md's "One sample" list: each item's first `file.rs::function`,
+/// its depth the item's indentation.
+fn hops(text: &str) -> Vec<Hop> {
+    let section = text
+        .split("\n## ")
+        .find(|s| s.starts_with("One sample"))
+        .expect("ARCHITECTURE.md has a section \"One sample\"");
+    section
+        .lines()
+        .filter_map(|line| {
+            let item = line.trim_start();
+            let depth = (line.len() - item.len()) / 2;
+            let quoted = item.strip_prefix("- `")?;
+            let (file, function) = quoted.split('`').next()?.split_once(".rs::")?;
+            Some(Hop {
+                depth,
+                file: format!("{file}.rs"),
+                function: function.to_owned(),
+            })
+        })
+        .collect()
+}
+
+/// Every step whose caller (the step it is listed under) neither calls it nor is called by
+/// it, as "caller → step".
+fn broken_steps(hops: &[Hop], source: impl Fn(&str) -> String) -> Vec<String> {
+    let mut broken = Vec::new();
+    let mut stack: Vec<&Hop> = Vec::new();
+    for hop in hops {
+        while stack.last().is_some_and(|h| h.depth >= hop.depth) {
+            stack.pop();
+        }
+        if let Some(caller) = stack.last() {
+            let calls_it = bodies(&source(&caller.file), &caller.function)
+                .iter()
+                .any(|b| calls(b, &hop.function));
+            let called_by = bodies(&source(&hop.file), &hop.function)
+                .iter()
+                .any(|b| calls(b, &caller.function));
+            if !calls_it && !called_by {
+                broken.push(format!(
+                    "{}::{} → {}::{}",
+                    caller.file, caller.function, hop.file, hop.function
+                ));
+            }
+        }
+        stack.push(hop);
+    }
+    broken
+}
+
+#[test]
+fn each_step_of_the_samples_way_is_called_by_the_step_above_it() {
+    let text = std::fs::read_to_string(root().join("ARCHITECTURE.md")).unwrap();
+    let hops = hops(&text);
+    assert!(
+        hops.len() >= 30,
+        "the sample's way has {} steps",
+        hops.len()
+    );
+    let threads = hops.iter().filter(|h| h.depth == 0).count();
+    assert_eq!(
+        threads, 3,
+        "the reader's, the processing and the robot thread's loops"
+    );
+    let source = |file: &str| {
+        std::fs::read_to_string(root().join(file))
+            .unwrap_or_else(|e| panic!("ARCHITECTURE.md names {file}: {e}"))
+    };
+    let broken = broken_steps(&hops, source);
+    assert!(broken.is_empty(), "steps not called as listed: {broken:#?}");
+}
+
+#[test]
+fn a_step_its_caller_does_not_call_is_found() {
+    let text = "# Map\n\n## One sample\n\n- `a.rs::outer`\n  - `a.rs::inner`\n    - `b.rs::leaf`\n  \
+                - `b.rs::stray`\n\n## Next\n";
+    let hops = hops(text);
+    assert_eq!(hops.len(), 4);
+    let source = |file: &str| {
+        match file {
+            "a.rs" => "fn outer() { let x = inner(); }\nfn inner() -> u8 { b::leaf::<u8>() }\n",
+            _ => "pub fn leaf<T>() -> T { todo!() }\nfn stray() { /* outer() */ let inner = 1; }\n",
+        }
+        .to_owned()
+    };
+    assert_eq!(broken_steps(&hops, source), ["a.rs::outer → b.rs::stray"]);
+}
+
+/// The rows of the markdown table whose header row starts with `header`: each row's cells.
+fn table(text: &str, header: &str) -> Vec<Vec<String>> {
+    let start = text
+        .find(header)
+        .unwrap_or_else(|| panic!("ARCHITECTURE.md has a table headed {header:?}"));
+    text[start..]
+        .lines()
+        .skip(2)
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| {
+            l.trim_matches('|')
+                .split(" | ")
+                .map(|c| c.trim().to_owned())
+                .collect()
+        })
+        .collect()
+}
+
+/// The names a cell quotes (`` `a`, `b/` ``), as written.
+fn quoted(cell: &str) -> Vec<String> {
+    cell.split('`')
+        .skip(1)
+        .step_by(2)
+        .map(str::to_owned)
+        .collect()
+}
+
+/// What a cell of the imports column allows: `None` for "all", else the names it quotes
+/// (and nothing for "none").
+fn allowed(cell: &str) -> Option<BTreeSet<String>> {
+    if cell == "all" {
+        return None;
+    }
+    let names: BTreeSet<String> = quoted(cell).into_iter().collect();
+    assert!(
+        !names.is_empty() || cell == "none",
+        "an imports cell neither quotes names nor says none or all: {cell:?}"
+    );
+    Some(names)
+}
+
+/// The workspace crates by the short names the layer table gives them.
+const CRATES: [(&str, &str, &str); 6] = [
+    ("protocol", "contingency-protocol", "contingency_protocol"),
+    ("lsl", "contingency-lsl", "contingency_lsl"),
+    ("model", "contingency-model", "contingency_model"),
+    ("drivers", "contingency-drivers", "contingency_drivers"),
+    ("hw-sim", "hw-sim", "hw_sim"),
+    ("contingency", "contingency", "contingency"),
+];
+
+#[test]
+fn each_crate_depends_only_on_the_crates_its_layer_names() {
+    let text = std::fs::read_to_string(root().join("ARCHITECTURE.md")).unwrap();
+    let rows = table(&text, "| crate | directory |");
+    assert_eq!(
+        rows.len(),
+        CRATES.len(),
+        "one row per crate of the workspace"
+    );
+    for row in rows {
+        let name = quoted(&row[0]).remove(0);
+        let dir = quoted(&row[1]).remove(0);
+        let allowed = allowed(&row[3]).unwrap_or_default();
+        let manifest = match dir.as_str() {
+            "src/" => root().join("Cargo.toml"),
+            dir => root().join(dir).join("Cargo.toml"),
+        };
+        let cargo: toml::Table = std::fs::read_to_string(&manifest).unwrap().parse().unwrap();
+        let deps = cargo
+            .get("dependencies")
+            .and_then(toml::Value::as_table)
+            .cloned()
+            .unwrap_or_default();
+        let mut used = 0;
+        for (short, package, _) in CRATES {
+            if deps.contains_key(package) {
+                used += 1;
+                assert!(
+                    allowed.contains(short),
+                    "{name} depends on {package}, which its layer's row does not name"
+                );
+            }
+        }
+        assert_eq!(used, allowed.len(), "{name}: its row names {allowed:?}");
+    }
+}
+
+#[test]
+fn each_module_of_src_imports_only_what_its_layer_names() {
+    let text = std::fs::read_to_string(root().join("ARCHITECTURE.md")).unwrap();
+    let rows = table(&text, "| module | its one job | imports |");
+    // Each top-level module's row: its row-mates and what the row allows.
+    let mut layer: BTreeMap<String, (BTreeSet<String>, Option<BTreeSet<String>>)> = BTreeMap::new();
+    let mut utilities = BTreeSet::new();
+    for (i, row) in rows.iter().enumerate() {
+        let names: BTreeSet<String> = quoted(&row[0])
+            .iter()
+            .map(|n| {
+                n.trim_end_matches(['/', '*'])
+                    .trim_end_matches(".rs")
+                    .to_owned()
+            })
+            .collect();
+        if i == 0 {
+            utilities = names.clone();
+        }
+        for name in &names {
+            layer.insert(name.clone(), (names.clone(), allowed(&row[2])));
+        }
+    }
+    let src = root().join("src");
+    let modules = modules(&src);
+    let top_of: BTreeMap<PathBuf, String> = modules
+        .iter()
+        .filter_map(|(m, f)| Some((f.clone(), m.first()?.clone())))
+        .collect();
+    for top in top_of.values() {
+        assert!(
+            layer.contains_key(top),
+            "src/{top} has no row in the layer table"
+        );
+    }
+    for (file, targets) in graph(&src) {
+        let Some(top) = top_of.get(&file) else {
+            continue;
+        };
+        let (mates, allowed) = &layer[top];
+        let Some(allowed) = allowed else {
+            continue;
+        };
+        let code = code(&std::fs::read_to_string(&file).unwrap());
+        let crates = CRATES
+            .iter()
+            .filter(|(short, _, path)| *short != "contingency" && calls_crate(&code, path))
+            .map(|(short, _, _)| (*short).to_owned());
+        let modules = targets.iter().filter_map(|t| top_of.get(t).cloned());
+        for used in crates.chain(modules) {
+            let permitted =
+                mates.contains(&used) || utilities.contains(&used) || allowed.contains(&used);
+            assert!(
+                permitted,
+                "{} imports {used}, which the row of src/{top} does not name",
+                file.display()
+            );
+        }
+    }
+}
+
+/// Whether `code` names the crate whose paths begin `path::` (not a longer name's).
+fn calls_crate(code: &str, path: &str) -> bool {
+    code.match_indices(&format!("{path}::")).any(|(at, _)| {
+        let before = code[..at].chars().next_back();
+        !before.is_some_and(|c| c.is_alphanumeric() || c == '_')
+    })
 }

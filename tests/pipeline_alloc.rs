@@ -171,6 +171,7 @@ fn core_allocations(
         robot: "echo".into(),
         simulated: true,
         speed: 0.0,
+        imu_adapter: None,
     };
     let mut core = plan.begin(&dir, streams, devices).unwrap().core;
     core.set_observers(observers);

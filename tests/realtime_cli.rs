@@ -1,8 +1,9 @@
 //! `contingency run --rt-priority`: exactly the two threads a reward passes through (the
 //! access point's reader, the processing thread) run under `SCHED_FIFO`, and nothing else in
 //! the process does, the built-in simulator's threads included; refused, the session runs at
-//! normal priority and says so in one line; `off` asks nothing. Read from /proc while a
-//! simulated session runs (`support/procstat.rs`, which the benches read it with too).
+//! normal priority and says so in one line; `off`, and no `--rt-priority` at all (the
+//! default), ask nothing and say nothing. Read from /proc while a simulated session runs
+//! (`support/procstat.rs`, which the benches read it with too).
 
 mod common;
 #[path = "support/procstat.rs"]
@@ -24,8 +25,8 @@ struct Observed {
 }
 
 /// Runs a short simulated session under `wrap` (a command line before `contingency`, or
-/// none) with `rt`, reading its threads from /proc throughout.
-fn observed(wrap: &[&str], rt: &str, name: &str) -> Observed {
+/// none) with `--rt-priority rt` (none if `None`), reading its threads from /proc throughout.
+fn observed(wrap: &[&str], rt: Option<&str>, name: &str) -> Observed {
     let dir = tmp(name);
     let binary = contingency().get_program().to_owned();
     let mut command = match wrap.split_first() {
@@ -37,7 +38,9 @@ fn observed(wrap: &[&str], rt: &str, name: &str) -> Observed {
         None => Command::new(&binary),
     };
     let mut child = command
-        .args(["run", "--quiet", "--rt-priority", rt])
+        .arg("run")
+        .args(rt.map(|rt| ["--rt-priority", rt]).into_iter().flatten())
+        .arg("--quiet")
         .args(SHORT_SESSION)
         .arg("--out")
         .arg(dir.join("session"))
@@ -89,7 +92,7 @@ fn only_the_reader_and_the_processing_thread_run_at_real_time_priority() {
         names,
         stderr,
         pid,
-    } = observed(&[], "20", "realtime-default");
+    } = observed(&[], Some("20"), "realtime-20");
     if !fifo_permitted() {
         // This machine refuses: the fallback, said once.
         assert!(fifo.is_empty(), "{fifo:?}");
@@ -117,7 +120,16 @@ fn only_the_reader_and_the_processing_thread_run_at_real_time_priority() {
 
 #[test]
 fn off_asks_for_nothing() {
-    let Observed { fifo, stderr, .. } = observed(&[], "off", "realtime-off");
+    let Observed { fifo, stderr, .. } = observed(&[], Some("off"), "realtime-off");
+    assert!(fifo.is_empty(), "{fifo:?}");
+    assert!(!stderr.contains("real-time"), "{stderr}");
+}
+
+/// No `--rt-priority`: normal scheduling asked for nothing, so nothing to warn of, on a
+/// machine that would grant it as on one that would refuse.
+#[test]
+fn the_default_asks_for_nothing_and_says_nothing() {
+    let Observed { fifo, stderr, .. } = observed(&[], None, "realtime-default");
     assert!(fifo.is_empty(), "{fifo:?}");
     assert!(!stderr.contains("real-time"), "{stderr}");
 }
@@ -146,7 +158,7 @@ fn refused_the_session_runs_at_normal_priority_and_says_so_once() {
         eprintln!("not run: setpriv (util-linux) cannot drop CAP_SYS_NICE here");
         return;
     }
-    let Observed { fifo, stderr, .. } = observed(&wrap, "20", "realtime-refused");
+    let Observed { fifo, stderr, .. } = observed(&wrap, Some("20"), "realtime-refused");
     assert!(fifo.is_empty(), "{fifo:?}");
     assert_eq!(stderr.matches(REFUSED).count(), 1, "{stderr}");
     assert!(stderr.contains("docs/session.md"), "{stderr}");

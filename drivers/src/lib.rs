@@ -21,7 +21,9 @@
 //! - [`imu_ap`]: the IMU access-point driver: handshake, a reader thread, per-sensor counts,
 //!   reopening a vanished device.
 //! - [`realtime`]: `SCHED_FIFO` for the reward's threads, and memory locked, where allowed.
-//! - [`wake`]: the consumer of a reader's samples woken together with the reader.
+//! - [`wake`]: the consumer of a reader's samples woken by the reader, a system call only if
+//!   it sleeps.
+//! - [`usb_serial`]: a USB-serial adapter's latency timer and low-latency flag, set.
 //! - [`lsl`]: Lab Streaming Layer streams read as an access point's sensors (`lsl:NAME`).
 //! - [`regular`]: files read only when they are regular files (no FIFO, device or link).
 
@@ -37,4 +39,5 @@ pub mod regular;
 pub mod supervisor;
 pub mod tls;
 pub mod transport;
+pub mod usb_serial;
 pub mod wake;

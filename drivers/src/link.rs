@@ -60,6 +60,9 @@ pub struct Link {
     pub writer: Option<Box<dyn LinkWriter>>,
     /// Ends the link: a blocked TCP read returns at once; serial reads at their next timeout.
     pub close: Box<dyn Fn() + Send + Sync>,
+    /// The USB-serial adapter a serial port is, as set for low latency
+    /// ([`crate::usb_serial`]); `None` for any other link.
+    pub adapter: Option<crate::usb_serial::UsbSerial>,
 }
 
 impl std::fmt::Debug for Link {
@@ -74,11 +77,13 @@ pub fn serial_link(path: &str, baud: u32) -> io::Result<Link> {
         .timeout(READ_TIMEOUT)
         .open_native()
         .map_err(io::Error::from)?;
+    let adapter = crate::usb_serial::tune(path, &port);
     let reader = SerialReader::new(owned_fd(port.try_clone_native()?))?;
     Ok(Link {
         reader: Box::new(reader),
         writer: Some(Box::new(port)),
         close: Box::new(|| {}),
+        adapter,
     })
 }
 
@@ -101,6 +106,7 @@ pub fn tcp_link(hp: &str, connect_timeout: Duration) -> io::Result<Link> {
         close: Box::new(move || {
             let _ = closer.shutdown(Shutdown::Both);
         }),
+        adapter: None,
     })
 }
 

@@ -3,12 +3,16 @@
 //! On a busy lab PC (a video recorder, LabRecorder, a browser with the dashboard) a thread
 //! woken by arriving bytes waits for the CPU behind whatever else is runnable; a thread under
 //! `SCHED_FIFO` runs at once, ahead of every normal thread, as audio and robot-control
-//! programs' threads do. The session asks it for exactly two threads: the access point's
-//! reader, which sends a reward, and the processing thread, which sends it where the reader
-//! cannot decide, each for itself
-//! ([`promote_this_thread`]); every other thread stays normal, and so does any thread those
-//! two start: they ask with `SCHED_RESET_ON_FORK`, so the kernel starts a new thread of theirs
-//! at normal priority rather than letting it inherit theirs.
+//! programs' threads do. Asked for (`run --rt-priority N`), the session asks it for exactly
+//! two threads: the access point's reader and the processing thread, which decides and sends
+//! each reward, each for itself ([`promote_this_thread`]); every other thread stays normal,
+//! and so does any thread those two start: they ask with `SCHED_RESET_ON_FORK`, so the kernel
+//! starts a new thread of theirs at normal priority rather than letting it inherit theirs.
+//!
+//! It is not asked for by default: measured on a 2-CPU machine with other work running, the
+//! reward was as fast or faster at normal priority (a woken real-time thread takes the busy
+//! CPU at once, and the thread its wake-up was for then waits behind it; BENCHMARKS.md), and
+//! a lab PC is rarely idle. It is for a PC given over to the study.
 //!
 //! A thread may ask when the process has `CAP_SYS_NICE` (root, or `setcap`) or its user's
 //! `RLIMIT_RTPRIO` reaches the priority (`/etc/security/limits.d/`): docs/session.md gives
@@ -29,23 +33,16 @@ use std::str::FromStr;
 use std::sync::Once;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// The priority the reward's threads ask for unless told otherwise: where audio servers run
-/// their clients (`rtkit` grants at most 20), below the kernel's threaded interrupts (50).
-pub const DEFAULT_RT_PRIORITY: u8 = 20;
-
 /// What the reward's threads ask the scheduler for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum RealTime {
-    /// Normal scheduling; memory not locked.
+    /// Normal scheduling; memory not locked (the default: module doc).
+    #[default]
     Off,
-    /// `SCHED_FIFO` at this priority (1–99), and memory locked.
+    /// `SCHED_FIFO` at this priority (1–99), and memory locked. 20 is where audio servers
+    /// run their clients (`rtkit` grants at most 20), below the kernel's threaded interrupts
+    /// (50).
     Fifo(u8),
-}
-
-impl Default for RealTime {
-    fn default() -> RealTime {
-        RealTime::Fifo(DEFAULT_RT_PRIORITY)
-    }
 }
 
 impl fmt::Display for RealTime {
@@ -200,7 +197,7 @@ mod tests {
             let e = bad.parse::<RealTime>().unwrap_err();
             assert!(e.to_string().contains("1 to 99"), "{e}");
         }
-        assert_eq!(RealTime::default(), RealTime::Fifo(DEFAULT_RT_PRIORITY));
+        assert_eq!(RealTime::default(), RealTime::Off);
         assert_eq!(RealTime::Fifo(20).to_string(), "20");
     }
 

@@ -215,16 +215,32 @@ fn print_event(event: &ApEvent, out: &mut dyn Write) -> io::Result<()> {
             identity,
             sensors,
             reopened,
+            adapter,
         } => writeln!(
             out,
-            "{} access point {:08x} (protocol {}), streaming sensors {sensors:?}",
+            "{} access point {:08x} (protocol {}), streaming sensors {sensors:?}{}",
             if *reopened { "reopened:" } else { "connected:" },
             identity.serial_number,
-            identity.protocol_version
+            identity.protocol_version,
+            adapter.as_ref().map(adapter_said).unwrap_or_default(),
         ),
         ApEvent::Lost { reason } => writeln!(out, "lost: {reason}"),
         ApEvent::Retrying { reason } => writeln!(out, "retrying: {reason}"),
     }
+}
+
+/// What the monitor says of a USB-serial adapter: its latency timer, found and now.
+fn adapter_said(a: &contingency_drivers::usb_serial::UsbSerial) -> String {
+    let timer = match (a.latency_timer_found_ms, a.latency_timer_ms) {
+        (Some(found), Some(now)) if found != now => format!("latency timer {found} → {now} ms"),
+        (_, Some(now)) => format!("latency timer {now} ms"),
+        _ => "no latency timer".to_owned(),
+    };
+    let flag = if a.low_latency { ", low_latency" } else { "" };
+    format!(
+        "; USB-serial adapter {} ({}), {timer}{flag}",
+        a.tty, a.driver
+    )
 }
 
 /// Runs the monitor for `seconds` of wall time.

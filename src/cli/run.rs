@@ -131,13 +131,13 @@ pub struct RunArgs {
     /// filesystem with less free space, naming both figures.
     #[arg(long)]
     pub ignore_disk_space: bool,
-    /// Real-time scheduling (`SCHED_FIFO`) at this priority for the access point's reader,
-    /// which sends the reward, and the processing thread, which sends it where the reader
-    /// cannot decide, and the program's memory locked; `off` for normal scheduling. Measured
-    /// on a 2-CPU PC it makes rewards faster on a quiet machine and slower beside busy
-    /// programs (docs/session.md). Needs root, `CAP_SYS_NICE` or an `rtprio` limit for the
-    /// user (docs/session.md gives the one line); refused, the session runs at normal
-    /// priority and says so once.
+    /// Real-time scheduling (`SCHED_FIFO`) at this priority (20 is usual) for the access
+    /// point's reader and the processing thread, which decides and sends each reward, and the
+    /// program's memory locked; `off` (the default) for normal scheduling. For a PC given over
+    /// to the study: measured on a 2-CPU PC with other work running, rewards were as fast or
+    /// faster at normal priority (docs/session.md). Needs root, `CAP_SYS_NICE` or an `rtprio`
+    /// limit for the user (docs/session.md gives the one line); refused, the session runs at
+    /// normal priority and says so once.
     #[arg(long, value_name = "1-99|off", default_value_t = RealTime::default())]
     pub rt_priority: RealTime,
     /// Go on with the session in SESSION_DIR that stopped without ending (killed, the

@@ -2,7 +2,6 @@
 //! and the segment clock of the contingency phase.
 
 use super::detector::{DetectorConfig, Movement, MovementDetector, Step};
-use super::early::{EarlyMovement, EarlyTerms};
 use super::gate::{ContingencyGate, GateConfig, Outcome, RewardCommand};
 use super::sample::ImuSample;
 use super::signal::{SignalConfig, SignalFilter, gyro_magnitude};
@@ -228,36 +227,6 @@ impl Pipeline {
     /// The robot was sent a kick from outside the gate (a demonstration).
     pub fn robot_busy(&mut self) {
         self.gate.robot_busy();
-    }
-
-    /// The terms on which the reader may take the gate's decision for the rewarded sensor's
-    /// samples after the last one processed ([`EarlyTerms`]); `None` when no sample could fire
-    /// or only the pipeline can tell whether one does: outside an open segment, the robot
-    /// busy, the movement open and past its crossing, a filtered signal or a gyro onset (the
-    /// reader sees one sample, not the filter's state), no sample of the sensor yet.
-    pub fn early_terms(&self) -> Option<EarlyTerms> {
-        let detector = &self.config.detector;
-        let target = &self.sensors[self.target];
-        if !target.filter.is_raw() || detector.onset_gyro_rad_s.is_some() {
-            return None;
-        }
-        let start = self.contingency?.open?;
-        let (threshold_mps2, free_from_us, not_crossed) = self.gate.early()?;
-        let movement = match (target.detector.open_peak(), not_crossed) {
-            (None, _) => EarlyMovement::Idle,
-            (Some(_), true) => EarlyMovement::NotCrossed,
-            (Some(_), false) => return None,
-        };
-        Some(EarlyTerms {
-            target: target.id,
-            last_counter: target.last_counter?,
-            threshold_mps2,
-            floor_mps2: detector.floor_mps2,
-            gravity_mps2: self.config.signal.gravity_mps2,
-            segment_end_us: start + self.config.segment_us,
-            free_from_us,
-            movement,
-        })
     }
 
     /// Processes one sample.

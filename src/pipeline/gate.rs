@@ -120,23 +120,6 @@ impl ContingencyGate {
         self.robot == Robot::Free
     }
 
-    /// What a decision taken ahead needs of the gate ([`super::early`]): θ, the sensor time
-    /// from which the robot is free, and whether the current movement has not crossed θ yet;
-    /// `None` while the gate is closed or the robot busy (no sample can fire then).
-    pub fn early(&self) -> Option<(f32, u64, bool)> {
-        let free_from_us = match self.robot {
-            _ if !self.active => return None,
-            Robot::Busy => return None,
-            Robot::Free => 0,
-            Robot::Pausing(until) => until,
-        };
-        Some((
-            self.threshold,
-            free_from_us,
-            self.crossing == Crossing::None,
-        ))
-    }
-
     /// A new movement of the target sensor begins.
     pub fn movement_started(&mut self) {
         self.crossing = Crossing::None;

@@ -8,12 +8,9 @@
 //!
 //! Nothing here reads a clock or does I/O, and nothing on the per-sample path allocates or
 //! locks, so the same sample stream always gives the same movements, outcomes and segments,
-//! however it was chunked and however fast it came. A live session's reader thread may take
-//! the gate's decision for the rewarded sensor ahead of the ring, on terms the pipeline
-//! publishes (`early`); the pipeline still decides, at the same sample.
+//! however it was chunked and however fast it came.
 
 mod detector;
-mod early;
 mod engine;
 mod gate;
 mod ring;
@@ -22,7 +19,6 @@ mod signal;
 pub mod synth;
 
 pub use detector::{DEFAULT_MAX_BRIDGED_RECORDS, DetectorConfig, Movement, MovementDetector, Step};
-pub use early::{EarlyMovement, EarlyTerms, Verdict};
 pub use engine::{Gap, Pipeline, PipelineConfig, PipelineSink, ThresholdPolicy};
 pub use gate::{ContingencyGate, GateConfig, Outcome, RewardCommand};
 pub use ring::{SampleConsumer, SampleProducer, sample_ring};

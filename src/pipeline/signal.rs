@@ -66,12 +66,6 @@ impl SignalFilter {
         raw_signal(a.into(), self.gravity)
     }
 
-    /// Whether the signal is the raw |a| − g ([`raw_signal`]): no filter, so one sample alone
-    /// gives it (what a decision taken ahead on the reader thread needs, [`super::early`]).
-    pub fn is_raw(&self) -> bool {
-        self.lowpass.is_none()
-    }
-
     /// Forgets the filter state, as after a gap in the samples.
     pub fn reset(&mut self) {
         self.primed = false;
@@ -81,7 +75,7 @@ impl SignalFilter {
 /// The unfiltered movement signal of `accel`: |a| − `gravity`, m/s². The one computation of
 /// it, so that whoever computes it from the same sample gets the same bits.
 #[inline]
-pub fn raw_signal(accel: [f32; 3], gravity: f32) -> f32 {
+fn raw_signal(accel: [f32; 3], gravity: f32) -> f32 {
     Vector3::from(accel).norm() - gravity
 }
 

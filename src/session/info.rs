@@ -162,6 +162,10 @@ pub struct SessionInfo {
     pub resumes: u32,
     /// The IMU access point's address.
     pub imu: String,
+    /// The access point's USB-serial adapter and its latency timer, found and set
+    /// ([`contingency_drivers::usb_serial`]); absent for any other link.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub imu_adapter: Option<contingency_drivers::usb_serial::UsbSerial>,
     /// The robot's address.
     pub robot: String,
     /// Whether the devices were the built-in simulator's.

@@ -324,6 +324,7 @@ fn of_session(
         ),
         simulated: info.simulated,
         speed: 0.0,
+        imu_adapter: None,
     };
     Ok(Replayed {
         parts: session_parts(dir, &info)?,
@@ -372,6 +373,7 @@ fn of_capture(
         robot: format!("simulated ({kick_s} s kicks)"),
         simulated: true,
         speed: 0.0,
+        imu_adapter: None,
     };
     Ok(Replayed {
         plan,

@@ -77,6 +77,8 @@ pub struct Devices {
     pub simulated: bool,
     /// Speed of the simulated world (1 on hardware, 0 in a replay).
     pub speed: f64,
+    /// The access point's USB-serial adapter, as set for low latency, if it is on one.
+    pub imu_adapter: Option<contingency_drivers::usb_serial::UsbSerial>,
 }
 
 /// The policy a new session is asked for.
@@ -267,6 +269,7 @@ impl SessionPlan {
             reason: None,
             resumes: 0,
             imu: devices.imu,
+            imu_adapter: devices.imu_adapter,
             robot: devices.robot,
             simulated: devices.simulated,
             sensors: streams.sensors.clone(),

@@ -125,6 +125,8 @@ pub enum ApEvent {
         sensors: Vec<u16>,
         /// Whether this is a reopening after a loss.
         reopened: bool,
+        /// The USB-serial adapter the link is, as set for low latency.
+        adapter: Option<crate::usb_serial::UsbSerial>,
     },
     /// The device vanished.
     Lost {

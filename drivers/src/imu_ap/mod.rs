@@ -18,7 +18,7 @@ mod sink;
 
 pub use counters::{CaptureProgress, Counters, SensorCounters, SensorTotals, Totals};
 pub use events::{ApEvent, HandshakeError, LinkLost, StartError};
-pub use reader::{FIRST_BACKOFF, MAX_BACKOFF, QUIET_READ_PAUSE};
+pub use reader::{FIRST_BACKOFF, MAX_BACKOFF};
 pub use sink::SampleSink;
 
 use crate::ap_config::ApConfig;

@@ -9,7 +9,7 @@ use crate::ap_config::ApConfig;
 use crate::capture::CaptureWriter;
 use crate::link::Link;
 use crate::transport::Address;
-use contingency_protocol::imu::{Decoder, Event, OutputRate, Repr, SAMPLE_FRAME_LEN, StreamFlow};
+use contingency_protocol::imu::{Decoder, Event, Repr, StreamFlow};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -25,32 +25,6 @@ const CAPTURE_FLUSH_EVERY: Duration = Duration::from_secs(1);
 /// than one of tens of kB that a reward arriving meanwhile would wait for (the bench's
 /// stream is 150 kB/s).
 const CAPTURE_FLUSH_BYTES: usize = 8 * 1024;
-
-/// How long the reader waits before its next read while its sink is unhurried
-/// ([`SampleSink::unhurried`]) and the last read was no backlog: at 4 × 128 Hz two or three
-/// records' worth of bytes then come in one read instead of one in each, and the reader,
-/// whose wake-ups were most of a session's CPU, is woken a third as often. The first record
-/// that moves after the still time is up to that much later, as is its reward if it crosses
-/// θ at once (BENCHMARKS.md, issue 19).
-pub const QUIET_READ_PAUSE: Duration = Duration::from_millis(20);
-
-/// The most bytes a pause lets gather: half of Linux's 4 KiB terminal read buffer, so no
-/// serial link's bytes are lost to a pause however fast it streams.
-const QUIET_PAUSE_BYTES: usize = 2048;
-
-/// The pause before the next read while the sink is unhurried, for `sensors` at `rate`: at
-/// most [`QUIET_READ_PAUSE`], and short enough that the link's bytes stay under
-/// [`QUIET_PAUSE_BYTES`]; zero when the pause would be under a millisecond.
-fn quiet_pause(sensors: usize, rate: OutputRate) -> Duration {
-    let bytes_per_s = (sensors.max(1) * SAMPLE_FRAME_LEN) as f64 * f64::from(rate.hz());
-    let pause =
-        Duration::from_secs_f64(QUIET_PAUSE_BYTES as f64 / bytes_per_s).min(QUIET_READ_PAUSE);
-    if pause < Duration::from_millis(1) {
-        Duration::ZERO
-    } else {
-        pause
-    }
-}
 
 /// The reader thread's state: what it reads from, where samples and bytes go.
 pub(super) struct Reader<'a> {
@@ -89,11 +63,11 @@ impl Reader<'_> {
                     if reopened {
                         self.counters.reconnects.fetch_add(1, Ordering::Relaxed);
                     }
-                    let pause = quiet_pause(sensors.len(), self.config.rate);
                     on_event(ApEvent::Streaming {
                         identity,
                         sensors,
                         reopened,
+                        adapter: link.adapter.clone(),
                     });
                     backoff = FIRST_BACKOFF;
                     for s in &early {
@@ -104,7 +78,7 @@ impl Reader<'_> {
                         self.on_sample.end_of_read();
                     }
                     self.counters.flush_capture(self.capture);
-                    let lost = self.until_lost(&mut link, &mut decoder, &mut flow, pause);
+                    let lost = self.until_lost(&mut link, &mut decoder, &mut flow);
                     self.counters.flush_capture(self.capture);
                     match lost {
                         Some(reason) => on_event(ApEvent::Lost { reason }),
@@ -132,7 +106,6 @@ impl Reader<'_> {
         link: &mut Link,
         decoder: &mut Decoder,
         flow: &mut StreamFlow,
-        pause: Duration,
     ) -> Option<LinkLost> {
         let mut buf = [0u8; 4096];
         // One clock read a read (the read's return) serves the capture, the silence and the
@@ -187,11 +160,6 @@ impl Reader<'_> {
                 .skipped_bytes
                 .fetch_add(stats.skipped_bytes - seen.1, Ordering::Relaxed);
             seen = (stats.corrupt, stats.skipped_bytes);
-            // A read of more than a pause gathers is a backlog (after a reconnect, say):
-            // read on without pausing until it is drained.
-            if !pause.is_zero() && n < QUIET_PAUSE_BYTES && self.on_sample.unhurried() {
-                std::thread::sleep(pause);
-            }
         }
     }
 
@@ -213,36 +181,5 @@ impl Reader<'_> {
             on_sample.end_of_read();
         }
         got_sample
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use contingency_protocol::imu::MAX_SENSORS;
-
-    #[test]
-    fn a_quiet_pause_never_lets_more_than_half_the_terminal_buffer_gather() {
-        // 4 × 128 Hz: 34.8 kB/s, so the whole 20 ms (696 bytes).
-        assert_eq!(quiet_pause(4, OutputRate::Hz128), QUIET_READ_PAUSE);
-        // 32 × 128 Hz: 278.5 kB/s, 2048 bytes in 7.35 ms.
-        let pause = quiet_pause(32, OutputRate::Hz128);
-        assert!(
-            pause > Duration::from_millis(7) && pause < Duration::from_millis(8),
-            "{pause:?}"
-        );
-        // 32 × 1280 Hz: under a millisecond, so no pause at all.
-        assert_eq!(quiet_pause(32, OutputRate::Hz1280), Duration::ZERO);
-        for rate in OutputRate::ALL {
-            for sensors in 1..=MAX_SENSORS {
-                let bytes = quiet_pause(sensors, rate).as_secs_f64()
-                    * (sensors * SAMPLE_FRAME_LEN) as f64
-                    * f64::from(rate.hz());
-                assert!(
-                    bytes <= QUIET_PAUSE_BYTES as f64 + 0.01,
-                    "{sensors} at {rate:?}: {bytes}"
-                );
-            }
-        }
     }
 }

@@ -10,12 +10,6 @@ pub trait SampleSink: Send + 'static {
     fn sample(&mut self, sample: &SampleRepr);
     /// The samples of one read have all been handed on.
     fn end_of_read(&mut self) {}
-    /// Whether nothing the consumer must answer quickly is under way (for a session: the legs
-    /// are still), so that the reader may let a few records gather before it reads again
-    /// ([`super::QUIET_READ_PAUSE`]).
-    fn unhurried(&self) -> bool {
-        false
-    }
 }
 
 impl<F: FnMut(&SampleRepr) + Send + 'static> SampleSink for F {

@@ -18,7 +18,7 @@ mod output;
 mod parts;
 
 use crate::adaptation::session_policy::SessionPolicy;
-use crate::pipeline::{EarlyTerms, ImuSample, Pipeline};
+use crate::pipeline::{ImuSample, Pipeline};
 use crate::session::checkpoint::{Checkpoint, GapCounts};
 use crate::session::config::SessionConfig;
 use crate::session::control::{Command, Refused};
@@ -356,17 +356,6 @@ impl SessionCore {
             self.parts.levels.begin(segment, self.agent.policy.level());
         }
         Ok(())
-    }
-
-    /// The terms on which a live session's reader may take the gate's decision for the
-    /// rewarded leg's next samples ([`EarlyTerms`]): only in the contingency phase, running,
-    /// with no kick in flight, and as far as the pipeline can say.
-    pub fn early_terms(&self) -> Option<EarlyTerms> {
-        let running = self.phase() == Phase::Contingency && !self.parts.clock.paused();
-        let settled = !self.start_paused && self.parts.kicks.idle();
-        (running && settled)
-            .then(|| self.pipeline.early_terms())
-            .flatten()
     }
 
     /// Processes one sample; the record is synced after it if a sync fell due.

@@ -29,10 +29,16 @@ fn reason(error: Option<NaoError>) -> String {
 pub(crate) fn note_event(core: &mut SessionCore, event: DeviceEvent, robot: &mut RobotState) {
     let (name, detail) = match event {
         DeviceEvent::Imu(ApEvent::Streaming {
-            sensors, reopened, ..
+            sensors,
+            reopened,
+            adapter,
+            ..
         }) => {
-            tracing::info!(?sensors, reopened, "IMU streaming");
-            let detail = serde_json::json!({"sensors": sensors, "reopened": reopened});
+            tracing::info!(?sensors, reopened, ?adapter, "IMU streaming");
+            let mut detail = serde_json::json!({"sensors": sensors, "reopened": reopened});
+            if let Some(adapter) = adapter {
+                detail["adapter"] = serde_json::json!(adapter);
+            }
             ("imu_streaming", detail)
         }
         DeviceEvent::Imu(ApEvent::Lost { reason }) => {

@@ -119,6 +119,7 @@ impl LiveDevices {
             robot: name(self.robot_simulated, &self.robot),
             simulated: self.imu_simulated || self.robot_simulated,
             speed: self.speed,
+            imu_adapter: None,
         }
     }
 

@@ -2,7 +2,6 @@
 //! it fills, and the waking of the processing thread.
 
 use super::device_events::DeviceEvent;
-use super::early::EarlyJudge;
 use super::error::RunError;
 use super::stillness::{Stillness, WakeFloor};
 use crate::pipeline::{ImuSample, SampleConsumer, SampleProducer, sample_ring};
@@ -10,6 +9,7 @@ use contingency_drivers::ap_config::ApConfig;
 use contingency_drivers::imu_ap::{AccessPointDriver, ApEvent, CaptureProgress, SampleSink};
 use contingency_drivers::realtime::RealTime;
 use contingency_drivers::transport::Address;
+use contingency_drivers::usb_serial::UsbSerial;
 use contingency_drivers::wake::Wake;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -29,59 +29,39 @@ pub(super) struct ImuSide {
     captured: Arc<CaptureProgress>,
 }
 
-/// The reader thread's end of the sample ring. Each sample pushed is judged on the early
-/// terms, and the reward's Call sent from here where the gate will fire ([`super::early`]):
-/// the processing thread is not on the reward's way, so the reader wakes it once per read
-/// that delivered samples (not once per sample), a system call only if it went back to sleep
-/// first.
+/// The reader thread's end of the sample ring: every sample pushed as it is decoded, and the
+/// processing thread, which decides and sends each reward, woken once per read that delivered
+/// samples (not once per sample; a system call only if it went back to sleep first). While
+/// the legs are still, only a read with a sample above the wake floor wakes it
+/// ([`super::stillness`]), so the first record that moves is processed at once.
 struct ToRing {
     producer: SampleProducer,
     processing: Arc<Wake>,
-    /// Whether the legs are still: then only a read with a sample beyond the wake floor
-    /// wakes the processing thread ([`stillness`]).
     stillness: Stillness,
+    /// Whether a sample of this read rose above the wake floor.
     moving: bool,
-    /// The reward sent from here, where the gate will fire ([`super::early`]).
-    early: EarlyJudge,
-    /// Whether this read's samples sent a reward's whole Call.
-    sent_whole: bool,
 }
 
 impl SampleSink for ToRing {
+    #[inline]
     fn sample(&mut self, sample: &contingency_protocol::imu::SampleRepr) {
         let sample = ImuSample::from(sample);
         self.moving |= self.stillness.note(&sample);
-        if self.producer.push(sample) {
-            self.sent_whole |= self.early.judge(&sample);
-        }
+        self.producer.push(sample);
     }
 
-    /// Wakes the processing thread for the read's samples, unless they sent a reward's whole
-    /// Call: then it takes them (and the kick) at the next read, or at its idle timeout, so
-    /// that it does not take a CPU while the robot's side is receiving the Call (woken at
-    /// once, it measured 20–30 µs more at the median beside a busy process; BENCHMARKS.md,
-    /// issue 31). A Call the link took only part of is finished by the robot thread, which
-    /// the processing thread tells at once.
     fn end_of_read(&mut self) {
         self.stillness.tell(&self.processing);
-        let moving = std::mem::take(&mut self.moving);
-        if std::mem::take(&mut self.sent_whole) {
-            return;
-        }
-        if moving || !self.processing.quiet() {
+        if std::mem::take(&mut self.moving) || !self.processing.quiet() {
             self.processing.wake();
         }
-    }
-
-    fn unhurried(&self) -> bool {
-        self.processing.quiet()
     }
 }
 
 impl ImuSide {
     /// Starts the driver on `address`, recording into `capture`, its reader scheduled as
-    /// `realtime` asks and judging samples for `early`; its connection events go to
-    /// `events`.
+    /// `realtime` asks and waking `processing` for the samples it pushes; its connection
+    /// events go to `events`.
     pub(super) fn open(
         address: &str,
         capture: &Path,
@@ -89,7 +69,6 @@ impl ImuSide {
         processing: Arc<Wake>,
         floor: WakeFloor,
         realtime: RealTime,
-        early: EarlyJudge,
     ) -> Result<ImuSide, RunError> {
         let (producer, samples) = sample_ring(1 << 14);
         let address: Address = address.parse()?;
@@ -112,8 +91,6 @@ impl ImuSide {
             processing,
             stillness: Stillness::new(floor),
             moving: false,
-            early,
-            sent_whole: false,
         };
         let name = address.to_string();
         let driver = AccessPointDriver::start(address, config, sink, move |e| {
@@ -134,19 +111,20 @@ impl ImuSide {
         self.captured.failure().map(str::to_owned)
     }
 
-    /// Waits for the access point's first `Streaming` and returns its sensors.
+    /// Waits for the access point's first `Streaming` and returns its sensors and the
+    /// USB-serial adapter it is on, if it is.
     pub(super) fn wait_streaming(
         &self,
         events: &mpsc::Receiver<DeviceEvent>,
         stop: &AtomicBool,
-    ) -> Result<Vec<u16>, RunError> {
+    ) -> Result<(Vec<u16>, Option<UsbSerial>), RunError> {
         let deadline = Instant::now() + IMU_START;
         let mut last = "no answer".to_owned();
         while Instant::now() < deadline && !stop.load(Ordering::SeqCst) {
             match events.recv_timeout(Duration::from_millis(100)) {
-                Ok(DeviceEvent::Imu(ApEvent::Streaming { sensors, .. })) if !sensors.is_empty() => {
-                    return Ok(sensors);
-                }
+                Ok(DeviceEvent::Imu(ApEvent::Streaming {
+                    sensors, adapter, ..
+                })) if !sensors.is_empty() => return Ok((sensors, adapter)),
                 Ok(DeviceEvent::Imu(ApEvent::Lost { reason })) => last = reason.to_string(),
                 Ok(DeviceEvent::Imu(ApEvent::Retrying { reason })) => last = reason.to_string(),
                 _ => {}

@@ -2,23 +2,20 @@
 //!
 //! ```text
 //! IMU reader thread ──ring (SPSC)──► processing thread (this one) ──rings──► robot thread
-//!   (driver, capture,   ◄─early slot─  core: phases, pipeline, record
-//!    sends the kick's Call)
+//!   (driver, capture)   ──wake──►      core: phases, pipeline, gate,
+//!                                      record; writes the kick's Call
 //! ```
 //!
-//! The reader pushes every sample into a wait-free ring (`imu`) and judges it on the early
-//! terms the processing thread armed (`early`): where the gate will fire, it writes the armed
-//! kick's Call there, one wake-up after the bytes came. The processing thread (`process`),
-//! woken by the reader once per read ([`contingency_drivers::wake`]), runs the
-//! [`SessionCore`](crate::session::core::SessionCore), which fires at the same sample and
-//! takes the kick that was sent, or writes the Call itself where the reader could not decide
-//! (`robot`). Nothing on that path waits for a lock or allocates; the record's waits on the
-//! disk run on a thread of their own ([`crate::session::syncer`]). The reader and the
-//! processing thread, and no other, run under `SCHED_FIFO` while the session processes, where
-//! the machine allows it ([`contingency_drivers::realtime`], `run --rt-priority`). A session
-//! runs in four steps: open the access point, start the robot (a kick its limits forbid fails
-//! here, before the baseline), process until the protocol ends or a stop is asked for, shut
-//! down.
+//! The reader pushes every sample into a wait-free ring and wakes the processing thread once
+//! per read (`imu`, [`contingency_drivers::wake`]); the processing thread (`process`) runs
+//! the [`SessionCore`](crate::session::core::SessionCore), whose gate decides each reward,
+//! and writes the armed kick's Call the moment it fires (`robot`): one place decides and
+//! sends. Nothing on that path waits for a lock or allocates; the record's waits on the disk
+//! run on a thread of their own ([`crate::session::syncer`]). Asked for (`run --rt-priority`),
+//! the reader and the processing thread, and no other, run under `SCHED_FIFO` while the
+//! session processes ([`contingency_drivers::realtime`]). A session runs in four steps: open
+//! the access point, start the robot (a kick its limits forbid fails here, before the
+//! baseline), process until the protocol ends or a stop is asked for, shut down.
 //!
 //! Who observes the session (the dashboard, LSL markers) and commands it (the dashboard's
 //! handle) is the caller's choice, handed in as [`Attached`]: the session itself opens only
@@ -28,7 +25,6 @@ pub mod control;
 mod device_events;
 mod devices;
 pub mod disk;
-mod early;
 mod error;
 mod imu;
 mod keys;
@@ -212,7 +208,6 @@ fn run_on(
     // Two channels, so that waiting for the access point loses none of the robot's events.
     let (imu_tx, imu_events) = mpsc::channel::<DeviceEvent>();
     let (robot_tx, robot_events) = mpsc::channel::<DeviceEvent>();
-    let (early_arm, early_judge) = early::early_slot();
     let r = &plan.config.robot;
     let ready_within = Duration::try_from_secs_f64(r.ready_within_s).unwrap_or(Duration::ZERO);
     // Motions take the simulator's speed times less wall time than robot time, and so do
@@ -223,14 +218,8 @@ fn run_on(
     };
     let link = RobotLink::new(&devices.robot, r.kick.clone(), timeouts)
         .secured(request.robot_security.clone());
-    let mut robot = RobotSide::spawn(
-        link,
-        ready_within,
-        robot_tx,
-        Arc::clone(processing),
-        early_arm,
-    )
-    .map_err(RunError::Thread)?;
+    let mut robot = RobotSide::spawn(link, ready_within, robot_tx, Arc::clone(processing))
+        .map_err(RunError::Thread)?;
     let capture = dir.join(start.capture());
     let floor = WakeFloor::for_detector(plan.config.detector.floor_mps2);
     let mut imu = ImuSide::open(
@@ -240,10 +229,10 @@ fn run_on(
         Arc::clone(processing),
         floor,
         request.realtime,
-        early_judge,
     )?;
-    let sensors = imu.wait_streaming(&imu_events, stop)?;
+    let (sensors, imu_adapter) = imu.wait_streaming(&imu_events, stop)?;
     let mut described = devices.described();
+    described.imu_adapter = imu_adapter;
     match robot.preflight() {
         Ok(()) => {}
         Err(e) if request.without_robot && !e.is_permanent() => {

@@ -51,10 +51,7 @@ impl Live<'_> {
             }
             self.links.publish(core, self.imu, self.robot_state);
             self.simulator.note(core);
-            let end_requested = self.steering.waiting().any(|r| {
-                self.settle_early(core);
-                self.act(core, r)
-            });
+            let end_requested = self.steering.waiting().any(|r| self.act(core, r));
             if end_requested {
                 break Ending::interrupted("the experimenter ended it");
             }
@@ -71,13 +68,11 @@ impl Live<'_> {
                 break Ending::interrupted("stopped by a signal (Ctrl-C, SIGTERM or SIGHUP)");
             }
             status.show(&core.status(), self.robot_state);
-            self.robot.port.offer_early(core.early_terms());
             let samples = &self.imu.samples;
             self.steering
                 .processing()
                 .wait(IDLE_WAKE, || !samples.is_empty());
         };
-        self.settle_early(core);
         status.clear();
         tracing::info!(ended = %ended.ended, reason = ?ended.reason, "session ending");
         ended
@@ -87,16 +82,6 @@ impl Live<'_> {
     fn drain(&mut self, core: &mut SessionCore) {
         while let Some(sample) = self.imu.samples.pop() {
             core.on_sample(&sample, &mut self.robot.port);
-        }
-    }
-
-    /// Takes the reader's slot back, so that the gate moves only here until it is armed
-    /// again; a kick the reader sent meanwhile is ordered first, by processing the ring up to
-    /// its sample.
-    fn settle_early(&mut self, core: &mut SessionCore) {
-        if self.robot.port.withdraw_early() {
-            self.drain(core);
-            self.robot.port.drop_unordered();
         }
     }
 

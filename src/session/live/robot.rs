@@ -1,22 +1,19 @@
 //! The robot's side of a live session: a thread that keeps the link up and one kick armed
-//! (encoded and registered ahead), and the processing thread's [`RobotPort`] that hands the
-//! armed kick to the reader thread's early slot, and takes the kick the reader sent, or sends
-//! the armed kick's Call itself, the moment the gate fires.
+//! (encoded and registered ahead), and the processing thread's [`RobotPort`], which writes the
+//! armed kick's Call the moment the gate fires.
 //!
 //! ```text
-//! reader thread ◄── early slot ──► processing thread ──fired (SPSC)──► robot thread:
-//!  sends the Call      (terms, kick)       ▲   └── armed (SPSC) ◄── finishes the send,
-//!  where the gate will fire                │                        waits for the end,
-//!                                          └────── ends (SPSC) ◄─── arms the next kick
+//! processing thread ──fired (SPSC)──► robot thread: finishes the send,
+//!   gate fires: the      ▲              waits for the motion's end,
+//!   armed Call written   ├── armed (SPSC) ◄── arms the next kick
+//!                        └── ends (SPSC) ◄─── the kick's end
 //! ```
 //!
-//! Whoever sends writes what the link takes of the Call at once without waiting (no lock
-//! waited for, no allocation; a robot that stopped reading cannot stall it); the robot
+//! The processing thread writes what the link takes of the Call at once without waiting (no
+//! lock waited for, no allocation; a robot that stopped reading cannot stall it); the robot
 //! thread writes any rest, waits for the motion's end and arms the next kick.
 
 use super::device_events::DeviceEvent;
-use super::early::{EarlyArm, FiredAhead, HeldKick, SlotState, TakenBack};
-use crate::pipeline::EarlyTerms;
 use crate::session::kicks::{KickEnd, KickOrder, KickWall, RobotPort};
 use crate::session::record::unix_us;
 use crate::session::rows::KickResult;
@@ -39,17 +36,16 @@ struct Fired {
     latency_us: u64,
 }
 
+/// A kick armed on the robot's connection, with the connection's generation.
+type HeldKick = (u64, ArmedKick);
+
 /// The processing thread's side: a [`RobotPort`].
 pub struct LiveRobot {
     /// Kicks the robot thread armed on the prepared robot, newest last, each with the
     /// connection's generation.
     armed: rtrb::Consumer<HeldKick>,
-    /// The newest kick armed, while it is not in the reader's slot.
+    /// The newest kick armed.
     held: Option<HeldKick>,
-    /// The reader's slot, for the reward sent where its sample arrives.
-    early: EarlyArm,
-    /// A kick the reader sent that the core has not ordered yet.
-    fired_ahead: Option<FiredAhead>,
     fired: rtrb::Producer<Fired>,
     ends: rtrb::Consumer<KickEnd>,
     thread: std::thread::Thread,
@@ -67,31 +63,20 @@ struct Shared {
 }
 
 impl RobotPort for LiveRobot {
-    /// Takes the kick the reader sent for this sample, if it sent one; else sends what the
-    /// link takes of the armed kick's Call now (the robot hears of the reward without waiting
-    /// for the robot thread to wake). The robot thread then finishes the send if need be and
-    /// waits for the motion's end. Without an armed kick (the robot is reconnecting) the
-    /// robot thread tries the whole kick itself.
+    /// Writes what the link takes of the armed kick's Call now (the robot hears of the reward
+    /// without waiting for the robot thread to wake); the robot thread then finishes the send
+    /// if need be and waits for the motion's end. Without an armed kick (the robot is
+    /// reconnecting, or resting) the robot thread tries the whole kick itself.
     fn kick(&mut self, order: KickOrder) {
-        self.take_back();
-        let fired = match self.fired_ahead.take() {
-            Some(ahead) => {
-                tracing::debug!(kick = order.index, "the reader sent the kick's Call");
-                if ahead.trigger_us != order.trigger_us {
-                    tracing::error!(
-                        sent_for_us = ahead.trigger_us,
-                        ordered_for_us = order.trigger_us,
-                        "the reader sent a kick for another sample than the gate's"
-                    );
-                }
-                Fired {
-                    order,
-                    sent: Some((ahead.kick.1, ahead.progress)),
-                    sent_unix_us: ahead.sent_unix_us,
-                    latency_us: ahead.latency_us,
-                }
-            }
-            None => self.send_now(order),
+        let sent = self.usable_kick().map(|(_, mut kick)| {
+            let progress = kick.try_send();
+            (kick, progress)
+        });
+        let fired = Fired {
+            order,
+            sent,
+            sent_unix_us: unix_us(),
+            latency_us: order.ordered.elapsed().as_micros() as u64,
         };
         // Sixteen kicks cannot be outstanding: the gate allows one at a time.
         let _ = self.fired.push(fired);
@@ -104,21 +89,6 @@ impl RobotPort for LiveRobot {
 }
 
 impl LiveRobot {
-    /// Sends the newest armed kick's Call, if it belongs to the current connection and the
-    /// robot is not resting.
-    fn send_now(&mut self, order: KickOrder) -> Fired {
-        let sent = self.usable_kick().map(|(_, mut kick)| {
-            let progress = kick.try_send();
-            (kick, progress)
-        });
-        Fired {
-            order,
-            sent,
-            sent_unix_us: unix_us(),
-            latency_us: order.ordered.elapsed().as_micros() as u64,
-        }
-    }
-
     /// The newest armed kick, if the robot is not resting; one of a connection since
     /// replaced is dropped.
     fn usable_kick(&mut self) -> Option<HeldKick> {
@@ -131,52 +101,6 @@ impl LiveRobot {
             return None;
         }
         self.held.take()
-    }
-
-    /// Takes the reader's slot back (a kick it sent is kept for the core's order).
-    fn take_back(&mut self) {
-        match self.early.take_back() {
-            TakenBack::Nothing => {}
-            TakenBack::Unfired(kick) => self.held = self.held.take().or(Some(kick)),
-            TakenBack::Fired(ahead) => self.fired_ahead = Some(ahead),
-        }
-    }
-
-    /// After the ring is processed: arms the reader's slot on `terms` (the core's, now), or
-    /// takes it back when there are none. Armed terms stay (brought up to the core's if
-    /// they lag) unless the robot armed a newer kick: they hold until the reader finds them
-    /// void. A kick the reader sent stays for the core's order.
-    pub(super) fn offer_early(&mut self, terms: Option<EarlyTerms>) {
-        let newer_kick = !self.armed.is_empty();
-        match self.early.catch_up(terms) {
-            SlotState::Fired => return,
-            SlotState::Armed if terms.is_some() && !newer_kick => return,
-            _ => {}
-        }
-        self.take_back();
-        if let Some(terms) = terms {
-            let mut kick = self.usable_kick();
-            self.early.arm(terms, &mut kick);
-            self.held = self.held.take().or(kick);
-        }
-    }
-
-    /// Takes the reader's slot back before anything but a sample moves the gate; whether the
-    /// reader sent a kick the core has still to order (the ring must be processed first).
-    pub(super) fn withdraw_early(&mut self) -> bool {
-        self.take_back();
-        self.fired_ahead.is_some()
-    }
-
-    /// A kick the reader sent that the core never ordered (a fault: the property tests say
-    /// it cannot happen): reported, and its Call's answer left unawaited.
-    pub(super) fn drop_unordered(&mut self) {
-        if let Some(ahead) = self.fired_ahead.take() {
-            tracing::error!(
-                sent_for_us = ahead.trigger_us,
-                "the reader sent a kick the gate did not order"
-            );
-        }
     }
 }
 
@@ -197,7 +121,6 @@ impl RobotSide {
         ready_within: Duration,
         events: mpsc::Sender<DeviceEvent>,
         processing: Arc<Wake>,
-        early: EarlyArm,
     ) -> std::io::Result<RobotSide> {
         let (armed_tx, armed) = rtrb::RingBuffer::<HeldKick>::new(4);
         let (fired, fired_rx) = rtrb::RingBuffer::<Fired>::new(16);
@@ -224,8 +147,6 @@ impl RobotSide {
             port: LiveRobot {
                 armed,
                 held: None,
-                early,
-                fired_ahead: None,
                 fired,
                 ends,
                 thread: thread.thread().clone(),
