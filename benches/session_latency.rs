@@ -1,8 +1,8 @@
 //! End-to-end reward latency over ptys: from the write of the threshold-crossing sample frame
 //! into the access point's pty (stamped as the write begins) to the first byte of the robot's
 //! `angleInterpolation` Call read on the robot's side, through the whole live session
-//! (driver reader thread, the early terms, the armed kick's Call written by the reader where
-//! the gate will fire, qi over the robot's pty). Measured in the same run and over the same
+//! (driver reader thread, the ring, the processing thread woken by the same bytes, whose gate
+//! fires and writes the armed kick's Call, qi over the robot's pty). Measured in the same run and over the same
 //! bytes, its peers, each with its robot side read by a thread of its own as the fake NAO
 //! reads the program's: a bare pty-to-pty relay thread in Rust (the floor), the same relay in C
 //! (`benches/peers/relay.c`, compiled here with the system's C compiler), and the whole job as
@@ -24,6 +24,7 @@
 //!   time in the same run, serving its dashboard with a client reading the event stream.
 //!
 //! The last line is JSON: `{"kicks", "load", "realtime", "p50_us", "p99_us", "max_us",
+//! "missed", "first_after_still_missed",
 //! "first_after_still_p50_us", "first_after_still_p99_us", "program_cpu_percent",
 //! "floor_p99_us", "c_relay_p99_us", "python_peer_p50_us", "python_peer_p99_us",
 //! "python_peer_first_after_still_p99_us", "python_peer_cpu_percent", "dashboard_p50_us",
@@ -114,8 +115,8 @@ impl Feed {
             let answers = ap.take_output();
             feed.master.write_all(&answers).expect("handshake answers");
         }
-        // Streaming writes may wait for a reader that lets records gather while the legs are
-        // still (20 ms at most): a burst of resting ticks must not time out meanwhile.
+        // A burst of resting ticks may wait for a reader held up for a moment (a busy CPU):
+        // it must not time out meanwhile.
         let _ = feed.master.set_timeout(Duration::from_millis(500));
         feed
     }
@@ -198,9 +199,9 @@ fn env_number(name: &str, default: usize) -> usize {
 
 /// Resting ticks before each kick after stillness: LATENCY_STILL_TICKS, default 140 (1.1 s
 /// of sensor time, 0.28 s of the bench's), paced so that the reader follows them as it would a
-/// device's (a burst of them would fill the terminal's buffer and turn the reader's pauses
-/// into a backlog's): the session has counted the legs as still, and the crossing frame is
-/// the first above the wake floor, the slow way (docs/session.md).
+/// device's (a burst of them would fill the terminal's buffer): the session has counted the
+/// legs as still, and the crossing frame is the first above the wake floor, the slow way
+/// (docs/session.md).
 fn still_ticks() -> usize {
     env_number("LATENCY_STILL_TICKS", 140)
 }
@@ -583,11 +584,14 @@ fn measure(kicks: usize, base: Instant, dashboard: bool) -> Kicks {
 struct Figures {
     program: Option<(Duration, Duration, Duration)>,
     python: Option<(f64, f64)>,
+    /// Kicks whose Call the program's robot side never heard.
+    missed: usize,
 }
 
 /// The figures of one set, printed under `name`.
 fn figures(name: &str, set: Set, skipped: &Option<Skipped>) -> Figures {
-    println!("{name}: missed kicks: {}", set.missed);
+    let missed = set.missed;
+    println!("{name}: missed kicks: {missed}");
     let program = (!set.program.is_empty())
         .then(|| percentiles(&format!("session, {name}: crossing -> Call"), set.program));
     let python = match skipped {
@@ -595,7 +599,11 @@ fn figures(name: &str, set: Set, skipped: &Option<Skipped>) -> Figures {
         None => Ok(set.python),
     };
     let python = peer_figures(&format!("Python peer, {name}, alternating"), python);
-    Figures { program, python }
+    Figures {
+        program,
+        python,
+        missed,
+    }
 }
 
 fn main() {
@@ -650,6 +658,8 @@ fn main() {
         "p50_us": us(p50),
         "p99_us": us(p99),
         "max_us": us(max),
+        "missed": steady.missed,
+        "first_after_still_missed": still.missed,
         "first_after_still_p50_us": still.program.map(|(p50, _, _)| us(p50)),
         "first_after_still_p99_us": still.program.map(|(_, p99, _)| us(p99)),
         "still_ticks": still_ticks(),

@@ -68,6 +68,22 @@ fn modules(src: &Path) -> BTreeMap<Vec<String>, PathBuf> {
     found
 }
 
+/// Where the block that opens at `open` (a `{`) in `text` ends: just past its `}`.
+fn block_end(text: &str, open: usize) -> Option<usize> {
+    let mut depth = 0;
+    for (i, c) in text[open..].char_indices() {
+        depth += match c {
+            '{' => 1,
+            '}' => -1,
+            _ => 0,
+        };
+        if depth == 0 {
+            return Some(open + i + 1);
+        }
+    }
+    None
+}
+
 /// The source without comments (line and block) and `#[cfg(test)] mod … { … }` blocks.
 fn code(source: &str) -> String {
     let mut out = String::new();
@@ -82,19 +98,7 @@ fn code(source: &str) -> String {
             rest = &after["#[cfg(test)]".len()..];
             continue;
         }
-        let mut depth = 0;
-        let mut end = after.len();
-        for (i, c) in after[open..].char_indices() {
-            depth += match c {
-                '{' => 1,
-                '}' => -1,
-                _ => 0,
-            };
-            if depth == 0 {
-                end = open + i + 1;
-                break;
-            }
-        }
+        let end = block_end(after, open).unwrap_or(after.len());
         rest = &after[end..];
     }
     out.push_str(rest);
@@ -346,17 +350,8 @@ fn bodies(source: &str, name: &str) -> Vec<String> {
         if semi.is_some_and(|s| s < open) {
             continue;
         }
-        let mut depth = 0;
-        for (i, c) in after[open..].char_indices() {
-            depth += match c {
-                '{' => 1,
-                '}' => -1,
-                _ => 0,
-            };
-            if depth == 0 {
-                found.push(after[open..open + i + 1].to_owned());
-                break;
-            }
+        if let Some(end) = block_end(after, open) {
+            found.push(after[open..end].to_owned());
         }
     }
     found

@@ -670,18 +670,7 @@ fn a_profile_with_shares_out_of_range_is_refused_naming_the_key() {
 fn devices_that_die_between_kicks_are_recorded_both_down() {
     let dir = tmp("truth-killed");
     let links = dir.join("links");
-    let sim = Reaped(
-        Command::new(common::hw_sim())
-            .args(["devices", "--speed", "5", "--dir"])
-            .arg(&links)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    wait_for("the simulator's links", || {
-        links.join("imu0").exists() && links.join("nao0").exists()
-    });
+    let sim = common::simulated_devices(&links, "5");
     let record = dir.join("session");
     let serial = |name: &str| format!("serial:{}", links.join(name).display());
     let child = contingency()

@@ -6,10 +6,10 @@
 
 mod common;
 
-use common::{Reaped, SHORT_SESSION, contingency, tmp, wait_for};
+use common::{SHORT_SESSION, contingency, simulated_devices, tmp};
 use std::os::unix::fs::{MetadataExt, PermissionsExt, symlink};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Output};
 
 /// A fake sysfs under `root` in which the character device at `dev` is `ttyUSB0`, a
 /// USB-serial port of `ftdi_sio` whose latency timer is 16 ms; returns the timer's file.
@@ -46,18 +46,7 @@ fn libc_minor(dev: u64) -> u64 {
 fn session_on_an_adapter(name: &str, wrap: &[&str], writable: bool) -> (Output, String, PathBuf) {
     let dir = tmp(name);
     let links = dir.join("links");
-    let _sim = Reaped(
-        Command::new(common::hw_sim())
-            .args(["devices", "--speed", "10", "--dir"])
-            .arg(&links)
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap(),
-    );
-    wait_for("the simulator's links", || {
-        links.join("imu0").exists() && links.join("nao0").exists()
-    });
+    let _sim = simulated_devices(&links, "10");
     let sysfs = dir.join("sys");
     let timer = fake_ftdi(&sysfs, &links.join("imu0"));
     if !writable {

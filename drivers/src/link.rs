@@ -4,7 +4,7 @@
 
 use std::io::{self, Read, Write};
 use std::net::{Shutdown, TcpStream, ToSocketAddrs};
-use std::os::fd::OwnedFd;
+use std::os::fd::{AsFd, OwnedFd};
 use std::time::Duration;
 
 /// How long a read of any link waits before it returns [`io::ErrorKind::TimedOut`], so that
@@ -60,6 +60,10 @@ pub struct Link {
     pub writer: Option<Box<dyn LinkWriter>>,
     /// Ends the link: a blocked TCP read returns at once; serial reads at their next timeout.
     pub close: Box<dyn Fn() + Send + Sync>,
+    /// A copy of the reading half's descriptor, for a consumer that waits for bytes together
+    /// with the reader ([`crate::wake::Wake::watch`]); none where readiness is not a
+    /// descriptor's (LSL reads in liblsl's threads).
+    pub ready: Option<OwnedFd>,
     /// The USB-serial adapter a serial port is, as set for low latency
     /// ([`crate::usb_serial`]); `None` for any other link.
     pub adapter: Option<crate::usb_serial::UsbSerial>,
@@ -80,6 +84,7 @@ pub fn serial_link(path: &str, baud: u32) -> io::Result<Link> {
     let adapter = crate::usb_serial::tune(path, &port);
     let reader = SerialReader::new(owned_fd(port.try_clone_native()?))?;
     Ok(Link {
+        ready: Some(reader.0.try_clone()?),
         reader: Box::new(reader),
         writer: Some(Box::new(port)),
         close: Box::new(|| {}),
@@ -101,6 +106,7 @@ pub fn tcp_link(hp: &str, connect_timeout: Duration) -> io::Result<Link> {
     let reader = stream.try_clone()?;
     let closer = stream.try_clone()?;
     Ok(Link {
+        ready: Some(reader.as_fd().try_clone_to_owned()?),
         reader: Box::new(TcpReader(reader)),
         writer: Some(Box::new(stream)),
         close: Box::new(move || {

@@ -159,7 +159,8 @@ fn say_refused(role: &str, priority: u8, why: std::io::Error) {
         tracing::warn!(
             "real-time scheduling (SCHED_FIFO {priority}) refused for the {role} thread ({why}): \
              the reward's threads run at normal priority; to allow it, give the user an \
-             rtprio limit of {priority} or more (docs/session.md), or pass --rt-priority off"
+             rtprio limit of {priority} or more (docs/session.md), or leave --rt-priority out \
+             (normal scheduling, the default)"
         );
     }
 }

@@ -180,3 +180,21 @@ pub fn merge(shards: &Path, out: &Path) {
         .output()
         .expect("run contingency merge"));
 }
+
+/// The simulator's devices (`hw-sim devices --speed SPEED`) with their links under `links`
+/// (`imu0`, `nao0`), once both are there; killed when dropped.
+pub fn simulated_devices(links: &Path, speed: &str) -> Reaped {
+    let sim = Reaped(
+        Command::new(hw_sim())
+            .args(["devices", "--speed", speed, "--dir"])
+            .arg(links)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
+    wait_for("the simulator's links", || {
+        links.join("imu0").exists() && links.join("nao0").exists()
+    });
+    sim
+}

@@ -10,6 +10,7 @@ use crate::capture::CaptureWriter;
 use crate::link::Link;
 use crate::transport::Address;
 use contingency_protocol::imu::{Decoder, Event, Repr, StreamFlow};
+use std::os::fd::AsFd;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -70,6 +71,9 @@ impl Reader<'_> {
                         adapter: link.adapter.clone(),
                     });
                     backoff = FIRST_BACKOFF;
+                    if let Some(ready) = &link.ready {
+                        self.on_sample.streaming_on(ready.as_fd());
+                    }
                     for s in &early {
                         self.counters.sample(s);
                         self.on_sample.sample(s);

@@ -10,6 +10,9 @@ pub trait SampleSink: Send + 'static {
     fn sample(&mut self, sample: &SampleRepr);
     /// The samples of one read have all been handed on.
     fn end_of_read(&mut self) {}
+    /// A link was opened and streams: bytes arriving on `ready` are what the reader will
+    /// read next (for a consumer that waits together with the reader; see [`crate::wake`]).
+    fn streaming_on(&mut self, _ready: std::os::fd::BorrowedFd<'_>) {}
 }
 
 impl<F: FnMut(&SampleRepr) + Send + 'static> SampleSink for F {

@@ -352,6 +352,7 @@ pub fn open(source: &LslSource, timeout: Duration) -> io::Result<Link> {
         reader: Box::new(reader),
         writer: Some(Box::new(Writer { commands })),
         close: Box::new(|| {}),
+        ready: None,
         adapter: None,
     })
 }

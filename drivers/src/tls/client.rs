@@ -176,6 +176,7 @@ pub fn connect(endpoint: &str, trust: &Trust, timeout: Duration) -> Result<TlsLi
             close: Box::new(move || {
                 let _ = closer.shutdown(Shutdown::Both);
             }),
+            ready: None,
             adapter: None,
         },
         fingerprint,

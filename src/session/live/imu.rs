@@ -30,9 +30,10 @@ pub(super) struct ImuSide {
 }
 
 /// The reader thread's end of the sample ring: every sample pushed as it is decoded, and the
-/// processing thread, which decides and sends each reward, woken once per read that delivered
-/// samples (not once per sample; a system call only if it went back to sleep first). While
-/// the legs are still, only a read with a sample above the wake floor wakes it
+/// processing thread, which decides and sends each reward, woken by the link's bytes together
+/// with the reader and told once per read that delivered samples (not once per sample; a
+/// system call only if it went back to sleep first). While the legs are still it sleeps
+/// through the bytes, and only a read with a sample above the wake floor wakes it
 /// ([`super::stillness`]), so the first record that moves is processed at once.
 struct ToRing {
     producer: SampleProducer,
@@ -48,6 +49,16 @@ impl SampleSink for ToRing {
         let sample = ImuSample::from(sample);
         self.moving |= self.stillness.note(&sample);
         self.producer.push(sample);
+    }
+
+    /// The processing thread waits on the link's descriptor too, so the bytes wake it
+    /// together with the reader rather than after it: one wake-up's time off the reward's
+    /// way (BENCHMARKS.md, "One sender"). A link whose descriptor cannot be watched still
+    /// wakes it through [`Self::end_of_read`].
+    fn streaming_on(&mut self, ready: std::os::fd::BorrowedFd<'_>) {
+        if let Err(e) = self.processing.watch(ready) {
+            tracing::debug!(%e, "the processing thread cannot watch the link");
+        }
     }
 
     fn end_of_read(&mut self) {

@@ -44,6 +44,7 @@ impl Live<'_> {
         stop: &AtomicBool,
     ) -> Ending {
         let ended = loop {
+            self.robot.port.hand_over();
             self.drain(core);
             core.sync_if_pending();
             for event in self.events.iter().flat_map(mpsc::Receiver::try_iter) {
@@ -113,6 +114,7 @@ impl Live<'_> {
         let deadline =
             Instant::now() + Duration::from_secs_f64(kick_s / speed) + Duration::from_secs(4);
         while core.kick_in_flight() && Instant::now() < deadline {
+            self.robot.port.hand_over();
             while let Some(end) = self.robot.port.take_end(u64::MAX) {
                 core.take_late_end(end);
             }

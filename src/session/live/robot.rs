@@ -46,6 +46,8 @@ pub struct LiveRobot {
     armed: rtrb::Consumer<HeldKick>,
     /// The newest kick armed.
     held: Option<HeldKick>,
+    /// A kick fired whose whole Call was written, not yet told to the robot thread.
+    unpark_due: bool,
     fired: rtrb::Producer<Fired>,
     ends: rtrb::Consumer<KickEnd>,
     thread: std::thread::Thread,
@@ -66,7 +68,11 @@ impl RobotPort for LiveRobot {
     /// Writes what the link takes of the armed kick's Call now (the robot hears of the reward
     /// without waiting for the robot thread to wake); the robot thread then finishes the send
     /// if need be and waits for the motion's end. Without an armed kick (the robot is
-    /// reconnecting, or resting) the robot thread tries the whole kick itself.
+    /// reconnecting, or resting) the robot thread tries the whole kick itself. A Call that
+    /// went whole leaves the robot thread asleep until [`LiveRobot::hand_over`]: it has
+    /// nothing to do before the motion's end, and woken at once it is a third thread wanting
+    /// a CPU while the Call travels (beside a busy process it made the reward's p50 20 µs
+    /// slower; BENCHMARKS.md, "One sender").
     fn kick(&mut self, order: KickOrder) {
         let sent = self.usable_kick().map(|(_, mut kick)| {
             let progress = kick.try_send();
@@ -78,9 +84,13 @@ impl RobotPort for LiveRobot {
             sent_unix_us: unix_us(),
             latency_us: order.ordered.elapsed().as_micros() as u64,
         };
+        let whole = matches!(fired.sent, Some((_, Ok(SendProgress::Sent))));
         // Sixteen kicks cannot be outstanding: the gate allows one at a time.
         let _ = self.fired.push(fired);
-        self.thread.unpark();
+        self.unpark_due = whole;
+        if !whole {
+            self.thread.unpark();
+        }
     }
 
     fn take_end(&mut self, _before_us: u64) -> Option<KickEnd> {
@@ -89,6 +99,15 @@ impl RobotPort for LiveRobot {
 }
 
 impl LiveRobot {
+    /// Wakes the robot thread for a kick whose whole Call was written, if there is one: at the
+    /// processing thread's next wake-up (the next read, or its idle timeout), long before the
+    /// motion's end.
+    pub(super) fn hand_over(&mut self) {
+        if std::mem::take(&mut self.unpark_due) {
+            self.thread.unpark();
+        }
+    }
+
     /// The newest armed kick, if the robot is not resting; one of a connection since
     /// replaced is dropped.
     fn usable_kick(&mut self) -> Option<HeldKick> {
@@ -147,6 +166,7 @@ impl RobotSide {
             port: LiveRobot {
                 armed,
                 held: None,
+                unpark_due: false,
                 fired,
                 ends,
                 thread: thread.thread().clone(),
@@ -348,4 +368,86 @@ fn carry_out(link: &mut RobotLink, fired: Fired) -> (KickEnd, Option<NaoError>) 
         },
     };
     (end, failed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::session::rows::KickKind;
+    use contingency_drivers::nao::{KickTrajectory, Timeouts};
+    use hw_sim::nao::{Robot, SharedRobot, serve};
+    use std::net::TcpListener;
+    use std::sync::Mutex;
+    use std::time::Instant;
+
+    /// A fake NAO on loopback, and the robot thread started on a link to it, ready.
+    fn robot_side() -> (RobotSide, SharedRobot, mpsc::Receiver<DeviceEvent>) {
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let endpoint = format!("tcp://{}", listener.local_addr().unwrap());
+        let robot = Arc::new(Mutex::new(Robot::new(&endpoint, 50.0)));
+        let served = Arc::clone(&robot);
+        std::thread::spawn(move || serve(listener, served));
+        let link = RobotLink::new(&endpoint, KickTrajectory::default(), Timeouts::default());
+        let (events, heard) = mpsc::channel();
+        let wake = Arc::new(Wake::new().unwrap());
+        let side = RobotSide::spawn(link, Duration::from_secs(5), events, wake).unwrap();
+        side.preflight().unwrap();
+        (side, robot, heard)
+    }
+
+    fn motions(robot: &SharedRobot) -> usize {
+        let log = robot.lock().unwrap().log().to_vec();
+        let calls = log.iter().map(|c| c.call.as_str());
+        calls
+            .filter(|c| c.starts_with("ALMotion.angleInterpolation"))
+            .count()
+    }
+
+    fn order(index: u32) -> KickOrder {
+        KickOrder {
+            index,
+            kind: KickKind::Reward,
+            trigger_us: u64::from(index) * 1_000_000,
+            ordered: Instant::now(),
+        }
+    }
+
+    /// The kick's end, within five seconds.
+    fn end(side: &mut RobotSide) -> KickEnd {
+        let deadline = Instant::now() + Duration::from_secs(5);
+        loop {
+            if let Some(end) = side.port.take_end(u64::MAX) {
+                return end;
+            }
+            assert!(Instant::now() < deadline, "no kick end");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    /// Every kick ordered is sent once: by the processing thread's port when one is armed, by
+    /// the robot thread when none is (the robot rested, or its connection replaced), never
+    /// by both; each comes back as one end.
+    #[test]
+    fn each_kick_ordered_reaches_the_robot_once_and_ends_once() {
+        let (mut side, robot, _events) = robot_side();
+        for index in 0..12 {
+            // Every third kick finds the robot resting: no kick armed for this connection.
+            if index % 3 == 2 {
+                side.rest();
+                std::thread::sleep(Duration::from_millis(30));
+            }
+            side.port.kick(order(index));
+            side.port.hand_over();
+            let end = end(&mut side);
+            assert_eq!(end.index, index);
+            assert_eq!(end.result, KickResult::Ok, "kick {index}");
+            if index % 3 == 2 {
+                side.wake();
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        std::thread::sleep(Duration::from_millis(100));
+        assert_eq!(motions(&robot), 12);
+        assert!(side.port.take_end(u64::MAX).is_none(), "an end twice");
+    }
 }
