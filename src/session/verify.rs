@@ -388,8 +388,8 @@ impl Check {
         self.against_lines(&lines, "tag manifest");
     }
 
-    /// A file holds the bytes the checkpoint trusts; what follows them in a record that has
-    /// not closed is a crash's tail.
+    /// A file holds the bytes the checkpoint trusts; what follows them is a finding in a
+    /// record that completed or was ended, a crash's tail in one that has not closed.
     fn against_entry(&mut self, entry: &FileEntry, ended: Option<Ended>) {
         let closed = ended.is_some_and(|e| e != Ended::Running);
         let path = self.dir.join(&entry.path);
@@ -423,7 +423,15 @@ impl Check {
             Err(e) => self.finding(&entry.path, e.to_string()),
         }
         let tail = meta.len() - entry.bytes;
-        if tail > 0 && !closed {
+        // A session that completed or was ended wrote its last bytes before its closing
+        // checkpoint; one that failed may have left a failed write's tail, as a crash does.
+        if tail > 0 && ended.is_some_and(settled) {
+            let problem = format!(
+                "{tail} bytes after what the closing checkpoint hashed: added since the \
+                 session closed"
+            );
+            self.finding(&entry.path, problem);
+        } else if tail > 0 && !closed {
             let problem = format!(
                 "{tail} bytes after the last checkpoint: what the crash left; `run --resume` \
                  drops them"
