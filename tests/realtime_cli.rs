@@ -138,26 +138,15 @@ fn the_default_asks_for_nothing_and_says_nothing() {
 /// 0), the session completes at normal priority and says why in one line.
 #[test]
 fn refused_the_session_runs_at_normal_priority_and_says_so_once() {
-    let wrap = [
-        "prlimit",
-        "--rtprio=0:0",
-        "setpriv",
-        "--inh-caps=-sys_nice",
-        "--bounding-set=-sys_nice",
-        "--",
-    ];
-    let can_wrap = Command::new("setpriv")
-        .args(&wrap[3..])
-        .arg("true")
-        .status()
-        .is_ok_and(|s| s.success());
-    if !can_wrap {
+    let Some(setpriv) = common::without_capability("sys_nice") else {
         // A process that may not change its capabilities (a container's root without
         // CAP_SETPCAP) cannot stage the refusal; where the system refuses by itself, the
         // first test checks the fallback.
         eprintln!("not run: setpriv (util-linux) cannot drop CAP_SYS_NICE here");
         return;
-    }
+    };
+    let mut wrap = vec!["prlimit", "--rtprio=0:0"];
+    wrap.extend(setpriv.iter().map(String::as_str));
     let Observed { fifo, stderr, .. } = observed(&wrap, Some("20"), "realtime-refused");
     assert!(fifo.is_empty(), "{fifo:?}");
     assert_eq!(stderr.matches(REFUSED).count(), 1, "{stderr}");

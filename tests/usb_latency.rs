@@ -101,18 +101,8 @@ fn the_adapters_timer_is_set_to_one_millisecond_and_the_record_says_it_was_sixte
 /// not set the timer.
 #[test]
 fn a_timer_the_user_may_not_set_is_said_once_with_the_udev_rule_and_recorded() {
-    let wrap = [
-        "setpriv",
-        "--inh-caps=-dac_override",
-        "--bounding-set=-dac_override",
-        "--",
-    ];
-    let can_wrap = Command::new("setpriv")
-        .args(&wrap[1..])
-        .arg("true")
-        .status()
-        .is_ok_and(|s| s.success());
-    let (out, toml, timer) = if can_wrap {
+    let (out, toml, timer) = if let Some(wrap) = common::without_capability("dac_override") {
+        let wrap: Vec<&str> = wrap.iter().map(String::as_str).collect();
         session_on_an_adapter("usb-latency-refused", &wrap, false)
     } else {
         // No setpriv: only a user without root's override can be refused.

@@ -198,3 +198,21 @@ pub fn simulated_devices(links: &Path, speed: &str) -> Reaped {
     });
     sim
 }
+
+/// The `setpriv` (util-linux) arguments that start a program without capability `cap`
+/// (`sys_nice`, `dac_override`), ending in `--`; `None` where this process cannot drop it (a
+/// container's root without CAP_SETPCAP, no setpriv).
+pub fn without_capability(cap: &str) -> Option<[String; 4]> {
+    let wrap = [
+        "setpriv".to_owned(),
+        format!("--inh-caps=-{cap}"),
+        format!("--bounding-set=-{cap}"),
+        "--".to_owned(),
+    ];
+    let can = Command::new(&wrap[0])
+        .args(&wrap[1..])
+        .arg("true")
+        .status()
+        .is_ok_and(|s| s.success());
+    can.then_some(wrap)
+}
