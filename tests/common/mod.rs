@@ -119,6 +119,53 @@ pub fn pip_package(name: &str, module: &str, requirement: &str) -> PathBuf {
     dir
 }
 
+/// The source distribution of `name`==`version` unpacked in `dir` (once): its directory,
+/// `dir/<name>-<version>`, with every `.csv.gz` beside its gunzipped `.csv`. For test data
+/// that ships only in an sdist (pyshimmer's recordings and their vendor CSVs).
+fn sdist(dir: &Path, name: &str, version: &str) -> Result<PathBuf, pip::PipError> {
+    let unpacked = dir.join(format!("{name}-{version}"));
+    if unpacked.join("PKG-INFO").exists() {
+        return Ok(unpacked);
+    }
+    std::fs::create_dir_all(dir).map_err(pip::PipError::Run)?;
+    let requirement = format!("{name}=={version}");
+    let script = format!(
+        r#"
+import glob, gzip, shutil, subprocess, sys, tarfile
+d = sys.argv[1]
+subprocess.run([sys.executable, "-m", "pip", "download", "--quiet", "--disable-pip-version-check",
+                "--no-deps", "--no-binary", ":all:", "{requirement}", "-d", d], check=True)
+with tarfile.open(glob.glob(d + "/{name}-{version}.tar.gz")[0]) as t:
+    t.extractall(d, filter="data")
+for g in glob.glob(d + "/{name}-{version}/**/*.csv.gz", recursive=True):
+    with gzip.open(g, "rb") as src, open(g[:-3], "wb") as dst:
+        shutil.copyfileobj(src, dst)
+"#
+    );
+    let out = Command::new("python3")
+        .args(["-c", &script])
+        .arg(dir)
+        .output()
+        .map_err(pip::PipError::Run)?;
+    if out.status.success() && unpacked.join("PKG-INFO").exists() {
+        return Ok(unpacked);
+    }
+    Err(pip::PipError::Failed {
+        requirement,
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    })
+}
+
+/// pyshimmer 1.0.0's sdist, unpacked in the build's directory: its `test/reader/resources`
+/// hold real Shimmer3 SD logs and the vendor software's CSVs of them.
+pub fn pyshimmer_resources() -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("pyshimmer-sdist");
+    match sdist(&dir, "pyshimmer", "1.0.0") {
+        Ok(d) => d.join("test/reader/resources"),
+        Err(e) => panic!("{e}"),
+    }
+}
+
 /// The `hw-sim` binary beside the program's (built by `cargo test --workspace`; built here
 /// when this test binary runs alone).
 pub fn hw_sim() -> PathBuf {

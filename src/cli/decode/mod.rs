@@ -2,6 +2,7 @@
 
 pub mod imu;
 pub mod qi;
+pub mod shimmer;
 
 use crate::cli::output::OutputError;
 use std::io;
@@ -43,6 +44,12 @@ pub enum DecodeCommand {
         #[arg(long)]
         json: bool,
     },
+    /// Decode Shimmer3 SD logs (`.bin`) into CSV, raw and calibrated, as Consensys names the
+    /// columns (docs/devices.md compares the two on the vendor's own files).
+    ///
+    /// A cut last buffer (a log whose card was pulled) ends the file's table; the samples
+    /// before it are all printed.
+    Shimmer(shimmer::ShimmerArgs),
 }
 
 /// `contingency decode`: the exit status, the error on standard error.
@@ -56,10 +63,11 @@ pub fn exec(command: &DecodeCommand) -> std::process::ExitCode {
         DecodeCommand::Qi { file, json } => {
             qi::decode_file(file, Format::from_json(*json), &mut out, &mut err).map(drop)
         }
+        DecodeCommand::Shimmer(args) => shimmer::decode(args, &mut out),
     };
     super::exit(result, |e| match e {
         DecodeError::Output(e) => Some(e),
-        DecodeError::Read { .. } => None,
+        DecodeError::Read { .. } | DecodeError::Shimmer(_) => None,
     })
 }
 
@@ -75,6 +83,9 @@ pub enum DecodeError {
         /// What the system said.
         source: io::Error,
     },
+    /// A Shimmer SD log could not be read.
+    #[error(transparent)]
+    Shimmer(#[from] crate::import::shimmer::ShimmerFileError),
     /// What the command writes could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),

@@ -1,0 +1,228 @@
+//! Real Shimmer3 SD logs against the vendor software's own numbers: the recordings in
+//! pyshimmer 1.0.0's sdist and the Consensys CSVs that ship with them, decoded by
+//! `contingency decode shimmer --csv`.
+//!
+//! Raw values must equal the "uncalibrated" CSVs exactly, calibrated inertial values the
+//! calibrated CSV within 1e-9 relative, and timestamps the CSVs' Unix ms within 0.001 ms (the
+//! sync records applied for the synchronised file). `cargo test --test shimmer_vendor --
+//! --nocapture` prints the comparison table docs/devices.md shows.
+
+mod common;
+
+use std::collections::HashMap;
+use std::path::Path;
+
+/// A CSV as columns by name.
+struct Table {
+    columns: HashMap<String, Vec<f64>>,
+    rows: usize,
+}
+
+/// Reads Consensys' export (a `"sep=X"` line, names, units, rows; a trailing separator).
+fn consensys(path: &Path) -> Table {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let sep = if lines.next().unwrap().contains('\t') {
+        '\t'
+    } else {
+        ','
+    };
+    let names: Vec<String> = lines.next().unwrap().split(sep).map(String::from).collect();
+    lines.next(); // units
+    table(
+        names,
+        lines.map(|l| l.split(sep).map(String::from).collect()),
+    )
+}
+
+/// Reads `decode shimmer --csv`'s output.
+fn ours(csv: &str) -> Table {
+    let mut lines = csv.lines();
+    let names: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    table(
+        names,
+        lines.map(|l| l.split(',').map(String::from).collect()),
+    )
+}
+
+fn table(names: Vec<String>, rows: impl Iterator<Item = Vec<String>>) -> Table {
+    let mut columns: HashMap<String, Vec<f64>> = HashMap::new();
+    let mut n = 0;
+    for row in rows {
+        n += 1;
+        for (name, v) in names.iter().zip(row) {
+            if name.is_empty() {
+                continue;
+            }
+            columns
+                .entry(name.clone())
+                .or_default()
+                .push(v.parse().unwrap());
+        }
+    }
+    Table { columns, rows: n }
+}
+
+/// Our column for one of Consensys': the device prefix dropped (the longest tail of the name,
+/// cut at an underscore, that we have), a channel the lab renamed in Consensys (EMG, PPG) by
+/// its channel's name.
+fn our_name(theirs: &str, ours: &Table) -> String {
+    const ALIASES: [(&str, &str); 5] = [
+        ("PPG_TimestampSync_Unix_CAL", "Timestamp_Unix_CAL"),
+        ("EMG_CH1_24BIT", "EXG1_CH1_24BIT"),
+        ("EMG_CH2_24BIT", "EXG1_CH2_24BIT"),
+        ("PPG_Int_Exp_A13", "Int_Exp_A13"),
+        ("PPG_A13", "Int_Exp_A13"),
+    ];
+    let aliased = |stem: &str| {
+        ALIASES
+            .iter()
+            .find_map(|(from, to)| stem.strip_prefix(from).map(|rest| format!("{to}{rest}")))
+            .unwrap_or_else(|| stem.to_owned())
+    };
+    let tails = std::iter::once(0).chain(theirs.match_indices('_').map(|(i, _)| i + 1));
+    tails
+        .map(|i| aliased(&theirs[i..]))
+        .find(|name| ours.columns.contains_key(name))
+        .unwrap_or_else(|| panic!("no column of ours for {theirs}"))
+}
+
+fn decode(file: &Path, extra: &[&str]) -> String {
+    let out = common::contingency()
+        .args(["decode", "shimmer", "--csv"])
+        .args(extra)
+        .arg(file)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+/// Compares every column of Consensys' file with ours; returns the table's lines.
+fn compare(bin: &Path, csv: &Path, tolerance: impl Fn(&str) -> (f64, f64)) -> Vec<String> {
+    let ours = ours(&decode(bin, &[]));
+    let theirs = consensys(csv);
+    assert_eq!(ours.rows, theirs.rows, "{}", bin.display());
+    let mut lines = Vec::new();
+    let mut names: Vec<&String> = theirs.columns.keys().collect();
+    names.sort();
+    for name in names {
+        let mine = our_name(name, &ours);
+        let a = &ours.columns[&mine];
+        let b = &theirs.columns[name];
+        let (abs_tol, rel_tol) = tolerance(&mine);
+        let (mut max_abs, mut max_rel) = (0.0f64, 0.0f64);
+        for (row, (x, y)) in a.iter().zip(b).enumerate() {
+            let d = (x - y).abs();
+            max_abs = max_abs.max(d);
+            if *y != 0.0 {
+                max_rel = max_rel.max(d / y.abs());
+            }
+            assert!(
+                d <= abs_tol || d <= rel_tol * y.abs(),
+                "{} row {row} {mine}: {x} against Consensys' {y}",
+                bin.display()
+            );
+        }
+        let file = bin.file_name().unwrap().to_string_lossy();
+        lines.push(format!(
+            "| {file} | {mine} | {} | {max_abs:.2e} | {max_rel:.2e} |",
+            a.len()
+        ));
+    }
+    lines
+}
+
+/// Raw values exact, timestamps within 0.001 ms, calibrated values within 1e-9 relative.
+fn tolerance(column: &str) -> (f64, f64) {
+    if column.starts_with("Timestamp") {
+        (0.001, 0.0)
+    } else if column.ends_with("_CAL") {
+        (1e-12, 1e-9)
+    } else {
+        (0.0, 0.0)
+    }
+}
+
+#[test]
+fn the_vendor_software_numbers_are_reproduced() {
+    let r = common::pyshimmer_resources();
+    let mut table = vec![
+        "| file | column | rows | max abs diff | max rel diff |".to_owned(),
+        "|---|---|---:|---:|---:|".to_owned(),
+    ];
+    for (bin, csv) in [
+        ("triaxcal_sample.bin", "triaxcal_uncalibrated.csv"),
+        ("triaxcal_sample.bin", "triaxcal_calibrated.csv"),
+        ("sdlog_sync_slave.bin", "sdlog_sync_slave.csv"),
+        ("ecg.bin", "ecg_uncalibrated.csv"),
+        ("pair_raw.bin", "pair_consensys.csv"),
+    ] {
+        table.extend(compare(&r.join(bin), &r.join(csv), tolerance));
+    }
+    // No vendor CSV comes with it: decoded whole, without error.
+    let single = ours(&decode(&r.join("single_sample.bin"), &[]));
+    assert!(single.rows > 20_000, "{} rows", single.rows);
+    table.push(format!(
+        "| single_sample.bin | (no vendor CSV) | {} | – | – |",
+        single.rows
+    ));
+    println!("{}", table.join("\n"));
+}
+
+#[test]
+fn the_device_prefix_is_the_vendor_softwares() {
+    let r = common::pyshimmer_resources();
+    let csv = decode(&r.join("triaxcal_sample.bin"), &["--prefix"]);
+    let header = csv.lines().next().unwrap();
+    let theirs = std::fs::read_to_string(r.join("triaxcal_uncalibrated.csv")).unwrap();
+    let theirs: Vec<&str> = theirs
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .filter(|c| !c.is_empty())
+        .collect();
+    for name in theirs {
+        assert!(
+            header.split(',').any(|c| c == name),
+            "{name} not in {header}"
+        );
+    }
+}
+
+#[test]
+fn without_sync_the_synchronised_file_keeps_the_devices_clock() {
+    let r = common::pyshimmer_resources();
+    let synced = ours(&decode(&r.join("sdlog_sync_slave.bin"), &[]));
+    let raw = ours(&decode(&r.join("sdlog_sync_slave.bin"), &["--no-sync"]));
+    let (a, b) = (
+        &synced.columns["Timestamp_Unix_CAL"],
+        &raw.columns["Timestamp_Unix_CAL"],
+    );
+    // Offsets of 351–372 ticks: about 11 ms between the two clocks.
+    let shift = b[0] - a[0];
+    assert!((10.0..12.0).contains(&shift), "{shift} ms");
+}
+
+#[test]
+fn a_file_that_is_not_a_log_is_named() {
+    let dir = common::tmp("shimmer-vendor-bad");
+    let bad = dir.join("short.bin");
+    std::fs::write(&bad, [0u8; 100]).unwrap();
+    let out = common::contingency()
+        .args(["decode", "shimmer", "--csv"])
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("short.bin: SD log header: 256 bytes needed, 100 given"),
+        "{err}"
+    );
+}
