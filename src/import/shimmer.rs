@@ -8,7 +8,7 @@
 //! columns as the vendor software (Consensys) names them.
 
 use crate::pipeline::ImuSample;
-use contingency_protocol::shimmer::{Calibration, ChannelId, MagChip, SdLog, Sensor, ShimmerError};
+use contingency_protocol::shimmer::{ChannelId, MagChip, SdLog, ShimmerError, TRIADS, Triads};
 use std::path::{Path, PathBuf};
 
 /// Why an SD log could not be read.
@@ -54,24 +54,8 @@ pub enum ShimmerFileError {
     },
 }
 
-/// The triaxial sensors that are calibrated, with their channel ids (x, y, z).
-const TRIADS: [(Sensor, [u8; 3]); 4] = [
-    (Sensor::LnAccel, [0x00, 0x01, 0x02]),
-    (Sensor::WrAccel, [0x04, 0x05, 0x06]),
-    (Sensor::Gyro, [0x0A, 0x0B, 0x0C]),
-    (Sensor::Mag, [0x07, 0x08, 0x09]),
-];
-
 /// The battery channel's conversion to mV, as the vendor software's: raw × 3000/4095 × 2.
 const VBATT_MV_PER_LSB: f64 = 3000.0 / 4095.0 * 2.0;
-
-/// A calibrated triad: the sensor, its calibration, and where its x, y, z are in a row.
-#[derive(Debug, Clone)]
-struct Triad {
-    sensor: Sensor,
-    calibration: Calibration,
-    at: [usize; 3],
-}
 
 /// One SD log, read and ready to calibrate.
 #[derive(Debug, Clone)]
@@ -80,7 +64,7 @@ pub struct ShimmerFile {
     pub path: PathBuf,
     /// What it holds.
     pub log: SdLog,
-    triads: Vec<Triad>,
+    triads: Triads,
     vbatt: Option<usize>,
 }
 
@@ -103,21 +87,8 @@ impl ShimmerFile {
                 hardware: log.header.hardware,
             });
         }
-        let position = |id: u8| ChannelId::new(id).and_then(|c| log.layout.position(c));
-        let mut triads = Vec::new();
-        for (sensor, ids) in TRIADS {
-            let [Some(x), Some(y), Some(z)] = ids.map(position) else {
-                continue;
-            };
-            let calibration =
-                Calibration::new(sensor, &log.header.block(sensor)).map_err(format)?;
-            triads.push(Triad {
-                sensor,
-                calibration,
-                at: [x, y, z],
-            });
-        }
-        let vbatt = position(ChannelId::VBATT.id());
+        let triads = Triads::new(&log.layout, |s| log.header.block(s)).map_err(format)?;
+        let vbatt = log.layout.position(ChannelId::VBATT);
         Ok(ShimmerFile {
             path: path.to_owned(),
             log,
@@ -140,14 +111,13 @@ impl ShimmerFile {
     /// [`ShimmerFile::calibrated`] writes them.
     pub fn calibrated_columns(&self) -> Vec<(&'static str, &'static str)> {
         let mut columns = Vec::new();
-        for t in &self.triads {
+        for t in self.triads.all() {
             let ids = TRIADS
                 .iter()
                 .find(|(s, _)| *s == t.sensor)
-                .map_or([0; 3], |(_, ids)| *ids);
-            for id in ids {
-                let name = ChannelId::new(id).map_or("", ChannelId::name);
-                columns.push((name, t.sensor.unit()));
+                .map(|(_, ids)| ids);
+            for id in ids.into_iter().flatten() {
+                columns.push((id.name(), t.sensor.unit()));
             }
         }
         if self.vbatt.is_some() {
@@ -160,39 +130,33 @@ impl ShimmerFile {
     pub fn calibrated(&self, i: usize, out: &mut Vec<f64>) {
         out.clear();
         let row = self.log.sample(i);
-        for t in &self.triads {
-            let u = t.at.map(|p| f64::from(row[p]));
-            out.extend_from_slice(&t.calibration.apply(u));
+        for t in self.triads.all() {
+            out.extend_from_slice(&t.apply(row));
         }
         if let Some(p) = self.vbatt {
             out.push(f64::from(row[p]) * VBATT_MV_PER_LSB);
         }
     }
 
-    /// The samples as the movement detector takes them: acceleration from the low-noise
-    /// accelerometer (else the wide-range one), angular velocity from the gyroscope (0
-    /// without one), in m/s² and rad/s, at µs since 1970 (the sync applied). `None` without
-    /// an accelerometer.
+    /// The samples as the movement detector takes them: acceleration from the wide-range
+    /// accelerometer (else the low-noise one), angular velocity from the gyroscope (0 without
+    /// one), in m/s² and rad/s, at µs since 1970 (the sync applied). `None` without an
+    /// accelerometer.
     pub fn imu_samples(&self) -> Option<Vec<ImuSample>> {
-        let find = |s: Sensor| self.triads.iter().find(|t| t.sensor == s);
-        let accel = find(Sensor::LnAccel).or_else(|| find(Sensor::WrAccel))?;
-        let gyro = find(Sensor::Gyro);
+        self.triads.accel()?;
         let times = self.log.ticks(true);
         let samples = times
             .iter()
             .enumerate()
-            .map(|(i, &ticks)| {
-                let row = self.log.sample(i);
-                let apply = |t: &Triad| t.calibration.apply(t.at.map(|p| f64::from(row[p])));
-                let a = apply(accel);
-                let g = gyro.map_or([0.0; 3], apply);
-                ImuSample {
+            .filter_map(|(i, &ticks)| {
+                let (a, g) = self.triads.motion(self.log.sample(i))?;
+                Some(ImuSample {
                     sensor_id: 0,
                     counter: 0,
                     t_us: (ticks.max(0.0) / 32_768.0 * 1e6).round() as u64,
                     accel: a.map(|v| v as f32),
                     gyro: g.map(|v| v.to_radians() as f32),
-                }
+                })
             })
             .collect();
         Some(samples)
@@ -202,7 +166,7 @@ impl ShimmerFile {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use contingency_protocol::shimmer::{Block, SdHeader, SensorSet};
+    use contingency_protocol::shimmer::{Block, SdHeader, Sensor, SensorSet};
 
     fn write_log(dir: &Path, sensors: SensorSet) -> PathBuf {
         let header = SdHeader {
@@ -228,7 +192,9 @@ mod tests {
         let mut values = Vec::new();
         for _ in 0..10 {
             let mut row = vec![2047; width];
-            row[2] = 2047 + 814;
+            if let Some(z) = row.get_mut(2) {
+                *z = 2047 + 814;
+            }
             values.extend(row);
         }
         let bytes = SdLog::write(&header, MagChip::Ahtr, &ts, &values, &[]).unwrap();

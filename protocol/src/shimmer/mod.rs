@@ -20,7 +20,8 @@
 //! - [`SensorSet`]: the sensor bitmask and the firmware's packing order.
 //! - [`Command`], [`Reply`]: host commands and what answers each.
 //! - [`InquiryRepr`]: the inquiry's answer.
-//! - [`Block`], [`Calibration`]: the 21-byte calibration block and c = (K·A)⁻¹(u − b).
+//! - [`Block`], [`Calibration`]: the 21-byte calibration block and c = (K·A)⁻¹(u − b);
+//!   [`Triads`]: a layout's sensors calibrated, and the motion a detector takes.
 //! - [`CrcMode`]: the optional CRC (CRC-16/CCITT seeded `0xB0CA`).
 //! - [`Decoder`]: the host's streaming decoder; [`Device`]: the device's command handling.
 //! - [`SdLog`], [`SdHeader`]: SD-log files; [`clock`]: the 32768 Hz counter and its unwrap.
@@ -37,6 +38,7 @@ mod layout;
 mod sdlog;
 mod sensors;
 mod stream;
+mod triads;
 
 pub use calibration::{Block, Calibration, Sensor};
 pub use channel::{ChannelId, Encoding, Endian, MagChip};
@@ -52,3 +54,4 @@ pub use layout::{Layout, MAX_CHANNELS, TIMESTAMP_LEN};
 pub use sdlog::{BUFFER_LEN, HEADER_LEN, SYNC_LEN, SdHeader, SdLog, SyncRecord};
 pub use sensors::{SENSOR_NAMES, SensorSet};
 pub use stream::{Corruption, Decoder, Event, MAX_GAP_TICKS, Stats};
+pub use triads::{TRIADS, Triad, Triads};
