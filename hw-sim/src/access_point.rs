@@ -39,8 +39,8 @@ pub struct AccessPoint {
 }
 
 /// Noise of a resting sensor: accelerometer 0.05 m/s², gyroscope 0.01 rad/s, per axis (sd).
-const ACCEL_NOISE_SD: f32 = 0.05;
-const GYRO_NOISE_SD: f32 = 0.01;
+pub(crate) const ACCEL_NOISE_SD: f32 = 0.05;
+pub(crate) const GYRO_NOISE_SD: f32 = 0.01;
 /// A sensor strapped to a leg sits near skin temperature.
 const SKIN_TEMPERATURE_CDEG: i16 = 3300;
 /// Radio and buffering delay of a record, as an unbuffered Opal stream reports (about 30 ms).
@@ -194,7 +194,7 @@ impl AccessPoint {
 }
 
 /// A unit vector perpendicular to the unit vector `v`.
-fn perpendicular(v: [f32; 3]) -> [f32; 3] {
+pub(crate) fn perpendicular(v: [f32; 3]) -> [f32; 3] {
     // Cross with the axis least aligned with v.
     let axis = if v[0].abs() < 0.6 {
         [1.0, 0.0, 0.0]

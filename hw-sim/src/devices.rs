@@ -97,7 +97,7 @@ pub struct SentSample {
 }
 
 /// A new pty pair: its master side and the path of its slave side.
-fn pty() -> io::Result<(TTYPort, String)> {
+pub(crate) fn pty() -> io::Result<(TTYPort, String)> {
     let (master, slave) = TTYPort::pair().map_err(io::Error::from)?;
     let path = slave
         .name()
@@ -108,7 +108,7 @@ fn pty() -> io::Result<(TTYPort, String)> {
 }
 
 /// Removes the device link at `path`, and nothing that is not a link.
-fn remove_link(path: &Path) {
+pub(crate) fn remove_link(path: &Path) {
     if std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink()) {
         let _ = std::fs::remove_file(path);
     }
@@ -116,7 +116,7 @@ fn remove_link(path: &Path) {
 
 /// Points `link` at `target`, replacing an earlier link; anything else at that path (a
 /// regular file, a directory) is left alone and refused.
-fn symlink(target: &str, link: &Path) -> io::Result<()> {
+pub(crate) fn symlink(target: &str, link: &Path) -> io::Result<()> {
     match std::fs::symlink_metadata(link) {
         Ok(m) if m.file_type().is_symlink() => std::fs::remove_file(link)?,
         Ok(_) => {
@@ -135,13 +135,13 @@ fn symlink(target: &str, link: &Path) -> io::Result<()> {
 
 /// A device's pty at a fixed path, and the thread serving its master side.
 #[derive(Debug)]
-struct PtyLink {
-    path: PathBuf,
+pub(crate) struct PtyLink {
+    pub(crate) path: PathBuf,
     running: Option<(Arc<AtomicBool>, JoinHandle<()>)>,
 }
 
 impl PtyLink {
-    fn new(path: &Path) -> PtyLink {
+    pub(crate) fn new(path: &Path) -> PtyLink {
         PtyLink {
             path: path.to_owned(),
             running: None,
@@ -150,7 +150,7 @@ impl PtyLink {
 
     /// Stops the serving thread, which closes the pty, and removes the link: the host's
     /// reads fail, its reopening fails.
-    fn unplug(&mut self) {
+    pub(crate) fn unplug(&mut self) {
         if let Some((stop, thread)) = self.running.take() {
             stop.store(true, Ordering::SeqCst);
             let _ = thread.join();
@@ -160,7 +160,7 @@ impl PtyLink {
 
     /// A new pty linked at the path, its master side served by `serve` (until the flag it
     /// is given is set) on a thread named `name`.
-    fn plug(
+    pub(crate) fn plug(
         &mut self,
         name: &str,
         serve: impl FnOnce(TTYPort, &AtomicBool) + Send + 'static,
@@ -402,7 +402,7 @@ fn pace(
 }
 
 /// Puts the pty master's file into non-blocking mode.
-fn nonblocking(master: &TTYPort) -> io::Result<()> {
+pub(crate) fn nonblocking(master: &TTYPort) -> io::Result<()> {
     use nix::fcntl::{FcntlArg, OFlag, fcntl};
     use std::os::unix::io::AsRawFd;
     let fd = master.as_raw_fd();

@@ -6,6 +6,8 @@
 //! - [`infant`]: the simulated infant whose kicks the access point's sensors carry.
 //! - [`devices`], [`world`]: the devices on ptys, wired together; [`script`]: timed faults.
 //! - [`lsl`]: the infant's leg as a Lab Streaming Layer IMU outlet.
+//! - [`shimmer`]: a fake Shimmer3 (LogAndStream) worn by the infant; [`shimmer_pty`]: on
+//!   ptys, with the fake NAO.
 //! - [`relay`]: a TCP relay with a bad wireless link's seeded delays.
 //!
 //! All randomness comes from seeded ChaCha8 streams, so the same seed gives the same bytes.
@@ -19,4 +21,6 @@ pub mod lsl;
 pub mod nao;
 pub mod relay;
 pub mod script;
+pub mod shimmer;
+pub mod shimmer_pty;
 pub mod world;

@@ -8,6 +8,7 @@ mod lsl;
 mod relay;
 mod replay;
 mod robot;
+mod shimmer;
 
 use clap::{Parser, Subcommand};
 use contingency_model::engagement::EngagementModel;
@@ -35,6 +36,7 @@ enum Command {
     Relay(relay::RelayArgs),
     Replay(replay::ReplayArgs),
     Robot(robot::RobotArgs),
+    Shimmer(shimmer::ShimmerArgs),
 }
 
 /// Why a subcommand stopped.
@@ -91,6 +93,7 @@ pub fn run() -> ExitCode {
         Command::Relay(args) => relay::run(&args),
         Command::Replay(args) => replay::run(&args),
         Command::Robot(args) => robot::run(&args),
+        Command::Shimmer(args) => shimmer::run(&args),
     };
     match done {
         Ok(()) => ExitCode::SUCCESS,

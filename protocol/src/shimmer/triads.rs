@@ -56,8 +56,8 @@ impl Triad {
     }
 }
 
-/// The calibrated sensors of a layout.
-#[derive(Debug, Clone, PartialEq)]
+/// The calibrated sensors of a layout (by default none).
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Triads {
     triads: Vec<Triad>,
     accel: Option<usize>,
