@@ -14,7 +14,8 @@
 //! - [`tls`]: qi over TLS (`tcps://`, NAOqi 2.9): rustls, a robot's self-signed certificate
 //!   pinned by fingerprint (`known_robots`, trust on first use), the fake NAO's side.
 //!
-//! - [`transport`]: `serial:PATH[:BAUD]`, `tcp://HOST:PORT`, `tcps://HOST:PORT` and `lsl:NAME` addresses, one code
+//! - [`transport`]: `serial:PATH[:BAUD]`, `tcp://HOST:PORT`, `tcps://HOST:PORT`, `lsl:NAME` and
+//!   `shimmer:PATH` addresses, one code
 //!   path for hardware and simulation, each opening as a [`link::Link`].
 //! - [`ap_config`]: what the host asks an access point for.
 //! - [`capture`]: pcapng captures of a device's bytes with their arrival times.
@@ -25,6 +26,8 @@
 //!   it sleeps.
 //! - [`usb_serial`]: a USB-serial adapter's latency timer and low-latency flag, set.
 //! - [`lsl`]: Lab Streaming Layer streams read as an access point's sensors (`lsl:NAME`).
+//! - [`shimmer`]: Shimmer3 sensors (LogAndStream over Bluetooth serial) read as an access
+//!   point's sensors (`shimmer:PATH`).
 //! - [`regular`]: files read only when they are regular files (no FIFO, device or link).
 
 pub mod ap_config;
@@ -36,6 +39,7 @@ pub mod nao;
 pub mod qi;
 pub mod realtime;
 pub mod regular;
+pub mod shimmer;
 pub mod supervisor;
 pub mod tls;
 pub mod transport;

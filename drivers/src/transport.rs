@@ -2,7 +2,8 @@
 //! `serial:PATH[:BAUD]` (a USB serial port or the simulator's pty: raw 8N1, exclusive),
 //! `tcp://HOST:PORT`, `tcps://HOST:PORT` (a robot over TLS, opened by the robot driver), and
 //! `lsl:NAME` (Lab Streaming Layer streams, read as an access
-//! point's sensors: [`crate::lsl`]). An address opens as a [`Link`] ([`crate::link`]).
+//! point's sensors: [`crate::lsl`]), `shimmer:PATH` (Shimmer3s, read likewise:
+//! [`crate::shimmer`]). An address opens as a [`Link`] ([`crate::link`]).
 //! A recorded capture is no device: `replay` reads it ([`crate::capture`]).
 
 use crate::link::{Link, serial_link, tcp_link};
@@ -28,6 +29,8 @@ pub enum Address {
     Tcps(String),
     /// Lab Streaming Layer streams.
     Lsl(crate::lsl::LslSource),
+    /// Shimmer3 sensors on their Bluetooth serial ports.
+    Shimmer(crate::shimmer::ShimmerSource),
 }
 
 impl std::fmt::Display for Address {
@@ -37,6 +40,7 @@ impl std::fmt::Display for Address {
             Address::Tcp(hp) => write!(f, "tcp://{hp}"),
             Address::Tcps(hp) => write!(f, "tcps://{hp}"),
             Address::Lsl(source) => write!(f, "{source}"),
+            Address::Shimmer(source) => write!(f, "{source}"),
         }
     }
 }
@@ -44,7 +48,7 @@ impl std::fmt::Display for Address {
 /// An address that is not one.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "{address:?} is not an address: use serial:PATH[:BAUD], tcp://HOST:PORT, tcps://HOST:PORT or lsl:NAME ({why})"
+    "{address:?} is not an address: use serial:PATH[:BAUD], tcp://HOST:PORT, tcps://HOST:PORT, lsl:NAME or shimmer:PATH ({why})"
 )]
 pub struct AddressError {
     /// What was given.
@@ -96,6 +100,11 @@ impl std::str::FromStr for Address {
                 "a file is a capture, not an access point: read it with `contingency replay` or `contingency decode imu`",
             ));
         }
+        if let Some(rest) = text.strip_prefix("shimmer:") {
+            return crate::shimmer::ShimmerSource::parse(rest)
+                .map(Address::Shimmer)
+                .map_err(bad);
+        }
         if let Some(rest) = text.strip_prefix("lsl:") {
             return crate::lsl::LslSource::parse(rest)
                 .map(Address::Lsl)
@@ -117,6 +126,7 @@ impl Address {
                 "tcps:// is a robot's address (NAOqi 2.9): the robot driver opens it",
             )),
             Address::Lsl(source) => crate::lsl::ap::open(source, connect_timeout),
+            Address::Shimmer(source) => crate::shimmer::ap::open(source),
         }
     }
 }

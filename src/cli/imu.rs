@@ -1,14 +1,16 @@
-//! The IMU options `run` and `monitor` share: `--imu` (repeatable for LSL streams) and how
-//! LSL streams' channels are read.
+//! The IMU options `run` and `monitor` share: `--imu` (repeatable for LSL streams and
+//! Shimmers), how LSL streams' channels are read, and what Shimmers are set to.
 
 /// Where the IMU samples come from.
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct ImuArgs {
-    /// The IMU: an access point `serial:PATH[:BAUD]` or `tcp://HOST:PORT`, or a Lab
+    /// The IMU: an access point `serial:PATH[:BAUD]` or `tcp://HOST:PORT`, a Lab
     /// Streaming Layer stream `lsl:NAME`, `lsl:type=TYPE` or `lsl:source_id=ID`
-    /// (docs/lsl.md). Several `lsl:` streams may be given, one sensor each, numbered 1, 2,
-    /// ... in order. Without it (`run`), the built-in simulator's access point, worn by a
-    /// simulated infant of the profile.
+    /// (docs/lsl.md), or a Shimmer3 on its Bluetooth serial port `shimmer:/dev/rfcommN`
+    /// (docs/devices.md). Several `lsl:` streams, or several `shimmer:` devices, may be
+    /// given, one sensor each, numbered 1, 2, ... in order (the first is the rewarded leg's
+    /// unless the profile says otherwise). Without it (`run`), the built-in simulator's
+    /// access point, worn by a simulated infant of the profile.
     #[arg(long, value_name = "ADDRESS")]
     pub imu: Vec<String>,
     /// LSL streams: the channel indices (from 0) of acceleration x, y, z and, optionally,
@@ -19,17 +21,31 @@ pub struct ImuArgs {
     /// say (without either, m/s²).
     #[arg(long, value_parser = ["m/s2", "g"])]
     pub lsl_units: Option<String>,
+    /// Shimmers: set this sampling rate, Hz (rounded to 32768 Hz / a whole divider: 128 is
+    /// exact, 100 is 99.9). Without it each device streams at its own.
+    #[arg(long, value_name = "HZ")]
+    pub shimmer_rate: Option<f64>,
+    /// Shimmers: set these sensors, names joined by commas (wr_accel, ln_accel, gyro, mag,
+    /// vbatt, …) or the 3-byte bitmask in hex. Without it each device streams its own set,
+    /// which must include an accelerometer.
+    #[arg(long, value_name = "SENSOR,...")]
+    pub shimmer_sensors: Option<String>,
 }
 
 /// Options that cannot go together.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum ImuArgsError {
-    /// Several `--imu`, not all LSL.
-    #[error("several --imu are LSL streams only (lsl:NAME), one sensor each; got {0:?}")]
+    /// Several `--imu`, not all LSL or all Shimmer.
+    #[error(
+        "several --imu are all LSL streams (lsl:NAME) or all Shimmers (shimmer:PATH), one sensor each; got {0:?}"
+    )]
     SeveralNotLsl(Vec<String>),
     /// An LSL option without an LSL stream.
     #[error("--lsl-channels and --lsl-units are for --imu lsl:...")]
     LslOptionWithoutLsl,
+    /// A Shimmer option without a Shimmer.
+    #[error("--shimmer-rate and --shimmer-sensors are for --imu shimmer:...")]
+    ShimmerOptionWithoutShimmer,
     /// An LSL address that has its own options already.
     #[error("{0:?} has its own options (after `?`): give them there or as --lsl-*, not both")]
     Both(String),
@@ -39,20 +55,39 @@ impl ImuArgs {
     /// The one address the driver opens (LSL streams joined with `+`, the options after
     /// `?`), or `None` when no `--imu` is given.
     pub fn address(&self) -> Result<Option<String>, ImuArgsError> {
-        let lsl = !self.imu.is_empty() && self.imu.iter().all(|a| a.starts_with("lsl:"));
-        if self.imu.len() > 1 && !lsl {
+        let all =
+            |scheme: &str| !self.imu.is_empty() && self.imu.iter().all(|a| a.starts_with(scheme));
+        let (lsl, shimmer) = (all("lsl:"), all("shimmer:"));
+        if self.imu.len() > 1 && !lsl && !shimmer {
             return Err(ImuArgsError::SeveralNotLsl(self.imu.clone()));
         }
-        let options: Vec<String> = [
+        let lsl_options: Vec<String> = [
             self.lsl_channels.as_ref().map(|c| format!("channels={c}")),
             self.lsl_units.as_ref().map(|u| format!("units={u}")),
         ]
         .into_iter()
         .flatten()
         .collect();
-        if !options.is_empty() && !lsl {
+        let shimmer_options: Vec<String> = [
+            self.shimmer_rate.map(|r| format!("rate={r}")),
+            self.shimmer_sensors
+                .as_ref()
+                .map(|s| format!("sensors={s}")),
+        ]
+        .into_iter()
+        .flatten()
+        .collect();
+        if !lsl_options.is_empty() && !lsl {
             return Err(ImuArgsError::LslOptionWithoutLsl);
         }
+        if !shimmer_options.is_empty() && !shimmer {
+            return Err(ImuArgsError::ShimmerOptionWithoutShimmer);
+        }
+        let options = if shimmer {
+            shimmer_options
+        } else {
+            lsl_options
+        };
         if self.imu.is_empty() {
             return Ok(None);
         }
@@ -76,6 +111,8 @@ mod tests {
             imu: imu.iter().map(|s| (*s).to_owned()).collect(),
             lsl_channels: channels.map(str::to_owned),
             lsl_units: units.map(str::to_owned),
+            shimmer_rate: None,
+            shimmer_sensors: None,
         }
     }
 
@@ -94,5 +131,29 @@ mod tests {
             args(&["serial:/a"], None, Some("g")).address(),
             Err(ImuArgsError::LslOptionWithoutLsl)
         );
+    }
+
+    #[test]
+    fn shimmers_join_and_their_settings_follow() {
+        let mut a = args(
+            &["shimmer:/dev/rfcomm0", "shimmer:/dev/rfcomm1"],
+            None,
+            None,
+        );
+        a.shimmer_rate = Some(128.0);
+        a.shimmer_sensors = Some("wr_accel,gyro".into());
+        assert_eq!(
+            a.address(),
+            Ok(Some(
+                "shimmer:/dev/rfcomm0+shimmer:/dev/rfcomm1?rate=128&sensors=wr_accel,gyro".into()
+            ))
+        );
+        let mut b = args(&["serial:/a"], None, None);
+        b.shimmer_rate = Some(51.2);
+        assert_eq!(b.address(), Err(ImuArgsError::ShimmerOptionWithoutShimmer));
+        assert!(matches!(
+            args(&["shimmer:/a", "lsl:b"], None, None).address(),
+            Err(ImuArgsError::SeveralNotLsl(_))
+        ));
     }
 }

@@ -224,6 +224,42 @@ impl Command {
         }
     }
 
+    /// What the command does, for messages ("set sampling rate").
+    pub fn name(&self) -> &'static str {
+        use Command::*;
+        match self {
+            Inquiry => "inquiry",
+            GetSamplingRate => "get sampling rate",
+            SetSamplingRate(_) => "set sampling rate",
+            SetSensors(_) => "set sensors",
+            StartStreaming => "start streaming",
+            StopStreaming => "stop streaming",
+            GetFirmwareVersion => "get firmware version",
+            GetHardwareVersion => "get hardware version",
+            GetStatus => "get status",
+            GetBattery => "get battery",
+            GetAllCalibration => "get calibration",
+            GetCalibration(_) => "get one calibration block",
+            SetCalibration(..) => "set one calibration block",
+            GetConfigBytes => "get config bytes",
+            SetConfigBytes(_) => "set config bytes",
+            GetWrAccelRange => "get accelerometer range",
+            SetWrAccelRange(_) => "set accelerometer range",
+            GetGyroRange => "get gyroscope range",
+            SetGyroRange(_) => "set gyroscope range",
+            GetMagGain => "get magnetometer gain",
+            SetMagGain(_) => "set magnetometer gain",
+            GetRwc => "get real-world clock",
+            SetRwc(_) => "set real-world clock",
+            StatusAckPrefix(_) => "status ACK prefix",
+            SetCrcMode(_) => "set CRC mode",
+            TestConnection => "test connection",
+            ResetConfiguration => "reset configuration",
+            StartLogging => "start logging",
+            StopLogging => "stop logging",
+        }
+    }
+
     /// The command's bytes, written into `out`; returns how many.
     pub fn emit(&self, out: &mut [u8; MAX_COMMAND_LEN]) -> usize {
         use Command::*;

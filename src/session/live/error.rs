@@ -87,6 +87,14 @@ pub enum RunError {
         /// Why.
         source: Box<contingency_drivers::lsl::ap::LslStreamError>,
     },
+    /// The Shimmers named could not be read (checked before the session begins).
+    #[error("cannot read the Shimmers {address}: {source}")]
+    Shimmer {
+        /// Their address.
+        address: String,
+        /// Why.
+        source: Box<contingency_drivers::shimmer::ap::ShimmerStreamError>,
+    },
     /// The access point did not stream in time.
     #[error("the IMU access point at {address} did not start streaming: {reason}")]
     ImuSilent {

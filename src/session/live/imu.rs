@@ -97,6 +97,15 @@ impl ImuSide {
             })?;
             rate_hz = nominal as f32;
         }
+        if let Address::Shimmer(source) = &address {
+            let hz = contingency_drivers::shimmer::ap::configure(source, &mut config).map_err(
+                |source| RunError::Shimmer {
+                    address: address.to_string(),
+                    source: Box::new(source),
+                },
+            )?;
+            rate_hz = hz as f32;
+        }
         let sink = ToRing {
             producer,
             processing,

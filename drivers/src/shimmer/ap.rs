@@ -1,0 +1,311 @@
+//! Shimmer3s as an access point: a link that answers the access-point protocol's commands (by
+//! the protocol crate's [`DeviceSide`], as the LSL bridge does) and streams sample frames
+//! made from the Shimmers' packets, one sensor per device.
+//!
+//! So a Shimmer goes through everything an access point's sensor does, unchanged: the
+//! driver's handshake, its counters and gap counts, silence and reopening (a lost Bluetooth
+//! link ends the read; the driver opens the address again, and every device is handshaken
+//! again), the capture (which then holds exactly the frames the session read: `replay` and
+//! `verify` read a Shimmer session as any other), the ring, the detector and the gate.
+//!
+//! Each frame is one packet, calibrated by the device's own blocks: the acceleration
+//! (m/s²) and the angular velocity (rad/s); its time the device's 32768 Hz counter,
+//! unwrapped, put on this machine's clock at the connection's first packet; its counter the
+//! sample periods since that packet, so a lost packet is a jump in the counter as on the
+//! radio.
+
+use super::address::ShimmerSource;
+use super::device::{Connection, Packet, ShimmerLinkError};
+use crate::ap_config::ApConfig;
+use crate::link::{Link, LinkWriter, READ_TIMEOUT};
+use contingency_protocol::imu::{
+    ApMode, DeviceSide, IdentityRepr, OutputRate, Repr, SampleRepr, SampleStatus, SensorFlags,
+    SensorInfo,
+};
+use contingency_protocol::shimmer::clock::{Unwrap24, ticks_to_us};
+use std::collections::VecDeque;
+use std::io::{self, Read, Write};
+use std::sync::mpsc;
+
+/// Two devices of one session at different rates.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "shimmer:{path} streams at {hz} Hz, the device before at {before} Hz: one session reads one rate (set rate= on the address)"
+)]
+pub struct RatesDiffer {
+    /// The second device's port.
+    pub path: String,
+    /// Its rate.
+    pub hz: f64,
+    /// The first's.
+    pub before: f64,
+}
+
+/// Why Shimmers cannot be read as an access point's sensors.
+#[derive(Debug, thiserror::Error)]
+pub enum ShimmerStreamError {
+    /// One device.
+    #[error(transparent)]
+    Device(#[from] ShimmerLinkError),
+    /// Their rates.
+    #[error(transparent)]
+    Rates(#[from] RatesDiffer),
+}
+
+/// Handshakes every device of `source` (setting what it asks for), checks that their
+/// streams fit their links and share one rate, sets `config` for it and returns the rate, Hz.
+/// The driver is asked for the access-point rate nearest to it; the devices stream at their
+/// own, and the session is told that rate.
+pub fn configure(source: &ShimmerSource, config: &mut ApConfig) -> Result<f64, ShimmerStreamError> {
+    let mut rate: Option<f64> = None;
+    for path in &source.paths {
+        let hz = Connection::open(path, source)?.info.rate_hz();
+        if let Some(before) = rate.filter(|r| *r != hz) {
+            return Err(RatesDiffer {
+                path: path.clone(),
+                hz,
+                before,
+            }
+            .into());
+        }
+        rate = Some(hz);
+    }
+    let hz = rate.unwrap_or(f64::from(config.rate.hz()));
+    config.rate = OutputRate::ALL
+        .into_iter()
+        .min_by(|a, b| {
+            let off = |r: &OutputRate| (f64::from(r.hz()) - hz).abs();
+            off(a).total_cmp(&off(b))
+        })
+        .unwrap_or(OutputRate::Hz128);
+    Ok(hz)
+}
+
+/// Opens the devices of `source` as an access point's link.
+pub fn open(source: &ShimmerSource) -> io::Result<Link> {
+    let mut devices = Vec::new();
+    for path in &source.paths {
+        devices.push(Device {
+            connection: Connection::open(path, source)?,
+            clock: Clock::default(),
+        });
+    }
+    let serial = contingency_protocol::imu::crc32c(source.paths.join("+").as_bytes());
+    let identity = IdentityRepr {
+        seq: 0,
+        protocol_version: 1,
+        firmware: [0, 0, 0],
+        serial_number: serial,
+        max_sensors: u8::try_from(devices.len()).unwrap_or(u8::MAX),
+    };
+    let paired = devices
+        .iter()
+        .enumerate()
+        .map(|(i, d)| SensorInfo {
+            sensor_id: (i + 1) as u16,
+            flags: SensorFlags::ONLINE,
+            battery_pct: d
+                .connection
+                .info
+                .battery
+                .map_or(0, |b| battery_pct(b.volts())),
+            rssi_dbm: 0,
+        })
+        .collect();
+    // The processing thread watches the first device: the rewarded leg's.
+    let ready = match devices
+        .first()
+        .and_then(|d| d.connection.link().ready.as_ref())
+    {
+        Some(fd) => Some(fd.try_clone()?),
+        None => None,
+    };
+    let (commands, heard) = mpsc::channel();
+    let reader = Reader {
+        devices,
+        heard,
+        device: DeviceSide::new(identity, paired),
+        streaming: false,
+        out: VecDeque::with_capacity(1 << 12),
+        answers: Vec::new(),
+    };
+    Ok(Link {
+        reader: Box::new(reader),
+        writer: Some(Box::new(Writer { commands })),
+        close: Box::new(|| {}),
+        ready,
+        adapter: None,
+    })
+}
+
+/// A LiPo cell's charge from its voltage, roughly (3.2 V empty, 4.17 V full).
+fn battery_pct(volts: f64) -> u8 {
+    ((volts - 3.2) / (4.17 - 3.2) * 100.0).clamp(0.0, 100.0) as u8
+}
+
+/// One device and its clock.
+struct Device {
+    connection: Connection,
+    clock: Clock,
+}
+
+/// A connection's packets on this machine's clock.
+#[derive(Debug, Default)]
+struct Clock {
+    unwrap: Unwrap24,
+    /// The first packet's unwrapped counter and this machine's time then, µs since 1970.
+    anchor: Option<(u64, u64)>,
+}
+
+impl Clock {
+    /// The packet with timestamp `ts`'s counter (sample periods since the first) and time.
+    fn at(&mut self, ts: u32, divider: u16) -> (u32, u64) {
+        let ticks = self.unwrap.next(ts);
+        let (first, t0) = *self.anchor.get_or_insert_with(|| (ticks, now_us()));
+        let since = ticks.saturating_sub(first);
+        let counter = (since / u64::from(divider.max(1))) as u32;
+        (counter, t0 + ticks_to_us(since))
+    }
+}
+
+fn now_us() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_micros() as u64)
+}
+
+/// The writing half: hands the driver's bytes to the reading half, which answers them.
+struct Writer {
+    commands: mpsc::Sender<Vec<u8>>,
+}
+
+impl Write for Writer {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        let _ = self.commands.send(buf.to_vec());
+        Ok(buf.len())
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl LinkWriter for Writer {
+    fn try_write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.write(buf)
+    }
+}
+
+/// The reading half: the access point's answers, then the devices' packets as frames.
+struct Reader {
+    devices: Vec<Device>,
+    heard: mpsc::Receiver<Vec<u8>>,
+    device: DeviceSide,
+    /// Whether the devices were told to stream.
+    streaming: bool,
+    out: VecDeque<u8>,
+    answers: Vec<u8>,
+}
+
+impl Read for Reader {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        while let Ok(bytes) = self.heard.try_recv() {
+            self.reply(&bytes)?;
+        }
+        if self.out.is_empty() && self.streaming {
+            self.pull()?;
+        } else if self.out.is_empty() {
+            match self.heard.recv_timeout(READ_TIMEOUT) {
+                Ok(bytes) => self.reply(&bytes)?,
+                Err(_) => return Err(io::ErrorKind::TimedOut.into()),
+            }
+        }
+        if self.out.is_empty() {
+            return Err(io::ErrorKind::TimedOut.into());
+        }
+        let n = buf.len().min(self.out.len());
+        for (slot, byte) in buf.iter_mut().zip(self.out.drain(..n)) {
+            *slot = byte;
+        }
+        Ok(n)
+    }
+}
+
+impl Reader {
+    /// The access point's answers to the driver's `bytes`; the devices started or stopped
+    /// as the driver's start and stop ask.
+    fn reply(&mut self, bytes: &[u8]) -> io::Result<()> {
+        self.answers.clear();
+        self.device.receive(bytes, &mut self.answers, |_| {});
+        self.out.extend(&self.answers);
+        let streaming = self.device.mode() == ApMode::Streaming;
+        if streaming != self.streaming {
+            self.streaming = streaming;
+            for d in &mut self.devices {
+                if streaming {
+                    d.clock = Clock::default();
+                    d.connection.start()?;
+                } else {
+                    d.connection.stop()?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The packets the devices have, as frames: waits up to the read timeout for any.
+    fn pull(&mut self) -> io::Result<()> {
+        let readable = {
+            use rustix::event::{PollFd, PollFlags, Timespec, poll};
+            let mut fds: Vec<PollFd<'_>> = self
+                .devices
+                .iter()
+                .filter_map(|d| d.connection.link().ready.as_ref())
+                .map(|fd| PollFd::new(fd, PollFlags::IN))
+                .collect();
+            let timeout = Timespec {
+                tv_sec: 0,
+                tv_nsec: READ_TIMEOUT.as_nanos() as i64,
+            };
+            poll(&mut fds, Some(&timeout)).map_err(io::Error::from)?;
+            fds.iter()
+                .map(|f| !f.revents().is_empty())
+                .collect::<Vec<_>>()
+        };
+        for (i, ready) in readable.into_iter().enumerate() {
+            if !ready {
+                continue;
+            }
+            let d = &mut self.devices[i];
+            let divider = d.connection.info.divider;
+            let (clock, out) = (&mut d.clock, &mut self.out);
+            d.connection.read(&mut |p: Packet| {
+                let (counter, t_us) = clock.at(p.timestamp, divider);
+                emit(out, &sample((i + 1) as u16, counter, t_us, &p));
+            })?;
+        }
+        Ok(())
+    }
+}
+
+/// One packet as an access point's sample.
+fn sample(sensor_id: u16, counter: u32, t_us: u64, p: &Packet) -> SampleRepr {
+    SampleRepr {
+        sensor_id,
+        status: SampleStatus::empty(),
+        counter,
+        timestamp_us: t_us,
+        accel: p.accel.map(|v| v as f32),
+        gyro: p.gyro.map(|v| v.to_radians() as f32),
+        mag: [0.0; 3],
+        temperature_cdeg: 0,
+        latency_us: now_us().saturating_sub(t_us).min(u64::from(u32::MAX)) as u32,
+    }
+}
+
+fn emit(out: &mut VecDeque<u8>, sample: &SampleRepr) {
+    let mut frame = [0u8; 128];
+    if let Ok(n) = Repr::Sample(*sample).emit(&mut frame) {
+        out.extend(&frame[..n]);
+    }
+}
