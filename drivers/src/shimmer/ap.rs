@@ -22,10 +22,12 @@ use contingency_protocol::imu::{
     ApMode, DeviceSide, IdentityRepr, OutputRate, Repr, SampleRepr, SampleStatus, SensorFlags,
     SensorInfo,
 };
-use contingency_protocol::shimmer::clock::{Unwrap24, ticks_to_us};
-use std::collections::VecDeque;
+use contingency_protocol::shimmer::clock::{TICKS_PER_S, WRAP, ticks_to_us};
+use std::collections::{BTreeMap, VecDeque};
 use std::io::{self, Read, Write};
+use std::sync::Mutex;
 use std::sync::mpsc;
+use std::time::Instant;
 
 /// Two devices of one session at different rates.
 #[derive(Debug, thiserror::Error)]
@@ -87,7 +89,7 @@ pub fn open(source: &ShimmerSource) -> io::Result<Link> {
     for path in &source.paths {
         devices.push(Device {
             connection: Connection::open(path, source)?,
-            clock: Clock::default(),
+            clock: DeviceClock::of(path),
         });
     }
     let serial = contingency_protocol::imu::crc32c(source.paths.join("+").as_bytes());
@@ -146,26 +148,70 @@ fn battery_pct(volts: f64) -> u8 {
 /// One device and its clock.
 struct Device {
     connection: Connection,
-    clock: Clock,
+    clock: DeviceClock,
 }
 
-/// A connection's packets on this machine's clock.
-#[derive(Debug, Default)]
-struct Clock {
-    unwrap: Unwrap24,
+/// A device's counter on this machine's clock, kept for the program's life: a device stays
+/// powered while its Bluetooth link comes and goes, and its counter runs on, so the packets
+/// after a reconnect go on from where the counter is (the gap is the time the link was
+/// away), not from a new start. Keyed by port; the driver opens a new link at every
+/// reconnect, so the clock cannot live in the link.
+static CLOCKS: Mutex<BTreeMap<String, DeviceClock>> = Mutex::new(BTreeMap::new());
+
+/// One device's counter, unwrapped, and where it sits on this machine's clock.
+#[derive(Debug, Clone, Copy, Default)]
+struct DeviceClock {
     /// The first packet's unwrapped counter and this machine's time then, µs since 1970.
     anchor: Option<(u64, u64)>,
+    /// The last packet's unwrapped counter, and when it came.
+    last: Option<(u64, Instant)>,
 }
 
-impl Clock {
-    /// The packet with timestamp `ts`'s counter (sample periods since the first) and time.
+impl DeviceClock {
+    /// The clock of the device at `path`, as the program last saw it.
+    fn of(path: &str) -> DeviceClock {
+        CLOCKS
+            .lock()
+            .map(|c| c.get(path).copied().unwrap_or_default())
+            .unwrap_or_default()
+    }
+
+    /// Keeps it for the next connection.
+    fn keep(&self, path: &str) {
+        if let Ok(mut c) = CLOCKS.lock() {
+            c.insert(path.to_owned(), *self);
+        }
+    }
+
+    /// The packet with timestamp `ts`'s counter (sample periods since the device's first
+    /// packet) and time. The 24-bit timestamp is placed on the unwrapped count nearest to
+    /// where the last one and the time since then say the counter is: a step back is a wrap
+    /// within a connection, and any gap a reconnect left (shorter than 256 s off) is found.
     fn at(&mut self, ts: u32, divider: u16) -> (u32, u64) {
-        let ticks = self.unwrap.next(ts);
+        let ts = u64::from(ts & 0xFF_FFFF);
+        let ticks = match self.last {
+            None => ts,
+            Some((last, when)) => {
+                let expected = last + (when.elapsed().as_secs_f64() * TICKS_PER_S as f64) as u64;
+                nearest(expected.max(last + 1), ts)
+            }
+        };
+        self.last = Some((ticks, Instant::now()));
         let (first, t0) = *self.anchor.get_or_insert_with(|| (ticks, now_us()));
         let since = ticks.saturating_sub(first);
         let counter = (since / u64::from(divider.max(1))) as u32;
         (counter, t0 + ticks_to_us(since))
     }
+}
+
+/// The count nearest `expected` whose low 24 bits are `ts`, not before `expected`'s wrap
+/// period (the counter does not run backwards).
+fn nearest(expected: u64, ts: u64) -> u64 {
+    let base = expected & !(WRAP - 1);
+    [base.saturating_sub(WRAP) + ts, base + ts, base + WRAP + ts]
+        .into_iter()
+        .min_by_key(|&c| c.abs_diff(expected))
+        .unwrap_or(base + ts)
 }
 
 fn now_us() -> u64 {
@@ -243,7 +289,6 @@ impl Reader {
             self.streaming = streaming;
             for d in &mut self.devices {
                 if streaming {
-                    d.clock = Clock::default();
                     d.connection.start()?;
                 } else {
                     d.connection.stop()?;
@@ -279,10 +324,12 @@ impl Reader {
             let d = &mut self.devices[i];
             let divider = d.connection.info.divider;
             let (clock, out) = (&mut d.clock, &mut self.out);
-            d.connection.read(&mut |p: Packet| {
+            let read = d.connection.read(&mut |p: Packet| {
                 let (counter, t_us) = clock.at(p.timestamp, divider);
                 emit(out, &sample((i + 1) as u16, counter, t_us, &p));
-            })?;
+            });
+            d.clock.keep(d.connection.path());
+            read?;
         }
         Ok(())
     }
