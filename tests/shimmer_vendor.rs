@@ -226,3 +226,77 @@ fn a_file_that_is_not_a_log_is_named() {
         "{err}"
     );
 }
+
+/// `import shimmer`'s summary line of `file`: samples, rate and movements.
+fn import(files: &[&Path], out: &Path) -> (String, String) {
+    let result = common::contingency()
+        .args(["import", "shimmer"])
+        .args(files)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap();
+    let stdout = common::ok(&result);
+    let peaks = std::fs::read_to_string(out.join("peaks.csv")).unwrap();
+    (stdout, peaks)
+}
+
+#[test]
+fn the_detector_finds_the_movements_of_a_real_recording() {
+    let r = common::pyshimmer_resources();
+    let dir = common::tmp("shimmer-import");
+    let (said, peaks) = import(&[&r.join("triaxcal_sample.bin")], &dir.join("one"));
+    assert!(said.contains("sensor Shimmer_952D"), "{said}");
+    assert!(said.contains("2149 samples at 73 Hz over 29.4 s"), "{said}");
+    let rows = peaks.lines().count() - 1;
+    assert!(
+        rows >= 10,
+        "{rows} movements in 29 s of a handled sensor:\n{said}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("one/import.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["peaks"]["n"].as_u64(), Some(rows as u64));
+
+    // The same recording cut in two as the firmware splits its files (each with its own
+    // header and initial timestamp) is read as one: the same movements.
+    use contingency_protocol::shimmer::{MagChip, SdLog};
+    let bytes = std::fs::read(r.join("triaxcal_sample.bin")).unwrap();
+    let log = SdLog::parse(&bytes, MagChip::Ahtr).unwrap();
+    let half = log.len() / 2;
+    let width = log.layout.channels().len();
+    let mut second = log.header.clone();
+    let unwrapped = |i: usize| {
+        let t0 = u64::from(log.timestamps[0]);
+        let mut u = contingency_protocol::shimmer::clock::Unwrap24::default();
+        (0..=i).map(|k| u.next(log.timestamps[k])).last().unwrap() - t0
+    };
+    second.initial_ts = log.header.initial_ts + unwrapped(half);
+    let a = SdLog::write(
+        &log.header,
+        MagChip::Ahtr,
+        &log.timestamps[..half],
+        &log.values[..half * width],
+        &[],
+    )
+    .unwrap();
+    let b = SdLog::write(
+        &second,
+        MagChip::Ahtr,
+        &log.timestamps[half..],
+        &log.values[half * width..],
+        &[],
+    )
+    .unwrap();
+    let (pa, pb) = (dir.join("000.bin"), dir.join("001.bin"));
+    std::fs::write(&pa, a).unwrap();
+    std::fs::write(&pb, b).unwrap();
+    let (said_split, peaks_split) = import(&[&pa, &pb], &dir.join("split"));
+    assert!(said_split.contains("2149 samples"), "{said_split}");
+    let strip = |p: &str| {
+        p.lines()
+            .map(|l| l.rsplit_once(',').unwrap().0.to_owned())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(strip(&peaks_split), strip(&peaks), "the file column aside");
+}

@@ -27,6 +27,31 @@ pub enum ImportCommand {
     /// read (file format 5's `/Sensors/<case id>/…` and the older `/<case id>/Calibrated/…`),
     /// contiguous or chunked, gzip-compressed or not; no HDF5 library is needed.
     Apdm(ApdmArgs),
+    /// Shimmer3 SD logs (`.bin`, as LogAndStream and SDLog write them) into `DIR/peaks.csv`
+    /// for `fit --peaks`, and a summary.
+    ///
+    /// Each file's samples are calibrated by the blocks in its own header (the wide-range
+    /// accelerometer if it has one, else the low-noise one; the gyroscope), timed as the
+    /// vendor software times them (the sync records' line taken off a synchronised trial),
+    /// and go through the same movement detector as a live session. The files of an
+    /// hour-split recording (one device, each file starting where the last ended) are read as
+    /// one recording; other files are separate sessions, as for `import apdm`.
+    Shimmer(ShimmerArgs),
+}
+
+/// `import shimmer`'s arguments.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ShimmerArgs {
+    /// The SD logs (`.bin`), in time order.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// The boards' magnetometer chip (`ahtr` or `dlhc`): an SD log does not say, and the
+    /// channel order depends on it.
+    #[arg(long, default_value = "ahtr", value_parser = crate::cli::decode::shimmer::parse_chip)]
+    pub mag: contingency_protocol::shimmer::MagChip,
+    /// Where `peaks.csv` and `import.json` go (made owner-only if missing).
+    #[arg(long, default_value = "shimmer-import")]
+    pub out: PathBuf,
 }
 
 /// `import apdm`'s arguments.
@@ -46,10 +71,8 @@ pub struct ApdmArgs {
 /// `contingency import`: the exit status, the error on standard error.
 pub fn exec(command: &ImportCommand) -> std::process::ExitCode {
     match command {
-        ImportCommand::Apdm(args) => super::exit(import_apdm(args), |e| match e {
-            ImportError::Output(e) => Some(e),
-            _ => None,
-        }),
+        ImportCommand::Apdm(args) => super::exit(import_apdm(args), ImportError::output),
+        ImportCommand::Shimmer(args) => super::exit(import_shimmer(args), ImportError::output),
     }
 }
 
@@ -59,6 +82,14 @@ pub enum ImportError {
     /// A recording could not be read.
     #[error(transparent)]
     Apdm(#[from] crate::import::apdm::ApdmError),
+    /// A Shimmer SD log could not be read.
+    #[error(transparent)]
+    Shimmer(#[from] crate::import::shimmer::ShimmerFileError),
+    /// A Shimmer SD log without an accelerometer.
+    #[error(
+        "{0}: the log holds no accelerometer (its sensors: {1}): nothing to detect movements in"
+    )]
+    NoAccelerometer(PathBuf, String),
     /// A recording with fewer than two samples of the sensor.
     #[error("{path}: sensor {sensor} has {found} samples; at least 2 are needed")]
     TooFewSamples {
@@ -75,6 +106,16 @@ pub enum ImportError {
     /// What the command writes could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
+}
+
+impl ImportError {
+    /// The output error inside, for the exit status of a closed standard output.
+    fn output(&self) -> Option<&OutputError> {
+        match self {
+            ImportError::Output(e) => Some(e),
+            _ => None,
+        }
+    }
 }
 
 /// One row of `peaks.csv`.
@@ -150,11 +191,67 @@ fn import_apdm(args: &ApdmArgs) -> Result<(), ImportError> {
         .iter()
         .map(|f| read_apdm(f, args.sensor.as_deref()))
         .collect::<Result<Vec<_>, _>>()?;
+    finish(recorded, &args.out)
+}
+
+/// A Shimmer SD log's samples, named after the device.
+fn read_shimmer(
+    path: &Path,
+    chip: contingency_protocol::shimmer::MagChip,
+) -> Result<Recorded, ImportError> {
+    let file = crate::import::shimmer::ShimmerFile::open(path, chip)?;
+    let samples = file.imu_samples().ok_or_else(|| {
+        let channels: Vec<&str> = file
+            .log
+            .layout
+            .channels()
+            .iter()
+            .map(|c| c.name())
+            .collect();
+        ImportError::NoAccelerometer(path.to_owned(), channels.join(", "))
+    })?;
+    Ok(Recorded {
+        path: path.to_owned(),
+        sensor: file.log.header.device_name(),
+        label: "Shimmer3".to_owned(),
+        samples,
+    })
+}
+
+fn import_shimmer(args: &ShimmerArgs) -> Result<(), ImportError> {
+    let files = args
+        .files
+        .iter()
+        .map(|f| read_shimmer(f, args.mag))
+        .collect::<Result<Vec<_>, _>>()?;
+    finish(join_series(files), &args.out)
+}
+
+/// The files of an hour-split recording joined: one device's, each starting within a second
+/// of where the one before ended.
+fn join_series(files: Vec<Recorded>) -> Vec<Recorded> {
+    let mut joined: Vec<Recorded> = Vec::new();
+    for r in files {
+        let follows = joined.last().is_some_and(|last| {
+            let end = last.samples.last().map_or(0, |s| s.t_us);
+            let start = r.samples.first().map_or(0, |s| s.t_us);
+            last.sensor == r.sensor && start > end && start - end <= 1_000_000
+        });
+        match joined.last_mut() {
+            Some(last) if follows => last.samples.extend(r.samples),
+            _ => joined.push(r),
+        }
+    }
+    joined
+}
+
+/// Detects, writes the outputs and prints the summary.
+fn finish(recorded: Vec<Recorded>, out_dir: &Path) -> Result<(), ImportError> {
     let (rows, summary) = import(recorded)?;
-    write_outputs(&args.out, &rows, &summary)?;
+    write_outputs(out_dir, &rows, &summary)?;
     let mut out = io::stdout().lock();
     print_summary(&mut out, &summary)?;
-    writeln!(out, "peaks: {}", args.out.join("peaks.csv").display())?;
+    writeln!(out, "peaks: {}", out_dir.join("peaks.csv").display())?;
     Ok(())
 }
 
