@@ -1,10 +1,12 @@
 //! `contingency ports`: the serial ports this machine has, with USB ids where the system
-//! gives them (an Opal access point is a USB serial device).
+//! gives them (an Opal access point is a USB serial device), and the Bluetooth RFCOMM ports
+//! `rfcomm bind` made (a Shimmer3 is one: `shimmer:/dev/rfcommN`).
 
 use serde::Serialize;
 use std::io::{self, Write};
 
-/// List the serial ports, with USB vendor and product ids where the system gives them.
+/// List the serial ports, with USB vendor and product ids where the system gives them, and
+/// the Bluetooth RFCOMM ports (`/dev/rfcomm*`, a Shimmer3 bound with `rfcomm bind`).
 #[derive(Debug, Clone, clap::Args)]
 pub struct PortsArgs {
     /// Print one JSON array of `{"path","kind","vid","pid","description"}`.
@@ -25,7 +27,7 @@ pub fn exec(args: &PortsArgs) -> std::process::ExitCode {
 pub struct Port {
     /// Its path, for `serial:PATH`.
     pub path: String,
-    /// `usb`, `pci`, `bluetooth` or `unknown`.
+    /// `usb`, `pci`, `bluetooth`, `rfcomm` or `unknown`.
     pub kind: &'static str,
     /// USB vendor id, hex.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -38,12 +40,42 @@ pub struct Port {
     pub description: Option<String>,
 }
 
-/// The ports, sorted by path. A system without `/sys/class/tty` (some containers) has none.
+/// Where the RFCOMM ports are: `CONTINGENCY_DEV` (a test's directory), else `/dev`.
+const DEV_VARIABLE: &str = "CONTINGENCY_DEV";
+
+/// The RFCOMM ports in the device directory (`rfcomm bind` makes `/dev/rfcommN`; the kernel
+/// lists them in no bus the serial crate reads).
+fn rfcomm_ports() -> Vec<Port> {
+    let dev =
+        std::env::var_os(DEV_VARIABLE).map_or_else(|| "/dev".into(), std::path::PathBuf::from);
+    rfcomm_ports_in(&dev)
+}
+
+fn rfcomm_ports_in(dev: &std::path::Path) -> Vec<Port> {
+    let Ok(entries) = std::fs::read_dir(dev) else {
+        return Vec::new();
+    };
+    entries
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with("rfcomm"))
+        .map(|e| Port {
+            path: e.path().display().to_string(),
+            kind: "rfcomm",
+            vid: None,
+            pid: None,
+            description: Some("Bluetooth serial port (a Shimmer3: shimmer:PATH)".into()),
+        })
+        .collect()
+}
+
+/// The ports, sorted by path. A system without `/sys/class/tty` (some containers) has no
+/// serial ones, but may have RFCOMM ports.
 pub fn ports() -> io::Result<Vec<Port>> {
+    let mut ports = rfcomm_ports();
     if cfg!(target_os = "linux") && !std::path::Path::new("/sys/class/tty").is_dir() {
-        return Ok(Vec::new());
+        return Ok(ports);
     }
-    let mut ports: Vec<Port> = serialport::available_ports()
+    let serial: Vec<Port> = serialport::available_ports()
         .map_err(io::Error::from)?
         .into_iter()
         .map(|p| match p.port_type {
@@ -72,7 +104,9 @@ pub fn ports() -> io::Result<Vec<Port>> {
                 description: None,
             },
         })
+        .filter(|p| !ports.iter().any(|r| r.path == p.path))
         .collect();
+    ports.extend(serial);
     ports.sort_by(|a, b| a.path.cmp(&b.path));
     Ok(ports)
 }
@@ -91,9 +125,14 @@ pub fn run(json: bool, out: &mut dyn Write) -> io::Result<()> {
                 (Some(v), Some(d)) => format!("  usb {v}:{d}"),
                 _ => String::new(),
             };
+            let scheme = if p.kind == "rfcomm" {
+                "shimmer"
+            } else {
+                "serial"
+            };
             writeln!(
                 out,
-                "serial:{}  {}{usb}  {}",
+                "{scheme}:{}  {}{usb}  {}",
                 p.path,
                 p.kind,
                 p.description.as_deref().unwrap_or("")
@@ -101,4 +140,27 @@ pub fn run(json: bool, out: &mut dyn Write) -> io::Result<()> {
         }
     }
     out.flush()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rfcomm_ports_are_listed_as_shimmer_addresses() {
+        let dev = std::env::temp_dir().join(format!("ports-{}", std::process::id()));
+        std::fs::create_dir_all(&dev).unwrap();
+        for name in ["rfcomm0", "rfcomm1", "ttyS0"] {
+            std::fs::write(dev.join(name), b"").unwrap();
+        }
+        let mut found: Vec<String> = rfcomm_ports_in(&dev).into_iter().map(|p| p.path).collect();
+        found.sort();
+        let expected: Vec<String> = ["rfcomm0", "rfcomm1"]
+            .iter()
+            .map(|n| dev.join(n).display().to_string())
+            .collect();
+        assert_eq!(found, expected);
+        assert!(rfcomm_ports_in(&dev.join("missing")).is_empty());
+        std::fs::remove_dir_all(&dev).unwrap();
+    }
 }
