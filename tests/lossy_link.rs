@@ -53,6 +53,7 @@ fn lossy_session(name: &str, damage: f64, config: SessionConfig) -> (PathBuf, Ve
         ignore_disk_space: false,
         resume: None,
         realtime: contingency_drivers::realtime::RealTime::Off,
+        sim_imu: Default::default(),
     };
     let summary = run(
         &request,

@@ -45,6 +45,35 @@ fn a_short_simulated_session_runs_and_its_replay_decides_the_same() {
     assert!(text(&out).1.contains("not empty"), "{:?}", text(&out));
 }
 
+#[test]
+fn the_built_in_simulator_gives_shimmers_when_asked() {
+    let dir = tmp("run-cli-shimmer");
+    let record = dir.join("session");
+    let out = contingency()
+        .args(["run", "--sim-imu", "shimmer"])
+        .args(SHORT_SESSION)
+        .arg("--out")
+        .arg(&record)
+        .output()
+        .unwrap();
+    let (stdout, stderr) = text(&out);
+    assert!(out.status.success(), "{stdout}\n{stderr}");
+    let info: toml::Value =
+        toml::from_str(&std::fs::read_to_string(record.join("session.toml")).unwrap()).unwrap();
+    assert_eq!(info["imu"].as_str(), Some("simulated shimmer"));
+    assert_eq!(
+        info["sensors"].as_array().map(Vec::len),
+        Some(2),
+        "two legs, one device each"
+    );
+    assert_eq!(info["rate_hz"].as_float(), Some(128.0));
+    replays_the_same(
+        &record,
+        &dir.join("replay"),
+        "a session on simulated Shimmers",
+    );
+}
+
 /// Runs a session and sends it `signal` partway into its third segment; checks that it ended
 /// cleanly and that its replay makes the same decisions.
 fn interrupted_by(signal: &str) {

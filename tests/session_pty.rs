@@ -105,6 +105,7 @@ fn a_short_session_keeps_the_studys_rules_and_replays_byte_for_byte() {
         ignore_disk_space: false,
         resume: None,
         realtime: contingency_drivers::realtime::RealTime::Off,
+        sim_imu: Default::default(),
     };
     let summary = run(
         &request,
@@ -351,6 +352,7 @@ fn faulty_session(name: &str, script: &str, seed: u64) -> (PathBuf, SessionSumma
         ignore_disk_space: false,
         resume: None,
         realtime: contingency_drivers::realtime::RealTime::Off,
+        sim_imu: Default::default(),
     };
     let summary = run(
         &request,

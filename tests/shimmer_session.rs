@@ -87,6 +87,7 @@ fn a_session_on_two_damaged_shimmers_with_an_unplug_completes_verifies_and_repla
         ignore_disk_space: false,
         resume: None,
         realtime: contingency_drivers::realtime::RealTime::Off,
+        sim_imu: Default::default(),
     };
     let summary = run(
         &request,

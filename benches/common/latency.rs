@@ -257,6 +257,7 @@ pub fn spawn_session(
         ignore_disk_space: false,
         resume: None,
         realtime: realtime(),
+        sim_imu: Default::default(),
     };
     let at = DashboardAt {
         addr: "127.0.0.1:0".parse().expect("an address"),

@@ -74,6 +74,11 @@ pub struct RunArgs {
     /// are made in sensor time, whatever the speed.
     #[arg(long)]
     pub speed: Option<f64>,
+    /// The built-in simulator's IMU when `--imu` is not given: `ap`, the fake access point
+    /// (four sensors), or `shimmer`, two fake Shimmer3s (LogAndStream) read through the
+    /// Shimmer driver (`shimmer:` addresses).
+    #[arg(long, value_enum, default_value_t = live::SimImu::Ap)]
+    pub sim_imu: live::SimImu,
     /// Seed of the agent's exploration and of the simulated world (default 1).
     #[arg(long)]
     pub seed: Option<u64>,
@@ -359,6 +364,7 @@ pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCo
         ignore_disk_space: args.ignore_disk_space,
         resume: args.resume.clone(),
         realtime: args.rt_priority,
+        sim_imu: args.sim_imu,
     };
     let summary = live::run(&request, attachments.attached, &stop)?;
     let _ = write_summary(out, &summary);

@@ -19,6 +19,28 @@ pub const DEFAULT_SIM_SPEED: f64 = 12.0;
 /// fake access point's buffer overflows and records are lost.
 pub const MAX_SIM_SPEED: f64 = 40.0;
 
+/// Which IMU the built-in simulator gives a session whose `--imu` is not named.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum SimImu {
+    /// The fake access point (`serial:`, four sensors, the first on the kicking leg).
+    #[default]
+    Ap,
+    /// Two fake Shimmer3s (`shimmer:`, the first on the kicking leg), read through the
+    /// Shimmer driver.
+    Shimmer,
+}
+
+/// The simulator's devices, of either IMU.
+#[cfg(feature = "sim")]
+#[derive(Debug)]
+enum SimDevices {
+    Ap(hw_sim::world::SimWorld),
+    /// Held for its life: dropping it stops the devices.
+    Shimmer {
+        _world: hw_sim::shimmer_pty::ShimmerWorld,
+    },
+}
+
 /// The addresses a session opens, and the simulator that serves them, if any (stopped and its
 /// directory removed when this is dropped).
 #[derive(Debug)]
@@ -33,8 +55,10 @@ pub struct LiveDevices {
     pub robot_simulated: bool,
     /// The simulated world's speed (1 when nothing is simulated).
     pub speed: f64,
+    /// Which IMU the simulator gives, when it gives one.
+    pub sim_imu: SimImu,
     #[cfg(feature = "sim")]
-    world: Option<hw_sim::world::SimWorld>,
+    world: Option<(SimDevices, PathBuf)>,
 }
 
 impl LiveDevices {
@@ -46,6 +70,7 @@ impl LiveDevices {
         speed: Option<f64>,
         profile: &Profile,
         seed: u64,
+        sim_imu: SimImu,
     ) -> Result<LiveDevices, RunError> {
         let all_simulated = imu.is_none() && robot.is_none();
         let speed = speed.unwrap_or(if all_simulated {
@@ -65,43 +90,62 @@ impl LiveDevices {
             imu_simulated: imu.is_none(),
             robot_simulated: robot.is_none(),
             speed,
+            sim_imu,
             #[cfg(feature = "sim")]
             world: None,
         };
         if devices.imu_simulated || devices.robot_simulated {
-            devices.simulate(profile, seed)?;
+            devices.simulate(profile, seed, sim_imu)?;
         }
         Ok(devices)
     }
 
     /// Starts the simulator for the devices not named.
     #[cfg(feature = "sim")]
-    fn simulate(&mut self, profile: &Profile, seed: u64) -> Result<(), RunError> {
+    fn simulate(&mut self, profile: &Profile, seed: u64, sim_imu: SimImu) -> Result<(), RunError> {
         use contingency_model::engagement::EngagementModel;
-        use hw_sim::devices::ImuSetup;
         remove_stale_sim_dirs(&std::env::temp_dir());
         let dir = std::env::temp_dir().join(format!(
             "{SIM_DIR_PREFIX}{}-{}",
             std::process::id(),
             crate::session::record::unix_us()
         ));
-        let setup = ImuSetup::new(vec![1201, 1202, 1203, 1204], self.speed, seed)
-            .worn_by(profile.clone(), EngagementModel::Learning);
-        let world = hw_sim::world::SimWorld::start(&dir, setup).map_err(RunError::Simulator)?;
-        let address = |device: &str| format!("serial:{}", world.dir().join(device).display());
+        let infant = hw_sim::infant::InfantSetup {
+            profile: profile.clone(),
+            engagement: EngagementModel::Learning,
+        };
+        let at = |device: &str| dir.join(device).display().to_string();
+        let (world, imu) = match sim_imu {
+            SimImu::Ap => {
+                let mut setup =
+                    hw_sim::devices::ImuSetup::new(vec![1201, 1202, 1203, 1204], self.speed, seed);
+                setup.infant = Some(infant);
+                let world =
+                    hw_sim::world::SimWorld::start(&dir, setup).map_err(RunError::Simulator)?;
+                (SimDevices::Ap(world), format!("serial:{}", at("imu0")))
+            }
+            SimImu::Shimmer => {
+                let mut setup = hw_sim::shimmer_pty::ShimmerSetup::new(2, self.speed, seed);
+                setup.infant = Some(infant);
+                let world = hw_sim::shimmer_pty::ShimmerWorld::start(&dir, &setup)
+                    .map_err(RunError::Simulator)?;
+                let imu = format!("shimmer:{}+shimmer:{}", at("shimmer0"), at("shimmer1"));
+                (SimDevices::Shimmer { _world: world }, imu)
+            }
+        };
         if self.imu_simulated {
-            self.imu = address("imu0");
+            self.imu = imu;
         }
         if self.robot_simulated {
-            self.robot = address("nao0");
+            self.robot = format!("serial:{}", at("nao0"));
         }
-        self.world = Some(world);
+        self.world = Some((world, dir));
         Ok(())
     }
 
     /// Without the simulator, both devices must be named.
     #[cfg(not(feature = "sim"))]
-    fn simulate(&mut self, _profile: &Profile, _seed: u64) -> Result<(), RunError> {
+    fn simulate(&mut self, _profile: &Profile, _seed: u64, _imu: SimImu) -> Result<(), RunError> {
         Err(RunError::NoSimulator)
     }
 
@@ -114,8 +158,12 @@ impl LiveDevices {
                 address.to_owned()
             }
         };
+        let imu = match (self.imu_simulated, self.sim_imu) {
+            (true, SimImu::Shimmer) => "simulated shimmer".to_owned(),
+            _ => name(self.imu_simulated, &self.imu),
+        };
         crate::session::setup::Devices {
-            imu: name(self.imu_simulated, &self.imu),
+            imu,
             robot: name(self.robot_simulated, &self.robot),
             simulated: self.imu_simulated || self.robot_simulated,
             speed: self.speed,
@@ -132,7 +180,10 @@ impl LiveDevices {
             .world
             .as_ref()
             .filter(|_| self.imu_simulated)
-            .map(|w| w.imu.overflowed());
+            .and_then(|(w, _)| match w {
+                SimDevices::Ap(w) => Some(w.imu.overflowed()),
+                SimDevices::Shimmer { .. } => None,
+            });
         #[cfg(not(feature = "sim"))]
         None
     }
@@ -140,7 +191,7 @@ impl LiveDevices {
     /// The simulator's directory, removed with it.
     fn sim_dir(&self) -> Option<PathBuf> {
         #[cfg(feature = "sim")]
-        return self.world.as_ref().map(|w| w.dir().to_owned());
+        return self.world.as_ref().map(|(_, dir)| dir.clone());
         #[cfg(not(feature = "sim"))]
         None
     }
@@ -198,6 +249,7 @@ mod tests {
             None,
             &profile(),
             1,
+            SimImu::Ap,
         )
         .unwrap();
         assert_eq!(
@@ -217,7 +269,7 @@ mod tests {
             (Some("serial:/dev/a"), None),
             (None, Some("tcp://h:1")),
         ] {
-            let err = LiveDevices::open(imu, robot, None, &profile(), 1).unwrap_err();
+            let err = LiveDevices::open(imu, robot, None, &profile(), 1, SimImu::Ap).unwrap_err();
             assert!(
                 err.to_string()
                     .contains("name the devices with --imu and --robot"),
@@ -230,7 +282,8 @@ mod tests {
     fn a_speed_outside_its_range_is_refused() {
         for speed in [0.0, -1.0, 41.0, 1000.0, f64::NAN, f64::INFINITY] {
             let err =
-                LiveDevices::open(Some("a"), Some("b"), Some(speed), &profile(), 1).unwrap_err();
+                LiveDevices::open(Some("a"), Some("b"), Some(speed), &profile(), 1, SimImu::Ap)
+                    .unwrap_err();
             assert!(matches!(err, RunError::Speed { .. }), "{err}");
         }
     }

@@ -36,7 +36,7 @@ mod start;
 pub mod status;
 mod stillness;
 
-pub use devices::{DEFAULT_SIM_SPEED, LiveDevices};
+pub use devices::{DEFAULT_SIM_SPEED, LiveDevices, SimImu};
 pub use error::RunError;
 
 use super::config::SessionConfig;
@@ -103,6 +103,8 @@ pub struct RunRequest {
     /// The scheduling the reward's two threads (the access point's reader, the processing
     /// thread) ask for, and whether memory is locked ([`contingency_drivers::realtime`]).
     pub realtime: RealTime,
+    /// Which IMU the built-in simulator gives when `imu` is `None`.
+    pub sim_imu: devices::SimImu,
 }
 
 /// What the caller attaches to a session: who observes it and the inbox its commands come
@@ -165,6 +167,7 @@ pub fn run(
         request.speed,
         &plan.profile,
         plan.seed,
+        request.sim_imu,
     )
     .and_then(|devices| {
         tracing::info!(imu = %devices.imu, robot = %devices.robot, dir = %dir.display(), "session starting");
