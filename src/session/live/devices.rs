@@ -34,7 +34,7 @@ pub enum SimImu {
 #[cfg(feature = "sim")]
 #[derive(Debug)]
 enum SimDevices {
-    Ap(hw_sim::world::SimWorld),
+    Ap(Box<hw_sim::world::SimWorld>),
     /// Held for its life: dropping it stops the devices.
     Shimmer {
         _world: hw_sim::shimmer_pty::ShimmerWorld,
@@ -122,7 +122,10 @@ impl LiveDevices {
                 setup.infant = Some(infant);
                 let world =
                     hw_sim::world::SimWorld::start(&dir, setup).map_err(RunError::Simulator)?;
-                (SimDevices::Ap(world), format!("serial:{}", at("imu0")))
+                (
+                    SimDevices::Ap(Box::new(world)),
+                    format!("serial:{}", at("imu0")),
+                )
             }
             SimImu::Shimmer => {
                 let mut setup = hw_sim::shimmer_pty::ShimmerSetup::new(2, self.speed, seed);
