@@ -541,3 +541,62 @@ fn a_record_exported_though_it_did_not_verify_carries_the_mark_into_the_dataset(
     let text = std::fs::read_to_string(&mark).unwrap();
     assert!(text.contains("imu.pcapng"), "{text}");
 }
+
+#[test]
+fn a_shimmer_session_exports_a_shimmers_channels_and_units() {
+    let scratch = tmp("bids-shimmer");
+    let record = scratch.join("session");
+    let out = contingency()
+        .args([
+            "run",
+            "--quiet",
+            "--sim-imu",
+            "shimmer",
+            "--baseline-s",
+            "3",
+        ])
+        .args([
+            "--demonstration-kicks",
+            "2",
+            "--segments",
+            "2",
+            "--segment-s",
+            "3",
+        ])
+        .args(["--extinction-s", "3", "--speed", "5", "--out"])
+        .arg(&record)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", said(&out));
+    let root = scratch.join("dataset");
+    ok(&export(std::slice::from_ref(&record), &root, &[]));
+    let issues = validate(&root);
+    assert!(!issues.keys().any(|(s, _)| s == "error"), "{issues:?}");
+    let stem = root.join("sub-U05/ses-01/motion/sub-U05_ses-01_task-contingency_tracksys-imu");
+    let channels = std::fs::read_to_string(format!("{}_channels.tsv", stem.display())).unwrap();
+    let rows: Vec<Vec<&str>> = channels
+        .lines()
+        .skip(1)
+        .map(|l| l.split('\t').collect())
+        .collect();
+    // Two legs, each with time, acceleration and angular velocity: no magnetometer or
+    // temperature, which the Shimmer's packets do not carry.
+    assert_eq!(rows.len(), 2 * 7, "{channels}");
+    let units: Vec<&str> = rows.iter().map(|r| r[4]).collect();
+    assert_eq!(
+        &units[..7],
+        ["s", "m/s^2", "m/s^2", "m/s^2", "rad/s", "rad/s", "rad/s"]
+    );
+    let sidecar: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(format!("{}_motion.json", stem.display())).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        sidecar["TrackingSystemName"],
+        "contingency hw-sim simulated Shimmer3 (LogAndStream)"
+    );
+    assert_eq!(sidecar["MAGNChannelCount"], 0);
+    assert_eq!(sidecar["MotionChannelCount"], 14);
+    let motion = motion_rows(Path::new(&format!("{}_motion.tsv", stem.display())));
+    assert!(motion.iter().all(|r| r.len() == 14), "a row has 14 cells");
+}

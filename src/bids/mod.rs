@@ -176,12 +176,10 @@ fn recordings(record: &Record) -> Result<Vec<Recording>, BidsError> {
         .iter()
         .map(|name| {
             let path = record.dir.join(name);
-            Ok(Recording::read(
-                &path,
-                info.capture_rule(),
-                &info.sensors,
-                info.rate_hz,
-            )?)
+            let mut recording =
+                Recording::read(&path, info.capture_rule(), &info.sensors, info.rate_hz)?;
+            recording.tracker = motion::Tracker::of_imu(&info.imu);
+            Ok(recording)
         })
         .collect()
 }

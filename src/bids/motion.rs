@@ -32,6 +32,63 @@ pub const CHANNELS: [(&str, &str, &str, &str); 11] = [
     ("temp", "n/a", "MISC", "degC"),
 ];
 
+/// The channels a Shimmer3 session's samples carry: time, acceleration and angular velocity
+/// (its packets, as the driver reads them, have no magnetometer or temperature).
+const SHIMMER_CHANNELS: usize = 7;
+
+/// The device a recording's samples came from: which channels they carry and what the
+/// sidecar calls it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Tracker {
+    /// An access point's sensors (or LSL streams read as one): every channel of [`CHANNELS`].
+    #[default]
+    AccessPoint,
+    /// Shimmer3s (`shimmer:` addresses, or the simulator's): time, acceleration, angular
+    /// velocity.
+    Shimmer,
+}
+
+impl Tracker {
+    /// The tracker of a session whose IMU the record names `imu` (`session.toml`'s `imu`).
+    pub fn of_imu(imu: &str) -> Tracker {
+        if imu.starts_with("shimmer:") || imu == "simulated shimmer" {
+            Tracker::Shimmer
+        } else {
+            Tracker::AccessPoint
+        }
+    }
+
+    /// Its channels, in the motion file's column order.
+    pub fn channels(self) -> &'static [(&'static str, &'static str, &'static str, &'static str)] {
+        match self {
+            Tracker::AccessPoint => &CHANNELS,
+            Tracker::Shimmer => &CHANNELS[..SHIMMER_CHANNELS],
+        }
+    }
+
+    /// The sidecar's tracking system and manufacturer.
+    fn names(self, simulated: bool) -> (&'static str, &'static str) {
+        match (self, simulated) {
+            (Tracker::AccessPoint, true) => (
+                "contingency hw-sim simulated IMU access point",
+                "contingency (simulator)",
+            ),
+            (Tracker::AccessPoint, false) => (
+                "Opal-style IMU access point (contingency IMU protocol)",
+                "n/a",
+            ),
+            (Tracker::Shimmer, true) => (
+                "contingency hw-sim simulated Shimmer3 (LogAndStream)",
+                "contingency (simulator)",
+            ),
+            (Tracker::Shimmer, false) => (
+                "Shimmer3 (LogAndStream firmware, Bluetooth serial)",
+                "Shimmer Research",
+            ),
+        }
+    }
+}
+
 /// A capture that cannot be exported.
 #[derive(Debug, thiserror::Error)]
 pub enum MotionError {
@@ -68,6 +125,8 @@ pub struct Recording {
     /// Samples that fell on a row their sensor already had (a clock that jumped back):
     /// kept out of the table, counted.
     pub collisions: usize,
+    /// The device the samples came from.
+    pub tracker: Tracker,
 }
 
 impl Recording {
@@ -117,6 +176,7 @@ impl Recording {
             identity,
             first_read,
             collisions: 0,
+            tracker: Tracker::default(),
         };
         for s in ours() {
             recording.place(*s);
@@ -197,12 +257,18 @@ impl Recording {
     /// One tracked point's cells of a row, tab-separated.
     fn cells(&self, sample: Option<&SampleRepr>, line: &mut String) {
         let Some(s) = sample else {
-            line.push_str(&["n/a"; CHANNELS.len()].join("\t"));
+            line.push_str(&vec!["n/a"; self.tracker.channels().len()].join("\t"));
             return;
         };
         let since = s.timestamp_us - self.t0_us;
         let _ = write!(line, "{}.{:06}", since / 1_000_000, since % 1_000_000);
-        for v in s.accel.iter().chain(&s.gyro).chain(&s.mag) {
+        for v in s.accel.iter().chain(&s.gyro) {
+            let _ = write!(line, "\t{v}");
+        }
+        if self.tracker == Tracker::Shimmer {
+            return;
+        }
+        for v in &s.mag {
             let _ = write!(line, "\t{v}");
         }
         let c = s.temperature_cdeg;
@@ -238,7 +304,7 @@ impl Recording {
             } else {
                 "leg"
             };
-            for (suffix, component, kind, units) in CHANNELS {
+            for (suffix, component, kind, units) in self.tracker.channels() {
                 let _ = writeln!(
                     text,
                     "sensor{id}_{suffix}\t{component}\t{kind}\tsensor{id}\t{units}\t{}\t\
@@ -252,19 +318,10 @@ impl Recording {
 
     /// `*_motion.json`: the sidecar. `program` is the session's program and version.
     pub fn sidecar(&self, task: &str, program: &str, simulated: bool) -> serde_json::Value {
+        let channels = self.tracker.channels();
         let count =
-            |kind: &str| CHANNELS.iter().filter(|c| c.2 == kind).count() * self.sensors.len();
-        let (system, manufacturer) = if simulated {
-            (
-                "contingency hw-sim simulated IMU access point",
-                "contingency (simulator)",
-            )
-        } else {
-            (
-                "Opal-style IMU access point (contingency IMU protocol)",
-                "n/a",
-            )
-        };
+            |kind: &str| channels.iter().filter(|c| c.2 == kind).count() * self.sensors.len();
+        let (system, manufacturer) = self.tracker.names(simulated);
         let mut sidecar = json!({
             "TaskName": task,
             "TaskDescription": "Infant-robot movement contingency: leg movements whose \
@@ -277,7 +334,7 @@ impl Recording {
             "RecordingDuration": self.duration_s(),
             "MissingValues": "n/a",
             "TrackedPointsCount": self.sensors.len(),
-            "MotionChannelCount": CHANNELS.len() * self.sensors.len(),
+            "MotionChannelCount": channels.len() * self.sensors.len(),
             "ACCELChannelCount": count("ACCEL"),
             "GYROChannelCount": count("GYRO"),
             "MAGNChannelCount": count("MAGN"),
@@ -404,5 +461,22 @@ mod tests {
         let recording = Recording::of_samples(&samples, &[1], 128.0, None, None).unwrap();
         assert_eq!((recording.len(), recording.collisions), (3, 1));
         assert!(Recording::of_samples(&samples, &[7], 128.0, None, None).is_none());
+    }
+
+    #[test]
+    fn a_shimmer_records_samples_carry_time_acceleration_and_angular_velocity() {
+        assert_eq!(
+            Tracker::of_imu("shimmer:/dev/rfcomm0+shimmer:/dev/rfcomm1"),
+            Tracker::Shimmer
+        );
+        assert_eq!(Tracker::of_imu("simulated shimmer"), Tracker::Shimmer);
+        assert_eq!(Tracker::of_imu("simulated"), Tracker::AccessPoint);
+        assert_eq!(Tracker::of_imu("serial:/dev/ttyUSB0"), Tracker::AccessPoint);
+        let kinds: Vec<&str> = Tracker::Shimmer.channels().iter().map(|c| c.2).collect();
+        assert_eq!(
+            kinds,
+            ["LATENCY", "ACCEL", "ACCEL", "ACCEL", "GYRO", "GYRO", "GYRO"]
+        );
+        assert_eq!(Tracker::AccessPoint.channels().len(), CHANNELS.len());
     }
 }
