@@ -21,14 +21,18 @@
 //!   beside the whole measurement, the program's and the Python peer's kicks alike;
 //! - RT_PRIORITY=1-99|off: what the session's reward threads ask for (default the program's);
 //! - LATENCY_TAIL=1 for the slowest kicks; LATENCY_DASHBOARD=1 to measure the session a second
-//!   time in the same run, serving its dashboard with a client reading the event stream.
+//!   time in the same run, serving its dashboard with a client reading the event stream;
+//! - LATENCY_SHIMMER=0 to leave out the same kicks through the Shimmer driver (`shimmer:`, one
+//!   fake Shimmer3 on the rewarded leg, its packets with CRC as the driver asks), measured
+//!   after the access point's in the same run.
 //!
 //! The last line is JSON: `{"kicks", "load", "realtime", "p50_us", "p99_us", "max_us",
 //! "missed", "first_after_still_missed",
 //! "first_after_still_p50_us", "first_after_still_p99_us", "program_cpu_percent",
 //! "floor_p99_us", "c_relay_p99_us", "python_peer_p50_us", "python_peer_p99_us",
 //! "python_peer_first_after_still_p99_us", "python_peer_cpu_percent", "dashboard_p50_us",
-//! "dashboard_p99_us"}` (a skipped peer's figures null; `realtime` is the scheduling the
+//! "dashboard_p99_us", "shimmer_p50_us", "shimmer_p99_us", "shimmer_max_us", "shimmer_missed",
+//! "shimmer_first_after_still_p99_us"}` (a skipped peer's figures null; `realtime` is the scheduling the
 //! reader thread had, read from /proc: "SCHED_FIFO N" or "normal").
 
 #[path = "common/latency.rs"]
@@ -94,17 +98,115 @@ fn frame(sensor_id: u16, counter: u32, lift: f32) -> Vec<u8> {
     buf[..n].to_vec()
 }
 
-/// The access point's side as the bench plays it: the handshake answered by the simulator's
-/// device, then sample frames written by this thread.
+/// Which device the bench plays on the IMU's pty.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Wire {
+    /// The access point: four sensors, the first rewarded (`serial:`).
+    AccessPoint,
+    /// One Shimmer3 on the rewarded leg (`shimmer:`), at 128 Hz with the wide-range
+    /// accelerometer and the gyroscope, CRC mode as the driver asks.
+    Shimmer,
+}
+
+/// A fake Shimmer3's side: the firmware's answers, and packets through its calibration.
+struct ShimmerSide {
+    device: contingency_protocol::shimmer::Device,
+    layout: contingency_protocol::shimmer::Layout,
+    triads: contingency_protocol::shimmer::Triads,
+}
+
+impl ShimmerSide {
+    fn new() -> ShimmerSide {
+        let config =
+            hw_sim::shimmer::default_config(contingency_protocol::shimmer::MagChip::Ahtr, 0);
+        let layout = config.layout();
+        let triads = contingency_protocol::shimmer::Triads::new(&layout, |s| config.block(s))
+            .expect("the firmware's default calibration");
+        ShimmerSide {
+            device: contingency_protocol::shimmer::Device::new(config),
+            layout,
+            triads,
+        }
+    }
+
+    /// The packet of tick `counter`: at rest, or `lift` m/s² above gravity.
+    fn packet(&self, counter: u32, lift: f32) -> Vec<u8> {
+        let accel = [
+            0.0,
+            0.0,
+            f64::from(contingency_model::STANDARD_GRAVITY + lift),
+        ];
+        let mut row = vec![0i32; self.layout.channels().len()];
+        for t in self.triads.all() {
+            let physical = if t.sensor == contingency_protocol::shimmer::Sensor::Gyro {
+                [0.2f64.to_degrees(), 0.0, 0.0]
+            } else {
+                accel
+            };
+            for (axis, &at) in t.at.iter().enumerate() {
+                row[at] = t.calibration.raw(physical)[axis].round() as i32;
+            }
+        }
+        let mut out = Vec::new();
+        let ts = counter.wrapping_mul(u32::from(self.device.config.divider)) & 0xFF_FFFF;
+        self.device.packet(&self.layout, ts, &row, &mut out);
+        out
+    }
+}
+
+/// The IMU's side as the bench plays it: the handshake answered by the simulator's device
+/// (the access point's, or a Shimmer's), then samples written by this thread.
 struct Feed {
     master: TTYPort,
     counter: u32,
+    shimmer: Option<ShimmerSide>,
 }
 
 impl Feed {
     /// Answers the handshake of whoever opened the other side, until it started streaming.
-    fn handshake(master: TTYPort) -> Feed {
-        let mut feed = Feed { master, counter: 0 };
+    fn handshake(master: TTYPort, wire: Wire) -> Feed {
+        match wire {
+            Wire::AccessPoint => Feed::ap_handshake(master),
+            Wire::Shimmer => Feed::shimmer_handshake(master),
+        }
+    }
+
+    /// The Shimmer's handshake: every command answered as the firmware does, through the
+    /// driver's first connection (it checks the device, and closes) and its second.
+    fn shimmer_handshake(mut master: TTYPort) -> Feed {
+        let _ = master.set_timeout(Duration::from_millis(5));
+        let mut side = ShimmerSide::new();
+        let mut buf = [0u8; 1024];
+        while !side.device.sensing() {
+            let mut answers = Vec::new();
+            match master.read(&mut buf) {
+                Ok(n) => drop(side.device.feed(&buf[..n], &mut answers)),
+                Err(e) if e.kind() == std::io::ErrorKind::TimedOut => {}
+                // The driver closed its first connection: the next is a new one.
+                Err(_) => {
+                    side.device.reconnect();
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+            }
+            if !answers.is_empty() {
+                master.write_all(&answers).expect("handshake answers");
+            }
+        }
+        let _ = master.set_timeout(Duration::from_millis(500));
+        Feed {
+            master,
+            counter: 0,
+            shimmer: Some(side),
+        }
+    }
+
+    /// The access point's handshake.
+    fn ap_handshake(master: TTYPort) -> Feed {
+        let mut feed = Feed {
+            master,
+            counter: 0,
+            shimmer: None,
+        };
         let _ = feed.master.set_timeout(Duration::from_millis(5));
         let mut ap = ApDevice::new(&SENSORS, 0, 1);
         let mut buf = [0u8; 1024];
@@ -121,12 +223,23 @@ impl Feed {
         feed
     }
 
-    /// One record tick: a resting frame of each sensor (of all but the rewarded one's if
+    /// The rewarded sensor's sample of this tick, `lift` m/s² above gravity.
+    fn rewarded(&self, lift: f32) -> Vec<u8> {
+        match &self.shimmer {
+            Some(side) => side.packet(self.counter, lift),
+            None => frame(SENSORS[0], self.counter, lift),
+        }
+    }
+
+    /// One record tick: a resting sample of each sensor (of all but the rewarded one's if
     /// `skip_first`, which then carries the crossing).
     fn tick(&mut self, skip_first: bool) {
         let mut bytes = Vec::new();
-        for (i, id) in SENSORS.iter().enumerate() {
-            if !(skip_first && i == 0) {
+        if !skip_first {
+            bytes.extend(self.rewarded(0.0));
+        }
+        if self.shimmer.is_none() {
+            for id in &SENSORS[1..] {
                 bytes.extend(frame(*id, self.counter, 0.0));
             }
         }
@@ -161,7 +274,7 @@ impl Feed {
         }
         std::thread::sleep(Duration::from_millis(3));
         arm();
-        let crossing = frame(SENSORS[0], self.counter, 50.0);
+        let crossing = self.rewarded(50.0);
         // Stamped before the write: a bench thread preempted on its way out of the write
         // (the woken program's threads, a load) would stamp after the answer.
         let written = base.elapsed().as_nanos() as u64;
@@ -379,7 +492,7 @@ impl PythonPeer {
             .map_err(|e| Skipped::because(format!("cannot run python3: {e}")))?;
         let streaming = child.stdout.take();
         let process = Peer(child);
-        let mut feed = Feed::handshake(imu_master);
+        let mut feed = Feed::handshake(imu_master, Wire::AccessPoint);
         let mut said = String::new();
         if let Some(out) = streaming {
             let _ = std::io::BufRead::read_line(&mut std::io::BufReader::new(out), &mut said);
@@ -494,17 +607,16 @@ fn scheduling() -> String {
 /// `kicks` steady kicks, then LATENCY_STILL_KICKS after stillness, through the session on the
 /// fake NAO, each alternating with the Python peer's; with `dashboard`, the session serves
 /// its dashboard and a client reads its event stream.
-fn measure(kicks: usize, base: Instant, dashboard: bool) -> Kicks {
+fn measure(kicks: usize, base: Instant, dashboard: bool, wire: Wire) -> Kicks {
     let (nao_path, first_ns, seen_rx, copy) = spawn_fake_nao(base);
     let (imu_master, imu_path) = pty();
     let (announce, announced) = mpsc::channel();
-    let (stop, session) = spawn_session(
-        format!("serial:{imu_path}"),
-        &nao_path,
-        dashboard.then_some(announce),
-        "session-latency",
-    );
-    let mut feed = Feed::handshake(imu_master);
+    let (address, name) = match wire {
+        Wire::AccessPoint => (format!("serial:{imu_path}"), "session-latency"),
+        Wire::Shimmer => (format!("shimmer:{imu_path}"), "session-latency-shimmer"),
+    };
+    let (stop, session) = spawn_session(address, &nao_path, dashboard.then_some(announce), name);
+    let mut feed = Feed::handshake(imu_master, wire);
     let _browser = dashboard.then(|| {
         let url = announced
             .recv_timeout(Duration::from_secs(10))
@@ -525,6 +637,9 @@ fn measure(kicks: usize, base: Instant, dashboard: bool) -> Kicks {
     let first = program_kick(&mut feed, STEADY);
     let call = copy.lock().unwrap().take().and_then(|b| first_message(&b));
     let mut python = match call {
+        Some(_) if wire == Wire::Shimmer => Err(Skipped::because(
+            "the Python peer speaks the access point's protocol".into(),
+        )),
         Some(call) => PythonPeer::start(&call, base),
         None => Err(Skipped::because("no Call was captured".into())),
     };
@@ -616,7 +731,7 @@ fn main() {
     let _load = Load::start(load);
     let base = Instant::now();
 
-    let measured = measure(kicks, base, false);
+    let measured = measure(kicks, base, false, Wire::AccessPoint);
     let skipped = &measured.python_skipped;
     let steady = figures("steady", measured.steady, skipped);
     let still = figures("first after stillness", measured.still, skipped);
@@ -626,10 +741,19 @@ fn main() {
     let with_dashboard = std::env::var("LATENCY_DASHBOARD")
         .is_ok_and(|v| v == "1")
         .then(|| {
-            let again = measure(kicks, base, true);
+            let again = measure(kicks, base, true, Wire::AccessPoint);
             figures("with the dashboard and a client", again.steady, &None).program
         })
         .flatten();
+    // In the same run, unless LATENCY_SHIMMER=0: the session again, on one Shimmer3.
+    let shimmer = std::env::var("LATENCY_SHIMMER")
+        .map_or(true, |v| v != "0")
+        .then(|| {
+            let again = measure(kicks, base, false, Wire::Shimmer);
+            let steady = figures("on a Shimmer3", again.steady, &again.python_skipped);
+            let still = figures("on a Shimmer3, first after stillness", again.still, &None);
+            (steady, still)
+        });
     let (_, floor_p99, _) = percentiles("floor: pty -> thread -> pty relay", floor(kicks));
     let c = peer_figures("C relay: pty -> process -> pty", c_relay(kicks));
     println!(
@@ -672,6 +796,11 @@ fn main() {
         "python_peer_cpu_percent": measured.python_cpu_percent,
         "dashboard_p50_us": with_dashboard.map(|(p50, _, _)| us(p50)),
         "dashboard_p99_us": with_dashboard.map(|(_, p99, _)| us(p99)),
+        "shimmer_p50_us": shimmer.as_ref().and_then(|(s, _)| s.program).map(|(p50, _, _)| us(p50)),
+        "shimmer_p99_us": shimmer.as_ref().and_then(|(s, _)| s.program).map(|(_, p99, _)| us(p99)),
+        "shimmer_max_us": shimmer.as_ref().and_then(|(s, _)| s.program).map(|(_, _, m)| us(m)),
+        "shimmer_missed": shimmer.as_ref().map(|(s, _)| s.missed),
+        "shimmer_first_after_still_p99_us": shimmer.as_ref().and_then(|(_, s)| s.program).map(|(_, p99, _)| us(p99)),
     });
     println!("{line}");
 }

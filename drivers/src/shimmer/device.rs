@@ -5,7 +5,6 @@
 
 use super::address::ShimmerSource;
 use crate::link::{Link, serial_link};
-use crate::transport::DEFAULT_BAUD;
 use contingency_protocol::shimmer::{
     Battery, Command, CrcMode, Decoder, Event, FirmwareVersion, InquiryRepr, Layout, ShimmerError,
     Triads, Variant, clock, parse_all_calibration,
@@ -13,6 +12,9 @@ use contingency_protocol::shimmer::{
 use std::io::{self, Read, Write};
 use std::time::{Duration, Instant};
 
+/// The port's baud rate: RFCOMM ignores it (the radio sets the pace); 115200 as the vendor's
+/// tools open it, and what a dock's USB serial port takes.
+const BAUD: u32 = 115_200;
 /// How long a command's answer may take.
 pub const COMMAND_TIMEOUT: Duration = Duration::from_millis(1500);
 /// What the link carries, bytes a second: an RN42's default 115200-baud UART (the radio's
@@ -303,7 +305,7 @@ impl Port<'_> {
 impl Connection {
     /// Opens the device at `path` and runs the handshake for `source`'s settings.
     pub fn open(path: &str, source: &ShimmerSource) -> Result<Connection, ShimmerLinkError> {
-        let link = serial_link(path, DEFAULT_BAUD).map_err(|source| ShimmerLinkError::Open {
+        let link = serial_link(path, BAUD).map_err(|source| ShimmerLinkError::Open {
             path: path.to_owned(),
             source,
         })?;

@@ -74,8 +74,13 @@ pub enum ShimmerError {
         alignment: [i8; 9],
     },
     /// A sensor name `--shimmer-sensors` does not know.
-    #[error("unknown Shimmer3 sensor {0:?} (known: {known})", known = super::sensors::SENSOR_NAMES.join(", "))]
-    UnknownSensor(String),
+    #[error("unknown Shimmer3 sensor {name:?} (known: {known})", known = known.join(", "))]
+    UnknownSensor {
+        /// The name given.
+        name: String,
+        /// The names there are.
+        known: &'static [&'static str],
+    },
     /// A sampling rate the 32768 Hz clock cannot divide into.
     #[error("sampling rate {0} Hz: it must lie between 0.5 and 32768 Hz")]
     Rate(f64),

@@ -54,6 +54,13 @@ pub const SENSOR_NAMES: [&str; 22] = {
     names
 };
 
+fn unknown(name: &str) -> ShimmerError {
+    ShimmerError::UnknownSensor {
+        name: name.to_owned(),
+        known: &SENSOR_NAMES,
+    }
+}
+
 /// The sensors a Shimmer3 samples: the 3 bytes of its bitmask, byte 0 first on the wire.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
 pub struct SensorSet(pub [u8; 3]);
@@ -68,8 +75,7 @@ impl SensorSet {
     pub fn parse(list: &str) -> Result<SensorSet, ShimmerError> {
         let list = list.trim();
         if list.len() == 6 && list.bytes().all(|b| b.is_ascii_hexdigit()) {
-            let v = u32::from_str_radix(list, 16)
-                .map_err(|_| ShimmerError::UnknownSensor(list.into()))?;
+            let v = u32::from_str_radix(list, 16).map_err(|_| unknown(list))?;
             return Ok(SensorSet([(v >> 16) as u8, (v >> 8) as u8, v as u8]));
         }
         let mut set = SensorSet::default();
@@ -77,7 +83,7 @@ impl SensorSet {
             let s = SENSORS[..SENSOR_NAMES.len()]
                 .iter()
                 .find(|s| s.name.eq_ignore_ascii_case(name))
-                .ok_or_else(|| ShimmerError::UnknownSensor(name.to_string()))?;
+                .ok_or_else(|| unknown(name))?;
             set.0[s.byte] |= s.bit;
         }
         Ok(set)
@@ -191,9 +197,11 @@ mod tests {
             SensorSet::parse("400104").unwrap(),
             SensorSet([0x40, 0x01, 0x04])
         );
-        assert_eq!(
-            SensorSet::parse("gyro,ecg"),
-            Err(ShimmerError::UnknownSensor("ecg".into()))
+        let e = SensorSet::parse("gyro,ecg").unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("unknown Shimmer3 sensor \"ecg\" (known: ln_accel, gyro,"),
+            "{e}"
         );
         assert_eq!(SensorSet::IMU.names(), ["ln_accel", "gyro", "wr_accel"]);
     }
