@@ -1,5 +1,5 @@
 //! Decode throughput of the Shimmer3 stream decoder over a stream of data packets: the
-//! session's layout (wide-range accelerometer and gyroscope, 22 bytes) and the vendor's full
+//! simulator's layout (both accelerometers and the gyroscope, 22 bytes) and the vendor's full
 //! inertial set (13 channels, 30 bytes), without CRC and in CRC mode 2, and the packets also
 //! calibrated (the driver's work per packet). Figures are recorded in `BENCHMARKS.md`.
 //!
@@ -70,10 +70,7 @@ fn decode(stream: &[u8], config: &DeviceConfig, crc: CrcMode, calibrate: Option<
 
 fn bench(c: &mut Criterion) {
     let sets = [
-        (
-            "session_22B",
-            SensorSet::parse("wr_accel,gyro").expect("names"),
-        ),
+        ("imu_22B", SensorSet::IMU),
         ("full_imu_30B", SensorSet([0xE0, 0x30, 0x00])),
     ];
     for (name, sensors) in sets {
