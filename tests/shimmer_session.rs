@@ -28,14 +28,8 @@ fn config() -> SessionConfig {
     .unwrap()
 }
 
-fn info(dir: &Path) -> toml::Value {
-    toml::from_str(&std::fs::read_to_string(dir.join("session.toml")).unwrap()).unwrap()
-}
-
-#[test]
-fn a_session_on_two_damaged_shimmers_with_an_unplug_completes_verifies_and_replays() {
-    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("shimmer-session");
-    let _ = std::fs::remove_dir_all(&tmp);
+/// Two fake Shimmers worn by U05, their bytes flipped and dropped, and the fake NAO.
+fn world(dir: &Path) -> Arc<Mutex<ShimmerWorld>> {
     let mut setup = ShimmerSetup::new(2, SPEED, 5);
     setup.corrupt = 2e-4;
     setup.drop = 1e-4;
@@ -43,9 +37,12 @@ fn a_session_on_two_damaged_shimmers_with_an_unplug_completes_verifies_and_repla
         profile: Profile::load(&profile_path()).unwrap(),
         engagement: EngagementModel::Learning,
     });
-    let world = Arc::new(Mutex::new(
-        ShimmerWorld::start(&tmp.join("devices"), &setup).unwrap(),
-    ));
+    Arc::new(Mutex::new(ShimmerWorld::start(dir, &setup).unwrap()))
+}
+
+/// A session on the world's devices while the rewarded leg's Shimmer goes away in the
+/// contingency phase for 0.7 s of its time; returns the IMU's address.
+fn session(world: &Arc<Mutex<ShimmerWorld>>, dir: &Path) -> String {
     let (imu, robot) = {
         let w = world.lock().unwrap();
         let paths: Vec<String> = w
@@ -58,20 +55,18 @@ fn a_session_on_two_damaged_shimmers_with_an_unplug_completes_verifies_and_repla
             format!("serial:{}", w.nao.path().display()),
         )
     };
-    // The rewarded leg's Shimmer goes away in the contingency phase for 0.7 s of its time.
     let script = hw_sim::script::FaultScript::parse(
         "[[fault]]\nkind = \"unplug-imu\"\nat = 20.0\nseconds = 0.7\n",
     )
     .unwrap();
     let faults = {
-        let world = Arc::clone(&world);
+        let world = Arc::clone(world);
         std::thread::spawn(move || {
             script.run(SPEED, &AtomicBool::new(false), |_, step| {
                 world.lock().unwrap().apply(step).unwrap();
             });
         })
     };
-    let dir = tmp.join("record");
     let request = RunRequest {
         config: config(),
         imu: Some(imu.clone()),
@@ -79,7 +74,7 @@ fn a_session_on_two_damaged_shimmers_with_an_unplug_completes_verifies_and_repla
         robot_security: Default::default(),
         profile: Some(profile_path()),
         policy: contingency::session::setup::PolicyChoice::Trained,
-        out: Some(dir.clone()),
+        out: Some(dir.to_owned()),
         speed: Some(SPEED),
         seed: 3,
         status: false,
@@ -97,16 +92,21 @@ fn a_session_on_two_damaged_shimmers_with_an_unplug_completes_verifies_and_repla
     .unwrap();
     faults.join().unwrap();
     assert_eq!(summary.ended, contingency::session::info::Ended::Completed);
+    imu
+}
 
-    let session = info(&dir);
-    assert_eq!(session["imu"].as_str(), Some(imu.as_str()));
+/// `session.toml` names the Shimmers, and the unplug is in the record: the link lost, and
+/// the rewarded leg's gap as long as the time away (0.7 s of the device's clock at 128 Hz,
+/// and the reconnect's handshake).
+fn check_record(dir: &Path, imu: &str) {
+    let session: toml::Value =
+        toml::from_str(&std::fs::read_to_string(dir.join("session.toml")).unwrap()).unwrap();
+    assert_eq!(session["imu"].as_str(), Some(imu));
     assert_eq!(session["sensors"].as_array().map(Vec::len), Some(2));
     assert_eq!(session["rate_hz"].as_float(), Some(128.0));
     let totals = &session["totals"];
     assert!(totals["reconnects"].as_integer().unwrap() >= 1, "{totals}");
     assert!(totals["gaps"].as_integer().unwrap() >= 1, "{totals}");
-    // The unplug is in the record: the link lost, and the rewarded leg's gap as long as the
-    // time away (0.7 s of the device's clock at 128 Hz, and the reconnect's handshake).
     let events = std::fs::read_to_string(dir.join("events.jsonl")).unwrap();
     let events: Vec<serde_json::Value> = events
         .lines()
@@ -123,14 +123,16 @@ fn a_session_on_two_damaged_shimmers_with_an_unplug_completes_verifies_and_repla
         lost >= 89,
         "the longest gap of sensor 1 lost {lost} records"
     );
-    let faults = world.lock().unwrap().shimmers[0].faults();
-    assert!(faults.flipped > 0 && faults.dropped > 0, "{faults:?}");
+    let verification = contingency::session::verify::verify(dir);
+    assert!(
+        verification.verified && verification.findings.is_empty(),
+        "{:?}",
+        verification.findings
+    );
+}
 
-    let verification = contingency::session::verify::verify(&dir);
-    assert!(verification.verified, "{:?}", verification.findings);
-    assert!(verification.findings.is_empty());
-
-    // Every kick the robot made is one the record ordered, and each one within its limits.
+/// Every kick the robot made is one the record ordered, each within its limits.
+fn check_robot(world: &Mutex<ShimmerWorld>, dir: &Path) {
     let rewards = csv::Reader::from_path(dir.join("rewards.csv"))
         .unwrap()
         .records()
@@ -151,17 +153,16 @@ fn a_session_on_two_damaged_shimmers_with_an_unplug_completes_verifies_and_repla
         .count();
     assert_eq!(motions, rewards);
     assert!(rewards >= 3, "the demonstration's kicks at least");
+}
 
-    let again = tmp.join("replay");
-    replay(
-        &ReplayRequest {
-            source: dir.clone(),
-            out: Some(again.clone()),
-            ..ReplayRequest::default()
-        },
-        contingency::session::events::Observers::none(),
-    )
-    .unwrap();
+/// The replay of the record makes the same movements and segments, byte for byte.
+fn check_replay(dir: &Path, again: &Path) {
+    let request = ReplayRequest {
+        source: dir.to_owned(),
+        out: Some(again.to_owned()),
+        ..ReplayRequest::default()
+    };
+    replay(&request, contingency::session::events::Observers::none()).unwrap();
     for f in ["movements.csv", "segments.csv"] {
         let (a, b) = (
             std::fs::read(dir.join(f)).unwrap(),
@@ -169,4 +170,18 @@ fn a_session_on_two_damaged_shimmers_with_an_unplug_completes_verifies_and_repla
         );
         assert!(a == b, "{f} differs in the replay");
     }
+}
+
+#[test]
+fn a_session_on_two_damaged_shimmers_with_an_unplug_completes_verifies_and_replays() {
+    let tmp = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("shimmer-session");
+    let _ = std::fs::remove_dir_all(&tmp);
+    let world = world(&tmp.join("devices"));
+    let dir = tmp.join("record");
+    let imu = session(&world, &dir);
+    check_record(&dir, &imu);
+    let faults = world.lock().unwrap().shimmers[0].faults();
+    assert!(faults.flipped > 0 && faults.dropped > 0, "{faults:?}");
+    check_robot(&world, &dir);
+    check_replay(&dir, &tmp.join("replay"));
 }

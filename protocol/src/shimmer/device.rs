@@ -6,7 +6,7 @@
 use super::calibration::{BLOCK_LEN, Block, Sensor};
 use super::channel::MagChip;
 use super::command::{
-    FirmwareVersion, argument_len, blocked_while_sensing, calibration_sensor, op,
+    FirmwareVersion, Reply, argument_len, blocked_while_sensing, calibration_sensor, op, reply_of,
 };
 use super::crc::CrcMode;
 use super::inquiry::{InquiryRepr, Variant};
@@ -85,6 +85,92 @@ impl DeviceConfig {
     /// The packet layout of its sensors.
     pub fn layout(&self) -> Layout {
         self.sensors.layout(self.chip)
+    }
+
+    /// The answer to "get" command `opcode`, as `(response code, payload)`; `None` for any
+    /// other command.
+    fn get(&self, opcode: u8) -> Option<(u8, Vec<u8>)> {
+        let one = |code, v: u8| Some((code, vec![v]));
+        match opcode {
+            op::INQUIRY => Some((op::INQUIRY_RESPONSE, self.inquiry().emit())),
+            op::GET_SAMPLING_RATE => Some((
+                op::SAMPLING_RATE_RESPONSE,
+                self.divider.to_le_bytes().to_vec(),
+            )),
+            op::GET_FIRMWARE_VERSION => {
+                Some((op::FIRMWARE_VERSION_RESPONSE, self.firmware.emit().to_vec()))
+            }
+            op::GET_HARDWARE_VERSION => {
+                one(op::HARDWARE_VERSION_RESPONSE, Variant::Shimmer3.hardware())
+            }
+            op::GET_ALL_CALIBRATION => {
+                let mut all = Vec::with_capacity(4 * BLOCK_LEN);
+                for s in [Sensor::LnAccel, Sensor::Gyro, Sensor::Mag, Sensor::WrAccel] {
+                    all.extend_from_slice(&self.block(s).emit());
+                }
+                Some((op::ALL_CALIBRATION_RESPONSE, all))
+            }
+            op::GET_CONFIG_BYTES => Some((op::CONFIG_BYTES_RESPONSE, self.config.to_vec())),
+            op::GET_WR_ACCEL_RANGE => one(op::WR_ACCEL_RANGE_RESPONSE, self.range(Sensor::WrAccel)),
+            op::GET_GYRO_RANGE => one(op::GYRO_RANGE_RESPONSE, self.range(Sensor::Gyro)),
+            op::GET_MAG_GAIN => one(op::MAG_GAIN_RESPONSE, self.range(Sensor::Mag)),
+            op::GET_RWC => Some((op::RWC_RESPONSE, self.rwc.to_le_bytes().to_vec())),
+            op::GET_DEVICE_NAME => {
+                let name = &self.name[..self.name.len().min(255)];
+                let mut payload = vec![name.len() as u8];
+                payload.extend_from_slice(name);
+                Some((op::DEVICE_NAME_RESPONSE, payload))
+            }
+            // Experiment id (none) and config time (0), as an unconfigured device holds them.
+            0x7E => Some((0x7D, vec![0])),
+            0x87 => Some((0x86, vec![1, b'0'])),
+            o => match (calibration_sensor(o), reply_of(o)) {
+                (Some(sensor), Reply::Fixed { code, .. }) => {
+                    Some((code, self.block(sensor).emit().to_vec()))
+                }
+                _ => None,
+            },
+        }
+    }
+
+    /// Takes "set" command `opcode` (a command this type does not hold, such as a logging
+    /// command, is acknowledged and changes nothing); false if the firmware refuses it.
+    fn set(&mut self, opcode: u8, args: &[u8]) -> bool {
+        let arg = args.first().copied().unwrap_or(0);
+        match opcode {
+            op::SET_SAMPLING_RATE => {
+                let divider = u16::from_le_bytes([arg, args.get(1).copied().unwrap_or(0)]);
+                if divider == 0 {
+                    return false;
+                }
+                self.divider = divider;
+            }
+            op::SET_SENSORS => {
+                let mut set = [0u8; 3];
+                set.iter_mut().zip(args).for_each(|(s, a)| *s = *a);
+                self.sensors = SensorSet(set);
+            }
+            op::SET_CONFIG_BYTES => self.config.iter_mut().zip(args).for_each(|(c, a)| *c = *a),
+            op::SET_WR_ACCEL_RANGE => {
+                self.config[0] = (self.config[0] & !0x0C) | ((arg & 0x03) << 2)
+            }
+            op::SET_GYRO_RANGE => self.config[2] = (self.config[2] & !0x03) | (arg & 0x03),
+            op::SET_MAG_GAIN => self.config[2] = (self.config[2] & 0x1F) | ((arg & 0x07) << 5),
+            op::SET_RWC => self.rwc = u64::from_le_bytes(args.try_into().unwrap_or([0; 8])),
+            op::SET_DEVICE_NAME => self.name = args.get(1..).unwrap_or_default().to_vec(),
+            op::RESET_CONFIGURATION => {
+                *self = DeviceConfig {
+                    firmware: self.firmware,
+                    ..DeviceConfig::new(self.chip)
+                }
+            }
+            o => {
+                if let (Some(sensor), Ok(block)) = (calibration_sensor(o), Block::parse(args)) {
+                    self.set_block(sensor, block);
+                }
+            }
+        }
+        true
     }
 
     /// Its inquiry answer.
@@ -193,148 +279,58 @@ impl Device {
         }
     }
 
-    /// One command.
+    /// One command: refused while sensing if it is a "set"; the device's own state
+    /// (streaming, the status prefix, CRC mode, in-stream answers); a "get" of the
+    /// configuration answered; a "set" taken.
     fn command(&mut self, opcode: u8, args: &[u8], out: &mut Vec<u8>) -> Option<Change> {
         if self.sensing && blocked_while_sensing(opcode) {
             out.push(op::NACK);
             return Some(Change::Refused(opcode));
         }
-        let cfg = &mut self.config;
         let arg = args.first().copied().unwrap_or(0);
-        let mut change = None;
-        let response: Option<(u8, Vec<u8>)> = match opcode {
-            op::INQUIRY => Some((op::INQUIRY_RESPONSE, cfg.inquiry().emit())),
-            op::GET_SAMPLING_RATE => Some((
-                op::SAMPLING_RATE_RESPONSE,
-                cfg.divider.to_le_bytes().to_vec(),
-            )),
-            op::SET_SAMPLING_RATE => {
-                let divider = u16::from_le_bytes([args[0], args[1]]);
-                if divider == 0 {
-                    out.push(op::NACK);
-                    return Some(Change::Refused(opcode));
-                }
-                cfg.divider = divider;
-                None
+        match opcode {
+            op::START_STREAMING | op::STOP_STREAMING => {
+                self.sensing = opcode == op::START_STREAMING;
+                out.push(op::ACK);
+                return Some(if self.sensing {
+                    Change::Started
+                } else {
+                    Change::Stopped
+                });
             }
-            op::SET_SENSORS => {
-                cfg.sensors = SensorSet([args[0], args[1], args[2]]);
-                None
-            }
-            op::START_STREAMING => {
-                self.sensing = true;
-                change = Some(Change::Started);
-                None
-            }
-            op::STOP_STREAMING => {
-                self.sensing = false;
-                change = Some(Change::Stopped);
-                None
-            }
-            op::GET_FIRMWARE_VERSION => {
-                Some((op::FIRMWARE_VERSION_RESPONSE, cfg.firmware.emit().to_vec()))
-            }
-            op::GET_HARDWARE_VERSION => Some((
-                op::HARDWARE_VERSION_RESPONSE,
-                vec![Variant::Shimmer3.hardware()],
-            )),
-            op::GET_ALL_CALIBRATION => {
-                let mut all = Vec::with_capacity(4 * BLOCK_LEN);
-                for s in [Sensor::LnAccel, Sensor::Gyro, Sensor::Mag, Sensor::WrAccel] {
-                    all.extend_from_slice(&cfg.block(s).emit());
-                }
-                Some((op::ALL_CALIBRATION_RESPONSE, all))
-            }
-            op::GET_CONFIG_BYTES => Some((op::CONFIG_BYTES_RESPONSE, cfg.config.to_vec())),
-            op::SET_CONFIG_BYTES => {
-                cfg.config.copy_from_slice(&args[..4]);
-                None
-            }
-            op::GET_WR_ACCEL_RANGE => Some((
-                op::WR_ACCEL_RANGE_RESPONSE,
-                vec![cfg.range(Sensor::WrAccel)],
-            )),
-            op::SET_WR_ACCEL_RANGE => {
-                cfg.config[0] = (cfg.config[0] & !0x0C) | ((arg & 0x03) << 2);
-                None
-            }
-            op::GET_GYRO_RANGE => Some((op::GYRO_RANGE_RESPONSE, vec![cfg.range(Sensor::Gyro)])),
-            op::SET_GYRO_RANGE => {
-                cfg.config[2] = (cfg.config[2] & !0x03) | (arg & 0x03);
-                None
-            }
-            op::GET_MAG_GAIN => Some((op::MAG_GAIN_RESPONSE, vec![cfg.range(Sensor::Mag)])),
-            op::SET_MAG_GAIN => {
-                cfg.config[2] = (cfg.config[2] & 0x1F) | ((arg & 0x07) << 5);
-                None
-            }
-            op::GET_RWC => Some((op::RWC_RESPONSE, cfg.rwc.to_le_bytes().to_vec())),
-            op::SET_RWC => {
-                cfg.rwc = u64::from_le_bytes(args[..8].try_into().unwrap_or([0; 8]));
-                None
-            }
-            op::GET_DEVICE_NAME => {
-                let mut name = vec![cfg.name.len().min(255) as u8];
-                name.extend_from_slice(&cfg.name[..cfg.name.len().min(255)]);
-                Some((op::DEVICE_NAME_RESPONSE, name))
-            }
-            op::SET_DEVICE_NAME => {
-                cfg.name = args[1..].to_vec();
-                None
-            }
-            op::STATUS_ACK_PREFIX => {
-                self.status_prefix = arg != 0;
-                None
-            }
-            op::RESET_CONFIGURATION => {
-                let chip = cfg.chip;
-                let firmware = cfg.firmware;
-                *cfg = DeviceConfig {
-                    firmware,
-                    ..DeviceConfig::new(chip)
-                };
-                None
-            }
-            o if calibration_sensor(o).is_some() => {
-                let sensor = calibration_sensor(o)?;
-                match super::command::reply_of(o) {
-                    super::command::Reply::Fixed { code, .. } => {
-                        Some((code, cfg.block(sensor).emit().to_vec()))
-                    }
-                    _ => {
-                        if let Ok(block) = Block::parse(args) {
-                            cfg.set_block(sensor, block);
-                        }
-                        None
-                    }
-                }
-            }
-            op::GET_STATUS => {
-                let status = [op::ACK, op::IN_STREAM, op::STATUS, self.status()];
-                self.unit(&status, out);
-                return change;
-            }
-            op::GET_BATTERY => {
-                let battery = [op::ACK, op::IN_STREAM, op::BATTERY, 0x6D, 0x0A, 0x40];
-                self.unit(&battery, out);
-                return change;
-            }
+            op::STATUS_ACK_PREFIX => self.status_prefix = arg != 0,
             op::SET_CRC_MODE => {
+                // The ACK goes in the old mode; what follows in the new.
                 out.push(op::ACK);
                 self.crc = CrcMode::from_code(arg).unwrap_or(CrcMode::Off);
-                return change;
+                return None;
             }
-            _ => None,
-        };
-        match response {
-            None => out.push(op::ACK),
-            Some((code, payload)) => {
-                let mut unit = vec![op::ACK, code];
-                unit.extend_from_slice(&payload);
-                self.unit(&unit, out);
+            op::GET_STATUS => {
+                self.unit(&[op::ACK, op::IN_STREAM, op::STATUS, self.status()], out);
+                return None;
             }
+            op::GET_BATTERY => {
+                self.unit(
+                    &[op::ACK, op::IN_STREAM, op::BATTERY, 0x6D, 0x0A, 0x40],
+                    out,
+                );
+                return None;
+            }
+            _ => {}
         }
-        change
+        if let Some((code, payload)) = self.config.get(opcode) {
+            let mut unit = vec![op::ACK, code];
+            unit.extend_from_slice(&payload);
+            self.unit(&unit, out);
+            return None;
+        }
+        if self.config.set(opcode, args) {
+            out.push(op::ACK);
+            None
+        } else {
+            out.push(op::NACK);
+            Some(Change::Refused(opcode))
+        }
     }
 
     /// `unit` and its CRC, if the mode has one.
