@@ -751,7 +751,11 @@ fn main() {
         .then(|| {
             let again = measure(kicks, base, false, Wire::Shimmer);
             let steady = figures("on a Shimmer3", again.steady, &again.python_skipped);
-            let still = figures("on a Shimmer3, first after stillness", again.still, &again.python_skipped);
+            let still = figures(
+                "on a Shimmer3, first after stillness",
+                again.still,
+                &again.python_skipped,
+            );
             (steady, still)
         });
     let (_, floor_p99, _) = percentiles("floor: pty -> thread -> pty relay", floor(kicks));

@@ -31,6 +31,7 @@
 //! - [`regular`]: files read only when they are regular files (no FIFO, device or link).
 
 pub mod ap_config;
+mod bridge;
 pub mod capture;
 pub mod imu_ap;
 pub mod link;

@@ -383,20 +383,31 @@ fn pace(
                     .fetch_add(excess as u64, Ordering::Relaxed);
             }
         }
-        match master.write(&backlog) {
-            Ok(n) => {
-                backlog.drain(..n);
-            }
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock
-                ) => {}
-            // No one has the slave side open: the bytes are lost, as on a real line.
-            Err(_) => {
-                backlog.clear();
-                std::thread::sleep(Duration::from_millis(2));
-            }
+        if !write_backlog(&mut master, &mut backlog) {
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+}
+
+/// Writes what of `backlog` the pty's master side takes now, without waiting; false if no one
+/// has the slave side open (the bytes are lost, as on a real line, and the backlog emptied).
+pub(crate) fn write_backlog(master: &mut TTYPort, backlog: &mut Vec<u8>) -> bool {
+    match master.write(backlog) {
+        Ok(n) => {
+            backlog.drain(..n);
+            true
+        }
+        Err(e)
+            if matches!(
+                e.kind(),
+                io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock
+            ) =>
+        {
+            true
+        }
+        Err(_) => {
+            backlog.clear();
+            false
         }
     }
 }

@@ -10,7 +10,7 @@
 //! prefix on again, as the firmware does at a disconnect).
 
 use crate::ap_device::SharedInfant;
-use crate::devices::{NaoDevice, PtyLink, nonblocking};
+use crate::devices::{NaoDevice, PtyLink, nonblocking, write_backlog};
 use crate::faults::{ALTERED, FaultCounts, LinkFaults};
 use crate::infant::{InfantSetup, KickingInfant, LoggedKick};
 use crate::nao::MotionWatcher;
@@ -18,7 +18,7 @@ use crate::script::Step;
 use crate::shimmer::{FakeShimmer, SentPacket, default_config};
 use contingency_protocol::shimmer::{CrcMode, MagChip};
 use serialport::{SerialPort, TTYPort};
-use std::io::{self, Read, Write};
+use std::io::{self, Read};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
@@ -245,17 +245,7 @@ fn pace(mut master: TTYPort, shared: &Shared, speed: f64, powered: Instant, stop
                 log_packets(&touched, sent, &shared.sent);
             }
         }
-        match master.write(&backlog) {
-            Ok(n) => {
-                backlog.drain(..n);
-            }
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock
-                ) => {}
-            Err(_) => backlog.clear(),
-        }
+        write_backlog(&mut master, &mut backlog);
         std::thread::sleep(Duration::from_micros(500));
     }
 }

@@ -16,14 +16,13 @@
 use super::address::{LslSource, Query};
 use super::channels::{ChannelMeta, Mapping, MappingError, mapping};
 use crate::ap_config::ApConfig;
-use crate::link::{Link, LinkWriter, READ_TIMEOUT};
+use crate::link::{Link, READ_TIMEOUT};
 use contingency_lsl::{ChannelFormat, Element, Inlet, LslError, StreamInfo};
 use contingency_protocol::imu::{
-    ApMode, DeviceSide, IdentityRepr, OutputRate, Repr, SampleRepr, SampleStatus, SensorFlags,
-    SensorInfo,
+    ApMode, DeviceSide, IdentityRepr, Repr, SampleRepr, SampleStatus, SensorFlags, SensorInfo,
 };
 use std::collections::VecDeque;
-use std::io::{self, Read, Write};
+use std::io::{self, Read};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -303,13 +302,7 @@ pub fn configure(
     config: &mut ApConfig,
 ) -> Result<f64, LslStreamError> {
     let hz = nominal_rate(source, timeout)?;
-    config.rate = OutputRate::ALL
-        .into_iter()
-        .min_by(|a, b| {
-            let off = |r: &OutputRate| (f64::from(r.hz()) - hz).abs();
-            off(a).total_cmp(&off(b))
-        })
-        .unwrap_or(OutputRate::Hz128);
+    config.rate = crate::bridge::nearest_rate(hz);
     Ok(hz)
 }
 
@@ -323,7 +316,7 @@ pub fn open(source: &LslSource, timeout: Duration) -> io::Result<Link> {
             contingency_protocol::imu::crc32c(format!("{serial}{}", info.source_id()).as_bytes());
         streams.push(stream);
     }
-    let (commands, heard) = mpsc::channel();
+    let (commands, heard) = crate::bridge::commands();
     let identity = IdentityRepr {
         seq: 0,
         protocol_version: 1,
@@ -350,33 +343,11 @@ pub fn open(source: &LslSource, timeout: Duration) -> io::Result<Link> {
     };
     Ok(Link {
         reader: Box::new(reader),
-        writer: Some(Box::new(Writer { commands })),
+        writer: Some(Box::new(commands)),
         close: Box::new(|| {}),
         ready: None,
         adapter: None,
     })
-}
-
-/// The writing half: hands the driver's bytes to the reading half, which answers them.
-struct Writer {
-    commands: mpsc::Sender<Vec<u8>>,
-}
-
-impl Write for Writer {
-    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        let _ = self.commands.send(buf.to_vec());
-        Ok(buf.len())
-    }
-
-    fn flush(&mut self) -> io::Result<()> {
-        Ok(())
-    }
-}
-
-impl LinkWriter for Writer {
-    fn try_write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        self.write(buf)
-    }
 }
 
 /// The reading half: the access point's answers (the protocol's [`DeviceSide`]), then the
@@ -405,14 +376,7 @@ impl Read for Reader {
                 Err(_) => return Err(io::ErrorKind::TimedOut.into()),
             }
         }
-        if self.out.is_empty() {
-            return Err(io::ErrorKind::TimedOut.into());
-        }
-        let n = buf.len().min(self.out.len());
-        for (slot, byte) in buf.iter_mut().zip(self.out.drain(..n)) {
-            *slot = byte;
-        }
-        Ok(n)
+        crate::bridge::hand_out(&mut self.out, buf)
     }
 }
 

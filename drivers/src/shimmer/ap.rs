@@ -17,14 +17,13 @@
 use super::address::ShimmerSource;
 use super::device::{Connection, Packet, ShimmerLinkError};
 use crate::ap_config::ApConfig;
-use crate::link::{Link, LinkWriter, READ_TIMEOUT};
+use crate::link::{Link, READ_TIMEOUT};
 use contingency_protocol::imu::{
-    ApMode, DeviceSide, IdentityRepr, OutputRate, Repr, SampleRepr, SampleStatus, SensorFlags,
-    SensorInfo,
+    ApMode, DeviceSide, IdentityRepr, Repr, SampleRepr, SampleStatus, SensorFlags, SensorInfo,
 };
 use contingency_protocol::shimmer::clock::{TICKS_PER_S, WRAP, ticks_to_us};
 use std::collections::{BTreeMap, VecDeque};
-use std::io::{self, Read, Write};
+use std::io::{self, Read};
 use std::sync::Mutex;
 use std::sync::mpsc;
 use std::time::Instant;
@@ -73,13 +72,7 @@ pub fn configure(source: &ShimmerSource, config: &mut ApConfig) -> Result<f64, S
         rate = Some(hz);
     }
     let hz = rate.unwrap_or(f64::from(config.rate.hz()));
-    config.rate = OutputRate::ALL
-        .into_iter()
-        .min_by(|a, b| {
-            let off = |r: &OutputRate| (f64::from(r.hz()) - hz).abs();
-            off(a).total_cmp(&off(b))
-        })
-        .unwrap_or(OutputRate::Hz128);
+    config.rate = crate::bridge::nearest_rate(hz);
     Ok(hz)
 }
 
@@ -122,7 +115,7 @@ pub fn open(source: &ShimmerSource) -> io::Result<Link> {
         Some(fd) => Some(fd.try_clone()?),
         None => None,
     };
-    let (commands, heard) = mpsc::channel();
+    let (commands, heard) = crate::bridge::commands();
     let reader = Reader {
         devices,
         heard,
@@ -133,7 +126,7 @@ pub fn open(source: &ShimmerSource) -> io::Result<Link> {
     };
     Ok(Link {
         reader: Box::new(reader),
-        writer: Some(Box::new(Writer { commands })),
+        writer: Some(Box::new(commands)),
         close: Box::new(|| {}),
         ready,
         adapter: None,
@@ -220,28 +213,6 @@ fn now_us() -> u64 {
         .map_or(0, |d| d.as_micros() as u64)
 }
 
-/// The writing half: hands the driver's bytes to the reading half, which answers them.
-struct Writer {
-    commands: mpsc::Sender<Vec<u8>>,
-}
-
-impl Write for Writer {
-    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        let _ = self.commands.send(buf.to_vec());
-        Ok(buf.len())
-    }
-
-    fn flush(&mut self) -> io::Result<()> {
-        Ok(())
-    }
-}
-
-impl LinkWriter for Writer {
-    fn try_write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        self.write(buf)
-    }
-}
-
 /// The reading half: the access point's answers, then the devices' packets as frames.
 struct Reader {
     devices: Vec<Device>,
@@ -266,14 +237,7 @@ impl Read for Reader {
                 Err(_) => return Err(io::ErrorKind::TimedOut.into()),
             }
         }
-        if self.out.is_empty() {
-            return Err(io::ErrorKind::TimedOut.into());
-        }
-        let n = buf.len().min(self.out.len());
-        for (slot, byte) in buf.iter_mut().zip(self.out.drain(..n)) {
-            *slot = byte;
-        }
-        Ok(n)
+        crate::bridge::hand_out(&mut self.out, buf)
     }
 }
 

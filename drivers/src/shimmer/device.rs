@@ -17,6 +17,8 @@ use std::time::{Duration, Instant};
 const BAUD: u32 = 115_200;
 /// How long a command's answer may take.
 pub const COMMAND_TIMEOUT: Duration = Duration::from_millis(1500);
+/// How long packets may still arrive after a stop's ACK (a radio's buffer).
+const STOP_SETTLE: Duration = Duration::from_millis(60);
 /// What the link carries, bytes a second: an RN42's default 115200-baud UART (the radio's
 /// own rate is higher; the UART between it and the MCU is the narrow part).
 pub const LINK_BYTES_PER_S: f64 = 11_520.0;
@@ -278,6 +280,20 @@ impl Port<'_> {
         }
     }
 
+    /// Reads and drops what comes within `wait`, and starts the decoder afresh.
+    fn drain(&mut self, wait: Duration) -> io::Result<()> {
+        let until = Instant::now() + wait;
+        while Instant::now() < until {
+            match self.link.reader.read(&mut self.buf[..]) {
+                Ok(_) => {}
+                Err(e) if e.kind() == io::ErrorKind::TimedOut => {}
+                Err(e) => return Err(e),
+            }
+        }
+        self.decoder = Decoder::new();
+        Ok(())
+    }
+
     /// `command`'s response payload (an ACK alone is an answer that cannot be read).
     fn get(&mut self, command: Command) -> Result<Vec<u8>, ShimmerLinkError> {
         match self.command(command)? {
@@ -403,6 +419,17 @@ impl Connection {
 /// The host's side, command by command (see the module's doc).
 fn handshake(port: &mut Port<'_>, source: &ShimmerSource) -> Result<DeviceInfo, ShimmerLinkError> {
     let path = port.path.to_owned();
+    // First of all, quiet: a device another host left streaming refuses every setting, and
+    // until the inquiry says how long its packets are, their bytes cannot be told from
+    // answers. Its packets still on the way (and any byte taken for the ACK) are read and
+    // dropped.
+    port.command(Command::StopStreaming)?;
+    port.drain(STOP_SETTLE)
+        .map_err(|source| ShimmerLinkError::Link {
+            path: path.clone(),
+            command: Command::StopStreaming.name(),
+            source,
+        })?;
     // The prefix is back on after every disconnect; firmware before 0.15.4 ignores the
     // command (no answer), and then keeps it.
     if let Err(e) = port.command(Command::StatusAckPrefix(false)) {
@@ -435,8 +462,6 @@ fn handshake(port: &mut Port<'_>, source: &ShimmerSource) -> Result<DeviceInfo, 
     if firmware.id == 2 {
         return Err(ShimmerLinkError::Firmware { path, firmware });
     }
-    // A device another host left streaming refuses every setting.
-    port.command(Command::StopStreaming)?;
     if let Some(divider) = source.divider {
         port.command(Command::SetSamplingRate(divider))?;
     }

@@ -304,10 +304,10 @@ impl Decoder {
                     if let Some(skip) = self.take_skip() {
                         return Some(skip);
                     }
+                    // A response code that is not the one due is a stray `FF` (a byte of a
+                    // packet, line noise) as often as a wrong answer: the command stays
+                    // pending, and the host's timeout decides.
                     self.stats.corrupt += 1;
-                    if matches!(reason, Corruption::ResponseCode { .. }) {
-                        self.pop_pending();
-                    }
                     self.skip(1);
                     return Some(Event::Corrupt { offset: at, reason });
                 }
