@@ -418,43 +418,67 @@ impl Connection {
 
 /// The host's side, command by command (see the module's doc).
 fn handshake(port: &mut Port<'_>, source: &ShimmerSource) -> Result<DeviceInfo, ShimmerLinkError> {
-    let path = port.path.to_owned();
-    // First of all, quiet: a device another host left streaming refuses every setting, and
-    // until the inquiry says how long its packets are, their bytes cannot be told from
-    // answers. Its packets still on the way (and any byte taken for the ACK) are read and
-    // dropped.
+    quiet(port)?;
+    let firmware = identify(port)?;
+    if let Some(divider) = source.divider {
+        port.command(Command::SetSamplingRate(divider))?;
+    }
+    if let Some(sensors) = source.sensors {
+        port.command(Command::SetSensors(sensors))?;
+    }
+    let (layout, divider, triads) = stream_layout(port, source)?;
+    let battery = match port.get(Command::GetBattery) {
+        Ok(p) => Battery::parse(&p).ok(),
+        Err(ShimmerLinkError::Silent { .. }) => None,
+        Err(e) => return Err(e),
+    };
+    let crc = crc_mode(port, source)?;
+    let info = DeviceInfo {
+        firmware,
+        layout,
+        divider,
+        triads,
+        crc,
+        battery,
+    };
+    check_budget(port.path, &info)?;
+    Ok(info)
+}
+
+/// First of all, quiet: a device another host left streaming refuses every setting, and
+/// until the inquiry says how long its packets are, their bytes cannot be told from answers.
+/// Its packets still on the way (and any byte taken for the ACK) are read and dropped. Then
+/// the status prefix off: it is back on after every disconnect; firmware before 0.15.4
+/// ignores the command (no answer), and then keeps it.
+fn quiet(port: &mut Port<'_>) -> Result<(), ShimmerLinkError> {
     port.command(Command::StopStreaming)?;
     port.drain(STOP_SETTLE)
         .map_err(|source| ShimmerLinkError::Link {
-            path: path.clone(),
+            path: port.path.to_owned(),
             command: Command::StopStreaming.name(),
             source,
         })?;
-    // The prefix is back on after every disconnect; firmware before 0.15.4 ignores the
-    // command (no answer), and then keeps it.
-    if let Err(e) = port.command(Command::StatusAckPrefix(false)) {
-        match e {
-            ShimmerLinkError::Silent { .. } => {
-                tracing::warn!(%path, "no answer to A3 (status ACK prefix off): an old firmware's unsolicited status may be mistaken for an answer")
-            }
-            other => return Err(other),
+    match port.command(Command::StatusAckPrefix(false)) {
+        Ok(_) => Ok(()),
+        Err(ShimmerLinkError::Silent { .. }) => {
+            tracing::warn!(path = %port.path, "no answer to A3 (status ACK prefix off): an old firmware's unsolicited status may be mistaken for an answer");
+            Ok(())
         }
+        Err(other) => Err(other),
     }
+}
+
+/// The hardware (a Shimmer3, else refused by name) and its firmware (one that streams).
+fn identify(port: &mut Port<'_>) -> Result<FirmwareVersion, ShimmerLinkError> {
+    let path = port.path.to_owned();
     let hw = port.get(Command::GetHardwareVersion)?;
-    match hw.first().copied().and_then(Variant::from_hardware) {
-        Some(Variant::Shimmer3) => {}
-        Some(v) => {
-            return Err(ShimmerLinkError::Hardware {
-                path,
-                what: format!("{} (hardware version {})", v.name(), v.hardware()),
-            });
-        }
-        None => {
-            return Err(ShimmerLinkError::Hardware {
-                path,
-                what: format!("hardware version {hw:?}"),
-            });
-        }
+    let what = match hw.first().copied().and_then(Variant::from_hardware) {
+        Some(Variant::Shimmer3) => None,
+        Some(v) => Some(format!("{} (hardware version {})", v.name(), v.hardware())),
+        None => Some(format!("hardware version {hw:?}")),
+    };
+    if let Some(what) = what {
+        return Err(ShimmerLinkError::Hardware { path, what });
     }
     let fw = port.get(Command::GetFirmwareVersion)?;
     let firmware =
@@ -462,12 +486,15 @@ fn handshake(port: &mut Port<'_>, source: &ShimmerSource) -> Result<DeviceInfo, 
     if firmware.id == 2 {
         return Err(ShimmerLinkError::Firmware { path, firmware });
     }
-    if let Some(divider) = source.divider {
-        port.command(Command::SetSamplingRate(divider))?;
-    }
-    if let Some(sensors) = source.sensors {
-        port.command(Command::SetSensors(sensors))?;
-    }
+    Ok(firmware)
+}
+
+/// The packets' layout and rate (the inquiry) and the calibration of the configured ranges;
+/// a set without an accelerometer is refused.
+fn stream_layout(
+    port: &mut Port<'_>,
+    source: &ShimmerSource,
+) -> Result<(Layout, u16, Triads), ShimmerLinkError> {
     let inquiry = port.get(Command::Inquiry)?;
     let inquiry = InquiryRepr::parse(Variant::Shimmer3, &inquiry)
         .map_err(|e| port.answer(Command::Inquiry, e))?;
@@ -488,30 +515,13 @@ fn handshake(port: &mut Port<'_>, source: &ShimmerSource) -> Result<DeviceInfo, 
     let triads =
         Triads::new(&layout, block).map_err(|e| port.answer(Command::GetAllCalibration, e))?;
     if triads.accel().is_none() {
-        let sensors = layout
-            .channels()
-            .iter()
-            .map(|c| c.name())
-            .collect::<Vec<_>>()
-            .join(", ");
-        return Err(ShimmerLinkError::NoAccelerometer { path, sensors });
+        let sensors: Vec<&str> = layout.channels().iter().map(|c| c.name()).collect();
+        return Err(ShimmerLinkError::NoAccelerometer {
+            path: port.path.to_owned(),
+            sensors: sensors.join(", "),
+        });
     }
-    let battery = match port.get(Command::GetBattery) {
-        Ok(p) => Battery::parse(&p).ok(),
-        Err(ShimmerLinkError::Silent { .. }) => None,
-        Err(e) => return Err(e),
-    };
-    let crc = crc_mode(port, source)?;
-    let info = DeviceInfo {
-        firmware,
-        layout,
-        divider: inquiry.divider,
-        triads,
-        crc,
-        battery,
-    };
-    check_budget(&path, &info)?;
-    Ok(info)
+    Ok((layout, inquiry.divider, triads))
 }
 
 /// Turns CRC mode on if asked and taken: a firmware without it ignores `8B` (no answer) or
