@@ -74,6 +74,48 @@ fn the_built_in_simulator_gives_shimmers_when_asked() {
     );
 }
 
+#[test]
+fn a_configs_shimmer_table_sets_the_devices_and_is_recorded() {
+    let dir = tmp("run-cli-shimmer-config");
+    let setup = hw_sim::shimmer_pty::ShimmerSetup::new(2, 8.0, 3);
+    let world = hw_sim::shimmer_pty::ShimmerWorld::start(&dir.join("devices"), &setup).unwrap();
+    let config = dir.join("lab.toml");
+    std::fs::write(
+        &config,
+        "[shimmer]\nrate_hz = 51.2\nsensors = \"wr_accel,gyro\"\n",
+    )
+    .unwrap();
+    let record = dir.join("session");
+    let mut command = contingency();
+    command.arg("run").arg("--config").arg(&config);
+    for path in world.paths() {
+        command
+            .arg("--imu")
+            .arg(format!("shimmer:{}", path.display()));
+    }
+    let out = command
+        .arg("--robot")
+        .arg(format!("serial:{}", world.nao.path().display()))
+        .args(SHORT_SESSION)
+        .arg("--out")
+        .arg(&record)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{:?}", text(&out));
+    let info: toml::Value =
+        toml::from_str(&std::fs::read_to_string(record.join("session.toml")).unwrap()).unwrap();
+    assert_eq!(
+        info["rate_hz"].as_float(),
+        Some(51.2),
+        "the devices were set"
+    );
+    assert_eq!(
+        info["config"]["shimmer"]["sensors"].as_str(),
+        Some("wr_accel,gyro")
+    );
+    drop(world);
+}
+
 /// Runs a session and sends it `signal` partway into its third segment; checks that it ended
 /// cleanly and that its replay makes the same decisions.
 fn interrupted_by(signal: &str) {

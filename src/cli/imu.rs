@@ -52,6 +52,17 @@ pub enum ImuArgsError {
 }
 
 impl ImuArgs {
+    /// These arguments with the session config's Shimmer settings where they give none, if
+    /// the IMUs are Shimmers (an IMU that is not one ignores them).
+    pub fn with_shimmer(&self, config: &crate::session::config::ShimmerConfig) -> ImuArgs {
+        let mut args = self.clone();
+        if !args.imu.is_empty() && args.imu.iter().all(|a| a.starts_with("shimmer:")) {
+            args.shimmer_rate = args.shimmer_rate.or(config.rate_hz);
+            args.shimmer_sensors = args.shimmer_sensors.or_else(|| config.sensors.clone());
+        }
+        args
+    }
+
     /// The one address the driver opens (LSL streams joined with `+`, the options after
     /// `?`), or `None` when no `--imu` is given.
     pub fn address(&self) -> Result<Option<String>, ImuArgsError> {
@@ -155,5 +166,25 @@ mod tests {
             args(&["shimmer:/a", "lsl:b"], None, None).address(),
             Err(ImuArgsError::SeveralNotLsl(_))
         ));
+    }
+
+    #[test]
+    fn the_configs_shimmer_settings_fill_what_the_command_line_leaves() {
+        let config = crate::session::config::ShimmerConfig {
+            rate_hz: Some(51.2),
+            sensors: Some("wr_accel,gyro".into()),
+        };
+        let mut a = args(&["shimmer:/a"], None, None);
+        a.shimmer_rate = Some(128.0);
+        assert_eq!(
+            a.with_shimmer(&config).address(),
+            Ok(Some("shimmer:/a?rate=128&sensors=wr_accel,gyro".into()))
+        );
+        // An access point ignores them.
+        let ap = args(&["serial:/a"], None, None);
+        assert_eq!(
+            ap.with_shimmer(&config).address(),
+            Ok(Some("serial:/a".into()))
+        );
     }
 }

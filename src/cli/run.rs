@@ -182,6 +182,12 @@ impl RunArgs {
         p.extinction_s = self.extinction_s.unwrap_or(p.extinction_s);
         p.extinction &= !self.no_extinction;
         c.adaptation.online &= !self.offline;
+        c.shimmer.rate_hz = self.imu.shimmer_rate.or(c.shimmer.rate_hz);
+        c.shimmer.sensors = self
+            .imu
+            .shimmer_sensors
+            .clone()
+            .or(c.shimmer.sensors.take());
         c.check().map_err(|source| ConfigError::Invalid {
             origin: match &self.config {
                 Some(path) => format!("{} with the command line's overrides", path.display()),
@@ -343,7 +349,7 @@ pub fn run(args: &RunArgs, out: &mut impl Write) -> Result<SessionSummary, RunCo
     let flag = Arc::clone(&stop);
     // A second Ctrl-C while the first is being handled is the same request.
     let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-    let imu = args.imu.address()?;
+    let imu = args.imu.with_shimmer(&config.shimmer).address()?;
     let at = args.dashboard.map(|addr| DashboardAt {
         addr,
         allow_remote: args.dashboard_allow_remote,

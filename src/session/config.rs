@@ -30,6 +30,10 @@
 //! extra_pause_ms = 0.0        # quiet time after a reward kick ends
 //! ready_within_s = 10.0       # the robot ready before the baseline, or the run fails
 //! # [[robot.kick.joints]]     # the reward kick; default: right knee to 1.2 rad and back
+//!
+//! [shimmer]                   # Shimmer3 IMUs (--imu shimmer:…) only; unset, as configured
+//! # rate_hz = 128.0           # set the sampling rate (--shimmer-rate overrides it)
+//! # sensors = "wr_accel,gyro" # set the sensors (--shimmer-sensors overrides it)
 //! ```
 
 use crate::pipeline::{DetectorConfig, GateConfig, PipelineConfig, SignalConfig};
@@ -174,6 +178,27 @@ impl Default for RobotConfig {
     }
 }
 
+/// What Shimmer3 IMUs (`--imu shimmer:…`) are set to before the session: `[shimmer]`, or
+/// `--shimmer-rate` and `--shimmer-sensors`, which override it. Unset, each device streams as
+/// it is configured; an IMU that is not a Shimmer ignores it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ShimmerConfig {
+    /// The sampling rate to set, Hz.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rate_hz: Option<f64>,
+    /// The sensors to set: names joined by commas (`wr_accel,gyro`) or the bitmask in hex.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensors: Option<String>,
+}
+
+impl ShimmerConfig {
+    /// Whether nothing is set (then the record leaves the table out).
+    pub fn is_unset(&self) -> bool {
+        self.rate_hz.is_none() && self.sensors.is_none()
+    }
+}
+
 /// Every setting of a session.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -188,6 +213,9 @@ pub struct SessionConfig {
     pub quality: Quality,
     /// The robot.
     pub robot: RobotConfig,
+    /// Shimmer3 IMUs' settings.
+    #[serde(skip_serializing_if = "ShimmerConfig::is_unset")]
+    pub shimmer: ShimmerConfig,
 }
 
 /// Seconds as whole µs; the checks keep them finite and non-negative.
@@ -327,6 +355,20 @@ impl SessionConfig {
         if !(0.0..=1.0).contains(&q) {
             return bad("quality.max_lost_share", &q, "is not a share from 0 to 1");
         }
+        if let Some(hz) = self.shimmer.rate_hz
+            && contingency_protocol::shimmer::clock::divider_of(hz).is_err()
+        {
+            return bad("shimmer.rate_hz", &hz, "is not a rate from 0.5 to 32768 Hz");
+        }
+        if let Some(sensors) = &self.shimmer.sensors
+            && contingency_protocol::shimmer::SensorSet::parse(sensors).is_err()
+        {
+            return bad(
+                "shimmer.sensors",
+                sensors,
+                "names a sensor a Shimmer3 does not have (docs/shimmer-protocol.md)",
+            );
+        }
         contingency_drivers::nao::check_shape(&self.robot.kick).map_err(InvalidSetting::Kick)
     }
 
@@ -387,6 +429,19 @@ mod tests {
             SessionConfig::parse(&toml, "round").unwrap(),
             SessionConfig::default()
         );
+        // Unset, the Shimmer table is not written (records before it keep their bytes); set,
+        // it goes round.
+        assert!(!toml.contains("shimmer"), "{toml}");
+        let set = SessionConfig::parse(
+            "[shimmer]\nrate_hz = 128.0\nsensors = \"wr_accel,gyro\"\n",
+            "s",
+        )
+        .unwrap();
+        assert_eq!(set.shimmer.rate_hz, Some(128.0));
+        assert_eq!(
+            SessionConfig::parse(&set.to_toml().unwrap(), "round").unwrap(),
+            set
+        );
     }
 
     #[test]
@@ -414,6 +469,15 @@ mod tests {
                 "[detector]\nhysteresis_mps2 = 3.0\n",
                 "detector.hysteresis_mps2 = 3.0 is not from 0 to below the floor",
             ),
+            (
+                "[shimmer]\nrate_hz = 0.1\n",
+                "shimmer.rate_hz = 0.1 is not a rate",
+            ),
+            (
+                "[shimmer]\nsensors = \"gyro,ecg\"\n",
+                "shimmer.sensors = \"gyro,ecg\" names a sensor",
+            ),
+            ("[shimmer]\nrate = 128\n", "rate"),
         ] {
             let e = refused(text);
             assert!(e.contains(expected) && e.contains("c.toml"), "{e}");
