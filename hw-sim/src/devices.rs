@@ -319,7 +319,7 @@ fn pace(
     shared: &Shared,
 ) {
     let (faults, sent) = (&shared.faults, &shared.sent);
-    let (mut damaged, mut touched) = (Vec::new(), Vec::new());
+    let mut touched = Vec::new();
     let mut backlog: Vec<u8> = Vec::new();
     let _ = master.set_timeout(Duration::from_millis(2));
     // Writes that never block: a host that stopped reading (a session over, at a high
@@ -332,18 +332,11 @@ fn pace(
     while !stop.load(Ordering::SeqCst) {
         let sim_us = (powered.elapsed().as_secs_f64() * setup.speed * 1e6) as u64;
         ap.set_powered_us(sim_us);
-        match master.read(&mut buf) {
-            Ok(n) if n > 0 => ap.receive(&buf[..n]),
-            Ok(_) => {}
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::TimedOut
-                        | io::ErrorKind::Interrupted
-                        | io::ErrorKind::WouldBlock
-                ) => {}
+        match read_master(&mut master, &mut buf) {
+            MasterRead::Bytes(n) => ap.receive(&buf[..n]),
+            MasterRead::Quiet => {}
             // No one has the slave side open (yet, or any more): keep the device running.
-            Err(_) => std::thread::sleep(Duration::from_millis(2)),
+            MasterRead::NoHost => std::thread::sleep(Duration::from_millis(2)),
         }
         // Record ticks due by the simulated clock.
         while ap
@@ -352,29 +345,20 @@ fn pace(
         {
             ap.tick();
         }
-        let mut out = ap.take_output();
+        let out = ap.take_output();
         if !out.is_empty() {
-            if let Ok(mut f) = faults.lock()
-                && f.active()
-            {
-                damaged.clear();
-                f.apply(&out, &mut damaged, &mut touched);
-                if setup.log_samples
-                    && let Ok(mut log) = sent.lock()
-                {
-                    log_samples(&out, &touched, &mut log);
-                }
-                std::mem::swap(&mut out, &mut damaged);
-            } else if setup.log_samples
+            faults.lock().unwrap_or_else(PoisonError::into_inner).pass(
+                &out,
+                &mut backlog,
+                &mut touched,
+            );
+            if setup.log_samples
                 && let Ok(mut log) = sent.lock()
             {
-                touched.clear();
-                touched.resize(out.len(), 0);
                 log_samples(&out, &touched, &mut log);
             }
             // Like a real access point's buffer: what the host has not read yet waits, up
             // to a second of records; beyond that the oldest is lost.
-            backlog.extend_from_slice(&out);
             if backlog.len() > backlog_max {
                 let excess = backlog.len() - backlog_max;
                 backlog.drain(..excess);
@@ -386,6 +370,33 @@ fn pace(
         if !write_backlog(&mut master, &mut backlog) {
             std::thread::sleep(Duration::from_millis(2));
         }
+    }
+}
+
+/// What a read of a pty's master side found.
+pub(crate) enum MasterRead {
+    /// Bytes from the host.
+    Bytes(usize),
+    /// Nothing yet.
+    Quiet,
+    /// No one has the slave side open.
+    NoHost,
+}
+
+/// One read of a pty's master side into `buf`.
+pub(crate) fn read_master(master: &mut TTYPort, buf: &mut [u8]) -> MasterRead {
+    match master.read(buf) {
+        Ok(n) if n > 0 => MasterRead::Bytes(n),
+        Ok(_) => MasterRead::Quiet,
+        Err(e)
+            if matches!(
+                e.kind(),
+                io::ErrorKind::TimedOut | io::ErrorKind::Interrupted | io::ErrorKind::WouldBlock
+            ) =>
+        {
+            MasterRead::Quiet
+        }
+        Err(_) => MasterRead::NoHost,
     }
 }
 

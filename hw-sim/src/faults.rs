@@ -145,6 +145,19 @@ impl LinkFaults {
         }
     }
 
+    /// Sends `input` on through the link, appended to `out`, with `touched` telling what
+    /// happened to each input byte as [`LinkFaults::apply`] does (all 0 on a clean link,
+    /// where the bytes are copied without a draw).
+    pub fn pass(&mut self, input: &[u8], out: &mut Vec<u8>, touched: &mut Vec<u8>) {
+        if self.active() {
+            self.apply(input, out, touched);
+        } else {
+            out.extend_from_slice(input);
+            touched.clear();
+            touched.resize(input.len(), 0);
+        }
+    }
+
     /// What has been done so far.
     pub fn counts(&self) -> FaultCounts {
         self.counts

@@ -166,13 +166,6 @@ impl FakeShimmer {
         }
     }
 
-    /// The counter of the next packet while streaming.
-    pub fn next_tick(&self) -> Option<u64> {
-        self.stream
-            .as_ref()
-            .map(|s| s.next_tick - COUNTER_AT_POWER_ON)
-    }
-
     /// One packet at counter `tick`.
     fn packet(&mut self, tick: u64) {
         let powered_us = (tick - COUNTER_AT_POWER_ON) * 1_000_000 / 32_768;

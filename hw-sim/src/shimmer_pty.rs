@@ -10,15 +10,15 @@
 //! prefix on again, as the firmware does at a disconnect).
 
 use crate::ap_device::SharedInfant;
-use crate::devices::{NaoDevice, PtyLink, nonblocking, write_backlog};
+use crate::devices::{MasterRead, NaoDevice, PtyLink, nonblocking, read_master, write_backlog};
 use crate::faults::{ALTERED, FaultCounts, LinkFaults};
 use crate::infant::{InfantSetup, KickingInfant, LoggedKick};
 use crate::nao::MotionWatcher;
 use crate::script::Step;
 use crate::shimmer::{FakeShimmer, SentPacket, default_config};
-use contingency_protocol::shimmer::{CrcMode, MagChip};
+use contingency_protocol::shimmer::MagChip;
 use serialport::{SerialPort, TTYPort};
-use std::io::{self, Read};
+use std::io;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex, PoisonError};
@@ -152,15 +152,6 @@ impl ShimmerDevice {
             .unwrap_or_default()
     }
 
-    /// The CRC mode the host set, if it set one.
-    pub fn crc(&self) -> CrcMode {
-        self.shared
-            .fake
-            .lock()
-            .map(|f| f.device().crc())
-            .unwrap_or_default()
-    }
-
     /// Garbles the next `bytes` bytes the device sends.
     pub fn burst(&self, bytes: u64) {
         if let Ok(mut f) = self.shared.faults.lock() {
@@ -196,27 +187,20 @@ fn pace(mut master: TTYPort, shared: &Shared, speed: f64, powered: Instant, stop
     let _ = master.set_timeout(Duration::from_millis(2));
     let _ = nonblocking(&master);
     let mut buf = [0u8; 1024];
-    let (mut damaged, mut touched) = (Vec::new(), Vec::new());
+    let mut touched = Vec::new();
     let mut backlog: Vec<u8> = Vec::new();
     let mut connected = false;
     while !stop.load(Ordering::SeqCst) {
         let ticks = (powered.elapsed().as_secs_f64() * speed * 32_768.0) as u64;
         let mut fake = shared.fake.lock().unwrap_or_else(PoisonError::into_inner);
-        match master.read(&mut buf) {
-            Ok(n) if n > 0 => {
+        match read_master(&mut master, &mut buf) {
+            MasterRead::Bytes(n) => {
                 connected = true;
                 fake.receive(&buf[..n]);
             }
-            Ok(_) => {}
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    io::ErrorKind::TimedOut
-                        | io::ErrorKind::WouldBlock
-                        | io::ErrorKind::Interrupted
-                ) => {}
+            MasterRead::Quiet => {}
             // No one has the slave side open: the host went away, a new connection follows.
-            Err(_) => {
+            MasterRead::NoHost => {
                 if std::mem::take(&mut connected) {
                     fake.reconnect();
                 }
@@ -231,16 +215,11 @@ fn pace(mut master: TTYPort, shared: &Shared, speed: f64, powered: Instant, stop
         let sent = fake.take_sent();
         drop(fake);
         if !out.is_empty() {
-            let mut faults = shared.faults.lock().unwrap_or_else(PoisonError::into_inner);
-            if faults.active() {
-                damaged.clear();
-                faults.apply(&out, &mut damaged, &mut touched);
-                backlog.extend_from_slice(&damaged);
-            } else {
-                touched.clear();
-                touched.resize(out.len(), 0);
-                backlog.extend_from_slice(&out);
-            }
+            shared
+                .faults
+                .lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .pass(&out, &mut backlog, &mut touched);
             if shared.log {
                 log_packets(&touched, sent, &shared.sent);
             }

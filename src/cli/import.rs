@@ -47,7 +47,7 @@ pub struct ShimmerArgs {
     pub files: Vec<PathBuf>,
     /// The boards' magnetometer chip (`ahtr` or `dlhc`): an SD log does not say, and the
     /// channel order depends on it.
-    #[arg(long, default_value = "ahtr", value_parser = crate::cli::decode::shimmer::parse_chip)]
+    #[arg(long, default_value = "ahtr")]
     pub mag: contingency_protocol::shimmer::MagChip,
     /// Where `peaks.csv` and `import.json` go (made owner-only if missing).
     #[arg(long, default_value = "shimmer-import")]

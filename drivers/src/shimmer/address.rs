@@ -9,6 +9,9 @@
 
 use contingency_protocol::shimmer::{MagChip, SensorSet, clock};
 
+/// The most Shimmers one address joins (legs, arms, and spares).
+pub const MAX_DEVICES: usize = 8;
+
 /// The Shimmers of one `--imu` (or several joined), and what to set on them.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ShimmerSource {
@@ -68,6 +71,9 @@ impl ShimmerSource {
                 return Err("no path");
             }
             paths.push(path.to_owned());
+        }
+        if paths.len() > MAX_DEVICES {
+            return Err("at most 8 Shimmers join in one address");
         }
         let mut source = ShimmerSource {
             paths,
@@ -132,6 +138,11 @@ mod tests {
     #[test]
     fn bad_addresses_say_why() {
         assert_eq!(ShimmerSource::parse(""), Err("no path"));
+        let nine = ["/a"; 9].join("+shimmer:");
+        assert_eq!(
+            ShimmerSource::parse(&nine),
+            Err("at most 8 Shimmers join in one address")
+        );
         assert_eq!(
             ShimmerSource::parse("/a+/b"),
             Err("join Shimmers with +shimmer:PATH")

@@ -14,7 +14,7 @@
 //! sample periods since that packet, so a lost packet is a jump in the counter as on the
 //! radio.
 
-use super::address::ShimmerSource;
+use super::address::{MAX_DEVICES, ShimmerSource};
 use super::device::{Connection, Packet, ShimmerLinkError};
 use crate::ap_config::ApConfig;
 use crate::link::{Link, READ_TIMEOUT};
@@ -24,6 +24,7 @@ use contingency_protocol::imu::{
 use contingency_protocol::shimmer::clock::{TICKS_PER_S, WRAP, ticks_to_us};
 use std::collections::{BTreeMap, VecDeque};
 use std::io::{self, Read};
+use std::os::fd::OwnedFd;
 use std::sync::Mutex;
 use std::sync::mpsc;
 use std::time::Instant;
@@ -80,8 +81,18 @@ pub fn configure(source: &ShimmerSource, config: &mut ApConfig) -> Result<f64, S
 pub fn open(source: &ShimmerSource) -> io::Result<Link> {
     let mut devices = Vec::new();
     for path in &source.paths {
+        let connection = Connection::open(path, source)?;
+        let ready = match &connection.link().ready {
+            Some(fd) => fd.try_clone()?,
+            None => {
+                return Err(io::Error::other(format!(
+                    "shimmer:{path}: a link with no descriptor to wait on"
+                )));
+            }
+        };
         devices.push(Device {
-            connection: Connection::open(path, source)?,
+            connection,
+            ready,
             clock: DeviceClock::of(path),
         });
     }
@@ -138,9 +149,10 @@ fn battery_pct(volts: f64) -> u8 {
     ((volts - 3.2) / (4.17 - 3.2) * 100.0).clamp(0.0, 100.0) as u8
 }
 
-/// One device and its clock.
+/// One device, the descriptor its bytes are waited on, and its clock.
 struct Device {
     connection: Connection,
+    ready: OwnedFd,
     clock: DeviceClock,
 }
 
@@ -241,6 +253,16 @@ impl Read for Reader {
     }
 }
 
+impl Drop for Reader {
+    /// The devices' clocks kept for the next connection (off the packets' way: the link ends
+    /// here).
+    fn drop(&mut self) {
+        for d in &self.devices {
+            d.clock.keep(d.connection.path());
+        }
+    }
+}
+
 impl Reader {
     /// The access point's answers to the driver's `bytes`; the devices started or stopped
     /// as the driver's start and stop ask.
@@ -264,36 +286,34 @@ impl Reader {
 
     /// The packets the devices have, as frames: waits up to the read timeout for any.
     fn pull(&mut self) -> io::Result<()> {
-        let readable = {
+        let mut readable = [false; MAX_DEVICES];
+        {
             use rustix::event::{PollFd, PollFlags, Timespec, poll};
-            let mut fds: Vec<PollFd<'_>> = self
-                .devices
-                .iter()
-                .filter_map(|d| d.connection.link().ready.as_ref())
-                .map(|fd| PollFd::new(fd, PollFlags::IN))
-                .collect();
+            let n = self.devices.len();
+            // Every device's link has a descriptor (`open` refuses one without); slots past
+            // the devices repeat the last, and are not polled.
+            let devices = &self.devices;
+            let mut fds: [PollFd<'_>; MAX_DEVICES] =
+                std::array::from_fn(|i| PollFd::new(&devices[i.min(n - 1)].ready, PollFlags::IN));
             let timeout = Timespec {
                 tv_sec: 0,
                 tv_nsec: READ_TIMEOUT.as_nanos() as i64,
             };
-            poll(&mut fds, Some(&timeout)).map_err(io::Error::from)?;
-            fds.iter()
-                .map(|f| !f.revents().is_empty())
-                .collect::<Vec<_>>()
-        };
-        for (i, ready) in readable.into_iter().enumerate() {
-            if !ready {
+            poll(&mut fds[..n], Some(&timeout)).map_err(io::Error::from)?;
+            for (r, f) in readable.iter_mut().zip(&fds[..n]) {
+                *r = !f.revents().is_empty();
+            }
+        }
+        for (i, d) in self.devices.iter_mut().enumerate() {
+            if !readable[i] {
                 continue;
             }
-            let d = &mut self.devices[i];
             let divider = d.connection.info.divider;
             let (clock, out) = (&mut d.clock, &mut self.out);
-            let read = d.connection.read(&mut |p: Packet| {
+            d.connection.read(&mut |p: Packet| {
                 let (counter, t_us) = clock.at(p.timestamp, divider);
                 emit(out, &sample((i + 1) as u16, counter, t_us, &p));
-            });
-            d.clock.keep(d.connection.path());
-            read?;
+            })?;
         }
         Ok(())
     }

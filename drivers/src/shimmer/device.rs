@@ -194,46 +194,49 @@ impl DeviceInfo {
 
 /// One Shimmer3, handshaken.
 pub struct Connection {
-    path: String,
-    link: Link,
-    decoder: Decoder,
+    port: Port,
     /// What the handshake learnt.
     pub info: DeviceInfo,
-    buf: Box<[u8; 1024]>,
 }
 
 impl std::fmt::Debug for Connection {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Connection")
-            .field("path", &self.path)
+            .field("path", &self.port.path)
             .finish_non_exhaustive()
     }
 }
 
-/// A link and its decoder, for the handshake's commands.
-struct Port<'a> {
-    path: &'a str,
+/// A device's link and its decoder.
+struct Port {
+    path: String,
     link: Link,
     decoder: Decoder,
     buf: Box<[u8; 1024]>,
 }
 
-impl Port<'_> {
-    /// Sends `command` and waits for its ACK (and response) up to [`COMMAND_TIMEOUT`].
-    fn command(&mut self, command: Command) -> Result<Answer, ShimmerLinkError> {
-        let name = command.name();
-        let link_error = |source| ShimmerLinkError::Link {
-            path: self.path.to_owned(),
-            command: name,
-            source,
-        };
+impl Port {
+    /// Writes `command`, and tells the decoder its answer is due.
+    fn send(&mut self, command: Command) -> io::Result<()> {
         let writer = self
             .link
             .writer
             .as_mut()
-            .ok_or_else(|| link_error(io::ErrorKind::Unsupported.into()))?;
-        writer.write_all(&command.to_bytes()).map_err(link_error)?;
+            .ok_or(io::ErrorKind::Unsupported)?;
+        writer.write_all(&command.to_bytes())?;
         self.decoder.expect(command.opcode());
+        Ok(())
+    }
+
+    /// Sends `command` and waits for its ACK (and response) up to [`COMMAND_TIMEOUT`].
+    fn command(&mut self, command: Command) -> Result<Answer, ShimmerLinkError> {
+        let name = command.name();
+        let link_error = |path: &str, source| ShimmerLinkError::Link {
+            path: path.to_owned(),
+            command: name,
+            source,
+        };
+        self.send(command).map_err(|e| link_error(&self.path, e))?;
         let deadline = Instant::now() + COMMAND_TIMEOUT;
         loop {
             while let Some(event) = self.decoder.next_event() {
@@ -275,7 +278,7 @@ impl Port<'_> {
                     }
                 }
                 Err(e) if e.kind() == io::ErrorKind::TimedOut => {}
-                Err(e) => return Err(link_error(e)),
+                Err(e) => return Err(link_error(&self.path, e)),
             }
         }
     }
@@ -326,68 +329,49 @@ impl Connection {
             source,
         })?;
         let mut port = Port {
-            path,
+            path: path.to_owned(),
             link,
             decoder: Decoder::new(),
             buf: Box::new([0; 1024]),
         };
         let info = handshake(&mut port, source)?;
-        let Port {
-            link, decoder, buf, ..
-        } = port;
-        Ok(Connection {
-            path: path.to_owned(),
-            link,
-            decoder,
-            info,
-            buf,
-        })
+        Ok(Connection { port, info })
     }
 
     /// The port.
     pub fn path(&self) -> &str {
-        &self.path
+        &self.port.path
     }
 
     /// The link (its descriptor, for a reader that polls several).
     pub fn link(&self) -> &Link {
-        &self.link
+        &self.port.link
     }
 
     /// Starts streaming: `07` written; its ACK is read with the packets.
     pub fn start(&mut self) -> io::Result<()> {
-        self.send(Command::StartStreaming)
+        self.port.send(Command::StartStreaming)
     }
 
     /// Stops streaming: `20` written; its ACK is read with the packets.
     pub fn stop(&mut self) -> io::Result<()> {
-        self.send(Command::StopStreaming)
-    }
-
-    fn send(&mut self, command: Command) -> io::Result<()> {
-        let writer = self
-            .link
-            .writer
-            .as_mut()
-            .ok_or(io::ErrorKind::Unsupported)?;
-        writer.write_all(&command.to_bytes())?;
-        self.decoder.expect(command.opcode());
-        Ok(())
+        self.port.send(Command::StopStreaming)
     }
 
     /// Reads what the link has (waiting up to its read timeout) and hands each packet to
     /// `on_packet`, calibrated. A read error is the link's end.
     pub fn read(&mut self, on_packet: &mut dyn FnMut(Packet)) -> io::Result<()> {
-        let n = match self.link.reader.read(&mut self.buf[..]) {
+        let port = &mut self.port;
+        let n = match port.link.reader.read(&mut port.buf[..]) {
             Ok(n) => n,
             Err(e) if e.kind() == io::ErrorKind::TimedOut => return Ok(()),
             Err(e) => return Err(e),
         };
-        let mut rest = &self.buf[..n];
+        let mut rest = &port.buf[..n];
         loop {
-            let taken = self.decoder.push(rest);
+            let taken = port.decoder.push(rest);
             rest = &rest[taken..];
-            while let Some(event) = self.decoder.next_event() {
+            while let Some(event) = port.decoder.next_event() {
                 match event {
                     Event::Packet {
                         timestamp, values, ..
@@ -401,10 +385,10 @@ impl Connection {
                         }
                     }
                     Event::Corrupt { offset, reason } => {
-                        tracing::debug!(path = %self.path, offset, %reason, "Shimmer bytes refused");
+                        tracing::debug!(path = %port.path, offset, %reason, "Shimmer bytes refused");
                     }
                     Event::Status { status } => {
-                        tracing::info!(path = %self.path, status = format!("{status:08b}"), "Shimmer status");
+                        tracing::info!(path = %port.path, status = format!("{status:08b}"), "Shimmer status");
                     }
                     _ => {}
                 }
@@ -417,7 +401,7 @@ impl Connection {
 }
 
 /// The host's side, command by command (see the module's doc).
-fn handshake(port: &mut Port<'_>, source: &ShimmerSource) -> Result<DeviceInfo, ShimmerLinkError> {
+fn handshake(port: &mut Port, source: &ShimmerSource) -> Result<DeviceInfo, ShimmerLinkError> {
     quiet(port)?;
     let firmware = identify(port)?;
     if let Some(divider) = source.divider {
@@ -441,7 +425,7 @@ fn handshake(port: &mut Port<'_>, source: &ShimmerSource) -> Result<DeviceInfo, 
         crc,
         battery,
     };
-    check_budget(port.path, &info)?;
+    check_budget(&port.path, &info)?;
     Ok(info)
 }
 
@@ -450,7 +434,7 @@ fn handshake(port: &mut Port<'_>, source: &ShimmerSource) -> Result<DeviceInfo, 
 /// Its packets still on the way (and any byte taken for the ACK) are read and dropped. Then
 /// the status prefix off: it is back on after every disconnect; firmware before 0.15.4
 /// ignores the command (no answer), and then keeps it.
-fn quiet(port: &mut Port<'_>) -> Result<(), ShimmerLinkError> {
+fn quiet(port: &mut Port) -> Result<(), ShimmerLinkError> {
     port.command(Command::StopStreaming)?;
     port.drain(STOP_SETTLE)
         .map_err(|source| ShimmerLinkError::Link {
@@ -469,7 +453,7 @@ fn quiet(port: &mut Port<'_>) -> Result<(), ShimmerLinkError> {
 }
 
 /// The hardware (a Shimmer3, else refused by name) and its firmware (one that streams).
-fn identify(port: &mut Port<'_>) -> Result<FirmwareVersion, ShimmerLinkError> {
+fn identify(port: &mut Port) -> Result<FirmwareVersion, ShimmerLinkError> {
     let path = port.path.to_owned();
     let hw = port.get(Command::GetHardwareVersion)?;
     let what = match hw.first().copied().and_then(Variant::from_hardware) {
@@ -492,7 +476,7 @@ fn identify(port: &mut Port<'_>) -> Result<FirmwareVersion, ShimmerLinkError> {
 /// The packets' layout and rate (the inquiry) and the calibration of the configured ranges;
 /// a set without an accelerometer is refused.
 fn stream_layout(
-    port: &mut Port<'_>,
+    port: &mut Port,
     source: &ShimmerSource,
 ) -> Result<(Layout, u16, Triads), ShimmerLinkError> {
     let inquiry = port.get(Command::Inquiry)?;
@@ -526,7 +510,7 @@ fn stream_layout(
 
 /// Turns CRC mode on if asked and taken: a firmware without it ignores `8B` (no answer) or
 /// refuses it, and the stream goes on without.
-fn crc_mode(port: &mut Port<'_>, source: &ShimmerSource) -> Result<CrcMode, ShimmerLinkError> {
+fn crc_mode(port: &mut Port, source: &ShimmerSource) -> Result<CrcMode, ShimmerLinkError> {
     if !source.crc {
         return Ok(CrcMode::Off);
     }

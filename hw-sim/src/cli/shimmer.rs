@@ -34,7 +34,7 @@ pub struct ShimmerArgs {
     pub count: u16,
     /// The boards' magnetometer: `ahtr` (X, Y, Z little-endian) or `dlhc` (listed X, Z, Y,
     /// big-endian).
-    #[arg(long, default_value = "ahtr", value_parser = parse_chip)]
+    #[arg(long, default_value = "ahtr")]
     pub mag: MagChip,
     /// Simulated time runs this many times faster than real time.
     #[arg(long, default_value_t = 1.0, value_parser = parse_speed)]
@@ -62,10 +62,6 @@ pub struct ShimmerArgs {
     /// `values` raw in packet order, `damaged`), to this file (owner-only).
     #[arg(long)]
     pub packet_log: Option<PathBuf>,
-}
-
-fn parse_chip(name: &str) -> Result<MagChip, String> {
-    MagChip::from_name(name).ok_or_else(|| format!("`{name}` is neither ahtr nor dlhc"))
 }
 
 /// `hw-sim shimmer`: the devices served until stopped (SIGINT, SIGTERM or SIGHUP).
@@ -135,6 +131,14 @@ fn open_log(path: &Path) -> std::io::Result<std::fs::File> {
         .open(path)
 }
 
+/// One line of the packet log.
+#[derive(serde::Serialize)]
+struct Row<'a> {
+    device: usize,
+    #[serde(flatten)]
+    logged: &'a hw_sim::shimmer_pty::LoggedPacket,
+}
+
 /// Appends the packets sent since the last call, device by device.
 fn write_packets(
     file: &std::fs::File,
@@ -148,13 +152,9 @@ fn write_packets(
     };
     let mut out = std::io::BufWriter::new(file);
     for (device, packets) in sent.iter().enumerate() {
-        for p in &packets[logged[device]..] {
-            let line = serde_json::json!({
-                "device": device,
-                "timestamp": p.packet.timestamp,
-                "values": p.packet.values,
-                "damaged": p.damaged,
-            });
+        for logged in &packets[logged[device]..] {
+            let line = serde_json::to_string(&Row { device, logged })
+                .map_err(|e| Failure::io(format!("cannot write {path:?}"))(e.into()))?;
             writeln!(out, "{line}").map_err(Failure::io(format!("cannot write {path:?}")))?;
         }
         logged[device] = packets.len();

@@ -127,11 +127,11 @@ impl Block {
     }
 }
 
-/// A block made ready to apply: b and (K·A)⁻¹.
+/// A block made ready to apply: b, K·A and (K·A)⁻¹.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Calibration {
-    sensor: Sensor,
     offset: Vector3<f64>,
+    forward: Matrix3<f64>,
     inverse: Matrix3<f64>,
 }
 
@@ -149,20 +149,16 @@ impl Calibration {
             sensitivity: block.sensitivity,
             alignment: block.alignment,
         };
-        let inverse = (k * a).try_inverse().ok_or_else(singular)?;
+        let forward = k * a;
+        let inverse = forward.try_inverse().ok_or_else(singular)?;
         if !inverse.iter().all(|v| v.is_finite()) {
             return Err(singular());
         }
         Ok(Calibration {
-            sensor,
             offset: Vector3::from_fn(|i, _| f64::from(block.offset[i])),
+            forward,
             inverse,
         })
-    }
-
-    /// The sensor it calibrates.
-    pub fn sensor(&self) -> Sensor {
-        self.sensor
     }
 
     /// Raw `u` (x, y, z) in the sensor's unit.
@@ -171,11 +167,10 @@ impl Calibration {
         [c.x, c.y, c.z]
     }
 
-    /// The raw reading that calibrates to `c`: u = K·A·c + b, rounded (the fake device's
-    /// side of [`Calibration::apply`]).
+    /// The raw reading that calibrates to `c`: u = K·A·c + b (the fake device's side of
+    /// [`Calibration::apply`]; the caller rounds it to the register's integer).
     pub fn raw(&self, c: [f64; 3]) -> [f64; 3] {
-        let forward = self.inverse.try_inverse().unwrap_or_else(Matrix3::zeros);
-        let u = forward * Vector3::from(c) + self.offset;
+        let u = self.forward * Vector3::from(c) + self.offset;
         [u.x, u.y, u.z]
     }
 }

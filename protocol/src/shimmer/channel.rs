@@ -116,6 +116,15 @@ impl MagChip {
     }
 }
 
+impl core::str::FromStr for MagChip {
+    type Err = String;
+
+    /// `dlhc` or `ahtr` (case ignored), as the command line takes them.
+    fn from_str(name: &str) -> Result<MagChip, String> {
+        MagChip::from_name(name).ok_or_else(|| format!("`{name}` is neither ahtr nor dlhc"))
+    }
+}
+
 /// A channel id of the inquiry's list (`0x00`–`0x28`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct ChannelId(u8);

@@ -239,11 +239,6 @@ impl Device {
         self.sensing
     }
 
-    /// The CRC mode in force.
-    pub fn crc(&self) -> CrcMode {
-        self.crc
-    }
-
     /// Takes host bytes, writes the answers to `out`, and says what changed (at most one
     /// change per command; a `Vec` because a chunk may hold several commands).
     pub fn feed(&mut self, bytes: &[u8], out: &mut Vec<u8>) -> Vec<Change> {

@@ -131,21 +131,6 @@ impl InquiryRepr {
     pub fn layout(&self, default_chip: MagChip) -> Result<Layout, ShimmerError> {
         Layout::new(&self.channels, self.mag_chip(default_chip))
     }
-
-    /// The wide-range accelerometer's range index (cfg0 bits 2–3: ±2, 4, 8, 16 g).
-    pub fn wr_accel_range(&self) -> u8 {
-        (self.config[0] >> 2) & 0x03
-    }
-
-    /// The gyroscope's range index (cfg2 bits 0–1: 250, 500, 1000, 2000 deg/s).
-    pub fn gyro_range(&self) -> u8 {
-        self.config[2] & 0x03
-    }
-
-    /// The magnetometer's gain index (cfg2 bits 5–7).
-    pub fn mag_gain(&self) -> u8 {
-        self.config[2] >> 5
-    }
 }
 
 #[cfg(test)]

@@ -81,8 +81,6 @@ pub enum Event<'a> {
         timestamp: u32,
         /// Its values, in the layout's order.
         values: &'a [i32],
-        /// The packet's bytes (from `00`, CRC included).
-        bytes: &'a [u8],
     },
     /// A command's ACK, with no response.
     Ack {
@@ -176,7 +174,6 @@ pub struct Decoder {
     pending_len: usize,
     layout: Option<Layout>,
     divider: u32,
-    variant: Variant,
     crc: CrcMode,
     last_ts: Option<u32>,
     /// Bytes skipped since the last unit accepted: past a few packets' worth, the last
@@ -194,7 +191,8 @@ impl Default for Decoder {
 }
 
 impl Decoder {
-    /// A decoder for a Shimmer3 with no command pending and no layout yet.
+    /// A decoder for a Shimmer3 (its inquiry's 4 config bytes) with no command pending and no
+    /// layout yet.
     pub fn new() -> Decoder {
         Decoder {
             buf: vec![0; CAPACITY].into_boxed_slice(),
@@ -206,7 +204,6 @@ impl Decoder {
             pending_len: 0,
             layout: None,
             divider: 0,
-            variant: Variant::Shimmer3,
             crc: CrcMode::Off,
             last_ts: None,
             since_unit: 0,
@@ -214,11 +211,6 @@ impl Decoder {
             finished: false,
             stats: Stats::default(),
         }
-    }
-
-    /// The hardware whose inquiry answers are read (its config-byte count).
-    pub fn set_variant(&mut self, variant: Variant) {
-        self.variant = variant;
     }
 
     /// Sets the data packets' layout and sampling-rate divider (from the inquiry).
@@ -231,11 +223,6 @@ impl Decoder {
     /// Sets the CRC mode, once the device has acknowledged `8B`.
     pub fn set_crc(&mut self, mode: CrcMode) {
         self.crc = mode;
-    }
-
-    /// The CRC mode in force.
-    pub fn crc(&self) -> CrcMode {
-        self.crc
     }
 
     /// Says that the command with opcode `opcode` was sent, so its ACK (and response) can be
@@ -252,11 +239,6 @@ impl Decoder {
     /// Forgets every pending command (after a timeout: its answer is not coming).
     pub fn forget_pending(&mut self) {
         self.pending_len = 0;
-    }
-
-    /// Commands still awaiting an answer.
-    pub fn pending(&self) -> usize {
-        self.pending_len
     }
 
     /// The totals so far.
@@ -364,7 +346,6 @@ impl Decoder {
                     offset,
                     timestamp: ts,
                     values: &self.values[..n],
-                    bytes: &self.buf[from..from + len],
                 }
             }
             Kind::Ack => {
@@ -402,7 +383,7 @@ impl Decoder {
     fn classify(&mut self) -> Unit {
         let first = self.held()[0];
         match first {
-            op::DATA => self.packet_at(0),
+            op::DATA => self.packet(),
             op::ACK => self.ack(),
             op::NACK if self.pending_len > 0 => Unit::Whole(1, Kind::Nack),
             op::IN_STREAM => self.in_stream(0),
@@ -443,7 +424,7 @@ impl Decoder {
         let rest = &held[2..];
         let len = match (fixed, reply_of(command)) {
             (Some(len), _) => Some(len),
-            (None, Reply::Inquiry) => InquiryRepr::payload_len(self.variant, rest),
+            (None, Reply::Inquiry) => InquiryRepr::payload_len(Variant::Shimmer3, rest),
             (None, _) => rest.first().map(|&n| 1 + usize::from(n)),
         };
         match len {
@@ -513,14 +494,14 @@ impl Decoder {
         Unit::Whole(at + whole, kind)
     }
 
-    /// A data packet at `at` bytes past the cursor, checked as the module says.
-    fn packet_at(&mut self, at: usize) -> Unit {
+    /// A data packet at the cursor, checked as the module says.
+    fn packet(&mut self) -> Unit {
         let Some(layout) = self.layout else {
             return Unit::Stray;
         };
         let sample = layout.sample_len();
         let len = 1 + sample + self.crc.bytes();
-        let held = &self.buf[self.start + at..self.end];
+        let held = &self.buf[self.start..self.end];
         if held.len() < len {
             return Unit::Incomplete;
         }

@@ -22,7 +22,7 @@ pub struct ShimmerArgs {
     pub csv: bool,
     /// The board's magnetometer chip: `ahtr` (X, Y, Z little-endian) or `dlhc` (X, Z, Y
     /// big-endian). An SD log does not say which; the vendor's recent boards are AHTR.
-    #[arg(long, default_value = "ahtr", value_parser = parse_chip)]
+    #[arg(long, default_value = "ahtr")]
     pub mag: MagChip,
     /// Leave a synchronised trial's clock as the device kept it (the sync records' line is
     /// otherwise taken off every timestamp, as the vendor software does).
@@ -31,11 +31,6 @@ pub struct ShimmerArgs {
     /// Start every column name with the device's name, as Consensys does (`Shimmer_952D_`).
     #[arg(long)]
     pub prefix: bool,
-}
-
-/// `--mag`'s values.
-pub fn parse_chip(name: &str) -> Result<MagChip, String> {
-    MagChip::from_name(name).ok_or_else(|| format!("{name:?} is neither `ahtr` nor `dlhc`"))
 }
 
 /// Decodes every file of `args` to `out`; a file that cannot be read stops the table.
