@@ -240,16 +240,14 @@ impl ImuDevice {
     }
 
     /// A watcher for the fake NAO that tells the simulated infant when the robot moves, in
-    /// the access point's simulated time; `None` without an infant.
+    /// the infant's own time ([`KickingInfant::robot_moved_now`]); `None` without an infant.
     pub fn reward_watcher(&self) -> Option<MotionWatcher> {
         let infant = Arc::clone(self.infant.as_ref()?);
-        let (powered, speed) = (self.powered, self.setup.speed);
         Some(MotionWatcher::new(move || {
-            let at_us = (powered.elapsed().as_secs_f64() * speed * 1e6) as u64;
             infant
                 .lock()
                 .unwrap_or_else(PoisonError::into_inner)
-                .robot_moved(at_us);
+                .robot_moved_now();
         }))
     }
 

@@ -13,7 +13,9 @@
 //!
 //! A kick counts as rewarded when the robot starts a motion between the kick's onset and
 //! [`REWARD_WINDOW_US`] after its peak (infants learn a contingency only with prompt feedback,
-//! opal.md); the engagement hears each kick's outcome once that window has closed. Until the
+//! opal.md), and before the next kick's onset (a motion answers the last kick begun before
+//! it, as the gate rewards the movement it is in); the engagement hears each kick's outcome
+//! once that window has closed. Until the
 //! robot has moved at all (the baseline) the infant expects nothing of it, so its kicks are
 //! neither rewards nor failures to it, as in the program's segment-level simulated infant.
 //!
@@ -23,7 +25,7 @@
 
 use contingency_model::engagement::{EngagementModel, ModelEngagement};
 use contingency_model::groups::PeakSampler;
-use contingency_model::infant::Engagement;
+use contingency_model::infant::{Engagement, free_rate_per_s};
 use contingency_model::profile::Profile;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -121,16 +123,16 @@ impl KickingInfant {
     /// An infant kicking with sensor `leg`, from powered time 0, seeded by `seed`.
     pub fn new(setup: &InfantSetup, leg: u16, seed: u64) -> KickingInfant {
         let peaks = setup.profile.peaks();
-        let mean_gap_us = SEGMENT_S * 1e6 / setup.profile.movements_per_segment.max(1e-9);
         // The leg is busy for a kick and its pause; the free time between kicks makes up the
-        // rest of the mean gap.
-        let busy_us = (DURATION_US.0 + DURATION_US.1) as f64 / 2.0 + PAUSE_US as f64;
-        let free_us = (mean_gap_us - busy_us).max(busy_us / 4.0);
+        // rest of the profile's mean gap.
+        let busy_s = ((DURATION_US.0 + DURATION_US.1) as f64 / 2.0 + PAUSE_US as f64) * 1e-6;
+        let counted_per_s = setup.profile.movements_per_segment.max(0.0) / SEGMENT_S;
+        let free_per_s = free_rate_per_s(counted_per_s, busy_s);
         KickingInfant {
             leg,
             floor: peaks.floor(),
             sampler: PeakSampler::new(peaks),
-            rate_per_us: 1.0 / free_us,
+            rate_per_us: free_per_s * 1e-6,
             engagement: setup.engagement.build(&setup.profile.engagement()),
             rng: ChaCha8Rng::seed_from_u64(seed),
             now: 0,
@@ -158,6 +160,16 @@ impl KickingInfant {
     pub fn robot_moved(&mut self, at_us: u64) {
         self.robot_seen = true;
         self.motions.push_back(at_us);
+    }
+
+    /// The robot started a motion now, in the infant's own time: the time of the last
+    /// sample its leg made. A simulator thread that falls behind the clock makes its
+    /// samples late and then in a burst; the robot answers what the session has read of
+    /// them, so in the infant's time it moves when the infant has got to, not when the
+    /// wall clock says (which would put a prompt answer after the reward window of a kick
+    /// the infant has not yet finished making).
+    pub fn robot_moved_now(&mut self) {
+        self.robot_moved(self.now);
     }
 
     /// Lives up to powered time `powered_us` (sync time `powered_us + clock_offset`), then
@@ -239,7 +251,13 @@ impl KickingInfant {
             while self.motions.front().is_some_and(|&m| m < start) {
                 self.motions.pop_front();
             }
-            let rewarded = self.motions.front().is_some_and(|&m| m <= closes);
+            // A motion answers the last kick begun before it: one that started after the
+            // next kick's onset is that kick's, though this one's window is still open.
+            let next_onset = self.open.get(1).map_or(u64::MAX, |&(_, onset, _)| onset);
+            let rewarded = self
+                .motions
+                .front()
+                .is_some_and(|&m| m <= closes && m < next_onset);
             if rewarded {
                 self.motions.pop_front();
             }
@@ -344,6 +362,32 @@ mod tests {
         infant.at(second.peak_us + 2 * REWARD_WINDOW_US, 0);
         assert_eq!(infant.kicks()[0].rewarded, Some(true));
         assert_eq!(infant.kicks()[1].rewarded, Some(false));
+    }
+
+    #[test]
+    fn a_motion_answers_the_last_kick_begun_before_it_not_an_earlier_one_still_open() {
+        // Two kicks within a reward window of each other; the robot answers the second
+        // (after its onset, inside the first's window too): the second is the rewarded one.
+        let mut infant = KickingInfant::new(&setup("U05"), 1201, 3);
+        let mut t = 0;
+        loop {
+            t += STEP_US;
+            infant.at(t, 0);
+            let kicks = infant.kicks();
+            if kicks.len() == 2 && kicks[1].start_us < kicks[0].peak_us + REWARD_WINDOW_US {
+                break;
+            }
+            if kicks.len() >= 2 {
+                // Not close enough: start again from the next pair.
+                infant = KickingInfant::new(&setup("U05"), 1201, t);
+                t = 0;
+            }
+        }
+        let second = infant.kicks()[1];
+        infant.robot_moved(second.start_us + 50_000);
+        infant.at(second.peak_us + 2 * REWARD_WINDOW_US, 0);
+        assert_eq!(infant.kicks()[0].rewarded, Some(false));
+        assert_eq!(infant.kicks()[1].rewarded, Some(true));
     }
 
     #[test]

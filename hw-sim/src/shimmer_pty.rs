@@ -268,13 +268,11 @@ impl ShimmerWorld {
         let nao = NaoDevice::start(&dir.join("nao0"), setup.speed)?;
         if let Some(infant) = &infant {
             let infant = Arc::clone(infant);
-            let (powered, speed) = (shimmers[0].powered, setup.speed);
             let watcher = MotionWatcher::new(move || {
-                let at_us = (powered.elapsed().as_secs_f64() * speed * 1e6) as u64;
                 infant
                     .lock()
                     .unwrap_or_else(PoisonError::into_inner)
-                    .robot_moved(at_us);
+                    .robot_moved_now();
             });
             nao.robot()
                 .lock()
