@@ -371,10 +371,30 @@ pub struct Movement {
     pub rewarded: bool,
 }
 
+/// The rate at which a leg that is free to move starts movements, per s, for an infant that
+/// makes `counted_per_s` movements per second counted over all time (a profile's
+/// `movements_per_segment` ÷ 40) with `busy_s` after each movement in which it cannot move.
+///
+/// One definition for every simulated infant and for `infer`: a profile's rate is what a
+/// session counts at rate factor 1 (what `fit` measures), so a leg busy for `busy_s` after
+/// each movement moves faster while free: 1/free = 1/counted − busy. The free share of the
+/// time is kept at least a fifth (a rate that leaves the leg no free time is not one a leg
+/// with that dead time can make).
+pub fn free_rate_per_s(counted_per_s: f64, busy_s: f64) -> f64 {
+    if !(counted_per_s > 0.0) {
+        return 0.0;
+    }
+    let gap = 1.0 / counted_per_s;
+    let busy = busy_s.max(0.0);
+    1.0 / (gap - busy).max(busy / 4.0).max(f64::MIN_POSITIVE)
+}
+
 /// A simulated infant.
 #[derive(Debug, Clone)]
 pub struct SimulatedInfant<P, E> {
-    /// Base movements per second.
+    /// Movements per second counted over all time, at rate factor 1.
+    counted_per_s: f64,
+    /// Movements per second of the time the leg is free to move, at rate factor 1.
     rate_per_s: f64,
     peaks: P,
     floor: f64,
@@ -403,8 +423,10 @@ impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
     /// `engagement`, and its own random stream seeded by `seed`.
     pub fn new(movements_per_segment: f64, peaks: P, floor: f64, engagement: E, seed: u64) -> Self {
         let segment_us = 40_000_000;
+        let counted_per_s = movements_per_segment.max(0.0) / (segment_us as f64 * 1e-6);
         SimulatedInfant {
-            rate_per_s: movements_per_segment.max(0.0) / (segment_us as f64 * 1e-6),
+            counted_per_s,
+            rate_per_s: counted_per_s,
             peaks,
             floor,
             engagement,
@@ -421,9 +443,12 @@ impl<P: Distribution<f64>, E: Engagement> SimulatedInfant<P, E> {
     }
 
     /// After each movement the leg cannot move for `seconds` (a real leg's kick and rest, or a
-    /// detector's pause): the engagement lives on meanwhile, but no movement starts.
+    /// detector's pause): the engagement lives on meanwhile, but no movement starts. The leg
+    /// moves faster while free ([`free_rate_per_s`]), so the movements counted over all time
+    /// at rate factor 1 are still the profile's.
     pub fn with_dead_time(mut self, seconds: f64) -> Self {
         self.dead_s = seconds.max(0.0);
+        self.rate_per_s = free_rate_per_s(self.counted_per_s, self.dead_s);
         self
     }
 

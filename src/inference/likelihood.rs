@@ -10,15 +10,19 @@
 //!
 //! log L = Σᵢ [log λ(tᵢ) + log f((pᵢ − floor)/vᵢ + floor) − log vᵢ] − ∫ λ(t) dt,
 //!
-//! with the integral over the time the leg was free to move. The infant hears each outcome
+//! with the integral over the time the leg was free to move; the base rate is the profile's,
+//! counted over all time, so the free leg's is higher ([`free_rate_per_s`]). A peak is
+//! measured as the detector found it ([`PeakReading`]). The infant hears each outcome
 //! [`Session::heard_after_s`] after the movement's peak (at once for the segment-level
 //! simulated infant; when the reward window closes for the hardware simulator's). The
 //! engagement models of the `contingency-model` crate carry the state, so the dynamics are
 //! the simulator's own.
 
 use super::params::Infant;
-use super::sessions::Session;
-use contingency_model::infant::{Contingent, Engagement, Learning, MIN_STEP_S, RarelyRewarded};
+use super::sessions::{PeakReading, Session};
+use contingency_model::infant::{
+    Contingent, Engagement, Learning, MIN_STEP_S, RarelyRewarded, free_rate_per_s,
+};
 use std::collections::VecDeque;
 
 /// The log-likelihood of `session` for `infant`, with `dead_s` of dead time after each
@@ -30,9 +34,10 @@ pub fn log_likelihood(infant: &Infant, session: &Session, dead_s: f64) -> f64 {
         gives_up: RarelyRewarded::new(p.patience, p.give_up_factor, p.rest_s),
         memory: Contingent::new(p.rate_gain, p.rate_step, p.rate_memory_s),
     };
-    let floor = infant.peaks.floor();
-    let rate = infant.rate_per_s;
+    let spread = session.dead_spread_s;
+    let rate = free_rate_per_s(infant.rate_per_s, dead_s + spread / 2.0);
     let (mut ll, mut t, mut free_at) = (0.0, 0.0, 0.0);
+    let mut last: Option<f64> = None;
     let stepped = session.stepped;
     // Outcomes told but not yet heard: when, and whether rewarded.
     let mut pending: VecDeque<(f64, bool)> = VecDeque::new();
@@ -49,12 +54,15 @@ pub fn log_likelihood(infant: &Infant, session: &Session, dead_s: f64) -> f64 {
         ll -= rate * exposure;
         t = m.t_s;
         let lambda = rate * factor;
-        let v = state.vigour.vigor();
-        let density = infant.peaks.density(floor + (m.peak - floor).max(1e-6) / v) / v;
+        let density = peak_density(infant, &session.peaks, state.vigour.vigor(), m.peak);
         if !(lambda > 0.0 && density > 0.0) {
             return f64::NEG_INFINITY;
         }
         ll += lambda.ln() + density.ln();
+        if let Some(before) = last {
+            ll += log_spread_share(lambda, m.t_s - before - dead_s, spread);
+        }
+        last = Some(t);
         if m.told {
             pending.push_back((t + session.heard_after_s, m.rewarded));
         }
@@ -69,6 +77,71 @@ pub fn log_likelihood(infant: &Infant, session: &Session, dead_s: f64) -> f64 {
         }
     }
     ll - rate * state.live(t, end, free_at, stepped)
+}
+
+/// The density of a measured `peak` at vigour `v`: the kick's peak is floor + v · (draw −
+/// floor), measured `reading.offset_mps2` higher; one measured less than
+/// `reading.censor_mps2` above the floor has the probability of lying there, one at the
+/// ceiling the probability of reaching it.
+fn peak_density(infant: &Infant, reading: &PeakReading, v: f64, peak: f64) -> f64 {
+    let floor = infant.peaks.floor();
+    let draw = |measured_excess: f64| floor + (measured_excess - reading.offset_mps2).max(1e-6) / v;
+    if peak - floor < reading.censor_mps2 {
+        infant.peaks.cdf(draw(reading.censor_mps2))
+    } else if peak >= reading.ceiling_mps2 {
+        1.0 - infant.peaks.cdf(draw(reading.ceiling_mps2 - floor))
+    } else {
+        infant.peaks.density(draw(peak - floor)) / v
+    }
+}
+
+/// The dead time after a movement is `dead_s` plus W, W triangular on [0, `spread`] (the
+/// sum of two uniform shares: the rest of one kick of random length after its peak, and
+/// the first half of the next), while the integral of the rate counts the leg free from
+/// `dead_s` on. The log of the factor that makes a gap of `dead_s + excess` at intensity
+/// `lambda` exact: E[e^{λW}; W < excess], the leg free for W less than counted.
+fn log_spread_share(lambda: f64, excess: f64, spread: f64) -> f64 {
+    if spread <= 0.0 {
+        return 0.0;
+    }
+    let half = spread / 2.0;
+    if excess >= spread {
+        // E[e^{λW}] = E[e^{λU}]², U uniform on [0, spread/2].
+        let a = lambda * half;
+        return if a < 1e-9 {
+            0.0
+        } else {
+            2.0 * (a.exp_m1() / a).ln()
+        };
+    }
+    let density = |x: f64| {
+        let p = if x < half { x } else { spread - x };
+        4.0 * p / (spread * spread) * (lambda * x).exp()
+    };
+    let simpson = |a: f64, b: f64| {
+        const N: usize = 32;
+        let h = (b - a) / N as f64;
+        (0..=N)
+            .map(|k| {
+                let w = if k == 0 || k == N {
+                    1.0
+                } else if k % 2 == 1 {
+                    4.0
+                } else {
+                    2.0
+                };
+                w * density(a + h * k as f64)
+            })
+            .sum::<f64>()
+            * h
+            / 3.0
+    };
+    let share = if excess <= half {
+        simpson(0.0, excess.max(0.0))
+    } else {
+        simpson(0.0, half) + simpson(half, excess)
+    };
+    share.max(f64::MIN_POSITIVE).ln()
 }
 
 /// Segment length of the segment-level simulated infant, s.

@@ -12,7 +12,8 @@ use contingency_model::profile::Profile;
 /// A parameter of the simulated infant (`learning` engagement) that `infer` can estimate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Param {
-    /// Movements per 40 s while the leg is free to move (its dead time left out).
+    /// Movements per 40 s at rate factor 1, counted over all time (dead time included), as
+    /// a profile's `movements_per_segment`.
     BaseRate,
     /// The main peak group's first parameter, as a step from the profile's (log scale).
     PeakShape,
@@ -144,7 +145,7 @@ impl std::str::FromStr for Param {
 }
 
 /// The shape of a prior.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PriorKind {
     /// Uniform on [lo, hi].
@@ -164,7 +165,7 @@ impl PriorKind {
 }
 
 /// A bounded prior.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Prior {
     /// Its shape.
     pub kind: PriorKind,
@@ -269,7 +270,7 @@ impl Param {
             Param::RateGain => e.rate_gain = v,
             Param::RateStep => e.rate_step = v,
             Param::RateMemory => e.rate_memory_s = v,
-            Param::Patience => e.patience = v.round().max(1.0) as u32,
+            Param::Patience => e.patience = whole_number(v).min(i64::from(u32::MAX)) as u32,
             Param::GiveUpFactor => e.give_up_factor = v,
             Param::Rest => e.rest_s = v,
             _ => return false,
@@ -293,16 +294,19 @@ impl Param {
     }
 }
 
-/// Reads `NAME=KIND:LO:HI` (`--prior vigour_gain=uniform:0:2`): any response parameter, or
-/// `base_rate`.
+/// Reads `NAME=KIND:LO:HI` (`--prior vigour_gain=uniform:0:2`): any parameter of
+/// docs/inference.md's table ([`Param::ALL`]).
 pub fn parse_named_prior(text: &str) -> Result<(Param, Prior), String> {
     let (name, spec) = text
         .split_once('=')
         .ok_or_else(|| format!("`{text}` is not NAME=KIND:LO:HI"))?;
-    let param = match name.trim() {
-        "base_rate" => Param::BaseRate,
-        other => other.parse()?,
-    };
+    let param = Param::named(name.trim()).ok_or_else(|| {
+        let names = Param::ALL.map(Param::name).join(", ");
+        format!(
+            "`{}` is not a parameter infer estimates: one of {names}",
+            name.trim()
+        )
+    })?;
     Ok((param, Prior::parse(param, spec)?))
 }
 
@@ -324,6 +328,12 @@ impl Param {
     }
 }
 
+/// The whole number a patience value stands for: nearest, at least 1 (as
+/// [`Param::set`] sets it).
+pub fn whole_number(v: f64) -> i64 {
+    v.round().max(1.0) as i64
+}
+
 /// σ(z) = 1 / (1 + e^−z).
 pub fn logistic(z: f64) -> f64 {
     1.0 / (1.0 + (-z).exp())
@@ -332,7 +342,9 @@ pub fn logistic(z: f64) -> f64 {
 /// The simulated infant one set of parameter values describes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Infant {
-    /// Movements per second of free time.
+    /// Movements per second counted over all time at rate factor 1 (the profile's
+    /// `movements_per_segment` ÷ 40); the free leg's rate follows from the dead time
+    /// ([`contingency_model::infant::free_rate_per_s`]).
     pub rate_per_s: f64,
     /// The peaks before vigour.
     pub peaks: Peaks,
@@ -390,12 +402,18 @@ impl Space {
             .map(|((param, prior), &z)| {
                 let v = prior.to_value(z);
                 if *param == Param::Patience {
-                    v.round().max(1.0)
+                    whole_number(v) as f64
                 } else {
                     v
                 }
             })
             .collect()
+    }
+
+    /// The coordinate of the one parameter used as a whole number (patience), and its prior.
+    pub fn whole(&self) -> Option<(usize, Prior)> {
+        let index = self.params.iter().position(|p| *p == Param::Patience)?;
+        Some((index, self.priors[index]))
     }
 
     /// The profile of the infant `values` describe: the base profile with its rate, peaks

@@ -33,6 +33,55 @@ pub struct Session {
     pub stepped: bool,
     /// How long after a movement's peak the infant hears its outcome, s.
     pub heard_after_s: f64,
+    /// How the movements' peaks were measured.
+    pub peaks: PeakReading,
+    /// How much longer than the shortest the leg's dead time after a movement can be, s: the
+    /// dead time is the shortest gap plus a triangular share of this
+    /// ([`RECORD_DEAD_SPREAD_S`] for a record, 0 for the segment-level simulated infant).
+    pub dead_spread_s: f64,
+}
+
+/// The spread of a record's dead time, s: the hardware simulator's kicks last 0.23 to 0.33 s
+/// with their peak halfway, so from a peak to the next kick's peak the leg is busy for the
+/// rest of one kick, its 0.15 s rest, and the first half of the next: 0.38 to 0.48 s.
+pub const RECORD_DEAD_SPREAD_S: f64 = 0.1;
+
+/// What measuring a peak does to it: the likelihood's peak density is that of the peaks as
+/// measured, not of the kicks as made.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeakReading {
+    /// How far a detected peak lies above the kick's own, on average, m/s²: the detector
+    /// takes the largest sample near the kick's top, and so the upper tail of the sensor's
+    /// noise there.
+    pub offset_mps2: f64,
+    /// A peak less than this above the floor is taken only as "below it", m/s²: so close to
+    /// the floor the noise is as large as the excess, and the peak distribution's steep part
+    /// there would be read from noise.
+    pub censor_mps2: f64,
+    /// A peak measured at or above this is taken only as "at least this", m/s²: where the
+    /// sensor's range or the kick's own limit cuts the peaks off.
+    pub ceiling_mps2: f64,
+}
+
+impl PeakReading {
+    /// Peaks as the simulated infant makes them: exact.
+    pub const EXACT: PeakReading = PeakReading {
+        offset_mps2: 0.0,
+        censor_mps2: 0.0,
+        ceiling_mps2: f64::INFINITY,
+    };
+
+    /// Peaks as a record's detector found them. The offset is the hardware simulator's,
+    /// measured (docs/inference.md, "Detected peaks"): its white noise of 0.05 m/s² a
+    /// sample at 128 Hz puts the largest sample near a kick's top 0.02–0.045 m/s² above it;
+    /// at 0.3 m/s² above the floor that offset is a tenth of the excess. The ceiling is the
+    /// hardware simulator's largest kick, 140 m/s², a little under what a ±16 g
+    /// accelerometer along gravity reads (147 m/s² above gravity).
+    pub const RECORD: PeakReading = PeakReading {
+        offset_mps2: 0.035,
+        censor_mps2: 1.0,
+        ceiling_mps2: 139.5,
+    };
 }
 
 /// A reward kick belongs to the rewarded movement whose peak follows its trigger within
@@ -203,6 +252,8 @@ impl Session {
                 .collect(),
             stepped: false,
             heard_after_s,
+            peaks: PeakReading::RECORD,
+            dead_spread_s: RECORD_DEAD_SPREAD_S,
         })
     }
 

@@ -97,5 +97,7 @@ pub fn simulate(
         segments,
         stepped: true,
         heard_after_s: 0.0,
+        peaks: super::sessions::PeakReading::EXACT,
+        dead_spread_s: 0.0,
     }
 }
