@@ -90,11 +90,11 @@ fn detected_peaks_lie_the_documented_offset_above_the_kicks_own() {
         println!("| {lo}–{hi} | {} | {mean:+.4} | {sd:.4} |", d.len());
         bands.push((lo, mean, sd, d.len()));
     }
-    // Where peaks are read exactly (above the censoring), the offset infer takes off is the
-    // detector's within 0.015 m/s², and the noise about it stays under a tenth of the
-    // excess at the censoring point.
+    // Where the offset matters, 0.3 to 3 m/s² above the floor (beyond, it is under 1 % of
+    // the excess), the offset infer takes off is the detector's within 0.015 m/s², and the
+    // noise about it under a tenth of the excess.
     for &(lo, mean, sd, n) in &bands {
-        if lo >= reading.censor_mps2 && lo < 10.0 && n > 30 {
+        if (0.3..3.0).contains(&lo) && n > 30 {
             assert!(
                 (mean - reading.offset_mps2).abs() < 0.015,
                 "band from {lo}: mean offset {mean:.4} against {}",

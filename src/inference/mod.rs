@@ -4,6 +4,7 @@
 //! simulated infant lives with the posterior's values ([`simulate`]). docs/inference.md says
 //! why this method, and how well it is calibrated.
 
+pub mod calibration;
 pub mod likelihood;
 pub mod params;
 pub mod ppc;
@@ -11,7 +12,7 @@ pub mod sessions;
 pub mod simulate;
 pub mod smc;
 
-use params::{Param, Prior, Space};
+use params::{Param, Prior, Space, whole_number};
 use serde::Serialize;
 use sessions::Session;
 
@@ -184,10 +185,23 @@ pub fn posterior(space: Space, sessions: &[Session], settings: &smc::Settings) -
             })
             .collect()
     };
+    let patience = space.whole();
+    let number = |z: f64| patience.map_or(0, |(_, prior)| whole_number(prior.to_value(z)));
+    let bin = |n: i64| {
+        patience.map_or((0.0, 0.0), |(_, prior)| {
+            let n = n as f64;
+            (prior.cdf(n - 0.5), prior.cdf(n + 0.5))
+        })
+    };
     let target = smc::Target {
         log_prior: &log_prior,
         log_likelihood: &like,
         prior_draw: &prior_draw,
+        whole: patience.map(|(index, _)| smc::Whole {
+            index,
+            number: &number,
+            bin: &bin,
+        }),
     };
     let draws = smc::sample(dim, &target, settings);
     Posterior {

@@ -54,7 +54,26 @@ pub struct Target<'a> {
     pub log_likelihood: &'a (dyn Fn(&[f64]) -> f64 + Sync),
     /// Draws one z from the prior.
     pub prior_draw: &'a (dyn Fn(&mut ChaCha8Rng) -> Vec<f64> + Sync),
+    /// The coordinate that stands for a whole number, if one does.
+    pub whole: Option<Whole<'a>>,
 }
+
+/// A coordinate whose value the model uses as a whole number (patience). Its likelihood is a
+/// step function of z, flat within each number's bin and often sharp between bins, so the
+/// particles' covariance (built from particles that mostly share one number) seldom proposes
+/// a neighbour: a second move jumps to another number directly.
+pub struct Whole<'a> {
+    /// The coordinate.
+    pub index: usize,
+    /// The number coordinate `z` stands for.
+    pub number: &'a (dyn Fn(f64) -> i64 + Sync),
+    /// The share-of-prior-mass interval (the σ(z) values) of number `n`; empty outside the
+    /// prior.
+    pub bin: &'a (dyn Fn(i64) -> (f64, f64) + Sync),
+}
+
+/// The largest jump of [`Whole`]'s move, in numbers either way.
+const WHOLE_JUMP: i64 = 3;
 
 /// A particle: where it is, and its prior and likelihood there.
 #[derive(Debug, Clone)]
@@ -203,11 +222,21 @@ struct MoveStep<'a> {
 }
 
 impl MoveStep<'_> {
-    /// Particle `i` after one proposal, and whether it was accepted.
+    /// Particle `i` after one proposal, and whether it was accepted; then, if a coordinate
+    /// is a whole number, after one jump of it.
     fn apply(&self, i: usize, p: &Particle) -> (Particle, bool) {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed ^ (i as u64).wrapping_mul(0x9E37_79B9));
+        let (moved, accepted) = self.propose(p, &mut rng);
+        match &self.target.whole {
+            Some(whole) => (self.jump(whole, moved, &mut rng), accepted),
+            None => (moved, accepted),
+        }
+    }
+
+    /// Particle `p` after one Metropolis proposal from the particles' covariance.
+    fn propose(&self, p: &Particle, rng: &mut ChaCha8Rng) -> (Particle, bool) {
         let dim = p.z.len();
-        let noise = DVector::from_iterator(dim, (0..dim).map(|_| StandardNormal.sample(&mut rng)));
+        let noise = DVector::from_iterator(dim, (0..dim).map(|_| StandardNormal.sample(rng)));
         let jump = self.factor * noise * self.scale;
         let z: Vec<f64> = p.z.iter().zip(jump.iter()).map(|(a, b)| a + b).collect();
         let prior = (self.target.log_prior)(&z);
@@ -221,6 +250,36 @@ impl MoveStep<'_> {
             (Particle { z, prior, like }, true)
         } else {
             (p.clone(), false)
+        }
+    }
+
+    /// Particle `p` after one jump of its whole number: to a number up to [`WHOLE_JUMP`]
+    /// away, at a point drawn from the prior within that number's bin. With that proposal
+    /// the prior's density cancels, and the Metropolis–Hastings ratio is the likelihoods'
+    /// times the two bins' prior masses.
+    fn jump(&self, whole: &Whole<'_>, p: Particle, rng: &mut ChaCha8Rng) -> Particle {
+        let j = whole.index;
+        let n = (whole.number)(p.z[j]);
+        let step = rng.random_range(1..=WHOLE_JUMP);
+        let to = if rng.random::<bool>() {
+            n + step
+        } else {
+            n - step
+        };
+        let ((a, b), (c, d)) = ((whole.bin)(n), (whole.bin)(to));
+        if !(d > c && b > a) {
+            return p;
+        }
+        let u: f64 = rng.random_range(c..d).clamp(1e-12, 1.0 - 1e-12);
+        let mut z = p.z.clone();
+        z[j] = (u / (1.0 - u)).ln();
+        let like = (self.target.log_likelihood)(&z);
+        let log_ratio = self.beta * (like - p.like) + ((d - c) / (b - a)).ln();
+        if like.is_finite() && (log_ratio >= 0.0 || rng.random::<f64>() < log_ratio.exp()) {
+            let prior = (self.target.log_prior)(&z);
+            Particle { z, prior, like }
+        } else {
+            p
         }
     }
 }
@@ -281,6 +340,7 @@ mod tests {
             log_prior: &log_prior,
             log_likelihood: &log_likelihood,
             prior_draw: &prior_draw,
+            whole: None,
         };
         let draws = sample(2, &target, &Settings::DEFAULT);
         let n = draws.z.len() as f64;
