@@ -1,7 +1,9 @@
 //! The tests a lab applies to a study's data, each a two-sided p-value: paired t and
 //! Wilcoxon's signed-rank for within-infant differences, Welch's t and Mann–Whitney's U for
 //! two groups, McNemar's (exact) for paired yes/no outcomes and Fisher's exact for two
-//! groups' shares.
+//! groups' shares, each of those two also as its mid-p (Lancaster 1961): the tables as
+//! likely as the one seen count half, so that the rate under the null comes near α rather
+//! than far below it, as the exact tests' does at a study's small N.
 //!
 //! Wilcoxon's and Mann–Whitney's are exact without ties up to 50 pairs (or 50 × 50), the
 //! normal approximation with the tie and continuity corrections beyond or with ties, as R's
@@ -25,17 +27,23 @@ pub enum Test {
     Mcnemar,
     /// Fisher's exact test of two shares (between, yes/no).
     Fisher,
+    /// McNemar's mid-p test (within, yes/no).
+    McnemarMidp,
+    /// Fisher's mid-p test (between, yes/no).
+    FisherMidp,
 }
 
 impl Test {
     /// Every test.
-    pub const ALL: [Test; 6] = [
+    pub const ALL: [Test; 8] = [
         Test::PairedT,
         Test::Wilcoxon,
         Test::Welch,
         Test::MannWhitney,
         Test::Mcnemar,
         Test::Fisher,
+        Test::McnemarMidp,
+        Test::FisherMidp,
     ];
 
     /// The name on the command line and in the JSON.
@@ -47,17 +55,25 @@ impl Test {
             Test::MannWhitney => "mann-whitney",
             Test::Mcnemar => "mcnemar",
             Test::Fisher => "fisher",
+            Test::McnemarMidp => "mcnemar-midp",
+            Test::FisherMidp => "fisher-midp",
         }
     }
 
     /// Whether it compares paired values (within) rather than two groups (between).
     pub const fn paired(self) -> bool {
-        matches!(self, Test::PairedT | Test::Wilcoxon | Test::Mcnemar)
+        matches!(
+            self,
+            Test::PairedT | Test::Wilcoxon | Test::Mcnemar | Test::McnemarMidp
+        )
     }
 
     /// Whether it tests yes/no outcomes.
     pub const fn binary(self) -> bool {
-        matches!(self, Test::Mcnemar | Test::Fisher)
+        matches!(
+            self,
+            Test::Mcnemar | Test::Fisher | Test::McnemarMidp | Test::FisherMidp
+        )
     }
 }
 
@@ -239,20 +255,41 @@ fn ln_choose(n: u64, k: u64) -> f64 {
 /// McNemar's exact test of `b` pairs yes→no against `c` no→yes: the binomial test of the
 /// discordant pairs at ½.
 pub fn mcnemar(b: u64, c: u64) -> f64 {
+    binomial_half(b, c, 1.0)
+}
+
+/// McNemar's mid-p test: as [`mcnemar`], the seen count's own probability counted half.
+pub fn mcnemar_midp(b: u64, c: u64) -> f64 {
+    binomial_half(b, c, 0.5)
+}
+
+/// Twice the binomial(b + c, ½) tail below min(b, c), with `own` of the probability of
+/// min(b, c) itself; at most 1.
+fn binomial_half(b: u64, c: u64, own: f64) -> f64 {
     let n = b + c;
     if n == 0 {
         return 1.0;
     }
     let k = b.min(c);
-    let lower: f64 = (0..=k)
-        .map(|i| (ln_choose(n, i) - n as f64 * std::f64::consts::LN_2).exp())
-        .sum();
-    (2.0 * lower).min(1.0)
+    let p = |i: u64| (ln_choose(n, i) - n as f64 * std::f64::consts::LN_2).exp();
+    let below: f64 = (0..k).map(p).sum();
+    (2.0 * (below + own * p(k))).min(1.0)
 }
 
 /// Fisher's exact test of `a` yes of `n_a` against `b` yes of `n_b`: the probability of
 /// every table with the same margins no more likely than the one seen.
 pub fn fisher(a: u64, n_a: u64, b: u64, n_b: u64) -> f64 {
+    fisher_with(a, n_a, b, n_b, 1.0)
+}
+
+/// Fisher's mid-p test: as [`fisher`], the tables as likely as the one seen counted half.
+pub fn fisher_midp(a: u64, n_a: u64, b: u64, n_b: u64) -> f64 {
+    fisher_with(a, n_a, b, n_b, 0.5)
+}
+
+/// The probability of the tables less likely than the one seen, plus `own` of those as
+/// likely (the seen one among them).
+fn fisher_with(a: u64, n_a: u64, b: u64, n_b: u64, own: f64) -> f64 {
     let (yes, n) = (a + b, n_a + n_b);
     if n_a == 0 || n_b == 0 || yes == 0 || yes == n {
         return 1.0;
@@ -261,11 +298,15 @@ pub fn fisher(a: u64, n_a: u64, b: u64, n_b: u64) -> f64 {
     let lo = yes.saturating_sub(n_b);
     let hi = yes.min(n_a);
     let seen = p(a);
-    (lo..=hi)
-        .map(p)
-        .filter(|q| *q <= seen * (1.0 + 1e-7))
-        .sum::<f64>()
-        .min(1.0)
+    let (mut less, mut same) = (0.0, 0.0);
+    for q in (lo..=hi).map(p) {
+        if q < seen * (1.0 - 1e-7) {
+            less += q;
+        } else if q <= seen * (1.0 + 1e-7) {
+            same += q;
+        }
+    }
+    (less + own * same).min(1.0)
 }
 
 #[cfg(test)]
@@ -312,6 +353,13 @@ mod tests {
             mann_whitney(&a, &b)
         );
         assert!(close(mcnemar(2, 10), 0.038574), "{}", mcnemar(2, 10));
+        // Mid-p by its definition: 2 (P(X < 2) + ½ P(X = 2)), X ~ B(12, ½): 92 / 4096; and
+        // Fisher's tables C(4, x)² / 70, those below 16/70 in full and those at it half.
+        assert!(close(mcnemar_midp(2, 10), 92.0 / 4096.0));
+        assert!(close(mcnemar_midp(10, 2), 92.0 / 4096.0));
+        assert_eq!(mcnemar_midp(5, 5), 1.0);
+        assert!(close(fisher_midp(3, 4, 1, 4), 18.0 / 70.0));
+        assert!(close(fisher_midp(1, 4, 3, 4), 18.0 / 70.0));
         assert!(
             close(fisher(3, 4, 1, 4), 0.485714),
             "{}",

@@ -269,10 +269,14 @@ fn within(test: Test, pairs: &[(f64, f64)]) -> (f64, Option<f64>) {
     let effect = (!d.is_empty()).then(|| d.iter().sum::<f64>() / d.len() as f64);
     let p = match test {
         Test::Wilcoxon => hypothesis::wilcoxon(&d),
-        Test::Mcnemar => {
+        Test::Mcnemar | Test::McnemarMidp => {
             let yes_no = pairs.iter().filter(|(a, b)| *a > 0.5 && *b < 0.5).count() as u64;
             let no_yes = pairs.iter().filter(|(a, b)| *a < 0.5 && *b > 0.5).count() as u64;
-            hypothesis::mcnemar(yes_no, no_yes)
+            if test == Test::Mcnemar {
+                hypothesis::mcnemar(yes_no, no_yes)
+            } else {
+                hypothesis::mcnemar_midp(yes_no, no_yes)
+            }
         }
         _ => hypothesis::paired_t(&d),
     };
@@ -285,9 +289,14 @@ fn between(test: Test, a: &[f64], b: &[f64]) -> (f64, Option<f64>) {
     let effect = mean(a).zip(mean(b)).map(|(ma, mb)| mb - ma);
     let p = match test {
         Test::MannWhitney => hypothesis::mann_whitney(a, b),
-        Test::Fisher => {
+        Test::Fisher | Test::FisherMidp => {
             let yes = |x: &[f64]| x.iter().filter(|v| **v > 0.5).count() as u64;
-            hypothesis::fisher(yes(a), a.len() as u64, yes(b), b.len() as u64)
+            let (ya, na, yb, nb) = (yes(a), a.len() as u64, yes(b), b.len() as u64);
+            if test == Test::Fisher {
+                hypothesis::fisher(ya, na, yb, nb)
+            } else {
+                hypothesis::fisher_midp(ya, na, yb, nb)
+            }
         }
         _ => hypothesis::welch(a, b),
     };
