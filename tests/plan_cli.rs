@@ -82,6 +82,42 @@ fn under_the_null_the_rejection_rate_is_alpha_within_its_interval() {
             );
         }
     }
+    // The learned share between infants: Fisher's mid-p holds α where the exact test,
+    // conservative by construction, rejects less often than α allows.
+    let rates = |test: &str| -> Vec<(f64, bool)> {
+        let dir = tmp(&format!("plan-null-{test}"));
+        let json = ok(&plan(
+            &dir,
+            &[
+                "--policies",
+                "fixed-floor,fixed-floor",
+                "--design",
+                "between",
+                "--outcome",
+                "learned_share",
+                "--test",
+                test,
+                "--n",
+                "16,32",
+                "--studies",
+                "400",
+                "--json",
+                "--no-plots",
+            ],
+        ));
+        let report: serde_json::Value = serde_json::from_str(&json).unwrap();
+        report["rows"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| (r["power"].as_f64().unwrap(), r["alpha_inside"] == true))
+            .collect()
+    };
+    let (exact, midp) = (rates("fisher"), rates("fisher-midp"));
+    for ((e, _), (m, inside)) in exact.iter().zip(&midp) {
+        assert!(*inside, "fisher-midp under the null: {m}");
+        assert!(e <= m, "exact {e} above mid-p {m}");
+    }
     // The table says what the same policy twice is for, not a power missed.
     let dir = tmp("plan-null-table");
     let table = ok(&plan(

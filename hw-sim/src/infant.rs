@@ -9,7 +9,7 @@
 //! start as a Poisson process at the profile's rate × the engagement's rate factor, never
 //! overlapping: after a kick the leg rests [`PAUSE_US`] and the process runs at a rate raised
 //! to keep the profile's mean. A kick's peak is floor + vigour × (draw − floor), the draw from
-//! the profile's peak distribution.
+//! the profile's peak distribution, at least [`MIN_EXCESS_MPS2`] above the floor.
 //!
 //! A kick counts as rewarded when the robot starts a motion between the kick's onset and
 //! [`REWARD_WINDOW_US`] after its peak (infants learn a contingency only with prompt feedback,
@@ -40,6 +40,11 @@ pub const PAUSE_US: u64 = 150_000;
 pub const REWARD_WINDOW_US: u64 = 1_000_000;
 /// Shortest and longest kick, µs (reported infant movements last 0.23 to 0.33 s).
 const DURATION_US: (u64, u64) = (230_000, 330_000);
+/// The least a kick's peak lies above the floor, m/s²: twice the sensor noise, so the
+/// detector finds every kick. A profile's peaks are those of detected movements; a kick drawn
+/// a hair above the floor would otherwise be missed one time in ten, a failure to the infant
+/// that no record holds.
+pub const MIN_EXCESS_MPS2: f64 = 0.1;
 /// The largest intended peak, m/s²: with gravity it stays inside a ±16 g accelerometer.
 pub const MAX_PEAK_MPS2: f64 = 140.0;
 /// Peak angular velocity of the shank per m/s² of kick, rad/s.
@@ -219,8 +224,9 @@ impl KickingInfant {
     fn kick(&mut self) {
         let duration = self.rng.random_range(DURATION_US.0..=DURATION_US.1);
         let drawn = self.sampler.sample(&mut self.rng);
-        let peak =
-            (self.floor + self.engagement.vigor() * (drawn - self.floor)).clamp(0.0, MAX_PEAK_MPS2);
+        let peak = (self.floor + self.engagement.vigor() * (drawn - self.floor))
+            .max(self.floor + MIN_EXCESS_MPS2)
+            .clamp(0.0, MAX_PEAK_MPS2);
         let start = self.now;
         self.burst = Some(Burst {
             start,
