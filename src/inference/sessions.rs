@@ -107,6 +107,34 @@ fn unanswered(record: &Record, window_us: u64) -> Vec<u64> {
         .collect()
 }
 
+/// How long before its peak a movement began, µs: half the hardware simulator's kick (0.23
+/// to 0.33 s long, its peak halfway). A record holds the peak's time only.
+const ONSET_BEFORE_PEAK_US: u64 = 140_000;
+
+/// When the robot started each demonstration kick it carried out (its end less the kick's
+/// length), sensor µs.
+fn demonstrated(record: &Record) -> Vec<u64> {
+    let length =
+        crate::session::config::micros(f64::from(record.info.config.robot.kick.duration_s()));
+    record
+        .rewards
+        .iter()
+        .filter(|r| r.kind == KickKind::Demonstration && r.result.is_ok())
+        .map(|r| r.end_us.saturating_sub(length))
+        .collect()
+}
+
+/// Whether a demonstration kick answered the movement peaking at `peak_us` to the infant:
+/// it started after the movement's onset, before the next movement's (peaking at
+/// `next_us`), and within `heard_us` of the peak, as any motion of the robot rewards the
+/// last kick begun before it.
+fn shown_to(shown: &[u64], peak_us: u64, next_us: u64, heard_us: u64) -> bool {
+    let onset = |t: u64| t.saturating_sub(ONSET_BEFORE_PEAK_US);
+    shown
+        .iter()
+        .any(|&s| s >= onset(peak_us) && s < onset(next_us) && s <= peak_us + heard_us)
+}
+
 /// How long after its peak a recorded movement's outcome reaches the infant, s: the reward
 /// window of the hardware simulator's infant (a robot motion starting within a second of the
 /// peak is the kick's reward, and either outcome is settled when that second ends). For a
@@ -219,15 +247,28 @@ impl Session {
                 .iter()
                 .any(|&trigger| trigger <= t_peak && t_peak - trigger <= FAILED_KICK_MATCH_US)
         };
-        let movements = record
+        let leg: Vec<_> = record
             .movements
             .iter()
             .filter(|m| m.sensor == info.target_sensor && m.t_peak_us >= start)
-            .map(|m| Movement {
-                t_s: seconds(m.t_peak_us),
-                peak: f64::from(m.peak_mps2),
-                told: m.phase != Phase::Baseline,
-                rewarded: m.outcome == GateOutcome::Rewarded && answered(m.t_peak_us),
+            .collect();
+        let shown = demonstrated(record);
+        let heard_us = crate::session::config::micros(heard_after_s);
+        let movements = leg
+            .iter()
+            .enumerate()
+            .map(|(i, m)| {
+                let next = leg.get(i + 1).map_or(u64::MAX, |n| n.t_peak_us);
+                let rewarded = match m.phase {
+                    Phase::Demonstration => shown_to(&shown, m.t_peak_us, next, heard_us),
+                    _ => m.outcome == GateOutcome::Rewarded && answered(m.t_peak_us),
+                };
+                Movement {
+                    t_s: seconds(m.t_peak_us),
+                    peak: f64::from(m.peak_mps2),
+                    told: m.phase != Phase::Baseline,
+                    rewarded,
+                }
             })
             .collect();
         let demonstration = phase_at("demonstration").unwrap_or(contingency);
