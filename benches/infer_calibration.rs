@@ -15,19 +15,15 @@
 //! The last line is JSON: `{"sbc": {NAME: {"coverage90", "rank_chi2"}}, "width":
 //! {"1": {NAME: mean width}, …}, "seconds_per_dataset"}`.
 
+use contingency::inference::calibration::{self, ParamOutcome};
 use contingency::inference::params::{Param, Space};
 use contingency::inference::posterior;
 use contingency::inference::simulate::{Schedule, simulate};
 use contingency::inference::smc::Settings;
 use contingency_model::profile::Profile;
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::time::Instant;
-
-/// Draws the rank is taken among.
-const DRAWS: usize = 99;
 
 fn env(name: &str, default: usize) -> usize {
     std::env::var(name)
@@ -36,26 +32,10 @@ fn env(name: &str, default: usize) -> usize {
         .unwrap_or(default)
 }
 
-/// What one dataset gave for each parameter: θ*'s rank, whether the 90 % interval held it,
-/// the interval's width.
-struct Outcome {
-    rank: Vec<usize>,
-    covered: Vec<bool>,
-    width: Vec<f64>,
-}
-
-fn dataset(space: &Space, sessions: usize, particles: usize, seed: u64) -> Outcome {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    // θ* as the infant uses it (patience whole), from uniform coordinates.
-    let z: Vec<f64> = space
-        .priors
-        .iter()
-        .map(|_| {
-            let u: f64 = rng.random_range(1e-9..1.0 - 1e-9);
-            (u / (1.0 - u)).ln()
-        })
-        .collect();
-    let truth = space.values(&z);
+/// One dataset's outcome per parameter: θ* from the prior, `sessions` sessions at U05's
+/// levels 0-1-1-2-2-2-3-3-3-2-2-1, the posterior with `particles` particles.
+fn dataset(space: &Space, sessions: usize, particles: usize, seed: u64) -> Vec<ParamOutcome> {
+    let truth = calibration::truth(space, seed);
     let infant = space.infant(&truth);
     let schedule = Schedule::levels(
         &space.profile.gamma(),
@@ -70,49 +50,7 @@ fn dataset(space: &Space, sessions: usize, particles: usize, seed: u64) -> Outco
         ..Settings::DEFAULT
     };
     let post = posterior(space.clone(), &data, &settings);
-    let mut out = Outcome {
-        rank: Vec::new(),
-        covered: Vec::new(),
-        width: Vec::new(),
-    };
-    for (j, prior) in space.priors.iter().enumerate() {
-        let t = truth[j];
-        let every = post.draws.len() / DRAWS;
-        let mut values: Vec<f64> = post
-            .draws
-            .iter()
-            .step_by(every.max(1))
-            .take(DRAWS)
-            .map(|d| d[j])
-            .collect();
-        values.sort_by(f64::total_cmp);
-        let below = values.iter().filter(|v| **v < t).count();
-        let ties = values.iter().filter(|v| **v == t).count();
-        // Ties (a whole-number parameter) are split at random, as SBC prescribes.
-        let rank = below
-            + if ties > 0 {
-                rng.random_range(0..=ties)
-            } else {
-                0
-            };
-        let q = |p: f64| contingency::inference::ppc::quantile(&values, p);
-        let (lo, hi) = (q(0.05), q(0.95));
-        out.rank.push(rank);
-        out.covered.push(lo <= t && t <= hi);
-        out.width.push(prior.share_within([lo, hi]));
-    }
-    out
-}
-
-fn chi2(ranks: &[usize]) -> f64 {
-    let mut bins = [0usize; 10];
-    for &r in ranks {
-        bins[(r * 10 / (DRAWS + 1)).min(9)] += 1;
-    }
-    let expected = ranks.len() as f64 / 10.0;
-    bins.iter()
-        .map(|&o| (o as f64 - expected).powi(2) / expected)
-        .sum()
+    calibration::outcomes(&post, &truth, seed)
 }
 
 fn main() {
@@ -122,33 +60,30 @@ fn main() {
     let (n, width_n, steps) = (env("SBC_N", 100), env("WIDTH_N", 20), env("PARTICLES", 250));
     let names: Vec<&str> = space.params.iter().map(|p| p.name()).collect();
     let start = Instant::now();
-    let sbc: Vec<Outcome> = (0..n as u64)
+    let sbc: Vec<Vec<ParamOutcome>> = (0..n as u64)
         .map(|i| dataset(&space, 3, steps, 7000 + i))
         .collect();
     let per_dataset = start.elapsed().as_secs_f64() / n.max(1) as f64;
     let mut sbc_json = BTreeMap::new();
-    println!(
-        "SBC over {n} datasets of 3 sessions, {DRAWS} draws each ({per_dataset:.1} s a dataset):"
-    );
+    println!("SBC over {n} datasets of 3 sessions ({per_dataset:.1} s a dataset):");
     println!("| parameter | 90 % coverage | rank χ² (9 df) |");
     println!("|---|---|---|");
-    for (j, name) in names.iter().enumerate() {
-        let coverage = sbc.iter().filter(|o| o.covered[j]).count() as f64 / n.max(1) as f64;
-        let ranks: Vec<usize> = sbc.iter().map(|o| o.rank[j]).collect();
-        let stat = chi2(&ranks);
-        println!("| {name} | {coverage:.2} | {stat:.1} |");
+    for (name, s) in names
+        .iter()
+        .zip(calibration::summarise(&space.priors, &sbc))
+    {
+        println!("| {name} | {:.2} | {:.1} |", s.coverage90, s.rank_chi2);
         sbc_json.insert(
             *name,
-            serde_json::json!({"coverage90": coverage, "rank_chi2": stat}),
+            serde_json::json!({"coverage90": s.coverage90, "rank_chi2": s.rank_chi2}),
         );
     }
-    let mut widths = BTreeMap::new();
     println!(
         "\nPrior mass inside the 90 % interval ÷ 0.9 (1: the prior's own width), {width_n} datasets each:"
     );
     println!("| parameter | 1 session | 3 sessions | 10 sessions |");
     println!("|---|---|---|---|");
-    let by_k: Vec<(usize, Vec<Outcome>)> = [1, 3, 10]
+    let by_k: Vec<(usize, Vec<Vec<ParamOutcome>>)> = [1, 3, 10]
         .into_iter()
         .map(|k| {
             let runs = (0..width_n as u64)
@@ -157,29 +92,30 @@ fn main() {
             (k, runs)
         })
         .collect();
+    let mean_width = |runs: &[Vec<ParamOutcome>], j: usize| {
+        runs.iter()
+            .map(|o| calibration::width(&space, j, &o[j]))
+            .sum::<f64>()
+            / runs.len().max(1) as f64
+    };
     for (j, name) in names.iter().enumerate() {
-        let mean = |runs: &[Outcome]| {
-            runs.iter().map(|o| o.width[j]).sum::<f64>() / runs.len().max(1) as f64
-        };
         let row: Vec<String> = by_k
             .iter()
-            .map(|(_, runs)| format!("{:.2}", mean(runs)))
+            .map(|(_, runs)| format!("{:.2}", mean_width(runs, j)))
             .collect();
         println!("| {name} | {} |", row.join(" | "));
     }
-    for (k, runs) in &by_k {
-        let per: BTreeMap<&str, f64> = names
-            .iter()
-            .enumerate()
-            .map(|(j, name)| {
-                (
-                    *name,
-                    runs.iter().map(|o| o.width[j]).sum::<f64>() / runs.len().max(1) as f64,
-                )
-            })
-            .collect();
-        widths.insert(k.to_string(), per);
-    }
+    let widths: BTreeMap<String, BTreeMap<&str, f64>> = by_k
+        .iter()
+        .map(|(k, runs)| {
+            let per = names
+                .iter()
+                .enumerate()
+                .map(|(j, name)| (*name, mean_width(runs, j)))
+                .collect();
+            (k.to_string(), per)
+        })
+        .collect();
     let json =
         serde_json::json!({"sbc": sbc_json, "width": widths, "seconds_per_dataset": per_dataset});
     println!("{json}");

@@ -294,3 +294,86 @@ fn a_record_twice_one_that_rewarded_nothing_and_priors_never_used_are_refused() 
     let text = refused(&[&record], &twice, &out);
     assert!(text.contains("a second prior for patience"), "{text}");
 }
+
+/// A prior inside the default's range for each parameter docs/inference.md's table names.
+fn prior_for(name: &str) -> Option<&'static str> {
+    Some(match name {
+        "base_rate" => "log-uniform:5:50",
+        "peak_shape_step" | "peak_scale_step" | "hard_shape_step" | "hard_scale_step" => {
+            "uniform:-1:1"
+        }
+        "hard_share" => "uniform:0:0.5",
+        "vigour_gain" | "rate_gain" => "uniform:0:2",
+        "vigour_rate" | "rate_step" => "log-uniform:0.02:0.4",
+        "rate_memory_s" => "log-uniform:20:500",
+        "patience" => "uniform:5:60",
+        "give_up_factor" => "uniform:0:0.4",
+        "rest_s" => "log-uniform:10:300",
+        _ => return None,
+    })
+}
+
+/// The parameter names in the first column of docs/inference.md's table of priors.
+fn documented_parameters() -> Vec<String> {
+    let docs =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/inference.md"))
+            .unwrap();
+    let table = docs
+        .split("## What is estimated")
+        .nth(1)
+        .and_then(|rest| rest.split("\n\n").find(|block| block.starts_with("| name")))
+        .expect("the table of priors");
+    table
+        .lines()
+        .skip(2)
+        .flat_map(|row| {
+            let first = row.split('|').nth(1).unwrap_or_default();
+            first
+                .split('`')
+                .skip(1)
+                .step_by(2)
+                .map(str::to_owned)
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+#[test]
+fn every_parameter_the_docs_list_takes_a_prior() {
+    // All of them at once, on a profile with a hard group (U07) and every engagement
+    // parameter estimated: each prior is the one infer.json reports.
+    let names = documented_parameters();
+    assert!(names.len() >= 14, "{names:?}");
+    let dir = tmp("infer-every-prior");
+    let record = dir.join("session");
+    short_record(&record, "2");
+    let mut run = contingency();
+    run.arg("infer").arg(&record);
+    run.arg("--profile")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/infants/U07.toml"));
+    run.args([
+        "--params",
+        "vigour_gain,vigour_rate,rate_gain,rate_step,rate_memory_s,patience,give_up_factor,rest_s",
+        "--particles",
+        "100",
+        "--json",
+    ]);
+    for name in &names {
+        let prior = prior_for(name).unwrap_or_else(|| panic!("no test prior for `{name}`"));
+        run.args(["--prior", &format!("{name}={prior}")]);
+    }
+    let out = run.arg("--out").arg(dir.join("post")).output().unwrap();
+    let json: serde_json::Value = serde_json::from_str(&ok(&out)).unwrap();
+    for name in &names {
+        let reported = &json["parameters"][name.as_str()]["prior"];
+        let [kind, lo, hi]: [&str; 3] = prior_for(name)
+            .unwrap()
+            .splitn(3, ':')
+            .collect::<Vec<_>>()
+            .try_into()
+            .unwrap();
+        assert_eq!(reported["kind"], kind, "{name}: {reported}");
+        assert_eq!(reported["lo"].as_f64(), lo.parse().ok(), "{name}");
+        assert_eq!(reported["hi"].as_f64(), hi.parse().ok(), "{name}");
+    }
+}

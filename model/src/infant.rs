@@ -381,7 +381,7 @@ pub struct Movement {
 /// time is kept at least a fifth (a rate that leaves the leg no free time is not one a leg
 /// with that dead time can make).
 pub fn free_rate_per_s(counted_per_s: f64, busy_s: f64) -> f64 {
-    if !(counted_per_s > 0.0) {
+    if counted_per_s.is_nan() || counted_per_s <= 0.0 {
         return 0.0;
     }
     let gap = 1.0 / counted_per_s;

@@ -21,8 +21,9 @@ use std::path::PathBuf;
 /// by a tempered sequential Monte Carlo sampler (docs/inference.md: the method, the priors, the calibration). Every
 /// SESSION_DIR must be of one infant; a record still running, resumed, or without a
 /// contingency phase is refused; an interrupted one counts for the time it covers. Writes
-/// OUT/posterior.csv (one row per draw), OUT/profile.toml (the profile the draws complete)
-/// and OUT/infer.json; `study --model OUT` runs sessions from them. Prints a table, or the JSON with
+/// OUT/posterior.csv (one row per draw), OUT/profile.toml (the profile the draws complete),
+/// OUT/estimate.toml (the infant at the posterior medians, for `run --profile`) and
+/// OUT/infer.json; `study --model OUT` runs sessions from them. Prints a table, or the JSON with
 /// `--json`. A parameter whose 90 % interval stays at least half its prior's is reported as
 /// not informed by the data: its prior, not a finding.
 #[derive(Debug, Clone, clap::Args)]
@@ -30,23 +31,9 @@ pub struct InferArgs {
     /// Session directories, all of one infant.
     #[arg(required = true, value_name = "SESSION_DIR")]
     pub sessions: Vec<PathBuf>,
-    /// The profile whose peak distribution centres the peaks' prior and whose `[engagement]`
-    /// holds the parameters not estimated (default: the first record's own profile).
-    #[arg(long)]
-    pub profile: Option<PathBuf>,
-    /// The engagement parameters estimated, comma-separated, of: vigour_gain, vigour_rate,
-    /// rate_gain, rate_step, rate_memory_s, patience, give_up_factor, rest_s.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "vigour_gain,vigour_rate,rate_gain,rate_memory_s,patience"
-    )]
-    pub params: Vec<Param>,
-    /// A prior in place of the default, NAME=KIND:LO:HI with KIND uniform or log-uniform
-    /// (`--prior vigour_gain=uniform:0:2`); repeatable. Any estimated parameter, the base
-    /// rate (`base_rate`, movements per 40 s) included.
-    #[arg(long, value_name = "NAME=KIND:LO:HI")]
-    pub prior: Vec<String>,
+    /// The model: its base profile, the parameters estimated and their priors.
+    #[command(flatten)]
+    pub model: ModelArgs,
     /// How long after a movement's peak the infant hears its outcome, s (0 to 10); a reward
     /// kick the robot started later than this after its trigger is no reward to the infant.
     /// The hardware simulator's reward window by default; a real infant's is a modelling
@@ -69,6 +56,31 @@ pub struct InferArgs {
     /// names it under `unverified`.
     #[arg(long)]
     pub accept_damaged: bool,
+}
+
+/// What is estimated, over which profile, with which priors: `infer`'s and `calibrate`'s.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ModelArgs {
+    /// The profile whose peak distribution centres the peaks' prior and whose `[engagement]`
+    /// holds the parameters not estimated (default: `infer`, the first record's own profile;
+    /// `calibrate`, the built-in U05).
+    #[arg(long)]
+    pub profile: Option<PathBuf>,
+    /// The engagement parameters estimated, comma-separated, of: vigour_gain, vigour_rate,
+    /// rate_gain, rate_step, rate_memory_s, patience, give_up_factor, rest_s.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "vigour_gain,vigour_rate,rate_gain,rate_memory_s,patience"
+    )]
+    pub params: Vec<Param>,
+    /// A prior in place of the default, NAME=KIND:LO:HI with KIND uniform or log-uniform
+    /// (`--prior vigour_gain=uniform:0:2`); repeatable. Any estimated parameter of
+    /// docs/inference.md's table: base_rate (movements per 40 s), peak_shape_step,
+    /// peak_scale_step, hard_share, hard_shape_step and hard_scale_step (a profile with a
+    /// hard group), and the engagement parameters of --params.
+    #[arg(long, value_name = "NAME=KIND:LO:HI")]
+    pub prior: Vec<String>,
 }
 
 /// Why nothing was inferred.
@@ -143,7 +155,7 @@ fn run(args: &InferArgs) -> Result<(), InferError> {
         return Err(InferError::HeardAfter(args.heard_after_s));
     }
     crate::files::check_results_dir(&args.out).map_err(OutputError::file(&args.out))?;
-    let overrides = priors(&args.prior)?;
+    let overrides = priors(&args.model.prior)?;
     let mut unverified = Vec::new();
     for dir in &args.sessions {
         if !verified_first(dir, args.accept_damaged)?.verified {
@@ -151,7 +163,7 @@ fn run(args: &InferArgs) -> Result<(), InferError> {
         }
     }
     let sessions = Session::from_records(&args.sessions, args.heard_after_s)?;
-    let profile = match &args.profile {
+    let profile = match &args.model.profile {
         Some(path) => Profile::load(path)?,
         None => {
             crate::session::info::SessionInfo::load(&args.sessions[0])
@@ -159,7 +171,7 @@ fn run(args: &InferArgs) -> Result<(), InferError> {
                 .profile
         }
     };
-    let space = Space::new(profile, &args.params, &overrides);
+    let space = Space::new(profile, &args.model.params, &overrides);
     priors_estimated(&space, &overrides)?;
     let settings = smc::Settings {
         particles: args.particles,
@@ -193,7 +205,7 @@ fn run(args: &InferArgs) -> Result<(), InferError> {
 }
 
 /// The `--prior` overrides, each parameter once.
-fn priors(texts: &[String]) -> Result<Vec<(Param, Prior)>, InferError> {
+pub(crate) fn priors(texts: &[String]) -> Result<Vec<(Param, Prior)>, InferError> {
     let mut priors: Vec<(Param, Prior)> = Vec::new();
     for text in texts {
         let (param, prior) =
@@ -210,14 +222,21 @@ fn priors(texts: &[String]) -> Result<Vec<(Param, Prior)>, InferError> {
 }
 
 /// Refuses a `--prior` for a parameter `space` does not estimate (it would be ignored).
-fn priors_estimated(space: &Space, overrides: &[(Param, Prior)]) -> Result<(), InferError> {
+pub(crate) fn priors_estimated(
+    space: &Space,
+    overrides: &[(Param, Prior)],
+) -> Result<(), InferError> {
     match overrides.iter().find(|(p, _)| !space.params.contains(p)) {
         None => Ok(()),
         Some((param, _)) => {
             let estimated: Vec<&str> = space.params.iter().map(|p| p.name()).collect();
+            let remedy = if Param::ENGAGEMENT.contains(param) {
+                "add it to --params"
+            } else {
+                "the profile has no hard group of kicks"
+            };
             Err(InferError::Prior(format!(
-                "{}: not estimated here, so its prior would be ignored (estimated: {}; add it \
-                 to --params)",
+                "{}: not estimated here, so its prior would be ignored (estimated: {}; {remedy})",
                 param.name(),
                 estimated.join(", ")
             )))
@@ -238,7 +257,8 @@ fn parameters(estimates: &[(Param, Estimate)]) -> serde_json::Map<String, serde_
         .collect()
 }
 
-/// OUT/profile.toml (the base profile), OUT/posterior.csv and OUT/infer.json.
+/// OUT/profile.toml (the base profile), OUT/estimate.toml (the infant at the posterior
+/// medians), OUT/posterior.csv and OUT/infer.json.
 fn write_files(
     args: &InferArgs,
     posterior: &Posterior,
@@ -260,6 +280,18 @@ fn write_files(
         .to_toml()
         .map_err(|e| OutputError::file(&path)(io::Error::other(e)))?;
     crate::files::write_owner_only(&path, &profile).map_err(OutputError::file(&path))?;
+    let path = args.out.join(crate::inference::ESTIMATE_PROFILE);
+    let medians: Vec<f64> = posterior
+        .estimates()
+        .iter()
+        .map(|(_, e)| e.median)
+        .collect();
+    let estimate = posterior
+        .space
+        .profile_for(&posterior.space.values_of(&medians))
+        .to_toml()
+        .map_err(|e| OutputError::file(&path)(io::Error::other(e)))?;
+    crate::files::write_owner_only(&path, &estimate).map_err(OutputError::file(&path))?;
     let path = args.out.join(crate::inference::POSTERIOR_CSV);
     crate::files::write_owner_only(&path, &csv).map_err(OutputError::file(&path))?;
     let path = args.out.join(crate::inference::INFER_JSON);

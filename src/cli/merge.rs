@@ -1,12 +1,12 @@
-//! `contingency merge`: the shards a sharded `plan`, `study` or `sim` wrote, joined into what
+//! `contingency merge`: the shards a sharded `plan`, `study`, `sim` or `calibrate` wrote, joined into what
 //! the unsharded run writes (docs/cluster.md).
 
 use crate::planning::merge::{MergeError, MergeTo, command_of, shard_files};
 use std::io::{self, Write};
 use std::path::PathBuf;
 
-/// Join the shard outputs of `plan`, `study` or `sim --shard K/N` into what the unsharded
-/// run writes.
+/// Join the shard outputs of `plan`, `study`, `sim` or `calibrate --shard K/N` into what the
+/// unsharded run writes.
 ///
 /// Each path is a shard file or a directory holding them (`*-shard-K-of-N.json`). The shards
 /// must be of one run (the same command and options), each once, none missing; the merged
@@ -35,7 +35,7 @@ pub enum MergeCliError {
     #[error(transparent)]
     Shards(#[from] MergeError),
     /// A shard of a command that has none.
-    #[error("{0}: not a shard of plan, study or sim")]
+    #[error("{0}: not a shard of plan, study, sim or calibrate")]
     Command(String),
     /// `plan`'s.
     #[error(transparent)]
@@ -46,6 +46,9 @@ pub enum MergeCliError {
     /// `sim`'s.
     #[error(transparent)]
     Sim(#[from] super::sim::SimError),
+    /// `calibrate`'s.
+    #[error(transparent)]
+    Calibrate(#[from] super::calibrate::CalibrateError),
 }
 
 /// `contingency merge`.
@@ -55,7 +58,8 @@ pub fn exec(args: &MergeArgs) -> std::process::ExitCode {
     super::exit(result, |e| match e {
         MergeCliError::Plan(super::plan::PlanCliError::Output(e))
         | MergeCliError::Study(super::study::StudyError::Output(e))
-        | MergeCliError::Sim(super::sim::SimError::Output(e)) => Some(e),
+        | MergeCliError::Sim(super::sim::SimError::Output(e))
+        | MergeCliError::Calibrate(super::calibrate::CalibrateError::Output(e)) => Some(e),
         _ => None,
     })
 }
@@ -75,6 +79,7 @@ fn run(args: &MergeArgs, out: &mut dyn Write) -> Result<(), MergeCliError> {
         "plan" => super::plan::merge(&files, &to, out)?,
         "study" => super::study::merge(&files, &to, out)?,
         "sim" => super::sim::merge(&files, &to, out)?,
+        "calibrate" => super::calibrate::merge(&files, &to, out)?,
         other => {
             return Err(MergeCliError::Command(format!(
                 "{} is `{other}`",

@@ -2,6 +2,7 @@
 //! and an `exec` that calls the library and turns the outcome into an exit status. `main.rs`
 //! only parses and dispatches; nothing outside this module depends on it.
 
+pub mod calibrate;
 pub mod ctl;
 pub mod decode;
 pub mod detect;
@@ -96,6 +97,8 @@ pub enum Command {
     Verify(verify::VerifyArgs),
     /// Estimate an infant's response to reward (vigour, rate, patience) from its records.
     Infer(infer::InferArgs),
+    /// Does `infer` recover what made the data? Simulation-based calibration with your priors.
+    Calibrate(calibrate::CalibrateArgs),
     /// Read a lab's past recordings (APDM Opal HDF5) into peaks for `fit --peaks`.
     #[command(subcommand)]
     Import(import::ImportCommand),
@@ -106,8 +109,8 @@ pub enum Command {
     Population(population::PopulationArgs),
     /// How many infants does a study need? Power against N from simulated studies.
     Plan(plan::PlanArgs),
-    /// Join the shard outputs of `plan`, `study` or `sim --shard K/N` into what the unsharded
-    /// run writes.
+    /// Join the shard outputs of `plan`, `study`, `sim` or `calibrate --shard K/N` into what
+    /// the unsharded run writes.
     Merge(merge::MergeArgs),
 }
 
@@ -132,6 +135,7 @@ impl Command {
             Command::Report(args) => report::exec(args),
             Command::Verify(args) => verify::exec(args),
             Command::Infer(args) => infer::exec(args),
+            Command::Calibrate(args) => calibrate::exec(args),
             Command::Population(args) => population::exec(args),
             Command::Plan(args) => plan::exec(args),
             Command::Merge(args) => merge::exec(args),

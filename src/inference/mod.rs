@@ -70,6 +70,8 @@ pub const POSTERIOR_CSV: &str = "posterior.csv";
 pub const BASE_PROFILE: &str = "profile.toml";
 /// The summary.
 pub const INFER_JSON: &str = "infer.json";
+/// The infant at the posterior medians: a profile `run --profile` lives.
+pub const ESTIMATE_PROFILE: &str = "estimate.toml";
 
 impl Posterior {
     /// The posterior `infer --out DIR` wrote.

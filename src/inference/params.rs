@@ -115,7 +115,7 @@ impl Param {
         match self {
             Param::BaseRate => Prior::log_uniform(rate / 4.0, rate * 4.0),
             Param::PeakShape | Param::PeakScale | Param::HardShape | Param::HardScale => {
-                Prior::uniform(-1.5, 1.5)
+                Prior::uniform(-0.5, 0.5)
             }
             Param::HardShare => Prior::uniform(0.0, 0.6),
             Param::VigourGain => Prior::uniform(0.0, 3.0),
@@ -395,13 +395,22 @@ impl Space {
 
     /// The values at coordinates `z`, as the infant uses them (patience whole).
     pub fn values(&self, z: &[f64]) -> Vec<f64> {
+        let raw: Vec<f64> = self
+            .priors
+            .iter()
+            .zip(z)
+            .map(|(prior, &z)| prior.to_value(z))
+            .collect();
+        self.values_of(&raw)
+    }
+
+    /// `values` as the infant uses them: patience whole (a median may fall between two).
+    pub fn values_of(&self, values: &[f64]) -> Vec<f64> {
         self.params
             .iter()
-            .zip(&self.priors)
-            .zip(z)
-            .map(|((param, prior), &z)| {
-                let v = prior.to_value(z);
-                if *param == Param::Patience {
+            .zip(values)
+            .map(|(p, &v)| {
+                if *p == Param::Patience {
                     whole_number(v) as f64
                 } else {
                     v
