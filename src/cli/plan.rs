@@ -24,11 +24,11 @@ use std::path::{Path, PathBuf};
 /// `--population` (`contingency population`) and run through whole sessions (the live
 /// protocol's 3 + 12 + 3 segments of 40 s) under the two `--policies`: `within`, every
 /// infant under both in counterbalanced order; `between`, N infants per policy. Each study
-/// is analysed with `--test` (within: paired-t or wilcoxon, mcnemar for learned_share;
-/// between: welch or mann-whitney, fisher for learned_share) and rejects when p < α. Reports
-/// each N's power with its Wilson 95 % interval, the effect (second policy − first: its mean
-/// over studies and the central 95 % of the studies' estimates), and the smallest N reaching
-/// `--power`. With the same policy twice the power is the test's error rate under the null,
+/// is analysed with `--test` (within: paired-t or wilcoxon, mcnemar or mcnemar-midp for
+/// learned_share; between: welch or mann-whitney, fisher or fisher-midp for learned_share) and
+/// rejects when p < α. Reports each N's power with its Wilson 95 % interval, the effect
+/// (second policy − first: its mean over studies and the central 95 % of the studies'
+/// estimates), and the smallest N reaching `--power`. With the same policy twice the power is the test's error rate under the null,
 /// which must hold α inside its interval. Writes `plan.json` and `plan-power` (PNG, SVG)
 /// into `--out`; with `--shard K/N` only `plan-shard-K-of-N.json`, for `contingency merge`.
 /// The same options give the same files, byte for byte, sharded and merged or not.
@@ -52,8 +52,9 @@ pub struct PlanArgs {
     /// The outcome compared.
     #[arg(long, value_enum, default_value_t = PlanOutcome::MeanPeak)]
     pub outcome: PlanOutcome,
-    /// The test (paired-t, wilcoxon, welch, mann-whitney, mcnemar, fisher); default: paired-t
-    /// within, welch between, mcnemar or fisher for learned_share.
+    /// The test (paired-t, wilcoxon, welch, mann-whitney, mcnemar, fisher, mcnemar-midp,
+    /// fisher-midp); default: paired-t within, welch between, mcnemar or fisher for
+    /// learned_share (their mid-p versions reject nearer α under the null: docs/plan.md).
     #[arg(long)]
     pub test: Option<Test>,
     /// The numbers of infants (per policy, between), comma-separated.
