@@ -85,53 +85,51 @@ fn a_device_left_streaming_is_stopped_and_handshaken() {
     stop.store(true, Ordering::SeqCst);
 }
 
+/// The handshake with a fake showing `fault`, opened with `options`: refused; the error.
+fn refused(fault: Fault, options: &str) -> ShimmerLinkError {
+    let (path, stop) = fake(fault);
+    let e = Connection::open(&path, &source(options)).unwrap_err();
+    stop.store(true, Ordering::SeqCst);
+    e
+}
+
 #[test]
 fn a_shimmer3r_is_refused_by_name() {
-    let (path, stop) = fake(Fault::Shimmer3R);
-    let e = Connection::open(&path, &source("")).unwrap_err();
+    let e = refused(Fault::Shimmer3R, "");
     assert!(matches!(e, ShimmerLinkError::Hardware { .. }), "{e}");
+    let text = e.to_string();
     assert!(
-        e.to_string()
-            .contains("Shimmer3R (hardware version 10) is not supported"),
+        text.contains("Shimmer3R (hardware version 10) is not supported"),
         "{e}"
     );
-    stop.store(true, Ordering::SeqCst);
 }
 
 #[test]
 fn a_device_that_never_answers_is_named_with_the_command() {
-    let (path, stop) = fake(Fault::Mute);
-    let e = Connection::open(&path, &source("")).unwrap_err();
+    let text = refused(Fault::Mute, "").to_string();
     assert!(
-        e.to_string()
-            .contains("no answer to stop streaming (0x20) within 1500 ms"),
-        "{e}"
+        text.contains("no answer to stop streaming (0x20) within 1500 ms"),
+        "{text}"
     );
-    stop.store(true, Ordering::SeqCst);
 }
 
 #[test]
 fn a_refused_setting_is_named() {
-    let (path, stop) = fake(Fault::RefusesRate);
-    let e = Connection::open(&path, &source("?rate=128")).unwrap_err();
+    let text = refused(Fault::RefusesRate, "?rate=128").to_string();
     assert!(
-        e.to_string()
-            .contains("refused set sampling rate (0x05) with a NACK"),
-        "{e}"
+        text.contains("refused set sampling rate (0x05) with a NACK"),
+        "{text}"
     );
-    stop.store(true, Ordering::SeqCst);
 }
 
 #[test]
 fn a_stream_the_link_cannot_carry_is_refused_before_it_starts() {
-    let (path, stop) = fake(Fault::None);
     // The full inertial set at 512 Hz: 32 bytes × 512 = 16 kB/s on an 11.5 kB/s link.
-    let e = Connection::open(&path, &source("?rate=512&sensors=E03000")).unwrap_err();
+    let e = refused(Fault::None, "?rate=512&sensors=E03000");
     assert!(matches!(e, ShimmerLinkError::Budget { .. }), "{e}");
+    let text = e.to_string();
     assert!(
-        e.to_string()
-            .contains("32 bytes a packet at 512.0 Hz is 16384 bytes/s"),
+        text.contains("32 bytes a packet at 512.0 Hz is 16384 bytes/s"),
         "{e}"
     );
-    stop.store(true, Ordering::SeqCst);
 }
