@@ -94,7 +94,7 @@ fn main() {
         .collect();
     let mean_width = |runs: &[Vec<ParamOutcome>], j: usize| {
         runs.iter()
-            .map(|o| calibration::width(&space, j, &o[j]))
+            .map(|o| space.priors[j].share_within(o[j].ci90))
             .sum::<f64>()
             / runs.len().max(1) as f64
     };

@@ -174,12 +174,6 @@ fn chi2(of: &[ParamOutcome]) -> f64 {
         .sum()
 }
 
-/// The share of the prior's mass inside `outcome`'s interval ÷ 0.9, for parameter `j` of
-/// `space`: how far the data narrowed it (1: not at all).
-pub fn width(space: &Space, j: usize, outcome: &ParamOutcome) -> f64 {
-    space.priors[j].share_within(outcome.ci90)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

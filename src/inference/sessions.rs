@@ -93,8 +93,7 @@ const FAILED_KICK_MATCH_US: u64 = 1_000_000;
 /// A kick's start is its end less the kick's length (`config.robot.kick`): a robot slow to
 /// answer (a loaded link, a simulator behind its time) shows as kicks ending late.
 fn unanswered(record: &Record, window_us: u64) -> Vec<u64> {
-    let length =
-        crate::session::config::micros(f64::from(record.info.config.robot.kick.duration_s()));
+    let length = kick_length_us(record);
     record
         .rewards
         .iter()
@@ -107,6 +106,11 @@ fn unanswered(record: &Record, window_us: u64) -> Vec<u64> {
         .collect()
 }
 
+/// The robot's kick as the record's config sets it, µs: a kick's start is its end less this.
+fn kick_length_us(record: &Record) -> u64 {
+    crate::session::config::micros(f64::from(record.info.config.robot.kick.duration_s()))
+}
+
 /// How long before its peak a movement began, µs: half the hardware simulator's kick (0.23
 /// to 0.33 s long, its peak halfway). A record holds the peak's time only.
 const ONSET_BEFORE_PEAK_US: u64 = 140_000;
@@ -114,8 +118,7 @@ const ONSET_BEFORE_PEAK_US: u64 = 140_000;
 /// When the robot started each demonstration kick it carried out (its end less the kick's
 /// length), sensor µs.
 fn demonstrated(record: &Record) -> Vec<u64> {
-    let length =
-        crate::session::config::micros(f64::from(record.info.config.robot.kick.duration_s()));
+    let length = kick_length_us(record);
     record
         .rewards
         .iter()
