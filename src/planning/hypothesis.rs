@@ -313,6 +313,47 @@ fn fisher_with(a: u64, n_a: u64, b: u64, n_b: u64, own: f64) -> f64 {
 mod tests {
     use super::*;
 
+    /// McNemar's mid-p rate of rejection at α = 0.05 under the null, with N pairs each
+    /// discordant with probability `d`: the binomial sums over how many are discordant and
+    /// how they split.
+    fn mcnemar_midp_size(n: u64, d: f64) -> f64 {
+        (0..=n)
+            .map(|m| {
+                let pm =
+                    (ln_choose(n, m) + m as f64 * d.ln() + (n - m) as f64 * (-d).ln_1p()).exp();
+                let split: f64 = (0..=m)
+                    .filter(|&b| mcnemar_midp(b, m - b) < 0.05)
+                    .map(|b| (ln_choose(m, b) - m as f64 * std::f64::consts::LN_2).exp())
+                    .sum();
+                pm * split
+            })
+            .sum()
+    }
+
+    #[test]
+    fn mcnemar_midp_falls_short_of_alpha_when_few_pairs_disagree() {
+        // docs/plan.md's table ("The learned share's tests under the null"); `cargo test
+        // --lib planning::hypothesis -- --nocapture` prints it.
+        let table = [
+            (8, [0.000, 0.001, 0.003, 0.018]),
+            (16, [0.001, 0.010, 0.024, 0.040]),
+            (32, [0.010, 0.033, 0.041, 0.047]),
+        ];
+        for (n, row) in table {
+            let sizes: Vec<f64> = [0.1, 0.2, 0.3, 0.5]
+                .iter()
+                .map(|&d| mcnemar_midp_size(n, d))
+                .collect();
+            println!("N = {n}: {sizes:.3?}");
+            for (size, documented) in sizes.iter().zip(row) {
+                assert!(
+                    (size - documented).abs() < 0.0006,
+                    "N = {n}: {size} vs {documented}"
+                );
+            }
+        }
+    }
+
     fn close(a: f64, b: f64) -> bool {
         (a - b).abs() < 5e-4
     }
